@@ -1,0 +1,39 @@
+"""Shared fixtures and references for the tests."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+
+import worlds
+
+RANDOM_KINDS = ("box", "rotated", "circle", "polygon", "l_shape")
+
+
+def reference_distances(world: worlds.World, q: np.ndarray):
+    """Exact signed distances by shapely, float64: polygons [P, N], circles [C, N], wall [N]
+    (polygons and circles in world order, as ``fields.compile_world`` lays them out)."""
+    q = np.asarray(q, float)
+    pts = shapely.points(q)
+    polys, circles = [], []
+    for o in world.obstacles:
+        if o.is_circle:
+            c = np.asarray(o.shape.center)
+            circles.append(np.hypot(q[:, 0] - c[0], q[:, 1] - c[1]) - o.shape.radius)
+        else:
+            d = shapely.distance(o.shape.boundary, pts)
+            inside = shapely.contains_xy(o.shape, q[:, 0], q[:, 1])
+            polys.append(np.where(inside, -d, d))
+    box = shapely.box(*world.bounds)
+    wall = shapely.distance(box.boundary, pts)
+    wall = np.where(shapely.contains_xy(box, q[:, 0], q[:, 1]), wall, -wall)
+    return np.array(polys).reshape(-1, len(q)), np.array(circles).reshape(-1, len(q)), wall
+
+
+@pytest.fixture(scope="session")
+def random_worlds():
+    """100 seeded random worlds of every obstacle kind (0 to 12 obstacles each)."""
+    rng = np.random.default_rng(12345)
+    return [worlds.random_world(int(s), int(rng.integers(0, 13)), kinds=RANDOM_KINDS, gap=0.15)
+            for s in rng.integers(0, 2**31 - 1, size=100)]

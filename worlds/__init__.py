@@ -1,0 +1,18 @@
+"""Polygon worlds: the model, file formats, validation and the built-in scenario library.
+
+>>> import worlds
+>>> "u_trap" in worlds.names()
+True
+>>> worlds.load("saddle").obstacles[0].shape
+Circle(center=(5.0, 5.0), radius=1.0)
+"""
+
+from worlds.generate import CLUTTERED_SEED, cluttered, random_world
+from worlds.io import MAX_COORD, WorldError, from_dict, load, names, save, to_dict, validate
+from worlds.model import EXPECTATIONS, Circle, Obstacle, World
+
+__all__ = [
+    "World", "Obstacle", "Circle", "EXPECTATIONS", "WorldError", "MAX_COORD",
+    "load", "save", "names", "from_dict", "to_dict", "validate",
+    "random_world", "cluttered", "CLUTTERED_SEED",
+]

@@ -1,0 +1,129 @@
+"""Seeded random worlds: the ``cluttered`` benchmark world and worlds for tests and agents.
+
+Randomness comes only from ``numpy.random.default_rng(seed)``, so a seed fixes a world
+exactly, on every machine.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from shapely.geometry import Point, Polygon
+
+from worlds.io import validate
+from worlds.model import Circle, Obstacle, World
+
+__all__ = ["random_world", "cluttered", "CLUTTERED_SEED"]
+
+#: The seed of the built-in ``cluttered`` world (shipped as ``library/cluttered.json``).
+CLUTTERED_SEED = 2026
+
+
+def random_world(
+    seed: int,
+    n_obstacles: int = 20,
+    *,
+    bounds=(0.0, 0.0, 10.0, 10.0),
+    robot_radius: float = 0.1,
+    kinds=("box",),
+    size=(0.4, 1.2),
+    gap: float = 0.3,
+    start=None,
+    goal=None,
+    name: str | None = None,
+    max_tries: int = 10_000,
+) -> World:
+    """A seeded world of ``n_obstacles`` non-overlapping obstacles.
+
+    Args:
+      seed: seed of ``numpy.random.default_rng``.
+      n_obstacles: how many obstacles.
+      bounds: ``(xmin, ymin, xmax, ymax)``, metres.
+      robot_radius: metres.
+      kinds: obstacle kinds to draw from: ``"box"`` (axis-aligned), ``"rotated"`` (a rotated
+        rectangle), ``"circle"``, ``"polygon"`` (a random star-shaped, generally non-convex
+        polygon), ``"l_shape"`` (non-convex).
+      size: range of obstacle extents, metres.
+      gap: minimum free distance between obstacles, and from obstacles to start and goal
+        beyond the robot radius, metres.
+      start, goal: fixed positions; by default 1.2 m in from the lower-left and
+        upper-right corners.
+
+    Returns:
+      A validated :class:`World`. Raises ``ValueError`` if the obstacles do not fit.
+    """
+    rng = np.random.default_rng(seed)
+    xmin, ymin, xmax, ymax = (float(b) for b in bounds)
+    # 1.2 m in from the corners: beyond the default influence distance of the walls, so
+    # that the walls do not move the goal's minimum.
+    start = tuple(start) if start is not None else (xmin + 1.2, ymin + 1.2)
+    goal = tuple(goal) if goal is not None else (xmax - 1.2, ymax - 1.2)
+    keep_out = [Point(start).buffer(robot_radius + gap), Point(goal).buffer(robot_radius + gap)]
+    placed: list[Obstacle] = []
+    shapes: list = []
+    tries = 0
+    while len(placed) < n_obstacles:
+        tries += 1
+        if tries > max_tries:
+            raise ValueError(f"random_world: could not place {n_obstacles} obstacles "
+                             f"(placed {len(placed)}); use fewer, smaller or a smaller gap")
+        kind = kinds[int(rng.integers(len(kinds)))]
+        lo, hi = size
+        cx = float(rng.uniform(xmin + hi / 2, xmax - hi / 2))
+        cy = float(rng.uniform(ymin + hi / 2, ymax - hi / 2))
+        w, h = (float(v) for v in rng.uniform(lo, hi, size=2))
+        if kind == "box":
+            shape = Polygon(_rounded([(cx - w / 2, cy - h / 2), (cx + w / 2, cy - h / 2),
+                                      (cx + w / 2, cy + h / 2), (cx - w / 2, cy + h / 2)]))
+        elif kind == "rotated":
+            a = float(rng.uniform(0, np.pi))
+            c, s = np.cos(a), np.sin(a)
+            corners = [(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)]
+            shape = Polygon(_rounded([(cx + c * x - s * y, cy + s * x + c * y) for x, y in corners]))
+        elif kind == "circle":
+            shape = Circle((round(cx, 6), round(cy, 6)), round(min(w, h) / 2, 6))
+        elif kind == "polygon":
+            n = int(rng.integers(5, 10))
+            angles = np.sort(rng.uniform(0, 2 * np.pi, size=n))
+            radii = rng.uniform(0.4, 1.0, size=n) * max(w, h) / 2
+            shape = Polygon(_rounded([(cx + r * np.cos(t), cy + r * np.sin(t))
+                                      for r, t in zip(radii, angles)]))
+        elif kind == "l_shape":
+            t = min(w, h) / 3
+            x0, y0 = cx - w / 2, cy - h / 2
+            shape = Polygon(_rounded([(x0, y0), (x0 + w, y0), (x0 + w, y0 + t), (x0 + t, y0 + t),
+                                      (x0 + t, y0 + h), (x0, y0 + h)]))
+        else:
+            raise ValueError(f"random_world: unknown obstacle kind {kind!r}")
+        geom = shape.to_shapely() if isinstance(shape, Circle) else shape
+        if not geom.is_valid:
+            continue
+        if any(shapely.distance(geom, other) < gap for other in shapes + keep_out):
+            continue
+        shapes.append(geom)
+        placed.append(Obstacle(f"o{len(placed)}", shape))
+    world = World(
+        name=name or f"random_{seed}",
+        description=f"{n_obstacles} seeded random obstacles ({', '.join(kinds)}), seed {seed}.",
+        bounds=(xmin, ymin, xmax, ymax),
+        start=start,
+        goal=goal,
+        obstacles=tuple(placed),
+        robot_radius=robot_radius,
+    )
+    return validate(world)
+
+
+def _rounded(points):
+    # Six decimals (a micrometre) keeps the files readable and the round trip exact.
+    return [(round(float(x), 6), round(float(y), 6)) for x, y in points]
+
+
+def cluttered(seed: int = CLUTTERED_SEED) -> World:
+    """The ``cluttered`` benchmark world: 20 seeded boxes (80 edges) in a 10 m square."""
+    w = random_world(seed, 20, kinds=("box",), name="cluttered")
+    return w.replace(
+        description=("Twenty seeded random boxes (80 edges) between opposite corners: the "
+                     f"fixed benchmark world (worlds.generate.cluttered(seed={seed}))."),
+        expect="benchmark",
+    )

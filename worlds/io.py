@@ -1,0 +1,419 @@
+"""Reading, writing and validating worlds: the JSON world format and GeoJSON input.
+
+The JSON world format (units are metres)::
+
+    {"name": "u_trap", "description": "...", "expect": "local_minimum",
+     "bounds": [0, 0, 10, 10], "robot_radius": 0.1, "start": [1.5, 5.0], "goal": [9.0, 5.0],
+     "obstacles": [
+       {"id": "u", "polygon": [[4, 3], [6, 3], [6, 7], [4, 7]], "holes": [[[4.5, 4], ...]]},
+       {"id": "post", "circle": {"center": [2, 2], "radius": 0.5}},
+       {"id": "slab", "wkt": "POLYGON ((7 1, 8 1, 8 2, 7 2, 7 1))"}]}
+
+A GeoJSON ``FeatureCollection`` is read too: ``Polygon`` features are obstacles, ``Point``
+features with a ``radius`` property are circles, ``Point`` features with ``"role": "start"``
+or ``"goal"`` place the robot; ``bbox`` gives the bounds, and a top-level ``properties``
+member carries ``name``, ``description``, ``expect`` and ``robot_radius``.
+
+Validation is strict and never repairs: every problem raises :class:`WorldError`, one line
+that names the source, the obstacle and the problem.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from importlib import resources
+from pathlib import Path
+from typing import Any, Union
+
+import shapely
+from shapely.geometry import Polygon
+
+from worlds.model import EXPECTATIONS, Circle, Obstacle, World
+
+__all__ = ["WorldError", "load", "save", "names", "from_dict", "to_dict", "validate", "MAX_COORD"]
+
+#: Largest coordinate magnitude accepted, metres: far beyond any sensible world, and small
+#: enough that float32 arithmetic on it stays finite and meaningful.
+MAX_COORD = 1.0e6
+
+_WORLD_KEYS = {"name", "description", "expect", "bounds", "robot_radius", "start", "goal",
+               "obstacles"}
+_OBSTACLE_KEYS = {"id", "polygon", "holes", "circle", "wkt"}
+_CIRCLE_KEYS = {"center", "radius"}
+_GEOJSON_KEYS = {"type", "features", "bbox", "properties"}
+_GEOJSON_PROPERTIES = {"name", "description", "expect", "robot_radius", "bounds"}
+
+
+class WorldError(ValueError):
+    """A world that cannot be used, with a one-line message naming source, obstacle, problem."""
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+class _Where:
+    """Builds one-line messages ``source: [obstacle 'id': ]problem``."""
+
+    def __init__(self, source: str, obstacle: str | None = None):
+        self.source, self.obstacle = source, obstacle
+
+    def at(self, obstacle: str) -> "_Where":
+        return _Where(self.source, obstacle)
+
+    def error(self, problem: str) -> WorldError:
+        head = f"{self.source}: " + (f"obstacle {self.obstacle!r}: " if self.obstacle else "")
+        return WorldError(_one_line(head + problem))
+
+
+def _number(value: Any, what: str, where: _Where) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise where.error(f"{what} must be a number, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise where.error(f"{what} must be finite, got {value!r}")
+    if abs(x) > MAX_COORD:
+        raise where.error(f"{what} = {value!r} is out of range (|value| <= {MAX_COORD:g} m)")
+    return x
+
+
+def _point(value: Any, what: str, where: _Where) -> tuple[float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise where.error(f"{what} must be a pair [x, y], got {value!r}")
+    return (_number(value[0], f"{what} x", where), _number(value[1], f"{what} y", where))
+
+
+def _ring(value: Any, what: str, where: _Where) -> list[tuple[float, float]]:
+    if not isinstance(value, (list, tuple)):
+        raise where.error(f"{what} must be a list of [x, y] vertices, got {value!r}")
+    pts = [_point(v, f"{what} vertex {i}", where) for i, v in enumerate(value)]
+    distinct = len(set(pts))
+    if distinct < 3:
+        raise where.error(f"{what} has {distinct} distinct vertices, at least 3 are needed")
+    return pts
+
+
+_REASON = re.compile(r"^(.*?)\s*\[\s*(\S+)\s+(\S+)\s*\]\s*$")
+
+
+def _check_polygon(poly: Polygon, where: _Where) -> Polygon:
+    if poly.is_empty:
+        raise where.error("empty geometry")
+    reason = shapely.is_valid_reason(poly)
+    if reason != "Valid Geometry":
+        m = _REASON.match(reason)
+        if m:
+            reason = f"{m.group(1)} at ({float(m.group(2)):g}, {float(m.group(3)):g})"
+        raise where.error(reason)
+    return poly
+
+
+def _obstacle(spec: Any, index: int, where: _Where) -> Obstacle:
+    if not isinstance(spec, dict):
+        raise where.error(f"obstacle {index} must be an object, got {spec!r}")
+    oid = spec.get("id")
+    if not isinstance(oid, str) or not oid.strip():
+        raise where.error(f"obstacle {index} needs a non-empty string 'id', got {oid!r}")
+    where = where.at(oid)
+    unknown = sorted(set(spec) - _OBSTACLE_KEYS)
+    if unknown:
+        raise where.error(f"unknown key(s) {', '.join(map(repr, unknown))} "
+                          f"(allowed: {', '.join(sorted(_OBSTACLE_KEYS))})")
+    kinds = [k for k in ("polygon", "circle", "wkt") if k in spec]
+    if len(kinds) != 1:
+        raise where.error("needs exactly one of 'polygon', 'circle', 'wkt', got "
+                          + (", ".join(kinds) if kinds else "none"))
+    kind = kinds[0]
+    if "holes" in spec and kind != "polygon":
+        raise where.error("'holes' goes with 'polygon' only")
+    if kind == "circle":
+        c = spec["circle"]
+        if not isinstance(c, dict):
+            raise where.error(f"circle must be an object {{center, radius}}, got {c!r}")
+        unknown = sorted(set(c) - _CIRCLE_KEYS)
+        if unknown or set(c) != _CIRCLE_KEYS:
+            raise where.error(f"circle needs exactly the keys 'center' and 'radius', got "
+                              f"{', '.join(map(repr, sorted(c))) or 'none'}")
+        center = _point(c["center"], "circle center", where)
+        radius = _number(c["radius"], "circle radius", where)
+        if radius <= 0:
+            raise where.error(f"circle radius must be positive, got {c['radius']!r}")
+        return Obstacle(oid, Circle(center, radius))
+    if kind == "wkt":
+        text = spec["wkt"]
+        if not isinstance(text, str):
+            raise where.error(f"wkt must be a string, got {text!r}")
+        try:
+            geom = shapely.from_wkt(text)
+        except Exception as e:  # shapely raises its own GEOSException types
+            raise where.error(f"unreadable WKT: {e}") from e
+        if geom.geom_type != "Polygon":
+            raise where.error(f"wkt must be a POLYGON, got {geom.geom_type}")
+        if geom.is_empty:
+            raise where.error("empty geometry")
+        if geom.has_z:
+            raise where.error("wkt must be 2-D, got Z coordinates")
+        # Route the coordinates through the same checks as a polygon given as a list.
+        shell = [list(c) for c in geom.exterior.coords]
+        holes = [[list(c) for c in r.coords] for r in geom.interiors]
+        return _polygon_obstacle(oid, shell, holes, where)
+    holes = spec.get("holes", [])
+    if not isinstance(holes, (list, tuple)):
+        raise where.error(f"holes must be a list of rings, got {holes!r}")
+    return _polygon_obstacle(oid, spec["polygon"], holes, where)
+
+
+def _polygon_obstacle(oid: str, shell: Any, holes: Any, where: _Where) -> Obstacle:
+    shell = _ring(shell, "polygon", where)
+    holes = [_ring(h, f"hole {i}", where) for i, h in enumerate(holes)]
+    try:
+        poly = Polygon(shell, holes)
+    except Exception as e:
+        raise where.error(f"cannot build polygon: {e}") from e
+    return Obstacle(oid, _check_polygon(poly, where))
+
+
+def from_dict(data: Any, source: str = "<dict>") -> World:
+    """Builds and validates a :class:`World` from a world-format dict.
+
+    Raises:
+      WorldError: naming ``source``, the obstacle (if any) and the problem.
+    """
+    where = _Where(source)
+    if not isinstance(data, dict):
+        raise where.error(f"a world must be a JSON object, got {type(data).__name__}")
+    unknown = sorted(set(data) - _WORLD_KEYS)
+    if unknown:
+        raise where.error(f"unknown key(s) {', '.join(map(repr, unknown))} "
+                          f"(allowed: {', '.join(sorted(_WORLD_KEYS))})")
+    for key in ("name", "bounds", "start", "goal"):
+        if key not in data:
+            raise where.error(f"missing key {key!r}")
+    name = data["name"]
+    if not isinstance(name, str) or not name.strip():
+        raise where.error(f"name must be a non-empty string, got {name!r}")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise where.error(f"description must be a string, got {description!r}")
+    expect = data.get("expect", "")
+    if not isinstance(expect, str):
+        raise where.error(f"expect must be a string, got {expect!r}")
+    b = data["bounds"]
+    if not isinstance(b, (list, tuple)) or len(b) != 4:
+        raise where.error(f"bounds must be [xmin, ymin, xmax, ymax], got {b!r}")
+    bounds = tuple(_number(v, f"bounds[{i}]", where) for i, v in enumerate(b))
+    radius = _number(data.get("robot_radius", 0.0), "robot_radius", where)
+    obstacles = data.get("obstacles", [])
+    if not isinstance(obstacles, (list, tuple)):
+        raise where.error(f"obstacles must be a list, got {type(obstacles).__name__}")
+    world = World(
+        name=name,
+        description=description,
+        expect=expect,
+        bounds=bounds,
+        robot_radius=radius,
+        start=_point(data["start"], "start", where),
+        goal=_point(data["goal"], "goal", where),
+        obstacles=tuple(_obstacle(o, i, where) for i, o in enumerate(obstacles)),
+    )
+    return validate(world, source)
+
+
+def validate(world: World, source: str | None = None) -> World:
+    """Checks a :class:`World` built in code as strictly as one read from a file.
+
+    Returns the world unchanged; raises :class:`WorldError` on the first problem.
+    """
+    where = _Where(source or world.name)
+    xmin, ymin, xmax, ymax = world.bounds
+    for i, v in enumerate(world.bounds):
+        _number(v, f"bounds[{i}]", where)
+    if not (xmin < xmax and ymin < ymax):
+        raise where.error(f"bounds {list(world.bounds)} must satisfy xmin < xmax and ymin < ymax")
+    r = _number(world.robot_radius, "robot_radius", where)
+    if r < 0:
+        raise where.error(f"robot_radius must be >= 0, got {r!r}")
+    if 2 * r >= min(xmax - xmin, ymax - ymin):
+        raise where.error(f"robot_radius {r!r} does not fit in the bounds")
+    if world.expect and world.expect not in EXPECTATIONS:
+        raise where.error(f"unknown expect {world.expect!r} (known: {', '.join(EXPECTATIONS)})")
+    seen = set()
+    for o in world.obstacles:
+        if not isinstance(o, Obstacle):
+            raise where.error(f"obstacles must be Obstacle instances, got {type(o).__name__}")
+        if o.id in seen:
+            raise where.at(o.id).error("duplicate id")
+        seen.add(o.id)
+        if o.is_circle:
+            _point(o.shape.center, "circle center", where.at(o.id))
+            if not _number(o.shape.radius, "circle radius", where.at(o.id)) > 0:
+                raise where.at(o.id).error(f"circle radius must be positive, got {o.shape.radius!r}")
+        elif isinstance(o.shape, Polygon):
+            _check_polygon(o.shape, where.at(o.id))
+            for ring in [o.shape.exterior, *o.shape.interiors]:
+                for c in ring.coords:
+                    _point(c, "polygon vertex", where.at(o.id))
+        else:
+            raise where.at(o.id).error(f"shape must be a Polygon or Circle, got {type(o.shape).__name__}")
+    for label, q in (("start", world.start), ("goal", world.goal)):
+        x, y = _point(q, label, where)
+        margin = min(x - xmin, xmax - x, y - ymin, ymax - y)
+        if margin <= r:
+            raise where.error(f"{label} ({x:g}, {y:g}) is outside the bounds "
+                              f"{list(world.bounds)} shrunk by the robot radius {r:g}")
+        for o in world.obstacles:
+            if o.distance((x, y)) <= r:
+                raise where.at(o.id).error(f"{label} ({x:g}, {y:g}) is inside the obstacle "
+                                           f"inflated by the robot radius {r:g}")
+    return world
+
+
+def to_dict(world: World) -> dict:
+    """The world-format dict of ``world`` (polygons as vertex lists; exact round trip)."""
+    obstacles = []
+    for o in world.obstacles:
+        if o.is_circle:
+            obstacles.append({"id": o.id, "circle": {"center": list(o.shape.center),
+                                                     "radius": o.shape.radius}})
+        else:
+            entry = {"id": o.id, "polygon": [list(c) for c in o.shape.exterior.coords[:-1]]}
+            if o.shape.interiors:
+                entry["holes"] = [[list(c) for c in r.coords[:-1]] for r in o.shape.interiors]
+            obstacles.append(entry)
+    return {"name": world.name, "description": world.description, "expect": world.expect,
+            "bounds": list(world.bounds), "robot_radius": world.robot_radius,
+            "start": list(world.start), "goal": list(world.goal), "obstacles": obstacles}
+
+
+def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
+    unknown = sorted(set(data) - _GEOJSON_KEYS)
+    if unknown:
+        raise where.error(f"unknown FeatureCollection key(s) {', '.join(map(repr, unknown))} "
+                          f"(allowed: {', '.join(sorted(_GEOJSON_KEYS))})")
+    props = data.get("properties") or {}
+    if not isinstance(props, dict):
+        raise where.error("FeatureCollection 'properties' must be an object")
+    unknown = sorted(set(props) - _GEOJSON_PROPERTIES)
+    if unknown:
+        raise where.error(f"unknown world propert(y/ies) {', '.join(map(repr, unknown))} "
+                          f"(allowed: {', '.join(sorted(_GEOJSON_PROPERTIES))})")
+    out: dict[str, Any] = {"name": props.get("name", default_name), "obstacles": []}
+    for key in ("description", "expect", "robot_radius"):
+        if key in props:
+            out[key] = props[key]
+    if "bbox" in data and "bounds" in props:
+        raise where.error("give the bounds once: 'bbox' or properties 'bounds', not both")
+    if "bbox" in data or "bounds" in props:
+        out["bounds"] = data["bbox"] if "bbox" in data else props["bounds"]
+    features = data.get("features")
+    if not isinstance(features, list):
+        raise where.error("FeatureCollection needs a 'features' list")
+    for i, f in enumerate(features):
+        label = f"feature {i}"
+        if not isinstance(f, dict) or f.get("type") != "Feature":
+            raise where.error(f"{label} must be a GeoJSON Feature")
+        fprops = dict(f.get("properties") or {})
+        geom = f.get("geometry")
+        if not isinstance(geom, dict):
+            raise where.error(f"{label} has no geometry")
+        gtype, coords = geom.get("type"), geom.get("coordinates")
+        role = fprops.pop("role", None)
+        fid = f.get("id", fprops.pop("id", None))
+        if role in ("start", "goal"):
+            if gtype != "Point":
+                raise where.error(f"{label}: the {role} must be a Point, got {gtype}")
+            if role in out:
+                raise where.error(f"{label}: a second {role}")
+            out[role] = coords
+            continue
+        if role is not None:
+            raise where.error(f"{label}: unknown role {role!r} (known: start, goal)")
+        if fid is None:
+            fid = f"f{i}"
+        fid = str(fid)
+        if gtype == "Polygon":
+            if fprops:
+                raise where.at(fid).error(f"unknown propert(y/ies) {', '.join(map(repr, sorted(fprops)))}")
+            if not isinstance(coords, list) or not coords:
+                raise where.at(fid).error("Polygon needs at least one ring")
+            for j, ring in enumerate(coords):
+                if not isinstance(ring, list) or len(ring) < 1 or ring[0] != ring[-1]:
+                    raise where.at(fid).error(f"ring {j} is not closed (GeoJSON rings repeat "
+                                              "their first position last)")
+            out["obstacles"].append({"id": fid, "polygon": coords[0], "holes": coords[1:]})
+        elif gtype == "Point":
+            if set(fprops) != {"radius"}:
+                raise where.at(fid).error("a Point obstacle needs exactly the property 'radius'"
+                                          " (or a 'role' of start or goal)")
+            out["obstacles"].append({"id": fid, "circle": {"center": coords,
+                                                           "radius": fprops["radius"]}})
+        else:
+            raise where.at(fid).error(f"unsupported geometry type {gtype!r} "
+                                      "(Polygon, or Point with a radius)")
+    return from_dict(out, where.source)
+
+
+def _library():
+    return resources.files("worlds") / "library"
+
+
+def names() -> list[str]:
+    """The names of the built-in worlds, sorted."""
+    return sorted(p.name[:-5] for p in _library().iterdir() if p.name.endswith(".json"))
+
+
+def _read_json(text: str, where: _Where) -> Any:
+    try:
+        return json.loads(text, parse_constant=lambda c: float(c))
+    except json.JSONDecodeError as e:
+        raise where.error(f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from e
+
+
+def load(source: Union[str, Path, World]) -> World:
+    """Loads a world: a built-in name, a ``.json`` world file or a GeoJSON file.
+
+    Args:
+      source: a name from :func:`names`, a path, or a :class:`World` (validated and returned).
+
+    Returns:
+      The validated :class:`World`.
+
+    Raises:
+      WorldError: one line naming the file, the obstacle and the problem.
+
+    Examples:
+      >>> import worlds
+      >>> w = worlds.load("u_trap")
+      >>> w.expect
+      'local_minimum'
+    """
+    if isinstance(source, World):
+        return validate(source)
+    text_source = str(source)
+    if isinstance(source, str) and source in names():
+        where = _Where(source)
+        text = (_library() / f"{source}.json").read_text()
+        return from_dict(_read_json(text, where), source)
+    path = Path(source)
+    if not path.exists():
+        raise WorldError(f"{text_source}: no such built-in world or file "
+                         f"(built-in: {', '.join(names())})")
+    where = _Where(text_source)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise where.error(f"cannot read: {e}") from e
+    data = _read_json(text, where)
+    if isinstance(data, dict) and data.get("type") == "FeatureCollection":
+        return _from_geojson(data, where, path.stem)
+    return from_dict(data, text_source)
+
+
+def save(world: World, path: Union[str, Path]) -> Path:
+    """Writes ``world`` as a JSON world file; ``load(path) == world``."""
+    path = Path(path)
+    validate(world, str(path))
+    path.write_text(json.dumps(to_dict(world), indent=1) + "\n")
+    return path
