@@ -1,0 +1,23 @@
+"""JAX potentials over a compiled polygon world: distances, attractive, repulsive, total.
+
+>>> import fields
+>>> field = fields.Field("u_trap")
+>>> g = field.gradient([[2.0, 5.0], [3.0, 5.0]])
+>>> g.shape
+(2, 2)
+"""
+
+from fields.compiled import PAD_DISTANCE, CompiledWorld, compile_world, compile_worlds
+from fields.grid import PotentialGrid, potential_grid
+from fields.potentials import (
+    ATTRACTIVE_FORMS, REPULSIVE_FORMS, Field, FieldParams, FieldSpec, attractive, clearance,
+    gradient, gradient_xy, potential, potential_xy, repulsive, repulsive_kernel,
+    value_and_gradient_xy,
+)
+
+__all__ = [
+    "CompiledWorld", "compile_world", "compile_worlds", "PAD_DISTANCE",
+    "FieldParams", "FieldSpec", "Field", "ATTRACTIVE_FORMS", "REPULSIVE_FORMS",
+    "potential", "gradient", "potential_xy", "gradient_xy", "value_and_gradient_xy", "attractive", "repulsive", "clearance", "repulsive_kernel",
+    "potential_grid", "PotentialGrid",
+]

@@ -1,0 +1,139 @@
+"""Exact signed distances from points to polygons, circles and the bounds wall.
+
+Points come as two coordinate arrays ``qx``, ``qy`` of any common shape ``B`` (the batch
+lives in the arrays' last axes, where XLA vectorises it); a polygon distance is
+``[P, *B]``, a circle distance ``[C, *B]``, the wall distance ``[*B]``. Distances are in
+metres, positive in free space and negative inside an obstacle (or outside the bounds).
+
+The polygon distance has a hand-written derivative (``jax.custom_jvp``): the gradient of a
+signed distance is the unit vector from the nearest boundary point, so reverse mode never
+walks back through the per-edge arithmetic. The derivative is taken with respect to the
+point; the world's geometry is data here (its tangents are not propagated).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from fields.compiled import CompiledWorld
+
+__all__ = ["polygon_distance", "circle_distance", "wall_distance", "obstacle_distances",
+           "signed_distance"]
+
+
+def _expand(x, batch_ndim):
+    return x.reshape(x.shape + (1,) * batch_ndim)
+
+
+#: Polygons with at most this many edges (after padding) have their edge loop unrolled;
+#: longer ones run it as a ``fori_loop`` (same result, smaller program).
+UNROLL_EDGES = 16
+
+
+def _nearest(qx, qy, edge_a, edge_b):
+    """Per polygon (``[P, *B]`` each): the squared distance to the boundary, the offset
+    ``(ox, oy)`` from the nearest boundary point to q, and whether q is inside
+    (crossing-number parity over all rings, so holes count).
+
+    The edges are visited one at a time with running accumulators: nothing of shape
+    ``[P, M, *B]`` is ever materialised, which is what keeps this loop in the caches.
+    """
+    nb = qx.ndim
+    ax, ay = edge_a[..., 0], edge_a[..., 1]
+    bx, by = edge_b[..., 0], edge_b[..., 1]
+    dx, dy = bx - ax, by - ay
+    len2 = dx * dx + dy * dy
+    # Padding edges are degenerate (len2 = 0): t = 0, their nearest point is a vertex.
+    inv = jnp.where(len2 > 0, 1.0 / jnp.where(len2 > 0, len2, 1.0), 0.0)
+
+    def edge(m):
+        e = lambda v: _expand(v[..., m], nb)  # noqa: E731  [P] -> [P, 1...]
+        px, py = qx - e(ax), qy - e(ay)
+        t = jnp.clip((px * e(dx) + py * e(dy)) * e(inv), 0.0, 1.0)
+        rx, ry = px - t * e(dx), py - t * e(dy)
+        # A ray towards +x crosses the edge if the edge straddles y = qy and the crossing
+        # lies right of q: (x_cross - qx) has the sign of cross / dy.
+        straddle = (e(ay) > qy) != (e(by) > qy)
+        hit = straddle & (((e(dx) * py - e(dy) * px) > 0) == (e(dy) > 0))
+        return rx * rx + ry * ry, rx, ry, hit
+
+    def step(m, carry):
+        best, ox, oy, inside = carry
+        d2, rx, ry, hit = edge(m)
+        closer = d2 < best  # ties keep the first: in a vertex region they share the offset
+        return (jnp.where(closer, d2, best), jnp.where(closer, rx, ox),
+                jnp.where(closer, ry, oy), inside != hit)
+
+    n_edges = edge_a.shape[-2]
+    carry = edge(0)
+    if n_edges <= UNROLL_EDGES:
+        for m in range(1, n_edges):
+            carry = step(m, carry)
+    else:
+        carry = jax.lax.fori_loop(1, n_edges, step, carry, unroll=8)
+    return carry
+
+
+@jax.custom_jvp
+def polygon_distance(qx, qy, edge_a, edge_b):
+    """Signed distance from points ``(qx, qy)`` (shape B) to each polygon: ``[P, *B]``."""
+    d2min, _, _, inside = _nearest(qx, qy, edge_a, edge_b)
+    d = jnp.sqrt(d2min)
+    return jnp.where(inside, -d, d)
+
+
+@polygon_distance.defjvp
+def _polygon_distance_jvp(primals, tangents):
+    qx, qy, edge_a, edge_b = primals
+    tqx, tqy = tangents[0], tangents[1]
+    d2min, ox, oy, inside = _nearest(qx, qy, edge_a, edge_b)
+    # Double where: sqrt has an infinite derivative at 0 (a point on the boundary).
+    pos = d2min > 0
+    d = jnp.where(pos, jnp.sqrt(jnp.where(pos, d2min, 1.0)), 0.0)
+    inv_d = jnp.where(pos, 1.0 / jnp.where(pos, d, 1.0), 0.0)
+    # The gradient of a signed distance: the unit vector from the nearest boundary point.
+    sign = jnp.where(inside, -1.0, 1.0)
+    nx, ny = sign * ox * inv_d, sign * oy * inv_d
+    return jnp.where(inside, -d, d), nx * tqx + ny * tqy
+
+
+def _safe_norm(x, y):
+    r2 = x * x + y * y
+    pos = r2 > 0
+    # Double where: the norm's gradient is NaN at 0 otherwise.
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, r2, 1.0)), 0.0)
+
+
+def circle_distance(qx, qy, center, radius):
+    """Signed distance to each circle: ``[C, *B]``."""
+    nb = qx.ndim
+    cx, cy = _expand(center[..., 0], nb), _expand(center[..., 1], nb)
+    return _safe_norm(qx - cx, qy - cy) - _expand(radius, nb)
+
+
+def wall_distance(qx, qy, bounds):
+    """Signed distance to the bounds wall: positive inside the box, negative outside."""
+    xmin, ymin, xmax, ymax = bounds[0], bounds[1], bounds[2], bounds[3]
+    hx, hy = 0.5 * (xmax - xmin), 0.5 * (ymax - ymin)
+    ux = jnp.abs(qx - 0.5 * (xmin + xmax)) - hx
+    uy = jnp.abs(qy - 0.5 * (ymin + ymax)) - hy
+    outside = _safe_norm(jnp.maximum(ux, 0.0), jnp.maximum(uy, 0.0))
+    return -(outside + jnp.minimum(jnp.maximum(ux, uy), 0.0))
+
+
+def obstacle_distances(qx, qy, world: CompiledWorld):
+    """Signed distances to every polygon and circle, ``([P, *B], [C, *B])``; padded
+    obstacles are at +``PAD_DISTANCE``-scale distances."""
+    return (polygon_distance(qx, qy, world.edge_a, world.edge_b),
+            circle_distance(qx, qy, world.circle_center, world.circle_radius))
+
+
+def signed_distance(qx, qy, world: CompiledWorld, walls: bool = True):
+    """Signed distance to the nearest obstacle (or wall), metres, shape B."""
+    rp, rc = obstacle_distances(qx, qy, world)
+    nb = qx.ndim
+    big = jnp.asarray(jnp.inf, rp.dtype)
+    d = jnp.minimum(jnp.min(jnp.where(_expand(world.poly_mask, nb), rp, big), axis=0),
+                    jnp.min(jnp.where(_expand(world.circle_mask, nb), rc, big), axis=0))
+    return jnp.minimum(d, wall_distance(qx, qy, world.bounds)) if walls else d

@@ -1,0 +1,321 @@
+r"""Attractive, repulsive and total potentials over a compiled world.
+
+Notation: ``q`` a point (metres), ``q_goal`` the goal, :math:`d = \|q - q_{goal}\|`;
+:math:`\rho_i(q)` the clearance of obstacle *i* (signed distance minus the robot radius,
+so the robot's centre moves in configuration space); :math:`\rho_0` the influence distance
+(Q* in the lectures). Public functions take points ``q`` of shape ``[..., 2]`` and return
+``[...]`` (potential) or ``[..., 2]`` (gradient); one code path serves a point and a batch.
+
+Attractive (Choset et al., *Principles of Robot Motion*, ch. 4):
+
+.. math::
+
+   U_{att}(q) = \begin{cases} \tfrac12 \zeta d^2 & \text{quadratic, or combined with } d \le d^* \\
+   \zeta d^* d - \tfrac12 \zeta {d^*}^2 & \text{combined with } d > d^* \\
+   \zeta d & \text{conic} \end{cases}
+
+Repulsive (Khatib 1986), summed over obstacles, each with its own :math:`\rho_i`:
+
+.. math::
+
+   U_{rep}(q) = \sum_i k(\rho_i), \qquad
+   k(\rho) = \begin{cases} \tfrac12 \eta \left(\tfrac1\rho - \tfrac1{\rho_0}\right)^2 & \rho \le \rho_0 \\
+   0 & \rho > \rho_0 \end{cases}
+
+Below :math:`\rho_{min}` (touching or inside an obstacle) :math:`k` continues along its
+tangent at :math:`\rho_{min}`, so it stays finite and its negative gradient keeps pointing
+out of the obstacle. The goal-aware variant of Ge and Cui (2000), ``"gnron"``, multiplies
+each term by :math:`d^n` so that the goal stays the global minimum even when it lies
+within :math:`\rho_0` of an obstacle. The bounds are a wall that repels like an obstacle
+(``FieldSpec.walls``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import os
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import worlds
+from fields.compiled import CompiledWorld, compile_world
+from fields.distance import _expand, _safe_norm, obstacle_distances, signed_distance, wall_distance
+
+__all__ = ["FieldParams", "FieldSpec", "Field", "attractive", "repulsive", "potential",
+           "gradient", "clearance", "potential_xy", "gradient_xy", "value_and_gradient_xy", "repulsive_kernel", "ATTRACTIVE_FORMS", "REPULSIVE_FORMS"]
+
+ATTRACTIVE_FORMS = ("quadratic", "conic", "combined")
+REPULSIVE_FORMS = ("khatib", "gnron")
+
+
+class FieldParams(NamedTuple):
+    """The numbers of a field, all traced (a sweep vmaps over any of them).
+
+    Attributes:
+      zeta: attractive gain (1/s² for the quadratic form).
+      d_star: distance where the combined attraction turns from quadratic to conic, metres.
+      eta: repulsive gain.
+      rho0: influence distance (Q*), metres: obstacles farther than this do not repel.
+      goal_power: the exponent n of the goal-aware repulsion (``"gnron"``).
+      rho_min: clearance below which the repulsion continues linearly, metres (0 < rho_min
+        < rho0).
+    """
+
+    zeta: Any = 1.0
+    d_star: Any = 2.0
+    eta: Any = 1.0
+    rho0: Any = 1.0
+    goal_power: Any = 2.0
+    rho_min: Any = 0.01
+
+    def validate(self) -> "FieldParams":
+        """Raises ``ValueError`` naming the first parameter that is not positive and finite
+        (or ``rho_min`` not below ``rho0``). Traced values are not checked."""
+        values = {}
+        for name, v in self._asdict().items():
+            if isinstance(v, jax.core.Tracer):
+                return self
+            a = np.asarray(v, dtype=float)
+            if not np.all(np.isfinite(a)) or not np.all(a > 0):
+                raise ValueError(f"FieldParams.{name} must be positive and finite, got {v!r}")
+            values[name] = a
+        if not np.all(values["rho_min"] < values["rho0"]):
+            raise ValueError(f"FieldParams.rho_min ({self.rho_min!r}) must be smaller than "
+                             f"rho0 ({self.rho0!r})")
+        return self
+
+
+@dataclasses.dataclass(frozen=True)
+class FieldSpec:
+    """The shape of a field (static, hashable): which forms, and whether walls repel."""
+
+    attractive: str = "combined"
+    repulsive: str = "khatib"
+    walls: bool = True
+
+    def __post_init__(self):
+        if self.attractive not in ATTRACTIVE_FORMS:
+            raise ValueError(f"FieldSpec.attractive must be one of {ATTRACTIVE_FORMS}, "
+                             f"got {self.attractive!r}")
+        if self.repulsive not in REPULSIVE_FORMS:
+            raise ValueError(f"FieldSpec.repulsive must be one of {REPULSIVE_FORMS}, "
+                             f"got {self.repulsive!r}")
+
+
+def repulsive_kernel(rho, eta, rho0, rho_min):
+    r"""Khatib's kernel :math:`\tfrac12\eta(1/\rho - 1/\rho_0)^2` for :math:`\rho \le
+    \rho_0`, 0 beyond, continued along its tangent below ``rho_min``.
+
+    Clipping to ``[rho_min, rho0]`` makes the value and slope exactly 0 beyond ``rho0`` and
+    keeps every division away from 0, with no ``where`` to leak a NaN gradient.
+    """
+    rc = jnp.clip(rho, rho_min, rho0)
+    s = 1.0 / rc - 1.0 / rho0
+    value = 0.5 * eta * s * s
+    slope = -eta * s / (rc * rc)
+    return value + slope * jnp.minimum(rho - rho_min, 0.0)
+
+
+def _attractive_t(qx, qy, world, params, spec):
+    gx, gy = qx - world.goal[0], qy - world.goal[1]
+    zeta = params.zeta
+    if spec.attractive == "quadratic":
+        return 0.5 * zeta * (gx * gx + gy * gy)
+    d = _safe_norm(gx, gy)
+    if spec.attractive == "conic":
+        return zeta * d
+    ds = params.d_star
+    return jnp.where(d <= ds, 0.5 * zeta * d * d, zeta * ds * d - 0.5 * zeta * ds * ds)
+
+
+def _repulsive_t(qx, qy, world, params, spec):
+    nb = qx.ndim
+    rp, rc = obstacle_distances(qx, qy, world)
+    r = world.robot_radius
+    kern = functools.partial(repulsive_kernel, eta=params.eta, rho0=params.rho0,
+                             rho_min=params.rho_min)
+    total = (jnp.sum(jnp.where(_expand(world.poly_mask, nb), kern(rp - r), 0.0), axis=0)
+             + jnp.sum(jnp.where(_expand(world.circle_mask, nb), kern(rc - r), 0.0), axis=0))
+    if spec.walls:
+        total = total + kern(wall_distance(qx, qy, world.bounds) - r)
+    if spec.repulsive == "gnron":
+        g2 = (qx - world.goal[0]) ** 2 + (qy - world.goal[1]) ** 2
+        pos = g2 > 0
+        # Double where: g2 ** (n/2) has an infinite derivative at the goal when n < 2.
+        total = total * jnp.where(pos, jnp.where(pos, g2, 1.0) ** (0.5 * params.goal_power), 0.0)
+    return total
+
+
+def _split(q):
+    q = jnp.asarray(q)
+    if q.shape[-1:] != (2,):
+        raise ValueError(f"q must have shape [..., 2], got {q.shape}")
+    if not jnp.issubdtype(q.dtype, jnp.floating):
+        q = q.astype(jnp.result_type(float))
+    return q[..., 0], q[..., 1]
+
+
+def _points(q):
+    q = jnp.asarray(q)
+    return q if jnp.issubdtype(q.dtype, jnp.floating) else q.astype(jnp.result_type(float))
+
+
+def _world(world) -> CompiledWorld:
+    return world if isinstance(world, CompiledWorld) else compile_world(world)
+
+
+def _value_xy(qx, qy, world, params, spec, part):
+    if part == "attractive":
+        return _attractive_t(qx, qy, world, params, spec)
+    if part == "repulsive":
+        return _repulsive_t(qx, qy, world, params, spec)
+    return _attractive_t(qx, qy, world, params, spec) + _repulsive_t(qx, qy, world, params, spec)
+
+
+@functools.partial(jax.jit, static_argnames=("spec", "part"))
+def _value(q, world, params, spec, part):
+    qx, qy = _split(q)
+    return _value_xy(qx, qy, world, params, spec, part)
+
+
+@functools.partial(jax.jit, static_argnames=("spec", "part"))
+def _gradient(q, world, params, spec, part="total"):
+    # Points are independent, so the gradient of the batch sum is every point's gradient.
+    return jax.grad(lambda q: jnp.sum(_value(q, world, params, spec, part)))(q)
+
+
+@functools.partial(jax.jit, static_argnames=("spec", "part"))
+def _value_and_gradient_xy(qxy, world, params, spec, part="total"):
+    def total(qx, qy):
+        u = _value_xy(qx, qy, world, params, spec, part)
+        return jnp.sum(u), u
+    (_, u), (gx, gy) = jax.value_and_grad(total, argnums=(0, 1), has_aux=True)(qxy[0], qxy[1])
+    return u, jnp.stack([gx, gy])
+
+
+def potential_xy(qxy, world, params: FieldParams = FieldParams(),
+                 spec: FieldSpec = FieldSpec()):
+    """:func:`potential` for points laid out coordinates first: ``[2, ...]`` → ``[...]``.
+
+    The fast layout for large batches: the batch sits in the arrays' last axis, where XLA
+    vectorises it (about twice the speed of ``[..., 2]`` on a CPU).
+    """
+    qxy = _points(qxy)
+    if qxy.shape[:1] != (2,):
+        raise ValueError(f"qxy must have shape [2, ...], got {qxy.shape}")
+    return _value_and_gradient_xy(qxy, _world(world), params, spec)[0]
+
+
+def gradient_xy(qxy, world, params: FieldParams = FieldParams(),
+                spec: FieldSpec = FieldSpec()):
+    """:func:`gradient` for points laid out coordinates first: ``[2, ...]`` → ``[2, ...]``."""
+    return value_and_gradient_xy(qxy, world, params, spec)[1]
+
+
+def value_and_gradient_xy(qxy, world, params: FieldParams = FieldParams(),
+                          spec: FieldSpec = FieldSpec()):
+    """The potential ``[...]`` and its gradient ``[2, ...]`` at ``qxy`` ``[2, ...]``, in one
+    pass (what a descent step with a line search wants)."""
+    qxy = _points(qxy)
+    if qxy.shape[:1] != (2,):
+        raise ValueError(f"qxy must have shape [2, ...], got {qxy.shape}")
+    return _value_and_gradient_xy(qxy, _world(world), params, spec)
+
+
+def potential(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec()):
+    """The total potential :math:`U_{att} + U_{rep}` at ``q`` (``[..., 2]`` → ``[...]``).
+
+    Examples:
+      >>> import fields
+      >>> float(fields.potential([8.5, 5.0], fields.compile_world("u_trap")))  # the goal
+      0.0
+    """
+    return _value(q, _world(world), params, spec, "total")
+
+
+def attractive(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec()):
+    """The attractive potential alone at ``q`` (``[..., 2]`` → ``[...]``)."""
+    return _value(q, _world(world), params, spec, "attractive")
+
+
+def repulsive(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec()):
+    """The repulsive potential alone at ``q`` (``[..., 2]`` → ``[...]``)."""
+    return _value(q, _world(world), params, spec, "repulsive")
+
+
+def gradient(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec()):
+    """:math:`\\nabla U(q)` by ``jax.grad`` (``[..., 2]`` → ``[..., 2]``).
+
+    Examples:
+      >>> import fields
+      >>> cw = fields.compile_world("open")
+      >>> [round(float(g), 6) for g in fields.gradient([7.5, 8.5], cw)]  # zeta (q - q_goal)
+      [-1.0, 0.0]
+    """
+    return _gradient(_points(q), _world(world), params, spec)
+
+
+@functools.partial(jax.jit, static_argnames=("walls",))
+def _clearance(q, world, walls):
+    qx, qy = _split(q)
+    return signed_distance(qx, qy, world, walls) - world.robot_radius
+
+
+def clearance(q, world, walls: bool = True):
+    """Signed distance from ``q`` to the nearest obstacle or wall minus the robot radius,
+    metres (``[..., 2]`` → ``[...]``): negative means the robot overlaps something."""
+    return _clearance(q, _world(world), walls)
+
+
+@functools.partial(jax.tree_util.register_dataclass, data_fields=["world", "params"],
+                   meta_fields=["spec"])
+@dataclasses.dataclass(frozen=True)
+class Field:
+    """A compiled world, its parameters and its spec, bundled: what planners take.
+
+    ``world`` may be given as a :class:`worlds.World` or a name; it is compiled once. A sweep
+    over the influence distance is a ``vmap`` over ``field.params.rho0``.
+
+    Examples:
+      >>> import fields
+      >>> f = fields.Field("u_trap", fields.FieldParams(rho0=0.5))
+      >>> f.potential([[9.0, 5.0]]).shape
+      (1,)
+    """
+
+    world: Any
+    params: Any = FieldParams()
+    spec: FieldSpec = FieldSpec()
+
+    def __post_init__(self):
+        # Unflattening inside JAX transformations passes arrays, tracers or placeholders:
+        # only user input (a World or a name) is compiled and checked.
+        if isinstance(self.world, (str, os.PathLike, worlds.World)):
+            object.__setattr__(self, "world", compile_world(self.world))
+            if isinstance(self.params, FieldParams):
+                self.params.validate()
+
+    def potential(self, q):
+        return potential(q, self.world, self.params, self.spec)
+
+    def gradient(self, q):
+        return gradient(q, self.world, self.params, self.spec)
+
+    def attractive(self, q):
+        return attractive(q, self.world, self.params, self.spec)
+
+    def repulsive(self, q):
+        return repulsive(q, self.world, self.params, self.spec)
+
+    def clearance(self, q):
+        return clearance(q, self.world)
+
+    def potential_xy(self, qxy):
+        return potential_xy(qxy, self.world, self.params, self.spec)
+
+    def gradient_xy(self, qxy):
+        return gradient_xy(qxy, self.world, self.params, self.spec)
