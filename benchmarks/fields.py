@@ -1,0 +1,107 @@
+"""Gradient evaluations per second of the potential on ``cluttered`` (20 boxes, 80 edges).
+
+16,384 points, 100 gradient-descent updates inside one jitted loop (so that dispatch is not
+what is measured), beside the vectorised NumPy implementation of the same potential in
+``benchmarks/numpy_field.py``. Run: ``python benchmarks/fields.py`` (or ``make bench``).
+Target (issue 2): at least 8 M gradient evaluations per second, and 8 times NumPy.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+# This file is called fields.py, like the package it measures: put the repository, not
+# this folder, first on the path.
+sys.path[0] = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+import fields  # noqa: E402
+from benchmarks.numpy_field import NumpyField  # noqa: E402
+
+N_POINTS = 16_384
+N_STEPS = 100
+STEP = 1e-3
+
+
+def best_of(fn, repeats=5):
+    fn()  # compile / warm up
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def main():
+    cw = fields.compile_world("cluttered")
+    params, spec = fields.FieldParams(), fields.FieldSpec()
+    rng = np.random.default_rng(0)
+    q = rng.uniform(0.5, 9.5, size=(N_POINTS, 2)).astype(np.float32)
+    # Keep the points in free space so every method follows the same smooth field.
+    q = q[np.asarray(fields.clearance(q, cw)) > 0.05]
+    q = np.concatenate([q] * (N_POINTS // len(q) + 1))[:N_POINTS]
+    n_edges = int(np.asarray(cw.poly_mask).sum()) * cw.edge_a.shape[1]
+
+    @jax.jit
+    def loop_xy(qxy, params):
+        def body(_, qxy):
+            return qxy - STEP * fields.gradient_xy(qxy, cw, params, spec)
+        return jax.lax.fori_loop(0, N_STEPS, body, qxy)
+
+    @jax.jit
+    def loop_n2(q, params):
+        def body(_, q):
+            return q - STEP * fields.gradient(q, cw, params, spec)
+        return jax.lax.fori_loop(0, N_STEPS, body, q)
+
+    @jax.jit
+    def loop_naive(q, params):
+        # vmap(jax.grad(potential)) of one point, batch first: the naive formulation.
+        g = jax.vmap(jax.grad(lambda p: fields.potential(p, cw, params, spec)))
+        def body(_, q):
+            return q - STEP * g(q)
+        return jax.lax.fori_loop(0, N_STEPS, body, q)
+
+    ref = NumpyField(cw, params)
+
+    def numpy_loop():
+        qx, qy = q[:, 0].copy(), q[:, 1].copy()
+        for _ in range(N_STEPS):
+            _, (gx, gy) = ref.value_and_gradient(qx, qy)
+            qx, qy = qx - STEP * gx, qy - STEP * gy
+        return qx, qy
+
+    # The two implementations agree before anything is timed.
+    _, (gx, gy) = ref.value_and_gradient(q[:, 0], q[:, 1])
+    g = np.asarray(fields.gradient(q, cw, params, spec))
+    err = np.max(np.linalg.norm(g - np.stack([gx, gy], -1), axis=1)
+                 / (1 + np.linalg.norm(g, axis=1)))
+    assert err < 1e-3, f"NumPy and JAX gradients disagree: {err}"
+
+    qxy = jnp.asarray(q.T)
+    qj = jnp.asarray(q)
+    evals = N_POINTS * N_STEPS
+    rows = [
+        ("jax gradient_xy, points [2, N]", best_of(lambda: loop_xy(qxy, params).block_until_ready())),
+        ("jax gradient, points [N, 2]", best_of(lambda: loop_n2(qj, params).block_until_ready())),
+        ("jax vmap(grad(potential)) (naive)", best_of(lambda: loop_naive(qj, params).block_until_ready(), 2)),
+        ("numpy, vectorised [P, M, N]", best_of(numpy_loop, 2)),
+    ]
+    numpy_rate = evals / rows[-1][1]
+    print(f"cluttered: {n_edges} polygon edges + walls, {N_POINTS} points x {N_STEPS} steps, "
+          f"{jax.devices()[0].platform}, {os.cpu_count()} cores, float32")
+    print(f"{'implementation':40s} {'seconds':>9s} {'M grad/s':>9s} {'x numpy':>8s}")
+    for name, t in rows:
+        rate = evals / t
+        print(f"{name:40s} {t:9.4f} {rate / 1e6:9.2f} {rate / numpy_rate:8.1f}")
+    print(f"max relative gradient difference JAX vs NumPy: {err:.1e}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,23 @@
+"""The benchmark's NumPy baseline computes the same field as fields (so the speed-up it
+reports compares like with like)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import fields
+import worlds
+from benchmarks.numpy_field import NumpyField
+
+
+def test_numpy_baseline_equals_the_jax_field_on_cluttered():
+    w = worlds.load("cluttered")
+    cw = fields.compile_world(w)
+    q = np.random.default_rng(0).uniform(0.2, 9.8, size=(4000, 2)).astype(np.float32)
+    params = fields.FieldParams(rho0=1.3, eta=2.0)
+    u, (gx, gy) = NumpyField(cw, params).value_and_gradient(q[:, 0], q[:, 1])
+    ju = np.asarray(fields.potential(q, cw, params))
+    jg = np.asarray(fields.gradient(q, cw, params))
+    np.testing.assert_allclose(u, ju, rtol=2e-5, atol=1e-6)
+    err = np.linalg.norm(jg - np.stack([gx, gy], -1), axis=1) / (1 + np.linalg.norm(jg, axis=1))
+    assert err.max() < 1e-4
