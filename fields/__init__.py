@@ -11,6 +11,7 @@ from fields.compiled import PAD_DISTANCE, CompiledWorld, compile_world, compile_
 from fields.grid import PotentialGrid, potential_grid
 from fields.potentials import (
     ATTRACTIVE_FORMS, REPULSIVE_FORMS, Field, FieldParams, FieldSpec, attractive, clearance,
+    evaluate_xy,
     gradient, gradient_xy, potential, potential_xy, repulsive, repulsive_kernel,
     value_and_gradient_xy,
 )
@@ -18,6 +19,6 @@ from fields.potentials import (
 __all__ = [
     "CompiledWorld", "compile_world", "compile_worlds", "PAD_DISTANCE",
     "FieldParams", "FieldSpec", "Field", "ATTRACTIVE_FORMS", "REPULSIVE_FORMS",
-    "potential", "gradient", "potential_xy", "gradient_xy", "value_and_gradient_xy", "attractive", "repulsive", "clearance", "repulsive_kernel",
+    "potential", "gradient", "evaluate_xy", "potential_xy", "gradient_xy", "value_and_gradient_xy", "attractive", "repulsive", "clearance", "repulsive_kernel",
     "potential_grid", "PotentialGrid",
 ]

@@ -19,7 +19,8 @@ import jax.numpy as jnp
 from fields.compiled import CompiledWorld
 
 __all__ = ["polygon_distance", "circle_distance", "wall_distance", "obstacle_distances",
-           "signed_distance"]
+           "signed_distance", "segment_polygon_distance", "segment_circle_distance",
+           "segment_clearance"]
 
 
 def _expand(x, batch_ndim):
@@ -137,3 +138,85 @@ def signed_distance(qx, qy, world: CompiledWorld, walls: bool = True):
     d = jnp.minimum(jnp.min(jnp.where(_expand(world.poly_mask, nb), rp, big), axis=0),
                     jnp.min(jnp.where(_expand(world.circle_mask, nb), rc, big), axis=0))
     return jnp.minimum(d, wall_distance(qx, qy, world.bounds)) if walls else d
+
+
+def _point_segment_d2(px, py, ax, ay, dx, dy, inv):
+    """Squared distance from points p to segments a + t d (``inv`` = 1/|d|², 0 if |d| = 0)."""
+    ux, uy = px - ax, py - ay
+    t = jnp.clip((ux * dx + uy * dy) * inv, 0.0, 1.0)
+    rx, ry = ux - t * dx, uy - t * dy
+    return rx * rx + ry * ry
+
+
+def _inv_len2(dx, dy):
+    len2 = dx * dx + dy * dy
+    return jnp.where(len2 > 0, 1.0 / jnp.where(len2 > 0, len2, 1.0), 0.0)
+
+
+def segment_polygon_distance(ax, ay, bx, by, edge_a, edge_b):
+    """Unsigned distance from the segments ``a -> b`` (each coordinate shape B) to each
+    polygon's boundary, ``[P, *B]``: 0 where a segment crosses or touches an edge.
+
+    With the endpoints' signed distances this decides whether a straight move between them
+    passes through an obstacle (a step that tunnels through a thin wall crosses two edges).
+    """
+    nb = ax.ndim
+    sdx, sdy = bx - ax, by - ay
+    sinv = _inv_len2(sdx, sdy)
+    e0x, e0y = edge_a[..., 0], edge_a[..., 1]
+    edx, edy = edge_b[..., 0] - e0x, edge_b[..., 1] - e0y
+    einv = _inv_len2(edx, edy)
+
+    def edge(m):
+        e = lambda v: _expand(v[..., m], nb)  # noqa: E731
+        x0, y0, dx, dy, inv = e(e0x), e(e0y), e(edx), e(edy), e(einv)
+        d2 = jnp.minimum(
+            jnp.minimum(_point_segment_d2(ax, ay, x0, y0, dx, dy, inv),
+                        _point_segment_d2(bx, by, x0, y0, dx, dy, inv)),
+            jnp.minimum(_point_segment_d2(x0, y0, ax, ay, sdx, sdy, sinv),
+                        _point_segment_d2(x0 + dx, y0 + dy, ax, ay, sdx, sdy, sinv)))
+        # Proper crossing: each segment's ends lie strictly on both sides of the other.
+        o1 = sdx * (y0 - ay) - sdy * (x0 - ax)
+        o2 = sdx * (y0 + dy - ay) - sdy * (x0 + dx - ax)
+        o3 = dx * (ay - y0) - dy * (ax - x0)
+        o4 = dx * (by - y0) - dy * (bx - x0)
+        cross = ((o1 > 0) != (o2 > 0)) & ((o3 > 0) != (o4 > 0)) & (o1 != 0) & (o2 != 0) \
+            & (o3 != 0) & (o4 != 0)
+        return jnp.where(cross, 0.0, d2)
+
+    n_edges = edge_a.shape[-2]
+    best = edge(0)
+    if n_edges <= UNROLL_EDGES:
+        for m in range(1, n_edges):
+            best = jnp.minimum(best, edge(m))
+    else:
+        best = jax.lax.fori_loop(1, n_edges, lambda m, b: jnp.minimum(b, edge(m)), best,
+                                 unroll=8)
+    return jnp.sqrt(best)
+
+
+def segment_circle_distance(ax, ay, bx, by, center, radius):
+    """Signed distance from the segments ``a -> b`` to each circle, ``[C, *B]``."""
+    nb = ax.ndim
+    sdx, sdy = bx - ax, by - ay
+    cx, cy = _expand(center[..., 0], nb), _expand(center[..., 1], nb)
+    d2 = _point_segment_d2(cx, cy, ax, ay, sdx, sdy, _inv_len2(sdx, sdy))
+    return _safe_norm(jnp.sqrt(d2), jnp.zeros_like(d2)) - _expand(radius, nb)
+
+
+def segment_clearance(ax, ay, bx, by, world: CompiledWorld):
+    """The clearance of the straight move ``a -> b``: the least clearance (distance minus
+    the robot radius) of any point on the segment, exact up to the sign inside obstacles;
+    ``<= 0`` means the move hits something. Shape B."""
+    nb = ax.ndim
+    big = jnp.asarray(jnp.inf, world.edge_a.dtype)
+    dp = segment_polygon_distance(ax, ay, bx, by, world.edge_a, world.edge_b)
+    dc = segment_circle_distance(ax, ay, bx, by, world.circle_center, world.circle_radius)
+    d = jnp.minimum(jnp.min(jnp.where(_expand(world.poly_mask, nb), dp, big), axis=0),
+                    jnp.min(jnp.where(_expand(world.circle_mask, nb), dc, big), axis=0))
+    # The bounds are convex: a segment between two points inside stays inside.
+    wall = jnp.minimum(wall_distance(ax, ay, world.bounds), wall_distance(bx, by, world.bounds))
+    # A segment that starts or ends inside a polygon: its signed endpoint distance is < 0.
+    ends = jnp.minimum(signed_distance(ax, ay, world, walls=False),
+                       signed_distance(bx, by, world, walls=False))
+    return jnp.minimum(jnp.minimum(d, wall), ends) - world.robot_radius

@@ -46,7 +46,7 @@ from fields.compiled import CompiledWorld, compile_world
 from fields.distance import _expand, _safe_norm, obstacle_distances, signed_distance, wall_distance
 
 __all__ = ["FieldParams", "FieldSpec", "Field", "attractive", "repulsive", "potential",
-           "gradient", "clearance", "potential_xy", "gradient_xy", "value_and_gradient_xy", "repulsive_kernel", "ATTRACTIVE_FORMS", "REPULSIVE_FORMS"]
+           "gradient", "clearance", "evaluate_xy", "potential_xy", "gradient_xy", "value_and_gradient_xy", "repulsive_kernel", "ATTRACTIVE_FORMS", "REPULSIVE_FORMS"]
 
 ATTRACTIVE_FORMS = ("quadratic", "conic", "combined")
 REPULSIVE_FORMS = ("khatib", "gnron")
@@ -123,31 +123,59 @@ def repulsive_kernel(rho, eta, rho0, rho_min):
 def _attractive_t(qx, qy, world, params, spec):
     gx, gy = qx - world.goal[0], qy - world.goal[1]
     zeta = params.zeta
+    d2 = gx * gx + gy * gy  # the quadratic part from d² itself: smooth, Hessian zeta I at the goal
     if spec.attractive == "quadratic":
-        return 0.5 * zeta * (gx * gx + gy * gy)
+        return 0.5 * zeta * d2
     d = _safe_norm(gx, gy)
     if spec.attractive == "conic":
         return zeta * d
     ds = params.d_star
-    return jnp.where(d <= ds, 0.5 * zeta * d * d, zeta * ds * d - 0.5 * zeta * ds * ds)
+    return jnp.where(d <= ds, 0.5 * zeta * d2, zeta * ds * d - 0.5 * zeta * ds * ds)
 
 
-def _repulsive_t(qx, qy, world, params, spec):
+def _repulsive_and_clearance_t(qx, qy, world, params, spec):
+    """The repulsive potential and the clearance, from one evaluation of the distances."""
     nb = qx.ndim
     rp, rc = obstacle_distances(qx, qy, world)
+    wall = wall_distance(qx, qy, world.bounds)
     r = world.robot_radius
     kern = functools.partial(repulsive_kernel, eta=params.eta, rho0=params.rho0,
                              rho_min=params.rho_min)
-    total = (jnp.sum(jnp.where(_expand(world.poly_mask, nb), kern(rp - r), 0.0), axis=0)
-             + jnp.sum(jnp.where(_expand(world.circle_mask, nb), kern(rc - r), 0.0), axis=0))
+    pmask, cmask = _expand(world.poly_mask, nb), _expand(world.circle_mask, nb)
+    total = (jnp.sum(jnp.where(pmask, kern(rp - r), 0.0), axis=0)
+             + jnp.sum(jnp.where(cmask, kern(rc - r), 0.0), axis=0))
     if spec.walls:
-        total = total + kern(wall_distance(qx, qy, world.bounds) - r)
+        total = total + kern(wall - r)
     if spec.repulsive == "gnron":
         g2 = (qx - world.goal[0]) ** 2 + (qy - world.goal[1]) ** 2
         pos = g2 > 0
         # Double where: g2 ** (n/2) has an infinite derivative at the goal when n < 2.
         total = total * jnp.where(pos, jnp.where(pos, g2, 1.0) ** (0.5 * params.goal_power), 0.0)
-    return total
+    big = jnp.asarray(jnp.inf, rp.dtype)
+    nearest = jnp.minimum(jnp.min(jnp.where(pmask, rp, big), axis=0),
+                          jnp.min(jnp.where(cmask, rc, big), axis=0))
+    clearance = jnp.minimum(nearest, wall) - r
+    return total, clearance
+
+
+def _repulsive_t(qx, qy, world, params, spec):
+    return _repulsive_and_clearance_t(qx, qy, world, params, spec)[0]
+
+
+def evaluate_xy(qx, qy, world, params, spec):
+    """Potential ``[B]``, gradient ``(gx, gy)`` and clearance ``[B]`` at points ``(qx, qy)``
+    ``[B]``, sharing one evaluation of the distances: the planners' inner step.
+
+    Every entry of ``params`` may be a scalar or an array ``[B]`` (one setting per point),
+    which is how a sweep runs as one flat batch. Not jitted: call it inside your own jit.
+    """
+    def total(qx, qy):
+        rep, clr = _repulsive_and_clearance_t(qx, qy, world, params, spec)
+        u = _attractive_t(qx, qy, world, params, spec) + rep
+        return jnp.sum(u), (u, clr)
+
+    (_, (u, clr)), (gx, gy) = jax.value_and_grad(total, argnums=(0, 1), has_aux=True)(qx, qy)
+    return u, gx, gy, jax.lax.stop_gradient(clr)
 
 
 def _split(q):
