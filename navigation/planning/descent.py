@@ -1,0 +1,565 @@
+r"""Gradient-descent planners on a potential field, and the honest labels of their outcomes.
+
+Notation: ``q`` a position (metres), :math:`U` the potential of a :class:`fields.Field`,
+:math:`g = \nabla U(q)`, :math:`c(q)` the clearance (distance to the nearest obstacle or wall
+minus the robot radius), :math:`\gamma` the step size. A batch of ``B`` members runs as one
+array program with the batch in the arrays' last axis: positions are ``[2, B]`` inside, and
+every field and descent parameter may be a scalar or one value per member (``[B]``), which
+is how a sweep over step sizes and influence distances runs in one compiled call.
+
+Update rules (``DescentConfig.method``):
+
+* ``fixed``: :math:`q \leftarrow q - \gamma g`.
+* ``normalized``: :math:`q \leftarrow q - \gamma g / \|g\|` (steps of ``step_size`` metres).
+* ``armijo``: backtracking from :math:`\alpha = \gamma` by ``armijo_shrink`` until
+  :math:`U(q - \alpha g) \le U(q) - c_1 \alpha \|g\|^2`.
+* ``momentum``: heavy ball, :math:`v \leftarrow \mu v - \gamma g,\ q \leftarrow q + v`.
+
+With ``safeguard`` each step is shortened to at most ``safety`` times the current clearance:
+the disk of that radius is free, so the robot can never touch an obstacle.
+
+Outcomes (:class:`Status`), decided after every step, first match wins: ``DIVERGED`` (a
+non-finite value, or the distance to the goal grew a thousandfold), ``COLLISION`` (the new
+clearance is <= 0, or the straight segment from the last point crosses an obstacle: two
+free-space disks that cover it prove it safe, otherwise it is tested exactly),
+``REACHED`` (within ``goal_tolerance``), ``LOCAL_MINIMUM`` (the gradient norm is below
+``gradient_tolerance``, or the robot moved less than ``stall_tolerance`` metres over a
+window of ``window`` descent steps), ``OSCILLATION`` (over a window at least one step in
+four reverses its predecessor, the net displacement is under a quarter of the distance
+travelled, and the swing is not dying out: the second half of the window travels at least
+0.45 times as far as the first; the period reported is the number of steps per two
+reversals) and, when ``max_steps`` run out, ``MAX_STEPS``. Windows are consecutive: each
+closes after ``window`` descent steps and is judged then.
+
+Escapes (``DescentConfig.escapes``): Barraquand and Latombe's randomized potential planner.
+At a local minimum the robot makes a random walk (Gaussian steps of ``walk_step`` metres,
+always capped by the clearance), ``walk_steps`` long and twice as long at each further
+escape, then descends again. Random numbers come from the JAX key only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import functools
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import fields
+from fields.distance import segment_clearance
+from fields.potentials import _value_xy, evaluate_xy
+
+__all__ = ["Status", "DescentParams", "DescentConfig", "DescentResult", "BatchResult",
+           "descend", "descend_batch", "METHODS", "DEFAULT_SLOTS"]
+
+METHODS = ("fixed", "normalized", "armijo", "momentum")
+RUNNING = -1
+EMPTY = -2  # a work-queue slot with no member
+#: Members stepped together by default. Fewer slots waste less on a finished batch's tail;
+#: more amortise each step's fixed cost. 1024 is the best of 1024..16384 on `cluttered`.
+DEFAULT_SLOTS = 1024
+#: Steps between two refills of the work queue.
+REFILL_EVERY = 8
+#: How far beyond its start (as a multiple of the start's distance to the goal) an iterate
+#: may go before the run counts as diverged.
+DIVERGENCE_FACTOR = 1.0e3
+
+
+class Status(enum.IntEnum):
+    """How a descent ended."""
+
+    REACHED = 0
+    LOCAL_MINIMUM = 1
+    OSCILLATION = 2
+    COLLISION = 3
+    MAX_STEPS = 4
+    DIVERGED = 5
+
+
+class DescentParams(NamedTuple):
+    """The numbers of a descent, all traced (scalars, or one value per batch member).
+
+    Attributes:
+      step_size: gamma (for ``normalized``: the step length in metres).
+      goal_tolerance: distance to the goal that counts as reached, metres.
+      gradient_tolerance: gradient norm below which the robot is at a critical point.
+      stall_tolerance: metres travelled over a window below which the robot is stuck.
+      momentum: mu of the heavy-ball method, in [0, 1).
+      armijo_c: sufficient-decrease constant c1 of the line search, in (0, 1).
+      armijo_shrink: backtracking factor of the line search, in (0, 1).
+      safety: fraction of the clearance a safeguarded step may use, in (0, 1).
+      walk_step: standard deviation of a random-walk step of an escape, metres.
+    """
+
+    step_size: Any = 0.01
+    goal_tolerance: Any = 0.05
+    gradient_tolerance: Any = 1e-3
+    stall_tolerance: Any = 1e-3
+    momentum: Any = 0.9
+    armijo_c: Any = 1e-4
+    armijo_shrink: Any = 0.5
+    safety: Any = 0.5
+    walk_step: Any = 0.3
+
+    def validate(self) -> "DescentParams":
+        """Raises ``ValueError`` naming the first parameter out of its range."""
+        unit = {"momentum": (0.0, 1.0, True), "armijo_c": (0.0, 1.0, False),
+                "armijo_shrink": (0.0, 1.0, False), "safety": (0.0, 1.0, False)}
+        for name, v in self._asdict().items():
+            if isinstance(v, jax.core.Tracer):
+                continue
+            a = np.asarray(v, dtype=float)
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"DescentParams.{name} must be finite, got {v!r}")
+            if name in unit:
+                lo, hi, closed = unit[name]
+                if not (np.all(a >= lo if closed else a > lo) and np.all(a < hi)):
+                    raise ValueError(f"DescentParams.{name} must be in "
+                                     f"{'[' if closed else '('}{lo:g}, {hi:g}), got {v!r}")
+            elif not np.all(a > 0):
+                raise ValueError(f"DescentParams.{name} must be positive and finite, got {v!r}")
+        return self
+
+
+@dataclasses.dataclass(frozen=True)
+class DescentConfig:
+    """The shape of a descent (static: changing it recompiles).
+
+    Attributes:
+      method: one of ``fixed``, ``normalized``, ``armijo``, ``momentum``.
+      max_steps: the most steps a member takes.
+      window: steps over which stalls and oscillations are judged.
+      safeguard: cap every step by the clearance (no collision is then possible).
+      escapes: how many random-walk escapes from local minima (0: none).
+      walk_steps: length of the first random walk, in steps (doubling at each escape).
+      max_backtracks: the most halvings of one Armijo line search.
+      record_path: keep every position (off in sweeps, which need only the outcome).
+    """
+
+    method: str = "fixed"
+    max_steps: int = 1000
+    window: int = 32
+    safeguard: bool = True
+    escapes: int = 0
+    walk_steps: int = 100
+    max_backtracks: int = 20
+    record_path: bool = True
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ValueError(f"DescentConfig.method must be one of {METHODS}, got {self.method!r}")
+        for name, low in (("max_steps", 1), ("window", 4), ("escapes", 0), ("walk_steps", 1),
+                          ("max_backtracks", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+                raise ValueError(f"DescentConfig.{name} must be an integer >= {low}, got {v!r}")
+
+
+class DescentResult(NamedTuple):
+    """One descent. Positions in metres; ``path`` is padded with the final position.
+
+    Attributes:
+      path: ``[max_steps + 1, 2]`` (``[1, 2]``, the final position, if paths are not kept).
+      n_steps: steps taken.
+      status: a :class:`Status` value.
+      path_length: metres travelled.
+      min_clearance: the least clearance along the path, metres (endpoints and segments).
+      final_gradient_norm: the gradient norm at the final position.
+      final_position: ``[2]``.
+      final_potential: the potential at the final position.
+      oscillation_period: period in steps of a detected oscillation, else 0.
+      n_escapes: random-walk escapes made.
+      escape_points: ``[max(escapes, 1), 2]``, where each escape started (zeros beyond
+        ``n_escapes``).
+    """
+
+    path: Any
+    n_steps: Any
+    status: Any
+    path_length: Any
+    min_clearance: Any
+    final_gradient_norm: Any
+    final_position: Any
+    final_potential: Any
+    oscillation_period: Any
+    n_escapes: Any
+    escape_points: Any
+
+    @property
+    def outcome(self) -> Status:
+        return Status(int(self.status))
+
+
+class BatchResult(DescentResult):
+    """:class:`DescentResult` with a leading batch axis on every field."""
+
+    def __getitem__(self, i):
+        if isinstance(i, (int, np.integer)):
+            return DescentResult(*(np.asarray(f)[i] for f in self))
+        return super().__getitem__(i)
+
+
+class _State(NamedTuple):
+    mid: Any        # [C] the member each slot runs (-1: empty)
+    k: Any          # [C] steps the slot's member has taken (its own clock)
+    q: Any          # [2, B]
+    u: Any          # [B]
+    g: Any          # [2, B]
+    c: Any          # [B]
+    v: Any          # [2, B] momentum velocity
+    prev: Any       # [2, B] last step
+    bpos: Any       # [B] descent steps in the current window
+    anchor: Any     # [2, B] where the current window began
+    travel1: Any    # [B] distance travelled in the window's first half
+    travel2: Any    # [B] ... and in its second half
+    n_rev: Any      # [B] steps in the window that reversed their predecessor
+    status: Any     # [B]
+    n_steps: Any    # [B]
+    length: Any     # [B]
+    min_c: Any      # [B]
+    period: Any     # [B]
+    walk: Any       # [B] random-walk steps left
+    n_esc: Any      # [B]
+    esc: Any        # [E, 2, B]
+
+
+class _Out(NamedTuple):
+    """Per member ``[N]`` (or ``[2, N]``, ``[E, 2, N]``, ``[T + 1, 2, N]``): the results."""
+
+    q: Any
+    u: Any
+    gnorm: Any
+    status: Any
+    n_steps: Any
+    length: Any
+    min_c: Any
+    period: Any
+    n_esc: Any
+    esc: Any
+    path: Any
+
+
+def _broadcast_params(p, n, dtype):
+    return type(p)(*(jnp.broadcast_to(jnp.asarray(v, dtype), (n,)) for v in p))
+
+
+def _norm(x, y):
+    r2 = x * x + y * y
+    pos = r2 > 0
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, r2, 1.0)), 0.0)
+
+
+@functools.partial(jax.jit, static_argnames=("spec", "config", "slots"))
+def _run(q0, world, fparams, dparams, keys, spec, config, slots=None):
+    """The batched descent of ``N`` members, ``q0`` ``[2, N]``; params broadcast to ``[N]``;
+    ``keys`` ``[N, 2]``.
+
+    A work queue: ``slots`` members (all of them by default) step together; a slot whose
+    member finishes takes the next waiting start, so the work done is the steps the members
+    actually take, not N times the slowest. Every member runs on its own clock (step count,
+    random stream), so its result does not depend on the slot, the batch or its neighbours.
+
+    Everything a step does is O(slots): the window statistics are running sums over
+    consecutive windows of ``W`` descent steps (judged when a window closes), not rings of
+    the last W steps, which would cost W times as much memory traffic per step.
+    """
+    N = q0.shape[1]
+    C = N if slots is None else max(1, min(int(slots), N))
+    dtype = q0.dtype
+    W, T = config.window, config.max_steps
+    fp_all = _broadcast_params(fparams, N, dtype)
+    dp_all = _broadcast_params(dparams, N, dtype)
+    gx0, gy0 = world.goal[0], world.goal[1]
+
+    def evaluate(q, fp):
+        u, gx, gy, c = evaluate_xy(q[0], q[1], world, fp, spec)
+        return u, jnp.stack([gx, gy]), c
+
+    # Every start is evaluated once, up front, in one batch.
+    u_all, g_all, c_all = evaluate(q0, fp_all)
+    dist0 = _norm(q0[0] - gx0, q0[1] - gy0)
+    status_all = jnp.where(c_all <= 0, Status.COLLISION,
+                           jnp.where(dist0 <= dp_all.goal_tolerance, Status.REACHED, RUNNING))
+    status_all = status_all.astype(jnp.int32)
+    d_ref_all = jnp.maximum(dist0, dp_all.goal_tolerance)
+    E = max(config.escapes, 1)
+
+    def fresh(ids):
+        """The initial state of members ``ids`` ([C], -1 for an empty slot)."""
+        i = jnp.clip(ids, 0, N - 1)
+        q = q0[:, i]
+        zeros = jnp.zeros((C,), dtype)
+        izeros = jnp.zeros((C,), jnp.int32)
+        return _State(
+            mid=ids, k=izeros, q=q, u=u_all[i], g=g_all[:, i], c=c_all[i],
+            v=jnp.zeros((2, C), dtype), prev=jnp.zeros((2, C), dtype), bpos=izeros, anchor=q,
+            travel1=zeros, travel2=zeros, n_rev=izeros,
+            status=jnp.where(ids >= 0, status_all[i], EMPTY), n_steps=izeros, length=zeros,
+            min_c=c_all[i], period=izeros, walk=izeros, n_esc=izeros,
+            esc=jnp.zeros((E, 2, C), dtype))
+
+    out = _Out(q=q0, u=u_all, gnorm=_norm(g_all[0], g_all[1]), status=status_all,
+               n_steps=jnp.zeros((N,), jnp.int32), length=jnp.zeros((N,), dtype),
+               min_c=c_all, period=jnp.zeros((N,), jnp.int32), n_esc=jnp.zeros((N,), jnp.int32),
+               esc=jnp.zeros((E, 2, N), dtype),
+               path=jnp.broadcast_to(q0, (T + 1 if config.record_path else 1, 2, N)))
+    state = fresh(jnp.arange(C, dtype=jnp.int32))
+
+    def proposal(s, fp, dp):
+        """The descent step of each member, before any safeguard."""
+        gnorm = _norm(s.g[0], s.g[1])
+        if config.method == "fixed":
+            return -dp.step_size * s.g, s.v
+        if config.method == "normalized":
+            return -dp.step_size * s.g / jnp.where(gnorm > 0, gnorm, 1.0), s.v
+        if config.method == "momentum":
+            v = dp.momentum * s.v - dp.step_size * s.g
+            return v, v
+        # armijo: backtracking line search, batch-wide, each member frozen once accepted.
+        alpha = dp.step_size
+        if config.safeguard:
+            alpha = jnp.minimum(alpha, dp.safety * jnp.maximum(s.c, 0.0)
+                                / jnp.where(gnorm > 0, gnorm, 1.0))
+        g2 = gnorm * gnorm
+
+        def trial(carry):
+            j, alpha, pending = carry
+            qt = s.q - alpha * s.g
+            ut = _value_xy(qt[0], qt[1], world, fp, spec, "total")
+            ok = ut <= s.u - dp.armijo_c * alpha * g2
+            pending = pending & ~ok
+            return j + 1, jnp.where(pending, alpha * dp.armijo_shrink, alpha), pending
+
+        _, alpha, _ = jax.lax.while_loop(
+            lambda c: (c[0] < config.max_backtracks) & jnp.any(c[2]), trial,
+            (jnp.asarray(0), alpha, s.status == RUNNING))
+        return -alpha * s.g, s.v
+
+    def step(s):
+        i = jnp.clip(s.mid, 0, N - 1)
+        fp = jax.tree_util.tree_map(lambda a: a[i], fp_all)
+        dp = jax.tree_util.tree_map(lambda a: a[i], dp_all)
+        d_ref = d_ref_all[i]
+        active = s.status == RUNNING
+        dq, v = proposal(s, fp, dp)
+        walking = s.walk > 0
+        if config.escapes:
+            noise = jax.vmap(lambda key, k: jax.random.normal(jax.random.fold_in(key, k), (2,), dtype))(
+                keys[i], s.k)
+            dq = jnp.where(walking, dp.walk_step * noise.T, dq)
+        step = _norm(dq[0], dq[1])
+        if config.safeguard or config.escapes:
+            cap = dp.safety * jnp.maximum(s.c, 0.0)
+            capped = (step > cap) & (True if config.safeguard else walking)
+            scale = jnp.where(capped, cap / jnp.where(step > 0, step, 1.0), 1.0)
+            dq = dq * scale
+            step = step * scale
+            v = jnp.where(capped, dq, v) if config.method == "momentum" else v
+        q1 = s.q + dq
+        u1, g1, c1 = evaluate(q1, fp)
+        dist1 = _norm(q1[0] - gx0, q1[1] - gy0)
+        finite = jnp.isfinite(u1) & jnp.all(jnp.isfinite(q1), 0) & jnp.all(jnp.isfinite(g1), 0)
+        diverged = ~finite | (dist1 > DIVERGENCE_FACTOR * d_ref)
+        # The segment is safe where the free disks around both ends cover it; only when some
+        # member's are too small is the exact segment test run (for the whole batch).
+        uncertain = active & ~diverged & (step >= s.c + c1)
+        seg_c = jax.lax.cond(
+            jnp.any(uncertain),
+            lambda: jnp.where(uncertain, segment_clearance(s.q[0], s.q[1], q1[0], q1[1], world),
+                              jnp.inf),
+            lambda: jnp.full((C,), jnp.inf, dtype))
+        collided = (c1 <= 0) | (seg_c <= 0)
+        reached = dist1 <= dp.goal_tolerance
+        # The window: W descent steps from `anchor`; judged when it closes.
+        dot = dq[0] * s.prev[0] + dq[1] * s.prev[1]
+        rev = dot < -0.5 * step * _norm(s.prev[0], s.prev[1])
+        first_half = s.bpos < W // 2
+        travel1 = s.travel1 + jnp.where(first_half, step, 0.0)
+        travel2 = s.travel2 + jnp.where(first_half, 0.0, step)
+        n_rev = s.n_rev + rev
+        bpos = s.bpos + 1
+        closes = (bpos >= W) & ~walking
+        travel = travel1 + travel2
+        net = _norm(q1[0] - s.anchor[0], q1[1] - s.anchor[1])
+        # Back and forth (at least one reversal in four steps, the net displacement under a
+        # quarter of the distance travelled) with a swing that is not dying out.
+        oscillating = closes & (4 * n_rev >= W) & (net <= 0.25 * travel) & \
+            (travel > dp.stall_tolerance) & (travel2 >= 0.45 * travel1)
+        gnorm1 = _norm(g1[0], g1[1])
+        stuck = ((gnorm1 <= dp.gradient_tolerance) | (closes & (travel <= dp.stall_tolerance))) \
+            & ~walking
+        # The period, in steps: the steps per two reversals of direction.
+        period = jnp.round(2.0 * W / jnp.maximum(n_rev, 1)).astype(jnp.int32)
+        new_status = jnp.select(
+            [diverged, collided, reached, stuck, oscillating],
+            [Status.DIVERGED, Status.COLLISION, Status.REACHED, Status.LOCAL_MINIMUM,
+             Status.OSCILLATION], RUNNING)
+        last_step = s.k + 1 >= T
+        new_status = jnp.where(last_step & (new_status == RUNNING), Status.MAX_STEPS, new_status)
+        # An escape replaces a local minimum while escapes remain.
+        escape = active & (new_status == Status.LOCAL_MINIMUM) & (s.n_esc < config.escapes) & \
+            ~last_step
+        new_status = jnp.where(escape, RUNNING, new_status)
+        moved = active & ~diverged
+        if config.escapes:
+            # A random-walk step that would end within a tenth of a walk step of an obstacle
+            # (and nearer than it started) is refused: the walk explores free space instead
+            # of creeping, step by shrinking step, onto a wall.
+            refused = walking & (c1 < 0.1 * dp.walk_step) & (c1 < s.c)
+            new_status = jnp.where(refused & (new_status == Status.COLLISION), RUNNING, new_status)
+            moved = moved & ~refused
+            step = jnp.where(refused, 0.0, step)
+            seg_c = jnp.where(refused, jnp.inf, seg_c)
+        keep = lambda new, old: jnp.where(moved, new, old)  # noqa: E731
+        q = keep(q1, s.q)
+        # A new window opens when one closes, while walking, and after an escape.
+        restart = closes | walking | escape
+        esc = s.esc
+        if config.escapes:
+            esc = jax.vmap(lambda e, n, qq, do: jnp.where(do, e.at[n % E].set(qq), e),
+                           in_axes=(2, 0, 1, 0), out_axes=2)(s.esc, s.n_esc, q1, escape)
+        walk = jnp.where(escape, config.walk_steps * (2 ** s.n_esc),
+                         jnp.maximum(s.walk - (active & walking), 0))
+        return _State(
+            mid=s.mid, k=s.k + active, q=q, u=keep(u1, s.u), g=keep(g1, s.g), c=keep(c1, s.c),
+            v=keep(v, s.v), prev=keep(dq, s.prev),
+            bpos=jnp.where(restart, 0, bpos), anchor=jnp.where(restart, q, s.anchor),
+            travel1=jnp.where(restart, 0.0, travel1), travel2=jnp.where(restart, 0.0, travel2),
+            n_rev=jnp.where(restart, 0, n_rev),
+            status=jnp.where(active, new_status, s.status).astype(jnp.int32),
+            n_steps=s.n_steps + moved, length=s.length + jnp.where(moved, step, 0.0),
+            min_c=jnp.where(moved, jnp.minimum(s.min_c, jnp.minimum(c1, seg_c)), s.min_c),
+            period=jnp.where(active & (new_status == Status.OSCILLATION), period, s.period),
+            walk=walk, n_esc=s.n_esc + escape, esc=esc)
+
+    def inner(_, carry):
+        s, out = carry
+        before = s.n_steps
+        s = step(s)
+        # The position of every member that moved goes into its path, at its own step.
+        if config.record_path:
+            col = jnp.where(s.n_steps > before, s.mid, N)  # N: out of range, dropped
+            out = out._replace(path=out.path.at[s.n_steps, :, col].set(s.q.T, mode="drop"))
+        return s, out
+
+    def body(carry):
+        s, out, nxt = carry
+        # A few steps between refills: a member that finishes waits (frozen) for at most
+        # REFILL_EVERY - 1 steps, and the refill's cost is shared by them all.
+        s, out = jax.lax.fori_loop(0, REFILL_EVERY, inner, (s, out))
+        # Finished members hand in their results ...
+        done = (s.mid >= 0) & (s.status != RUNNING)
+        col = jnp.where(done, s.mid, N)
+        put = lambda a, v: a.at[..., col].set(v, mode="drop")  # noqa: E731
+        out = out._replace(
+            q=put(out.q, s.q), u=put(out.u, s.u), gnorm=put(out.gnorm, _norm(s.g[0], s.g[1])),
+            status=put(out.status, s.status), n_steps=put(out.n_steps, s.n_steps),
+            length=put(out.length, s.length), min_c=put(out.min_c, s.min_c),
+            period=put(out.period, s.period), n_esc=put(out.n_esc, s.n_esc),
+            esc=put(out.esc, s.esc))
+        # ... and their slots take the next waiting members, in order.
+        free = done | (s.mid < 0)
+        rank = jnp.cumsum(free, dtype=jnp.int32) - 1
+        ids = jnp.where(free, jnp.where(nxt + rank < N, nxt + rank, -1), s.mid).astype(jnp.int32)
+        nxt = jnp.minimum(nxt + jnp.sum(free, dtype=jnp.int32), N).astype(jnp.int32)
+        new = fresh(ids)
+        s = jax.tree_util.tree_map(
+            lambda a, b: jnp.where(free.reshape((1,) * (a.ndim - 1) + (-1,)), b, a), s, new)
+        return s, out, nxt
+
+    _, out, _ = jax.lax.while_loop(lambda c: jnp.any(c[0].mid >= 0), body,
+                                   (state, out, jnp.asarray(C, jnp.int32)))
+    path = out.path
+    if config.record_path:
+        rows = jnp.arange(T + 1)[:, None, None]
+        path = jnp.where(rows > out.n_steps[None, None, :], out.q[None], path)
+    else:
+        path = out.q[None]
+    return BatchResult(
+        path=jnp.transpose(path, (2, 0, 1)), n_steps=out.n_steps, status=out.status,
+        path_length=out.length, min_clearance=out.min_c, final_gradient_norm=out.gnorm,
+        final_position=out.q.T, final_potential=out.u, oscillation_period=out.period,
+        n_escapes=out.n_esc, escape_points=jnp.transpose(out.esc, (2, 0, 1)))
+
+
+
+
+def _prepare(field, starts, params, config):
+    if not isinstance(field, fields.Field):
+        raise TypeError(f"field must be a fields.Field, got {type(field).__name__}")
+    if not isinstance(params, DescentParams):
+        raise TypeError(f"params must be DescentParams, got {type(params).__name__}")
+    if not isinstance(config, DescentConfig):
+        raise TypeError(f"config must be DescentConfig, got {type(config).__name__}")
+    params.validate()
+    if isinstance(field.params, fields.FieldParams):
+        field.params.validate()
+    dtype = field.world.bounds.dtype
+    starts = jnp.asarray(starts, dtype)
+    if starts.ndim != 2 or starts.shape[1] != 2 or starts.shape[0] < 1:
+        raise ValueError(f"starts must have shape [B, 2] with B >= 1, got {starts.shape}")
+    if not isinstance(starts, jax.core.Tracer) and not np.all(np.isfinite(np.asarray(starts))):
+        raise ValueError("starts must be finite")
+    return starts, dtype
+
+
+def _keys(key, n):
+    if key is None:
+        key = jax.random.key(0)
+    key = jnp.asarray(key)
+    if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
+        key = jax.random.key_data(key)
+    if key.shape == (2,):
+        return jax.random.split(key, n) if n > 1 else key[None]
+    if key.shape == (n, 2):
+        return key
+    raise ValueError(f"key must be one PRNG key or one per member ([{n}, 2]), got shape {key.shape}")
+
+
+def descend_batch(field, starts, params: DescentParams = DescentParams(),
+                  config: DescentConfig = DescentConfig(), key=None, *,
+                  slots: int = DEFAULT_SLOTS) -> BatchResult:
+    """Descends from every start at once, in one compiled call.
+
+    Args:
+      field: a :class:`fields.Field`; its parameters may hold one value per member ``[B]``.
+      starts: ``[B, 2]`` start positions, metres.
+      params: :class:`DescentParams`, each entry a scalar or ``[B]``.
+      config: :class:`DescentConfig` (static).
+      key: a PRNG key (split into one per member) or ``[B, 2]`` raw keys, for escapes.
+      slots: how many members step together (a work queue feeds the rest in as members
+        finish); results do not depend on it.
+
+    Returns:
+      A :class:`BatchResult`: every field of :class:`DescentResult` with a leading ``[B]``.
+      Member ``i`` equals ``descend(field, starts[i], params_i, config, keys[i])``, where
+      ``keys = jax.random.split(key, B)``.
+    """
+    starts, _ = _prepare(field, starts, params, config)
+    if isinstance(slots, bool) or not isinstance(slots, (int, np.integer)) or slots < 1:
+        raise ValueError(f"slots must be a positive integer, got {slots!r}")
+    keys = _keys(key, starts.shape[0])
+    return _run(starts.T, field.world, field.params, params, keys, field.spec, config,
+                min(int(slots), starts.shape[0]))
+
+
+def descend(field, start, params: DescentParams = DescentParams(),
+            config: DescentConfig = DescentConfig(), key=None) -> DescentResult:
+    """Descends the potential of ``field`` from ``start`` (``[2]``, metres).
+
+    Examples:
+      >>> import fields, navigation
+      >>> r = navigation.descend(fields.Field("u_trap"), [1.5, 5.0])
+      >>> navigation.Status(int(r.status)).name
+      'LOCAL_MINIMUM'
+    """
+    start = jnp.asarray(start)
+    if start.shape != (2,):
+        raise ValueError(f"start must have shape [2], got {start.shape}")
+    keys = _keys(key, 1)
+    starts, _ = _prepare(field, start[None], params, config)
+    out = _run(starts.T, field.world, field.params, params, keys, field.spec, config)
+    return DescentResult(*(f[0] for f in out))

@@ -1,0 +1,152 @@
+"""Parameter sweeps: step sizes x influence distances x starts, as one flat batch.
+
+Member ``m`` of the flat batch is ``(s, i, n)`` in C order over ``[S, I, N]``; it runs with
+``step_size = step_sizes[s]`` and ``rho0 = influences[i]`` from ``starts[n]``. The batch is
+cut into chunks of one fixed size (the last one padded), so one compiled function serves
+every chunk and memory stays bounded however large the grid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable, Optional
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import fields
+from navigation.planning.descent import (
+    DEFAULT_SLOTS, DescentConfig, DescentParams, Status, _keys, _prepare, _run,
+)
+
+__all__ = ["SweepResult", "sweep", "chunk_members"]
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepResult:
+    """The outcome of every run of a sweep, indexed ``[step_size, influence, start]``.
+
+    Attributes:
+      status, n_steps, path_length, min_clearance: ``[S, I, N]`` NumPy arrays.
+      step_sizes: ``[S]``; influences: ``[I]`` (rho0, metres); starts: ``[N, 2]``.
+    """
+
+    status: np.ndarray
+    n_steps: np.ndarray
+    path_length: np.ndarray
+    min_clearance: np.ndarray
+    step_sizes: np.ndarray
+    influences: np.ndarray
+    starts: np.ndarray
+
+    def counts(self, status) -> np.ndarray:
+        """``[S, I]``: how many runs of each cell ended with ``status``."""
+        return np.sum(self.status == int(status), axis=-1)
+
+    def share(self, status) -> np.ndarray:
+        """``[S, I]``: the fraction of each cell's runs that ended with ``status``."""
+        return self.counts(status) / self.status.shape[-1]
+
+    @property
+    def success_rate(self) -> np.ndarray:
+        """``[S, I]``: the share of runs that reached the goal."""
+        return self.share(Status.REACHED)
+
+    @property
+    def mean_steps(self) -> np.ndarray:
+        """``[S, I]``: mean steps over all runs of a cell."""
+        return self.n_steps.mean(axis=-1)
+
+    @property
+    def mean_path_length(self) -> np.ndarray:
+        """``[S, I]``: mean path length, metres, of the runs that reached the goal (NaN in a
+        cell where none did: there is no successful path to measure)."""
+        ok = self.status == Status.REACHED
+        total = np.where(ok, self.path_length, 0.0).sum(axis=-1)
+        n = ok.sum(axis=-1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(n > 0, total / np.maximum(n, 1), np.nan)
+
+
+def chunk_members(config: DescentConfig, budget_bytes: int = 1 << 30) -> int:
+    """How many members one chunk may hold to keep a chunk's arrays under ``budget_bytes``
+    (the ring buffers, the kept paths and the per-obstacle work arrays)."""
+    per_member = 4 * (4 * config.window + 64) + (8 * (config.max_steps + 1) if config.record_path else 8)
+    per_member += 4 * 512  # per-obstacle distances and field intermediates, generously
+    return int(max(256, min(65536, budget_bytes // per_member)))
+
+
+def _positive_array(values, name):
+    a = np.asarray(values, dtype=float).reshape(-1)
+    if a.size == 0:
+        raise ValueError(f"sweep: {name} is empty")
+    if not np.all(np.isfinite(a)) or not np.all(a > 0):
+        raise ValueError(f"sweep: {name} must be positive and finite, got {a.tolist()}")
+    return a
+
+
+def sweep(field: fields.Field, starts, step_sizes, influences,
+          config: DescentConfig = DescentConfig(record_path=False),
+          params: DescentParams = DescentParams(), *, key=None,
+          chunk_size: Optional[int] = None,
+          progress: Optional[Callable[[int, int], None]] = None) -> SweepResult:
+    """Runs a descent for every (step size, influence distance, start).
+
+    Args:
+      field: the field; its ``rho0`` is replaced by each influence distance in turn.
+      starts: ``[N, 2]`` start positions, metres.
+      step_sizes: ``[S]`` step sizes (``DescentParams.step_size``).
+      influences: ``[I]`` influence distances rho0, metres (above ``field.params.rho_min``).
+      config: the descent configuration; paths are not kept by default.
+      params: the other descent parameters.
+      key: PRNG key for escapes (member ``m`` uses ``jax.random.split(key, S*I*N)[m]``).
+      chunk_size: members per compiled call; default from a 1 GiB budget.
+      progress: called as ``progress(done, total)`` after each chunk.
+
+    Returns:
+      A :class:`SweepResult`.
+
+    Examples:
+      >>> import fields, navigation
+      >>> r = navigation.sweep(fields.Field("narrow_gap"), [[1.5, 5.0]], [0.01], [0.2, 1.0])
+      >>> r.success_rate.tolist()
+      [[1.0, 0.0]]
+    """
+    steps = _positive_array(step_sizes, "step_sizes")
+    rho0 = _positive_array(influences, "influences")
+    rho_min = np.asarray(field.params.rho_min, float)
+    if np.any(rho0 <= rho_min):
+        raise ValueError(f"sweep: influences must exceed rho_min = {float(rho_min):g} m, "
+                         f"got {rho0.min():g}")
+    starts, dtype = _prepare(field, starts, params, config)
+    starts = np.asarray(starts)
+    S, I, N = len(steps), len(rho0), len(starts)
+    total = S * I * N
+    size = min(chunk_size or chunk_members(config), total)
+    if size < 1:
+        raise ValueError(f"sweep: chunk_size must be >= 1, got {chunk_size}")
+    m = np.arange(total)
+    member_step = steps[m // (I * N)]
+    member_rho0 = rho0[(m // N) % I]
+    member_start = starts[m % N]
+    keys = np.asarray(_keys(key, total)) if config.escapes else np.zeros((total, 2), np.uint32)
+    out = {k: np.empty(total, t) for k, t in
+           (("status", np.int32), ("n_steps", np.int32), ("path_length", float),
+            ("min_clearance", float))}
+    for lo in range(0, total, size):
+        idx = np.arange(lo, lo + size) % total  # the last chunk wraps round: same shape
+        fp = field.params._replace(rho0=jnp.asarray(member_rho0[idx], dtype))
+        dp = params._replace(step_size=jnp.asarray(member_step[idx], dtype))
+        r = _run(jnp.asarray(member_start[idx].T, dtype), field.world, fp, dp,
+                 jnp.asarray(keys[idx]), field.spec, config, min(DEFAULT_SLOTS, size))
+        n = min(size, total - lo)
+        for k in out:
+            out[k][lo:lo + n] = np.asarray(getattr(r, k))[:n]
+        if progress is not None:
+            progress(lo + n, total)
+    shape = (S, I, N)
+    return SweepResult(status=out["status"].reshape(shape), n_steps=out["n_steps"].reshape(shape),
+                       path_length=out["path_length"].reshape(shape),
+                       min_clearance=out["min_clearance"].reshape(shape),
+                       step_sizes=steps, influences=rho0, starts=starts)
