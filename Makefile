@@ -23,6 +23,7 @@ test-all: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/fields.py
+	$(PY) benchmarks/descent.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis build *.egg-info

@@ -38,6 +38,11 @@ class NumpyField:
 
     def value_and_gradient(self, qx, qy):
         """U ``[N]`` and (gx, gy) ``[N]`` each, for points ``qx``, ``qy`` ``[N]``."""
+        u, g, _ = self.evaluate(qx, qy)
+        return u, g
+
+    def evaluate(self, qx, qy):
+        """U, (gx, gy) and the clearance, each ``[N]``, from one pass over the edges."""
         p = self.p
         # Attraction (combined).
         ex, ey = qx - self.goal[0], qy - self.goal[1]
@@ -63,6 +68,7 @@ class NumpyField:
         coef = slope * sign / np.where(dist > 0, dist, 1)
         u = u + value.sum(0)
         gx, gy = gx + (coef * ox).sum(0), gy + (coef * oy).sum(0)
+        clearance = np.min(np.where(self.pmask, sign * dist, np.inf), axis=0)
         # Circles: [C, N].
         cx, cy = qx - self.cc[:, 0, None], qy - self.cc[:, 1, None]
         cd = np.sqrt(cx * cx + cy * cy)
@@ -71,6 +77,7 @@ class NumpyField:
         coef = slope / np.where(cd > 0, cd, 1)
         u = u + value.sum(0)
         gx, gy = gx + (coef * cx).sum(0), gy + (coef * cy).sum(0)
+        clearance = np.minimum(clearance, np.min(np.where(self.cmask, cd - self.cr, np.inf), axis=0))
         # Walls (points inside the bounds): distance to the nearest side.
         xmin, ymin, xmax, ymax = self.bounds
         sides = np.stack([qx - xmin, xmax - qx, qy - ymin, ymax - qy])
@@ -78,4 +85,5 @@ class NumpyField:
         value, slope = self._kernel(np.min(sides, axis=0) - self.r)
         nx = np.choose(j, [1, -1, 0, 0]).astype(self.dtype)
         ny = np.choose(j, [0, 0, 1, -1]).astype(self.dtype)
-        return u + value, (gx + slope * nx, gy + slope * ny)
+        clearance = np.minimum(clearance, np.min(sides, axis=0)) - self.r
+        return u + value, (gx + slope * nx, gy + slope * ny), clearance
