@@ -1,0 +1,232 @@
+r"""Trajectories: a path plus a timing law, as a piecewise polynomial in time (SciPy ``PPoly``).
+
+Notation: ``t`` time in seconds from the start; ``q(t)`` positions ``[n_axes]`` (metres, or
+radians or degrees for joints: the code does not care); ``qd``, ``qdd``, ``qddd`` velocity,
+acceleration and jerk. A trajectory of ``m`` pieces has knots ``t_0 = 0 < ... < t_m =
+duration``; on each piece every axis is one polynomial. NumPy/SciPy only: no JAX here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple, Sequence
+
+import numpy as np
+from scipy.interpolate import PPoly
+
+__all__ = ["Trajectory", "TrajectorySample", "LimitReport", "concatenate", "check_positive",
+           "check_finite"]
+
+
+def check_finite(name: str, value) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return a
+
+
+def check_positive(name: str, value) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if a.size == 0 or not np.all(np.isfinite(a)) or not np.all(a > 0):
+        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+    return a
+
+
+class TrajectorySample(NamedTuple):
+    """``q``, ``qd``, ``qdd``, ``qddd``: each ``[len(t), n_axes]``."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    qddd: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class LimitReport:
+    """The largest |velocity|, |acceleration| and |jerk| of each axis and when they occur,
+    found analytically (at knots, from both sides, and where the next derivative vanishes).
+
+    Attributes: ``v``, ``a``, ``j`` ``[n_axes]``; ``t_v``, ``t_a``, ``t_j`` ``[n_axes]`` s.
+    """
+
+    v: np.ndarray
+    a: np.ndarray
+    j: np.ndarray
+    t_v: np.ndarray
+    t_a: np.ndarray
+    t_j: np.ndarray
+
+    def within(self, v_max=None, a_max=None, j_max=None, rtol: float = 1e-9) -> bool:
+        """Whether every axis stays within the given limits (relative tolerance ``rtol``)."""
+        ok = True
+        for peak, lim in ((self.v, v_max), (self.a, a_max), (self.j, j_max)):
+            if lim is not None:
+                ok &= bool(np.all(peak <= np.asarray(lim, float) * (1 + rtol) + 1e-300))
+        return ok
+
+
+class Trajectory:
+    """A timed trajectory of ``n_axes`` axes over ``[0, duration]``.
+
+    Args:
+      pp: a ``scipy.interpolate.PPoly`` with values of shape ``[n_axes]`` and breakpoints
+        from 0 to the duration; or ``None`` with ``hold`` for a trajectory of zero duration.
+      hold: the position of a zero-duration trajectory.
+
+    Outside ``[0, duration]`` the trajectory holds its end positions at rest.
+
+    Examples:
+      >>> from navigation.timing import cubic
+      >>> tr = cubic(30.0, 75.0, 5.0)
+      >>> tr.duration, tr.n_axes
+      (5.0, 1)
+      >>> [round(float(q), 2) for q in tr.sample([1, 2, 3, 4]).q[:, 0]]
+      [34.68, 45.84, 59.16, 70.32]
+    """
+
+    def __init__(self, pp: PPoly | None, hold=None, info: dict | None = None):
+        self.info = dict(info or {})
+        if pp is None:
+            self._hold = np.atleast_1d(np.asarray(hold, float))
+            self.pp = None
+            return
+        if pp.c.ndim != 3:
+            raise ValueError("Trajectory: the PPoly must have values of shape [n_axes]")
+        if abs(pp.x[0]) > 0:
+            raise ValueError("Trajectory: breakpoints must start at t = 0")
+        self.pp = pp
+        self._hold = None
+        self._d = [pp.derivative(k) if pp.c.shape[0] > k else None for k in (1, 2, 3)]
+
+    @property
+    def duration(self) -> float:
+        return 0.0 if self.pp is None else float(self.pp.x[-1])
+
+    @property
+    def n_axes(self) -> int:
+        return len(self._hold) if self.pp is None else self.pp.c.shape[2]
+
+    @property
+    def knots(self) -> np.ndarray:
+        """The piece boundaries ``[m + 1]``, seconds."""
+        return np.array([0.0]) if self.pp is None else np.asarray(self.pp.x)
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """``[order, m, n_axes]``, highest power first, in local time ``t - knots[i]``."""
+        return np.zeros((1, 0, self.n_axes)) if self.pp is None else np.asarray(self.pp.c)
+
+    def sample(self, t) -> TrajectorySample:
+        """Position, velocity, acceleration and jerk at times ``t`` (seconds)."""
+        t = check_finite("t", np.atleast_1d(t)).ravel()
+        n = self.n_axes
+        if self.pp is None:
+            q = np.broadcast_to(self._hold, (len(t), n)).copy()
+            z = np.zeros((len(t), n))
+            return TrajectorySample(q, z, z.copy(), z.copy())
+        T = self.duration
+        tc = np.clip(t, 0.0, T)
+        inside = ((t >= 0) & (t <= T))[:, None]
+        q = self.pp(tc)
+        out = [q]
+        for d in self._d:
+            v = d(tc) if d is not None else np.zeros((len(t), n))
+            out.append(np.where(inside, v, 0.0))
+        return TrajectorySample(*out)
+
+    def limits(self) -> LimitReport:
+        """The exact peaks of |v|, |a|, |j| per axis (see :class:`LimitReport`)."""
+        n = self.n_axes
+        if self.pp is None:
+            z = np.zeros(n)
+            return LimitReport(z, z, z, z, z, z)
+        c, x = self.pp.c, self.pp.x
+        order = c.shape[0]
+        peaks = []
+        for k in (1, 2, 3):
+            best = np.zeros(n)
+            when = np.zeros(n)
+            for ax in range(n):
+                for i in range(c.shape[1]):
+                    poly = np.poly1d(c[:, i, ax])
+                    dk = poly.deriv(k) if order > k else np.poly1d([0.0])
+                    h = x[i + 1] - x[i]
+                    cand = [0.0, h]
+                    dn = dk.deriv()
+                    if dn.order > 0 or dn.coeffs[0] != 0:
+                        r = np.roots(dn.coeffs) if dn.order > 0 else []
+                        cand += [float(np.real(z)) for z in r
+                                 if abs(np.imag(z)) < 1e-12 and 0 < np.real(z) < h]
+                    vals = np.abs(dk(np.asarray(cand)))
+                    j = int(np.argmax(vals))
+                    if vals[j] > best[ax]:
+                        best[ax], when[ax] = vals[j], x[i] + cand[j]
+            peaks.append((best, when))
+        (v, tv), (a, ta), (j, tj) = peaks
+        return LimitReport(v, a, j, tv, ta, tj)
+
+    def then(self, other: "Trajectory") -> "Trajectory":
+        """This trajectory followed by ``other`` (shifted to start where this one ends)."""
+        return concatenate([self, other])
+
+    def __repr__(self):
+        return f"Trajectory(duration={self.duration:g} s, n_axes={self.n_axes}, pieces={len(self.knots) - 1})"
+
+
+def concatenate(trajectories: Sequence[Trajectory]) -> Trajectory:
+    """Joins trajectories end to start in time (positions are not shifted: each should begin
+    where the previous ended; a jump is refused)."""
+    trs = [t for t in trajectories]
+    if not trs:
+        raise ValueError("concatenate: no trajectories")
+    n = trs[0].n_axes
+    if any(t.n_axes != n for t in trs):
+        raise ValueError("concatenate: trajectories have different numbers of axes")
+    for a, b in zip(trs[:-1], trs[1:]):
+        end, start = a.sample([a.duration]).q[0], b.sample([0.0]).q[0]
+        if not np.allclose(end, start, rtol=1e-9, atol=1e-9):
+            raise ValueError(f"concatenate: a trajectory ends at {end.tolist()} but the next "
+                             f"starts at {start.tolist()}")
+    timed = [t for t in trs if t.pp is not None]
+    if not timed:
+        return trs[-1]
+    order = max(t.pp.c.shape[0] for t in timed)
+    cs, xs, offset = [], [0.0], 0.0
+    for t in timed:
+        c = t.pp.c
+        cs.append(np.concatenate([np.zeros((order - c.shape[0],) + c.shape[1:]), c]))
+        xs.extend((t.pp.x[1:] + offset).tolist())
+        offset += t.duration
+    return Trajectory(PPoly(np.concatenate(cs, axis=1), np.asarray(xs)))
+
+
+def from_pieces(knots, coeffs) -> Trajectory:
+    """A trajectory from knots ``[m + 1]`` and coefficients ``[order, m, n_axes]``."""
+    knots = np.asarray(knots, float)
+    if len(knots) < 2:
+        raise ValueError("a trajectory needs at least one piece")
+    return Trajectory(PPoly(np.asarray(coeffs, float), knots))
+
+
+def merge_axes(axes: Sequence[PPoly]) -> Trajectory:
+    """One trajectory from per-axis 1-D ``PPoly`` with the same duration but their own knots:
+    the knots are merged and each axis re-expanded (Taylor coefficients) on every piece."""
+    T = axes[0].x[-1]
+    knots = np.unique(np.concatenate([a.x for a in axes]))
+    # Knots closer than rounding are one knot.
+    keep = np.concatenate([[True], np.diff(knots) > 1e-12 * max(T, 1.0)])
+    knots = knots[keep]
+    knots[-1] = T
+    order = max(a.c.shape[0] for a in axes)
+    c = np.zeros((order, len(knots) - 1, len(axes)))
+    from math import factorial
+    for j, a in enumerate(axes):
+        for i in range(len(knots) - 1):
+            mid = 0.5 * (knots[i] + knots[i + 1])
+            piece = int(np.clip(np.searchsorted(a.x, mid, side="right") - 1, 0, a.c.shape[1] - 1))
+            poly = np.poly1d(a.c[:, piece])
+            # Re-centre the piece's polynomial at knots[i]: Taylor coefficients.
+            dt = knots[i] - a.x[piece]
+            for k in range(order):
+                c[order - 1 - k, i, j] = poly.deriv(k)(dt) / factorial(k) if k <= poly.order else 0.0
+    return Trajectory(PPoly(c, knots))
