@@ -81,11 +81,11 @@ def _random_states(rng, n, axes):
 @pytest.mark.parametrize("axes", [1, 2, 6])
 def test_polynomial_boundary_conditions_hold_to_1e_9(axes):
     rng = np.random.default_rng(axes)
-    q0, qf = _random_states(rng, 300, axes)
-    v0, vf, a0, af = (rng.normal(size=(300, axes)) for _ in range(4))
+    q0, qf = _random_states(rng, 1000, axes)
+    v0, vf, a0, af = (rng.normal(size=(1000, axes)) for _ in range(4))
     v0[::3] = 0.0
-    T = rng.uniform(0.05, 20.0, 300)
-    for i in range(300):
+    T = rng.uniform(0.05, 20.0, 1000)
+    for i in range(1000):
         c = cubic(q0[i], qf[i], T[i], v0[i], vf[i])
         s = c.sample([0.0, T[i]])
         np.testing.assert_allclose(s.q, [q0[i], qf[i]], rtol=1e-9, atol=1e-9)
@@ -95,6 +95,18 @@ def test_polynomial_boundary_conditions_hold_to_1e_9(axes):
         np.testing.assert_allclose(s.q, [q0[i], qf[i]], rtol=1e-9, atol=1e-9 * (1 + T[i] ** 2))
         np.testing.assert_allclose(s.qd, [v0[i], vf[i]], rtol=1e-9, atol=1e-9 * (1 + T[i]))
         np.testing.assert_allclose(s.qdd, [a0[i], af[i]], rtol=1e-9, atol=1e-9)
+
+
+def _check_continuity(tr, orders):
+    """Position and the first ``orders`` derivatives agree on both sides of every knot."""
+    k = tr.knots[1:-1]
+    if len(k) == 0:
+        return
+    eps = 1e-10 * max(tr.duration, 1.0)
+    left, right = tr.sample(k - eps), tr.sample(k + eps)
+    for order, (l, r) in enumerate(zip(left[: orders + 1], right[: orders + 1])):
+        scale = 1.0 + np.abs(right[min(order + 1, 3)]).max()
+        np.testing.assert_allclose(l, r, atol=1e-8 * scale, err_msg=f"order {order}")
 
 
 def _check_limits(tr, v, a, j=None, n=4001):
@@ -126,6 +138,7 @@ def test_minimum_time_trapezoidal_and_scurve_durations_equal_their_closed_forms(
         np.testing.assert_allclose(tr.sample([0.0, tr.duration]).q, [q0[0], qf[0]], atol=1e-9)
         if tr.duration:
             _check_limits(tr, v, a)
+            _check_continuity(tr, 1)  # LSPB: C1
         sc = scurve(q0[0], qf[0], v_max=v, a_max=a, j_max=j)
         Ts = max(scurve_time(D[i], v[i], a[i], j[i])[0] for i in range(axes))
         assert sc.duration == pytest.approx(Ts, rel=1e-12, abs=1e-15)
@@ -133,6 +146,7 @@ def test_minimum_time_trapezoidal_and_scurve_durations_equal_their_closed_forms(
         if sc.duration:
             moving += 1
             _check_limits(sc, v, a, j)
+            _check_continuity(sc, 2)  # double S: C2
             np.testing.assert_allclose(sc.sample([0.0, sc.duration]).qd, 0.0, atol=1e-9)
     assert 300 < moving < 400  # most cases move; some stand still (equal start and end)
 
@@ -336,3 +350,36 @@ def test_timing_layer_imports_neither_jax_nor_fields():
         text = path.read_text()
         assert "import jax" not in text and "from jax" not in text, path
         assert "import fields" not in text and "from fields" not in text, path
+
+
+def test_minimum_time_lspb_with_moving_ends():
+    """From v0 to vf (along the motion): ends met to 1e-9, limits kept, and for one axis the
+    closed form (vp - v0)/a + (vp - vf)/a + cruise."""
+    rng = np.random.default_rng(12)
+    for _ in range(200):
+        axes = int(rng.integers(1, 4))
+        d = rng.uniform(0.5, 5.0, axes) * rng.choice([-1, 1], axes)
+        v = rng.uniform(0.5, 2.0, axes)
+        a = rng.uniform(0.5, 2.0, axes)
+        v0 = np.sign(d) * rng.uniform(0, 0.3, axes) * v
+        vf = np.sign(d) * rng.uniform(0, 0.3, axes) * v
+        tr = trapezoidal(np.zeros(axes), d, v_max=v, a_max=a, v0=v0, vf=vf)
+        ends = tr.sample([0.0, tr.duration])
+        np.testing.assert_allclose(ends.q, [np.zeros(axes), d], atol=1e-9)
+        np.testing.assert_allclose(ends.qd, [v0, vf], atol=1e-9)
+        _check_limits(tr, v, a)
+    D, v, a, u0, uf = 4.0, 2.0, 1.0, 1.0, 0.5
+    cruise = (D - (v**2 - u0**2) / (2 * a) - (v**2 - uf**2) / (2 * a)) / v
+    tr = trapezoidal(0.0, D, v_max=v, a_max=a, v0=u0, vf=uf)
+    assert tr.duration == pytest.approx((v - u0) / a + (v - uf) / a + cruise, rel=1e-12)
+
+
+@pytest.mark.parametrize("kw,words", [
+    (dict(vf=3.0), r"\|vf\| = 3 exceeds v_max"),
+    (dict(v0=-0.5), "v0 points against the motion"),
+    (dict(v0=2.0, vf=0.0, q1=0.1), "cannot change speed from v0 to vf"),
+])
+def test_lspb_end_velocities_that_cannot_be_met_are_refused(kw, words):
+    q1 = kw.pop("q1", 4.0)
+    with pytest.raises(ValueError, match=words):
+        trapezoidal(0.0, q1, v_max=2.0, a_max=1.0, **kw)

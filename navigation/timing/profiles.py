@@ -112,14 +112,16 @@ def trapezoidal_time(distance, v_max, a_max):
 
 
 def trapezoidal(q0, qf, duration=None, *, v_max=None, a_max=None, v_cruise=None,
-                blend_time=None) -> Trajectory:
-    """Linear segment with parabolic blends (LSPB), rest to rest.
+                blend_time=None, v0=0.0, vf=0.0) -> Trajectory:
+    """Linear segment with parabolic blends (LSPB).
 
     By duration: give ``duration`` and at most one of ``v_cruise`` (the cruise velocity, per
     axis, between |Δ|/T and 2|Δ|/T), ``blend_time`` (0 < tb <= T/2) or ``a_max`` (the blend
     acceleration; at least 4|Δ|/T²). With none, the cruise velocity is 1.5 |Δ|/T (the Robotics
     Toolbox default). Minimum time: give ``v_max`` and ``a_max`` (and no duration); an axis that
     cannot reach ``v_max`` gets a triangle. ``info["profile"]`` says which per axis.
+    Minimum time may start and end moving: ``v0``, ``vf`` (per axis, along the direction of
+    travel, at most ``v_max``); by duration the profile is rest to rest.
 
     Examples:
       >>> tr = trapezoidal(0.0, 1.0, v_max=1.0, a_max=1.0)     # reaches 1 m/s: d/v + v/a
@@ -128,10 +130,15 @@ def trapezoidal(q0, qf, duration=None, *, v_max=None, a_max=None, v_cruise=None,
       >>> round(trapezoidal(0.0, 0.25, v_max=1.0, a_max=1.0).duration, 12)   # triangle: 2 sqrt(d/a)
       1.0
     """
-    q0, qf = _axes(q0, qf, names=("q0", "qf"))
+    q0, qf, v0, vf = _axes(q0, qf, v0, vf, names=("q0", "qf", "v0", "vf"))
     d = qf - q0
     n = len(d)
     D = np.abs(d)
+    if np.any(v0 != 0) or np.any(vf != 0):
+        if duration is not None:
+            raise ValueError("trapezoidal: v0 and vf go with minimum time (v_max, a_max), "
+                             "not with a duration")
+        return _lspb_moving(q0, d, v0, vf, v_max, a_max)
     if duration is None:
         if v_max is None or a_max is None:
             raise ValueError("trapezoidal: give a duration, or both v_max and a_max for minimum time")
@@ -187,6 +194,66 @@ def trapezoidal(q0, qf, duration=None, *, v_max=None, a_max=None, v_cruise=None,
     tr.info["profile"] = ["rest" if D[i] == 0 else
                           ("triangle" if acc[i] > 0 and peak[i] / acc[i] >= T / 2 * (1 - 1e-9)
                            else "trapezoid") for i in range(n)]
+    return tr
+
+
+def _lspb_phases(D, u0, uf, vp, a):
+    """Durations (t1, tc, t3) of speed u0 -> vp -> (cruise) -> uf over distance D."""
+    t1, t3 = abs(vp - u0) / a, abs(vp - uf) / a
+    d1, d3 = 0.5 * (u0 + vp) * t1, 0.5 * (vp + uf) * t3
+    return t1, (D - d1 - d3) / vp, t3
+
+
+def _lspb_moving(q0, d, v0, vf, v_max, a_max):
+    """Minimum-time LSPB from speed v0 to vf (along the motion), synchronised."""
+    if v_max is None or a_max is None:
+        raise ValueError("trapezoidal: v0 and vf need v_max and a_max")
+    n = len(d)
+    v = np.broadcast_to(check_positive("v_max", v_max), (n,)).astype(float)
+    a = np.broadcast_to(check_positive("a_max", a_max), (n,)).astype(float)
+    D = np.abs(d)
+    s = np.where(d != 0, np.sign(d), 1.0)
+    u0, uf = v0 * s, vf * s  # speeds along the motion
+    for name, u, raw in (("v0", u0, v0), ("vf", uf, vf)):
+        if np.any(np.abs(raw) > v * (1 + 1e-12)):
+            raise ValueError(f"trapezoidal: |{name}| = {np.abs(raw).max():g} exceeds v_max")
+        if np.any((u < 0) | ((D == 0) & (raw != 0))):
+            raise ValueError(f"trapezoidal: {name} points against the motion (this profile "
+                             "never reverses)")
+    if np.any(np.abs(uf**2 - u0**2) / (2 * a) > D * (1 + 1e-12)):
+        raise ValueError("trapezoidal: cannot change speed from v0 to vf within |qf - q0| "
+                         "under a_max")
+    vp = np.minimum(v, np.sqrt(a * D + 0.5 * (u0**2 + uf**2)))
+    t_axis = np.array([sum(_lspb_phases(D[i], u0[i], uf[i], vp[i], a[i])) if D[i] else 0.0
+                       for i in range(n)])
+    T = float(t_axis.max())
+    axes = []
+    for i in range(n):
+        if D[i] == 0:
+            axes.append(PPoly(np.array([[0.0], [q0[i]]]), np.array([0.0, T])))
+            continue
+        lo, hi = 1e-12 * v[i], vp[i]
+        if t_axis[i] < T:  # slow this axis down to the common duration: bisect the speed
+            total = lambda x: sum(_lspb_phases(D[i], u0[i], uf[i], x, a[i]))  # noqa: E731
+            if total(lo) < T:
+                raise ValueError(f"trapezoidal: axis {i} cannot be slowed to the common "
+                                 f"duration {T:g} s with v0/vf as given")
+            for _ in range(200):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if total(mid) >= T else (lo, mid)
+            peak = hi
+        else:
+            peak = vp[i]
+        t1, tc, t3 = _lspb_phases(D[i], u0[i], uf[i], peak, a[i])
+        segs = [(t1, 0.0, s[i] * u0[i], s[i] * np.sign(peak - u0[i]) * a[i]),
+                (max(tc, 0.0), 0.0, s[i] * peak, 0.0),
+                (t3, 0.0, s[i] * peak, s[i] * np.sign(uf[i] - peak) * a[i])]
+        segs = [g for g in segs if g[0] > 0]
+        x, c = _piece_chain(q0[i], segs)
+        x[-1] = T
+        axes.append(PPoly(c[1:], x))
+    tr = merge_axes(axes)
+    tr.info["profile"] = ["rest" if D[i] == 0 else "trapezoid" for i in range(n)]
     return tr
 
 
