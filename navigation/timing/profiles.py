@@ -40,8 +40,7 @@ def _axes(*values, names):
 
 
 def _duration(duration):
-    T = float(check_positive("duration", duration))
-    return T
+    return float(check_positive("duration", duration))
 
 
 def cubic(q0, qf, duration, v0=0.0, vf=0.0) -> Trajectory:
@@ -285,7 +284,6 @@ def _scurve_axis(q0, d, v, a, j, T):
         return PPoly(np.array([[0.0], [q0]]), np.array([0.0, T]))
     s = np.sign(d)
     _, tj, ta, tv = scurve_time(abs(d), v, a, j)
-    ap = j * tj  # the peak acceleration reached
     segs, vel, acc = [], 0.0, 0.0
 
     def add(h, jerk):
@@ -303,7 +301,6 @@ def _scurve_axis(q0, d, v, a, j, T):
     add(tj, -j)
     add(ta - 2 * tj, 0.0)
     add(tj, j)
-    del ap
     x, c = _piece_chain(q0, segs)
     x[-1] = T
     return PPoly(c, x)

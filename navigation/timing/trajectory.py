@@ -9,13 +9,14 @@ duration``; on each piece every axis is one polynomial. NumPy/SciPy only: no JAX
 from __future__ import annotations
 
 import dataclasses
+from math import factorial
 from typing import NamedTuple, Sequence
 
 import numpy as np
 from scipy.interpolate import PPoly
 
-__all__ = ["Trajectory", "TrajectorySample", "LimitReport", "concatenate", "check_positive",
-           "check_finite"]
+__all__ = ["Trajectory", "TrajectorySample", "LimitReport", "concatenate", "from_pieces",
+           "merge_axes", "check_positive", "check_finite"]
 
 
 def check_finite(name: str, value) -> np.ndarray:
@@ -219,7 +220,6 @@ def merge_axes(axes: Sequence[PPoly]) -> Trajectory:
     knots[-1] = T
     order = max(a.c.shape[0] for a in axes)
     c = np.zeros((order, len(knots) - 1, len(axes)))
-    from math import factorial
     for j, a in enumerate(axes):
         for i in range(len(knots) - 1):
             mid = 0.5 * (knots[i] + knots[i + 1])
