@@ -89,7 +89,7 @@ def _positive_array(values, name):
 def sweep(field: fields.Field, starts, step_sizes, influences,
           config: DescentConfig = DescentConfig(record_path=False),
           params: DescentParams = DescentParams(), *, key=None,
-          chunk_size: Optional[int] = None,
+          chunk_size: Optional[int] = None, budget_bytes: int = 1 << 30,
           progress: Optional[Callable[[int, int], None]] = None) -> SweepResult:
     """Runs a descent for every (step size, influence distance, start).
 
@@ -101,7 +101,9 @@ def sweep(field: fields.Field, starts, step_sizes, influences,
       config: the descent configuration; paths are not kept by default.
       params: the other descent parameters.
       key: PRNG key for escapes (member ``m`` uses ``jax.random.split(key, S*I*N)[m]``).
-      chunk_size: members per compiled call; default from a 1 GiB budget.
+      chunk_size: members per compiled call; default from ``budget_bytes``.
+      budget_bytes: memory a chunk's arrays may take (default 1 GiB; see
+        :func:`chunk_members`).
       progress: called as ``progress(done, total)`` after each chunk.
 
     Returns:
@@ -123,7 +125,7 @@ def sweep(field: fields.Field, starts, step_sizes, influences,
     starts = np.asarray(starts)
     S, I, N = len(steps), len(rho0), len(starts)
     total = S * I * N
-    size = min(chunk_size or chunk_members(config), total)
+    size = min(chunk_size or chunk_members(config, budget_bytes), total)
     if size < 1:
         raise ValueError(f"sweep: chunk_size must be >= 1, got {chunk_size}")
     m = np.arange(total)
