@@ -149,7 +149,11 @@ def u_trap():
     return fields.Field("u_trap")
 
 
-@pytest.mark.parametrize("method", nav.METHODS)
+# Two methods by default (the fixed step and the line search with its batch-wide loop); every
+# method under `make test-all`.
+@pytest.mark.parametrize("method", ["fixed", "armijo",
+                                    pytest.param("normalized", marks=pytest.mark.slow),
+                                    pytest.param("momentum", marks=pytest.mark.slow)])
 def test_descend_batch_equals_single_descents_exactly(u_trap, method):
     rng = np.random.default_rng(4)
     starts = rng.uniform(1.0, 9.0, size=(6, 2))
@@ -181,7 +185,9 @@ def test_same_key_same_result_bit_for_bit(u_trap):
     assert not np.array_equal(np.asarray(a.path), np.asarray(c.path))
 
 
-@pytest.mark.parametrize("method", nav.METHODS)
+@pytest.mark.parametrize("method", ["fixed", "momentum",
+                                    pytest.param("normalized", marks=pytest.mark.slow),
+                                    pytest.param("armijo", marks=pytest.mark.slow)])
 def test_no_nan_for_huge_tiny_and_boundary_step_sizes(u_trap, method):
     steps = jnp.asarray([1e-12, 1e-6, 1.0, 2.0, 1e3, 1e12], jnp.float32)
     starts = np.tile([1.5, 5.0], (len(steps), 1))
