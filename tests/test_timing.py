@@ -135,6 +135,7 @@ def test_minimum_time_trapezoidal_and_scurve_durations_equal_their_closed_forms(
         tr = trapezoidal(q0[0], qf[0], v_max=v, a_max=a)
         T = np.max(np.where(D * a >= v * v, D / v + v / a, 2 * np.sqrt(D / a)))
         assert tr.duration == pytest.approx(T, rel=1e-12, abs=1e-15)
+        assert np.max(trapezoidal_time(D, v, a)) == pytest.approx(T, rel=1e-15, abs=1e-15)
         np.testing.assert_allclose(tr.sample([0.0, tr.duration]).q, [q0[0], qf[0]], atol=1e-9)
         if tr.duration:
             _check_limits(tr, v, a)
