@@ -225,6 +225,18 @@ def _value_and_gradient_xy(qxy, world, params, spec, part="total"):
     return u, jnp.stack([gx, gy])
 
 
+def _points_xy(qxy):
+    qxy = _points(qxy)
+    if qxy.shape[:1] != (2,):
+        raise ValueError(f"qxy must have shape [2, ...], got {qxy.shape}")
+    return qxy
+
+
+@functools.partial(jax.jit, static_argnames=("spec",))
+def _potential_xy(qxy, world, params, spec):
+    return _value_xy(qxy[0], qxy[1], world, params, spec, "total")
+
+
 def potential_xy(qxy, world, params: FieldParams = FieldParams(),
                  spec: FieldSpec = FieldSpec()):
     """:func:`potential` for points laid out coordinates first: ``[2, ...]`` → ``[...]``.
@@ -232,10 +244,7 @@ def potential_xy(qxy, world, params: FieldParams = FieldParams(),
     The fast layout for large batches: the batch sits in the arrays' last axis, where XLA
     vectorises it (about twice the speed of ``[..., 2]`` on a CPU).
     """
-    qxy = _points(qxy)
-    if qxy.shape[:1] != (2,):
-        raise ValueError(f"qxy must have shape [2, ...], got {qxy.shape}")
-    return _value_and_gradient_xy(qxy, _world(world), params, spec)[0]
+    return _potential_xy(_points_xy(qxy), _world(world), params, spec)
 
 
 def gradient_xy(qxy, world, params: FieldParams = FieldParams(),
@@ -248,10 +257,7 @@ def value_and_gradient_xy(qxy, world, params: FieldParams = FieldParams(),
                           spec: FieldSpec = FieldSpec()):
     """The potential ``[...]`` and its gradient ``[2, ...]`` at ``qxy`` ``[2, ...]``, in one
     pass (what a descent step with a line search wants)."""
-    qxy = _points(qxy)
-    if qxy.shape[:1] != (2,):
-        raise ValueError(f"qxy must have shape [2, ...], got {qxy.shape}")
-    return _value_and_gradient_xy(qxy, _world(world), params, spec)
+    return _value_and_gradient_xy(_points_xy(qxy), _world(world), params, spec)
 
 
 def potential(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec()):

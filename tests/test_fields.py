@@ -333,6 +333,9 @@ def test_xy_layout_equals_points_last_layout():
     q = jnp.asarray(_random_points(worlds.load("cluttered"), 1000, seed=7), jnp.float32)
     u, g = fields.value_and_gradient_xy(q.T, cw)
     np.testing.assert_allclose(np.asarray(u), np.asarray(fields.potential(q, cw)), rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(fields.potential_xy(q.T, cw)), np.asarray(u), rtol=1e-6)
+    with pytest.raises(ValueError, match=r"qxy must have shape \[2, ...\]"):
+        fields.potential_xy(q, cw)
     np.testing.assert_allclose(np.asarray(g).T, np.asarray(fields.gradient(q, cw)),
                                rtol=1e-5, atol=1e-4)
 

@@ -49,6 +49,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import fields
+from fields.distance import _safe_norm as _norm
 from fields.distance import segment_clearance
 from fields.potentials import _value_xy, evaluate_xy
 
@@ -244,12 +245,6 @@ class _Out(NamedTuple):
 
 def _broadcast_params(p, n, dtype):
     return type(p)(*(jnp.broadcast_to(jnp.asarray(v, dtype), (n,)) for v in p))
-
-
-def _norm(x, y):
-    r2 = x * x + y * y
-    pos = r2 > 0
-    return jnp.where(pos, jnp.sqrt(jnp.where(pos, r2, 1.0)), 0.0)
 
 
 @functools.partial(jax.jit, static_argnames=("spec", "config", "slots"))

@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline, PPoly
 
+from navigation.timing.profiles import _lspb_axis as lspb_segment
 from navigation.timing.profiles import cubic, quintic
 from navigation.timing.trajectory import (
     Trajectory, check_finite, check_positive, concatenate, from_pieces, merge_axes,
@@ -93,17 +94,7 @@ def _lspb_axis(t, p, a):
         if disc < 0:
             raise ValueError(f"via_points(lspb): a_max = {a:g} is too small for the segment")
         tb1 = td[0] / 2 - np.sqrt(disc) / (2 * a)
-        s = np.sign(p[1] - p[0]) or 1.0
-        x, c = [0.0], []
-        segs = [(tb1, s * a, 0.0), (td[0] - 2 * tb1, 0.0, s * a * tb1), (tb1, -s * a, s * a * tb1)]
-        q = p[0]
-        for h, acc_k, v_k in segs:
-            if h > 0:
-                c.append([0.5 * acc_k, v_k, q])
-                q = q + v_k * h + 0.5 * acc_k * h * h
-                x.append(x[-1] + h)
-        x[-1] = t[-1]
-        return PPoly(np.asarray(c).T, np.asarray(x)), np.zeros(0)
+        return lspb_segment(p[0], p[1] - p[0], a * tb1, a, t[-1]), np.zeros(0)
     # First and last segments.
     s = np.sign(p[1] - p[0]) or 1.0
     acc[0] = s * a
