@@ -24,6 +24,7 @@ test-all: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/fields.py
 	$(PY) benchmarks/descent.py
+	$(PY) benchmarks/env.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis build *.egg-info

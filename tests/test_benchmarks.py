@@ -21,3 +21,19 @@ def test_numpy_baseline_equals_the_jax_field_on_cluttered():
     np.testing.assert_allclose(u, ju, rtol=2e-5, atol=1e-6)
     err = np.linalg.norm(jg - np.stack([gx, gy], -1), axis=1) / (1 + np.linalg.norm(jg, axis=1))
     assert err.max() < 1e-4
+
+
+def test_the_env_benchmarks_raw_pymunk_loop_is_the_envs_physics():
+    # benchmarks/env.py compares the env with a bare loop over the same space: both must
+    # drive the robot along the same path, bit for bit, or the ratio would mean nothing.
+    from benchmarks.env import actions, raw_pymunk
+
+    import envs
+    acts = actions(600, seed=3)
+    robot = envs.PointRobot("maze")
+    raw_pymunk(robot, acts)()
+    env = envs.PotentialNavEnv("maze", max_episode_steps=None)
+    env.reset(seed=0)
+    for a in acts:
+        env.step(a)
+    assert robot.position == env.robot.position and robot.velocity == env.robot.velocity

@@ -384,3 +384,23 @@ def test_lspb_end_velocities_that_cannot_be_met_are_refused(kw, words):
     q1 = kw.pop("q1", 4.0)
     with pytest.raises(ValueError, match=words):
         trapezoidal(0.0, q1, v_max=2.0, a_max=1.0, **kw)
+
+
+def test_topp_never_leaves_the_boxes_of_the_path_segments():
+    # Sparse, unevenly spaced points (a simplified random walk): a C2 cubic spline through
+    # them swings far outside the polyline; TOPP's shape-preserving interpolation stays in
+    # the union of the segments' bounding boxes (to 1e-9 m).
+    from scipy.interpolate import CubicSpline
+    rng = np.random.default_rng(4)
+    path = np.cumsum(rng.normal(size=(30, 2)) * rng.uniform(0.05, 2.0, (30, 1)), axis=0)
+    lo = np.minimum(path[:-1], path[1:]) - 1e-9
+    hi = np.maximum(path[:-1], path[1:]) + 1e-9
+
+    def outside(q):
+        inside = np.all((q[:, None] >= lo) & (q[:, None] <= hi), axis=2).any(axis=1)
+        return int((~inside).sum())
+
+    tr = time_parameterise(path, v_max=1.0, a_max=1.0, profile="topp")
+    assert outside(tr.sample(np.linspace(0, tr.duration, 20001)).q) == 0
+    s = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    assert outside(CubicSpline(s, path, axis=0)(np.linspace(0, s[-1], 20001))) > 100

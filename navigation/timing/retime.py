@@ -8,7 +8,10 @@ r"""From a path (a polyline, e.g. a descent's positions) to a timed trajectory.
   exactly, so at its corners the direction of motion turns at once (fine for densely sampled
   paths; for corners, use ``"topp"``).
 * ``profile="topp"``: minimum time under per-axis velocity and acceleration limits along the
-  whole path. The points are interpolated by a C2 cubic spline in arc length, q(s); the limits
+  whole path. The points are interpolated in arc length, q(s), by a shape-preserving cubic
+  (PCHIP, C1): between two points each coordinate stays between its two values, so the curve
+  never leaves the box of its segment's ends (a C2 spline through sparse points can swing
+  metres wide of the polyline, and through an obstacle). The limits
   become bounds on the path speed and acceleration :math:`\dot s, \ddot s`
   (:math:`|q_i'\dot s| \le v_i`, :math:`|q_i'\ddot s + q_i''\dot s^2| \le a_i`), and the
   classic forward (accelerate) and backward (decelerate) passes over :math:`x = \dot s^2` on a
@@ -29,7 +32,7 @@ import math
 
 import numpy as np
 from numpy.polynomial import polynomial as P
-from scipy.interpolate import CubicSpline, PPoly
+from scipy.interpolate import PchipInterpolator, PPoly
 
 from navigation.timing.profiles import scurve, trapezoidal
 from navigation.timing.trajectory import Trajectory, check_finite, check_positive
@@ -149,7 +152,7 @@ def _stretch(tr: Trajectory, k: float) -> Trajectory:
 
 def _topp(path, v, a, grid_per_segment=2):
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    spline = CubicSpline(s, path, axis=0)
+    spline = PchipInterpolator(s, path, axis=0)
     fine = np.concatenate([np.linspace(s[i], s[i + 1], grid_per_segment + 1)[:-1]
                            for i in range(len(s) - 1)] + [s[-1:]])
     d1, d2 = spline(fine, 1), spline(fine, 2)

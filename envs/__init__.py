@@ -1,0 +1,30 @@
+"""The Pymunk point robot, trajectory tracking, the Gymnasium environment and baselines.
+
+Importing ``envs`` registers ``potnav/PointNav-v0`` (Gymnasium also resolves
+``gymnasium.make("envs:potnav/PointNav-v0")`` with no import):
+
+>>> import gymnasium, envs
+>>> gymnasium.register_envs(envs)
+>>> env = gymnasium.make("potnav/PointNav-v0", world="u_trap")
+>>> obs, info = env.reset(seed=0)
+>>> obs.shape, info["is_success"]
+((6,), False)
+"""
+
+import gymnasium as _gym
+
+from envs.env import PotentialNavEnv, resolve_world
+from envs.policies import GradientPolicy
+from envs.simulation import Contact, PointRobot, RobotParams, convex_pieces
+from envs.tracking import TRACKING_ROBOT, Execution, execute
+
+__all__ = ["RobotParams", "PointRobot", "Contact", "convex_pieces", "execute", "Execution", "TRACKING_ROBOT",
+           "PotentialNavEnv", "resolve_world", "GradientPolicy", "ENV_ID"]
+
+ENV_ID = "potnav/PointNav-v0"
+
+if ENV_ID not in _gym.registry:
+    # The env truncates itself only when built directly; under gymnasium.make the TimeLimit
+    # wrapper does (so make's own max_episode_steps keyword governs).
+    _gym.register(ENV_ID, entry_point="envs.env:PotentialNavEnv", max_episode_steps=1000,
+                  kwargs={"max_episode_steps": None})

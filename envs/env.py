@@ -1,0 +1,422 @@
+"""``PotentialNavEnv``: the Gymnasium environment in which agents drive the point robot."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+import fields
+import worlds
+from envs.simulation import _QUERY_FILTER, PointRobot, RobotParams
+
+__all__ = ["PotentialNavEnv", "resolve_world"]
+
+
+def resolve_world(world) -> worlds.World:
+    """A :class:`worlds.World` from a ``World``, a built-in name, a world file path, or
+    ``"random:SEED"`` (a seeded :func:`worlds.random_world` with every obstacle kind)."""
+    if isinstance(world, worlds.World):
+        return world
+    if isinstance(world, str) and world.startswith("random:"):
+        try:
+            seed = int(world.split(":", 1)[1])
+        except ValueError:
+            raise ValueError(f"world {world!r}: a random world is 'random:SEED' with an integer "
+                             f"SEED") from None
+        return worlds.random_world(seed, n_obstacles=12,
+                                   kinds=("box", "rotated", "circle", "polygon", "l_shape"))
+    if isinstance(world, (str, os.PathLike)):
+        return worlds.load(world)
+    raise TypeError(f"world must be a worlds.World, a name, a path or 'random:SEED', "
+                    f"got {type(world).__name__}")
+
+
+def _finite(name, value, positive=True, allow_zero=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+            or not math.isfinite(value) or (positive and (value < 0 or (value == 0 and not allow_zero))):
+        kind = "a non-negative" if allow_zero else ("a positive" if positive else "a")
+        raise ValueError(f"PotentialNavEnv: {name} must be {kind} finite number, got {value!r}")
+    return float(value)
+
+
+class PotentialNavEnv(gym.Env):
+    r"""Drive a disk robot to the goal of a polygon world by forces, in Pymunk.
+
+    The world is one of potnav's (``worlds.names()``), a world file or a seeded random one;
+    the robot is :class:`envs.PointRobot`: a disk of the world's ``robot_radius``, mass
+    ``robot.mass``, frictionless and inelastic contacts, linear drag that makes
+    ``robot.max_speed`` the terminal speed per axis under the largest force. One step holds
+    one force for ``robot.dt`` seconds (``robot.substeps`` Pymunk steps).
+
+    ## Action Space
+    ``Box(-1, 1, (2,), float32)``: the force along x and y as a fraction of
+    ``robot.max_force`` (N). Out-of-range actions are clipped to the box before use (and the
+    clipped action is what the control cost sees); an action that is not finite raises
+    ``ValueError``.
+
+    ## Observation Space
+    ``Box(float32)`` of shape ``(6 + 2 * gradient_obs + n_rays,)``:
+
+    | index | observation | min | max | unit |
+    |---|---|---|---|---|
+    | 0, 1 | position x, y | bounds xmin, ymin | bounds xmax, ymax | m |
+    | 2, 3 | velocity x, y | -1.5 max_speed | 1.5 max_speed | m/s |
+    | 4, 5 | goal - position | -(width, height) | (width, height) | m |
+    | 6, 7 | :math:`-\nabla U` (if ``gradient_obs``), its norm capped at ``gradient_cap`` | -gradient_cap | gradient_cap | N (J/m) |
+    | 6 + 2 g ... | range scan (if ``n_rays`` > 0): distance from the robot's centre to the first obstacle or wall along ray k at angle :math:`2\pi k / n` in the world frame, capped at ``scan_range`` | 0 | scan_range | m |
+
+    :math:`U` is the potential of :mod:`fields` with ``field_params`` and ``field_spec`` and the
+    episode's goal. The speed never exceeds :math:`\sqrt 2\,` ``max_speed`` (drag), so the
+    velocity entries are inside their bounds; every entry is clipped to the box anyway.
+
+    ## Rewards
+    With :math:`d_t` the distance from the robot's centre to the goal after step t (m),
+    :math:`a` the clipped action, ``success`` = :math:`d_t \le` ``goal_tolerance`` and
+    ``contact`` = the robot touched an obstacle or wall during the step:
+
+    .. math::
+
+        r_t = w_p (d_{t-1} - d_t) + w_s [\text{success}] - w_c [\text{contact}]
+              - w_u (a_x^2 + a_y^2)
+
+    with :math:`w_p` = ``progress_weight`` (per m), :math:`w_s` = ``success_bonus``,
+    :math:`w_c` = ``collision_penalty`` and :math:`w_u` = ``control_cost``.
+
+    ## Starting State
+    The world's start, at rest, unless ``random_start`` (uniform over the free space, at
+    least ``2 * robot_radius`` from every obstacle and wall, from ``np_random``) or
+    ``options["start"]``. The goal is the world's, unless ``random_goal`` (sampled the same
+    way, at least 1 m from the start) or ``options["goal"]``. Given starts and goals are
+    refused with a ``ValueError`` if the robot would overlap something there.
+
+    ## Episode End
+    Terminated when the goal is reached (``success``), or on a contact if
+    ``terminate_on_collision``. Truncated after ``max_episode_steps`` steps (``None``: never;
+    registered with ``gymnasium.make`` the ``TimeLimit`` wrapper does it, with 1000 steps by
+    default).
+
+    ## Info
+    ``position`` and ``velocity`` (true, unclipped, float64, m and m/s), ``distance_to_goal``
+    (m), ``clearance`` (m from the robot's surface to the nearest obstacle or wall; negative
+    means overlap), ``contact`` and ``is_success``.
+
+    ## Arguments
+    ``world`` (name, path, ``worlds.World`` or ``"random:SEED"``), ``robot``
+    (:class:`envs.RobotParams`), ``field_params``, ``field_spec``, ``gradient_obs``,
+    ``gradient_cap`` (N), ``n_rays``, ``scan_range`` (m), ``goal_tolerance`` (m),
+    ``progress_weight``, ``success_bonus``, ``collision_penalty``, ``control_cost``,
+    ``terminate_on_collision``, ``max_episode_steps``, ``random_start``, ``random_goal``,
+    ``render_mode`` (``"rgb_array"`` or None), ``render_size`` (pixels along the longer side),
+    ``render_field`` (draw the potential behind the world).
+
+    >>> env = PotentialNavEnv("open", gradient_obs=True, n_rays=8)
+    >>> obs, info = env.reset(seed=1)
+    >>> env.observation_space.shape, [round(float(v), 3) for v in obs[:6]]
+    ((16,), [1.5, 1.5, 0.0, 0.0, 7.0, 7.0])
+
+    ## Version History
+    * v0: the first version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(self, world="open", *, robot: RobotParams = RobotParams(),
+                 field_params: fields.FieldParams = fields.FieldParams(),
+                 field_spec: fields.FieldSpec = fields.FieldSpec(),
+                 gradient_obs: bool = False, gradient_cap: float = 10.0,
+                 n_rays: int = 0, scan_range: float = 2.0, goal_tolerance: float = 0.1,
+                 progress_weight: float = 1.0, success_bonus: float = 10.0,
+                 collision_penalty: float = 1.0, control_cost: float = 0.01,
+                 terminate_on_collision: bool = False, max_episode_steps: int | None = 1000,
+                 random_start: bool = False, random_goal: bool = False,
+                 render_mode: str | None = None, render_size: int = 400,
+                 render_field: bool = False):
+        self.world = resolve_world(world)
+        if not isinstance(robot, RobotParams):
+            raise TypeError(f"PotentialNavEnv: robot must be an envs.RobotParams, got {type(robot).__name__}")
+        self.robot = PointRobot(self.world, robot)
+        self.field_params = field_params.validate()
+        try:
+            self._fp = tuple(float(v) for v in field_params)
+        except TypeError:
+            raise ValueError("PotentialNavEnv: field_params must be scalars (one field per env)") from None
+        self.field_spec = field_spec
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"PotentialNavEnv: render_mode must be one of "
+                             f"{self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.metadata = dict(self.metadata, render_fps=round(1.0 / robot.dt))
+        self.gradient_obs = bool(gradient_obs)
+        self.gradient_cap = _finite("gradient_cap", gradient_cap)
+        if isinstance(n_rays, bool) or not isinstance(n_rays, (int, np.integer)) or n_rays < 0:
+            raise ValueError(f"PotentialNavEnv: n_rays must be an integer >= 0, got {n_rays!r}")
+        self.n_rays = int(n_rays)
+        self.scan_range = _finite("scan_range", scan_range)
+        self.goal_tolerance = _finite("goal_tolerance", goal_tolerance)
+        self.progress_weight = _finite("progress_weight", progress_weight, positive=False)
+        self.success_bonus = _finite("success_bonus", success_bonus, positive=False)
+        self.collision_penalty = _finite("collision_penalty", collision_penalty, positive=False)
+        self.control_cost = _finite("control_cost", control_cost, positive=False)
+        self.terminate_on_collision = bool(terminate_on_collision)
+        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not isinstance(
+                max_episode_steps, (int, np.integer)) or max_episode_steps < 1):
+            raise ValueError(f"PotentialNavEnv: max_episode_steps must be an integer >= 1 or None, "
+                             f"got {max_episode_steps!r}")
+        self.max_episode_steps = max_episode_steps
+        self.random_start, self.random_goal = bool(random_start), bool(random_goal)
+        if isinstance(render_size, bool) or not isinstance(render_size, (int, np.integer)) \
+                or not 16 <= render_size <= 4096:
+            raise ValueError(f"PotentialNavEnv: render_size must be an integer in [16, 4096], "
+                             f"got {render_size!r}")
+        self.render_size, self.render_field = int(render_size), bool(render_field)
+
+        xmin, ymin, xmax, ymax = (float(v) for v in self.world.bounds)
+        w, h = xmax - xmin, ymax - ymin
+        vb = 1.5 * robot.max_speed
+        low = [xmin, ymin, -vb, -vb, -w, -h]
+        high = [xmax, ymax, vb, vb, w, h]
+        if self.gradient_obs:
+            low += [-self.gradient_cap] * 2
+            high += [self.gradient_cap] * 2
+        low += [0.0] * self.n_rays
+        high += [self.scan_range] * self.n_rays
+        self.observation_space = spaces.Box(np.array(low, np.float32), np.array(high, np.float32),
+                                            dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self._low, self._high = self.observation_space.low, self.observation_space.high
+        k = np.arange(self.n_rays)
+        self._rays = np.stack([np.cos(2 * np.pi * k / max(self.n_rays, 1)),
+                               np.sin(2 * np.pi * k / max(self.n_rays, 1))], axis=1)
+        self.goal = tuple(map(float, self.world.goal))
+        self._distance = 0.0
+        self._steps = 0
+        self._background = None
+
+    # -- the field -------------------------------------------------------------------------
+    def compiled_world(self) -> fields.CompiledWorld:
+        """The world as :mod:`fields` arrays, with the episode's goal. Built on demand: the
+        env itself runs no JAX while it steps (so it forks safely into async vector envs)."""
+        return fields.compile_world(self.world.replace(goal=self.goal))
+
+    def field_gradient(self, position) -> np.ndarray:
+        r""":math:`\nabla U` at ``position`` (m) for the episode's goal, float64 ``[2]``.
+
+        The potential is :mod:`fields`' (``field_params``, ``field_spec``); its gradient is
+        taken in closed form from the exact distances that Pymunk's point query gives for the
+        obstacles within the influence distance (the gradient of a distance is the unit
+        vector away from the nearest point). One JAX call per step would cost more than the
+        whole physics step; the tests check this against ``fields.gradient`` (``jax.grad``).
+        """
+        x, y = float(position[0]), float(position[1])
+        zeta, d_star, eta, rho0, power, rho_min = self._fp
+        r = self.world.robot_radius
+        nearest = {}
+        of = self.robot.obstacle_of
+        for hit in self.robot.space.point_query((x, y), rho0 + r, _QUERY_FILTER):
+            oid = of[hit.shape]
+            if oid not in nearest or hit.distance < nearest[oid].distance:
+                nearest[oid] = hit
+        if not self.field_spec.walls:
+            nearest.pop("wall", None)
+        total = rx = ry = 0.0
+        for hit in nearest.values():
+            rho = hit.distance - r
+            rc = min(max(rho, rho_min), rho0)
+            s = 1.0 / rc - 1.0 / rho0
+            slope = -eta * s / (rc * rc)  # dk/drho: the tangent below rho_min, 0 beyond rho0
+            total += 0.5 * eta * s * s + slope * min(rho - rho_min, 0.0)
+            gx, gy = hit.gradient
+            rx += slope * gx
+            ry += slope * gy
+        dx, dy = x - self.goal[0], y - self.goal[1]
+        d = math.hypot(dx, dy)
+        if self.field_spec.repulsive == "gnron":  # (sum k) d^n: the product rule
+            w = d ** power if d > 0 else 0.0
+            c = total * power * w / (d * d) if d > 0 else 0.0
+            rx, ry = rx * w + c * dx, ry * w + c * dy
+        form = self.field_spec.attractive
+        if form == "quadratic" or (form == "combined" and d <= d_star):
+            ax, ay = zeta * dx, zeta * dy
+        else:
+            scale = (zeta if form == "conic" else zeta * d_star) / d if d > 0 else 0.0
+            ax, ay = scale * dx, scale * dy
+        return np.array([ax + rx, ay + ry])
+
+    # -- gymnasium API ---------------------------------------------------------------------
+    def _sample_free(self, away_from=None):
+        xmin, ymin, xmax, ymax = self.world.bounds
+        r = self.world.robot_radius
+        for _ in range(10_000):
+            q = self.np_random.uniform((xmin, ymin), (xmax, ymax))
+            if self.robot.clearance(q) < r:
+                continue
+            if away_from is not None and math.dist(q, away_from) < 1.0:
+                continue
+            return (float(q[0]), float(q[1]))
+        raise RuntimeError(f"PotentialNavEnv: no free point found in world {self.world.name!r}")
+
+    def _given(self, options, key):
+        q = options[key]
+        try:
+            q = np.asarray(q, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"reset: options[{key!r}] must be a point (x, y), got {options[key]!r}") from None
+        if q.shape != (2,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"reset: options[{key!r}] must be a finite point (x, y), got {options[key]!r}")
+        xmin, ymin, xmax, ymax = self.world.bounds
+        if not (xmin < q[0] < xmax and ymin < q[1] < ymax):
+            raise ValueError(f"reset: options[{key!r}] ({q[0]:g}, {q[1]:g}) is outside the bounds "
+                             f"{tuple(self.world.bounds)}")
+        c = self.robot.clearance(q)
+        if c < 0:
+            raise ValueError(f"reset: options[{key!r}] ({q[0]:g}, {q[1]:g}): the robot would overlap an "
+                             f"obstacle or wall by {-c:.3g} m there")
+        return (float(q[0]), float(q[1]))
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        options = {} if options is None else dict(options)
+        unknown = set(options) - {"start", "goal"}
+        if unknown:
+            raise ValueError(f"reset: unknown options {sorted(unknown)}; known: ['goal', 'start']")
+        start = (self._given(options, "start") if "start" in options
+                 else self._sample_free() if self.random_start
+                 else tuple(map(float, self.world.start)))
+        goal = (self._given(options, "goal") if "goal" in options
+                else self._sample_free(away_from=start) if self.random_goal
+                else tuple(map(float, self.world.goal)))
+        if goal != self.goal:
+            self.goal = goal
+            self._background = None  # a field picture shows the goal's potential
+        self.robot.reset(start)
+        self._steps = 0
+        self._distance = math.dist(start, goal)
+        x, y, vx, vy = self._state()
+        return self._observation(x, y, vx, vy), self._info(x, y, vx, vy,
+                                                          self._distance <= self.goal_tolerance)
+
+    def _observation(self, x, y, vx, vy):
+        gx, gy = self.goal
+        obs = [x, y, vx, vy, gx - x, gy - y]
+        if self.gradient_obs:
+            g = self.field_gradient((x, y))
+            n = math.hypot(g[0], g[1])
+            k = -self.gradient_cap / n if n > self.gradient_cap else -1.0
+            obs += [k * g[0], k * g[1]]
+        out = np.array(obs, np.float32)
+        if self.n_rays:
+            out = np.concatenate([out, self.robot.scan(self._rays, self.scan_range).astype(np.float32)])
+        return np.minimum(np.maximum(out, self._low), self._high)  # (np.clip is slower)
+
+    def _state(self):
+        p, v = self.robot.body.position, self.robot.body.velocity
+        return p.x, p.y, v.x, v.y
+
+    def _info(self, x, y, vx, vy, success):
+        return {"position": np.array((x, y)), "velocity": np.array((vx, vy)),
+                "distance_to_goal": self._distance, "clearance": self.robot.clearance(),
+                "contact": self.robot.touched, "is_success": success}
+
+    def step(self, action):
+        try:
+            if type(action) is np.ndarray and action.shape == (2,):
+                ax, ay = action.tolist()  # the common case, fast
+            else:
+                ax, ay = np.asarray(action, dtype=np.float64).reshape(2).tolist()
+            ax, ay = float(ax), float(ay)
+        except (TypeError, ValueError):
+            raise ValueError(f"{action!r} ({type(action)}) invalid: the action is a pair "
+                             f"(force x, force y) in [-1, 1]") from None
+        if not (math.isfinite(ax) and math.isfinite(ay)):
+            raise ValueError(f"{action!r} ({type(action)}) invalid: not finite")
+        ax = 1.0 if ax > 1.0 else (-1.0 if ax < -1.0 else ax)
+        ay = 1.0 if ay > 1.0 else (-1.0 if ay < -1.0 else ay)
+        fmax = self.robot.params.max_force
+        self.robot.step((ax * fmax, ay * fmax))
+        self._steps += 1
+        x, y, vx, vy = self._state()
+        gx, gy = self.goal
+        d = math.hypot(gx - x, gy - y)
+        success = d <= self.goal_tolerance
+        contact = self.robot.touched
+        reward = (self.progress_weight * (self._distance - d) + self.success_bonus * success
+                  - self.collision_penalty * contact - self.control_cost * (ax * ax + ay * ay))
+        self._distance = d
+        terminated = success or (self.terminate_on_collision and contact)
+        truncated = self.max_episode_steps is not None and self._steps >= self.max_episode_steps
+        return (self._observation(x, y, vx, vy), reward, terminated, truncated,
+                self._info(x, y, vx, vy, success))
+
+    # -- rendering -------------------------------------------------------------------------
+    def _pixels(self):
+        xmin, ymin, xmax, ymax = (float(v) for v in self.world.bounds)
+        scale = self.render_size / max(xmax - xmin, ymax - ymin)
+        width = max(1, round((xmax - xmin) * scale))
+        height = max(1, round((ymax - ymin) * scale))
+        return xmin, ymax, scale, width, height
+
+    def _draw_background(self):
+        import shapely
+
+        xmin, ymax, scale, width, height = self._pixels()
+        px = xmin + (np.arange(width) + 0.5) / scale
+        py = ymax - (np.arange(height) + 0.5) / scale
+        X, Y = np.meshgrid(px, py)
+        if self.render_field:
+            import matplotlib
+
+            q = np.stack([X, Y], axis=-1).astype(np.float32)
+            u = np.asarray(fields.potential(q, self.compiled_world(), self.field_params,
+                                            self.field_spec))
+            u = np.log1p(np.maximum(u, 0.0))
+            hi = float(np.percentile(u, 98))  # the repulsion's spikes would flatten the rest
+            u = np.clip((u - u.min()) / max(hi - float(u.min()), 1e-12), 0.0, 1.0)
+            img = matplotlib.colormaps["viridis"](u)[..., :3] * 0.55 + 0.45
+        else:
+            img = np.ones((height, width, 3))
+        mask = np.zeros((height, width), bool)
+        for o in self.world.obstacles:
+            if o.is_circle:
+                (cx, cy), r = o.shape.center, o.shape.radius
+                mask |= (X - cx) ** 2 + (Y - cy) ** 2 <= r * r
+            else:
+                mask |= shapely.contains_xy(o.shape, X, Y)
+        img[mask] = (0.35, 0.35, 0.38)
+        self._background = (img * 255).astype(np.uint8)
+        self._X, self._Y = X, Y
+
+    def _disk(self, img, center, radius, color):
+        xmin, ymax, scale, width, height = self._pixels()
+        c0 = int(max(0, (center[0] - radius - xmin) * scale - 1))
+        c1 = int(min(width, (center[0] + radius - xmin) * scale + 2))
+        r0 = int(max(0, (ymax - center[1] - radius) * scale - 1))
+        r1 = int(min(height, (ymax - center[1] + radius) * scale + 2))
+        X, Y = self._X[r0:r1, c0:c1], self._Y[r0:r1, c0:c1]
+        inside = (X - center[0]) ** 2 + (Y - center[1]) ** 2 <= radius * radius
+        img[r0:r1, c0:c1][inside] = color
+
+    def render(self):
+        """An ``rgb_array`` picture (uint8 ``[H, W, 3]``, y up): obstacles grey, goal
+        tolerance disk green, robot blue (and the potential behind, if ``render_field``)."""
+        if self.render_mode is None:
+            gym.logger.warn("PotentialNavEnv.render() called without a render_mode; "
+                            "make the env with render_mode='rgb_array'")
+            return None
+        if self._background is None:
+            self._draw_background()
+        img = self._background.copy()
+        px = 1.5 / self._pixels()[2]
+        self._disk(img, self.goal, max(self.goal_tolerance, px), (40, 160, 60))
+        self._disk(img, self.robot.position, max(self.world.robot_radius, px), (30, 90, 200))
+        return img
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_background"] = None  # redrawn on demand
+        state.pop("_X", None)
+        state.pop("_Y", None)
+        return state

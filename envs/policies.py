@@ -1,0 +1,68 @@
+r"""Baseline agents for :class:`envs.PotentialNavEnv`.
+
+``GradientPolicy`` is the potential field as an agent: the force
+:math:`F = -k \nabla U(q) - k_v v`, as a fraction of the force limit and clipped to the
+action box. It reads the position, velocity and goal offset from the observation only, so it
+is an agent like any other and can be compared with one on the same env; it stops where
+gradient descent stops, in the same local minima.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import numpy as np
+
+import fields
+
+__all__ = ["GradientPolicy"]
+
+
+@functools.partial(jax.jit, static_argnames=("spec",))
+def _gradients(q, goals, world, params, spec):
+    # One goal per observation (a vector env's episodes may differ): vmap over the goal.
+    return jax.vmap(lambda qi, gi: fields.gradient(qi, world._replace(goal=gi), params, spec))(q, goals)
+
+
+class GradientPolicy:
+    """Action from :math:`-\\nabla U`: ``policy(obs)`` for one observation ``[d]`` or a batch
+    ``[n, d]`` (a vector env's), returning float32 actions ``[2]`` or ``[n, 2]``.
+
+    Args:
+      env: the :class:`envs.PotentialNavEnv` (or a wrapper of it, or a vector env of them):
+        its world, field parameters and force limit are used, nothing else.
+      gain: :math:`k`, N per unit of :math:`\\nabla U` (the default makes the robot's motion
+        towards a quadratic goal over-damped with the default drag).
+      damping: :math:`k_v`, N·s/m, on top of the robot's drag.
+
+    Examples:
+      >>> from envs import PotentialNavEnv, GradientPolicy
+      >>> env = PotentialNavEnv("open")
+      >>> policy = GradientPolicy(env)
+      >>> obs, info = env.reset(seed=0)
+      >>> [round(float(a), 3) for a in policy(obs)]  # far from the goal: full force along it
+      [1.0, 1.0]
+    """
+
+    def __init__(self, env, gain: float = 5.0, damping: float = 0.0):
+        u = env.unwrapped if hasattr(env, "unwrapped") else env
+        if not hasattr(u, "field_params"):  # a vector env: read one of its envs
+            u = env.get_attr("unwrapped")[0] if hasattr(env, "get_attr") else u
+        self.world = fields.compile_world(u.world)
+        self.params, self.spec = u.field_params, u.field_spec
+        self.max_force = u.robot.params.max_force
+        for name, v in (("gain", gain), ("damping", damping)):
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"GradientPolicy: {name} must be a non-negative finite number, got {v!r}")
+        self.gain, self.damping = float(gain), float(damping)
+
+    def __call__(self, obs, info=None):
+        obs = np.asarray(obs, np.float32)
+        single = obs.ndim == 1
+        o = obs[None] if single else obs
+        q, v = o[:, 0:2], o[:, 2:4]
+        g = np.asarray(_gradients(q, q + o[:, 4:6], self.world, self.params, self.spec))
+        force = -self.gain * g - self.damping * v
+        a = np.clip(force / self.max_force, -1.0, 1.0).astype(np.float32)
+        return a[0] if single else a
