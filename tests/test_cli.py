@@ -3,11 +3,13 @@ one line on stderr and no traceback."""
 
 from __future__ import annotations
 
+import csv
 import json
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from potnav import cli
@@ -21,55 +23,212 @@ def run(*args):
 
 
 def _png_size(path):
-    data = path.read_bytes()
+    data = Path(path).read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
     return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
 
 
+def _sensible_png(path, lo=300, hi=4000):
+    w, h = _png_size(path)
+    assert lo <= w <= hi and lo <= h <= hi, (path, w, h)
+
+
+def _csv(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=object)
+
+
+def _main_json(capsys, *argv):
+    assert cli.main([*argv, "--json"]) == 0, capsys.readouterr().err
+    return json.loads(capsys.readouterr().out)
+
+
 def test_worlds_lists_every_builtin_as_json(capsys):
     import worlds
-    assert cli.main(["worlds", "--json"]) == 0
-    rows = json.loads(capsys.readouterr().out)["worlds"]
+    rows = _main_json(capsys, "worlds")["worlds"]
     assert [r["name"] for r in rows] == worlds.names()
-    assert all(r["expect"] and r["description"] for r in rows)
+    assert all(r["expect"] and r["description"] and r["obstacles"] >= 0 for r in rows)
+    assert cli.main(["worlds"]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert table[0].split()[:3] == ["name", "obstacles", "expect"] and len(table) == len(rows) + 1
 
 
 def test_field_writes_png_and_svg_and_a_summary(tmp_path, capsys):
-    assert cli.main(["field", "u_trap", "--out-dir", str(tmp_path), "--svg", "--json",
-                     "--resolution", "60", "--part", "repulsive", "--rho0", "0.8"]) == 0
-    summary = json.loads(capsys.readouterr().out)
+    summary = _main_json(capsys, "field", "u_trap", "--out-dir", str(tmp_path), "--svg",
+                         "--resolution", "60", "--part", "repulsive", "--rho0", "0.8")
     png = tmp_path / "field_u_trap_repulsive.png"
     assert summary["files"] == [str(png), str(tmp_path / "field_u_trap_repulsive.svg")]
-    w, h = _png_size(png)
-    assert 300 <= w <= 2000 and 300 <= h <= 2000
+    _sensible_png(png)
     assert (tmp_path / "field_u_trap_repulsive.svg").read_text().lstrip().startswith("<?xml")
     assert summary["potential_min"] == 0.0 and summary["potential_max"] > 0
+
+
+def test_field_with_paths_and_minima(tmp_path, capsys):
+    # (12 paths and a 31 x 31 atlas on u_trap are what the demo draws: one compilation.)
+    summary = _main_json(capsys, "field", "u_trap", "--out-dir", str(tmp_path), "--resolution",
+                         "40", "--paths", "12", "--minima", "--minima-resolution", "31",
+                         "--style", "heatmap")
+    assert sum(summary["outcomes"].values()) == 12
+    assert summary["outcomes"].get("LOCAL_MINIMUM", 0) >= 1  # the world's start is trapped
+    kinds = {p["kind"] for p in summary["critical_points"]}
+    assert {"goal", "local_minimum"} <= kinds
+    _sensible_png(summary["files"][0])
+
+
+def test_plan_writes_path_trajectory_summary_and_figure(tmp_path, capsys):
+    s = _main_json(capsys, "plan", "corridor", "--start", "1,5.3", "--out-dir", str(tmp_path),
+                   "--profile", "trapezoidal", "--v-max", "0.4", "--simplify", "0.05")
+    assert s["status"] == "REACHED" and s["reached"] and s["start"] == [1.0, 5.3]
+    for key in ("n_steps", "path_length", "min_clearance", "duration", "limits", "profile",
+                "n_escapes", "final_position", "files"):
+        assert key in s
+    assert s["limits"]["within"] and max(s["limits"]["peak_velocity"]) <= 0.4 * (1 + 1e-6)
+    head, rows = _csv(tmp_path / "path.csv")
+    assert head == ["step", "x", "y"] and len(rows) == s["n_steps"] + 1
+    head, rows = _csv(tmp_path / "trajectory.csv")
+    assert head == ["t", "x", "y", "vx", "vy", "ax", "ay"]
+    t = rows[:, 0].astype(float)
+    assert t[0] == 0 and t[-1] == pytest.approx(s["duration"]) and np.all(np.diff(t) > 0)
+    np.testing.assert_allclose(rows[-1, 1:3].astype(float), s["final_position"], atol=1e-6)
+    assert json.loads((tmp_path / "plan.json").read_text())["status"] == "REACHED"
+    _sensible_png(tmp_path / "plan.png")
+
+
+def test_run_executes_and_reports_tracking_and_contacts(tmp_path, capsys):
+    s = _main_json(capsys, "run", "open", "--out-dir", str(tmp_path), "--profile", "quintic", "--gif")
+    assert s["reached_goal"] and s["contacts"] == []
+    assert 0 < s["tracking"]["max_error"] < 0.005 and s["tracking"]["rms_error"] <= s["tracking"]["max_error"]
+    head, rows = _csv(tmp_path / "execution.csv")
+    assert head == ["t", "x", "y", "vx", "vy", "x_desired", "y_desired", "error", "fx", "fy"]
+    assert len(rows) == s["tracking"]["ticks"]
+    assert (tmp_path / "run.gif").read_bytes()[:6] == b"GIF89a"
+    for f in ("run.png", "plan.png"):
+        _sensible_png(tmp_path / f)
+    assert json.loads((tmp_path / "run.json").read_text())["reached_goal"] is True
+
+
+def test_sweep_writes_cells_summary_and_heat_maps(tmp_path, capsys):
+    s = _main_json(capsys, "sweep", "narrow_gap", "--out-dir", str(tmp_path), "--starts", "4",
+                   "--step-size", "0.001:0.1:3", "--log", "step", "--influence", "0.2:1.0:2")
+    np.testing.assert_allclose(s["step_sizes"], [0.001, 0.01, 0.1])  # log spacing
+    np.testing.assert_allclose(s["influences"], [0.2, 1.0])
+    assert s["runs"] == 3 * 2 * 4 and sum(s["outcomes"].values()) == 24
+    head, rows = _csv(tmp_path / "sweep.csv")
+    assert head == ["step_size", "influence", "runs", "success_rate", "mean_steps",
+                    "mean_path_length", "local_minimum", "oscillation", "collision", "max_steps",
+                    "diverged"]
+    assert len(rows) == 6
+    shares = rows[:, [3, 6, 7, 8, 9, 10]].astype(float)
+    np.testing.assert_allclose(shares.sum(axis=1), 1.0)  # every run has one outcome
+    assert json.loads((tmp_path / "sweep.json").read_text())["starts"] == 4
+    _sensible_png(tmp_path / "sweep.png")
+
+
+def test_a_sweep_with_diverging_cells_completes_and_reports_them(tmp_path, capsys):
+    # Quadratic attraction, fixed steps: gamma zeta > 2 diverges (|1 - gamma zeta| > 1),
+    # far from the walls of a huge world.
+    world = tmp_path / "big.json"
+    world.write_text(json.dumps({"name": "big", "bounds": [-1e5, -1e5, 1e5, 1e5],
+                                 "start": [1.0, 1.0], "goal": [0.0, 0.0], "robot_radius": 0.1,
+                                 "obstacles": []}))
+    s = _main_json(capsys, "sweep", "--world-file", str(world), "--out-dir", str(tmp_path),
+                   "--starts", "1", "--step-size", "0.5:3.0:2", "--influence", "1:1:1",
+                   "--attractive", "quadratic")
+    assert s["diverged_cells"] == [{"step_size": 3.0, "influence": 1.0, "share": 1.0}]
+    assert s["success_rate"] == [[1.0], [0.0]] and s["mean_path_length"][1] == [None]
+    _, rows = _csv(tmp_path / "sweep.csv")
+    assert rows[1, 5] == "nan"  # no successful path to measure
+
+
+def test_minima_prints_the_atlas_and_writes_it(tmp_path, capsys):
+    assert cli.main(["minima", "saddle", "--resolution", "11", "--out-dir", str(tmp_path)]) == 0
+    table = capsys.readouterr().out
+    assert table.splitlines()[0].split()[0] == "kind" and "saddle" in table
+    head, rows = _csv(tmp_path / "minima.csv")
+    assert head[:3] == ["kind", "x", "y"] and {"goal", "saddle"} <= set(rows[:, 0])
+    j = json.loads((tmp_path / "minima.json").read_text())
+    saddle = [p for p in j["critical_points"] if p["kind"] == "saddle"][0]
+    assert saddle["eigenvalues"][0] < 0 < saddle["eigenvalues"][1]
+    _sensible_png(tmp_path / "minima_saddle.png")
 
 
 def test_demo_writes_the_gallery(tmp_path, capsys):
     assert cli.main(["demo", "--out-dir", str(tmp_path), "--quiet"]) == 0
     assert capsys.readouterr().out == ""
-    w, h = _png_size(tmp_path / "worlds.png")
-    assert w > 500 and h > 500
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["corridor_oscillation.png", "run_u_trap.png", "sweep_narrow_gap.png",
+                     "trajectory.png", "u_trap_minima.png", "worlds.png"]
+    for n in names:
+        _sensible_png(tmp_path / n)
 
 
-def test_help_of_every_command_exits_0():
-    for cmd in (["--help"], ["worlds", "--help"], ["field", "--help"], ["demo", "--help"]):
-        assert cli.main(cmd) == 0
+def test_every_command_in_the_readme_runs(tmp_path, capsys):
+    import shlex
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = text.split("## The command line", 1)[1].split("```", 2)[1]
+    lines = [ln.split("#", 1)[0].strip() for ln in block.strip().splitlines()]
+    assert len(lines) >= 7 and all(ln.startswith("potnav ") for ln in lines)
+    for ln in lines:
+        argv = shlex.split(ln)[1:]
+        if argv[0] == "demo":
+            continue  # the whole gallery: test_demo_writes_the_gallery runs it
+        assert cli.main(argv + ["--out-dir", str(tmp_path / argv[0]), "--quiet"]) == 0, ln
+    assert capsys.readouterr().out == ""
 
 
-@pytest.mark.parametrize("args,words", [
-    (["field", "no_such_world"], "no such built-in world or file"),
-    (["field", str(Path(__file__).parent / "bad_worlds" / "bow_tie.json")],
-     "obstacle 'o3': Self-intersection"),
-    (["field", "u_trap", "--rho0", "-1"], "--rho0 must be positive and finite"),
-    (["field", "u_trap", "--eta", "abc"], "--eta must be a number"),
-    (["field", "u_trap", "--resolution", "1"], "--resolution must be at least 2"),
-    (["field", "u_trap", "--out-dir", "/proc/potnav"], "cannot create output folder"),
-    (["frobnicate"], "invalid choice"),
-])
-def test_bad_input_exits_2_with_one_line_and_no_traceback(args, words):
-    code, out, err = run(*args)
-    assert code == 2, (code, err)
-    assert err.count("\n") == 1 and words in err, err
-    assert "Traceback" not in err
+def test_help_of_every_command_exits_0_and_shows_examples(capsys):
+    assert cli.main(["--help"]) == 0
+    for cmd in ("worlds", "field", "plan", "run", "sweep", "minima", "demo"):
+        assert cli.main([cmd, "--help"]) == 0
+        assert "examples:" in capsys.readouterr().out, cmd
+
+
+@pytest.fixture
+def bad_world(tmp_path):
+    p = tmp_path / "bad.json"
+    p.write_text(json.dumps({"name": "bad", "bounds": [0, 0, 10, 10], "start": [1, 1],
+                             "goal": [9, 9], "obstacles": [{"id": "o3", "polygon":
+                                                             [[4, 4], [5, 5], [5, 4], [4, 5]]}]}))
+    return p
+
+
+ERRORS = [
+    (["field", "{bad}"], "obstacle 'o3': Self-intersection at (4.5, 4.5)"),
+    (["field", "no_such_world"], "no_such_world: no such built-in world or file"),
+    (["sweep", "open", "--step-size", "0.1:0.01:5"], "--step-size: need LO < HI"),
+    (["sweep", "open", "--influence", "a:b:c"], "--influence must be LO:HI:N"),
+    (["plan", "open", "--step-size", "0"], "--step-size must be positive and finite"),
+    (["plan", "open", "--step-size", "-1"], "--step-size must be positive and finite"),
+    (["field", "open", "--out-dir", "{file}/sub"], "cannot create output folder"),
+    (["plan", "u_trap", "--start", "5.7,5"], "start"),
+    (["plan", "open", "--world-file", "{bad}"], "give a WORLD (a built-in name or a file) or --world-file, exactly one"),
+    (["plan"], "give a WORLD"),
+    (["sweep", "open", "--starts", "0"], "--starts must be at least 1"),
+    (["frobnicate"], "invalid choice: 'frobnicate'"),
+]
+
+
+@pytest.mark.parametrize("argv, message", ERRORS)
+def test_bad_input_exits_2_with_one_line(argv, message, bad_world, tmp_path, capsys):
+    afile = tmp_path / "a_file"
+    afile.write_text("")
+    argv = [a.format(bad=bad_world, file=afile) for a in argv]
+    assert cli.main(argv + ["--out-dir", str(tmp_path / "o")] if "--out-dir" not in argv else argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and "Traceback" not in err, err
+
+
+def test_the_console_script_gives_the_same_one_line_errors(bad_world):
+    for argv, message in [(["field", str(bad_world)], "Self-intersection"),
+                          (["sweep", "open", "--step-size", "0.1:0.01:5"], "need LO < HI")]:
+        code, out, err = run(*argv)
+        assert code == 2 and err.count("\n") == 1 and message in err and "Traceback" not in err
+
+
+def test_world_file_option_takes_a_world(tmp_path, capsys):
+    import worlds
+    worlds.save(worlds.load("saddle"), tmp_path / "s.json")
+    s = _main_json(capsys, "field", "--world-file", str(tmp_path / "s.json"), "--resolution",
+                   "20", "--out-dir", str(tmp_path))
+    assert s["world"] == "saddle"

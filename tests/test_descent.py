@@ -114,7 +114,8 @@ def _independent_min_clearance(w: worlds.World, path: np.ndarray) -> float:
     return d - w.robot_radius
 
 
-@pytest.mark.parametrize("method", nav.METHODS)
+@pytest.mark.parametrize("method", [m if m in ("fixed", "momentum") else
+                                    pytest.param(m, marks=pytest.mark.slow) for m in nav.METHODS])
 def test_safeguarded_descent_never_touches_an_obstacle_on_random_worlds(method):
     """500 seeded random worlds and starts (125 per method), large and small steps: every
     point and every segment keeps clearance > 0 (shapely), and every run ends with a status."""
@@ -151,7 +152,7 @@ def u_trap():
 
 # Two methods by default (the fixed step and the line search with its batch-wide loop); every
 # method under `make test-all`.
-@pytest.mark.parametrize("method", ["fixed", "armijo",
+@pytest.mark.parametrize("method", ["fixed", pytest.param("armijo", marks=pytest.mark.slow),
                                     pytest.param("normalized", marks=pytest.mark.slow),
                                     pytest.param("momentum", marks=pytest.mark.slow)])
 def test_descend_batch_equals_single_descents_exactly(u_trap, method):
@@ -185,7 +186,7 @@ def test_same_key_same_result_bit_for_bit(u_trap):
     assert not np.array_equal(np.asarray(a.path), np.asarray(c.path))
 
 
-@pytest.mark.parametrize("method", ["fixed", "momentum",
+@pytest.mark.parametrize("method", ["fixed", pytest.param("momentum", marks=pytest.mark.slow),
                                     pytest.param("normalized", marks=pytest.mark.slow),
                                     pytest.param("armijo", marks=pytest.mark.slow)])
 def test_no_nan_for_huge_tiny_and_boundary_step_sizes(u_trap, method):

@@ -153,7 +153,12 @@ def _stretch(tr: Trajectory, k: float) -> Trajectory:
 def _topp(path, v, a, grid_per_segment=2):
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
     spline = PchipInterpolator(s, path, axis=0)
-    fine = np.concatenate([np.linspace(s[i], s[i + 1], grid_per_segment + 1)[:-1]
+    # At least grid_per_segment intervals per segment, and none longer than 1/2000 of the
+    # path: the speed profile is exact only at grid points, so a long segment on a coarse
+    # grid would brake over its whole length instead of as late as the limits allow.
+    h = s[-1] / 2000
+    fine = np.concatenate([np.linspace(s[i], s[i + 1], max(grid_per_segment,
+                                                              int(np.ceil((s[i + 1] - s[i]) / h))) + 1)[:-1]
                            for i in range(len(s) - 1)] + [s[-1:]])
     d1, d2 = spline(fine, 1), spline(fine, 2)
     ds = np.diff(fine)
@@ -178,15 +183,25 @@ def _topp(path, v, a, grid_per_segment=2):
     rt = np.sqrt(np.maximum(x, 0.0))
     dt = 2 * ds / np.maximum(rt[:-1] + rt[1:], 1e-300)
     sdd = (x[1:] - x[:-1]) / (2 * ds)
-    # q(t) on each grid interval: the spline's cubic in s composed with s(t), degree 6.
+    # q(t) on each grid interval: the spline's cubic in s composed with s(t), degree 6,
+    # for every interval at once: with u(t) = s(t) - x_j = a0 + a1 t + a2 t², q = sum c_m u^m.
     knots = np.concatenate([[0.0], np.cumsum(dt)])
-    c = np.zeros((7, len(dt), path.shape[1]))
-    for k in range(len(dt)):
-        j = int(np.clip(np.searchsorted(spline.x, 0.5 * (fine[k] + fine[k + 1])) - 1, 0, spline.c.shape[1] - 1))
-        s_poly = [fine[k], rt[k], 0.5 * sdd[k]]
-        for ax in range(path.shape[1]):
-            q = _compose(s_poly, spline.x[j], spline.c[::-1, j, ax])
-            c[7 - len(q):, k, ax] = q[::-1]
+    K = len(dt)
+    j = np.clip(np.searchsorted(spline.x, 0.5 * (fine[:-1] + fine[1:])) - 1, 0, spline.c.shape[1] - 1)
+    u = np.stack([fine[:-1] - spline.x[j], rt[:-1], 0.5 * sdd], axis=1)  # [K, 3], low to high
+
+    def mul(p, q):  # row-wise polynomial products, low to high
+        out = np.zeros((K, p.shape[1] + q.shape[1] - 1))
+        for i in range(p.shape[1]):
+            out[:, i:i + q.shape[1]] += p[:, i:i + 1] * q
+        return out
+
+    u2 = mul(u, u)
+    powers = [np.ones((K, 1)), u, u2, mul(u2, u)]
+    c = np.zeros((7, K, path.shape[1]))
+    for m, pw in enumerate(powers):  # spline.c is high to low: c_m is row 3 - m
+        cm = spline.c[3 - m][j]  # [K, n_axes]
+        c[7 - pw.shape[1]:] += (pw[:, ::-1].T)[:, :, None] * cm[None]
     return Trajectory(PPoly(c, knots))
 
 

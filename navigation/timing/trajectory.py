@@ -142,26 +142,14 @@ class Trajectory:
             z = np.zeros(n)
             return LimitReport(z, z, z, z, z, z)
         c, x = self.pp.c, self.pp.x
-        order = c.shape[0]
+        h = np.diff(x)
         peaks = []
         for k in (1, 2, 3):
-            best = np.zeros(n)
-            when = np.zeros(n)
+            best, when = np.zeros(n), np.zeros(n)
             for ax in range(n):
-                for i in range(c.shape[1]):
-                    poly = np.poly1d(c[:, i, ax])
-                    dk = poly.deriv(k) if order > k else np.poly1d([0.0])
-                    h = x[i + 1] - x[i]
-                    cand = [0.0, h]
-                    dn = dk.deriv()
-                    if dn.order > 0 or dn.coeffs[0] != 0:
-                        r = np.roots(dn.coeffs) if dn.order > 0 else []
-                        cand += [float(np.real(z)) for z in r
-                                 if abs(np.imag(z)) < 1e-12 and 0 < np.real(z) < h]
-                    vals = np.abs(dk(np.asarray(cand)))
-                    j = int(np.argmax(vals))
-                    if vals[j] > best[ax]:
-                        best[ax], when[ax] = vals[j], x[i] + cand[j]
+                val, t = _peak(_deriv(c[:, :, ax], k), h)
+                i = int(np.argmax(val))
+                best[ax], when[ax] = val[i], x[i] + t[i]
             peaks.append((best, when))
         (v, tv), (a, ta), (j, tj) = peaks
         return LimitReport(v, a, j, tv, ta, tj)
@@ -172,6 +160,58 @@ class Trajectory:
 
     def __repr__(self):
         return f"Trajectory(duration={self.duration:g} s, n_axes={self.n_axes}, pieces={len(self.knots) - 1})"
+
+
+def _deriv(c, k=1):
+    """The k-th derivative of every piece: coefficients ``[order, P]``, high to low."""
+    for _ in range(k):
+        if c.shape[0] == 1:
+            return np.zeros((1, c.shape[1]))
+        c = c[:-1] * np.arange(c.shape[0] - 1, 0, -1)[:, None]
+    return c
+
+
+def _horner(c, t):
+    out = np.zeros(c.shape[1])
+    for row in c:
+        out = out * t + row
+    return out
+
+
+def _peak(d, h):
+    """Per piece ``[P]``: the largest |d(t)| over [0, h] and where: at an end or at a real
+    root of d' inside (roots of all pieces at once, as eigenvalues of companion matrices
+    grouped by degree)."""
+    best = np.abs(_horner(d, np.zeros_like(h)))
+    when = np.zeros_like(h)
+    at_end = np.abs(_horner(d, h))
+    take = at_end > best
+    best, when = np.where(take, at_end, best), np.where(take, h, when)
+    dd = _deriv(d)
+    nz = dd != 0
+    lead = np.where(nz.any(axis=0), nz.argmax(axis=0), dd.shape[0])
+    for m in np.unique(lead):
+        deg = dd.shape[0] - 1 - m
+        if deg < 1:
+            continue
+        idx = np.nonzero(lead == m)[0]
+        sub = dd[m:, idx]
+        comp = np.zeros((len(idx), deg, deg))
+        comp[:, 0, :] = -(sub[1:] / sub[0]).T
+        comp[:, np.arange(1, deg), np.arange(deg - 1)] = 1.0
+        roots = np.linalg.eigvals(comp)  # [G, deg]
+        ok = (np.abs(roots.imag) < 1e-12) & (roots.real > 0) & (roots.real < h[idx, None])
+        r = np.where(ok, roots.real, 0.0)
+        vals = np.zeros_like(r)
+        for q in range(deg):
+            vals[:, q] = np.abs(_horner(d[:, idx], r[:, q]))
+        vals = np.where(ok, vals, -1.0)
+        q = np.argmax(vals, axis=1)
+        v = vals[np.arange(len(idx)), q]
+        take = v > best[idx]
+        best[idx] = np.where(take, v, best[idx])
+        when[idx] = np.where(take, r[np.arange(len(idx)), q], when[idx])
+    return best, when
 
 
 def concatenate(trajectories: Sequence[Trajectory]) -> Trajectory:
