@@ -128,6 +128,13 @@ def _world_of(args):
     return world
 
 
+def _setup(args):
+    """The world (WORLD or --world-file, with --start/--goal), its field and the output
+    folder: what every command that takes a world starts from."""
+    world = _world_of(args)
+    return world, _field_of(world, args), _out_dir(args.out_dir)
+
+
 def _user(fn, *a, **kw):
     """Calls the library; its argument checks (ValueError) are the user's bad input."""
     try:
@@ -445,9 +452,7 @@ def cmd_worlds(args):
 def cmd_field(args):
     import navigation as nav
     from potnav import plots
-    world = _world_of(args)
-    field = _field_of(world, args)
-    out = _out_dir(args.out_dir)
+    world, field, out = _setup(args)
     plt, fig, axes = _figure()
     ax = axes[0, 0]
     grid = _draw_world_field(ax, world, field, args.part, args.resolution, args.style)
@@ -474,9 +479,7 @@ def cmd_field(args):
 
 
 def cmd_plan(args):
-    world = _world_of(args)
-    field = _field_of(world, args)
-    out = _out_dir(args.out_dir)
+    world, field, out = _setup(args)
     r, path, tr, summary = _plan(world, field, args)
     files = _plan_files(out, world, field, path, tr, summary, args)
     summary["files"] = files + [_write_json(out / "plan.json", dict(summary, files=files))]
@@ -490,9 +493,7 @@ def cmd_plan(args):
 def cmd_run(args):
     import envs
     from potnav import plots
-    world = _world_of(args)
-    field = _field_of(world, args)
-    out = _out_dir(args.out_dir)
+    world, field, out = _setup(args)
     r, path, tr, summary = _plan(world, field, args)
     ex = _user(envs.execute, world, tr, goal_tolerance=args.goal_tolerance)
     summary.update({
@@ -560,9 +561,7 @@ def _gif(path, world, ex, frames=80):
 
 def cmd_sweep(args):
     import navigation as nav
-    world = _world_of(args)
-    field = _field_of(world, args)
-    out = _out_dir(args.out_dir)
+    world, field, out = _setup(args)
     res, shares = _sweep(world, field, args, _progress(args, "sweep"))
     rows = []
     for i, s in enumerate(res.step_sizes):
@@ -598,9 +597,7 @@ def cmd_sweep(args):
 
 def cmd_minima(args):
     import navigation as nav
-    world = _world_of(args)
-    field = _field_of(world, args)
-    out = _out_dir(args.out_dir)
+    world, field, out = _setup(args)
     atlas = _user(nav.find_minima, field, resolution=args.resolution)
     rows = _minima_rows(atlas)
     if not args.json and not args.quiet:

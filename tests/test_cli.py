@@ -232,3 +232,20 @@ def test_world_file_option_takes_a_world(tmp_path, capsys):
     s = _main_json(capsys, "field", "--world-file", str(tmp_path / "s.json"), "--resolution",
                    "20", "--out-dir", str(tmp_path))
     assert s["world"] == "saddle"
+
+
+def test_an_internal_failure_exits_1_with_one_line(monkeypatch, capsys):
+    def broken(args):
+        raise RuntimeError("the planner fell over")
+    monkeypatch.setattr(cli, "cmd_worlds", broken)
+    assert cli.main(["worlds"]) == 1
+    err = capsys.readouterr().err
+    assert err == "potnav: internal error: RuntimeError: the planner fell over\n"
+
+
+def test_a_sweep_shows_a_progress_bar_on_a_terminal(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    assert cli.main(["sweep", "narrow_gap", "--starts", "2", "--step-size", "0.01:0.1:2",
+                     "--influence", "0.2:1:2", "--out-dir", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("\rsweep [") and err.rstrip().endswith("8/8")
