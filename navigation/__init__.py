@@ -16,7 +16,7 @@ from navigation.planning import (
 )
 from navigation.timing import (
     BSPLINE, CATMULL_ROM, PROFILES, VIA_METHODS, LimitReport, Trajectory, TrajectorySample,
-    concatenate, cubic, quintic, scurve, scurve_time, simplify_path, time_parameterise,
+    concatenate, cubic, quintic, scurve, scurve_time, shortcut_path, simplify_path, time_parameterise,
     trapezoidal, trapezoidal_time, via_points,
 )
 
@@ -25,5 +25,5 @@ __all__ = ["METHODS", "BatchResult", "DescentConfig", "DescentParams", "DescentR
            "SweepResult", "chunk_members", "sweep",
            "Trajectory", "TrajectorySample", "LimitReport", "concatenate", "cubic", "quintic",
            "trapezoidal", "trapezoidal_time", "scurve", "scurve_time", "via_points",
-           "VIA_METHODS", "CATMULL_ROM", "BSPLINE", "time_parameterise", "simplify_path",
+           "VIA_METHODS", "CATMULL_ROM", "BSPLINE", "time_parameterise", "simplify_path", "shortcut_path",
            "PROFILES"]

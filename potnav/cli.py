@@ -54,6 +54,18 @@ def _integer(name, lo):
     return parse
 
 
+def _non_negative(name):
+    def parse(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (math.isfinite(v) and v >= 0):
+            raise argparse.ArgumentTypeError(f"{name} must be non-negative and finite, got {text!r}")
+        return v
+    return parse
+
+
 def _point(name):
     def parse(text):
         try:
@@ -201,6 +213,9 @@ def _timing_args(p):
     g.add_argument("--simplify", type=_positive("--simplify"), default=0.02,
                    help="path simplification tolerance, m, never cutting into an obstacle "
                    "(default 0.02)")
+    g.add_argument("--shortcut", type=_non_negative("--shortcut"), default=None,
+                   help="cut loops and zig-zags by straight shortcuts that keep the robot this "
+                   "many metres clear (e.g. 0.05; default: no shortcuts)")
 
 
 def _figure(ncols=1, nrows=1, size=5.0, **kw):
@@ -330,7 +345,7 @@ def _plan(world, field, args):
     path = np.asarray(r.path, float)[: int(r.n_steps) + 1]
     tr = _user(nav.time_parameterise, path, v_max=args.v_max, a_max=args.a_max,
                j_max=args.j_max if args.profile == "scurve" else None, profile=args.profile,
-               simplify=args.simplify, world=world)
+               simplify=args.simplify, shortcut=args.shortcut, world=world)
     rep = tr.limits()
     limits = {"v_max": args.v_max, "a_max": args.a_max,
               "peak_velocity": rep.v, "peak_acceleration": rep.a, "peak_jerk": rep.j,
@@ -343,7 +358,8 @@ def _plan(world, field, args):
                "n_escapes": int(r.n_escapes), "oscillation_period": int(r.oscillation_period),
                "final_position": np.asarray(r.final_position, float), "start": world.start,
                "goal": world.goal, "method": args.method, "step_size": args.step_size,
-               "profile": args.profile, "duration": tr.duration,
+               "profile": args.profile, "simplify": args.simplify, "shortcut": args.shortcut,
+               "duration": tr.duration,
                "path_points_timed": len(tr.info["path"]), "limits": limits}
     return r, path, tr, summary
 
@@ -675,7 +691,8 @@ def cmd_demo(args):
 
     plan_args = argparse.Namespace(method="fixed", step_size=0.01, max_steps=2000, escapes=0,
                                    safeguard=True, seed=args.seed, v_max=0.5, a_max=0.5, j_max=2.0,
-                                   profile="topp", simplify=0.02, sample_dt=0.05, svg=False)
+                                   profile="topp", simplify=0.02, shortcut=None, sample_dt=0.05,
+                                   svg=False)
     w = worlds.load("corridor").replace(start=(1.0, 5.3))
     field = _field_of(w, args)
     _, path, tr, summary = _plan(w, field, plan_args)
@@ -688,7 +705,7 @@ def cmd_demo(args):
 
     w = worlds.load("u_trap")
     field = _field_of(w, args)
-    plan_args.escapes, plan_args.max_steps, plan_args.simplify = 8, 20000, 0.05
+    plan_args.escapes, plan_args.max_steps, plan_args.shortcut = 8, 20000, 0.05
     _, path, tr, summary = _plan(w, field, plan_args)
     import envs
     ex = envs.execute(w, tr)
@@ -697,7 +714,11 @@ def cmd_demo(args):
     plots.draw_execution(axes[0, 0], ex, planned=tr.info["path"])
     for q in np.asarray(jax.device_get(nav.descend(field, w.start).final_position))[None]:
         axes[0, 0].plot(*q, "X", color=plots.OUTCOME_COLORS["LOCAL_MINIMUM"], mec="k", ms=11)
-    axes[0, 0].set_title(f"u_trap: escaped ({summary['n_escapes']} random walks), executed: "
+    ax = axes[0, 0]
+    ax.plot(path[:, 0], path[:, 1], color=plots.OUTCOME_COLORS["REACHED"], lw=0.6, alpha=0.6,
+            label="descent with escapes")
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    axes[0, 0].set_title(f"u_trap: escaped ({summary['n_escapes']} random walks), shortcut, executed: "
                          f"{'goal' if ex.reached_goal else 'missed'}, {len(ex.contacts)} contacts, "
                          f"max error {ex.max_error * 1000:.2f} mm", fontsize=9)
     files += _save(fig, out, "run_u_trap", dpi=80)
@@ -761,12 +782,13 @@ def build_parser():
          "path.csv, trajectory.csv, plan.json and plan.png (the path over the field beside "
          "position, velocity and acceleration against time).",
          "examples:\n  potnav plan corridor --start 1,5.3\n  potnav plan u_trap --escapes 8 "
-         "--max-steps 20000 --profile trapezoidal"),
+         "--max-steps 20000 --shortcut 0.05"),
         ("run", cmd_run, "plan, then execute on the Pymunk robot",
          "plan, then execution on the Pymunk point robot with a PD plus feed-forward tracker. "
          "Adds execution.csv, run.png (executed over planned, tracking error), run.json with "
          "the tracking error and contacts, and optionally run.gif.",
-         "examples:\n  potnav run open\n  potnav run u_trap --escapes 8 --max-steps 20000 --gif")]:
+         "examples:\n  potnav run open\n  potnav run u_trap --escapes 8 --max-steps 20000 "
+         "--shortcut 0.05 --gif")]:
         s = sub.add_parser(name, parents=[common], help=helptext, description=desc, epilog=ex,
                            formatter_class=raw)
         _world_arg(s)

@@ -404,3 +404,53 @@ def test_topp_never_leaves_the_boxes_of_the_path_segments():
     assert outside(tr.sample(np.linspace(0, tr.duration, 20001)).q) == 0
     s = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
     assert outside(CubicSpline(s, path, axis=0)(np.linspace(0, s[-1], 20001))) > 100
+
+
+def _independently_clear(world, polyline, margin):
+    """shapely, not the module's own test: the robot plus margin clears every obstacle and
+    wall along every segment of the polyline."""
+    import shapely
+    line = shapely.LineString(polyline)
+    r = world.robot_radius + margin
+    xmin, ymin, xmax, ymax = world.bounds
+    p = np.asarray(polyline)
+    if np.min([p[:, 0] - xmin, xmax - p[:, 0], p[:, 1] - ymin, ymax - p[:, 1]]) <= r:
+        return False
+    return all(line.distance(o.geometry()) > r if not o.is_circle else
+               line.distance(shapely.Point(o.shape.center)) - o.shape.radius > r
+               for o in world.obstacles)
+
+
+def test_shortcuts_cut_an_escape_path_and_keep_the_margin():
+    import jax
+    w = worlds.load("u_trap")
+    r = nav.descend(fields.Field(w), w.start,
+                    config=nav.DescentConfig(escapes=8, max_steps=20000), key=jax.random.key(0))
+    path = np.asarray(r.path, float)[: int(r.n_steps) + 1]
+    short = nav.shortcut_path(path, w, margin=0.05)
+    # A subsequence of the points, from the first to the last ...
+    idx = [int(np.nonzero(np.all(path == p, axis=1))[0][0]) for p in short]
+    assert idx[0] == 0 and idx[-1] == len(path) - 1 and idx == sorted(idx)
+    # ... every segment 5 cm clear (checked by shapely directly), and far shorter.
+    assert _independently_clear(w, short, 0.05)
+    length = np.sum(np.linalg.norm(np.diff(short, axis=0), axis=1))
+    assert length < 0.1 * float(r.path_length)
+    # TOPP along it, resampled so the interpolation bends only at the corners: the timed
+    # curve stays clear of the cup too (every 1 cm of arc, exact distances).
+    tr = time_parameterise(path, v_max=0.5, a_max=0.5, profile="topp", shortcut=0.05, world=w)
+    q = tr.sample(np.linspace(0, tr.duration, 4000)).q
+    assert min(w.signed_distance(p) for p in q) - w.robot_radius > 0.04
+    assert tr.limits().within(0.5, 0.5, rtol=1e-9)
+
+
+def test_shortcuts_keep_the_path_where_it_runs_closer_than_the_margin():
+    # A path hugging the cup's outer wall 2 cm clear: no jump keeps a 5 cm margin, so the
+    # path's own points are kept (never a shortcut through the wall).
+    w = worlds.load("u_trap")
+    path = np.array([[3.0, 2.88], [4.0, 2.88], [5.0, 2.88], [6.0, 2.88], [6.12, 3.5], [6.12, 5.0]])
+    assert np.array_equal(nav.shortcut_path(path, w, margin=0.05), path)
+    assert len(nav.shortcut_path(path, w, margin=0.0)) < len(path)
+    with pytest.raises(ValueError, match="shortcut needs the world"):
+        time_parameterise(path, v_max=1.0, a_max=1.0, shortcut=0.05)
+    with pytest.raises(ValueError, match="margin must be a non-negative"):
+        nav.shortcut_path(path, w, margin=-1.0)

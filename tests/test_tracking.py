@@ -70,6 +70,12 @@ def test_the_escaped_u_trap_plan_reaches_the_goal_without_a_contact():
     ex = execute(w, tr)
     assert ex.reached_goal and not ex.contacts
     assert ex.max_error < 0.05 * w.robot_radius
+    # Shortcuts cut the random walks out: the same goal, no contact, a fraction of the time.
+    short = nav.time_parameterise(path, v_max=0.5, a_max=0.5, profile="topp", shortcut=0.05,
+                                  world=w)
+    ex2 = execute(w, short)
+    assert ex2.reached_goal and not ex2.contacts and ex2.max_error < 0.05 * w.robot_radius
+    assert short.duration < 0.05 * tr.duration
 
 
 @pytest.mark.parametrize("kw, message", [

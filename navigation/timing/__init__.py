@@ -6,11 +6,11 @@ Profiles between two states (:func:`cubic`, :func:`quintic`, :func:`trapezoidal`
 """
 
 from navigation.timing.profiles import cubic, quintic, scurve, scurve_time, trapezoidal, trapezoidal_time
-from navigation.timing.retime import PROFILES, simplify_path, time_parameterise
+from navigation.timing.retime import PROFILES, shortcut_path, simplify_path, time_parameterise
 from navigation.timing.trajectory import LimitReport, Trajectory, TrajectorySample, concatenate
 from navigation.timing.via import BSPLINE, CATMULL_ROM, VIA_METHODS, via_points
 
 __all__ = ["Trajectory", "TrajectorySample", "LimitReport", "concatenate", "cubic", "quintic",
            "trapezoidal", "trapezoidal_time", "scurve", "scurve_time", "via_points",
-           "VIA_METHODS", "CATMULL_ROM", "BSPLINE", "time_parameterise", "simplify_path",
+           "VIA_METHODS", "CATMULL_ROM", "BSPLINE", "time_parameterise", "simplify_path", "shortcut_path",
            "PROFILES"]

@@ -24,6 +24,10 @@ r"""From a path (a polyline, e.g. a descent's positions) to a timed trajectory.
 ``simplify``: Douglas-Peucker with tolerance ``simplify`` metres first; with a ``world``, a
 shortcut is kept only if the robot (its radius) stays clear of every obstacle and wall along
 it (shapely), so simplification never cuts a corner into an obstacle.
+
+``shortcut`` (with a ``world``): greedy visibility shortcuts (:func:`shortcut_path`) that
+keep the robot ``shortcut`` metres clear; they cut the loops of random-walk escapes and
+the zig-zags of oscillations, which Douglas-Peucker keeps (they are not near a line).
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ from scipy.interpolate import PchipInterpolator, PPoly
 from navigation.timing.profiles import scurve, trapezoidal
 from navigation.timing.trajectory import Trajectory, check_finite, check_positive
 
-__all__ = ["time_parameterise", "simplify_path", "PROFILES"]
+__all__ = ["time_parameterise", "simplify_path", "shortcut_path", "PROFILES"]
 
 PROFILES = ("trapezoidal", "scurve", "quintic", "topp")
 
@@ -47,21 +51,66 @@ def _dedupe(path):
     return path[keep]
 
 
-def _segment_is_free(a, b, world):
+def _segments_free(a, bs, world, margin: float = 0.0) -> np.ndarray:
+    """``[m]``: whether the robot (its radius plus ``margin``) stays clear of every obstacle
+    and wall along each straight segment from ``a`` to ``bs[k]`` (shapely, vectorised)."""
     import shapely
-    line = shapely.LineString([a, b])
-    r = world.robot_radius
+    bs = np.atleast_2d(np.asarray(bs, float))
+    r = world.robot_radius + margin
     xmin, ymin, xmax, ymax = world.bounds
-    pts = np.array([a, b])
-    if np.min([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]]) <= r:
-        return False
+    pts = np.concatenate([np.asarray(a, float)[None], bs])
+    inside = np.min([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]],
+                    axis=0) > r  # the box is convex: both ends inside keeps the segment in
+    free = inside[1:] & inside[0]
+    lines = shapely.linestrings(np.stack([np.broadcast_to(pts[0], bs.shape), bs], axis=1))
     for o in world.obstacles:
         if o.is_circle:
-            if shapely.distance(shapely.Point(o.shape.center), line) - o.shape.radius <= r:
-                return False
-        elif shapely.intersects(o.shape, line) or shapely.distance(o.shape, line) <= r:
-            return False
-    return True
+            free &= shapely.distance(shapely.Point(o.shape.center), lines) - o.shape.radius > r
+        else:
+            free &= ~shapely.intersects(o.shape, lines) & (shapely.distance(o.shape, lines) > r)
+    return free
+
+
+def _segment_is_free(a, b, world):
+    return bool(_segments_free(a, b, world)[0])
+
+
+def _resample(path, spacing):
+    """The polyline with points added so that no segment is longer than ``spacing``."""
+    out = [path[:1]]
+    for a, b in zip(path[:-1], path[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    return np.concatenate(out)
+
+
+def shortcut_path(path, world, margin: float = 0.05) -> np.ndarray:
+    """Greedy shortcuts for a 2-D path in ``world``: from the first point, jump to the
+    farthest later point that a straight segment reaches with the robot at least ``margin``
+    metres clear of everything, and repeat from there. Where no such jump exists (the path
+    itself runs closer than ``margin``), the path's own next point is kept. The result is a
+    subsequence of the points, from the first to the last: the loops of random-walk
+    escapes and the zig-zags of an oscillation are cut.
+
+    Examples:
+      >>> import numpy as np, worlds
+      >>> shortcut_path(np.array([[1.0, 1.0], [2.0, 1.5], [3.0, 1.0], [9.0, 9.0]]),
+      ...               worlds.load("open")).tolist()
+      [[1.0, 1.0], [9.0, 9.0]]
+    """
+    path = _dedupe(check_finite("path", path).astype(float))
+    if path.ndim != 2 or path.shape[1] != 2:
+        raise ValueError(f"shortcut_path: path must be [n, 2], got {path.shape}")
+    margin = float(margin)
+    if not (np.isfinite(margin) and margin >= 0):
+        raise ValueError(f"shortcut_path: margin must be a non-negative finite number, got {margin!r}")
+    keep, i = [0], 0
+    while i < len(path) - 1:
+        free = _segments_free(path[i], path[i + 1:], world, margin)
+        later = np.nonzero(free)[0]
+        i = i + 1 + (int(later[-1]) if len(later) else 0)
+        keep.append(i)
+    return path[keep]
 
 
 def simplify_path(path, tolerance: float, world=None) -> np.ndarray:
@@ -206,7 +255,8 @@ def _topp(path, v, a, grid_per_segment=2):
 
 
 def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
-                      simplify: float | None = None, world=None) -> Trajectory:
+                      simplify: float | None = None, shortcut: float | None = None,
+                      world=None) -> Trajectory:
     """A timed, limit-respecting trajectory along ``path`` (``[n, n_axes]``), rest to rest.
 
     Args:
@@ -217,7 +267,12 @@ def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
       j_max: the jerk limit of the S-curve.
       profile: one of :data:`PROFILES` (see the module docstring).
       simplify: Douglas-Peucker tolerance, metres (None: keep every point).
-      world: a :class:`worlds.World`; with ``simplify``, shortcuts stay clear of obstacles.
+      shortcut: with a ``world``: cut the path short by :func:`shortcut_path` with this
+        clearance margin, metres (None: no shortcuts). For ``topp`` the shortcut polyline is
+        then resampled every ``shortcut`` metres (at most 0.25 m), so that the interpolation
+        bends only near the corners, well within the margin.
+      world: a :class:`worlds.World`; with ``simplify`` or ``shortcut``, the shortened path
+        stays clear of obstacles.
 
     Returns:
       A :class:`Trajectory`; ``info`` holds ``path`` (the points used) and ``profile``.
@@ -245,10 +300,18 @@ def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
             raise ValueError("time_parameterise: the scurve profile needs j_max")
         j = float(np.min(check_positive("j_max", j_max)))
     pts = _dedupe(path)
+    if world is not None and simplify is None and shortcut is None:
+        raise ValueError("time_parameterise: a world is used to simplify or shortcut safely; "
+                         "give simplify or shortcut too")
     if simplify is not None:
         pts = simplify_path(pts, simplify, world)
-    elif world is not None:
-        raise ValueError("time_parameterise: a world is used to simplify safely; give simplify too")
+    if shortcut is not None:
+        if world is None:
+            raise ValueError("time_parameterise: shortcut needs the world")
+        margin = float(check_finite("shortcut", shortcut))
+        pts = shortcut_path(pts, world, margin)
+        if profile == "topp" and margin > 0:
+            pts = _resample(pts, min(margin, 0.25))
     info = {"path": pts, "profile": profile}
     if len(pts) < 2:
         return Trajectory(None, hold=pts[0], info=info)
