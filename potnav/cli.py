@@ -30,14 +30,16 @@ class _Parser(argparse.ArgumentParser):
 
 
 # -- argument types -------------------------------------------------------------------------
-def _positive(name):
+def _positive(name, zero=False):
+    """A positive (or, with ``zero``, non-negative) finite number."""
     def parse(text):
         try:
             v = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not (math.isfinite(v) and v > 0):
-            raise argparse.ArgumentTypeError(f"{name} must be positive and finite, got {text!r}")
+        if not (math.isfinite(v) and (v >= 0 if zero else v > 0)):
+            kind = "non-negative" if zero else "positive"
+            raise argparse.ArgumentTypeError(f"{name} must be {kind} and finite, got {text!r}")
         return v
     return parse
 
@@ -50,18 +52,6 @@ def _integer(name, lo):
             raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
         if v < lo:
             raise argparse.ArgumentTypeError(f"{name} must be at least {lo}, got {text!r}")
-        return v
-    return parse
-
-
-def _non_negative(name):
-    def parse(text):
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not (math.isfinite(v) and v >= 0):
-            raise argparse.ArgumentTypeError(f"{name} must be non-negative and finite, got {text!r}")
         return v
     return parse
 
@@ -213,7 +203,7 @@ def _timing_args(p):
     g.add_argument("--simplify", type=_positive("--simplify"), default=0.02,
                    help="path simplification tolerance, m, never cutting into an obstacle "
                    "(default 0.02)")
-    g.add_argument("--shortcut", type=_non_negative("--shortcut"), default=None,
+    g.add_argument("--shortcut", type=_positive("--shortcut", zero=True), default=None,
                    help="cut loops and zig-zags by straight shortcuts that keep the robot this "
                    "many metres clear (e.g. 0.05; default: no shortcuts)")
 
