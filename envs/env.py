@@ -35,10 +35,10 @@ def resolve_world(world) -> worlds.World:
                     f"got {type(world).__name__}")
 
 
-def _finite(name, value, positive=True, allow_zero=False):
+def _finite(name, value, positive=True):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-            or not math.isfinite(value) or (positive and (value < 0 or (value == 0 and not allow_zero))):
-        kind = "a non-negative" if allow_zero else ("a positive" if positive else "a")
+            or not math.isfinite(value) or (positive and value <= 0):
+        kind = "a positive" if positive else "a"
         raise ValueError(f"PotentialNavEnv: {name} must be {kind} finite number, got {value!r}")
     return float(value)
 

@@ -354,8 +354,30 @@ def _plan(world, field, args):
     return r, path, tr, summary
 
 
-def _plan_files(out, world, field, path, tr, summary, args, stem="plan", execution=None):
+def _plan_figure(world, field, path, tr, summary):
+    """The path over the field beside position, velocity and acceleration against time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
     from potnav import plots
+    fig = plt.figure(figsize=(12, 5))
+    gs = fig.add_gridspec(3, 2, width_ratios=(1.1, 1))
+    ax = fig.add_subplot(gs[:, 0])
+    _draw_world_field(ax, world, field, resolution=120)
+    plots.draw_paths(ax, [path], [summary["status"]])
+    timed = np.asarray(tr.info["path"])
+    ax.plot(timed[:, 0], timed[:, 1], ".", color="white", ms=2)
+    ax.set_title(f"{world.name}: {summary['status'].lower().replace('_', ' ')} in "
+                 f"{summary['n_steps']} steps, {summary['path_length']:.2f} m", fontsize=10)
+    taxes = [fig.add_subplot(gs[i, 1]) for i in range(3)]
+    plots.draw_trajectory(taxes, tr)
+    taxes[0].set_title(f"{summary['profile']}: {tr.duration:.1f} s", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _plan_files(out, world, field, path, tr, summary, args):
+    """path.csv, trajectory.csv (every ``args.sample_dt`` s) and plan.png."""
     files = [_write_csv(out / "path.csv", ["step", "x", "y"],
                         [(i, x, y) for i, (x, y) in enumerate(path)])]
     t = np.arange(0.0, tr.duration + 1e-12, args.sample_dt)
@@ -364,26 +386,7 @@ def _plan_files(out, world, field, path, tr, summary, args, stem="plan", executi
     s = tr.sample(t)
     files.append(_write_csv(out / "trajectory.csv", ["t", "x", "y", "vx", "vy", "ax", "ay"],
                             np.column_stack([t, s.q, s.qd, s.qdd]).tolist()))
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig = plt.figure(figsize=(12, 5))
-    gs = fig.add_gridspec(3, 2, width_ratios=(1.1, 1))
-    ax = fig.add_subplot(gs[:, 0])
-    _draw_world_field(ax, world, field, resolution=120)
-    plots.draw_paths(ax, [path], [summary["status"]])
-    timed = np.asarray(tr.info["path"])
-    ax.plot(timed[:, 0], timed[:, 1], ".", color="white", ms=2)
-    if execution is not None:
-        plots.draw_execution(ax, execution, planned=None)
-    ax.set_title(f"{world.name}: {summary['status'].lower().replace('_', ' ')} in "
-                 f"{summary['n_steps']} steps, {summary['path_length']:.2f} m", fontsize=10)
-    taxes = [fig.add_subplot(gs[i, 1]) for i in range(3)]
-    plots.draw_trajectory(taxes, tr)
-    taxes[0].set_title(f"{summary['profile']}: {tr.duration:.1f} s", fontsize=10)
-    fig.tight_layout()
-    files += _save(fig, out, stem, args.svg)
-    return files
+    return files + _save(_plan_figure(world, field, path, tr, summary), out, "plan", args.svg)
 
 
 def _sweep(world, field, args, progress=None):
@@ -509,7 +512,7 @@ def cmd_run(args):
         "contacts": [{"obstacle": c.obstacle, "start_time": c.start_time,
                       "end_time": c.end_time, "position": c.position, "depth": c.depth}
                      for c in ex.contacts]})
-    files = _plan_files(out, world, field, path, tr, summary, args, stem="plan")
+    files = _plan_files(out, world, field, path, tr, summary, args)
     files.append(_write_csv(out / "execution.csv",
                             ["t", "x", "y", "vx", "vy", "x_desired", "y_desired", "error", "fx", "fy"],
                             np.column_stack([ex.t, ex.position, ex.velocity, ex.desired_position,
@@ -627,7 +630,7 @@ def cmd_minima(args):
 def cmd_demo(args):
     """The gallery: every world's field; u_trap's minimum and basins; corridor's
     oscillation; a sweep of narrow_gap; a timed plan; an executed escape from u_trap."""
-    import jax
+    import envs
     import navigation as nav
     import worlds
     from potnav import plots
@@ -681,30 +684,24 @@ def cmd_demo(args):
 
     plan_args = argparse.Namespace(method="fixed", step_size=0.01, max_steps=2000, escapes=0,
                                    safeguard=True, seed=args.seed, v_max=0.5, a_max=0.5, j_max=2.0,
-                                   profile="topp", simplify=0.02, shortcut=None, sample_dt=0.05,
-                                   svg=False)
+                                   profile="topp", simplify=0.02, shortcut=None)
     w = worlds.load("corridor").replace(start=(1.0, 5.3))
     field = _field_of(w, args)
     _, path, tr, summary = _plan(w, field, plan_args)
-    sub = out / ".demo_plan"
-    sub.mkdir(exist_ok=True)
-    plan_files = _plan_files(sub, w, field, path, tr, summary, plan_args, stem="trajectory")
-    os.replace(plan_files[-1], out / "trajectory.png")
-    files.append(str(out / "trajectory.png"))
+    files += _save(_plan_figure(w, field, path, tr, summary), out, "trajectory")
     say("a timed plan on corridor")
 
     w = worlds.load("u_trap")
     field = _field_of(w, args)
     plan_args.escapes, plan_args.max_steps, plan_args.shortcut = 8, 20000, 0.05
     _, path, tr, summary = _plan(w, field, plan_args)
-    import envs
     ex = envs.execute(w, tr)
     plt, fig, axes = _figure(1, 1, size=5.5)
     _draw_world_field(axes[0, 0], w, field, resolution=120)
     plots.draw_execution(axes[0, 0], ex, planned=tr.info["path"])
-    for q in np.asarray(jax.device_get(nav.descend(field, w.start).final_position))[None]:
-        axes[0, 0].plot(*q, "X", color=plots.OUTCOME_COLORS["LOCAL_MINIMUM"], mec="k", ms=11)
     ax = axes[0, 0]
+    trapped = np.asarray(nav.descend(field, w.start).final_position)  # plain descent's minimum
+    ax.plot(*trapped, "X", color=plots.OUTCOME_COLORS["LOCAL_MINIMUM"], mec="k", ms=11)
     ax.plot(path[:, 0], path[:, 1], color=plots.OUTCOME_COLORS["REACHED"], lw=0.6, alpha=0.6,
             label="descent with escapes")
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
@@ -712,9 +709,6 @@ def cmd_demo(args):
                          f"{'goal' if ex.reached_goal else 'missed'}, {len(ex.contacts)} contacts, "
                          f"max error {ex.max_error * 1000:.2f} mm", fontsize=9)
     files += _save(fig, out, "run_u_trap", dpi=80)
-    for f in sub.iterdir():
-        f.unlink()
-    sub.rmdir()
     say("an executed escape from u_trap")
     _say(args, f"demo: wrote {', '.join(files)}")
     return {"files": files}
