@@ -52,6 +52,8 @@ def random_world(
     Returns:
       A validated :class:`World`. Raises ``ValueError`` if the obstacles do not fit.
     """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"random_world: seed must be a non-negative integer, got {seed!r}")
     rng = np.random.default_rng(seed)
     xmin, ymin, xmax, ymax = (float(b) for b in bounds)
     # 1.2 m in from the corners: beyond the default influence distance of the walls, so

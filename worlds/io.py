@@ -22,7 +22,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
+import reprlib
+import stat
 from importlib import resources
 from pathlib import Path
 from typing import Any, Union
@@ -32,11 +35,19 @@ from shapely.geometry import Polygon
 
 from worlds.model import EXPECTATIONS, Circle, Obstacle, World
 
-__all__ = ["WorldError", "load", "save", "names", "from_dict", "to_dict", "validate", "MAX_COORD"]
+__all__ = ["WorldError", "load", "save", "names", "from_dict", "to_dict", "validate", "MAX_COORD",
+           "MAX_FILE_BYTES", "MAX_NAME_LENGTH"]
 
 #: Largest coordinate magnitude accepted, metres: far beyond any sensible world, and small
-#: enough that float32 arithmetic on it stays finite and meaningful.
+#: enough that float32 arithmetic on it stays finite (descent itself needs float64 for
+#: coordinates beyond about 1 km: it refuses coarser float32 worlds with the reason).
 MAX_COORD = 1.0e6
+#: The largest world file read, bytes: a world of a million vertices is far smaller.
+MAX_FILE_BYTES = 64 << 20
+#: The longest world name: names become parts of output file names.
+MAX_NAME_LENGTH = 100
+#: The most digits of an integer in a world file (beyond float64's range anyway).
+_MAX_DIGITS = 400
 
 _WORLD_KEYS = {"name", "description", "expect", "bounds", "robot_radius", "start", "goal",
                "obstacles"}
@@ -54,6 +65,16 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
+_short = reprlib.Repr()
+_short.maxlevel, _short.maxlist, _short.maxtuple, _short.maxdict = 3, 6, 6, 4
+_short.maxstring, _short.maxother, _short.maxlong = 60, 60, 40
+
+
+def _show(value: Any) -> str:
+    """A short repr for a message: bounded in length and depth, whatever the input."""
+    return _short.repr(value)
+
+
 class _Where:
     """Builds one-line messages ``source: [obstacle 'id': ]problem``."""
 
@@ -64,30 +85,33 @@ class _Where:
         return _Where(self.source, obstacle)
 
     def error(self, problem: str) -> WorldError:
-        head = f"{self.source}: " + (f"obstacle {self.obstacle!r}: " if self.obstacle else "")
+        head = f"{self.source}: " + (f"obstacle {_show(self.obstacle)}: " if self.obstacle else "")
         return WorldError(_one_line(head + problem))
 
 
 def _number(value: Any, what: str, where: _Where) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise where.error(f"{what} must be a number, got {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
+        raise where.error(f"{what} must be a number, got {_show(value)}")
+    try:
+        x = float(value)
+    except OverflowError:  # an integer beyond float64
+        x = math.inf
+    if not math.isfinite(x) and isinstance(value, float):
         raise where.error(f"{what} must be finite, got {value!r}")
-    if abs(x) > MAX_COORD:
-        raise where.error(f"{what} = {value!r} is out of range (|value| <= {MAX_COORD:g} m)")
+    if not abs(x) <= MAX_COORD:
+        raise where.error(f"{what} = {_show(value)} is out of range (|value| <= {MAX_COORD:g} m)")
     return x
 
 
 def _point(value: Any, what: str, where: _Where) -> tuple[float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise where.error(f"{what} must be a pair [x, y], got {value!r}")
+        raise where.error(f"{what} must be a pair [x, y], got {_show(value)}")
     return (_number(value[0], f"{what} x", where), _number(value[1], f"{what} y", where))
 
 
 def _ring(value: Any, what: str, where: _Where) -> list[tuple[float, float]]:
     if not isinstance(value, (list, tuple)):
-        raise where.error(f"{what} must be a list of [x, y] vertices, got {value!r}")
+        raise where.error(f"{what} must be a list of [x, y] vertices, got {_show(value)}")
     pts = [_point(v, f"{what} vertex {i}", where) for i, v in enumerate(value)]
     distinct = len(set(pts))
     if distinct < 3:
@@ -112,14 +136,14 @@ def _check_polygon(poly: Polygon, where: _Where) -> Polygon:
 
 def _obstacle(spec: Any, index: int, where: _Where) -> Obstacle:
     if not isinstance(spec, dict):
-        raise where.error(f"obstacle {index} must be an object, got {spec!r}")
+        raise where.error(f"obstacle {index} must be an object, got {_show(spec)}")
     oid = spec.get("id")
     if not isinstance(oid, str) or not oid.strip():
-        raise where.error(f"obstacle {index} needs a non-empty string 'id', got {oid!r}")
+        raise where.error(f"obstacle {index} needs a non-empty string 'id', got {_show(oid)}")
     where = where.at(oid)
     unknown = sorted(set(spec) - _OBSTACLE_KEYS)
     if unknown:
-        raise where.error(f"unknown key(s) {', '.join(map(repr, unknown))} "
+        raise where.error(f"unknown key(s) {', '.join(map(_show, unknown[:5]))} "
                           f"(allowed: {', '.join(sorted(_OBSTACLE_KEYS))})")
     kinds = [k for k in ("polygon", "circle", "wkt") if k in spec]
     if len(kinds) != 1:
@@ -131,20 +155,20 @@ def _obstacle(spec: Any, index: int, where: _Where) -> Obstacle:
     if kind == "circle":
         c = spec["circle"]
         if not isinstance(c, dict):
-            raise where.error(f"circle must be an object {{center, radius}}, got {c!r}")
+            raise where.error(f"circle must be an object {{center, radius}}, got {_show(c)}")
         unknown = sorted(set(c) - _CIRCLE_KEYS)
         if unknown or set(c) != _CIRCLE_KEYS:
             raise where.error(f"circle needs exactly the keys 'center' and 'radius', got "
-                              f"{', '.join(map(repr, sorted(c))) or 'none'}")
+                              f"{', '.join(map(_show, sorted(c)[:5])) or 'none'}")
         center = _point(c["center"], "circle center", where)
         radius = _number(c["radius"], "circle radius", where)
         if radius <= 0:
-            raise where.error(f"circle radius must be positive, got {c['radius']!r}")
+            raise where.error(f"circle radius must be positive, got {_show(c['radius'])}")
         return Obstacle(oid, Circle(center, radius))
     if kind == "wkt":
         text = spec["wkt"]
         if not isinstance(text, str):
-            raise where.error(f"wkt must be a string, got {text!r}")
+            raise where.error(f"wkt must be a string, got {_show(text)}")
         try:
             geom = shapely.from_wkt(text)
         except Exception as e:  # shapely raises its own GEOSException types
@@ -161,7 +185,7 @@ def _obstacle(spec: Any, index: int, where: _Where) -> Obstacle:
         return _polygon_obstacle(oid, shell, holes, where)
     holes = spec.get("holes", [])
     if not isinstance(holes, (list, tuple)):
-        raise where.error(f"holes must be a list of rings, got {holes!r}")
+        raise where.error(f"holes must be a list of rings, got {_show(holes)}")
     return _polygon_obstacle(oid, spec["polygon"], holes, where)
 
 
@@ -186,23 +210,21 @@ def from_dict(data: Any, source: str = "<dict>") -> World:
         raise where.error(f"a world must be a JSON object, got {type(data).__name__}")
     unknown = sorted(set(data) - _WORLD_KEYS)
     if unknown:
-        raise where.error(f"unknown key(s) {', '.join(map(repr, unknown))} "
+        raise where.error(f"unknown key(s) {', '.join(map(_show, unknown[:5]))} "
                           f"(allowed: {', '.join(sorted(_WORLD_KEYS))})")
     for key in ("name", "bounds", "start", "goal"):
         if key not in data:
             raise where.error(f"missing key {key!r}")
-    name = data["name"]
-    if not isinstance(name, str) or not name.strip():
-        raise where.error(f"name must be a non-empty string, got {name!r}")
+    name = _check_name(data["name"], where)
     description = data.get("description", "")
     if not isinstance(description, str):
-        raise where.error(f"description must be a string, got {description!r}")
+        raise where.error(f"description must be a string, got {_show(description)}")
     expect = data.get("expect", "")
     if not isinstance(expect, str):
-        raise where.error(f"expect must be a string, got {expect!r}")
+        raise where.error(f"expect must be a string, got {_show(expect)}")
     b = data["bounds"]
     if not isinstance(b, (list, tuple)) or len(b) != 4:
-        raise where.error(f"bounds must be [xmin, ymin, xmax, ymax], got {b!r}")
+        raise where.error(f"bounds must be [xmin, ymin, xmax, ymax], got {_show(b)}")
     bounds = tuple(_number(v, f"bounds[{i}]", where) for i, v in enumerate(b))
     radius = _number(data.get("robot_radius", 0.0), "robot_radius", where)
     obstacles = data.get("obstacles", [])
@@ -221,12 +243,30 @@ def from_dict(data: Any, source: str = "<dict>") -> World:
     return validate(world, source)
 
 
+def _check_name(name: Any, where: _Where) -> str:
+    """A name is part of output file names: no path separator, no control character, not
+    ``.`` or ``..``, at most :data:`MAX_NAME_LENGTH` characters."""
+    if not isinstance(name, str) or not name.strip():
+        raise where.error(f"name must be a non-empty string, got {_show(name)}")
+    if len(name) > MAX_NAME_LENGTH:
+        raise where.error(f"name is {len(name)} characters long, at most {MAX_NAME_LENGTH}")
+    bad = sorted({c for c in name if c in "/\\" or ord(c) < 32 or ord(c) == 127})
+    if bad or name.strip() in (".", ".."):
+        raise where.error(f"name {_show(name)} may not contain a path separator or a control "
+                          "character, nor be '.' or '..' (names become file names)")
+    return name
+
+
 def validate(world: World, source: str | None = None) -> World:
     """Checks a :class:`World` built in code as strictly as one read from a file.
 
     Returns the world unchanged; raises :class:`WorldError` on the first problem.
     """
-    where = _Where(source or world.name)
+    named = isinstance(world.name, str) and 0 < len(world.name) <= MAX_NAME_LENGTH
+    where = _Where(source or (world.name if named else "<world>"))
+    _check_name(world.name, where)
+    if not isinstance(world.bounds, (list, tuple)) or len(world.bounds) != 4:
+        raise where.error(f"bounds must be (xmin, ymin, xmax, ymax), got {_show(world.bounds)}")
     xmin, ymin, xmax, ymax = world.bounds
     for i, v in enumerate(world.bounds):
         _number(v, f"bounds[{i}]", where)
@@ -238,7 +278,7 @@ def validate(world: World, source: str | None = None) -> World:
     if 2 * r >= min(xmax - xmin, ymax - ymin):
         raise where.error(f"robot_radius {r!r} does not fit in the bounds")
     if world.expect and world.expect not in EXPECTATIONS:
-        raise where.error(f"unknown expect {world.expect!r} (known: {', '.join(EXPECTATIONS)})")
+        raise where.error(f"unknown expect {_show(world.expect)} (known: {', '.join(EXPECTATIONS)})")
     seen = set()
     for o in world.obstacles:
         if not isinstance(o, Obstacle):
@@ -290,14 +330,16 @@ def to_dict(world: World) -> dict:
 def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
     unknown = sorted(set(data) - _GEOJSON_KEYS)
     if unknown:
-        raise where.error(f"unknown FeatureCollection key(s) {', '.join(map(repr, unknown))} "
+        raise where.error(f"unknown FeatureCollection key(s) {', '.join(map(_show, unknown[:5]))} "
                           f"(allowed: {', '.join(sorted(_GEOJSON_KEYS))})")
-    props = data.get("properties") or {}
+    props = data.get("properties", {})
+    if props is None:
+        props = {}
     if not isinstance(props, dict):
         raise where.error("FeatureCollection 'properties' must be an object")
     unknown = sorted(set(props) - _GEOJSON_PROPERTIES)
     if unknown:
-        raise where.error(f"unknown world propert(y/ies) {', '.join(map(repr, unknown))} "
+        raise where.error(f"unknown world propert(y/ies) {', '.join(map(_show, unknown[:5]))} "
                           f"(allowed: {', '.join(sorted(_GEOJSON_PROPERTIES))})")
     out: dict[str, Any] = {"name": props.get("name", default_name), "obstacles": []}
     for key in ("description", "expect", "robot_radius"):
@@ -314,7 +356,12 @@ def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
         label = f"feature {i}"
         if not isinstance(f, dict) or f.get("type") != "Feature":
             raise where.error(f"{label} must be a GeoJSON Feature")
-        fprops = dict(f.get("properties") or {})
+        fprops = f.get("properties", {})
+        if fprops is None:
+            fprops = {}
+        if not isinstance(fprops, dict):
+            raise where.error(f"{label}: 'properties' must be an object, got {type(fprops).__name__}")
+        fprops = dict(fprops)
         geom = f.get("geometry")
         if not isinstance(geom, dict):
             raise where.error(f"{label} has no geometry")
@@ -329,13 +376,15 @@ def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
             out[role] = coords
             continue
         if role is not None:
-            raise where.error(f"{label}: unknown role {role!r} (known: start, goal)")
+            raise where.error(f"{label}: unknown role {_show(role)} (known: start, goal)")
         if fid is None:
             fid = f"f{i}"
+        if isinstance(fid, bool) or not isinstance(fid, (str, int)):
+            raise where.error(f"{label}: the id must be a string or an integer, got {_show(fid)}")
         fid = str(fid)
         if gtype == "Polygon":
             if fprops:
-                raise where.at(fid).error(f"unknown propert(y/ies) {', '.join(map(repr, sorted(fprops)))}")
+                raise where.at(fid).error(f"unknown propert(y/ies) {', '.join(map(_show, sorted(fprops)[:5]))}")
             if not isinstance(coords, list) or not coords:
                 raise where.at(fid).error("Polygon needs at least one ring")
             for j, ring in enumerate(coords):
@@ -350,7 +399,7 @@ def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
             out["obstacles"].append({"id": fid, "circle": {"center": coords,
                                                            "radius": fprops["radius"]}})
         else:
-            raise where.at(fid).error(f"unsupported geometry type {gtype!r} "
+            raise where.at(fid).error(f"unsupported geometry type {_show(gtype)} "
                                       "(Polygon, or Point with a radius)")
     return from_dict(out, where.source)
 
@@ -364,11 +413,58 @@ def names() -> list[str]:
     return sorted(p.name[:-5] for p in _library().iterdir() if p.name.endswith(".json"))
 
 
+class _Refused(Exception):
+    """A JSON construct a world file may not hold (raised from the decoder's hooks)."""
+
+
+def _unique_keys(pairs):
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise _Refused(f"duplicate key {_show(k)} (each key once)")
+        out[k] = v
+    return out
+
+
+def _integer(text: str):
+    if len(text.lstrip("-")) > _MAX_DIGITS:
+        raise _Refused(f"an integer of {len(text.lstrip('-'))} digits (at most {_MAX_DIGITS})")
+    return int(text)
+
+
 def _read_json(text: str, where: _Where) -> Any:
     try:
-        return json.loads(text, parse_constant=lambda c: float(c))
+        return json.loads(text, parse_constant=lambda c: float(c), parse_int=_integer,
+                          object_pairs_hook=_unique_keys)
     except json.JSONDecodeError as e:
         raise where.error(f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from e
+    except _Refused as e:
+        raise where.error(f"not a world file: {e}") from None
+    except RecursionError:
+        raise where.error("not a world file: JSON nested too deeply") from None
+
+
+def _read_file(path: Path, where: _Where) -> str:
+    """The text of a regular file of at most :data:`MAX_FILE_BYTES`: a FIFO, a device or a
+    folder is refused before it is opened (a FIFO blocks, ``/dev/zero`` never ends)."""
+    try:
+        mode = os.stat(path).st_mode
+        if not stat.S_ISREG(mode):
+            kind = ("a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
+                    else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+                    else "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
+            raise where.error(f"cannot read: {kind}, not a regular file")
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+    except OSError as e:
+        raise where.error(f"cannot read: {e.strerror or e}") from e
+    if len(raw) > MAX_FILE_BYTES:
+        raise where.error(f"cannot read: larger than {MAX_FILE_BYTES >> 20} MiB, the most a "
+                          "world file may be")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise where.error(f"cannot read: not UTF-8 text ({e.reason} at byte {e.start})") from e
 
 
 def load(source: Union[str, Path, World]) -> World:
@@ -397,17 +493,22 @@ def load(source: Union[str, Path, World]) -> World:
         text = (_library() / f"{source}.json").read_text()
         return from_dict(_read_json(text, where), source)
     path = Path(source)
-    if not path.exists():
-        raise WorldError(f"{text_source}: no such built-in world or file "
-                         f"(built-in: {', '.join(names())})")
     where = _Where(text_source)
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as e:
-        raise where.error(f"cannot read: {e}") from e
-    data = _read_json(text, where)
+        exists = path.exists()
+    except OSError as e:  # e.g. a name too long for the file system
+        raise where.error(f"cannot read: {e.strerror or e}") from e
+    if not exists:
+        raise WorldError(f"{text_source}: no such built-in world or file "
+                         f"(built-in: {', '.join(names())})")
+    data = _read_json(_read_file(path, where), where)
     if isinstance(data, dict) and data.get("type") == "FeatureCollection":
-        return _from_geojson(data, where, path.stem)
+        stem = path.stem  # the default name: the file's, when it is a valid name
+        try:
+            _check_name(stem, where)
+        except WorldError:
+            stem = "world"
+        return _from_geojson(data, where, stem)
     return from_dict(data, text_source)
 
 
