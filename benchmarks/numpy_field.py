@@ -1,8 +1,8 @@
 """A vectorised NumPy implementation of the default potential and its closed-form gradient:
 the baseline that ``benchmarks/fields.py`` measures JAX against (and checks it agrees with).
 
-Same field as ``fields`` with ``FieldSpec()`` (combined attraction, Khatib repulsion, walls
-repel): polygons as padded edge arrays ``[P, M]``, points ``[N]`` in the last axis, every
+Same field as ``fields`` with ``FieldSpec()`` (combined attraction, Khatib repulsion, each
+of the four walls repels): polygons as padded edge arrays ``[P, M]``, points ``[N]`` in the last axis, every
 step one NumPy operation over ``[P, M, N]``.
 """
 
@@ -78,12 +78,10 @@ class NumpyField:
         u = u + value.sum(0)
         gx, gy = gx + (coef * cx).sum(0), gy + (coef * cy).sum(0)
         clearance = np.minimum(clearance, np.min(np.where(self.cmask, cd - self.cr, np.inf), axis=0))
-        # Walls (points inside the bounds): distance to the nearest side.
+        # Walls (points inside the bounds): each side its own term.
         xmin, ymin, xmax, ymax = self.bounds
         sides = np.stack([qx - xmin, xmax - qx, qy - ymin, ymax - qy])
-        j = np.argmin(sides, axis=0)
-        value, slope = self._kernel(np.min(sides, axis=0) - self.r)
-        nx = np.choose(j, [1, -1, 0, 0]).astype(self.dtype)
-        ny = np.choose(j, [0, 0, 1, -1]).astype(self.dtype)
+        value, slope = self._kernel(sides - self.r)
         clearance = np.minimum(clearance, np.min(sides, axis=0)) - self.r
-        return u + value, (gx + slope * nx, gy + slope * ny), clearance
+        return (u + value.sum(0), (gx + slope[0] - slope[1], gy + slope[2] - slope[3]),
+                clearance)

@@ -9,6 +9,7 @@
 
 from fields.compiled import PAD_DISTANCE, CompiledWorld, compile_world, compile_worlds
 from fields.grid import PotentialGrid, potential_grid
+from fields.memory import check_memory, memory_budget
 from fields.potentials import (
     ATTRACTIVE_FORMS, REPULSIVE_FORMS, Field, FieldParams, FieldSpec, attractive, clearance,
     evaluate_xy,
@@ -20,5 +21,5 @@ __all__ = [
     "CompiledWorld", "compile_world", "compile_worlds", "PAD_DISTANCE",
     "FieldParams", "FieldSpec", "Field", "ATTRACTIVE_FORMS", "REPULSIVE_FORMS",
     "potential", "gradient", "evaluate_xy", "potential_xy", "gradient_xy", "value_and_gradient_xy", "attractive", "repulsive", "clearance", "repulsive_kernel",
-    "potential_grid", "PotentialGrid",
+    "potential_grid", "PotentialGrid", "memory_budget", "check_memory",
 ]

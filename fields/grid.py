@@ -8,6 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from fields.compiled import CompiledWorld, compile_world
+from fields.memory import check_memory
 from fields.potentials import FieldParams, FieldSpec, _gradient, _value
 
 __all__ = ["PotentialGrid", "potential_grid"]
@@ -43,6 +44,10 @@ def potential_grid(world, params: FieldParams = FieldParams(), spec: FieldSpec =
     step = max(xmax - xmin, ymax - ymin) / (resolution - 1)
     x = np.linspace(xmin, xmax, max(2, int(round((xmax - xmin) / step)) + 1))
     y = np.linspace(ymin, ymax, max(2, int(round((ymax - ymin) / step)) + 1))
+    # The points, the per-obstacle distances and the field's intermediates, value and
+    # gradient passes: about 16 arrays of every point per obstacle slot.
+    check_memory(16 * len(x) * len(y) * (cw.n_polygons + cw.n_circles + 4) * cw.bounds.dtype.itemsize,
+                 f"potential_grid: a grid of {len(x)} x {len(y)} points (resolution = {resolution})")
     q = jnp.stack(jnp.meshgrid(jnp.asarray(x), jnp.asarray(y)), axis=-1).astype(cw.bounds.dtype)
     value = _value(q, cw, params, spec, part)
     grad = _gradient(q, cw, params, spec, part)

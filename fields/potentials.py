@@ -26,8 +26,9 @@ Below :math:`\rho_{min}` (touching or inside an obstacle) :math:`k` continues al
 tangent at :math:`\rho_{min}`, so it stays finite and its negative gradient keeps pointing
 out of the obstacle. The goal-aware variant of Ge and Cui (2000), ``"gnron"``, multiplies
 each term by :math:`d^n` so that the goal stays the global minimum even when it lies
-within :math:`\rho_0` of an obstacle. The bounds are a wall that repels like an obstacle
-(``FieldSpec.walls``).
+within :math:`\rho_0` of an obstacle. The bounds are four walls (``FieldSpec.walls``), each
+its own term of the sum like an obstacle, with :math:`\rho` its distance minus the robot
+radius: near a corner both walls repel and the field stays smooth.
 """
 
 from __future__ import annotations
@@ -72,9 +73,10 @@ class FieldParams(NamedTuple):
     goal_power: Any = 2.0
     rho_min: Any = 0.01
 
-    def validate(self) -> "FieldParams":
-        """Raises ``ValueError`` naming the first parameter that is not positive and finite
-        (or ``rho_min`` not below ``rho0``). Traced values are not checked."""
+    def validate(self, dtype=None) -> "FieldParams":
+        """Raises ``ValueError`` naming the first parameter that is not positive and finite,
+        or that ``dtype`` (the compute dtype, default JAX's float) cannot hold as a normal
+        number (or ``rho_min`` not below ``rho0``). Traced values are not checked."""
         values = {}
         for name, v in self._asdict().items():
             if isinstance(v, jax.core.Tracer):
@@ -82,11 +84,26 @@ class FieldParams(NamedTuple):
             a = np.asarray(v, dtype=float)
             if not np.all(np.isfinite(a)) or not np.all(a > 0):
                 raise ValueError(f"FieldParams.{name} must be positive and finite, got {v!r}")
+            check_representable(f"FieldParams.{name}", a, dtype)
             values[name] = a
         if not np.all(values["rho_min"] < values["rho0"]):
             raise ValueError(f"FieldParams.rho_min ({self.rho_min!r}) must be smaller than "
                              f"rho0 ({self.rho0!r})")
         return self
+
+
+def check_representable(name: str, values, dtype=None, zero: bool = False) -> None:
+    """Raises ``ValueError`` when a positive ``values`` (or 0, with ``zero``) would not
+    survive the cast to ``dtype`` (default JAX's float): beyond its largest number it
+    becomes inf, below its smallest normal one it flushes to 0 (``1e-300`` in float32)."""
+    dtype = np.dtype(dtype or jnp.result_type(float))
+    info = np.finfo(dtype)
+    a = np.abs(np.asarray(values, dtype=float))
+    if np.any(a > info.max) or np.any((a < info.tiny) & ~(zero & (a == 0))):
+        raise ValueError(f"{name} = {np.asarray(values).tolist()!r} cannot be computed in "
+                         f"{dtype.name} (its magnitudes run from {info.tiny:.3g} to "
+                         f"{info.max:.3g}); use a value in that range, or float64 "
+                         "(jax.config.update('jax_enable_x64', True))")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,7 +162,11 @@ def _repulsive_and_clearance_t(qx, qy, world, params, spec):
     total = (jnp.sum(jnp.where(pmask, kern(rp - r), 0.0), axis=0)
              + jnp.sum(jnp.where(cmask, kern(rc - r), 0.0), axis=0))
     if spec.walls:
-        total = total + kern(wall - r)
+        # Each wall is its own term, as each obstacle is: the box's distance (the least of
+        # the four) has a gradient that jumps across a corner's diagonal.
+        xmin, ymin, xmax, ymax = (world.bounds[i] for i in range(4))
+        for rho in (qx - xmin, xmax - qx, qy - ymin, ymax - qy):
+            total = total + kern(rho - r)
     if spec.repulsive == "gnron":
         g2 = (qx - world.goal[0]) ** 2 + (qy - world.goal[1]) ** 2
         pos = g2 > 0
@@ -331,7 +352,7 @@ class Field:
         if isinstance(self.world, (str, os.PathLike, worlds.World)):
             object.__setattr__(self, "world", compile_world(self.world))
             if isinstance(self.params, FieldParams):
-                self.params.validate()
+                self.params.validate(self.world.bounds.dtype)
 
     def potential(self, q):
         return potential(q, self.world, self.params, self.spec)
