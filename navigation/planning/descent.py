@@ -51,7 +51,8 @@ import numpy as np
 import fields
 from fields.distance import _safe_norm as _norm
 from fields.distance import segment_clearance
-from fields.potentials import _value_xy, evaluate_xy
+from fields.memory import check_memory
+from fields.potentials import _value_xy, check_representable, evaluate_xy
 
 __all__ = ["Status", "DescentParams", "DescentConfig", "DescentResult", "BatchResult",
            "descend", "descend_batch", "METHODS", "DEFAULT_SLOTS"]
@@ -105,8 +106,9 @@ class DescentParams(NamedTuple):
     safety: Any = 0.5
     walk_step: Any = 0.3
 
-    def validate(self) -> "DescentParams":
-        """Raises ``ValueError`` naming the first parameter out of its range."""
+    def validate(self, dtype=None) -> "DescentParams":
+        """Raises ``ValueError`` naming the first parameter out of its range, or that
+        ``dtype`` (the compute dtype, default JAX's float) cannot hold."""
         unit = {"momentum": (0.0, 1.0, True), "armijo_c": (0.0, 1.0, False),
                 "armijo_shrink": (0.0, 1.0, False), "safety": (0.0, 1.0, False)}
         for name, v in self._asdict().items():
@@ -122,6 +124,7 @@ class DescentParams(NamedTuple):
                                      f"{'[' if closed else '('}{lo:g}, {hi:g}), got {v!r}")
             elif not np.all(a > 0):
                 raise ValueError(f"DescentParams.{name} must be positive and finite, got {v!r}")
+            check_representable(f"DescentParams.{name}", a, dtype, zero=name == "momentum")
         return self
 
 
@@ -155,19 +158,26 @@ class DescentConfig:
         for name, low in (("max_steps", 1), ("window", 4), ("escapes", 0), ("walk_steps", 1),
                           ("max_backtracks", 1)):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
-                raise ValueError(f"DescentConfig.{name} must be an integer >= {low}, got {v!r}")
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not low <= v < 2**31 - 1:
+                raise ValueError(f"DescentConfig.{name} must be an integer >= {low} and < "
+                                 f"2**31 - 1 (the counters are int32), got {v!r}")
+        if self.escapes >= 31 or self.walk_steps * 2 ** self.escapes >= 2**31 - 1:
+            raise ValueError(f"DescentConfig: the last random walk, walk_steps * 2**escapes = "
+                             f"{self.walk_steps} * 2**{self.escapes} steps, must stay below 2**31 - 1")
 
 
 class DescentResult(NamedTuple):
     """One descent. Positions in metres; ``path`` is padded with the final position.
 
     Attributes:
-      path: ``[max_steps + 1, 2]`` (``[1, 2]``, the final position, if paths are not kept).
+      path: ``[max_steps + 1, 2]``, or, when ``max_steps`` is long, fewer rows that still
+        hold every step taken (``[1, 2]``, the final position, if paths are not kept).
+        Rows past ``n_steps`` repeat the final position.
       n_steps: steps taken.
       status: a :class:`Status` value.
       path_length: metres travelled.
-      min_clearance: the least clearance along the path, metres (endpoints and segments).
+      min_clearance: the least clearance along the path, metres: exact over every point
+        and every straight segment between two (``fields.distance.segment_clearance``).
       final_gradient_norm: the gradient norm at the final position.
       final_position: ``[2]``.
       final_potential: the potential at the final position.
@@ -247,10 +257,11 @@ def _broadcast_params(p, n, dtype):
     return type(p)(*(jnp.broadcast_to(jnp.asarray(v, dtype), (n,)) for v in p))
 
 
-@functools.partial(jax.jit, static_argnames=("spec", "config", "slots"))
-def _run(q0, world, fparams, dparams, keys, spec, config, slots=None):
+@functools.partial(jax.jit, static_argnames=("spec", "config", "slots", "rows"))
+def _run(q0, world, fparams, dparams, keys, spec, config, slots=None, rows=None):
     """The batched descent of ``N`` members, ``q0`` ``[2, N]``; params broadcast to ``[N]``;
-    ``keys`` ``[N, 2]``.
+    ``keys`` ``[N, 2]``. Kept paths have ``rows`` rows (default ``max_steps + 1``): a
+    member's positions beyond them are dropped (see :func:`_run_paths`).
 
     A work queue: ``slots`` members (all of them by default) step together; a slot whose
     member finishes takes the next waiting start, so the work done is the steps the members
@@ -265,6 +276,7 @@ def _run(q0, world, fparams, dparams, keys, spec, config, slots=None):
     C = N if slots is None else max(1, min(int(slots), N))
     dtype = q0.dtype
     W, T = config.window, config.max_steps
+    R = (T + 1 if rows is None else rows) if config.record_path else 1
     fp_all = _broadcast_params(fparams, N, dtype)
     dp_all = _broadcast_params(dparams, N, dtype)
     gx0, gy0 = world.goal[0], world.goal[1]
@@ -300,7 +312,7 @@ def _run(q0, world, fparams, dparams, keys, spec, config, slots=None):
                n_steps=jnp.zeros((N,), jnp.int32), length=jnp.zeros((N,), dtype),
                min_c=c_all, period=jnp.zeros((N,), jnp.int32), n_esc=jnp.zeros((N,), jnp.int32),
                esc=jnp.zeros((E, 2, N), dtype),
-               path=jnp.broadcast_to(q0, (T + 1 if config.record_path else 1, 2, N)))
+               path=jnp.broadcast_to(q0, (R, 2, N)))
     state = fresh(jnp.arange(C, dtype=jnp.int32))
 
     def proposal(s, fp, dp):
@@ -354,13 +366,23 @@ def _run(q0, world, fparams, dparams, keys, spec, config, slots=None):
             step = step * scale
             v = jnp.where(capped, dq, v) if config.method == "momentum" else v
         q1 = s.q + dq
+        # The move that the coordinates' precision realised: a step too small for it is
+        # lost, and counts as no motion (a stall), not as the step that was asked for.
+        dq = q1 - s.q
+        step = _norm(dq[0], dq[1])
         u1, g1, c1 = evaluate(q1, fp)
         dist1 = _norm(q1[0] - gx0, q1[1] - gy0)
         finite = jnp.isfinite(u1) & jnp.all(jnp.isfinite(q1), 0) & jnp.all(jnp.isfinite(g1), 0)
         diverged = ~finite | (dist1 > DIVERGENCE_FACTOR * d_ref)
-        # The segment is safe where the free disks around both ends cover it; only when some
-        # member's are too small is the exact segment test run (for the whole batch).
-        uncertain = active & ~diverged & (step >= s.c + c1)
+        # The segment is safe where the free disks around both ends cover it, and then its
+        # clearance is at least (c0 + c1 - step) / 2 (the clearance is 1-Lipschitz). The
+        # exact segment test runs (for the whole batch) only when some member's disks are
+        # too small, or when that bound could lower the member's least clearance so far:
+        # min_clearance is the path's exact clearance, segments included. (While some
+        # member approaches its closest point that is nearly every step: on `cluttered` the
+        # batch runs about 30% slower than with the disk test alone.)
+        near = jnp.minimum(s.min_c, c1)
+        uncertain = active & ~diverged & ((step >= s.c + c1) | (0.5 * (s.c + c1 - step) < near))
         seg_c = jax.lax.cond(
             jnp.any(uncertain),
             lambda: jnp.where(uncertain, segment_clearance(s.q[0], s.q[1], q1[0], q1[1], world),
@@ -469,8 +491,8 @@ def _run(q0, world, fparams, dparams, keys, spec, config, slots=None):
                                    (state, out, jnp.asarray(C, jnp.int32)))
     path = out.path
     if config.record_path:
-        rows = jnp.arange(T + 1)[:, None, None]
-        path = jnp.where(rows > out.n_steps[None, None, :], out.q[None], path)
+        row = jnp.arange(R)[:, None, None]
+        path = jnp.where(row > out.n_steps[None, None, :], out.q[None], path)
     else:
         path = out.q[None]
     return BatchResult(
@@ -482,6 +504,69 @@ def _run(q0, world, fparams, dparams, keys, spec, config, slots=None):
 
 
 
+#: Bytes of kept paths allocated at the first try; longer paths are run again with room
+#: for them (see :func:`_run_paths`), so memory follows the steps taken, not ``max_steps``.
+PATH_FIRST_BYTES = 256 << 20
+#: The most rows a kept path gets at the first try.
+PATH_FIRST_ROWS = 1 << 16
+
+
+def _run_paths(q0, world, fparams, dparams, keys, spec, config, slots=None):
+    """:func:`_run`, with kept paths only as long as the longest descent needs.
+
+    The first run keeps ``max_steps + 1`` positions per member when that is few (at most
+    ``PATH_FIRST_ROWS``, or ``PATH_FIRST_BYTES`` for the batch, but at least 1024);
+    otherwise, if a member took more steps than it kept, the batch runs once more with
+    room for exactly the longest (rounded up to a power of two, so that few sizes compile).
+    Every member runs on its own clock, so both runs give the same results, and the paths
+    are complete. Under a JAX transformation the full ``max_steps + 1`` rows are kept."""
+    if not config.record_path:
+        return _run(q0, world, fparams, dparams, keys, spec, config, slots)
+    N, T = q0.shape[1], config.max_steps
+    row_bytes = 2 * N * q0.dtype.itemsize
+
+    def run(rows):
+        # The buffer, its padding with the final positions and the transposed result.
+        check_memory(3 * rows * row_bytes,
+                     f"descend: the kept paths of {N} descent(s) of up to {rows - 1} steps "
+                     f"(max_steps = {T}; record_path=False keeps none)")
+        return _run(q0, world, fparams, dparams, keys, spec, config, slots,
+                    None if rows == T + 1 else rows)
+
+    if isinstance(q0, jax.core.Tracer):
+        return run(T + 1)
+    rows = min(T + 1, max(1024, min(PATH_FIRST_ROWS, PATH_FIRST_BYTES // row_bytes)))
+    r = run(rows)
+    longest = int(jnp.max(r.n_steps))
+    if rows == T + 1 or longest < rows:
+        return r
+    return run(min(T + 1, 1 << int(longest).bit_length()))
+
+
+#: The coarsest spacing of representable positions a descent accepts, metres: float32
+#: numbers are farther apart than this beyond 1,024 m (1.2e-4 m).
+POSITION_RESOLUTION = 1.0e-4
+
+
+def _check_precision(world, starts, dtype):
+    """Refuses a world whose coordinates ``dtype`` cannot resolve to
+    :data:`POSITION_RESOLUTION`: a step smaller than the spacing of the numbers near a
+    position is lost to rounding (the descent would stall where it is only unrepresentable;
+    it is then labelled a stall, but a world this coarse is refused up front)."""
+    if any(isinstance(a, jax.core.Tracer) for a in (world.bounds, world.goal, starts)):
+        return
+    scale = float(max(np.max(np.abs(np.asarray(world.bounds, float))),
+                      np.max(np.abs(np.asarray(world.goal, float))),
+                      np.max(np.abs(np.asarray(starts, float)))))
+    spacing = float(np.spacing(np.asarray(scale, dtype)))
+    if spacing > POSITION_RESOLUTION:
+        raise ValueError(
+            f"descend: the coordinates reach {scale:g} m, where {np.dtype(dtype).name} numbers "
+            f"are {spacing:.3g} m apart, coarser than the {POSITION_RESOLUTION:g} m a descent "
+            "needs (small steps would be lost to rounding); move the world nearer the origin "
+            "or use float64 (jax.config.update('jax_enable_x64', True))")
+
+
 def _prepare(field, starts, params, config):
     if not isinstance(field, fields.Field):
         raise TypeError(f"field must be a fields.Field, got {type(field).__name__}")
@@ -489,15 +574,19 @@ def _prepare(field, starts, params, config):
         raise TypeError(f"params must be DescentParams, got {type(params).__name__}")
     if not isinstance(config, DescentConfig):
         raise TypeError(f"config must be DescentConfig, got {type(config).__name__}")
-    params.validate()
-    if isinstance(field.params, fields.FieldParams):
-        field.params.validate()
     dtype = field.world.bounds.dtype
+    params.validate(dtype)
+    if isinstance(field.params, fields.FieldParams):
+        field.params.validate(dtype)
+    raw = np.asarray(starts) if not isinstance(starts, jax.core.Tracer) else None
+    if raw is not None and raw.dtype.kind in "fiu" and np.any(np.abs(raw) > np.finfo(dtype).max):
+        raise ValueError(f"starts must be finite in {np.dtype(dtype).name}")
     starts = jnp.asarray(starts, dtype)
     if starts.ndim != 2 or starts.shape[1] != 2 or starts.shape[0] < 1:
         raise ValueError(f"starts must have shape [B, 2] with B >= 1, got {starts.shape}")
     if not isinstance(starts, jax.core.Tracer) and not np.all(np.isfinite(np.asarray(starts))):
         raise ValueError("starts must be finite")
+    _check_precision(field.world, starts, dtype)
     return starts, dtype
 
 
@@ -537,8 +626,8 @@ def descend_batch(field, starts, params: DescentParams = DescentParams(),
     if isinstance(slots, bool) or not isinstance(slots, (int, np.integer)) or slots < 1:
         raise ValueError(f"slots must be a positive integer, got {slots!r}")
     keys = _keys(key, starts.shape[0])
-    return _run(starts.T, field.world, field.params, params, keys, field.spec, config,
-                min(int(slots), starts.shape[0]))
+    return _run_paths(starts.T, field.world, field.params, params, keys, field.spec, config,
+                      min(int(slots), starts.shape[0]))
 
 
 def descend(field, start, params: DescentParams = DescentParams(),
@@ -556,5 +645,5 @@ def descend(field, start, params: DescentParams = DescentParams(),
         raise ValueError(f"start must have shape [2], got {start.shape}")
     keys = _keys(key, 1)
     starts, _ = _prepare(field, start[None], params, config)
-    out = _run(starts.T, field.world, field.params, params, keys, field.spec, config)
+    out = _run_paths(starts.T, field.world, field.params, params, keys, field.spec, config)
     return DescentResult(*(f[0] for f in out))

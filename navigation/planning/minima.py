@@ -1,10 +1,12 @@
 """The minima atlas: every critical point that descent finds, and its basin of attraction.
 
-From a regular grid of starts over the bounds, descend (one batch); cluster the end points
-of the runs that came to rest (reached the goal or stopped at a critical point); refine each
-cluster's point by Newton's method on the gradient; classify it by the eigenvalues of the
-Hessian (``jax.hessian``): ``goal`` (a minimum within the goal tolerance), ``local_minimum``
-(both positive), ``saddle`` (one negative), ``maximum`` (both negative). Each start gets the
+From a regular grid of starts over the bounds, descend (one batch). The runs that reached
+the goal form its basin. The end points of the runs that came to rest elsewhere (at a
+critical point) are clustered, each cluster's point refined by Newton's method on the
+gradient and classified by the eigenvalues of the Hessian (``jax.hessian``): ``goal`` (within
+the goal tolerance of the goal: its basin joins the goal's), ``local_minimum`` (both
+positive; also a minimum that the repulsion has moved a little off the goal), ``saddle``
+(one negative), ``maximum`` (both negative). Each start gets the
 label of the cluster it ended in, or -1 when its run collided, oscillated, diverged or ran out
 of steps (no basin), so that a plot can colour the basins and mark every spurious minimum.
 """
@@ -21,6 +23,7 @@ import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
 
 import fields
+from fields.memory import check_memory
 from navigation.planning.descent import DescentConfig, DescentParams, Status, descend_batch
 
 __all__ = ["CriticalPoint", "MinimaAtlas", "find_minima"]
@@ -81,6 +84,13 @@ def _newton(q, world, params, spec):
     return q, jnp.linalg.eigvalsh(hess(q)), fields.potential(q, world, params, spec), grad(q)
 
 
+@functools.partial(jax.jit, static_argnames=("spec",))
+def _newton_at(q, world, params, spec):
+    """The Hessian's eigenvalues and the potential at ``q`` itself (no Newton steps)."""
+    u = lambda q: fields.potential(q, world, params, spec)  # noqa: E731
+    return q, jnp.linalg.eigvalsh(jax.hessian(u)(q)), u(q), jax.grad(u)(q)
+
+
 def find_minima(field: fields.Field, resolution: int = 41,
                 params: DescentParams = DescentParams(),
                 config: DescentConfig = DescentConfig(max_steps=2000, record_path=False),
@@ -108,6 +118,8 @@ def find_minima(field: fields.Field, resolution: int = 41,
         raise ValueError(f"find_minima: cluster_radius must be positive and finite, got {cluster_radius!r}")
     if config.escapes:
         raise ValueError("find_minima: config.escapes must be 0 (a basin is where plain descent goes)")
+    check_memory(512 * resolution**2, f"find_minima: a grid of {resolution} x {resolution} starts "
+                 "(resolution)")
     cw = field.world
     xmin, ymin, xmax, ymax = (float(v) for v in np.asarray(cw.bounds))
     inset = float(cw.robot_radius) + 1e-3 * max(xmax - xmin, ymax - ymin)
@@ -119,41 +131,57 @@ def find_minima(field: fields.Field, resolution: int = 41,
     run = descend_batch(field, starts, params, config)
     status = np.asarray(run.status)
     ends = np.asarray(run.final_position, float)
-    rested = free & ((status == Status.REACHED) | (status == Status.LOCAL_MINIMUM))
+    reached = free & (status == Status.REACHED)
+    rested = free & (status == Status.LOCAL_MINIMUM)
     labels = np.full(len(starts), -1)
-    points = []
+    goal = np.asarray(cw.goal, float)
+    tol = float(np.max(np.asarray(params.goal_tolerance)))
+    potentials = np.asarray(run.final_potential, float)
+
+    def hessian_at(q):
+        _, eig, u, _ = _newton_at(jnp.asarray(q, cw.bounds.dtype), cw, field.params, field.spec)
+        return np.sort(np.asarray(eig, float)), float(u)
+
+    def refine(seed):
+        q, eig, u, _ = _newton(jnp.asarray(seed, cw.bounds.dtype), cw, field.params, field.spec)
+        q = np.asarray(q, float)
+        if not np.all(np.isfinite(q)) or np.linalg.norm(q - seed) > cluster_radius:
+            # Newton left the cluster (a kink): keep where descent stopped.
+            return (np.asarray(seed, float), *hessian_at(seed))
+        return q, np.sort(np.asarray(eig, float)), float(u)
+
+    # The goal's basin: the runs that reached it, and any minimum found within the goal
+    # tolerance of it. A minimum farther off is a local minimum, however near the goal: the
+    # runs that reached the goal stopped there and are never clustered with those that
+    # came to rest elsewhere.
+    goal_members = [np.flatnonzero(reached)]
+    found = []
     if rested.any():
         idx = np.flatnonzero(rested)
         groups = (fcluster(linkage(ends[idx], "single"), t=cluster_radius, criterion="distance")
                   if len(idx) > 1 else np.ones(1, int))
-        potentials = np.asarray(run.final_potential, float)
-        goal = np.asarray(cw.goal, float)
-        tol = float(np.max(np.asarray(params.goal_tolerance)))
-        found = []
         for gid in np.unique(groups):
             members = idx[groups == gid]
-            seed = ends[members[np.argmin(potentials[members])]]
-            q, eig, u, g = _newton(jnp.asarray(seed, cw.bounds.dtype), cw, field.params, field.spec)
-            q, eig = np.asarray(q, float), np.sort(np.asarray(eig, float))
-            if not np.all(np.isfinite(q)) or np.linalg.norm(q - seed) > cluster_radius:
-                q = seed  # Newton left the cluster (a kink): keep where descent stopped.
-            reached = np.any(status[members] == Status.REACHED) or np.linalg.norm(q - goal) <= tol
-            if reached:
-                kind = "goal"
-            elif eig[0] > 0:
-                kind = "local_minimum"
-            elif eig[1] < 0:
-                kind = "maximum"
-            else:
-                kind = "saddle"
-            found.append((float(u), q, kind, eig, members))
-        found.sort(key=lambda f: f[0])
-        n_free = max(int(free.sum()), 1)
-        for k, (u, q, kind, eig, members) in enumerate(found):
-            labels[members] = k
-            points.append(CriticalPoint(position=q, kind=kind, potential=u,
-                                        basin_fraction=len(members) / n_free, eigenvalues=eig,
-                                        n_starts=len(members)))
+            q, eig, u = refine(ends[members[np.argmin(potentials[members])]])
+            if np.linalg.norm(q - goal) <= tol:
+                goal_members.append(members)
+                continue
+            kind = ("local_minimum" if eig[0] > 0 else "maximum" if eig[1] < 0 else "saddle")
+            found.append((u, q, kind, eig, members))
+    goal_members = np.concatenate(goal_members)
+    if len(goal_members):
+        q, eig, u = refine(goal)
+        if np.linalg.norm(q - goal) > tol:  # the field's minimum is off the goal
+            q, (eig, u) = goal, hessian_at(goal)
+        found.append((u, q, "goal", eig, goal_members))
+    found.sort(key=lambda f: f[0])
+    n_free = max(int(free.sum()), 1)
+    points = []
+    for k, (u, q, kind, eig, members) in enumerate(found):
+        labels[members] = k
+        points.append(CriticalPoint(position=q, kind=kind, potential=u,
+                                    basin_fraction=len(members) / n_free, eigenvalues=eig,
+                                    n_starts=len(members)))
     shape = (resolution, resolution)
     return MinimaAtlas(points=tuple(points), labels=labels.reshape(shape), grid=(x, y),
                        status=status.reshape(shape), free=free.reshape(shape))

@@ -15,6 +15,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import fields
+from fields.memory import check_memory
+from fields.potentials import check_representable
 from navigation.planning.descent import (
     DEFAULT_SLOTS, DescentConfig, DescentParams, Status, _keys, _prepare, _run,
 )
@@ -121,9 +123,17 @@ def sweep(field: fields.Field, starts, step_sizes, influences,
         raise ValueError(f"sweep: influences must exceed rho_min = {float(rho_min):g} m, "
                          f"got {rho0.min():g}")
     starts, dtype = _prepare(field, starts, params, config)
+    check_representable("sweep: step_sizes", steps, dtype)
+    check_representable("sweep: influences", rho0, dtype)
     starts = np.asarray(starts)
     S, I, N = len(steps), len(rho0), len(starts)
     total = S * I * N
+    # Per run: its step size, influence, start, key and four results (the chunks' own
+    # arrays are bounded by budget_bytes).
+    check_memory(64 * total, f"sweep: {S} step sizes x {I} influence distances x {N} starts "
+                 f"= {total} runs")
+    if config.record_path:  # a sweep returns no paths: keeping them would only cost memory
+        config = dataclasses.replace(config, record_path=False)
     size = min(chunk_size or chunk_members(config, budget_bytes), total)
     if size < 1:
         raise ValueError(f"sweep: chunk_size must be >= 1, got {chunk_size}")

@@ -39,15 +39,31 @@ from numpy.polynomial import polynomial as P
 from scipy.interpolate import PchipInterpolator, PPoly
 
 from navigation.timing.profiles import scurve, trapezoidal
-from navigation.timing.trajectory import Trajectory, check_finite, check_positive
+from navigation.timing.trajectory import POSITIVE_RANGE, Trajectory, check_finite, check_positive
 
 __all__ = ["time_parameterise", "simplify_path", "shortcut_path", "PROFILES"]
 
 PROFILES = ("trapezoidal", "scurve", "quintic", "topp")
 
 
+#: Points of a path closer than this to the previous point kept are the same point, metres
+#: (or the axes' units): timing cannot resolve a motion this small (its durations start at
+#: 1e-6 s), and the descent's steps never shrink to it before it stops.
+PATH_RESOLUTION = 1.0e-9
+
+
 def _dedupe(path):
-    keep = np.concatenate([[True], np.any(np.diff(path, axis=0) != 0, axis=1)])
+    """The path without the points within :data:`PATH_RESOLUTION` of the last one kept."""
+    if len(path) < 2:
+        return path
+    step = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    if np.all(step > PATH_RESOLUTION):
+        return path
+    keep, last = [0], path[0]
+    for i in range(1, len(path)):
+        if np.linalg.norm(path[i] - last) > PATH_RESOLUTION:
+            keep.append(i)
+            last = path[i]
     return path[keep]
 
 
@@ -322,7 +338,7 @@ def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
         if k > 1.0:
             tr = _stretch(tr, k * (1 + 1e-12))
         tr.info.update(info, stretched=k)
-        return tr
+        return _within_range(tr, float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1))))
     s_knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
     L = float(s_knots[-1])
     vs, as_ = float(v.min()), float(a.min())
@@ -333,7 +349,19 @@ def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
     else:  # quintic: the shortest T with peak speed 15L/8T and peak acceleration 10L/(sqrt(3) T²)
         from navigation.timing.profiles import quintic
         T = max(15 * L / (8 * vs), np.sqrt(10 * L / (np.sqrt(3) * as_)))
-        s_tr = quintic(0.0, L, T)
+        # (No shorter than timing's least duration: slower is within the limits too.)
+        s_tr = quintic(0.0, L, _within_range(max(float(T), POSITIVE_RANGE[0]), L))
     tr = _along_polyline(s_tr, pts, s_knots)
     tr.info.update(info)
+    return _within_range(tr, L)
+
+
+def _within_range(tr, length):
+    """``tr`` (a trajectory or a duration), refused when it lasts longer than timing's
+    range: the limits are too small for the path."""
+    T = tr if isinstance(tr, float) else tr.duration
+    if T > POSITIVE_RANGE[1]:
+        raise ValueError(f"time_parameterise: the path of {length:g} m would take {T:.3g} s "
+                         f"under these limits, more than {POSITIVE_RANGE[1]:g} s; raise v_max "
+                         "and a_max")
     return tr

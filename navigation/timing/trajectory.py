@@ -16,20 +16,46 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 __all__ = ["Trajectory", "TrajectorySample", "LimitReport", "concatenate", "from_pieces",
-           "merge_axes", "check_positive", "check_finite"]
+           "merge_axes", "check_positive", "check_finite", "POSITIVE_RANGE", "MAGNITUDE_MAX"]
+
+
+#: The range of every positive number timing takes (durations in s, limits in their units
+#: per s, s² and s³, tolerances in metres): wide for any robot, narrow enough that the
+#: polynomial coefficients (up to distance / duration⁵) stay finite in float64.
+POSITIVE_RANGE = (1.0e-6, 1.0e6)
+#: The largest magnitude of a position, a speed or a time that timing takes.
+MAGNITUDE_MAX = 1.0e9
+
+
+def _floats(name: str, value) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{name} must be a number or an array of numbers, got "
+                         f"{type(value).__name__}") from None
 
 
 def check_finite(name: str, value) -> np.ndarray:
-    a = np.asarray(value, dtype=float)
+    """``value`` as floats, refusing NaN, inf and magnitudes over :data:`MAGNITUDE_MAX`."""
+    a = _floats(name, value)
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+        bad = np.argwhere(~np.isfinite(a))
+        where = f" (first at index {tuple(int(i) for i in bad[0])})" if a.ndim else ""
+        raise ValueError(f"{name} must be finite, got {len(bad)} non-finite value(s){where}")
+    if np.any(np.abs(a) > MAGNITUDE_MAX):
+        raise ValueError(f"{name} must have magnitudes of at most {MAGNITUDE_MAX:g}, got "
+                         f"{float(np.max(np.abs(a))):g}")
     return a
 
 
 def check_positive(name: str, value) -> np.ndarray:
-    a = np.asarray(value, dtype=float)
+    """``value`` as floats, each in :data:`POSITIVE_RANGE`."""
+    a = _floats(name, value)
+    lo, hi = POSITIVE_RANGE
     if a.size == 0 or not np.all(np.isfinite(a)) or not np.all(a > 0):
         raise ValueError(f"{name} must be positive and finite, got {value!r}")
+    if not (np.all(a >= lo) and np.all(a <= hi)):
+        raise ValueError(f"{name} must lie in [{lo:g}, {hi:g}], got {value!r}")
     return a
 
 
