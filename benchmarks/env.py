@@ -52,11 +52,13 @@ def raw_pymunk(robot, acts):
 
     def run():
         robot.reset(robot.world.start)
-        step = space.step
+        step, resolve = space.step, robot._resolve
         for ax, ay in acts.tolist():
             space.gravity = (ax * scale, ay * scale)
             for _ in range(substeps):
                 step(h)
+                if robot._open:  # the contact tolerance is part of the physics
+                    resolve()
     return run
 
 

@@ -52,6 +52,13 @@ class PotentialNavEnv(gym.Env):
     ``robot.max_speed`` the terminal speed per axis under the largest force. One step holds
     one force for ``robot.dt`` seconds (``robot.substeps`` Pymunk steps).
 
+    Contact tolerance: after a Pymunk step that leaves the robot overlapping an obstacle or
+    wall by more than 0.25% of its radius (``envs.simulation.OVERLAP_TRIGGER``), the robot
+    is moved out by the least displacement, so the overlap stays under 1% of the radius
+    even pushed with full force into an acute corner (tested down to 2°), and the robot
+    cannot pass a gap narrower than 99.5% of its diameter. It never tunnels: a substep
+    moves it less than its radius.
+
     ## Action Space
     ``Box(-1, 1, (2,), float32)``: the force along x and y as a fraction of
     ``robot.max_force`` (N). Out-of-range actions are clipped to the box before use (and the
@@ -216,12 +223,14 @@ class PotentialNavEnv(gym.Env):
         r = self.world.robot_radius
         nearest = {}
         of = self.robot.obstacle_of
+        walls = self.field_spec.walls
         for hit in self.robot.space.point_query((x, y), rho0 + r, _QUERY_FILTER):
             oid = of[hit.shape]
-            if oid not in nearest or hit.distance < nearest[oid].distance:
+            if hit.shape in self.robot.wall_shapes:  # each wall is its own term, as in fields
+                if walls:
+                    nearest[hit.shape] = hit
+            elif oid not in nearest or hit.distance < nearest[oid].distance:
                 nearest[oid] = hit
-        if not self.field_spec.walls:
-            nearest.pop("wall", None)
         total = rx = ry = 0.0
         for hit in nearest.values():
             rho = hit.distance - r

@@ -4,7 +4,9 @@ Units are metres, seconds, kilograms and newtons. The robot is a disk of the wor
 ``robot_radius`` and mass ``m`` that never rotates; the obstacles are static Pymunk shapes
 (non-convex polygons and polygons with holes are split into convex pieces), circles are
 exact Pymunk circles, and the bounds are four thick static boxes outside the free rectangle.
-Contacts are frictionless and inelastic: the robot slides along what it touches.
+Contacts are frictionless and inelastic: the robot slides along what it touches. The
+overlap with what it touches stays under 1% of its radius (``OVERLAP_TRIGGER``: after a
+substep that leaves more than 0.25%, the robot is moved out by the least displacement).
 
 The robot is driven by a force :math:`F` that is held for one control period ``dt``,
 integrated in ``substeps`` Pymunk steps of :math:`h = dt / \text{substeps}`. Pymunk resets a
@@ -37,6 +39,11 @@ import worlds
 __all__ = ["RobotParams", "Contact", "PointRobot", "convex_pieces"]
 
 ROBOT, OBSTACLE = 1, 2
+#: Overlap (a fraction of the robot radius) past which the robot is moved out of what it
+#: touches after a substep (see ``PointRobot._resolve``): the stated tolerance of the
+#: simulation is under 1% of the radius, and through a gap the robot needs at least
+#: 99.5% of its diameter.
+OVERLAP_TRIGGER = 0.0025
 _ROBOT_CATEGORY = 0b1
 #: Point and segment queries see the obstacles and walls, never the robot itself.
 _QUERY_FILTER = pymunk.ShapeFilter(mask=pymunk.ShapeFilter.ALL_MASKS() ^ _ROBOT_CATEGORY)
@@ -116,31 +123,61 @@ def _is_convex(poly) -> bool:
     return abs(poly.convex_hull.area - poly.area) <= 1e-9 * max(poly.area, 1e-12)
 
 
+def _cross(o, a, b) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
 def convex_pieces(polygon) -> list[list[tuple[float, float]]]:
     """Split a shapely polygon (non-convex, possibly with holes) into convex pieces whose
-    union is the polygon: a constrained Delaunay triangulation, then neighbouring pieces
-    merged while the merge stays convex. Vertex lists, counter-clockwise."""
+    union is the polygon: vertex lists, counter-clockwise.
+
+    Shapely's constrained Delaunay triangulation, then Hertel and Mehlhorn's merge: every
+    diagonal between two triangles is removed, in one pass, when the union stays convex at
+    both of its ends (a local test on a half-edge structure), which leaves at most four
+    times the fewest convex pieces. Near-linear in the vertex count (5,000 vertices take
+    well under a second)."""
     if _is_convex(polygon) and not polygon.interiors:
         return [list(shapely.geometry.polygon.orient(polygon).exterior.coords)[:-1]]
-    tris = [t for t in shapely.constrained_delaunay_triangles(polygon).geoms if t.area > 0]
-    pieces = list(tris)
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(pieces)):
-            for j in range(i + 1, len(pieces)):
-                a, b = pieces[i], pieces[j]
-                if a.intersection(b).length <= 1e-12:
-                    continue  # not sharing an edge
-                u = shapely.union(a, b)
-                if u.geom_type == "Polygon" and not u.interiors and _is_convex(u):
-                    pieces[i] = shapely.simplify(u, 0.0)
-                    del pieces[j]
-                    merged = True
-                    break
-            if merged:
-                break
-    return [list(shapely.geometry.polygon.orient(p).exterior.coords)[:-1] for p in pieces]
+    nxt: dict = {}  # half-edge (a, b) -> the next half-edge of its face, (b, c)
+    prv: dict = {}
+    for t in shapely.constrained_delaunay_triangles(polygon).geoms:
+        v = [tuple(map(float, c)) for c in t.exterior.coords[:3]]
+        if _cross(*v) == 0:
+            continue  # a degenerate triangle has no area to cover
+        if _cross(*v) < 0:
+            v.reverse()
+        edges = [(v[i], v[(i + 1) % 3]) for i in range(3)]
+        for i in range(3):
+            nxt[edges[i]] = edges[(i + 1) % 3]
+            prv[edges[(i + 1) % 3]] = edges[i]
+    for e in list(nxt):
+        a, b = e
+        twin = (b, a)
+        if e not in nxt or twin not in nxt:
+            continue  # a boundary edge, or a diagonal already removed
+        # Removing the diagonal a-b joins the face of (a, b) (..., p, a, b, n, ...) with
+        # that of (b, a) (..., q, b, a, m, ...): the corners at a (p, a, m) and at b
+        # (q, b, n) must stay convex.
+        p, n = prv[e][0], nxt[e][1]
+        q, m = prv[twin][0], nxt[twin][1]
+        if _cross(p, a, m) < 0 or _cross(q, b, n) < 0:
+            continue
+        pe, ne, qe, me = prv[e], nxt[e], prv[twin], nxt[twin]
+        nxt[pe], prv[me] = me, pe
+        nxt[qe], prv[ne] = ne, qe
+        for h in (e, twin):
+            del nxt[h], prv[h]
+    pieces, seen = [], set()
+    for e in nxt:
+        if e in seen:
+            continue
+        face, h = [], e
+        while h not in seen:
+            seen.add(h)
+            face.append(h[0])
+            h = nxt[h]
+        pieces.append(face)
+    return pieces
 
 
 class PointRobot:
@@ -173,6 +210,7 @@ class PointRobot:
         space.damping = self.params.drag ** (1.0 / self.params.h)
         self.space = space
         self.obstacle_of = {}
+        self.wall_shapes = set()  # the four bounds walls (an obstacle may be named "wall")
         for o in self.world.obstacles:
             if o.is_circle:
                 shapes = [pymunk.Circle(space.static_body, o.shape.radius,
@@ -186,8 +224,9 @@ class PointRobot:
         for box in [(xmin - t, ymin - t, xmax + t, ymin), (xmin - t, ymax, xmax + t, ymax + t),
                     (xmin - t, ymin, xmin, ymax), (xmax, ymin, xmax + t, ymax)]:
             x0, y0, x1, y1 = box
-            self.obstacle_of[pymunk.Poly(space.static_body,
-                                         [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])] = "wall"
+            wall = pymunk.Poly(space.static_body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+            self.obstacle_of[wall] = "wall"
+            self.wall_shapes.add(wall)
         for s in self.obstacle_of:
             s.collision_type, s.friction, s.elasticity = OBSTACLE, 0.0, 0.0
         space.add(*self.obstacle_of)
@@ -262,6 +301,8 @@ class PointRobot:
         step = self.space.step
         for _ in range(self.params.substeps):
             step(h)
+            if self._open:
+                self._resolve()
         self.n_steps += 1
         self.time = self.n_steps * self.params.dt
         if self._open:  # the depth of each open contact, at the end of the period
@@ -270,6 +311,42 @@ class PointRobot:
                 depth = r - shape.point_query(p).distance
                 if depth > c.depth:
                     c.depth = depth
+
+    def _resolve(self) -> None:
+        """Moves the robot out of what it overlaps by more than :data:`OVERLAP_TRIGGER`
+        of its radius, by the least displacement that clears every shape within its
+        radius (linearised: a quadratic programme in two unknowns, solved exactly over its
+        active sets). Pymunk's solver alone converges slowly where the robot is wedged
+        between nearly parallel surfaces (an acute corner amplifies the push by
+        1/sin(angle/2)): there it would let the robot sink in, and through a gap a little
+        narrower than the robot. The velocity is left to the solver."""
+        r = self.world.robot_radius
+        trigger = (1.0 - OVERLAP_TRIGGER) * r
+        for _ in range(4):
+            p = self.body.position
+            nearest = self.space.point_query_nearest((p.x, p.y), trigger, _QUERY_FILTER)
+            if nearest is None or nearest.distance >= trigger:
+                return  # the usual case, and the cheap query: no overlap to speak of
+            hits = [(h.distance, h.gradient) for h in
+                    self.space.point_query((p.x, p.y), r, _QUERY_FILTER)]
+            # Constraints n_i . delta >= r - d_i (the target: touching, no overlap).
+            need = [(float(g.x), float(g.y), r - d) for d, g in hits]
+            best = None
+            candidates = [(nx * b, ny * b) for nx, ny, b in need if b > 0]
+            for i in range(len(need)):
+                for j in range(i + 1, len(need)):
+                    (ax, ay, ba), (bx, by, bb) = need[i], need[j]
+                    det = ax * by - ay * bx
+                    if abs(det) > 1e-12:
+                        candidates.append(((ba * by - bb * ay) / det, (ax * bb - bx * ba) / det))
+            for dx, dy in candidates:
+                if all(nx * dx + ny * dy >= b - 1e-12 * r for nx, ny, b in need):
+                    if best is None or dx * dx + dy * dy < best[0] * best[0] + best[1] * best[1]:
+                        best = (dx, dy)
+            if best is None:
+                return  # enclosed on every side: nothing moves it out
+            self.body.position = (p.x + best[0], p.y + best[1])
+            self.space.reindex_shapes_for_body(self.body)
 
     @property
     def position(self) -> tuple[float, float]:
