@@ -12,7 +12,10 @@ import csv
 import json
 import math
 import os
+import re
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -30,28 +33,40 @@ class _Parser(argparse.ArgumentParser):
 
 
 # -- argument types -------------------------------------------------------------------------
-def _positive(name, zero=False):
-    """A positive (or, with ``zero``, non-negative) finite number."""
-    def parse(text):
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not (math.isfinite(v) and (v >= 0 if zero else v > 0)):
-            kind = "non-negative" if zero else "positive"
-            raise argparse.ArgumentTypeError(f"{name} must be {kind} and finite, got {text!r}")
-        return v
-    return parse
+#: The most steps of one descent (its counters are int32), and the most escapes.
+MAX_STEPS, MAX_ESCAPES = 10**9, 20
+#: The most rows trajectory.csv may get (duration / --sample-dt).
+MAX_SAMPLES = 10_000_000
+#: The range of the options that are lengths, gains, speeds, accelerations and times: wide
+#: for any world in metres, narrow enough for float32 and for timing's polynomials.
+LO, HI = 1e-6, 1e6
 
 
-def _integer(name, lo):
+def _number(name, text, lo, hi, zero=False):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+    if not (math.isfinite(v) and ((zero and v == 0) or lo <= v <= hi)):
+        allowed = f"0 or from {lo:g} to {hi:g}" if zero else f"from {lo:g} to {hi:g}"
+        raise argparse.ArgumentTypeError(f"{name} must be {allowed}, got {text!r}")
+    return v
+
+
+def _positive(name, zero=False, lo=LO, hi=HI):
+    """A number in ``[lo, hi]`` (or 0, with ``zero``)."""
+    return lambda text: _number(name, text, lo, hi, zero)
+
+
+def _integer(name, lo, hi):
     def parse(text):
         try:
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if v < lo:
-            raise argparse.ArgumentTypeError(f"{name} must be at least {lo}, got {text!r}")
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer from {lo} to {hi}, "
+                                             f"got {text!r}")
         return v
     return parse
 
@@ -62,14 +77,16 @@ def _point(name):
             x, y = (float(v) for v in text.split(","))
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be X,Y in metres, got {text!r}") from None
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise argparse.ArgumentTypeError(f"{name} must be finite, got {text!r}")
+        if not (abs(x) <= HI and abs(y) <= HI):
+            raise argparse.ArgumentTypeError(f"{name} must be finite, |X| and |Y| at most "
+                                             f"{HI:g} m, got {text!r}")
         return (x, y)
     return parse
 
 
-def _range(name):
-    """``LO:HI:N``: N values from LO to HI (0 < LO < HI, N >= 2; or LO = HI with N = 1)."""
+def _range(name, lo_limit=LO, hi_limit=HI, max_count=1000):
+    """``LO:HI:N``: N values from LO to HI (LO < HI, N >= 2; or LO = HI with N = 1), each in
+    ``[lo_limit, hi_limit]``, N at most ``max_count``."""
     def parse(text):
         parts = text.split(":")
         try:
@@ -79,8 +96,11 @@ def _range(name):
         except ValueError:
             raise argparse.ArgumentTypeError(
                 f"{name} must be LO:HI:N (two numbers and a count), got {text!r}") from None
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo > 0):
-            raise argparse.ArgumentTypeError(f"{name}: LO and HI must be positive and finite, got {text!r}")
+        if not (lo_limit <= lo <= hi_limit and lo_limit <= hi <= hi_limit):
+            raise argparse.ArgumentTypeError(f"{name}: LO and HI must be from {lo_limit:g} to "
+                                             f"{hi_limit:g}, got {text!r}")
+        if n > max_count:
+            raise argparse.ArgumentTypeError(f"{name}: N must be at most {max_count}, got {text!r}")
         if n < 1 or (n == 1 and lo != hi) or (n > 1 and not lo < hi):
             raise argparse.ArgumentTypeError(
                 f"{name}: need LO < HI and N >= 2 (or LO = HI and N = 1), got {text!r}")
@@ -94,15 +114,93 @@ def _values(spec, log):
 
 
 # -- shared pieces ---------------------------------------------------------------------------
-def _out_dir(path: str) -> Path:
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise UsageError(f"cannot create output folder {path!r}: {e.strerror}") from e
-    if not os.access(out, os.W_OK):
-        raise UsageError(f"output folder {path!r} is not writable")
-    return out
+class _Target(str):
+    """The final path of an output file (what summaries report), with ``staged``: where it
+    is written until the command has succeeded."""
+
+    staged: Path
+
+
+class _Output:
+    """The output folder of a command. Files are written into a staging folder inside it
+    and moved into place only when the whole command has succeeded (:meth:`commit`); on
+    any failure (:meth:`discard`) nothing is left behind, not even a folder made for it.
+
+    ``out / name`` gives the :class:`_Target` of a file; names are file names, never paths
+    (a name with a separator would be a way out of the folder).
+    """
+
+    def __init__(self, path: str):
+        if not path or not path.strip():
+            raise UsageError("--out-dir must name a folder, got ''")
+        self.dir = Path(os.path.normpath(path))  # lexically: 'new/../out' is 'out'
+        try:
+            missing, p = [], Path(os.path.abspath(self.dir))
+            while not p.exists():
+                missing.append(p)
+                if p.parent == p:
+                    break
+                p = p.parent
+            if p.exists() and not p.is_dir():
+                raise UsageError(f"cannot use output folder {path!r}: {str(p)!r} is not a folder")
+            self._made = []  # folders this command made, deepest last
+            for d in reversed(missing):
+                d.mkdir()
+                self._made.append(d)
+            if not os.access(self.dir, os.W_OK | os.X_OK):
+                raise UsageError(f"output folder {path!r} is not writable")
+            self._stage = Path(tempfile.mkdtemp(prefix=".potnav-partial-", dir=self.dir))
+        except OSError as e:
+            self._remove_made()
+            raise UsageError(f"cannot create output folder {path!r}: {e.strerror or e}") from e
+        except UsageError:
+            self._remove_made()
+            raise
+        self._names: list[str] = []
+
+    def __truediv__(self, name: str) -> _Target:
+        if os.sep in name or (os.altsep and os.altsep in name) or name in ("", ".", ".."):
+            raise ValueError(f"output file name {name!r} is not a plain file name")
+        final = self.dir / name
+        if final.exists() and not final.is_file():
+            raise UsageError(f"cannot write {str(final)!r}: it exists and is not a file")
+        target = _Target(str(final))
+        target.staged = self._stage / name
+        self._names.append(name)
+        return target
+
+    def commit(self) -> None:
+        try:
+            for name in self._names:
+                staged = self._stage / name
+                if staged.exists():
+                    os.replace(staged, self.dir / name)
+        except OSError as e:
+            raise UsageError(f"cannot write into {str(self.dir)!r}: {e.strerror or e}") from e
+        finally:
+            shutil.rmtree(self._stage, ignore_errors=True)
+
+    def discard(self) -> None:
+        shutil.rmtree(self._stage, ignore_errors=True)
+        self._remove_made()
+
+    def _remove_made(self) -> None:
+        for d in reversed(getattr(self, "_made", [])):
+            try:
+                d.rmdir()
+            except OSError:
+                break
+
+
+def _out_dir(args) -> _Output:
+    """The command's output folder; :func:`main` commits or discards it."""
+    args.output = _Output(args.out_dir)
+    return args.output
+
+
+def _slug(name: str) -> str:
+    """A world name as part of a file name: letters, digits, '.', '-' and '_' only."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "world"
 
 
 def _load_world(source: str):
@@ -134,7 +232,7 @@ def _setup(args):
     """The world (WORLD or --world-file, with --start/--goal), its field and the output
     folder: what every command that takes a world starts from."""
     world = _world_of(args)
-    return world, _field_of(world, args), _out_dir(args.out_dir)
+    return world, _field_of(world, args), _out_dir(args)
 
 
 def _user(fn, *a, **kw):
@@ -171,12 +269,12 @@ def _descent_args(p, *, escapes=True, step=0.01, max_steps=1000):
     g = p.add_argument_group("descent")
     g.add_argument("--method", choices=("fixed", "normalized", "armijo", "momentum"),
                    default="fixed", help="update rule (default fixed)")
-    g.add_argument("--step-size", type=_positive("--step-size"), default=step,
+    g.add_argument("--step-size", type=_positive("--step-size", lo=1e-9), default=step,
                    help=f"step size, m per unit gradient (default {step})")
-    g.add_argument("--max-steps", type=_integer("--max-steps", 1), default=max_steps,
+    g.add_argument("--max-steps", type=_integer("--max-steps", 1, MAX_STEPS), default=max_steps,
                    help=f"steps per descent at most (default {max_steps})")
     if escapes:
-        g.add_argument("--escapes", type=_integer("--escapes", 0), default=0,
+        g.add_argument("--escapes", type=_integer("--escapes", 0, MAX_ESCAPES), default=0,
                        help="random-walk escapes from local minima (default 0: off)")
     g.add_argument("--no-safeguard", dest="safeguard", action="store_false",
                    help="do not cap steps by the clearance (exposes collisions)")
@@ -216,19 +314,19 @@ def _figure(ncols=1, nrows=1, size=5.0, **kw):
     return plt, fig, axes
 
 
-def _save(fig, out: Path, stem: str, svg: bool = False, dpi: int = 100) -> list[str]:
+def _save(fig, out: _Output, stem: str, svg: bool = False, dpi: int = 100) -> list[str]:
     import matplotlib.pyplot as plt
     files = []
     for ext in ["png"] + (["svg"] if svg else []):
         path = out / f"{stem}.{ext}"
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        fig.savefig(path.staged, dpi=dpi, bbox_inches="tight")
         files.append(str(path))
     plt.close(fig)
     return files
 
 
-def _write_csv(path: Path, header, rows) -> str:
-    with open(path, "w", newline="") as f:
+def _write_csv(path: _Target, header, rows) -> str:
+    with open(path.staged, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(header)
         w.writerows(rows)
@@ -252,8 +350,8 @@ def _jsonable(x):
     return x
 
 
-def _write_json(path: Path, summary) -> str:
-    path.write_text(json.dumps(_jsonable(summary), indent=1) + "\n")
+def _write_json(path: _Target, summary) -> str:
+    path.staged.write_text(json.dumps(_jsonable(summary), indent=1) + "\n")
     return str(path)
 
 
@@ -303,7 +401,7 @@ def _starts(world, n, seed, radius=None):
 def _draw_world_field(ax, world, field, part="total", resolution=160, style="contour"):
     import fields
     from potnav import plots
-    grid = fields.potential_grid(field.world, field.params, field.spec, resolution, part)
+    grid = _user(fields.potential_grid, field.world, field.params, field.spec, resolution, part)
     if style == "heatmap":
         plots.draw_heatmap(ax, grid)
     else:
@@ -380,6 +478,10 @@ def _plan_files(out, world, field, path, tr, summary, args):
     """path.csv, trajectory.csv (every ``args.sample_dt`` s) and plan.png."""
     files = [_write_csv(out / "path.csv", ["step", "x", "y"],
                         [(i, x, y) for i, (x, y) in enumerate(path)])]
+    if tr.duration / args.sample_dt > MAX_SAMPLES:
+        raise UsageError(f"--sample-dt {args.sample_dt:g} s gives {tr.duration / args.sample_dt:.3g} "
+                         f"rows of trajectory.csv for the {tr.duration:.3g} s trajectory, more "
+                         f"than {MAX_SAMPLES:,}; raise --sample-dt")
     t = np.arange(0.0, tr.duration + 1e-12, args.sample_dt)
     if len(t) == 0 or t[-1] < tr.duration:
         t = np.append(t, tr.duration)
@@ -477,7 +579,7 @@ def cmd_field(args):
                                          dconfig)
         plots.draw_paths(ax, paths, names)
         summary["outcomes"] = {k: names.count(k) for k in sorted(set(names))}
-    stem = f"field_{world.name}_{args.part}"
+    stem = f"field_{_slug(world.name)}_{args.part}"
     summary["files"] = _save(fig, out, stem, args.svg)
     _say(args, f"{world.name}: {args.part} potential on {len(grid.x)}x{len(grid.y)} points, "
          f"min {summary['potential_min']:.3g}, max {summary['potential_max']:.3g}"
@@ -562,8 +664,8 @@ def _gif(path, world, ex, frames=80):
         ax.set_title(f"t = {ex.t[i]:.1f} s", fontsize=9)
         return trail, robot
 
-    FuncAnimation(fig, frame, frames=len(idx), blit=False).save(path, writer=PillowWriter(fps=15),
-                                                                dpi=60)
+    FuncAnimation(fig, frame, frames=len(idx), blit=False).save(path.staged,
+                                                                writer=PillowWriter(fps=15), dpi=60)
     plt.close(fig)
     return str(path)
 
@@ -619,7 +721,7 @@ def cmd_minima(args):
                                              "eigenvalue_1", "eigenvalue_2", "n_starts"],
                         [[r["kind"], r["x"], r["y"], r["potential"], r["basin_fraction"],
                           *r["eigenvalues"], r["n_starts"]] for r in rows])]
-    files += _save(_minima_figure(world, field, atlas), out, f"minima_{world.name}", args.svg)
+    files += _save(_minima_figure(world, field, atlas), out, f"minima_{_slug(world.name)}", args.svg)
     summary = {"world": world.name, "resolution": args.resolution, "critical_points": rows,
                "no_basin_share": float(np.mean((atlas.labels < 0)[atlas.free]))}
     summary["files"] = files + [_write_json(out / "minima.json", dict(summary, files=files))]
@@ -634,7 +736,7 @@ def cmd_demo(args):
     import navigation as nav
     import worlds
     from potnav import plots
-    out = _out_dir(args.out_dir)
+    out = _out_dir(args)
     files = []
     say = (lambda m: None) if (args.quiet or args.json) else (lambda m: print(f"demo: {m}", flush=True))
 
@@ -720,25 +822,33 @@ def _world_arg(p):
     p.add_argument("--world-file", help="a world file (instead of WORLD)")
 
 
-def build_parser():
+def _common(out_dir="out"):
+    """The options every command has. A fresh parent per command: argparse shares a
+    parent's actions, so a default set on one command would change them all."""
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--json", action="store_true", help="print the summary as JSON")
     common.add_argument("--quiet", action="store_true", help="print nothing on success")
-    common.add_argument("--out-dir", default="out", help="folder for the files written (default out/)")
-    common.add_argument("--seed", type=_integer("--seed", 0), default=0,
+    common.add_argument("--out-dir", default=out_dir,
+                        help=f"folder for the files written (default {out_dir}/)")
+    # (JAX keys keep 32 bits of a seed unless float64 is on: larger seeds would repeat.)
+    common.add_argument("--seed", type=_integer("--seed", 0, 2**32 - 1), default=0,
                         help="seed of every random choice (starts, escapes; default 0)")
     common.add_argument("--svg", action="store_true", help="also write SVG figures")
+    return common
+
+
+def build_parser():
     raw = argparse.RawDescriptionHelpFormatter
     p = _Parser(prog="potnav", description="Potential-field navigation sandbox: fields, descent "
                 "planners and their failures, timing, execution on a Pymunk robot.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    s = sub.add_parser("worlds", parents=[common], help="list the built-in worlds",
+    s = sub.add_parser("worlds", parents=[_common()], help="list the built-in worlds",
                        description="The built-in worlds: name, obstacles, what each demonstrates.",
                        epilog="examples:\n  potnav worlds\n  potnav worlds --json", formatter_class=raw)
     s.set_defaults(run=cmd_worlds)
 
-    s = sub.add_parser("field", parents=[common], help="plot a world's potential",
+    s = sub.add_parser("field", parents=[_common()], help="plot a world's potential",
                        description="Contours (or a heat map) of the potential and its negative "
                        "gradient, the obstacles with their influence band, start and goal; "
                        "optionally descent paths coloured by outcome and the minima atlas.",
@@ -748,13 +858,13 @@ def build_parser():
     _world_arg(s)
     s.add_argument("--part", choices=("total", "attractive", "repulsive"), default="total")
     s.add_argument("--style", choices=("contour", "heatmap"), default="contour")
-    s.add_argument("--resolution", type=_integer("--resolution", 2), default=200,
+    s.add_argument("--resolution", type=_integer("--resolution", 2, 2000), default=200,
                    help="grid points along the longer side (default 200)")
-    s.add_argument("--paths", type=_integer("--paths", 0), default=0,
+    s.add_argument("--paths", type=_integer("--paths", 0, 10_000), default=0,
                    help="overlay descent paths from N starts (the world's and N-1 random ones)")
     s.add_argument("--minima", action="store_true",
                    help="mark local minima and saddles, colour the basins of attraction")
-    s.add_argument("--minima-resolution", type=_integer("--minima-resolution", 3), default=31,
+    s.add_argument("--minima-resolution", type=_integer("--minima-resolution", 3, 301), default=31,
                    help="starts per side of the minima atlas grid (default 31)")
     _field_args(s)
     _descent_args(s, escapes=False)
@@ -773,7 +883,7 @@ def build_parser():
          "the tracking error and contacts, and optionally run.gif.",
          "examples:\n  potnav run open\n  potnav run u_trap --escapes 8 --max-steps 20000 "
          "--shortcut 0.05 --gif")]:
-        s = sub.add_parser(name, parents=[common], help=helptext, description=desc, epilog=ex,
+        s = sub.add_parser(name, parents=[_common()], help=helptext, description=desc, epilog=ex,
                            formatter_class=raw)
         _world_arg(s)
         s.add_argument("--start", type=_point("--start"), help="start X,Y, m (default the world's)")
@@ -789,7 +899,7 @@ def build_parser():
         _timing_args(s)
         s.set_defaults(run=fn)
 
-    s = sub.add_parser("sweep", parents=[common], help="outcomes over step size x influence distance",
+    s = sub.add_parser("sweep", parents=[_common()], help="outcomes over step size x influence distance",
                        description="Batched descents from many starts for every step size and "
                        "influence distance. Writes sweep.csv (one row per cell), sweep.json and "
                        "sweep.png (success rate, mean path length, outcome shares). Safeguard off "
@@ -798,51 +908,55 @@ def build_parser():
                        "--step-size 0.001:0.5:10 --influence 0.1:2:10 --log step --starts 64",
                        formatter_class=raw)
     _world_arg(s)
-    s.add_argument("--step-size", dest="step_size_range", type=_range("--step-size"),
+    s.add_argument("--step-size", dest="step_size_range", type=_range("--step-size", lo_limit=1e-9),
                    default=(0.005, 0.2, 8), help="LO:HI:N step sizes (default 0.005:0.2:8)")
     s.add_argument("--influence", dest="influence_range", type=_range("--influence"),
                    default=(0.2, 2.0, 8), help="LO:HI:N influence distances, m (default 0.2:2:8)")
     s.add_argument("--log", action="append", choices=("step", "influence"), default=[],
                    help="log spacing for an axis (repeatable)")
-    s.add_argument("--starts", type=_integer("--starts", 1), default=32,
+    s.add_argument("--starts", type=_integer("--starts", 1, 100_000), default=32,
                    help="starts per cell: the world's and N-1 random (default 32)")
     s.add_argument("--start-radius", type=_positive("--start-radius"), default=None,
                    help="draw the random starts within this many metres of the world's start "
                    "(default: anywhere in free space)")
     s.add_argument("--method", choices=("fixed", "normalized", "armijo", "momentum"), default="fixed")
-    s.add_argument("--max-steps", type=_integer("--max-steps", 1), default=1000)
+    s.add_argument("--max-steps", type=_integer("--max-steps", 1, MAX_STEPS), default=1000)
     s.add_argument("--safeguard", action="store_true", help="cap steps by the clearance")
     _field_args(s, rho0=False)
     s.set_defaults(run=cmd_sweep)
 
-    s = sub.add_parser("minima", parents=[common], help="the minima atlas: critical points and basins",
+    s = sub.add_parser("minima", parents=[_common()], help="the minima atlas: critical points and basins",
                        description="Descends from a grid of starts, clusters where they stop and "
                        "classifies each point by its Hessian (goal, local minimum, saddle). Prints "
                        "the table; writes minima.csv, minima.json and a basin figure.",
                        epilog="examples:\n  potnav minima u_trap\n  potnav minima saddle --resolution 41",
                        formatter_class=raw)
     _world_arg(s)
-    s.add_argument("--resolution", type=_integer("--resolution", 3), default=31,
+    s.add_argument("--resolution", type=_integer("--resolution", 3, 301), default=31,
                    help="starts per side of the grid (default 31)")
     _field_args(s)
     s.set_defaults(run=cmd_minima)
 
-    s = sub.add_parser("demo", parents=[common], help="render the gallery",
+    s = sub.add_parser("demo", parents=[_common("figures")], help="render the gallery",
                        description="The whole pipeline on built-in worlds: writes the gallery "
                        "(worlds, u_trap's minima, corridor's oscillation, a sweep, a timed plan, "
                        "an executed run) into --out-dir (default figures/).",
                        epilog="examples:\n  potnav demo\n  potnav demo --out-dir /tmp/gallery",
                        formatter_class=raw)
     _field_args(s)
-    s.set_defaults(run=cmd_demo, out_dir="figures")
+    s.set_defaults(run=cmd_demo)
     return p
 
 
 def main(argv=None) -> int:
     parser = build_parser()
+    args = None
     try:
         args = parser.parse_args(argv)
         summary = args.run(args)
+        if getattr(args, "output", None) is not None:
+            args.output.commit()
+            args.output = None
     except UsageError as e:
         print(f"potnav: {e}" if not str(e).startswith("potnav") else str(e), file=sys.stderr)
         return EXIT_USAGE
@@ -853,6 +967,9 @@ def main(argv=None) -> int:
         if os.environ.get("POTNAV_DEBUG"):
             raise
         return EXIT_INTERNAL
+    finally:  # a command that did not succeed leaves nothing behind
+        if args is not None and getattr(args, "output", None) is not None:
+            args.output.discard()
     if args.json:
         print(json.dumps(_jsonable(summary), indent=1))
     return EXIT_OK

@@ -127,9 +127,9 @@ def test_sweep_writes_cells_summary_and_heat_maps(tmp_path, capsys):
 
 def test_a_sweep_with_diverging_cells_completes_and_reports_them(tmp_path, capsys):
     # Quadratic attraction, fixed steps: gamma zeta > 2 diverges (|1 - gamma zeta| > 1),
-    # far from the walls of a huge world.
+    # far from the walls of a large world (as large as float32 resolves to 0.1 mm).
     world = tmp_path / "big.json"
-    world.write_text(json.dumps({"name": "big", "bounds": [-1e5, -1e5, 1e5, 1e5],
+    world.write_text(json.dumps({"name": "big", "bounds": [-1e3, -1e3, 1e3, 1e3],
                                  "start": [1.0, 1.0], "goal": [0.0, 0.0], "robot_radius": 0.1,
                                  "obstacles": []}))
     s = _main_json(capsys, "sweep", "--world-file", str(world), "--out-dir", str(tmp_path),
@@ -198,13 +198,13 @@ ERRORS = [
     (["field", "no_such_world"], "no_such_world: no such built-in world or file"),
     (["sweep", "open", "--step-size", "0.1:0.01:5"], "--step-size: need LO < HI"),
     (["sweep", "open", "--influence", "a:b:c"], "--influence must be LO:HI:N"),
-    (["plan", "open", "--step-size", "0"], "--step-size must be positive and finite"),
-    (["plan", "open", "--step-size", "-1"], "--step-size must be positive and finite"),
-    (["field", "open", "--out-dir", "{file}/sub"], "cannot create output folder"),
+    (["plan", "open", "--step-size", "0"], "--step-size must be from 1e-09 to 1e+06"),
+    (["plan", "open", "--step-size", "-1"], "--step-size must be from 1e-09 to 1e+06"),
+    (["field", "open", "--out-dir", "{file}/sub"], "cannot use output folder"),
     (["plan", "u_trap", "--start", "5.7,5"], "start"),
     (["plan", "open", "--world-file", "{bad}"], "give a WORLD (a built-in name or a file) or --world-file, exactly one"),
     (["plan"], "give a WORLD"),
-    (["sweep", "open", "--starts", "0"], "--starts must be at least 1"),
+    (["sweep", "open", "--starts", "0"], "--starts must be an integer from 1 to 100000"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),
 ]
 
