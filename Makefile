@@ -16,10 +16,10 @@ demo: $(STAMP)
 	$(VENV)/bin/potnav demo --out-dir figures
 
 test: $(STAMP)
-	$(PY) -m pytest -m "not slow" -q -n 2
+	$(PY) -m pytest -m "not slow" -q -n 2 --dist loadfile
 
 test-all: $(STAMP)
-	$(PY) -m pytest -q -n 2
+	$(PY) -m pytest -q -n 2 --dist loadfile
 
 bench: $(STAMP)
 	$(PY) benchmarks/fields.py

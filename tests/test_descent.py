@@ -114,7 +114,7 @@ def _independent_min_clearance(w: worlds.World, path: np.ndarray) -> float:
     return d - w.robot_radius
 
 
-@pytest.mark.parametrize("method", [m if m in ("fixed", "momentum") else
+@pytest.mark.parametrize("method", [m if m == "fixed" else
                                     pytest.param(m, marks=pytest.mark.slow) for m in nav.METHODS])
 def test_safeguarded_descent_never_touches_an_obstacle_on_random_worlds(method):
     """500 seeded random worlds and starts (125 per method), large and small steps: every

@@ -468,7 +468,8 @@ def _soak(name, n_steps, seed, **kw):
     pts = np.array(positions)
     xmin, ymin, xmax, ymax = w.bounds
     wall = np.min([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]], axis=0)
-    assert wall.min() > 0.9 * r, f"{name}: {r - wall.min():.4g} m into the wall"
+    # The contact tolerance: under 1% of the radius (envs.simulation.OVERLAP_TRIGGER).
+    assert wall.min() > 0.99 * r, f"{name}: {r - wall.min():.4g} m into the wall"
     for o in w.obstacles:
         if o.is_circle:
             c = np.asarray(o.shape.center)
@@ -484,20 +485,21 @@ def _soak(name, n_steps, seed, **kw):
             d = shapely.distance(o.shape, shapely.points(pts))
             crossing = shapely.intersects(o.shape, lines)
         assert not crossing.any(), f"{name}: a step crossed obstacle {o.id!r}"
-        assert d.min() > 0.9 * r, f"{name}: {r - d.min():.4g} m into obstacle {o.id!r}"
+        assert d.min() > 0.99 * r, f"{name}: {r - d.min():.4g} m into obstacle {o.id!r}"
     return len(segments)
 
 
 SOAK_WORLDS = BUILT_IN + ["random:11", "random:12", "random:13", "random:14"]
 
 
-def test_soak_200k_random_steps_never_tunnel():
-    per_world = 200_000 // len(SOAK_WORLDS) + 1
+@pytest.mark.parametrize("n", [60_000, pytest.param(200_000, marks=pytest.mark.slow)])
+def test_soak_random_steps_never_tunnel(n):
+    per_world = n // len(SOAK_WORLDS) + 1
     total = 0
     for i, name in enumerate(SOAK_WORLDS):
         kw = dict(gradient_obs=True, n_rays=4) if i % 3 == 0 else {}
         total += _soak(name, per_world, seed=100 + i, **kw)
-    assert total >= 200_000
+    assert total >= n
 
 
 @pytest.mark.slow

@@ -379,8 +379,10 @@ def _run(q0, world, fparams, dparams, keys, spec, config, slots=None, rows=None)
         # exact segment test runs (for the whole batch) only when some member's disks are
         # too small, or when that bound could lower the member's least clearance so far:
         # min_clearance is the path's exact clearance, segments included. (While some
-        # member approaches its closest point that is nearly every step: on `cluttered` the
-        # batch runs about 30% slower than with the disk test alone.)
+        # member approaches its closest point that is nearly every step, although only about
+        # one member in seven needs it: on `cluttered` the batch runs about 30% slower than
+        # with the disk test alone. Gathering those members and testing them alone was
+        # slower still on a CPU, and compiled for twice as long.)
         near = jnp.minimum(s.min_c, c1)
         uncertain = active & ~diverged & ((step >= s.c + c1) | (0.5 * (s.c + c1 - step) < near))
         seg_c = jax.lax.cond(
