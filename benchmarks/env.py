@@ -57,7 +57,8 @@ def raw_pymunk(robot, acts):
             space.gravity = (ax * scale, ay * scale)
             for _ in range(substeps):
                 step(h)
-                if robot._open:  # the contact tolerance is part of the physics
+                if robot._begun or len(robot._open) > 1:  # the contact tolerance
+                    robot._begun = False
                     resolve()
     return run
 

@@ -52,9 +52,10 @@ class PotentialNavEnv(gym.Env):
     ``robot.max_speed`` the terminal speed per axis under the largest force. One step holds
     one force for ``robot.dt`` seconds (``robot.substeps`` Pymunk steps).
 
-    Contact tolerance: after a Pymunk step that leaves the robot overlapping an obstacle or
-    wall by more than 0.25% of its radius (``envs.simulation.OVERLAP_TRIGGER``), the robot
-    is moved out by the least displacement, so the overlap stays under 1% of the radius
+    Contact tolerance: after a Pymunk step in which a contact began (an impact), or with
+    two shapes or more in contact, an overlap of more than 0.25% of the radius
+    (``envs.simulation.OVERLAP_TRIGGER``) is undone by the least displacement; a lasting
+    single contact Pymunk holds to about 0.1%. So the overlap stays under 1% of the radius
     even pushed with full force into an acute corner (tested down to 2°), and the robot
     cannot pass a gap narrower than 99.5% of its diameter. It never tunnels: a substep
     moves it less than its radius.

@@ -6,7 +6,9 @@ Units are metres, seconds, kilograms and newtons. The robot is a disk of the wor
 exact Pymunk circles, and the bounds are four thick static boxes outside the free rectangle.
 Contacts are frictionless and inelastic: the robot slides along what it touches. The
 overlap with what it touches stays under 1% of its radius (``OVERLAP_TRIGGER``: after a
-substep that leaves more than 0.25%, the robot is moved out by the least displacement).
+substep in which a contact began, or with two shapes or more in contact, where Pymunk's
+solver converges slowly, an overlap of more than 0.25% is undone by the least
+displacement).
 
 The robot is driven by a force :math:`F` that is held for one control period ``dt``,
 integrated in ``substeps`` Pymunk steps of :math:`h = dt / \text{substeps}`. Pymunk resets a
@@ -256,7 +258,7 @@ class PointRobot:
         p = self.body.position
         self._open[other] = Contact(self.obstacle_of[other], self.time, (p.x, p.y))
         self.contacts.append(self._open[other])
-        self.touched = True
+        self.touched = self._begun = True
 
     def _separate(self, arbiter, space, data):
         c = self._open.pop(arbiter.shapes[1] if arbiter.shapes[0] is self.shape
@@ -280,7 +282,7 @@ class PointRobot:
         self._hint = (self._diagonal, 0)  # (distance at the last query, at which step)
         self.contacts: list[Contact] = []
         self._open: dict = {}
-        self.touched = False
+        self.touched = self._begun = False
 
     @property
     def touching(self) -> bool:
@@ -301,7 +303,10 @@ class PointRobot:
         step = self.space.step
         for _ in range(self.params.substeps):
             step(h)
-            if self._open:
+            # An impact sinks in up to one substep's move; a lasting single contact the
+            # solver holds (to 0.1% of the radius), two or more it may not.
+            if self._begun or len(self._open) > 1:
+                self._begun = False
                 self._resolve()
         self.n_steps += 1
         self.time = self.n_steps * self.params.dt
@@ -317,9 +322,11 @@ class PointRobot:
         of its radius, by the least displacement that clears every shape within its
         radius (linearised: a quadratic programme in two unknowns, solved exactly over its
         active sets). Pymunk's solver alone converges slowly where the robot is wedged
-        between nearly parallel surfaces (an acute corner amplifies the push by
-        1/sin(angle/2)): there it would let the robot sink in, and through a gap a little
-        narrower than the robot. The velocity is left to the solver."""
+        between two surfaces (an acute corner amplifies the push by 1/sin(angle/2)): there
+        it would let the robot sink in, and through a gap a little narrower than the robot.
+        Called after a substep in which a contact began (an impact sinks in up to one
+        substep's move, which the solver's bias would take many substeps to undo) or with
+        two shapes or more in contact; the velocity is left to the solver."""
         r = self.world.robot_radius
         trigger = (1.0 - OVERLAP_TRIGGER) * r
         for _ in range(4):
