@@ -356,8 +356,9 @@ def _write_json(path: _Target, summary) -> str:
 
 
 def _say(args, text):
+    """The command's summary line, printed by :func:`main` once its files are in place."""
     if not args.json and not args.quiet:
-        print(text)
+        args.said = getattr(args, "said", []) + [text]
 
 
 def _progress(args, what):
@@ -970,6 +971,8 @@ def main(argv=None) -> int:
     finally:  # a command that did not succeed leaves nothing behind
         if args is not None and getattr(args, "output", None) is not None:
             args.output.discard()
+    for text in getattr(args, "said", []):
+        print(text)
     if args.json:
         print(json.dumps(_jsonable(summary), indent=1))
     return EXIT_OK

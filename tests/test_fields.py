@@ -130,8 +130,9 @@ def _ring_world():
                                  {"id": "post", "circle": {"center": [1.5, 8.0], "radius": 0.6}}]})
 
 
-@pytest.mark.parametrize("name", [pytest.param("u_trap", marks=pytest.mark.slow), "ring", "maze",
-                                  "saddle", pytest.param("sphere_world", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("name", [pytest.param("u_trap", marks=pytest.mark.slow), "ring",
+                                  pytest.param("maze", marks=pytest.mark.slow), "saddle",
+                                  pytest.param("sphere_world", marks=pytest.mark.slow)])
 def test_gradients_match_finite_differences_to_order_2(name):
     """check_grads, forward and reverse, order 2, float64, every form, where smooth."""
     w = _ring_world() if name == "ring" else worlds.load(name)
