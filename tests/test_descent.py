@@ -263,6 +263,7 @@ def test_escape_leaves_the_u_trap_and_reports_where(u_trap):
     np.testing.assert_allclose(first, [4.71, 5.0], atol=0.02)  # where plain descent stops
 
 
+@pytest.mark.slow  # a rate over 32 seeds of 20,000 steps; one escape is tested above
 def test_escape_success_rate_over_seeds(u_trap):
     """The randomized planner gets out of the trap for nearly every seed (32 seeds)."""
     starts = np.tile([1.5, 5.0], (32, 1))

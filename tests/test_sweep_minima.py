@@ -47,6 +47,7 @@ def test_sweep_statistics(gap):
     np.testing.assert_allclose(r.mean_steps, r.n_steps.mean(-1))
 
 
+@pytest.mark.slow  # chunking is also checked by the test above
 def test_sweep_memory_is_bounded_by_chunks(gap):
     """A sweep larger than its memory budget runs in chunks (here the smallest, 256 members),
     with the same results as one big call."""
