@@ -28,6 +28,7 @@ import numpy as np  # noqa: E402
 
 import fields  # noqa: E402
 import navigation as nav  # noqa: E402
+import worlds  # noqa: E402
 from benchmarks.numpy_descent import numpy_descend  # noqa: E402
 from benchmarks.numpy_field import NumpyField  # noqa: E402
 
@@ -48,8 +49,7 @@ def main():
     t_first, r = timed(lambda: nav.descend(field, np.asarray(w.start)).status)
 
     rng = np.random.default_rng(0)
-    q = rng.uniform(0.3, 9.7, size=(4 * N_STARTS, 2))
-    q = q[np.asarray(field.clearance(q)) > 0.05][:N_STARTS]
+    q = worlds.sample_free(worlds.load("cluttered"), N_STARTS, rng, margin=0.05)
     cfg = nav.DescentConfig(max_steps=N_STEPS)
 
     # 2. The batch (compile once, then time a second run).

@@ -11,7 +11,8 @@ from gymnasium import spaces
 
 import fields
 import worlds
-from envs.simulation import _QUERY_FILTER, PointRobot, RobotParams
+from envs.simulation import PointRobot, RobotParams
+from worlds.checks import ParameterError, fail, finite, integer, one_of, positive
 
 __all__ = ["PotentialNavEnv", "resolve_world"]
 
@@ -25,22 +26,14 @@ def resolve_world(world) -> worlds.World:
         try:
             seed = int(world.split(":", 1)[1])
         except ValueError:
-            raise ValueError(f"world {world!r}: a random world is 'random:SEED' with an integer "
-                             f"SEED") from None
+            raise ParameterError(f"world {world!r}: a random world is 'random:SEED' with an integer "
+                                 f"SEED") from None
         return worlds.random_world(seed, n_obstacles=12,
-                                   kinds=("box", "rotated", "circle", "polygon", "l_shape"))
+                                   kinds=worlds.generate.KINDS)
     if isinstance(world, (str, os.PathLike)):
         return worlds.load(world)
     raise TypeError(f"world must be a worlds.World, a name, a path or 'random:SEED', "
                     f"got {type(world).__name__}")
-
-
-def _finite(name, value, positive=True):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-            or not math.isfinite(value) or (positive and value <= 0):
-        kind = "a positive" if positive else "a"
-        raise ValueError(f"PotentialNavEnv: {name} must be {kind} finite number, got {value!r}")
-    return float(value)
 
 
 class PotentialNavEnv(gym.Env):
@@ -145,42 +138,34 @@ class PotentialNavEnv(gym.Env):
                  render_field: bool = False):
         self.world = resolve_world(world)
         if not isinstance(robot, RobotParams):
-            raise TypeError(f"PotentialNavEnv: robot must be an envs.RobotParams, got {type(robot).__name__}")
+            raise TypeError(f"PotentialNavEnv.robot must be an envs.RobotParams, got {type(robot).__name__}")
         self.robot = PointRobot(self.world, robot)
         self.field_params = field_params.validate()
         try:
-            self._fp = tuple(float(v) for v in field_params)
+            self._fp = fields.FieldParams(**{k: float(v) for k, v in field_params._asdict().items()})
         except TypeError:
-            raise ValueError("PotentialNavEnv: field_params must be scalars (one field per env)") from None
+            fail("PotentialNavEnv", "field_params", "scalars (one field per env)", field_params)
         self.field_spec = field_spec
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"PotentialNavEnv: render_mode must be one of "
-                             f"{self.metadata['render_modes']} or None, got {render_mode!r}")
+        if render_mode is not None:
+            one_of("PotentialNavEnv", "render_mode", render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
         self.metadata = dict(self.metadata, render_fps=round(1.0 / robot.dt))
         self.gradient_obs = bool(gradient_obs)
-        self.gradient_cap = _finite("gradient_cap", gradient_cap)
-        if isinstance(n_rays, bool) or not isinstance(n_rays, (int, np.integer)) or n_rays < 0:
-            raise ValueError(f"PotentialNavEnv: n_rays must be an integer >= 0, got {n_rays!r}")
-        self.n_rays = int(n_rays)
-        self.scan_range = _finite("scan_range", scan_range)
-        self.goal_tolerance = _finite("goal_tolerance", goal_tolerance)
-        self.progress_weight = _finite("progress_weight", progress_weight, positive=False)
-        self.success_bonus = _finite("success_bonus", success_bonus, positive=False)
-        self.collision_penalty = _finite("collision_penalty", collision_penalty, positive=False)
-        self.control_cost = _finite("control_cost", control_cost, positive=False)
+        me = "PotentialNavEnv"
+        self.gradient_cap = positive(me, "gradient_cap", gradient_cap)
+        self.n_rays = integer(me, "n_rays", n_rays, 0)
+        self.scan_range = positive(me, "scan_range", scan_range)
+        self.goal_tolerance = positive(me, "goal_tolerance", goal_tolerance)
+        self.progress_weight = finite(me, "progress_weight", progress_weight)
+        self.success_bonus = finite(me, "success_bonus", success_bonus)
+        self.collision_penalty = finite(me, "collision_penalty", collision_penalty)
+        self.control_cost = finite(me, "control_cost", control_cost)
         self.terminate_on_collision = bool(terminate_on_collision)
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not isinstance(
-                max_episode_steps, (int, np.integer)) or max_episode_steps < 1):
-            raise ValueError(f"PotentialNavEnv: max_episode_steps must be an integer >= 1 or None, "
-                             f"got {max_episode_steps!r}")
-        self.max_episode_steps = max_episode_steps
+        self.max_episode_steps = (None if max_episode_steps is None
+                                  else integer(me, "max_episode_steps", max_episode_steps, 1))
         self.random_start, self.random_goal = bool(random_start), bool(random_goal)
-        if isinstance(render_size, bool) or not isinstance(render_size, (int, np.integer)) \
-                or not 16 <= render_size <= 4096:
-            raise ValueError(f"PotentialNavEnv: render_size must be an integer in [16, 4096], "
-                             f"got {render_size!r}")
-        self.render_size, self.render_field = int(render_size), bool(render_field)
+        self.render_size = integer(me, "render_size", render_size, 16, 4096)
+        self.render_field = bool(render_field)
 
         xmin, ymin, xmax, ymax = (float(v) for v in self.world.bounds)
         w, h = xmax - xmin, ymax - ymin
@@ -213,78 +198,64 @@ class PotentialNavEnv(gym.Env):
     def field_gradient(self, position) -> np.ndarray:
         r""":math:`\nabla U` at ``position`` (m) for the episode's goal, float64 ``[2]``.
 
-        The potential is :mod:`fields`' (``field_params``, ``field_spec``); its gradient is
-        taken in closed form from the exact distances that Pymunk's point query gives for the
-        obstacles within the influence distance (the gradient of a distance is the unit
-        vector away from the nearest point). One JAX call per step would cost more than the
-        whole physics step; the tests check this against ``fields.gradient`` (``jax.grad``).
+        The potential is :mod:`fields`' (``field_params``, ``field_spec``), evaluated with
+        the same forms (:mod:`fields.forms`) on Python floats; its gradient is the forms'
+        derivatives chained with the exact distances that Pymunk's point query gives for the
+        obstacles and walls within the influence distance (the gradient of a distance is the
+        unit vector away from the nearest point). One JAX call per step would cost more than
+        the whole physics step; the tests check this against ``fields.gradient``
+        (``jax.grad``).
         """
         x, y = float(position[0]), float(position[1])
-        zeta, d_star, eta, rho0, power, rho_min = self._fp
+        p, xp = self._fp, fields.SCALAR
         r = self.world.robot_radius
         nearest = {}
         of = self.robot.obstacle_of
         walls = self.field_spec.walls
-        for hit in self.robot.space.point_query((x, y), rho0 + r, _QUERY_FILTER):
+        for hit in self.robot.point_query((x, y), p.rho0 + r):
             oid = of[hit.shape]
             if hit.shape in self.robot.wall_shapes:  # each wall is its own term, as in fields
                 if walls:
                     nearest[hit.shape] = hit
             elif oid not in nearest or hit.distance < nearest[oid].distance:
                 nearest[oid] = hit
+        repulsive = fields.REPULSIVE_FORMS[self.field_spec.repulsive]
         total = rx = ry = 0.0
         for hit in nearest.values():
-            rho = hit.distance - r
-            rc = min(max(rho, rho_min), rho0)
-            s = 1.0 / rc - 1.0 / rho0
-            slope = -eta * s / (rc * rc)  # dk/drho: the tangent below rho_min, 0 beyond rho0
-            total += 0.5 * eta * s * s + slope * min(rho - rho_min, 0.0)
+            k, slope = repulsive.kernel(hit.distance - r, p, xp)
             gx, gy = hit.gradient
+            total += k
             rx += slope * gx
             ry += slope * gy
         dx, dy = x - self.goal[0], y - self.goal[1]
-        d = math.hypot(dx, dy)
-        if self.field_spec.repulsive == "gnron":  # (sum k) d^n: the product rule
-            w = d ** power if d > 0 else 0.0
-            c = total * power * w / (d * d) if d > 0 else 0.0
-            rx, ry = rx * w + c * dx, ry * w + c * dy
-        form = self.field_spec.attractive
-        if form == "quadratic" or (form == "combined" and d <= d_star):
-            ax, ay = zeta * dx, zeta * dy
-        else:
-            scale = (zeta if form == "conic" else zeta * d_star) / d if d > 0 else 0.0
-            ax, ay = scale * dx, scale * dy
+        if repulsive.factor is not None:  # F(q) sum k: the product rule
+            f, (fx, fy) = repulsive.factor(dx, dy, p, xp)
+            rx, ry = rx * f + total * fx, ry * f + total * fy
+        _, (ax, ay) = fields.ATTRACTIVE_FORMS[self.field_spec.attractive](dx, dy, p, xp)
         return np.array([ax + rx, ay + ry])
 
     # -- gymnasium API ---------------------------------------------------------------------
     def _sample_free(self, away_from=None):
-        xmin, ymin, xmax, ymax = self.world.bounds
         r = self.world.robot_radius
-        for _ in range(10_000):
-            q = self.np_random.uniform((xmin, ymin), (xmax, ymax))
-            if self.robot.clearance(q) < r:
-                continue
-            if away_from is not None and math.dist(q, away_from) < 1.0:
-                continue
-            return (float(q[0]), float(q[1]))
-        raise RuntimeError(f"PotentialNavEnv: no free point found in world {self.world.name!r}")
+        return tuple(float(v) for v in worlds.sample_free(
+            self.world, 1, self.np_random, margin=r, away_from=away_from, min_distance=1.0)[0])
 
     def _given(self, options, key):
         q = options[key]
         try:
             q = np.asarray(q, dtype=float)
         except (TypeError, ValueError):
-            raise ValueError(f"reset: options[{key!r}] must be a point (x, y), got {options[key]!r}") from None
+            fail("PotentialNavEnv.reset", f"options[{key!r}]", "a point (x, y)", options[key])
         if q.shape != (2,) or not np.all(np.isfinite(q)):
-            raise ValueError(f"reset: options[{key!r}] must be a finite point (x, y), got {options[key]!r}")
+            fail("PotentialNavEnv.reset", f"options[{key!r}]", "a finite point (x, y)", options[key])
         xmin, ymin, xmax, ymax = self.world.bounds
         if not (xmin < q[0] < xmax and ymin < q[1] < ymax):
-            raise ValueError(f"reset: options[{key!r}] ({q[0]:g}, {q[1]:g}) is outside the bounds "
-                             f"{tuple(self.world.bounds)}")
+            raise ParameterError(f"reset: options[{key!r}] ({q[0]:g}, {q[1]:g}) is outside the bounds "
+                                 f"{tuple(self.world.bounds)}")
         c = self.robot.clearance(q)
         if c < 0:
-            raise ValueError(f"reset: options[{key!r}] ({q[0]:g}, {q[1]:g}): the robot would overlap an "
-                             f"obstacle or wall by {-c:.3g} m there")
+            raise ParameterError(f"reset: options[{key!r}] ({q[0]:g}, {q[1]:g}): the robot would overlap an "
+                                 f"obstacle or wall by {-c:.3g} m there")
         return (float(q[0]), float(q[1]))
 
     def reset(self, *, seed=None, options=None):
@@ -292,7 +263,7 @@ class PotentialNavEnv(gym.Env):
         options = {} if options is None else dict(options)
         unknown = set(options) - {"start", "goal"}
         if unknown:
-            raise ValueError(f"reset: unknown options {sorted(unknown)}; known: ['goal', 'start']")
+            raise ParameterError(f"reset: unknown options {sorted(unknown)}; known: ['goal', 'start']")
         start = (self._given(options, "start") if "start" in options
                  else self._sample_free() if self.random_start
                  else tuple(map(float, self.world.start)))
@@ -339,10 +310,10 @@ class PotentialNavEnv(gym.Env):
                 ax, ay = np.asarray(action, dtype=np.float64).reshape(2).tolist()
             ax, ay = float(ax), float(ay)
         except (TypeError, ValueError):
-            raise ValueError(f"{action!r} ({type(action)}) invalid: the action is a pair "
-                             f"(force x, force y) in [-1, 1]") from None
+            raise ParameterError(f"{action!r} ({type(action)}) invalid: the action is a pair "
+                                 f"(force x, force y) in [-1, 1]") from None
         if not (math.isfinite(ax) and math.isfinite(ay)):
-            raise ValueError(f"{action!r} ({type(action)}) invalid: not finite")
+            raise ParameterError(f"{action!r} ({type(action)}) invalid: not finite")
         ax = 1.0 if ax > 1.0 else (-1.0 if ax < -1.0 else ax)
         ay = 1.0 if ay > 1.0 else (-1.0 if ay < -1.0 else ay)
         fmax = self.robot.params.max_force

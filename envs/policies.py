@@ -15,6 +15,7 @@ import jax
 import numpy as np
 
 import fields
+from worlds.checks import positive
 
 __all__ = ["GradientPolicy"]
 
@@ -52,10 +53,8 @@ class GradientPolicy:
         self.world = fields.compile_world(u.world)
         self.params, self.spec = u.field_params, u.field_spec
         self.max_force = u.robot.params.max_force
-        for name, v in (("gain", gain), ("damping", damping)):
-            if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"GradientPolicy: {name} must be a non-negative finite number, got {v!r}")
-        self.gain, self.damping = float(gain), float(damping)
+        self.gain = positive("GradientPolicy", "gain", gain, zero=True)
+        self.damping = positive("GradientPolicy", "damping", damping, zero=True)
 
     def __call__(self, obs, info=None):
         obs = np.asarray(obs, np.float32)

@@ -37,6 +37,7 @@ import pymunk
 import shapely
 
 import worlds
+from worlds.checks import ParameterError, fail, integer, positive
 
 __all__ = ["RobotParams", "Contact", "PointRobot", "convex_pieces"]
 
@@ -83,24 +84,18 @@ class RobotParams:
     def validate(self, robot_radius: float) -> "RobotParams":
         """Refuse non-positive or non-finite numbers, and limits that could tunnel."""
         for name in ("mass", "max_force", "max_speed", "dt"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                    or v <= 0:
-                raise ValueError(f"RobotParams.{name} must be a positive finite number, got {v!r}")
-        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) \
-                or self.substeps < 1:
-            raise ValueError(f"RobotParams.substeps must be an integer >= 1, got {self.substeps!r}")
-        if not (math.isfinite(robot_radius) and robot_radius > 0):
-            raise ValueError(f"the robot radius must be positive for a simulation, got {robot_radius!r}")
+            positive("RobotParams", name, getattr(self, name))
+        integer("RobotParams", "substeps", self.substeps, 1)
+        positive("World", "robot_radius", robot_radius)  # (a simulation needs a disk)
         step = math.sqrt(2.0) * self.max_speed * self.h
         if step >= robot_radius:
-            raise ValueError(
+            raise ParameterError(
                 f"RobotParams: at max_speed {self.max_speed} m/s the robot moves up to "
                 f"{step:.4g} m per substep (sqrt(2) * max_speed * dt / substeps), not below its "
                 f"radius {robot_radius} m, so it could pass through a wall; lower max_speed or dt, "
                 f"or raise substeps")
         if self.drag <= 0:
-            raise ValueError(
+            raise ParameterError(
                 f"RobotParams: max_force {self.max_force} N reaches max_speed {self.max_speed} m/s "
                 f"within one substep of {self.h:.4g} s (mass {self.mass} kg); raise substeps "
                 f"or mass, or lower max_force")
@@ -293,7 +288,7 @@ class PointRobot:
         fmax = self.params.max_force
         fx, fy = float(force[0]), float(force[1])
         if fx != fx or fy != fy:
-            raise ValueError(f"force must be finite, got {force!r}")
+            fail("PointRobot.step", "force", "finite", force)
         fx = fmax if fx > fmax else (-fmax if fx < -fmax else fx)
         fy = fmax if fy > fmax else (-fmax if fy < -fmax else fy)
         m = self.params.mass
@@ -364,6 +359,11 @@ class PointRobot:
     def velocity(self) -> tuple[float, float]:
         v = self.body.velocity
         return (v.x, v.y)
+
+    def point_query(self, point, distance):
+        """Pymunk's point queries of the world's shapes (obstacles and walls, not the robot)
+        within ``distance`` of ``point``: ``pymunk.PointQueryInfo`` each."""
+        return self.space.point_query(point, distance, _QUERY_FILTER)
 
     def clearance(self, position=None) -> float:
         """Distance from the robot's surface (at ``position``, default the robot's) to the

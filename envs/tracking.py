@@ -24,6 +24,7 @@ import numpy as np
 
 import worlds
 from envs.simulation import Contact, PointRobot, RobotParams
+from worlds.checks import ParameterError, fail, positive
 
 __all__ = ["Execution", "execute", "TRACKING_ROBOT"]
 
@@ -69,12 +70,6 @@ class Execution:
         return bool(self.contacts)
 
 
-def _gain(name, v):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-        raise ValueError(f"execute: {name} must be a non-negative finite number, got {v!r}")
-    return float(v)
-
-
 def execute(world, trajectory, *, robot: RobotParams = TRACKING_ROBOT, kp: float = 400.0,
             kd: float = 40.0, settle: float = 1.0, goal=None,
             goal_tolerance: float = 0.05) -> Execution:
@@ -103,19 +98,19 @@ def execute(world, trajectory, *, robot: RobotParams = TRACKING_ROBOT, kp: float
     """
     world = world if isinstance(world, worlds.World) else worlds.load(world)
     if getattr(trajectory, "n_axes", None) != 2:
-        raise ValueError(f"execute: the trajectory must have 2 axes (x, y), got "
-                         f"{getattr(trajectory, 'n_axes', type(trajectory).__name__)}")
-    kp, kd = _gain("kp", kp), _gain("kd", kd)
-    settle = _gain("settle", settle)
-    goal_tolerance = _gain("goal_tolerance", goal_tolerance)
+        fail("execute", "trajectory", "a Trajectory of 2 axes (x, y)",
+             got=f"{getattr(trajectory, 'n_axes', type(trajectory).__name__)}")
+    kp, kd = positive("execute", "kp", kp, zero=True), positive("execute", "kd", kd, zero=True)
+    settle = positive("execute", "settle", settle, zero=True)
+    goal_tolerance = positive("execute", "goal_tolerance", goal_tolerance, zero=True)
     goal = np.asarray(world.goal if goal is None else goal, float)
     if goal.shape != (2,) or not np.all(np.isfinite(goal)):
-        raise ValueError(f"execute: goal must be a finite point (x, y), got {goal!r}")
+        fail("execute", "goal", "a finite point (x, y)", goal)
     start = np.asarray(trajectory.sample(0.0).q, float).reshape(2)
     sim = PointRobot(world, robot, position=start)
     if sim.clearance() < 0:
-        raise ValueError(f"execute: the trajectory starts at ({start[0]:g}, {start[1]:g}), where the robot "
-                         f"overlaps an obstacle or wall by {-sim.clearance():.3g} m")
+        raise ParameterError(f"execute: the trajectory starts at ({start[0]:g}, {start[1]:g}), where the robot "
+                             f"overlaps an obstacle or wall by {-sim.clearance():.3g} m")
     p = sim.params
     dt, m, fmax = p.dt, p.mass, p.max_force
     c = m * (1.0 - p.drag) / p.h

@@ -10,16 +10,19 @@
 from fields.compiled import PAD_DISTANCE, CompiledWorld, compile_world, compile_worlds
 from fields.grid import PotentialGrid, potential_grid
 from fields.memory import check_memory, memory_budget
+from fields.forms import (
+    ATTRACTIVE_FORMS, REPULSIVE_FORMS, SCALAR, Repulsive, attractive_form, khatib_kernel,
+    repulsive_form, safe_norm,
+)
 from fields.potentials import (
-    ATTRACTIVE_FORMS, REPULSIVE_FORMS, Field, FieldParams, FieldSpec, attractive, clearance,
-    evaluate_xy,
-    gradient, gradient_xy, potential, potential_xy, repulsive, repulsive_kernel,
-    value_and_gradient_xy,
+    PARTS, Field, FieldParams, FieldSpec, attractive, clearance, evaluate_xy, gradient, gradient_xy,
+    potential, potential_xy, repulsive, value_and_gradient_xy, value_xy,
 )
 
 __all__ = [
     "CompiledWorld", "compile_world", "compile_worlds", "PAD_DISTANCE",
-    "FieldParams", "FieldSpec", "Field", "ATTRACTIVE_FORMS", "REPULSIVE_FORMS",
-    "potential", "gradient", "evaluate_xy", "potential_xy", "gradient_xy", "value_and_gradient_xy", "attractive", "repulsive", "clearance", "repulsive_kernel",
+    "FieldParams", "FieldSpec", "Field", "PARTS", "ATTRACTIVE_FORMS", "REPULSIVE_FORMS",
+    "potential", "gradient", "evaluate_xy", "potential_xy", "gradient_xy", "value_and_gradient_xy", "value_xy", "attractive", "repulsive", "clearance",
+    "attractive_form", "repulsive_form", "Repulsive", "khatib_kernel", "safe_norm", "SCALAR",
     "potential_grid", "PotentialGrid", "memory_budget", "check_memory",
 ]

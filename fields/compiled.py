@@ -24,6 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import worlds
+from worlds.checks import ParameterError
 
 __all__ = ["CompiledWorld", "compile_world", "compile_worlds", "PAD_DISTANCE"]
 
@@ -123,7 +124,7 @@ def compile_world(world, *, n_polygons: int | None = None, n_edges: int | None =
     for name, want, have in (("n_polygons", n_polygons, P), ("n_edges", n_edges, M),
                              ("n_circles", n_circles, C)):
         if want is not None and want < have:
-            raise ValueError(f"compile_world: {name}={want} is smaller than the world needs ({have})")
+            raise ParameterError(f"compile_world: {name}={want} is smaller than the world needs ({have})")
     arrays = _as_numpy(world, max(P, n_polygons or 0), max(M, n_edges or 0), max(C, n_circles or 0))
     return _to_jax(arrays, dtype)
 
@@ -135,7 +136,7 @@ def compile_worlds(worlds_: Sequence, *, dtype=None) -> CompiledWorld:
     """
     loaded = [w if isinstance(w, worlds.World) else worlds.load(w) for w in worlds_]
     if not loaded:
-        raise ValueError("compile_worlds: no worlds given")
+        raise ParameterError("compile_worlds: no worlds given")
     sizes = np.max([_sizes(w) for w in loaded], axis=0)
     stacked = [_as_numpy(w, *sizes) for w in loaded]
     return _to_jax({k: np.stack([s[k] for s in stacked]) for k in stacked[0]}, dtype)

@@ -17,13 +17,16 @@ import jax
 import jax.numpy as jnp
 
 from fields.compiled import CompiledWorld
+from fields.forms import safe_norm
 
-__all__ = ["polygon_distance", "circle_distance", "wall_distance", "obstacle_distances",
+__all__ = ["polygon_distance", "circle_distance", "wall_distance", "wall_clearances",
+           "obstacle_distances", "expand",
            "signed_distance", "segment_polygon_distance", "segment_circle_distance",
            "segment_clearance"]
 
 
-def _expand(x, batch_ndim):
+def expand(x, batch_ndim):
+    """``x`` ``[K]`` as ``[K, 1, ...]`` with ``batch_ndim`` trailing axes, to meet a batch."""
     return x.reshape(x.shape + (1,) * batch_ndim)
 
 
@@ -49,7 +52,7 @@ def _nearest(qx, qy, edge_a, edge_b):
     inv = jnp.where(len2 > 0, 1.0 / jnp.where(len2 > 0, len2, 1.0), 0.0)
 
     def edge(m):
-        e = lambda v: _expand(v[..., m], nb)  # noqa: E731  [P] -> [P, 1...]
+        e = lambda v: expand(v[..., m], nb)  # noqa: E731  [P] -> [P, 1...]
         px, py = qx - e(ax), qy - e(ay)
         t = jnp.clip((px * e(dx) + py * e(dy)) * e(inv), 0.0, 1.0)
         rx, ry = px - t * e(dx), py - t * e(dy)
@@ -99,18 +102,11 @@ def _polygon_distance_jvp(primals, tangents):
     return jnp.where(inside, -d, d), nx * tqx + ny * tqy
 
 
-def _safe_norm(x, y):
-    r2 = x * x + y * y
-    pos = r2 > 0
-    # Double where: the norm's gradient is NaN at 0 otherwise.
-    return jnp.where(pos, jnp.sqrt(jnp.where(pos, r2, 1.0)), 0.0)
-
-
 def circle_distance(qx, qy, center, radius):
     """Signed distance to each circle: ``[C, *B]``."""
     nb = qx.ndim
-    cx, cy = _expand(center[..., 0], nb), _expand(center[..., 1], nb)
-    return _safe_norm(qx - cx, qy - cy) - _expand(radius, nb)
+    cx, cy = expand(center[..., 0], nb), expand(center[..., 1], nb)
+    return safe_norm(qx - cx, qy - cy, jnp) - expand(radius, nb)
 
 
 def wall_distance(qx, qy, bounds):
@@ -119,8 +115,15 @@ def wall_distance(qx, qy, bounds):
     hx, hy = 0.5 * (xmax - xmin), 0.5 * (ymax - ymin)
     ux = jnp.abs(qx - 0.5 * (xmin + xmax)) - hx
     uy = jnp.abs(qy - 0.5 * (ymin + ymax)) - hy
-    outside = _safe_norm(jnp.maximum(ux, 0.0), jnp.maximum(uy, 0.0))
+    outside = safe_norm(jnp.maximum(ux, 0.0), jnp.maximum(uy, 0.0), jnp)
     return -(outside + jnp.minimum(jnp.maximum(ux, uy), 0.0))
+
+
+def wall_clearances(qx, qy, bounds):
+    """The distances to each of the four walls (left, right, bottom, top): positive inside
+    the box. The repulsion gives each wall its own term."""
+    xmin, ymin, xmax, ymax = (bounds[i] for i in range(4))
+    return qx - xmin, xmax - qx, qy - ymin, ymax - qy
 
 
 def obstacle_distances(qx, qy, world: CompiledWorld):
@@ -135,8 +138,8 @@ def signed_distance(qx, qy, world: CompiledWorld, walls: bool = True):
     rp, rc = obstacle_distances(qx, qy, world)
     nb = qx.ndim
     big = jnp.asarray(jnp.inf, rp.dtype)
-    d = jnp.minimum(jnp.min(jnp.where(_expand(world.poly_mask, nb), rp, big), axis=0),
-                    jnp.min(jnp.where(_expand(world.circle_mask, nb), rc, big), axis=0))
+    d = jnp.minimum(jnp.min(jnp.where(expand(world.poly_mask, nb), rp, big), axis=0),
+                    jnp.min(jnp.where(expand(world.circle_mask, nb), rc, big), axis=0))
     return jnp.minimum(d, wall_distance(qx, qy, world.bounds)) if walls else d
 
 
@@ -168,7 +171,7 @@ def segment_polygon_distance(ax, ay, bx, by, edge_a, edge_b):
     einv = _inv_len2(edx, edy)
 
     def edge(m):
-        e = lambda v: _expand(v[..., m], nb)  # noqa: E731
+        e = lambda v: expand(v[..., m], nb)  # noqa: E731
         x0, y0, dx, dy, inv = e(e0x), e(e0y), e(edx), e(edy), e(einv)
         d2 = jnp.minimum(
             jnp.minimum(_point_segment_d2(ax, ay, x0, y0, dx, dy, inv),
@@ -199,9 +202,9 @@ def segment_circle_distance(ax, ay, bx, by, center, radius):
     """Signed distance from the segments ``a -> b`` to each circle, ``[C, *B]``."""
     nb = ax.ndim
     sdx, sdy = bx - ax, by - ay
-    cx, cy = _expand(center[..., 0], nb), _expand(center[..., 1], nb)
+    cx, cy = expand(center[..., 0], nb), expand(center[..., 1], nb)
     d2 = _point_segment_d2(cx, cy, ax, ay, sdx, sdy, _inv_len2(sdx, sdy))
-    return _safe_norm(jnp.sqrt(d2), jnp.zeros_like(d2)) - _expand(radius, nb)
+    return safe_norm(jnp.sqrt(d2), jnp.zeros_like(d2), jnp) - expand(radius, nb)
 
 
 def segment_clearance(ax, ay, bx, by, world: CompiledWorld):
@@ -212,8 +215,8 @@ def segment_clearance(ax, ay, bx, by, world: CompiledWorld):
     big = jnp.asarray(jnp.inf, world.edge_a.dtype)
     dp = segment_polygon_distance(ax, ay, bx, by, world.edge_a, world.edge_b)
     dc = segment_circle_distance(ax, ay, bx, by, world.circle_center, world.circle_radius)
-    d = jnp.minimum(jnp.min(jnp.where(_expand(world.poly_mask, nb), dp, big), axis=0),
-                    jnp.min(jnp.where(_expand(world.circle_mask, nb), dc, big), axis=0))
+    d = jnp.minimum(jnp.min(jnp.where(expand(world.poly_mask, nb), dp, big), axis=0),
+                    jnp.min(jnp.where(expand(world.circle_mask, nb), dc, big), axis=0))
     # The bounds are convex: a segment between two points inside stays inside.
     wall = jnp.minimum(wall_distance(ax, ay, world.bounds), wall_distance(bx, by, world.bounds))
     # A segment that starts or ends inside a polygon: its signed endpoint distance is < 0.

@@ -9,7 +9,8 @@ import numpy as np
 
 from fields.compiled import CompiledWorld, compile_world
 from fields.memory import check_memory
-from fields.potentials import FieldParams, FieldSpec, _gradient, _value
+from fields.potentials import PARTS, FieldParams, FieldSpec, attractive, gradient, potential, repulsive
+from worlds.checks import integer, one_of
 
 __all__ = ["PotentialGrid", "potential_grid"]
 
@@ -35,10 +36,8 @@ def potential_grid(world, params: FieldParams = FieldParams(), spec: FieldSpec =
       >>> g.value.shape, g.gradient.shape
       ((50, 50), (50, 50, 2))
     """
-    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < 2:
-        raise ValueError(f"potential_grid: resolution must be an integer >= 2, got {resolution!r}")
-    if part not in ("total", "attractive", "repulsive"):
-        raise ValueError(f"potential_grid: part must be total, attractive or repulsive, got {part!r}")
+    resolution = integer("potential_grid", "resolution", resolution, 2)
+    one_of("potential_grid", "part", part, PARTS)
     cw = world if isinstance(world, CompiledWorld) else compile_world(world)
     xmin, ymin, xmax, ymax = (float(v) for v in np.asarray(cw.bounds))
     step = max(xmax - xmin, ymax - ymin) / (resolution - 1)
@@ -49,6 +48,7 @@ def potential_grid(world, params: FieldParams = FieldParams(), spec: FieldSpec =
     check_memory(16 * len(x) * len(y) * (cw.n_polygons + cw.n_circles + 4) * cw.bounds.dtype.itemsize,
                  f"potential_grid: a grid of {len(x)} x {len(y)} points (resolution = {resolution})")
     q = jnp.stack(jnp.meshgrid(jnp.asarray(x), jnp.asarray(y)), axis=-1).astype(cw.bounds.dtype)
-    value = _value(q, cw, params, spec, part)
-    grad = _gradient(q, cw, params, spec, part)
+    value = {"total": potential, "attractive": attractive, "repulsive": repulsive}[part](
+        q, cw, params, spec)
+    grad = gradient(q, cw, params, spec, part)
     return PotentialGrid(x, y, np.asarray(value), np.asarray(grad))

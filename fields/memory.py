@@ -8,6 +8,7 @@ refuses what cannot fit, naming the input, instead of failing inside XLA or the 
 from __future__ import annotations
 
 import os
+from worlds.checks import ParameterError
 
 __all__ = ["memory_budget", "check_memory", "format_bytes"]
 
@@ -20,7 +21,7 @@ def memory_budget() -> int:
         try:
             return max(1, int(float(env)))
         except (ValueError, OverflowError):
-            raise ValueError(f"POTNAV_MEMORY_BUDGET must be a number of bytes, got {env!r}") from None
+            raise ParameterError(f"POTNAV_MEMORY_BUDGET must be a number of bytes, got {env!r}") from None
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
     except (ValueError, OSError, AttributeError):  # not a POSIX system: a modest default
@@ -42,5 +43,5 @@ def check_memory(nbytes: float, what: str) -> None:
     if nbytes > budget:
         why = ("POTNAV_MEMORY_BUDGET" if os.environ.get("POTNAV_MEMORY_BUDGET")
                else "half of this machine's memory")
-        raise ValueError(f"{what} need {format_bytes(nbytes)}, more than the "
-                         f"{format_bytes(budget)} one call may use ({why}); ask for less")
+        raise ParameterError(f"{what} need {format_bytes(nbytes)}, more than the "
+                             f"{format_bytes(budget)} one call may use ({why}); ask for less")

@@ -44,13 +44,13 @@ import numpy as np
 
 import worlds
 from fields.compiled import CompiledWorld, compile_world
-from fields.distance import _expand, _safe_norm, obstacle_distances, signed_distance, wall_distance
+from fields.distance import expand, obstacle_distances, signed_distance, wall_clearances, wall_distance
+from fields.forms import ATTRACTIVE_FORMS, REPULSIVE_FORMS
+from worlds.checks import ParameterError, boolean, fail, one_of, positive, show
 
 __all__ = ["FieldParams", "FieldSpec", "Field", "attractive", "repulsive", "potential",
-           "gradient", "clearance", "evaluate_xy", "potential_xy", "gradient_xy", "value_and_gradient_xy", "repulsive_kernel", "ATTRACTIVE_FORMS", "REPULSIVE_FORMS"]
+           "gradient", "clearance", "evaluate_xy", "potential_xy", "gradient_xy", "value_and_gradient_xy", "value_xy", "check_representable"]
 
-ATTRACTIVE_FORMS = ("quadratic", "conic", "combined")
-REPULSIVE_FORMS = ("khatib", "gnron")
 
 
 class FieldParams(NamedTuple):
@@ -74,36 +74,33 @@ class FieldParams(NamedTuple):
     rho_min: Any = 0.01
 
     def validate(self, dtype=None) -> "FieldParams":
-        """Raises ``ValueError`` naming the first parameter that is not positive and finite,
-        or that ``dtype`` (the compute dtype, default JAX's float) cannot hold as a normal
-        number (or ``rho_min`` not below ``rho0``). Traced values are not checked."""
+        """Raises :class:`worlds.ParameterError` naming the first parameter that is not
+        positive and finite, or that ``dtype`` (the compute dtype, default JAX's float)
+        cannot hold as a normal number (or ``rho_min`` not below ``rho0``). Traced values
+        are not checked."""
         values = {}
         for name, v in self._asdict().items():
             if isinstance(v, jax.core.Tracer):
                 return self
-            a = np.asarray(v, dtype=float)
-            if not np.all(np.isfinite(a)) or not np.all(a > 0):
-                raise ValueError(f"FieldParams.{name} must be positive and finite, got {v!r}")
-            check_representable(f"FieldParams.{name}", a, dtype)
-            values[name] = a
+            values[name] = positive("FieldParams", name, v, array=True)
+            check_representable("FieldParams", name, values[name], dtype)
         if not np.all(values["rho_min"] < values["rho0"]):
-            raise ValueError(f"FieldParams.rho_min ({self.rho_min!r}) must be smaller than "
-                             f"rho0 ({self.rho0!r})")
+            fail("FieldParams", "rho_min", f"smaller than rho0 = {show(self.rho0)}", self.rho_min)
         return self
 
 
-def check_representable(name: str, values, dtype=None, zero: bool = False) -> None:
-    """Raises ``ValueError`` when a positive ``values`` (or 0, with ``zero``) would not
-    survive the cast to ``dtype`` (default JAX's float): beyond its largest number it
-    becomes inf, below its smallest normal one it flushes to 0 (``1e-300`` in float32)."""
+def check_representable(owner: str, name: str, values, dtype=None, zero: bool = False) -> None:
+    """Raises :class:`worlds.ParameterError` when a positive ``values`` (or 0, with
+    ``zero``) would not survive the cast to ``dtype`` (default JAX's float): beyond its
+    largest number it becomes inf, below its smallest normal one it flushes to 0 (``1e-300``
+    in float32)."""
     dtype = np.dtype(dtype or jnp.result_type(float))
     info = np.finfo(dtype)
     a = np.abs(np.asarray(values, dtype=float))
     if np.any(a > info.max) or np.any((a < info.tiny) & ~(zero & (a == 0))):
-        raise ValueError(f"{name} = {np.asarray(values).tolist()!r} cannot be computed in "
-                         f"{dtype.name} (its magnitudes run from {info.tiny:.3g} to "
-                         f"{info.max:.3g}); use a value in that range, or float64 "
-                         "(jax.config.update('jax_enable_x64', True))")
+        fail(owner, name, f"computable in {dtype.name}, whose magnitudes run from {info.tiny:.3g} "
+             f"to {info.max:.3g} (or use float64: jax.config.update('jax_enable_x64', True))",
+             values)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,39 +112,13 @@ class FieldSpec:
     walls: bool = True
 
     def __post_init__(self):
-        if self.attractive not in ATTRACTIVE_FORMS:
-            raise ValueError(f"FieldSpec.attractive must be one of {ATTRACTIVE_FORMS}, "
-                             f"got {self.attractive!r}")
-        if self.repulsive not in REPULSIVE_FORMS:
-            raise ValueError(f"FieldSpec.repulsive must be one of {REPULSIVE_FORMS}, "
-                             f"got {self.repulsive!r}")
-
-
-def repulsive_kernel(rho, eta, rho0, rho_min):
-    r"""Khatib's kernel :math:`\tfrac12\eta(1/\rho - 1/\rho_0)^2` for :math:`\rho \le
-    \rho_0`, 0 beyond, continued along its tangent below ``rho_min``.
-
-    Clipping to ``[rho_min, rho0]`` makes the value and slope exactly 0 beyond ``rho0`` and
-    keeps every division away from 0, with no ``where`` to leak a NaN gradient.
-    """
-    rc = jnp.clip(rho, rho_min, rho0)
-    s = 1.0 / rc - 1.0 / rho0
-    value = 0.5 * eta * s * s
-    slope = -eta * s / (rc * rc)
-    return value + slope * jnp.minimum(rho - rho_min, 0.0)
+        one_of("FieldSpec", "attractive", self.attractive, ATTRACTIVE_FORMS)
+        one_of("FieldSpec", "repulsive", self.repulsive, REPULSIVE_FORMS)
+        boolean("FieldSpec", "walls", self.walls)
 
 
 def _attractive_t(qx, qy, world, params, spec):
-    gx, gy = qx - world.goal[0], qy - world.goal[1]
-    zeta = params.zeta
-    d2 = gx * gx + gy * gy  # the quadratic part from d² itself: smooth, Hessian zeta I at the goal
-    if spec.attractive == "quadratic":
-        return 0.5 * zeta * d2
-    d = _safe_norm(gx, gy)
-    if spec.attractive == "conic":
-        return zeta * d
-    ds = params.d_star
-    return jnp.where(d <= ds, 0.5 * zeta * d2, zeta * ds * d - 0.5 * zeta * ds * ds)
+    return ATTRACTIVE_FORMS[spec.attractive](qx - world.goal[0], qy - world.goal[1], params, jnp)[0]
 
 
 def _repulsive_and_clearance_t(qx, qy, world, params, spec):
@@ -156,22 +127,21 @@ def _repulsive_and_clearance_t(qx, qy, world, params, spec):
     rp, rc = obstacle_distances(qx, qy, world)
     wall = wall_distance(qx, qy, world.bounds)
     r = world.robot_radius
-    kern = functools.partial(repulsive_kernel, eta=params.eta, rho0=params.rho0,
-                             rho_min=params.rho_min)
-    pmask, cmask = _expand(world.poly_mask, nb), _expand(world.circle_mask, nb)
+    form = REPULSIVE_FORMS[spec.repulsive]
+
+    def kern(rho):
+        return form.kernel(rho, params, jnp)[0]
+
+    pmask, cmask = expand(world.poly_mask, nb), expand(world.circle_mask, nb)
     total = (jnp.sum(jnp.where(pmask, kern(rp - r), 0.0), axis=0)
              + jnp.sum(jnp.where(cmask, kern(rc - r), 0.0), axis=0))
     if spec.walls:
         # Each wall is its own term, as each obstacle is: the box's distance (the least of
         # the four) has a gradient that jumps across a corner's diagonal.
-        xmin, ymin, xmax, ymax = (world.bounds[i] for i in range(4))
-        for rho in (qx - xmin, xmax - qx, qy - ymin, ymax - qy):
+        for rho in wall_clearances(qx, qy, world.bounds):
             total = total + kern(rho - r)
-    if spec.repulsive == "gnron":
-        g2 = (qx - world.goal[0]) ** 2 + (qy - world.goal[1]) ** 2
-        pos = g2 > 0
-        # Double where: g2 ** (n/2) has an infinite derivative at the goal when n < 2.
-        total = total * jnp.where(pos, jnp.where(pos, g2, 1.0) ** (0.5 * params.goal_power), 0.0)
+    if form.factor is not None:
+        total = total * form.factor(qx - world.goal[0], qy - world.goal[1], params, jnp)[0]
     big = jnp.asarray(jnp.inf, rp.dtype)
     nearest = jnp.minimum(jnp.min(jnp.where(pmask, rp, big), axis=0),
                           jnp.min(jnp.where(cmask, rc, big), axis=0))
@@ -202,7 +172,7 @@ def evaluate_xy(qx, qy, world, params, spec):
 def _split(q):
     q = jnp.asarray(q)
     if q.shape[-1:] != (2,):
-        raise ValueError(f"q must have shape [..., 2], got {q.shape}")
+        raise ParameterError(f"q must have shape [..., 2], got {q.shape}")
     if not jnp.issubdtype(q.dtype, jnp.floating):
         q = q.astype(jnp.result_type(float))
     return q[..., 0], q[..., 1]
@@ -217,7 +187,13 @@ def _world(world) -> CompiledWorld:
     return world if isinstance(world, CompiledWorld) else compile_world(world)
 
 
-def _value_xy(qx, qy, world, params, spec, part):
+#: The parts of the field that can be evaluated alone.
+PARTS = ("total", "attractive", "repulsive")
+
+
+def value_xy(qx, qy, world, params, spec, part="total"):
+    """The potential (``part``: ``"total"``, ``"attractive"`` or ``"repulsive"``) at points
+    ``(qx, qy)`` of any common shape, as traced arrays: for use inside your own jit."""
     if part == "attractive":
         return _attractive_t(qx, qy, world, params, spec)
     if part == "repulsive":
@@ -228,7 +204,7 @@ def _value_xy(qx, qy, world, params, spec, part):
 @functools.partial(jax.jit, static_argnames=("spec", "part"))
 def _value(q, world, params, spec, part):
     qx, qy = _split(q)
-    return _value_xy(qx, qy, world, params, spec, part)
+    return value_xy(qx, qy, world, params, spec, part)
 
 
 @functools.partial(jax.jit, static_argnames=("spec", "part"))
@@ -240,7 +216,7 @@ def _gradient(q, world, params, spec, part="total"):
 @functools.partial(jax.jit, static_argnames=("spec", "part"))
 def _value_and_gradient_xy(qxy, world, params, spec, part="total"):
     def total(qx, qy):
-        u = _value_xy(qx, qy, world, params, spec, part)
+        u = value_xy(qx, qy, world, params, spec, part)
         return jnp.sum(u), u
     (_, u), (gx, gy) = jax.value_and_grad(total, argnums=(0, 1), has_aux=True)(qxy[0], qxy[1])
     return u, jnp.stack([gx, gy])
@@ -249,13 +225,13 @@ def _value_and_gradient_xy(qxy, world, params, spec, part="total"):
 def _points_xy(qxy):
     qxy = _points(qxy)
     if qxy.shape[:1] != (2,):
-        raise ValueError(f"qxy must have shape [2, ...], got {qxy.shape}")
+        raise ParameterError(f"qxy must have shape [2, ...], got {qxy.shape}")
     return qxy
 
 
 @functools.partial(jax.jit, static_argnames=("spec",))
 def _potential_xy(qxy, world, params, spec):
-    return _value_xy(qxy[0], qxy[1], world, params, spec, "total")
+    return value_xy(qxy[0], qxy[1], world, params, spec, "total")
 
 
 def potential_xy(qxy, world, params: FieldParams = FieldParams(),
@@ -302,8 +278,10 @@ def repulsive(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = F
     return _value(q, _world(world), params, spec, "repulsive")
 
 
-def gradient(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec()):
-    """:math:`\\nabla U(q)` by ``jax.grad`` (``[..., 2]`` → ``[..., 2]``).
+def gradient(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec(),
+             part: str = "total"):
+    """:math:`\\nabla U(q)` by ``jax.grad`` (``[..., 2]`` → ``[..., 2]``); ``part``:
+    ``"total"``, ``"attractive"`` or ``"repulsive"``.
 
     Examples:
       >>> import fields
@@ -311,7 +289,7 @@ def gradient(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = Fi
       >>> [round(float(g), 6) for g in fields.gradient([7.5, 8.5], cw)]  # zeta (q - q_goal)
       [-1.0, 0.0]
     """
-    return _gradient(_points(q), _world(world), params, spec)
+    return _gradient(_points(q), _world(world), params, spec, one_of("gradient", "part", part, PARTS))
 
 
 @functools.partial(jax.jit, static_argnames=("walls",))

@@ -1,6 +1,9 @@
 """Navigation: gradient-descent planners on potential fields (``navigation.planning``, JAX)
 and trajectory timing (``navigation.timing``, NumPy/SciPy, any number of axes).
 
+The two halves load apart: ``import navigation.timing`` (or a timing name from here) loads
+no JAX; the planning names load :mod:`navigation.planning`, and JAX, on first use (PEP 562).
+
 >>> import fields, navigation
 >>> r = navigation.descend(fields.Field("open"), [1.5, 1.5])
 >>> r.outcome.name
@@ -10,20 +13,34 @@ and trajectory timing (``navigation.timing``, NumPy/SciPy, any number of axes).
 True
 """
 
-from navigation.planning import (
-    METHODS, BatchResult, CriticalPoint, DescentConfig, DescentParams, DescentResult,
-    MinimaAtlas, Status, SweepResult, chunk_members, descend, descend_batch, find_minima, sweep,
-)
+import importlib
+
 from navigation.timing import (
     BSPLINE, CATMULL_ROM, PROFILES, VIA_METHODS, LimitReport, Trajectory, TrajectorySample,
     concatenate, cubic, quintic, scurve, scurve_time, shortcut_path, simplify_path, time_parameterise,
     trapezoidal, trapezoidal_time, via_points,
 )
 
-__all__ = ["METHODS", "BatchResult", "DescentConfig", "DescentParams", "DescentResult",
-           "Status", "descend", "descend_batch", "CriticalPoint", "MinimaAtlas", "find_minima",
-           "SweepResult", "chunk_members", "sweep",
-           "Trajectory", "TrajectorySample", "LimitReport", "concatenate", "cubic", "quintic",
-           "trapezoidal", "trapezoidal_time", "scurve", "scurve_time", "via_points",
-           "VIA_METHODS", "CATMULL_ROM", "BSPLINE", "time_parameterise", "simplify_path", "shortcut_path",
-           "PROFILES"]
+_PLANNING = ("METHODS", "BatchResult", "DescentConfig", "DescentParams", "DescentResult",
+             "Status", "descend", "descend_batch", "CriticalPoint", "MinimaAtlas", "find_minima",
+             "SweepResult", "chunk_members", "sweep")
+
+__all__ = list(_PLANNING) + [
+    "Trajectory", "TrajectorySample", "LimitReport", "concatenate", "cubic", "quintic",
+    "trapezoidal", "trapezoidal_time", "scurve", "scurve_time", "via_points",
+    "VIA_METHODS", "CATMULL_ROM", "BSPLINE", "time_parameterise", "simplify_path", "shortcut_path",
+    "PROFILES"]
+
+
+def __getattr__(name):
+    if name in _PLANNING:
+        value = getattr(importlib.import_module("navigation.planning"), name)
+        globals()[name] = value  # once loaded, a plain attribute
+        return value
+    if name == "planning":
+        return importlib.import_module("navigation.planning")
+    raise AttributeError(f"module 'navigation' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__) | {"planning"})

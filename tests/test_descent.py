@@ -90,12 +90,7 @@ def _random_cases(n, seed):
     cases = []
     for s in rng.integers(0, 2**31 - 1, size=n):
         w = worlds.random_world(int(s), int(rng.integers(3, 12)), kinds=RANDOM_KINDS, gap=0.15)
-        cw = fields.compile_world(w)
-        while True:
-            q = rng.uniform(0.3, 9.7, size=2)
-            if float(fields.clearance(q, cw)) > 0.05:
-                break
-        cases.append((w, q))
+        cases.append((w, worlds.sample_free(w, 1, rng, margin=0.05)[0]))
     return cases
 
 
@@ -126,10 +121,10 @@ def test_safeguarded_descent_never_touches_an_obstacle_on_random_worlds(method):
                         jnp.float32)
     cfg = DescentConfig(method=method, max_steps=300)
     spec = fields.FieldSpec()
-    from navigation.planning.descent import _run
+    from navigation.planning.descent import run_queue
 
     def one(q0, world, step):
-        return _run(q0, world, fields.FieldParams(), DescentParams(step_size=step),
+        return run_queue(q0, world, fields.FieldParams(), DescentParams(step_size=step),
                     jnp.zeros((1, 2), jnp.uint32), spec, cfg)
 
     out = jax.jit(jax.vmap(one))(starts, cw, steps)
@@ -157,8 +152,7 @@ def u_trap():
                                     pytest.param("momentum", marks=pytest.mark.slow)])
 def test_descend_batch_equals_single_descents_exactly(u_trap, method):
     rng = np.random.default_rng(4)
-    starts = rng.uniform(1.0, 9.0, size=(6, 2))
-    starts = starts[np.asarray(u_trap.clearance(starts)) > 0.05][:4]
+    starts = worlds.sample_free(worlds.load("u_trap"), 4, rng, margin=0.05)
     steps = np.array([0.003, 0.01, 0.05, 0.2])[: len(starts)]
     cfg = DescentConfig(method=method, max_steps=400, escapes=2, walk_steps=20)
     key = jax.random.key(7)
@@ -205,8 +199,8 @@ def test_no_nan_for_huge_tiny_and_boundary_step_sizes(u_trap, method):
 @pytest.mark.parametrize("name,value,words", [
     ("step_size", 0.0, "DescentParams.step_size must be positive and finite"),
     ("step_size", -0.1, "DescentParams.step_size must be positive and finite"),
-    ("goal_tolerance", float("nan"), "DescentParams.goal_tolerance must be finite"),
-    ("stall_tolerance", float("inf"), "DescentParams.stall_tolerance must be finite"),
+    ("goal_tolerance", float("nan"), "DescentParams.goal_tolerance must be positive and finite"),
+    ("stall_tolerance", float("inf"), "DescentParams.stall_tolerance must be positive and finite"),
     ("momentum", 1.0, "DescentParams.momentum must be in [0, 1)"),
     ("safety", 0.0, "DescentParams.safety must be in (0, 1)"),
     ("armijo_shrink", 1.5, "DescentParams.armijo_shrink must be in (0, 1)"),
@@ -219,9 +213,9 @@ def test_bad_descent_params_are_refused_naming_the_parameter(u_trap, name, value
 
 @pytest.mark.parametrize("kwargs,words", [
     (dict(method="newton"), "DescentConfig.method must be one of"),
-    (dict(max_steps=0), "DescentConfig.max_steps must be an integer >= 1"),
-    (dict(window=2), "DescentConfig.window must be an integer >= 4"),
-    (dict(escapes=-1), "DescentConfig.escapes must be an integer >= 0"),
+    (dict(max_steps=0), "DescentConfig.max_steps must be an integer from 1 to"),
+    (dict(window=2), "DescentConfig.window must be an integer from 4 to"),
+    (dict(escapes=-1), "DescentConfig.escapes must be an integer from 0 to"),
 ])
 def test_bad_descent_config_is_refused(kwargs, words):
     with pytest.raises(ValueError, match=words):
@@ -229,7 +223,7 @@ def test_bad_descent_config_is_refused(kwargs, words):
 
 
 def test_bad_starts_are_refused(u_trap):
-    with pytest.raises(ValueError, match=r"start must have shape \[2\]"):
+    with pytest.raises(ValueError, match=r"descend.start must be of shape \[2\]"):
         nav.descend(u_trap, [1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match="starts must be finite"):
         nav.descend_batch(u_trap, [[np.nan, 1.0]])

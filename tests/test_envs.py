@@ -44,9 +44,9 @@ def test_convex_pieces_tile_every_polygon_exactly(name):
     (dict(max_speed=15.0), "could pass through a wall"),
     (dict(dt=0.2, substeps=2), "could pass through a wall"),
     (dict(max_force=50.0, mass=0.1), "within one substep"),
-    (dict(mass=0.0), "RobotParams.mass must be a positive finite number"),
-    (dict(max_force=float("nan")), "RobotParams.max_force must be a positive finite number"),
-    (dict(dt=float("inf")), "RobotParams.dt must be a positive finite number"),
+    (dict(mass=0.0), "RobotParams.mass must be positive and finite"),
+    (dict(max_force=float("nan")), "RobotParams.max_force must be positive and finite"),
+    (dict(dt=float("inf")), "RobotParams.dt must be positive and finite"),
     (dict(substeps=0), "RobotParams.substeps must be an integer >= 1"),
     (dict(substeps=2.5), "RobotParams.substeps must be an integer >= 1"),
 ])
@@ -193,6 +193,51 @@ def test_field_gradient_is_the_fields_gradient():
             assert err.max() <= 2e-4, (env.world.name, spec, qi[np.argmax(err)])
 
 
+@pytest.fixture
+def toy_forms(monkeypatch):
+    """A contributor's new forms, registered the way fields.forms registers its own (and
+    unregistered after the test): a quartic attraction and a cubic repulsion."""
+    monkeypatch.setitem(fields.ATTRACTIVE_FORMS, "quartic", None)
+    monkeypatch.setitem(fields.REPULSIVE_FORMS, "cubic", None)
+
+    @fields.attractive_form("quartic")
+    def quartic(dx, dy, p, xp):  # U = zeta d^4 / 4
+        d2 = dx * dx + dy * dy
+        return 0.25 * p.zeta * d2 * d2, (p.zeta * d2 * dx, p.zeta * d2 * dy)
+
+    def cubic(rho, p, xp):  # k = eta (rho0 - rho)^3 / 3 within rho0, linear below rho_min
+        rc = xp.clip(rho, p.rho_min, p.rho0)
+        s = p.rho0 - rc
+        slope = -p.eta * s * s
+        return p.eta * s * s * s / 3.0 + slope * xp.minimum(rho - p.rho_min, 0.0), slope
+
+    fields.repulsive_form("cubic", cubic)
+    return fields.FieldSpec("quartic", "cubic")
+
+
+def test_a_new_form_reaches_the_env_and_the_cli_with_no_second_edit(toy_forms, tmp_path):
+    """The forms registered in fields alone: the env's per-step gradient is jax.grad of the
+    field's potential (float32 reference, 2e-4 relative), goal-aware factor included; the
+    CLI offers them."""
+    from potnav import cli
+    assert cli.main(["field", "open", "--attractive", "quartic", "--repulsive", "cubic",
+                     "--resolution", "12", "--out-dir", str(tmp_path), "--quiet"]) == 0
+    import dataclasses
+    rng = np.random.default_rng(2)
+    params = fields.FieldParams(zeta=0.2, rho0=1.2, eta=2.0)
+    for spec in (toy_forms, dataclasses.replace(toy_forms, repulsive="gnron"),
+                 dataclasses.replace(toy_forms, attractive="combined", repulsive="cubic")):
+        env = PotentialNavEnv("cluttered", field_params=params, field_spec=spec)
+        q = rng.uniform(0.2, 9.8, (300, 2))
+        q = np.concatenate([q[[env.robot.clearance(p) > -0.05 for p in q]][:100], [env.world.goal]])
+        ref = np.asarray(fields.gradient(
+            q.astype(np.float32), fields.compile_world(env.world), params, spec), float)
+        mine = np.array([env.field_gradient(p) for p in q])
+        err = np.linalg.norm(mine - ref, axis=1) / (1 + np.linalg.norm(ref, axis=1))
+        assert err.max() <= 2e-4, (spec, q[np.argmax(err)])
+        assert np.abs(ref).max() > 1.0  # the toy forms are not zero
+
+
 def test_range_scan_matches_shapely_rays():
     env = PotentialNavEnv("cluttered", n_rays=16, scan_range=3.0)
     w = env.world
@@ -311,13 +356,13 @@ def test_random_starts_and_goals_come_from_np_random():
 
 
 @pytest.mark.parametrize("kw, message", [
-    (dict(n_rays=-1), "n_rays must be an integer >= 0"),
-    (dict(scan_range=0.0), "scan_range must be a positive finite number"),
-    (dict(goal_tolerance=float("nan")), "goal_tolerance must be a positive finite number"),
-    (dict(control_cost=float("inf")), "control_cost must be a finite number"),
-    (dict(max_episode_steps=0), "max_episode_steps must be an integer >= 1 or None"),
-    (dict(render_mode="human"), "render_mode must be one of"),
-    (dict(render_size=8), "render_size must be an integer in"),
+    (dict(n_rays=-1), "PotentialNavEnv.n_rays must be an integer >= 0"),
+    (dict(scan_range=0.0), "PotentialNavEnv.scan_range must be positive and finite"),
+    (dict(goal_tolerance=float("nan")), "PotentialNavEnv.goal_tolerance must be positive and finite"),
+    (dict(control_cost=float("inf")), "PotentialNavEnv.control_cost must be finite"),
+    (dict(max_episode_steps=0), "PotentialNavEnv.max_episode_steps must be an integer >= 1"),
+    (dict(render_mode="human"), "PotentialNavEnv.render_mode must be one of"),
+    (dict(render_size=8), "PotentialNavEnv.render_size must be an integer from 16 to 4096"),
     (dict(field_params=fields.FieldParams(rho0=-1.0)), "FieldParams.rho0 must be positive"),
     (dict(robot=RobotParams(max_speed=20.0)), "could pass through a wall"),
 ])

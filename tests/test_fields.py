@@ -17,7 +17,7 @@ from jax.test_util import check_grads
 import fields
 import worlds
 from fields.distance import obstacle_distances, wall_distance
-from fields.potentials import _value_xy
+from fields import value_xy
 from tests.conftest import reference_distances
 
 SPECS = [fields.FieldSpec(a, r) for a, r in itertools.product(fields.ATTRACTIVE_FORMS,
@@ -151,7 +151,7 @@ def test_gradients_match_finite_differences_to_order_2(name):
             # Eager: check_grads builds new transformed functions at every level, and
             # compiling each costs far more than running it once.
             def f(q, spec=spec):
-                return _value_xy(q[:, 0], q[:, 1], cw, params, spec, "total")
+                return value_xy(q[:, 0], q[:, 1], cw, params, spec, "total")
             # Finite differences of second order carry ~1e-5 relative error here.
             with jax.disable_jit():
                 check_grads(f, (batch,), order=2, modes=("fwd", "rev"), atol=1e-5, rtol=1e-4)
@@ -378,7 +378,7 @@ def test_potential_grid_samples_the_potential():
 def test_bad_field_params_are_refused_naming_the_parameter(name, value):
     with pytest.raises(ValueError, match=f"FieldParams.{name} must be positive and finite"):
         fields.Field("open", fields.FieldParams(**{name: value}))
-    with pytest.raises(ValueError, match="rho_min .* must be smaller than rho0"):
+    with pytest.raises(ValueError, match="FieldParams.rho_min must be smaller than rho0"):
         fields.FieldParams(rho0=0.005).validate()
     with pytest.raises(ValueError, match="FieldSpec.repulsive must be one of"):
         fields.FieldSpec(repulsive="coulomb")
@@ -432,3 +432,40 @@ def test_translating_world_and_point_together_leaves_the_potential_unchanged(nam
         u0 = float(fields.potential(jnp.asarray([x, y]), _compiled64(name), spec=spec))
         u1 = float(fields.potential(jnp.asarray([x + tx, y + ty]), moved, spec=spec))
     assert u1 == pytest.approx(u0, rel=1e-7, abs=1e-9)
+
+
+def test_every_form_is_one_formula_in_every_namespace():
+    """Each registered form, in float64: its value is the same under jax.numpy, NumPy and the
+    env's scalar namespace, and the derivative written beside it is jax.grad of its value,
+    at the goal (d = 0), inside an obstacle (rho < rho_min), in the band and beyond rho0."""
+    p = fields.FieldParams(zeta=1.3, d_star=1.1, eta=0.7, rho0=0.9, goal_power=1.5, rho_min=0.02)
+    rng = np.random.default_rng(4)
+    offsets = np.concatenate([[[0.0, 0.0], [1e-9, 0.0]], rng.uniform(-3, 3, (60, 2))])
+    rhos = np.concatenate([[-0.3, 0.0, 0.02, 0.9, 2.0], rng.uniform(-0.2, 1.5, 60)])
+    with jax.enable_x64(True):
+        for name, form in fields.ATTRACTIVE_FORMS.items():
+            grad = jax.grad(lambda dx, dy: form(dx, dy, p, jnp)[0], argnums=(0, 1))
+            for dx, dy in offsets:
+                v, g = form(dx, dy, p, fields.SCALAR)
+                vn, gn = form(np.float64(dx), np.float64(dy), p, np)
+                ref = [float(a) for a in grad(dx, dy)]
+                np.testing.assert_allclose([v, *g], [float(form(dx, dy, p, jnp)[0]), *ref],
+                                           rtol=1e-12, atol=1e-12, err_msg=f"{name} at {dx, dy}")
+                np.testing.assert_allclose([vn, *gn], [v, *g], rtol=1e-15, atol=0, err_msg=name)
+        for name, form in fields.REPULSIVE_FORMS.items():
+            dk = jax.grad(lambda rho: form.kernel(rho, p, jnp)[0])
+            for rho in rhos:
+                k, slope = form.kernel(float(rho), p, fields.SCALAR)
+                np.testing.assert_allclose([k, slope], [float(form.kernel(rho, p, jnp)[0]),
+                                                        float(dk(rho))],
+                                           rtol=1e-12, atol=1e-12, err_msg=f"{name} at {rho}")
+                if rho > p.rho0:  # the env queries obstacles within rho0 only
+                    assert k == 0.0 and slope == 0.0, name
+            if form.factor is None:
+                continue
+            dF = jax.grad(lambda dx, dy: form.factor(dx, dy, p, jnp)[0], argnums=(0, 1))
+            for dx, dy in offsets:
+                f, g = form.factor(dx, dy, p, fields.SCALAR)
+                np.testing.assert_allclose([f, *g], [float(form.factor(dx, dy, p, jnp)[0]),
+                                                     *(float(a) for a in dF(dx, dy))],
+                                           rtol=1e-12, atol=1e-12, err_msg=f"{name} at {dx, dy}")

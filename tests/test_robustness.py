@@ -94,8 +94,7 @@ def test_min_clearance_is_exact_on_random_descents(name, method, step):
     w = worlds.load(name)
     field = fields.Field(w)
     rng = np.random.default_rng(3)
-    q = rng.uniform(0.5, 9.5, (200, 2))
-    q = q[np.asarray(field.clearance(q)) > 0.1][:24]
+    q = worlds.sample_free(w, 24, rng, margin=0.1)
     r = nav.descend_batch(field, q, nav.DescentParams(step_size=step),
                           nav.DescentConfig(method=method, max_steps=300))
     for i in range(len(q)):
@@ -192,8 +191,8 @@ def test_steps_lost_to_rounding_are_a_stall_not_motion():
 
 
 @pytest.mark.parametrize("make, words", [
-    (lambda: nav.DescentParams(step_size=1e-300).validate(np.float32), "step_size = 1e-300 cannot be computed in float32"),
-    (lambda: fields.FieldParams(zeta=1e300).validate(np.float32), "zeta = 1e+300 cannot be computed in float32"),
+    (lambda: nav.DescentParams(step_size=1e-300).validate(np.float32), "DescentParams.step_size must be computable in float32"),
+    (lambda: fields.FieldParams(zeta=1e300).validate(np.float32), "FieldParams.zeta must be computable in float32"),
     (lambda: nav.descend(fields.Field("open"), [1, 1], nav.DescentParams(step_size=1e-300)), "float32"),
 ])
 def test_numbers_float32_cannot_hold_are_refused(make, words):
@@ -353,24 +352,24 @@ def test_bad_options_exit_2_with_one_line_and_write_nothing(argv, words, tmp_pat
 
 
 @pytest.mark.parametrize("call, words", [
-    (lambda: nav.cubic(0.0, 1.0, 1e300), "duration must lie in [1e-06, 1e+06], got 1e+300"),
-    (lambda: nav.cubic(0.0, 1.0, 1e-300), "duration must lie in [1e-06, 1e+06], got 1e-300"),
-    (lambda: nav.quintic(0.0, 1.0, 1e-300), "duration must lie in"),
-    (lambda: nav.trapezoidal(0.0, 1.0, 1e-300), "duration must lie in"),
-    (lambda: nav.trapezoidal(0.0, 1.0, v_max=1e-300, a_max=1.0), "v_max must lie in"),
-    (lambda: nav.scurve(0.0, 1.0, v_max=1.0, a_max=1.0, j_max=1e-300), "j_max must lie in"),
-    (lambda: nav.cubic(0.0, 1e300, 1.0), "qf must have magnitudes of at most 1e+09"),
-    (lambda: nav.time_parameterise([[0.0, 0.0], [1.0, 0.0]], v_max=1e-300, a_max=1.0), "v_max must lie in"),
+    (lambda: nav.cubic(0.0, 1.0, 1e300), "cubic.duration must be positive and finite, from 1e-06 to 1e+06, got 1e+300"),
+    (lambda: nav.cubic(0.0, 1.0, 1e-300), "cubic.duration must be positive and finite, from 1e-06 to 1e+06, got 1e-300"),
+    (lambda: nav.quintic(0.0, 1.0, 1e-300), "quintic.duration must be positive and finite, from"),
+    (lambda: nav.trapezoidal(0.0, 1.0, 1e-300), "trapezoidal.duration must be positive and finite, from"),
+    (lambda: nav.trapezoidal(0.0, 1.0, v_max=1e-300, a_max=1.0), "trapezoidal.v_max must be positive and finite, from"),
+    (lambda: nav.scurve(0.0, 1.0, v_max=1.0, a_max=1.0, j_max=1e-300), "scurve.j_max must be positive and finite, from"),
+    (lambda: nav.cubic(0.0, 1e300, 1.0), "cubic.qf must be of magnitude at most 1e+09"),
+    (lambda: nav.time_parameterise([[0.0, 0.0], [1.0, 0.0]], v_max=1e-300, a_max=1.0), "time_parameterise.v_max must be positive and finite, from"),
     (lambda: nav.time_parameterise([[0.0, 0.0], [1e6, 0.0]], v_max=1e-6, a_max=1e-6, profile="quintic"),
      "would take"),
-    (lambda: envs.PotentialNavEnv("random:-5"), "seed must be a non-negative integer, got -5"),
+    (lambda: envs.PotentialNavEnv("random:-5"), "random_world.seed must be an integer >= 0, got -5"),
     (lambda: nav.sweep(fields.Field("open"), [[1.0, 1.0]], [1e-50], [1.0]),
-     "sweep: step_sizes = [1e-50] cannot be computed in float32"),
-    (lambda: nav.DescentConfig(escapes=2**40), "DescentConfig.escapes must be an integer >= 0 and < 2**31 - 1"),
+     "sweep.step_sizes must be computable in float32"),
+    (lambda: nav.DescentConfig(escapes=2**40), "DescentConfig.escapes must be an integer from 0 to 2147483646"),
     (lambda: nav.DescentConfig(escapes=10**9), "the last random walk"),
     (lambda: nav.DescentConfig(escapes=25), "the last random walk"),
     (lambda: nav.time_parameterise(np.full((1000, 2), np.nan), v_max=1.0, a_max=1.0),
-     "path must be finite, got 2000 non-finite value(s) (first at index (0, 0))"),
+     "time_parameterise.path must be finite, got 2000 non-finite value(s), the first at index (0, 0)"),
 ])
 def test_library_calls_refuse_out_of_range_numbers_by_name(call, words):
     with pytest.raises(ValueError) as e:

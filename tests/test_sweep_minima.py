@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -65,14 +67,14 @@ def test_sweep_memory_is_bounded_by_chunks(gap):
 
 
 @pytest.mark.parametrize("kw,words", [
-    (dict(step_sizes=[0.0, 0.1]), "step_sizes must be positive and finite"),
-    (dict(step_sizes=[]), "step_sizes is empty"),
-    (dict(influences=[np.nan]), "influences must be positive and finite"),
-    (dict(influences=[0.005]), "influences must exceed rho_min"),
+    (dict(step_sizes=[0.0, 0.1]), "sweep.step_sizes must be positive and finite"),
+    (dict(step_sizes=[]), "sweep.step_sizes must be positive and finite, got []"),
+    (dict(influences=[np.nan]), "sweep.influences must be positive and finite"),
+    (dict(influences=[0.005]), "sweep.influences must be above rho_min = 0.01 m"),
 ])
 def test_bad_sweep_input_is_refused(gap, kw, words):
     args = dict(starts=[[1.5, 5.0]], step_sizes=[0.01], influences=[1.0]) | kw
-    with pytest.raises(ValueError, match=words):
+    with pytest.raises(ValueError, match=re.escape(words)):
         nav.sweep(gap, **args)
 
 

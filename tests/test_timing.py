@@ -344,13 +344,18 @@ def test_normalised_joint_motion_of_the_notes():
     assert sc.limits().within([10.0, 10.0], [20.0, 20.0], [100.0, 100.0])
 
 
-def test_timing_layer_imports_neither_jax_nor_fields():
-    from pathlib import Path
-    import navigation.timing as timing
-    for path in Path(timing.__file__).parent.glob("*.py"):
-        text = path.read_text()
-        assert "import jax" not in text and "from jax" not in text, path
-        assert "import fields" not in text and "from fields" not in text, path
+def test_timing_loads_no_jax():
+    """``import navigation.timing`` (and its names through ``navigation``) in a fresh
+    interpreter loads neither JAX nor fields; a planning name then loads them."""
+    import subprocess
+    import sys
+    code = ("import sys, navigation.timing, navigation\n"
+            "from navigation import time_parameterise, cubic, PROFILES\n"
+            "assert 'jax' not in sys.modules and 'fields' not in sys.modules, 'jax loaded'\n"
+            "navigation.Status\n"
+            "assert 'jax' in sys.modules, 'planning did not load'\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
 
 
 def test_minimum_time_lspb_with_moving_ends():
@@ -452,5 +457,5 @@ def test_shortcuts_keep_the_path_where_it_runs_closer_than_the_margin():
     assert len(nav.shortcut_path(path, w, margin=0.0)) < len(path)
     with pytest.raises(ValueError, match="shortcut needs the world"):
         time_parameterise(path, v_max=1.0, a_max=1.0, shortcut=0.05)
-    with pytest.raises(ValueError, match="margin must be a non-negative"):
+    with pytest.raises(ValueError, match="shortcut_path.margin must be non-negative and finite"):
         nav.shortcut_path(path, w, margin=-1.0)

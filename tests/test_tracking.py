@@ -79,9 +79,9 @@ def test_the_escaped_u_trap_plan_reaches_the_goal_without_a_contact():
 
 
 @pytest.mark.parametrize("kw, message", [
-    (dict(kp=-1.0), "execute: kp must be a non-negative finite number"),
-    (dict(settle=float("nan")), "execute: settle must be a non-negative finite number"),
-    (dict(goal=(1.0,)), "execute: goal must be a finite point"),
+    (dict(kp=-1.0), "execute.kp must be non-negative and finite"),
+    (dict(settle=float("nan")), "execute.settle must be non-negative and finite"),
+    (dict(goal=(1.0,)), "execute.goal must be a finite point"),
 ])
 def test_execute_refuses_bad_arguments(kw, message):
     tr = nav.time_parameterise(np.array([[1.5, 1.5], [2.5, 1.5]]), v_max=1.0, a_max=1.0)
@@ -91,7 +91,7 @@ def test_execute_refuses_bad_arguments(kw, message):
 
 def test_execute_refuses_a_trajectory_it_cannot_run():
     tr3 = nav.quintic([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], 2.0)
-    with pytest.raises(ValueError, match="the trajectory must have 2 axes"):
+    with pytest.raises(ValueError, match="execute.trajectory must be a Trajectory of 2 axes"):
         execute("open", tr3)
     inside = nav.time_parameterise(np.array([[5.7, 5.0], [8.0, 5.0]]), v_max=1.0, a_max=1.0)
     with pytest.raises(ValueError, match=r"starts at \(5.7, 5\), where the robot overlaps"):
@@ -140,7 +140,7 @@ def test_gradient_policy_batches_like_it_acts_one_by_one(open_env):
     o = obs[0]
     g = open_env.field_gradient(o[:2].astype(float))
     np.testing.assert_allclose(policy(o), np.clip(-5.0 * g / 5.0, -1, 1), atol=1e-5)
-    with pytest.raises(ValueError, match="GradientPolicy: gain must be a non-negative"):
+    with pytest.raises(ValueError, match="GradientPolicy.gain must be non-negative"):
         GradientPolicy(open_env, gain=-1.0)
 
 

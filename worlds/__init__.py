@@ -7,12 +7,14 @@ True
 Circle(center=(5.0, 5.0), radius=1.0)
 """
 
+from worlds.checks import ParameterError
 from worlds.generate import CLUTTERED_SEED, cluttered, random_world
 from worlds.io import MAX_COORD, MAX_FILE_BYTES, MAX_NAME_LENGTH, WorldError, from_dict, load, names, save, to_dict, validate
 from worlds.model import EXPECTATIONS, Circle, Obstacle, World
+from worlds.sample import clearances, sample_free
 
 __all__ = [
-    "World", "Obstacle", "Circle", "EXPECTATIONS", "WorldError", "MAX_COORD", "MAX_FILE_BYTES", "MAX_NAME_LENGTH",
+    "World", "Obstacle", "Circle", "EXPECTATIONS", "WorldError", "ParameterError", "MAX_COORD", "MAX_FILE_BYTES", "MAX_NAME_LENGTH",
     "load", "save", "names", "from_dict", "to_dict", "validate",
-    "random_world", "cluttered", "CLUTTERED_SEED",
+    "random_world", "cluttered", "CLUTTERED_SEED", "sample_free", "clearances",
 ]

@@ -12,9 +12,12 @@ from shapely.geometry import Point, Polygon
 
 from worlds.io import validate
 from worlds.model import Circle, Obstacle, World
+from worlds.checks import ParameterError, integer, one_of
 
 __all__ = ["random_world", "cluttered", "CLUTTERED_SEED"]
 
+#: The obstacle kinds :func:`random_world` draws.
+KINDS = ("box", "rotated", "circle", "polygon", "l_shape")
 #: The seed of the built-in ``cluttered`` world (shipped as ``library/cluttered.json``).
 CLUTTERED_SEED = 2026
 
@@ -52,8 +55,9 @@ def random_world(
     Returns:
       A validated :class:`World`. Raises ``ValueError`` if the obstacles do not fit.
     """
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"random_world: seed must be a non-negative integer, got {seed!r}")
+    integer("random_world", "seed", seed, 0)
+    for kind in kinds:
+        one_of("random_world", "kinds", kind, KINDS)
     rng = np.random.default_rng(seed)
     xmin, ymin, xmax, ymax = (float(b) for b in bounds)
     # 1.2 m in from the corners: beyond the default influence distance of the walls, so
@@ -67,8 +71,8 @@ def random_world(
     while len(placed) < n_obstacles:
         tries += 1
         if tries > max_tries:
-            raise ValueError(f"random_world: could not place {n_obstacles} obstacles "
-                             f"(placed {len(placed)}); use fewer, smaller or a smaller gap")
+            raise ParameterError(f"random_world: could not place {n_obstacles} obstacles "
+                                 f"(placed {len(placed)}); use fewer, smaller or a smaller gap")
         kind = kinds[int(rng.integers(len(kinds)))]
         lo, hi = size
         cx = float(rng.uniform(xmin + hi / 2, xmax - hi / 2))
@@ -96,7 +100,7 @@ def random_world(
             shape = Polygon(_rounded([(x0, y0), (x0 + w, y0), (x0 + w, y0 + t), (x0 + t, y0 + t),
                                       (x0 + t, y0 + h), (x0, y0 + h)]))
         else:
-            raise ValueError(f"random_world: unknown obstacle kind {kind!r}")
+            raise AssertionError(kind)  # (checked above)
         geom = shape.to_shapely() if isinstance(shape, Circle) else shape
         if not geom.is_valid:
             continue

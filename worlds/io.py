@@ -24,7 +24,6 @@ import json
 import math
 import os
 import re
-import reprlib
 import stat
 from importlib import resources
 from pathlib import Path
@@ -33,6 +32,7 @@ from typing import Any, Union
 import shapely
 from shapely.geometry import Polygon
 
+from worlds.checks import show
 from worlds.model import EXPECTATIONS, Circle, Obstacle, World
 
 __all__ = ["WorldError", "load", "save", "names", "from_dict", "to_dict", "validate", "MAX_COORD",
@@ -65,16 +65,6 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
-_short = reprlib.Repr()
-_short.maxlevel, _short.maxlist, _short.maxtuple, _short.maxdict = 3, 6, 6, 4
-_short.maxstring, _short.maxother, _short.maxlong = 60, 60, 40
-
-
-def _show(value: Any) -> str:
-    """A short repr for a message: bounded in length and depth, whatever the input."""
-    return _short.repr(value)
-
-
 class _Where:
     """Builds one-line messages ``source: [obstacle 'id': ]problem``."""
 
@@ -85,13 +75,13 @@ class _Where:
         return _Where(self.source, obstacle)
 
     def error(self, problem: str) -> WorldError:
-        head = f"{self.source}: " + (f"obstacle {_show(self.obstacle)}: " if self.obstacle else "")
+        head = f"{self.source}: " + (f"obstacle {show(self.obstacle)}: " if self.obstacle else "")
         return WorldError(_one_line(head + problem))
 
 
 def _number(value: Any, what: str, where: _Where) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise where.error(f"{what} must be a number, got {_show(value)}")
+        raise where.error(f"{what} must be a number, got {show(value)}")
     try:
         x = float(value)
     except OverflowError:  # an integer beyond float64
@@ -99,19 +89,19 @@ def _number(value: Any, what: str, where: _Where) -> float:
     if not math.isfinite(x) and isinstance(value, float):
         raise where.error(f"{what} must be finite, got {value!r}")
     if not abs(x) <= MAX_COORD:
-        raise where.error(f"{what} = {_show(value)} is out of range (|value| <= {MAX_COORD:g} m)")
+        raise where.error(f"{what} = {show(value)} is out of range (|value| <= {MAX_COORD:g} m)")
     return x
 
 
 def _point(value: Any, what: str, where: _Where) -> tuple[float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise where.error(f"{what} must be a pair [x, y], got {_show(value)}")
+        raise where.error(f"{what} must be a pair [x, y], got {show(value)}")
     return (_number(value[0], f"{what} x", where), _number(value[1], f"{what} y", where))
 
 
 def _ring(value: Any, what: str, where: _Where) -> list[tuple[float, float]]:
     if not isinstance(value, (list, tuple)):
-        raise where.error(f"{what} must be a list of [x, y] vertices, got {_show(value)}")
+        raise where.error(f"{what} must be a list of [x, y] vertices, got {show(value)}")
     pts = [_point(v, f"{what} vertex {i}", where) for i, v in enumerate(value)]
     distinct = len(set(pts))
     if distinct < 3:
@@ -136,14 +126,14 @@ def _check_polygon(poly: Polygon, where: _Where) -> Polygon:
 
 def _obstacle(spec: Any, index: int, where: _Where) -> Obstacle:
     if not isinstance(spec, dict):
-        raise where.error(f"obstacle {index} must be an object, got {_show(spec)}")
+        raise where.error(f"obstacle {index} must be an object, got {show(spec)}")
     oid = spec.get("id")
     if not isinstance(oid, str) or not oid.strip():
-        raise where.error(f"obstacle {index} needs a non-empty string 'id', got {_show(oid)}")
+        raise where.error(f"obstacle {index} needs a non-empty string 'id', got {show(oid)}")
     where = where.at(oid)
     unknown = sorted(set(spec) - _OBSTACLE_KEYS)
     if unknown:
-        raise where.error(f"unknown key(s) {', '.join(map(_show, unknown[:5]))} "
+        raise where.error(f"unknown key(s) {', '.join(map(show, unknown[:5]))} "
                           f"(allowed: {', '.join(sorted(_OBSTACLE_KEYS))})")
     kinds = [k for k in ("polygon", "circle", "wkt") if k in spec]
     if len(kinds) != 1:
@@ -155,20 +145,20 @@ def _obstacle(spec: Any, index: int, where: _Where) -> Obstacle:
     if kind == "circle":
         c = spec["circle"]
         if not isinstance(c, dict):
-            raise where.error(f"circle must be an object {{center, radius}}, got {_show(c)}")
+            raise where.error(f"circle must be an object {{center, radius}}, got {show(c)}")
         unknown = sorted(set(c) - _CIRCLE_KEYS)
         if unknown or set(c) != _CIRCLE_KEYS:
             raise where.error(f"circle needs exactly the keys 'center' and 'radius', got "
-                              f"{', '.join(map(_show, sorted(c)[:5])) or 'none'}")
+                              f"{', '.join(map(show, sorted(c)[:5])) or 'none'}")
         center = _point(c["center"], "circle center", where)
         radius = _number(c["radius"], "circle radius", where)
         if radius <= 0:
-            raise where.error(f"circle radius must be positive, got {_show(c['radius'])}")
+            raise where.error(f"circle radius must be positive, got {show(c['radius'])}")
         return Obstacle(oid, Circle(center, radius))
     if kind == "wkt":
         text = spec["wkt"]
         if not isinstance(text, str):
-            raise where.error(f"wkt must be a string, got {_show(text)}")
+            raise where.error(f"wkt must be a string, got {show(text)}")
         try:
             geom = shapely.from_wkt(text)
         except Exception as e:  # shapely raises its own GEOSException types
@@ -185,7 +175,7 @@ def _obstacle(spec: Any, index: int, where: _Where) -> Obstacle:
         return _polygon_obstacle(oid, shell, holes, where)
     holes = spec.get("holes", [])
     if not isinstance(holes, (list, tuple)):
-        raise where.error(f"holes must be a list of rings, got {_show(holes)}")
+        raise where.error(f"holes must be a list of rings, got {show(holes)}")
     return _polygon_obstacle(oid, spec["polygon"], holes, where)
 
 
@@ -210,7 +200,7 @@ def from_dict(data: Any, source: str = "<dict>") -> World:
         raise where.error(f"a world must be a JSON object, got {type(data).__name__}")
     unknown = sorted(set(data) - _WORLD_KEYS)
     if unknown:
-        raise where.error(f"unknown key(s) {', '.join(map(_show, unknown[:5]))} "
+        raise where.error(f"unknown key(s) {', '.join(map(show, unknown[:5]))} "
                           f"(allowed: {', '.join(sorted(_WORLD_KEYS))})")
     for key in ("name", "bounds", "start", "goal"):
         if key not in data:
@@ -218,13 +208,13 @@ def from_dict(data: Any, source: str = "<dict>") -> World:
     name = _check_name(data["name"], where)
     description = data.get("description", "")
     if not isinstance(description, str):
-        raise where.error(f"description must be a string, got {_show(description)}")
+        raise where.error(f"description must be a string, got {show(description)}")
     expect = data.get("expect", "")
     if not isinstance(expect, str):
-        raise where.error(f"expect must be a string, got {_show(expect)}")
+        raise where.error(f"expect must be a string, got {show(expect)}")
     b = data["bounds"]
     if not isinstance(b, (list, tuple)) or len(b) != 4:
-        raise where.error(f"bounds must be [xmin, ymin, xmax, ymax], got {_show(b)}")
+        raise where.error(f"bounds must be [xmin, ymin, xmax, ymax], got {show(b)}")
     bounds = tuple(_number(v, f"bounds[{i}]", where) for i, v in enumerate(b))
     radius = _number(data.get("robot_radius", 0.0), "robot_radius", where)
     obstacles = data.get("obstacles", [])
@@ -247,12 +237,12 @@ def _check_name(name: Any, where: _Where) -> str:
     """A name is part of output file names: no path separator, no control character, not
     ``.`` or ``..``, at most :data:`MAX_NAME_LENGTH` characters."""
     if not isinstance(name, str) or not name.strip():
-        raise where.error(f"name must be a non-empty string, got {_show(name)}")
+        raise where.error(f"name must be a non-empty string, got {show(name)}")
     if len(name) > MAX_NAME_LENGTH:
         raise where.error(f"name is {len(name)} characters long, at most {MAX_NAME_LENGTH}")
     bad = sorted({c for c in name if c in "/\\" or ord(c) < 32 or ord(c) == 127})
     if bad or name.strip() in (".", ".."):
-        raise where.error(f"name {_show(name)} may not contain a path separator or a control "
+        raise where.error(f"name {show(name)} may not contain a path separator or a control "
                           "character, nor be '.' or '..' (names become file names)")
     return name
 
@@ -266,7 +256,7 @@ def validate(world: World, source: str | None = None) -> World:
     where = _Where(source or (world.name if named else "<world>"))
     _check_name(world.name, where)
     if not isinstance(world.bounds, (list, tuple)) or len(world.bounds) != 4:
-        raise where.error(f"bounds must be (xmin, ymin, xmax, ymax), got {_show(world.bounds)}")
+        raise where.error(f"bounds must be (xmin, ymin, xmax, ymax), got {show(world.bounds)}")
     xmin, ymin, xmax, ymax = world.bounds
     for i, v in enumerate(world.bounds):
         _number(v, f"bounds[{i}]", where)
@@ -278,7 +268,7 @@ def validate(world: World, source: str | None = None) -> World:
     if 2 * r >= min(xmax - xmin, ymax - ymin):
         raise where.error(f"robot_radius {r!r} does not fit in the bounds")
     if world.expect and world.expect not in EXPECTATIONS:
-        raise where.error(f"unknown expect {_show(world.expect)} (known: {', '.join(EXPECTATIONS)})")
+        raise where.error(f"unknown expect {show(world.expect)} (known: {', '.join(EXPECTATIONS)})")
     seen = set()
     for o in world.obstacles:
         if not isinstance(o, Obstacle):
@@ -330,7 +320,7 @@ def to_dict(world: World) -> dict:
 def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
     unknown = sorted(set(data) - _GEOJSON_KEYS)
     if unknown:
-        raise where.error(f"unknown FeatureCollection key(s) {', '.join(map(_show, unknown[:5]))} "
+        raise where.error(f"unknown FeatureCollection key(s) {', '.join(map(show, unknown[:5]))} "
                           f"(allowed: {', '.join(sorted(_GEOJSON_KEYS))})")
     props = data.get("properties", {})
     if props is None:
@@ -339,7 +329,7 @@ def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
         raise where.error("FeatureCollection 'properties' must be an object")
     unknown = sorted(set(props) - _GEOJSON_PROPERTIES)
     if unknown:
-        raise where.error(f"unknown world propert(y/ies) {', '.join(map(_show, unknown[:5]))} "
+        raise where.error(f"unknown world propert(y/ies) {', '.join(map(show, unknown[:5]))} "
                           f"(allowed: {', '.join(sorted(_GEOJSON_PROPERTIES))})")
     out: dict[str, Any] = {"name": props.get("name", default_name), "obstacles": []}
     for key in ("description", "expect", "robot_radius"):
@@ -376,15 +366,15 @@ def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
             out[role] = coords
             continue
         if role is not None:
-            raise where.error(f"{label}: unknown role {_show(role)} (known: start, goal)")
+            raise where.error(f"{label}: unknown role {show(role)} (known: start, goal)")
         if fid is None:
             fid = f"f{i}"
         if isinstance(fid, bool) or not isinstance(fid, (str, int)):
-            raise where.error(f"{label}: the id must be a string or an integer, got {_show(fid)}")
+            raise where.error(f"{label}: the id must be a string or an integer, got {show(fid)}")
         fid = str(fid)
         if gtype == "Polygon":
             if fprops:
-                raise where.at(fid).error(f"unknown propert(y/ies) {', '.join(map(_show, sorted(fprops)[:5]))}")
+                raise where.at(fid).error(f"unknown propert(y/ies) {', '.join(map(show, sorted(fprops)[:5]))}")
             if not isinstance(coords, list) or not coords:
                 raise where.at(fid).error("Polygon needs at least one ring")
             for j, ring in enumerate(coords):
@@ -399,7 +389,7 @@ def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
             out["obstacles"].append({"id": fid, "circle": {"center": coords,
                                                            "radius": fprops["radius"]}})
         else:
-            raise where.at(fid).error(f"unsupported geometry type {_show(gtype)} "
+            raise where.at(fid).error(f"unsupported geometry type {show(gtype)} "
                                       "(Polygon, or Point with a radius)")
     return from_dict(out, where.source)
 
@@ -421,7 +411,7 @@ def _unique_keys(pairs):
     out = {}
     for k, v in pairs:
         if k in out:
-            raise _Refused(f"duplicate key {_show(k)} (each key once)")
+            raise _Refused(f"duplicate key {show(k)} (each key once)")
         out[k] = v
     return out
 

@@ -49,10 +49,15 @@ import jax.numpy as jnp
 import numpy as np
 
 import fields
-from fields.distance import _safe_norm as _norm
 from fields.distance import segment_clearance
+from fields.forms import safe_norm
 from fields.memory import check_memory
-from fields.potentials import _value_xy, check_representable, evaluate_xy
+from fields.potentials import check_representable, evaluate_xy, value_xy
+from worlds.checks import ParameterError, boolean, fail, integer, interval, one_of, positive
+
+def _norm(x, y):
+    return safe_norm(x, y, jnp)
+
 
 __all__ = ["Status", "DescentParams", "DescentConfig", "DescentResult", "BatchResult",
            "descend", "descend_batch", "METHODS", "DEFAULT_SLOTS"]
@@ -109,22 +114,15 @@ class DescentParams(NamedTuple):
     def validate(self, dtype=None) -> "DescentParams":
         """Raises ``ValueError`` naming the first parameter out of its range, or that
         ``dtype`` (the compute dtype, default JAX's float) cannot hold."""
-        unit = {"momentum": (0.0, 1.0, True), "armijo_c": (0.0, 1.0, False),
-                "armijo_shrink": (0.0, 1.0, False), "safety": (0.0, 1.0, False)}
+        unit = {"momentum": "[)", "armijo_c": "()", "armijo_shrink": "()", "safety": "()"}
         for name, v in self._asdict().items():
             if isinstance(v, jax.core.Tracer):
                 continue
-            a = np.asarray(v, dtype=float)
-            if not np.all(np.isfinite(a)):
-                raise ValueError(f"DescentParams.{name} must be finite, got {v!r}")
             if name in unit:
-                lo, hi, closed = unit[name]
-                if not (np.all(a >= lo if closed else a > lo) and np.all(a < hi)):
-                    raise ValueError(f"DescentParams.{name} must be in "
-                                     f"{'[' if closed else '('}{lo:g}, {hi:g}), got {v!r}")
-            elif not np.all(a > 0):
-                raise ValueError(f"DescentParams.{name} must be positive and finite, got {v!r}")
-            check_representable(f"DescentParams.{name}", a, dtype, zero=name == "momentum")
+                a = interval("DescentParams", name, v, 0.0, 1.0, closed=unit[name], array=True)
+            else:
+                a = positive("DescentParams", name, v, array=True)
+            check_representable("DescentParams", name, a, dtype, zero=name == "momentum")
         return self
 
 
@@ -153,17 +151,16 @@ class DescentConfig:
     record_path: bool = True
 
     def __post_init__(self):
-        if self.method not in METHODS:
-            raise ValueError(f"DescentConfig.method must be one of {METHODS}, got {self.method!r}")
+        one_of("DescentConfig", "method", self.method, METHODS)
         for name, low in (("max_steps", 1), ("window", 4), ("escapes", 0), ("walk_steps", 1),
-                          ("max_backtracks", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not low <= v < 2**31 - 1:
-                raise ValueError(f"DescentConfig.{name} must be an integer >= {low} and < "
-                                 f"2**31 - 1 (the counters are int32), got {v!r}")
+                          ("max_backtracks", 1)):  # (the counters are int32)
+            integer("DescentConfig", name, getattr(self, name), low, 2**31 - 2)
+        for name in ("safeguard", "record_path"):
+            boolean("DescentConfig", name, getattr(self, name))
         if self.escapes >= 31 or self.walk_steps * 2 ** self.escapes >= 2**31 - 1:
-            raise ValueError(f"DescentConfig: the last random walk, walk_steps * 2**escapes = "
-                             f"{self.walk_steps} * 2**{self.escapes} steps, must stay below 2**31 - 1")
+            fail("DescentConfig", "escapes", f"such that the last random walk, walk_steps * "
+                 f"2**escapes = {self.walk_steps} * 2**escapes steps, stays below 2**31 - 1",
+                 self.escapes)
 
 
 class DescentResult(NamedTuple):
@@ -213,7 +210,10 @@ class BatchResult(DescentResult):
         return super().__getitem__(i)
 
 
-class _State(NamedTuple):
+class State(NamedTuple):
+    """The work queue's slots ``[C]`` (positions ``[2, C]``): each slot's member and
+    everything its next step reads."""
+
     mid: Any        # [C] the member each slot runs (-1: empty)
     k: Any          # [C] steps the slot's member has taken (its own clock)
     q: Any          # [2, B]
@@ -237,7 +237,7 @@ class _State(NamedTuple):
     esc: Any        # [E, 2, B]
 
 
-class _Out(NamedTuple):
+class Out(NamedTuple):
     """Per member ``[N]`` (or ``[2, N]``, ``[E, 2, N]``, ``[T + 1, 2, N]``): the results."""
 
     q: Any
@@ -253,20 +253,286 @@ class _Out(NamedTuple):
     path: Any
 
 
+class Batch(NamedTuple):
+    """What every step of a batch reads and none changes: the field, the members'
+    parameters ``[N]``, keys ``[N, 2]``, reference distances ``[N]`` and first evaluation."""
+
+    world: Any
+    spec: Any
+    config: Any
+    fp: Any         # FieldParams, each [N]
+    dp: Any         # DescentParams, each [N]
+    keys: Any       # [N, 2]
+    d_ref: Any      # [N] the distance beyond DIVERGENCE_FACTOR times which a member diverged
+    q0: Any         # [2, N]
+    u0: Any         # [N]
+    g0: Any         # [2, N]
+    c0: Any         # [N]
+    status0: Any    # [N]
+
+
 def _broadcast_params(p, n, dtype):
     return type(p)(*(jnp.broadcast_to(jnp.asarray(v, dtype), (n,)) for v in p))
 
 
+def evaluate(q, world, fp, spec):
+    """The potential ``[C]``, gradient ``[2, C]`` and clearance ``[C]`` at ``q`` ``[2, C]``."""
+    u, gx, gy, c = evaluate_xy(q[0], q[1], world, fp, spec)
+    return u, jnp.stack([gx, gy]), c
+
+
+def propose(s: State, fp, dp, world, spec, config):
+    """The descent step ``dq`` ``[2, C]`` of each slot by ``config.method``, before any
+    safeguard, and the new momentum velocity."""
+    gnorm = _norm(s.g[0], s.g[1])
+    if config.method == "fixed":
+        return -dp.step_size * s.g, s.v
+    if config.method == "normalized":
+        return -dp.step_size * s.g / jnp.where(gnorm > 0, gnorm, 1.0), s.v
+    if config.method == "momentum":
+        v = dp.momentum * s.v - dp.step_size * s.g
+        return v, v
+    # armijo: backtracking line search, batch-wide, each member frozen once accepted.
+    alpha = dp.step_size
+    if config.safeguard:
+        alpha = jnp.minimum(alpha, dp.safety * jnp.maximum(s.c, 0.0)
+                            / jnp.where(gnorm > 0, gnorm, 1.0))
+    g2 = gnorm * gnorm
+
+    def trial(carry):
+        j, alpha, pending = carry
+        qt = s.q - alpha * s.g
+        ut = value_xy(qt[0], qt[1], world, fp, spec, "total")
+        ok = ut <= s.u - dp.armijo_c * alpha * g2
+        pending = pending & ~ok
+        return j + 1, jnp.where(pending, alpha * dp.armijo_shrink, alpha), pending
+
+    _, alpha, _ = jax.lax.while_loop(
+        lambda c: (c[0] < config.max_backtracks) & jnp.any(c[2]), trial,
+        (jnp.asarray(0), alpha, s.status == RUNNING))
+    return -alpha * s.g, s.v
+
+
+def walk_noise(keys, k, dtype):
+    """A random-walk step's direction ``[2, C]``: each member's own stream at its step
+    ``k``, so that it does not depend on the slot or the batch."""
+    return jax.vmap(lambda key, k: jax.random.normal(jax.random.fold_in(key, k), (2,), dtype))(
+        keys, k).T
+
+
+def safeguard(dq, v, s: State, dp, walking, config):
+    """Caps each step at ``safety`` times the clearance (every step with
+    ``config.safeguard``; random-walk steps always): ``(dq, v, step length)``."""
+    step = _norm(dq[0], dq[1])
+    if config.safeguard or config.escapes:
+        cap = dp.safety * jnp.maximum(s.c, 0.0)
+        capped = (step > cap) & (True if config.safeguard else walking)
+        scale = jnp.where(capped, cap / jnp.where(step > 0, step, 1.0), 1.0)
+        dq = dq * scale
+        step = step * scale
+        v = jnp.where(capped, dq, v) if config.method == "momentum" else v
+    return dq, v, step
+
+
+def segment_clearances(s: State, q1, c1, step, check, world):
+    """The exact clearance ``[C]`` of each step's segment where ``check``, else inf.
+
+    The segment is safe where the free disks around both ends cover it, and then its
+    clearance is at least (c0 + c1 - step) / 2 (the clearance is 1-Lipschitz). The exact
+    segment test runs (for the whole batch) only when some member's disks are too small, or
+    when that bound could lower the member's least clearance so far: min_clearance is the
+    path's exact clearance, segments included. (While some member approaches its closest
+    point that is nearly every step, although only about one member in seven needs it: on
+    `cluttered` the batch runs about 30% slower than with the disk test alone. Gathering
+    those members and testing them alone was slower still on a CPU, and compiled for twice
+    as long.)
+    """
+    near = jnp.minimum(s.min_c, c1)
+    uncertain = check & ((step >= s.c + c1) | (0.5 * (s.c + c1 - step) < near))
+    return jax.lax.cond(
+        jnp.any(uncertain),
+        lambda: jnp.where(uncertain, segment_clearance(s.q[0], s.q[1], q1[0], q1[1], world),
+                          jnp.inf),
+        lambda: jnp.full(c1.shape, jnp.inf, c1.dtype))
+
+
+class Window(NamedTuple):
+    """The window's running statistics after a step, and what it says when it closes."""
+
+    bpos: Any
+    travel1: Any
+    travel2: Any
+    n_rev: Any
+    closes: Any
+    travel: Any
+    oscillating: Any
+    period: Any
+
+
+def window(s: State, dq, step, q1, dp, walking, W):
+    """Adds a step to the window of ``W`` descent steps from ``s.anchor``; judged when it
+    closes: back and forth (at least one reversal in four steps, the net displacement under
+    a quarter of the distance travelled) with a swing that is not dying out is an
+    oscillation, its period the steps per two reversals."""
+    dot = dq[0] * s.prev[0] + dq[1] * s.prev[1]
+    rev = dot < -0.5 * step * _norm(s.prev[0], s.prev[1])
+    first_half = s.bpos < W // 2
+    travel1 = s.travel1 + jnp.where(first_half, step, 0.0)
+    travel2 = s.travel2 + jnp.where(first_half, 0.0, step)
+    n_rev = s.n_rev + rev
+    bpos = s.bpos + 1
+    closes = (bpos >= W) & ~walking
+    travel = travel1 + travel2
+    net = _norm(q1[0] - s.anchor[0], q1[1] - s.anchor[1])
+    oscillating = closes & (4 * n_rev >= W) & (net <= 0.25 * travel) & \
+        (travel > dp.stall_tolerance) & (travel2 >= 0.45 * travel1)
+    period = jnp.round(2.0 * W / jnp.maximum(n_rev, 1)).astype(jnp.int32)
+    return Window(bpos, travel1, travel2, n_rev, closes, travel, oscillating, period)
+
+
+def judge(diverged, collided, reached, stuck, oscillating, last_step):
+    """The status cascade: the first that holds of diverged, collided, reached, stuck (a
+    local minimum), oscillating, else still running; at the last step, ``MAX_STEPS``."""
+    new_status = jnp.select(
+        [diverged, collided, reached, stuck, oscillating],
+        [Status.DIVERGED, Status.COLLISION, Status.REACHED, Status.LOCAL_MINIMUM,
+         Status.OSCILLATION], RUNNING)
+    return jnp.where(last_step & (new_status == RUNNING), Status.MAX_STEPS, new_status)
+
+
+def step(s: State, b: Batch) -> State:
+    """One step of every slot: propose, safeguard, move, evaluate, test the segment, update
+    the window, judge, escape, and keep the move (or not)."""
+    config, world, spec = b.config, b.world, b.spec
+    N, dtype = b.q0.shape[1], s.q.dtype
+    W, T, E = config.window, config.max_steps, s.esc.shape[0]
+    i = jnp.clip(s.mid, 0, N - 1)
+    fp = jax.tree_util.tree_map(lambda a: a[i], b.fp)
+    dp = jax.tree_util.tree_map(lambda a: a[i], b.dp)
+    d_ref = b.d_ref[i]
+    active = s.status == RUNNING
+    dq, v = propose(s, fp, dp, world, spec, config)
+    walking = s.walk > 0
+    if config.escapes:
+        dq = jnp.where(walking, dp.walk_step * walk_noise(b.keys[i], s.k, dtype), dq)
+    dq, v, step_ = safeguard(dq, v, s, dp, walking, config)
+    q1 = s.q + dq
+    # The move that the coordinates' precision realised: a step too small for it is
+    # lost, and counts as no motion (a stall), not as the step that was asked for.
+    dq = q1 - s.q
+    step_ = _norm(dq[0], dq[1])
+    u1, g1, c1 = evaluate(q1, world, fp, spec)
+    gx0, gy0 = world.goal[0], world.goal[1]
+    dist1 = _norm(q1[0] - gx0, q1[1] - gy0)
+    finite = jnp.isfinite(u1) & jnp.all(jnp.isfinite(q1), 0) & jnp.all(jnp.isfinite(g1), 0)
+    diverged = ~finite | (dist1 > DIVERGENCE_FACTOR * d_ref)
+    seg_c = segment_clearances(s, q1, c1, step_, active & ~diverged, world)
+    collided = (c1 <= 0) | (seg_c <= 0)
+    reached = dist1 <= dp.goal_tolerance
+    w = window(s, dq, step_, q1, dp, walking, W)
+    gnorm1 = _norm(g1[0], g1[1])
+    stuck = ((gnorm1 <= dp.gradient_tolerance) | (w.closes & (w.travel <= dp.stall_tolerance))) \
+        & ~walking
+    last_step = s.k + 1 >= T
+    new_status = judge(diverged, collided, reached, stuck, w.oscillating, last_step)
+    # An escape replaces a local minimum while escapes remain.
+    escape = active & (new_status == Status.LOCAL_MINIMUM) & (s.n_esc < config.escapes) & \
+        ~last_step
+    new_status = jnp.where(escape, RUNNING, new_status)
+    moved = active & ~diverged
+    if config.escapes:
+        # A random-walk step that would end within a tenth of a walk step of an obstacle
+        # (and nearer than it started) is refused: the walk explores free space instead
+        # of creeping, step by shrinking step, onto a wall.
+        refused = walking & (c1 < 0.1 * dp.walk_step) & (c1 < s.c)
+        new_status = jnp.where(refused & (new_status == Status.COLLISION), RUNNING, new_status)
+        moved = moved & ~refused
+        step_ = jnp.where(refused, 0.0, step_)
+        seg_c = jnp.where(refused, jnp.inf, seg_c)
+    keep = lambda new, old: jnp.where(moved, new, old)  # noqa: E731
+    q = keep(q1, s.q)
+    # A new window opens when one closes, while walking, and after an escape.
+    restart = w.closes | walking | escape
+    esc = s.esc
+    if config.escapes:
+        esc = jax.vmap(lambda e, n, qq, do: jnp.where(do, e.at[n % E].set(qq), e),
+                       in_axes=(2, 0, 1, 0), out_axes=2)(s.esc, s.n_esc, q1, escape)
+    walk = jnp.where(escape, config.walk_steps * (2 ** s.n_esc),
+                     jnp.maximum(s.walk - (active & walking), 0))
+    return State(
+        mid=s.mid, k=s.k + active, q=q, u=keep(u1, s.u), g=keep(g1, s.g), c=keep(c1, s.c),
+        v=keep(v, s.v), prev=keep(dq, s.prev),
+        bpos=jnp.where(restart, 0, w.bpos), anchor=jnp.where(restart, q, s.anchor),
+        travel1=jnp.where(restart, 0.0, w.travel1), travel2=jnp.where(restart, 0.0, w.travel2),
+        n_rev=jnp.where(restart, 0, w.n_rev),
+        status=jnp.where(active, new_status, s.status).astype(jnp.int32),
+        n_steps=s.n_steps + moved, length=s.length + jnp.where(moved, step_, 0.0),
+        min_c=jnp.where(moved, jnp.minimum(s.min_c, jnp.minimum(c1, seg_c)), s.min_c),
+        period=jnp.where(active & (new_status == Status.OSCILLATION), w.period, s.period),
+        walk=walk, n_esc=s.n_esc + escape, esc=esc)
+
+
+def fresh(ids, b: Batch, E: int) -> State:
+    """The initial state of members ``ids`` ([C], -1 for an empty slot)."""
+    N, C, dtype = b.q0.shape[1], ids.shape[0], b.q0.dtype
+    i = jnp.clip(ids, 0, N - 1)
+    q = b.q0[:, i]
+    zeros = jnp.zeros((C,), dtype)
+    izeros = jnp.zeros((C,), jnp.int32)
+    return State(
+        mid=ids, k=izeros, q=q, u=b.u0[i], g=b.g0[:, i], c=b.c0[i],
+        v=jnp.zeros((2, C), dtype), prev=jnp.zeros((2, C), dtype), bpos=izeros, anchor=q,
+        travel1=zeros, travel2=zeros, n_rev=izeros,
+        status=jnp.where(ids >= 0, b.status0[i], EMPTY), n_steps=izeros, length=zeros,
+        min_c=b.c0[i], period=izeros, walk=izeros, n_esc=izeros,
+        esc=jnp.zeros((E, 2, C), dtype))
+
+
+def record(s: State, out: Out, before) -> Out:
+    """The position of every member that moved goes into its path, at its own step."""
+    N = out.q.shape[1]
+    col = jnp.where(s.n_steps > before, s.mid, N)  # N: out of range, dropped
+    return out._replace(path=out.path.at[s.n_steps, :, col].set(s.q.T, mode="drop"))
+
+
+def hand_in(s: State, out: Out):
+    """Finished members' results go into ``out``; returns it and the finished slots."""
+    N = out.q.shape[1]
+    done = (s.mid >= 0) & (s.status != RUNNING)
+    col = jnp.where(done, s.mid, N)
+    put = lambda a, v: a.at[..., col].set(v, mode="drop")  # noqa: E731
+    out = out._replace(
+        q=put(out.q, s.q), u=put(out.u, s.u), gnorm=put(out.gnorm, _norm(s.g[0], s.g[1])),
+        status=put(out.status, s.status), n_steps=put(out.n_steps, s.n_steps),
+        length=put(out.length, s.length), min_c=put(out.min_c, s.min_c),
+        period=put(out.period, s.period), n_esc=put(out.n_esc, s.n_esc),
+        esc=put(out.esc, s.esc))
+    return out, done
+
+
+def refill(s: State, free, nxt, b: Batch):
+    """The ``free`` slots take the next waiting members, in order: ``(state, next)``."""
+    N = b.q0.shape[1]
+    rank = jnp.cumsum(free, dtype=jnp.int32) - 1
+    ids = jnp.where(free, jnp.where(nxt + rank < N, nxt + rank, -1), s.mid).astype(jnp.int32)
+    nxt = jnp.minimum(nxt + jnp.sum(free, dtype=jnp.int32), N).astype(jnp.int32)
+    new = fresh(ids, b, s.esc.shape[0])
+    s = jax.tree_util.tree_map(
+        lambda a, c: jnp.where(free.reshape((1,) * (a.ndim - 1) + (-1,)), c, a), s, new)
+    return s, nxt
+
+
 @functools.partial(jax.jit, static_argnames=("spec", "config", "slots", "rows"))
-def _run(q0, world, fparams, dparams, keys, spec, config, slots=None, rows=None):
+def run_queue(q0, world, fparams, dparams, keys, spec, config, slots=None, rows=None):
     """The batched descent of ``N`` members, ``q0`` ``[2, N]``; params broadcast to ``[N]``;
     ``keys`` ``[N, 2]``. Kept paths have ``rows`` rows (default ``max_steps + 1``): a
     member's positions beyond them are dropped (see :func:`_run_paths`).
 
-    A work queue: ``slots`` members (all of them by default) step together; a slot whose
-    member finishes takes the next waiting start, so the work done is the steps the members
-    actually take, not N times the slowest. Every member runs on its own clock (step count,
-    random stream), so its result does not depend on the slot, the batch or its neighbours.
+    A work queue: ``slots`` members (all of them by default) step together (:func:`step`);
+    a slot whose member finishes hands in its results (:func:`hand_in`) and takes the next
+    waiting start (:func:`refill`), so the work done is the steps the members actually
+    take, not N times the slowest. Every member runs on its own clock (step count, random
+    stream), so its result does not depend on the slot, the batch or its neighbours.
 
     Everything a step does is O(slots): the window statistics are running sums over
     consecutive windows of ``W`` descent steps (judged when a window closes), not rings of
@@ -275,193 +541,33 @@ def _run(q0, world, fparams, dparams, keys, spec, config, slots=None, rows=None)
     N = q0.shape[1]
     C = N if slots is None else max(1, min(int(slots), N))
     dtype = q0.dtype
-    W, T = config.window, config.max_steps
+    T = config.max_steps
     R = (T + 1 if rows is None else rows) if config.record_path else 1
     fp_all = _broadcast_params(fparams, N, dtype)
     dp_all = _broadcast_params(dparams, N, dtype)
-    gx0, gy0 = world.goal[0], world.goal[1]
-
-    def evaluate(q, fp):
-        u, gx, gy, c = evaluate_xy(q[0], q[1], world, fp, spec)
-        return u, jnp.stack([gx, gy]), c
-
     # Every start is evaluated once, up front, in one batch.
-    u_all, g_all, c_all = evaluate(q0, fp_all)
-    dist0 = _norm(q0[0] - gx0, q0[1] - gy0)
+    u_all, g_all, c_all = evaluate(q0, world, fp_all, spec)
+    dist0 = _norm(q0[0] - world.goal[0], q0[1] - world.goal[1])
     status_all = jnp.where(c_all <= 0, Status.COLLISION,
                            jnp.where(dist0 <= dp_all.goal_tolerance, Status.REACHED, RUNNING))
     status_all = status_all.astype(jnp.int32)
-    d_ref_all = jnp.maximum(dist0, dp_all.goal_tolerance)
+    b = Batch(world=world, spec=spec, config=config, fp=fp_all, dp=dp_all, keys=keys,
+              d_ref=jnp.maximum(dist0, dp_all.goal_tolerance), q0=q0, u0=u_all, g0=g_all,
+              c0=c_all, status0=status_all)
     E = max(config.escapes, 1)
-
-    def fresh(ids):
-        """The initial state of members ``ids`` ([C], -1 for an empty slot)."""
-        i = jnp.clip(ids, 0, N - 1)
-        q = q0[:, i]
-        zeros = jnp.zeros((C,), dtype)
-        izeros = jnp.zeros((C,), jnp.int32)
-        return _State(
-            mid=ids, k=izeros, q=q, u=u_all[i], g=g_all[:, i], c=c_all[i],
-            v=jnp.zeros((2, C), dtype), prev=jnp.zeros((2, C), dtype), bpos=izeros, anchor=q,
-            travel1=zeros, travel2=zeros, n_rev=izeros,
-            status=jnp.where(ids >= 0, status_all[i], EMPTY), n_steps=izeros, length=zeros,
-            min_c=c_all[i], period=izeros, walk=izeros, n_esc=izeros,
-            esc=jnp.zeros((E, 2, C), dtype))
-
-    out = _Out(q=q0, u=u_all, gnorm=_norm(g_all[0], g_all[1]), status=status_all,
-               n_steps=jnp.zeros((N,), jnp.int32), length=jnp.zeros((N,), dtype),
-               min_c=c_all, period=jnp.zeros((N,), jnp.int32), n_esc=jnp.zeros((N,), jnp.int32),
-               esc=jnp.zeros((E, 2, N), dtype),
-               path=jnp.broadcast_to(q0, (R, 2, N)))
-    state = fresh(jnp.arange(C, dtype=jnp.int32))
-
-    def proposal(s, fp, dp):
-        """The descent step of each member, before any safeguard."""
-        gnorm = _norm(s.g[0], s.g[1])
-        if config.method == "fixed":
-            return -dp.step_size * s.g, s.v
-        if config.method == "normalized":
-            return -dp.step_size * s.g / jnp.where(gnorm > 0, gnorm, 1.0), s.v
-        if config.method == "momentum":
-            v = dp.momentum * s.v - dp.step_size * s.g
-            return v, v
-        # armijo: backtracking line search, batch-wide, each member frozen once accepted.
-        alpha = dp.step_size
-        if config.safeguard:
-            alpha = jnp.minimum(alpha, dp.safety * jnp.maximum(s.c, 0.0)
-                                / jnp.where(gnorm > 0, gnorm, 1.0))
-        g2 = gnorm * gnorm
-
-        def trial(carry):
-            j, alpha, pending = carry
-            qt = s.q - alpha * s.g
-            ut = _value_xy(qt[0], qt[1], world, fp, spec, "total")
-            ok = ut <= s.u - dp.armijo_c * alpha * g2
-            pending = pending & ~ok
-            return j + 1, jnp.where(pending, alpha * dp.armijo_shrink, alpha), pending
-
-        _, alpha, _ = jax.lax.while_loop(
-            lambda c: (c[0] < config.max_backtracks) & jnp.any(c[2]), trial,
-            (jnp.asarray(0), alpha, s.status == RUNNING))
-        return -alpha * s.g, s.v
-
-    def step(s):
-        i = jnp.clip(s.mid, 0, N - 1)
-        fp = jax.tree_util.tree_map(lambda a: a[i], fp_all)
-        dp = jax.tree_util.tree_map(lambda a: a[i], dp_all)
-        d_ref = d_ref_all[i]
-        active = s.status == RUNNING
-        dq, v = proposal(s, fp, dp)
-        walking = s.walk > 0
-        if config.escapes:
-            noise = jax.vmap(lambda key, k: jax.random.normal(jax.random.fold_in(key, k), (2,), dtype))(
-                keys[i], s.k)
-            dq = jnp.where(walking, dp.walk_step * noise.T, dq)
-        step = _norm(dq[0], dq[1])
-        if config.safeguard or config.escapes:
-            cap = dp.safety * jnp.maximum(s.c, 0.0)
-            capped = (step > cap) & (True if config.safeguard else walking)
-            scale = jnp.where(capped, cap / jnp.where(step > 0, step, 1.0), 1.0)
-            dq = dq * scale
-            step = step * scale
-            v = jnp.where(capped, dq, v) if config.method == "momentum" else v
-        q1 = s.q + dq
-        # The move that the coordinates' precision realised: a step too small for it is
-        # lost, and counts as no motion (a stall), not as the step that was asked for.
-        dq = q1 - s.q
-        step = _norm(dq[0], dq[1])
-        u1, g1, c1 = evaluate(q1, fp)
-        dist1 = _norm(q1[0] - gx0, q1[1] - gy0)
-        finite = jnp.isfinite(u1) & jnp.all(jnp.isfinite(q1), 0) & jnp.all(jnp.isfinite(g1), 0)
-        diverged = ~finite | (dist1 > DIVERGENCE_FACTOR * d_ref)
-        # The segment is safe where the free disks around both ends cover it, and then its
-        # clearance is at least (c0 + c1 - step) / 2 (the clearance is 1-Lipschitz). The
-        # exact segment test runs (for the whole batch) only when some member's disks are
-        # too small, or when that bound could lower the member's least clearance so far:
-        # min_clearance is the path's exact clearance, segments included. (While some
-        # member approaches its closest point that is nearly every step, although only about
-        # one member in seven needs it: on `cluttered` the batch runs about 30% slower than
-        # with the disk test alone. Gathering those members and testing them alone was
-        # slower still on a CPU, and compiled for twice as long.)
-        near = jnp.minimum(s.min_c, c1)
-        uncertain = active & ~diverged & ((step >= s.c + c1) | (0.5 * (s.c + c1 - step) < near))
-        seg_c = jax.lax.cond(
-            jnp.any(uncertain),
-            lambda: jnp.where(uncertain, segment_clearance(s.q[0], s.q[1], q1[0], q1[1], world),
-                              jnp.inf),
-            lambda: jnp.full((C,), jnp.inf, dtype))
-        collided = (c1 <= 0) | (seg_c <= 0)
-        reached = dist1 <= dp.goal_tolerance
-        # The window: W descent steps from `anchor`; judged when it closes.
-        dot = dq[0] * s.prev[0] + dq[1] * s.prev[1]
-        rev = dot < -0.5 * step * _norm(s.prev[0], s.prev[1])
-        first_half = s.bpos < W // 2
-        travel1 = s.travel1 + jnp.where(first_half, step, 0.0)
-        travel2 = s.travel2 + jnp.where(first_half, 0.0, step)
-        n_rev = s.n_rev + rev
-        bpos = s.bpos + 1
-        closes = (bpos >= W) & ~walking
-        travel = travel1 + travel2
-        net = _norm(q1[0] - s.anchor[0], q1[1] - s.anchor[1])
-        # Back and forth (at least one reversal in four steps, the net displacement under a
-        # quarter of the distance travelled) with a swing that is not dying out.
-        oscillating = closes & (4 * n_rev >= W) & (net <= 0.25 * travel) & \
-            (travel > dp.stall_tolerance) & (travel2 >= 0.45 * travel1)
-        gnorm1 = _norm(g1[0], g1[1])
-        stuck = ((gnorm1 <= dp.gradient_tolerance) | (closes & (travel <= dp.stall_tolerance))) \
-            & ~walking
-        # The period, in steps: the steps per two reversals of direction.
-        period = jnp.round(2.0 * W / jnp.maximum(n_rev, 1)).astype(jnp.int32)
-        new_status = jnp.select(
-            [diverged, collided, reached, stuck, oscillating],
-            [Status.DIVERGED, Status.COLLISION, Status.REACHED, Status.LOCAL_MINIMUM,
-             Status.OSCILLATION], RUNNING)
-        last_step = s.k + 1 >= T
-        new_status = jnp.where(last_step & (new_status == RUNNING), Status.MAX_STEPS, new_status)
-        # An escape replaces a local minimum while escapes remain.
-        escape = active & (new_status == Status.LOCAL_MINIMUM) & (s.n_esc < config.escapes) & \
-            ~last_step
-        new_status = jnp.where(escape, RUNNING, new_status)
-        moved = active & ~diverged
-        if config.escapes:
-            # A random-walk step that would end within a tenth of a walk step of an obstacle
-            # (and nearer than it started) is refused: the walk explores free space instead
-            # of creeping, step by shrinking step, onto a wall.
-            refused = walking & (c1 < 0.1 * dp.walk_step) & (c1 < s.c)
-            new_status = jnp.where(refused & (new_status == Status.COLLISION), RUNNING, new_status)
-            moved = moved & ~refused
-            step = jnp.where(refused, 0.0, step)
-            seg_c = jnp.where(refused, jnp.inf, seg_c)
-        keep = lambda new, old: jnp.where(moved, new, old)  # noqa: E731
-        q = keep(q1, s.q)
-        # A new window opens when one closes, while walking, and after an escape.
-        restart = closes | walking | escape
-        esc = s.esc
-        if config.escapes:
-            esc = jax.vmap(lambda e, n, qq, do: jnp.where(do, e.at[n % E].set(qq), e),
-                           in_axes=(2, 0, 1, 0), out_axes=2)(s.esc, s.n_esc, q1, escape)
-        walk = jnp.where(escape, config.walk_steps * (2 ** s.n_esc),
-                         jnp.maximum(s.walk - (active & walking), 0))
-        return _State(
-            mid=s.mid, k=s.k + active, q=q, u=keep(u1, s.u), g=keep(g1, s.g), c=keep(c1, s.c),
-            v=keep(v, s.v), prev=keep(dq, s.prev),
-            bpos=jnp.where(restart, 0, bpos), anchor=jnp.where(restart, q, s.anchor),
-            travel1=jnp.where(restart, 0.0, travel1), travel2=jnp.where(restart, 0.0, travel2),
-            n_rev=jnp.where(restart, 0, n_rev),
-            status=jnp.where(active, new_status, s.status).astype(jnp.int32),
-            n_steps=s.n_steps + moved, length=s.length + jnp.where(moved, step, 0.0),
-            min_c=jnp.where(moved, jnp.minimum(s.min_c, jnp.minimum(c1, seg_c)), s.min_c),
-            period=jnp.where(active & (new_status == Status.OSCILLATION), period, s.period),
-            walk=walk, n_esc=s.n_esc + escape, esc=esc)
+    out = Out(q=q0, u=u_all, gnorm=_norm(g_all[0], g_all[1]), status=status_all,
+              n_steps=jnp.zeros((N,), jnp.int32), length=jnp.zeros((N,), dtype),
+              min_c=c_all, period=jnp.zeros((N,), jnp.int32), n_esc=jnp.zeros((N,), jnp.int32),
+              esc=jnp.zeros((E, 2, N), dtype),
+              path=jnp.broadcast_to(q0, (R, 2, N)))
+    state = fresh(jnp.arange(C, dtype=jnp.int32), b, E)
 
     def inner(_, carry):
         s, out = carry
         before = s.n_steps
-        s = step(s)
-        # The position of every member that moved goes into its path, at its own step.
+        s = step(s, b)
         if config.record_path:
-            col = jnp.where(s.n_steps > before, s.mid, N)  # N: out of range, dropped
-            out = out._replace(path=out.path.at[s.n_steps, :, col].set(s.q.T, mode="drop"))
+            out = record(s, out, before)
         return s, out
 
     def body(carry):
@@ -469,24 +575,8 @@ def _run(q0, world, fparams, dparams, keys, spec, config, slots=None, rows=None)
         # A few steps between refills: a member that finishes waits (frozen) for at most
         # REFILL_EVERY - 1 steps, and the refill's cost is shared by them all.
         s, out = jax.lax.fori_loop(0, REFILL_EVERY, inner, (s, out))
-        # Finished members hand in their results ...
-        done = (s.mid >= 0) & (s.status != RUNNING)
-        col = jnp.where(done, s.mid, N)
-        put = lambda a, v: a.at[..., col].set(v, mode="drop")  # noqa: E731
-        out = out._replace(
-            q=put(out.q, s.q), u=put(out.u, s.u), gnorm=put(out.gnorm, _norm(s.g[0], s.g[1])),
-            status=put(out.status, s.status), n_steps=put(out.n_steps, s.n_steps),
-            length=put(out.length, s.length), min_c=put(out.min_c, s.min_c),
-            period=put(out.period, s.period), n_esc=put(out.n_esc, s.n_esc),
-            esc=put(out.esc, s.esc))
-        # ... and their slots take the next waiting members, in order.
-        free = done | (s.mid < 0)
-        rank = jnp.cumsum(free, dtype=jnp.int32) - 1
-        ids = jnp.where(free, jnp.where(nxt + rank < N, nxt + rank, -1), s.mid).astype(jnp.int32)
-        nxt = jnp.minimum(nxt + jnp.sum(free, dtype=jnp.int32), N).astype(jnp.int32)
-        new = fresh(ids)
-        s = jax.tree_util.tree_map(
-            lambda a, b: jnp.where(free.reshape((1,) * (a.ndim - 1) + (-1,)), b, a), s, new)
+        out, done = hand_in(s, out)
+        s, nxt = refill(s, done | (s.mid < 0), nxt, b)
         return s, out, nxt
 
     _, out, _ = jax.lax.while_loop(lambda c: jnp.any(c[0].mid >= 0), body,
@@ -504,8 +594,6 @@ def _run(q0, world, fparams, dparams, keys, spec, config, slots=None, rows=None)
         n_escapes=out.n_esc, escape_points=jnp.transpose(out.esc, (2, 0, 1)))
 
 
-
-
 #: Bytes of kept paths allocated at the first try; longer paths are run again with room
 #: for them (see :func:`_run_paths`), so memory follows the steps taken, not ``max_steps``.
 PATH_FIRST_BYTES = 256 << 20
@@ -514,7 +602,7 @@ PATH_FIRST_ROWS = 1 << 16
 
 
 def _run_paths(q0, world, fparams, dparams, keys, spec, config, slots=None):
-    """:func:`_run`, with kept paths only as long as the longest descent needs.
+    """:func:`run_queue`, with kept paths only as long as the longest descent needs.
 
     The first run keeps ``max_steps + 1`` positions per member when that is few (at most
     ``PATH_FIRST_ROWS``, or ``PATH_FIRST_BYTES`` for the batch, but at least 1024);
@@ -523,7 +611,7 @@ def _run_paths(q0, world, fparams, dparams, keys, spec, config, slots=None):
     Every member runs on its own clock, so both runs give the same results, and the paths
     are complete. Under a JAX transformation the full ``max_steps + 1`` rows are kept."""
     if not config.record_path:
-        return _run(q0, world, fparams, dparams, keys, spec, config, slots)
+        return run_queue(q0, world, fparams, dparams, keys, spec, config, slots)
     N, T = q0.shape[1], config.max_steps
     row_bytes = 2 * N * q0.dtype.itemsize
 
@@ -532,7 +620,7 @@ def _run_paths(q0, world, fparams, dparams, keys, spec, config, slots=None):
         check_memory(3 * rows * row_bytes,
                      f"descend: the kept paths of {N} descent(s) of up to {rows - 1} steps "
                      f"(max_steps = {T}; record_path=False keeps none)")
-        return _run(q0, world, fparams, dparams, keys, spec, config, slots,
+        return run_queue(q0, world, fparams, dparams, keys, spec, config, slots,
                     None if rows == T + 1 else rows)
 
     if isinstance(q0, jax.core.Tracer):
@@ -562,14 +650,16 @@ def _check_precision(world, starts, dtype):
                       np.max(np.abs(np.asarray(starts, float)))))
     spacing = float(np.spacing(np.asarray(scale, dtype)))
     if spacing > POSITION_RESOLUTION:
-        raise ValueError(
+        raise ParameterError(
             f"descend: the coordinates reach {scale:g} m, where {np.dtype(dtype).name} numbers "
             f"are {spacing:.3g} m apart, coarser than the {POSITION_RESOLUTION:g} m a descent "
             "needs (small steps would be lost to rounding); move the world nearer the origin "
             "or use float64 (jax.config.update('jax_enable_x64', True))")
 
 
-def _prepare(field, starts, params, config):
+def prepare(field, starts, params, config):
+    """Checks a descent's inputs; returns the starts as a ``[B, 2]`` array of the field's
+    dtype, and the dtype."""
     if not isinstance(field, fields.Field):
         raise TypeError(f"field must be a fields.Field, got {type(field).__name__}")
     if not isinstance(params, DescentParams):
@@ -582,17 +672,19 @@ def _prepare(field, starts, params, config):
         field.params.validate(dtype)
     raw = np.asarray(starts) if not isinstance(starts, jax.core.Tracer) else None
     if raw is not None and raw.dtype.kind in "fiu" and np.any(np.abs(raw) > np.finfo(dtype).max):
-        raise ValueError(f"starts must be finite in {np.dtype(dtype).name}")
+        fail("descend", "starts", f"finite in {np.dtype(dtype).name}", raw)
     starts = jnp.asarray(starts, dtype)
     if starts.ndim != 2 or starts.shape[1] != 2 or starts.shape[0] < 1:
-        raise ValueError(f"starts must have shape [B, 2] with B >= 1, got {starts.shape}")
+        fail("descend", "starts", "of shape [B, 2] with B >= 1", got=f"shape {starts.shape}")
     if not isinstance(starts, jax.core.Tracer) and not np.all(np.isfinite(np.asarray(starts))):
-        raise ValueError("starts must be finite")
+        fail("descend", "starts", "finite", np.asarray(starts))
     _check_precision(field.world, starts, dtype)
     return starts, dtype
 
 
-def _keys(key, n):
+def member_keys(key, n):
+    """One raw PRNG key per member ``[n, 2]``: ``jax.random.split(key, n)`` (or the
+    ``[n, 2]`` keys given)."""
     if key is None:
         key = jax.random.key(0)
     key = jnp.asarray(key)
@@ -602,7 +694,7 @@ def _keys(key, n):
         return jax.random.split(key, n) if n > 1 else key[None]
     if key.shape == (n, 2):
         return key
-    raise ValueError(f"key must be one PRNG key or one per member ([{n}, 2]), got shape {key.shape}")
+    fail("descend", "key", f"one PRNG key or one per member ([{n}, 2])", got=f"shape {key.shape}")
 
 
 def descend_batch(field, starts, params: DescentParams = DescentParams(),
@@ -624,10 +716,9 @@ def descend_batch(field, starts, params: DescentParams = DescentParams(),
       Member ``i`` equals ``descend(field, starts[i], params_i, config, keys[i])``, where
       ``keys = jax.random.split(key, B)``.
     """
-    starts, _ = _prepare(field, starts, params, config)
-    if isinstance(slots, bool) or not isinstance(slots, (int, np.integer)) or slots < 1:
-        raise ValueError(f"slots must be a positive integer, got {slots!r}")
-    keys = _keys(key, starts.shape[0])
+    starts, _ = prepare(field, starts, params, config)
+    slots = integer("descend_batch", "slots", slots, 1)
+    keys = member_keys(key, starts.shape[0])
     return _run_paths(starts.T, field.world, field.params, params, keys, field.spec, config,
                       min(int(slots), starts.shape[0]))
 
@@ -644,8 +735,8 @@ def descend(field, start, params: DescentParams = DescentParams(),
     """
     start = jnp.asarray(start)
     if start.shape != (2,):
-        raise ValueError(f"start must have shape [2], got {start.shape}")
-    keys = _keys(key, 1)
-    starts, _ = _prepare(field, start[None], params, config)
+        fail("descend", "start", "of shape [2]", got=f"shape {start.shape}")
+    keys = member_keys(key, 1)
+    starts, _ = prepare(field, start[None], params, config)
     out = _run_paths(starts.T, field.world, field.params, params, keys, field.spec, config)
     return DescentResult(*(f[0] for f in out))

@@ -25,6 +25,7 @@ from scipy.cluster.hierarchy import fcluster, linkage
 import fields
 from fields.memory import check_memory
 from navigation.planning.descent import DescentConfig, DescentParams, Status, descend_batch
+from worlds.checks import fail, integer, positive
 
 __all__ = ["CriticalPoint", "MinimaAtlas", "find_minima"]
 
@@ -112,12 +113,10 @@ def find_minima(field: fields.Field, resolution: int = 41,
       >>> sorted({p.kind for p in atlas.points}) == ["goal", "local_minimum"]
       True
     """
-    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < 3:
-        raise ValueError(f"find_minima: resolution must be an integer >= 3, got {resolution!r}")
-    if not (np.isfinite(cluster_radius) and cluster_radius > 0):
-        raise ValueError(f"find_minima: cluster_radius must be positive and finite, got {cluster_radius!r}")
+    resolution = integer("find_minima", "resolution", resolution, 3)
+    cluster_radius = positive("find_minima", "cluster_radius", cluster_radius)
     if config.escapes:
-        raise ValueError("find_minima: config.escapes must be 0 (a basin is where plain descent goes)")
+        fail("find_minima", "config.escapes", "0 (a basin is where plain descent goes)", config.escapes)
     check_memory(512 * resolution**2, f"find_minima: a grid of {resolution} x {resolution} starts "
                  "(resolution)")
     cw = field.world

@@ -18,8 +18,9 @@ import fields
 from fields.memory import check_memory
 from fields.potentials import check_representable
 from navigation.planning.descent import (
-    DEFAULT_SLOTS, DescentConfig, DescentParams, Status, _keys, _prepare, _run,
+    DEFAULT_SLOTS, DescentConfig, DescentParams, Status, member_keys, prepare, run_queue,
 )
+from worlds.checks import fail, integer, positive
 
 __all__ = ["SweepResult", "sweep", "chunk_members"]
 
@@ -72,19 +73,12 @@ class SweepResult:
 
 def chunk_members(config: DescentConfig, budget_bytes: int = 1 << 30) -> int:
     """How many members one chunk may hold to keep a chunk's arrays under ``budget_bytes``
-    (the ring buffers, the kept paths and the per-obstacle work arrays)."""
-    per_member = 4 * (4 * config.window + 64) + (8 * (config.max_steps + 1) if config.record_path else 8)
+    (each slot's state and results, the kept paths and the per-obstacle work arrays)."""
+    # The state (about 30 numbers a slot: descent.State; the window is running sums, not a
+    # buffer) and the results (about 20), as float32, generously; then the kept paths.
+    per_member = 4 * 64 + (8 * (config.max_steps + 1) if config.record_path else 8)
     per_member += 4 * 512  # per-obstacle distances and field intermediates, generously
     return int(max(256, min(65536, budget_bytes // per_member)))
-
-
-def _positive_array(values, name):
-    a = np.asarray(values, dtype=float).reshape(-1)
-    if a.size == 0:
-        raise ValueError(f"sweep: {name} is empty")
-    if not np.all(np.isfinite(a)) or not np.all(a > 0):
-        raise ValueError(f"sweep: {name} must be positive and finite, got {a.tolist()}")
-    return a
 
 
 def sweep(field: fields.Field, starts, step_sizes, influences,
@@ -116,15 +110,14 @@ def sweep(field: fields.Field, starts, step_sizes, influences,
       >>> r.success_rate.tolist()
       [[1.0, 0.0]]
     """
-    steps = _positive_array(step_sizes, "step_sizes")
-    rho0 = _positive_array(influences, "influences")
+    steps = positive("sweep", "step_sizes", step_sizes, array=True).reshape(-1)
+    rho0 = positive("sweep", "influences", influences, array=True).reshape(-1)
     rho_min = np.asarray(field.params.rho_min, float)
     if np.any(rho0 <= rho_min):
-        raise ValueError(f"sweep: influences must exceed rho_min = {float(rho_min):g} m, "
-                         f"got {rho0.min():g}")
-    starts, dtype = _prepare(field, starts, params, config)
-    check_representable("sweep: step_sizes", steps, dtype)
-    check_representable("sweep: influences", rho0, dtype)
+        fail("sweep", "influences", f"above rho_min = {float(rho_min):g} m", influences)
+    starts, dtype = prepare(field, starts, params, config)
+    check_representable("sweep", "step_sizes", steps, dtype)
+    check_representable("sweep", "influences", rho0, dtype)
     starts = np.asarray(starts)
     S, I, N = len(steps), len(rho0), len(starts)
     total = S * I * N
@@ -134,14 +127,14 @@ def sweep(field: fields.Field, starts, step_sizes, influences,
                  f"= {total} runs")
     if config.record_path:  # a sweep returns no paths: keeping them would only cost memory
         config = dataclasses.replace(config, record_path=False)
+    if chunk_size is not None:
+        integer("sweep", "chunk_size", chunk_size, 1)
     size = min(chunk_size or chunk_members(config, budget_bytes), total)
-    if size < 1:
-        raise ValueError(f"sweep: chunk_size must be >= 1, got {chunk_size}")
     m = np.arange(total)
     member_step = steps[m // (I * N)]
     member_rho0 = rho0[(m // N) % I]
     member_start = starts[m % N]
-    keys = np.asarray(_keys(key, total)) if config.escapes else np.zeros((total, 2), np.uint32)
+    keys = np.asarray(member_keys(key, total)) if config.escapes else np.zeros((total, 2), np.uint32)
     out = {k: np.empty(total, t) for k, t in
            (("status", np.int32), ("n_steps", np.int32), ("path_length", float),
             ("min_clearance", float))}
@@ -149,7 +142,7 @@ def sweep(field: fields.Field, starts, step_sizes, influences,
         idx = np.arange(lo, lo + size) % total  # the last chunk wraps round: same shape
         fp = field.params._replace(rho0=jnp.asarray(member_rho0[idx], dtype))
         dp = params._replace(step_size=jnp.asarray(member_step[idx], dtype))
-        r = _run(jnp.asarray(member_start[idx].T, dtype), field.world, fp, dp,
+        r = run_queue(jnp.asarray(member_start[idx].T, dtype), field.world, fp, dp,
                  jnp.asarray(keys[idx]), field.spec, config, min(DEFAULT_SLOTS, size))
         n = min(size, total - lo)
         for k in out:

@@ -24,23 +24,24 @@ from scipy.interpolate import PPoly
 from navigation.timing.trajectory import (
     Trajectory, check_finite, check_positive, from_pieces, merge_axes,
 )
+from worlds.checks import ParameterError, fail
 
-__all__ = ["cubic", "quintic", "trapezoidal", "scurve", "trapezoidal_time", "scurve_time"]
+__all__ = ["cubic", "quintic", "trapezoidal", "scurve", "trapezoidal_time", "scurve_time", "lspb_axis"]
 
 
-def _axes(*values, names):
-    arrs = [np.atleast_1d(check_finite(n, v)).astype(float) for n, v in zip(names, values)]
+def _axes(owner, *values, names):
+    arrs = [np.atleast_1d(check_finite(owner, n, v)).astype(float) for n, v in zip(names, values)]
     n = max(a.size for a in arrs)
     out = []
     for name, a in zip(names, arrs):
         if a.ndim != 1 or a.size not in (1, n):
-            raise ValueError(f"{name} must be a scalar or have {n} axes, got shape {a.shape}")
+            fail(owner, name, f"a scalar or have {n} axes", got=f"shape {a.shape}")
         out.append(np.broadcast_to(a, (n,)).copy())
     return out
 
 
-def _duration(duration):
-    return float(check_positive("duration", duration))
+def _duration(owner, duration):
+    return float(check_positive(owner, "duration", duration))
 
 
 def cubic(q0, qf, duration, v0=0.0, vf=0.0) -> Trajectory:
@@ -51,8 +52,8 @@ def cubic(q0, qf, duration, v0=0.0, vf=0.0) -> Trajectory:
       >>> round(float(tr.sample([0.0]).qdd[0, 0]), 6)   # 10.8 deg/s² at the start
       10.8
     """
-    T = _duration(duration)
-    q0, qf, v0, vf = _axes(q0, qf, v0, vf, names=("q0", "qf", "v0", "vf"))
+    T = _duration("cubic", duration)
+    q0, qf, v0, vf = _axes("cubic", q0, qf, v0, vf, names=("q0", "qf", "v0", "vf"))
     d = qf - q0
     a2 = 3 * d / T**2 - (2 * v0 + vf) / T
     a3 = -2 * d / T**3 + (vf + v0) / T**2
@@ -61,8 +62,8 @@ def cubic(q0, qf, duration, v0=0.0, vf=0.0) -> Trajectory:
 
 def quintic(q0, qf, duration, v0=0.0, vf=0.0, a0=0.0, af=0.0) -> Trajectory:
     """The quintic from ``(q0, v0, a0)`` to ``(qf, vf, af)`` in ``duration`` seconds."""
-    T = _duration(duration)
-    q0, qf, v0, vf, a0, af = _axes(q0, qf, v0, vf, a0, af,
+    T = _duration("quintic", duration)
+    q0, qf, v0, vf, a0, af = _axes("quintic", q0, qf, v0, vf, a0, af,
                                    names=("q0", "qf", "v0", "vf", "a0", "af"))
     # With c0..c2 fixed by the start, the end conditions give c3..c5 (closed form).
     d = qf - q0 - v0 * T - 0.5 * a0 * T**2
@@ -86,7 +87,7 @@ def _piece_chain(p0, segments):
     return np.asarray(xs), np.asarray(cs).T
 
 
-def _lspb_axis(q0, d, v, a, T):
+def lspb_axis(q0, d, v, a, T):
     """One axis of an LSPB: distance ``d`` (signed) with cruise speed ``v`` and acceleration
     ``a`` (both positive, consistent with ``T``), as a 1-D PPoly over [0, T]."""
     if d == 0:
@@ -129,22 +130,22 @@ def trapezoidal(q0, qf, duration=None, *, v_max=None, a_max=None, v_cruise=None,
       >>> round(trapezoidal(0.0, 0.25, v_max=1.0, a_max=1.0).duration, 12)   # triangle: 2 sqrt(d/a)
       1.0
     """
-    q0, qf, v0, vf = _axes(q0, qf, v0, vf, names=("q0", "qf", "v0", "vf"))
+    q0, qf, v0, vf = _axes("trapezoidal", q0, qf, v0, vf, names=("q0", "qf", "v0", "vf"))
     d = qf - q0
     n = len(d)
     D = np.abs(d)
     if np.any(v0 != 0) or np.any(vf != 0):
         if duration is not None:
-            raise ValueError("trapezoidal: v0 and vf go with minimum time (v_max, a_max), "
-                             "not with a duration")
+            raise ParameterError("trapezoidal: v0 and vf go with minimum time (v_max, a_max), "
+                                 "not with a duration")
         return _lspb_moving(q0, d, v0, vf, v_max, a_max)
     if duration is None:
         if v_max is None or a_max is None:
-            raise ValueError("trapezoidal: give a duration, or both v_max and a_max for minimum time")
+            raise ParameterError("trapezoidal: give a duration, or both v_max and a_max for minimum time")
         if v_cruise is not None or blend_time is not None:
-            raise ValueError("trapezoidal: v_cruise and blend_time go with a duration")
-        v = np.broadcast_to(check_positive("v_max", v_max), (n,)).astype(float)
-        a = np.broadcast_to(check_positive("a_max", a_max), (n,)).astype(float)
+            raise ParameterError("trapezoidal: v_cruise and blend_time go with a duration")
+        v = np.broadcast_to(check_positive("trapezoidal", "v_max", v_max), (n,)).astype(float)
+        a = np.broadcast_to(check_positive("trapezoidal", "a_max", a_max), (n,)).astype(float)
         t_axis = trapezoidal_time(D, v, a)
         T = float(np.max(t_axis))
         if T == 0:
@@ -155,30 +156,30 @@ def trapezoidal(q0, qf, duration=None, *, v_max=None, a_max=None, v_cruise=None,
         peak = np.where(D * a >= v * v, v, np.sqrt(D * a))
         acc = a
     else:
-        T = _duration(duration)
+        T = _duration("trapezoidal", duration)
         given = [x is not None for x in (v_cruise, blend_time, a_max)]
         if sum(given) > 1:
-            raise ValueError("trapezoidal: give at most one of v_cruise, blend_time, a_max with a duration")
+            raise ParameterError("trapezoidal: give at most one of v_cruise, blend_time, a_max with a duration")
         if v_max is not None:
-            raise ValueError("trapezoidal: v_max is for minimum time; with a duration give v_cruise")
+            raise ParameterError("trapezoidal: v_max is for minimum time; with a duration give v_cruise")
         if v_cruise is not None:
-            peak = np.broadcast_to(check_positive("v_cruise", v_cruise), (n,)).astype(float)
+            peak = np.broadcast_to(check_positive("trapezoidal", "v_cruise", v_cruise), (n,)).astype(float)
             bad = (D > 0) & ((peak * T < D * (1 - 1e-12)) | (peak * T > 2 * D * (1 + 1e-12)))
             if np.any(bad):
-                raise ValueError(f"trapezoidal: v_cruise must lie between |qf - q0|/T and "
-                                 f"2|qf - q0|/T, got {peak.tolist()} for T = {T:g}")
+                raise ParameterError(f"trapezoidal: v_cruise must lie between |qf - q0|/T and "
+                                     f"2|qf - q0|/T, got {peak.tolist()} for T = {T:g}")
             tb = np.where(D > 0, T - D / np.where(peak > 0, peak, 1), 0)
         elif blend_time is not None:
-            tb = np.broadcast_to(check_positive("blend_time", blend_time), (n,)).astype(float)
+            tb = np.broadcast_to(check_positive("trapezoidal", "blend_time", blend_time), (n,)).astype(float)
             if np.any(tb > T / 2 * (1 + 1e-12)):
-                raise ValueError(f"trapezoidal: blend_time must be at most duration/2 = {T / 2:g}")
+                raise ParameterError(f"trapezoidal: blend_time must be at most duration/2 = {T / 2:g}")
             peak = D / (T - tb)
         elif a_max is not None:
-            acc = np.broadcast_to(check_positive("a_max", a_max), (n,)).astype(float)
+            acc = np.broadcast_to(check_positive("trapezoidal", "a_max", a_max), (n,)).astype(float)
             need = 4 * D / T**2
             if np.any(acc < need * (1 - 1e-12)):
-                raise ValueError(f"trapezoidal: a_max must be at least 4|qf - q0|/T² = "
-                                 f"{need.max():g} to finish in {T:g} s")
+                raise ParameterError(f"trapezoidal: a_max must be at least 4|qf - q0|/T² = "
+                                     f"{need.max():g} to finish in {T:g} s")
             disc = np.maximum(acc * acc * T * T - 4 * acc * D, 0.0)
             tb = T / 2 - np.sqrt(disc) / (2 * acc)
             peak = acc * tb
@@ -187,7 +188,7 @@ def trapezoidal(q0, qf, duration=None, *, v_max=None, a_max=None, v_cruise=None,
             tb = T - D / np.where(peak > 0, peak, 1)
         tb = np.minimum(tb, T / 2)
         acc = np.where(tb > 0, peak / np.where(tb > 0, tb, 1), 0.0)
-    axes = [_lspb_axis(q0[i], d[i], peak[i], acc[i], T) if D[i] > 0 and acc[i] > 0
+    axes = [lspb_axis(q0[i], d[i], peak[i], acc[i], T) if D[i] > 0 and acc[i] > 0
             else PPoly(np.array([[0.0], [q0[i]]]), np.array([0.0, T])) for i in range(n)]
     tr = merge_axes(axes)
     tr.info["profile"] = ["rest" if D[i] == 0 else
@@ -206,22 +207,22 @@ def _lspb_phases(D, u0, uf, vp, a):
 def _lspb_moving(q0, d, v0, vf, v_max, a_max):
     """Minimum-time LSPB from speed v0 to vf (along the motion), synchronised."""
     if v_max is None or a_max is None:
-        raise ValueError("trapezoidal: v0 and vf need v_max and a_max")
+        raise ParameterError("trapezoidal: v0 and vf need v_max and a_max")
     n = len(d)
-    v = np.broadcast_to(check_positive("v_max", v_max), (n,)).astype(float)
-    a = np.broadcast_to(check_positive("a_max", a_max), (n,)).astype(float)
+    v = np.broadcast_to(check_positive("trapezoidal", "v_max", v_max), (n,)).astype(float)
+    a = np.broadcast_to(check_positive("trapezoidal", "a_max", a_max), (n,)).astype(float)
     D = np.abs(d)
     s = np.where(d != 0, np.sign(d), 1.0)
     u0, uf = v0 * s, vf * s  # speeds along the motion
     for name, u, raw in (("v0", u0, v0), ("vf", uf, vf)):
         if np.any(np.abs(raw) > v * (1 + 1e-12)):
-            raise ValueError(f"trapezoidal: |{name}| = {np.abs(raw).max():g} exceeds v_max")
+            raise ParameterError(f"trapezoidal: |{name}| = {np.abs(raw).max():g} exceeds v_max")
         if np.any((u < 0) | ((D == 0) & (raw != 0))):
-            raise ValueError(f"trapezoidal: {name} points against the motion (this profile "
-                             "never reverses)")
+            raise ParameterError(f"trapezoidal: {name} points against the motion (this profile "
+                                 "never reverses)")
     if np.any(np.abs(uf**2 - u0**2) / (2 * a) > D * (1 + 1e-12)):
-        raise ValueError("trapezoidal: cannot change speed from v0 to vf within |qf - q0| "
-                         "under a_max")
+        raise ParameterError("trapezoidal: cannot change speed from v0 to vf within |qf - q0| "
+                             "under a_max")
     vp = np.minimum(v, np.sqrt(a * D + 0.5 * (u0**2 + uf**2)))
     t_axis = np.array([sum(_lspb_phases(D[i], u0[i], uf[i], vp[i], a[i])) if D[i] else 0.0
                        for i in range(n)])
@@ -235,8 +236,8 @@ def _lspb_moving(q0, d, v0, vf, v_max, a_max):
         if t_axis[i] < T:  # slow this axis down to the common duration: bisect the speed
             total = lambda x: sum(_lspb_phases(D[i], u0[i], uf[i], x, a[i]))  # noqa: E731
             if total(lo) < T:
-                raise ValueError(f"trapezoidal: axis {i} cannot be slowed to the common "
-                                 f"duration {T:g} s with v0/vf as given")
+                raise ParameterError(f"trapezoidal: axis {i} cannot be slowed to the common "
+                                     f"duration {T:g} s with v0/vf as given")
             for _ in range(200):
                 mid = 0.5 * (lo + hi)
                 lo, hi = (mid, hi) if total(mid) >= T else (lo, mid)
@@ -314,12 +315,12 @@ def scurve(q0, qf, *, v_max, a_max, j_max) -> Trajectory:
       >>> round(tr.duration, 12)   # 2 Ta + Tv with Tj = 1, Ta = 3, Tv = 2
       8.0
     """
-    q0, qf = _axes(q0, qf, names=("q0", "qf"))
+    q0, qf = _axes("scurve", q0, qf, names=("q0", "qf"))
     d = qf - q0
     n = len(d)
-    v = np.broadcast_to(check_positive("v_max", v_max), (n,)).astype(float)
-    a = np.broadcast_to(check_positive("a_max", a_max), (n,)).astype(float)
-    j = np.broadcast_to(check_positive("j_max", j_max), (n,)).astype(float)
+    v = np.broadcast_to(check_positive("scurve", "v_max", v_max), (n,)).astype(float)
+    a = np.broadcast_to(check_positive("scurve", "a_max", a_max), (n,)).astype(float)
+    j = np.broadcast_to(check_positive("scurve", "j_max", j_max), (n,)).astype(float)
     t_axis = np.array([scurve_time(d[i], v[i], a[i], j[i])[0] for i in range(n)])
     T = float(t_axis.max())
     if T == 0:

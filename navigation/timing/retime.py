@@ -40,6 +40,7 @@ from scipy.interpolate import PchipInterpolator, PPoly
 
 from navigation.timing.profiles import scurve, trapezoidal
 from navigation.timing.trajectory import POSITIVE_RANGE, Trajectory, check_finite, check_positive
+from worlds.checks import ParameterError, fail, one_of, positive
 
 __all__ = ["time_parameterise", "simplify_path", "shortcut_path", "PROFILES"]
 
@@ -114,12 +115,10 @@ def shortcut_path(path, world, margin: float = 0.05) -> np.ndarray:
       ...               worlds.load("open")).tolist()
       [[1.0, 1.0], [9.0, 9.0]]
     """
-    path = _dedupe(check_finite("path", path).astype(float))
+    path = _dedupe(check_finite("shortcut_path", "path", path).astype(float))
     if path.ndim != 2 or path.shape[1] != 2:
-        raise ValueError(f"shortcut_path: path must be [n, 2], got {path.shape}")
-    margin = float(margin)
-    if not (np.isfinite(margin) and margin >= 0):
-        raise ValueError(f"shortcut_path: margin must be a non-negative finite number, got {margin!r}")
+        fail("shortcut_path", "path", "of shape [n, 2]", got=f"shape {path.shape}")
+    margin = positive("shortcut_path", "margin", margin, zero=True)
     keep, i = [0], 0
     while i < len(path) - 1:
         free = _segments_free(path[i], path[i + 1:], world, margin)
@@ -132,10 +131,10 @@ def shortcut_path(path, world, margin: float = 0.05) -> np.ndarray:
 def simplify_path(path, tolerance: float, world=None) -> np.ndarray:
     """Douglas-Peucker simplification that keeps every point within ``tolerance`` of the
     result and, with a ``world`` (2-D paths), never shortcuts through an obstacle."""
-    path = _dedupe(check_finite("path", path).astype(float))
-    tol = float(check_positive("simplify", tolerance))
+    path = _dedupe(check_finite("simplify_path", "path", path).astype(float))
+    tol = float(check_positive("simplify_path", "simplify", tolerance))
     if world is not None and path.shape[1] != 2:
-        raise ValueError("simplify_path: a world goes with 2-D paths")
+        raise ParameterError("simplify_path: a world goes with 2-D paths")
     if len(path) <= 2:
         return path
     keep = np.zeros(len(path), bool)
@@ -301,30 +300,29 @@ def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
       >>> tr.duration
       2.0
     """
-    if profile not in PROFILES:
-        raise ValueError(f"time_parameterise: profile must be one of {PROFILES}, got {profile!r}")
-    path = check_finite("path", path).astype(float)
+    one_of("time_parameterise", "profile", profile, PROFILES)
+    path = check_finite("time_parameterise", "path", path).astype(float)
     if path.ndim == 1:
         path = path[:, None]
     if path.ndim != 2 or len(path) < 1:
-        raise ValueError(f"time_parameterise: path must be [n, n_axes] with n >= 1, got {path.shape}")
+        fail("time_parameterise", "path", "of shape [n, n_axes] with n >= 1", got=f"shape {path.shape}")
     n_axes = path.shape[1]
-    v = np.broadcast_to(check_positive("v_max", v_max), (n_axes,)).astype(float)
-    a = np.broadcast_to(check_positive("a_max", a_max), (n_axes,)).astype(float)
+    v = np.broadcast_to(check_positive("time_parameterise", "v_max", v_max), (n_axes,)).astype(float)
+    a = np.broadcast_to(check_positive("time_parameterise", "a_max", a_max), (n_axes,)).astype(float)
     if profile == "scurve":
         if j_max is None:
-            raise ValueError("time_parameterise: the scurve profile needs j_max")
-        j = float(np.min(check_positive("j_max", j_max)))
+            raise ParameterError("time_parameterise: the scurve profile needs j_max")
+        j = float(np.min(check_positive("time_parameterise", "j_max", j_max)))
     pts = _dedupe(path)
     if world is not None and simplify is None and shortcut is None:
-        raise ValueError("time_parameterise: a world is used to simplify or shortcut safely; "
-                         "give simplify or shortcut too")
+        raise ParameterError("time_parameterise: a world is used to simplify or shortcut safely; "
+                             "give simplify or shortcut too")
     if simplify is not None:
         pts = simplify_path(pts, simplify, world)
     if shortcut is not None:
         if world is None:
-            raise ValueError("time_parameterise: shortcut needs the world")
-        margin = float(check_finite("shortcut", shortcut))
+            raise ParameterError("time_parameterise: shortcut needs the world")
+        margin = float(check_finite("time_parameterise", "shortcut", shortcut))
         pts = shortcut_path(pts, world, margin)
         if profile == "topp" and margin > 0:
             pts = _resample(pts, min(margin, 0.25))
@@ -361,7 +359,7 @@ def _within_range(tr, length):
     range: the limits are too small for the path."""
     T = tr if isinstance(tr, float) else tr.duration
     if T > POSITIVE_RANGE[1]:
-        raise ValueError(f"time_parameterise: the path of {length:g} m would take {T:.3g} s "
-                         f"under these limits, more than {POSITIVE_RANGE[1]:g} s; raise v_max "
-                         "and a_max")
+        raise ParameterError(f"time_parameterise: the path of {length:g} m would take {T:.3g} s "
+                             f"under these limits, more than {POSITIVE_RANGE[1]:g} s; raise v_max "
+                             "and a_max")
     return tr

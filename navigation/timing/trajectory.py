@@ -15,6 +15,8 @@ from typing import NamedTuple, Sequence
 import numpy as np
 from scipy.interpolate import PPoly
 
+from worlds.checks import ParameterError, fail, finite, positive
+
 __all__ = ["Trajectory", "TrajectorySample", "LimitReport", "concatenate", "from_pieces",
            "merge_axes", "check_positive", "check_finite", "POSITIVE_RANGE", "MAGNITUDE_MAX"]
 
@@ -27,36 +29,19 @@ POSITIVE_RANGE = (1.0e-6, 1.0e6)
 MAGNITUDE_MAX = 1.0e9
 
 
-def _floats(name: str, value) -> np.ndarray:
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        raise ValueError(f"{name} must be a number or an array of numbers, got "
-                         f"{type(value).__name__}") from None
-
-
-def check_finite(name: str, value) -> np.ndarray:
+def check_finite(owner: str, name: str, value) -> np.ndarray:
     """``value`` as floats, refusing NaN, inf and magnitudes over :data:`MAGNITUDE_MAX`."""
-    a = _floats(name, value)
-    if not np.all(np.isfinite(a)):
-        bad = np.argwhere(~np.isfinite(a))
-        where = f" (first at index {tuple(int(i) for i in bad[0])})" if a.ndim else ""
-        raise ValueError(f"{name} must be finite, got {len(bad)} non-finite value(s){where}")
+    a = finite(owner, name, value, array=True)
     if np.any(np.abs(a) > MAGNITUDE_MAX):
-        raise ValueError(f"{name} must have magnitudes of at most {MAGNITUDE_MAX:g}, got "
-                         f"{float(np.max(np.abs(a))):g}")
+        fail(owner, name, f"of magnitude at most {MAGNITUDE_MAX:g}",
+             got=f"{float(np.max(np.abs(a))):g}")
     return a
 
 
-def check_positive(name: str, value) -> np.ndarray:
+def check_positive(owner: str, name: str, value) -> np.ndarray:
     """``value`` as floats, each in :data:`POSITIVE_RANGE`."""
-    a = _floats(name, value)
     lo, hi = POSITIVE_RANGE
-    if a.size == 0 or not np.all(np.isfinite(a)) or not np.all(a > 0):
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    if not (np.all(a >= lo) and np.all(a <= hi)):
-        raise ValueError(f"{name} must lie in [{lo:g}, {hi:g}], got {value!r}")
-    return a
+    return positive(owner, name, value, lo=lo, hi=hi, array=True)
 
 
 class TrajectorySample(NamedTuple):
@@ -118,9 +103,9 @@ class Trajectory:
             self.pp = None
             return
         if pp.c.ndim != 3:
-            raise ValueError("Trajectory: the PPoly must have values of shape [n_axes]")
+            raise ParameterError("Trajectory: the PPoly must have values of shape [n_axes]")
         if abs(pp.x[0]) > 0:
-            raise ValueError("Trajectory: breakpoints must start at t = 0")
+            raise ParameterError("Trajectory: breakpoints must start at t = 0")
         self.pp = pp
         self._hold = None
         self._d = [pp.derivative(k) if pp.c.shape[0] > k else None for k in (1, 2, 3)]
@@ -145,7 +130,7 @@ class Trajectory:
 
     def sample(self, t) -> TrajectorySample:
         """Position, velocity, acceleration and jerk at times ``t`` (seconds)."""
-        t = check_finite("t", np.atleast_1d(t)).ravel()
+        t = check_finite("Trajectory.sample", "t", np.atleast_1d(t)).ravel()
         n = self.n_axes
         if self.pp is None:
             q = np.broadcast_to(self._hold, (len(t), n)).copy()
@@ -245,15 +230,15 @@ def concatenate(trajectories: Sequence[Trajectory]) -> Trajectory:
     where the previous ended; a jump is refused)."""
     trs = [t for t in trajectories]
     if not trs:
-        raise ValueError("concatenate: no trajectories")
+        raise ParameterError("concatenate: no trajectories")
     n = trs[0].n_axes
     if any(t.n_axes != n for t in trs):
-        raise ValueError("concatenate: trajectories have different numbers of axes")
+        raise ParameterError("concatenate: trajectories have different numbers of axes")
     for a, b in zip(trs[:-1], trs[1:]):
         end, start = a.sample([a.duration]).q[0], b.sample([0.0]).q[0]
         if not np.allclose(end, start, rtol=1e-9, atol=1e-9):
-            raise ValueError(f"concatenate: a trajectory ends at {end.tolist()} but the next "
-                             f"starts at {start.tolist()}")
+            raise ParameterError(f"concatenate: a trajectory ends at {end.tolist()} but the next "
+                                 f"starts at {start.tolist()}")
     timed = [t for t in trs if t.pp is not None]
     if not timed:
         return trs[-1]
@@ -271,7 +256,7 @@ def from_pieces(knots, coeffs) -> Trajectory:
     """A trajectory from knots ``[m + 1]`` and coefficients ``[order, m, n_axes]``."""
     knots = np.asarray(knots, float)
     if len(knots) < 2:
-        raise ValueError("a trajectory needs at least one piece")
+        raise ParameterError("a trajectory needs at least one piece")
     return Trajectory(PPoly(np.asarray(coeffs, float), knots))
 
 

@@ -28,11 +28,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline, PPoly
 
-from navigation.timing.profiles import _lspb_axis as lspb_segment
+from navigation.timing.profiles import lspb_axis
 from navigation.timing.profiles import cubic, quintic
 from navigation.timing.trajectory import (
     Trajectory, check_finite, check_positive, concatenate, from_pieces, merge_axes,
 )
+from worlds.checks import ParameterError, fail, one_of
 
 __all__ = ["via_points", "VIA_METHODS", "CATMULL_ROM", "BSPLINE"]
 
@@ -47,19 +48,18 @@ _MIN_POINTS = {"cubic-zero": 2, "cubic-heuristic": 2, "cubic-c2": 2, "quintic": 
 
 
 def _inputs(times, points, method):
-    if method not in VIA_METHODS:
-        raise ValueError(f"via_points: method must be one of {VIA_METHODS}, got {method!r}")
-    t = check_finite("times", times).astype(float).ravel()
-    p = check_finite("points", points).astype(float)
+    one_of("via_points", "method", method, VIA_METHODS)
+    t = check_finite("via_points", "times", times).astype(float).ravel()
+    p = check_finite("via_points", "points", points).astype(float)
     if p.ndim == 1:
         p = p[:, None]
     if p.ndim != 2 or len(p) != len(t):
-        raise ValueError(f"via_points: points must be [n] or [n, n_axes] with n = len(times) = "
-                         f"{len(t)}, got shape {np.shape(points)}")
+        fail("via_points", "points", f"of shape [n] or [n, n_axes] with n = len(times) = {len(t)}",
+             got=f"shape {np.shape(points)}")
     if len(t) < _MIN_POINTS[method]:
-        raise ValueError(f"via_points: {method} needs at least {_MIN_POINTS[method]} points, got {len(t)}")
+        raise ParameterError(f"via_points: {method} needs at least {_MIN_POINTS[method]} points, got {len(t)}")
     if np.any(np.diff(t) <= 0):
-        raise ValueError("via_points: times must be strictly increasing")
+        raise ParameterError("via_points: times must be strictly increasing")
     return t - t[0], p
 
 
@@ -79,7 +79,7 @@ def _heuristic_velocities(t, p):
     return v
 
 
-def _lspb_axis(t, p, a):
+def _lspb_through(t, p, a):
     """Craig (3rd ed., sec. 7.3) for one axis: returns the 1-D PPoly and the deviation at each
     interior via point (|q(t_k) - p_k|)."""
     n = len(t)
@@ -92,22 +92,22 @@ def _lspb_axis(t, p, a):
         D = abs(p[1] - p[0])
         disc = a * a * td[0] ** 2 - 4 * a * D
         if disc < 0:
-            raise ValueError(f"via_points(lspb): a_max = {a:g} is too small for the segment")
+            raise ParameterError(f"via_points(lspb): a_max = {a:g} is too small for the segment")
         tb1 = td[0] / 2 - np.sqrt(disc) / (2 * a)
-        return lspb_segment(p[0], p[1] - p[0], a * tb1, a, t[-1]), np.zeros(0)
+        return lspb_axis(p[0], p[1] - p[0], a * tb1, a, t[-1]), np.zeros(0)
     # First and last segments.
     s = np.sign(p[1] - p[0]) or 1.0
     acc[0] = s * a
     disc = td[0] ** 2 - 2 * (p[1] - p[0]) / acc[0]
     if disc < 0:
-        raise ValueError(f"via_points(lspb): a_max = {a:g} is too small for the first segment")
+        raise ParameterError(f"via_points(lspb): a_max = {a:g} is too small for the first segment")
     tb[0] = td[0] - np.sqrt(disc)
     vel[0] = (p[1] - p[0]) / (td[0] - tb[0] / 2) if p[1] != p[0] else 0.0
     s = np.sign(p[-2] - p[-1]) or 1.0
     acc[-1] = s * a
     disc = td[-1] ** 2 + 2 * (p[-1] - p[-2]) / acc[-1]
     if disc < 0:
-        raise ValueError(f"via_points(lspb): a_max = {a:g} is too small for the last segment")
+        raise ParameterError(f"via_points(lspb): a_max = {a:g} is too small for the last segment")
     tb[-1] = td[-1] - np.sqrt(disc)
     vel[-1] = (p[-1] - p[-2]) / (td[-1] - tb[-1] / 2) if p[-1] != p[-2] else 0.0
     for i in range(1, n - 2):
@@ -120,8 +120,8 @@ def _lspb_axis(t, p, a):
     for i in range(n - 1):
         lin = td[i] - (tb[i] if i == 0 else tb[i] / 2) - (tb[i + 1] if i == n - 2 else tb[i + 1] / 2)
         if lin < -1e-12:
-            raise ValueError(f"via_points(lspb): a_max = {a:g} is too small: the blends of "
-                             f"segment {i} overlap; raise a_max or lengthen the segment")
+            raise ParameterError(f"via_points(lspb): a_max = {a:g} is too small: the blends of "
+                                 f"segment {i} overlap; raise a_max or lengthen the segment")
     # Pieces: blend 0 on [0, tb0], blend k centred on t_k, blend n-1 on [T - tb, T].
     starts = [0.0] + [t[k] - tb[k] / 2 for k in range(1, n - 1)] + [t[-1] - tb[-1]]
     ends = [tb[0]] + [t[k] + tb[k] / 2 for k in range(1, n - 1)] + [t[-1]]
@@ -176,9 +176,9 @@ def via_points(times, points, method: str = "cubic-c2", *, a_max=None) -> Trajec
                             for i in range(n - 1)])
     if method == "lspb":
         if a_max is None:
-            raise ValueError("via_points(lspb): give a_max, the blend acceleration")
-        acc = np.broadcast_to(check_positive("a_max", a_max), (m,)).astype(float)
-        axes, dev = zip(*[_lspb_axis(t, p[:, i], acc[i]) for i in range(m)])
+            raise ParameterError("via_points(lspb): give a_max, the blend acceleration")
+        acc = np.broadcast_to(check_positive("via_points", "a_max", a_max), (m,)).astype(float)
+        axes, dev = zip(*[_lspb_through(t, p[:, i], acc[i]) for i in range(m)])
         tr = merge_axes(list(axes))
         tr.info["deviation"] = np.stack(dev, axis=-1) if n > 2 else np.zeros((0, m))
         return tr
@@ -190,8 +190,8 @@ def via_points(times, points, method: str = "cubic-c2", *, a_max=None) -> Trajec
     # bspline
     h = np.diff(t)
     if not np.allclose(h, h[0], rtol=1e-9):
-        raise ValueError("via_points(bspline): times must be uniformly spaced (a uniform "
-                         "B-spline shares the time span equally between its segments)")
+        raise ParameterError("via_points(bspline): times must be uniformly spaced (a uniform "
+                             "B-spline shares the time span equally between its segments)")
     ctrl = np.concatenate([p[:1], p[:1], p, p[-1:], p[-1:]])
     segs = len(ctrl) - 3
     dt = t[-1] / segs
