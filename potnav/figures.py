@@ -1,0 +1,192 @@
+"""The figures of the pipeline, laid out from the drawing functions of :mod:`potnav.plots`.
+
+Each function builds one matplotlib figure from results the pipeline computed and returns
+it (``potnav.writers.save_figure`` writes and closes it). Nothing here computes a result
+of its own: the field's grid is sampled by :func:`fields.potential_grid`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["new", "world_field", "field_figure", "plan_figure", "run_figure", "sweep_figure",
+           "minima_figure", "worlds_figure", "oscillation_figure", "escape_figure", "animation"]
+
+
+def new(ncols=1, nrows=1, size=5.0, **kw):
+    """``(plt, fig, axes)`` with ``axes`` ``[nrows, ncols]``, on the Agg backend."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(nrows, ncols, figsize=(size * ncols, size * nrows), squeeze=False, **kw)
+    return plt, fig, axes
+
+
+def world_field(ax, world, field, part="total", resolution=160, style="contour"):
+    """The potential (contours or a heat map) under the world; returns the grid."""
+    import fields
+    from potnav import plots
+    grid = fields.potential_grid(field.world, field.params, field.spec, resolution, part)
+    if style == "heatmap":
+        plots.draw_heatmap(ax, grid)
+    else:
+        plots.draw_field(ax, grid)
+    plots.draw_world(ax, world, influence=float(field.params.rho0))
+    ax.set_title(f"{world.name}: {part} potential", fontsize=10)
+    return grid
+
+
+def field_figure(world, field, part, resolution, style):
+    """``(fig, ax, grid)``: one axis with the field of ``world``."""
+    plt, fig, axes = new()
+    ax = axes[0, 0]
+    grid = world_field(ax, world, field, part, resolution, style)
+    return fig, ax, grid
+
+
+def plan_figure(world, field, path, tr, summary):
+    """The path over the field beside position, velocity and acceleration against time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from potnav import plots
+    fig = plt.figure(figsize=(12, 5))
+    gs = fig.add_gridspec(3, 2, width_ratios=(1.1, 1))
+    ax = fig.add_subplot(gs[:, 0])
+    world_field(ax, world, field, resolution=120)
+    plots.draw_paths(ax, [path], [summary["status"]])
+    timed = np.asarray(tr.info["path"])
+    ax.plot(timed[:, 0], timed[:, 1], ".", color="white", ms=2)
+    ax.set_title(f"{world.name}: {summary['status'].lower().replace('_', ' ')} in "
+                 f"{summary['n_steps']} steps, {summary['path_length']:.2f} m", fontsize=10)
+    taxes = [fig.add_subplot(gs[i, 1]) for i in range(3)]
+    plots.draw_trajectory(taxes, tr)
+    taxes[0].set_title(f"{summary['profile']}: {tr.duration:.1f} s", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def run_figure(world, field, tr, ex):
+    """The executed path over the planned one and the field, beside the tracking error."""
+    from potnav import plots
+    plt, fig, axes = new(2, 1, size=5.0, gridspec_kw={"width_ratios": (1.1, 1)})
+    world_field(axes[0, 0], world, field, resolution=120)
+    plots.draw_execution(axes[0, 0], ex, planned=tr.info["path"])
+    axes[0, 0].set_title(f"{world.name}: executed ({'goal reached' if ex.reached_goal else 'goal missed'}"
+                         f", {len(ex.contacts)} contacts)", fontsize=10)
+    ax = axes[0, 1]
+    ax.plot(ex.t, ex.error * 1000, lw=1)
+    ax.axhline(0.05 * world.robot_radius * 1000, color="red", ls=":", label="5% of the radius")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("tracking error [mm]")
+    ax.set_title(f"max {ex.max_error * 1000:.2f} mm, rms {ex.rms_error * 1000:.2f} mm", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.set_box_aspect(1)
+    fig.tight_layout()
+    return fig
+
+
+def animation(path, world, ex, frames=80):
+    """The execution as an animated GIF at ``path`` (a :class:`potnav.writers.Target`)."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    from matplotlib.patches import Circle
+    from potnav import plots
+    plt, fig, axes = new(1, 1, size=4.0)
+    ax = axes[0, 0]
+    plots.draw_world(ax, world)
+    ax.plot(ex.desired_position[:, 0], ex.desired_position[:, 1], "--", color="grey", lw=1)
+    trail, = ax.plot([], [], color="#1f77b4", lw=1.2)
+    robot = ax.add_patch(Circle(ex.position[0], world.robot_radius, color="#1f77b4"))
+    idx = np.unique(np.linspace(0, len(ex.t) - 1, frames).astype(int))
+
+    def frame(k):
+        i = idx[k]
+        trail.set_data(ex.position[: i + 1, 0], ex.position[: i + 1, 1])
+        robot.center = ex.position[i]
+        ax.set_title(f"t = {ex.t[i]:.1f} s", fontsize=9)
+        return trail, robot
+
+    FuncAnimation(fig, frame, frames=len(idx), blit=False).save(path.staged,
+                                                                writer=PillowWriter(fps=15), dpi=60)
+    plt.close(fig)
+    return str(path)
+
+
+def sweep_figure(world, res, shares):
+    """Six maps over step size x influence: success, path length, the failures' shares."""
+    from potnav import plots
+    plt, fig, axes = new(3, 2, size=3.6)
+    panels = [(res.success_rate, "success rate", "Greens", 0, 1),
+              (res.mean_path_length, "mean path length of successes [m]", "viridis", None, None),
+              (shares["local_minimum"], "share: local minimum", "Reds", 0, 1),
+              (shares["oscillation"], "share: oscillation", "Oranges", 0, 1),
+              (shares["collision"], "share: collision", "Purples", 0, 1),
+              (shares["max_steps"] + shares["diverged"], "share: max steps or diverged", "Greys", 0, 1)]
+    for ax, (v, title, cmap, lo, hi) in zip(axes.flat, panels):
+        im = plots.draw_sweep(ax, res, v, title=title, cmap=cmap, vmin=lo, vmax=hi)
+        fig.colorbar(im, ax=ax, fraction=0.046)
+    fig.suptitle(f"{world.name}: {res.status.shape[-1]} starts per cell", fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
+def minima_figure(world, field, atlas, paths=None):
+    """The basins of the atlas over the field (and descent paths, if given)."""
+    from potnav import plots
+    plt, fig, axes = new(1, 1, size=6.0)
+    ax = axes[0, 0]
+    world_field(ax, world, field, resolution=120)
+    plots.draw_basins(ax, atlas)
+    if paths is not None:
+        plots.draw_paths(ax, *paths, legend=False)
+    n_min = len(atlas.of_kind("local_minimum"))
+    ax.set_title(f"{world.name}: {n_min} local minim{'um' if n_min == 1 else 'a'}, "
+                 f"{len(atlas.of_kind('saddle'))} saddle(s); basins coloured", fontsize=10)
+    return fig
+
+
+def worlds_figure(items, ncols=3):
+    """One panel per ``(world, field)`` of ``items``: its field, titled with its ``expect``."""
+    plt, fig, axes = new(ncols, math.ceil(len(items) / ncols), size=3.6)
+    for ax, (w, field) in zip(axes.flat, items):
+        world_field(ax, w, field, resolution=120)
+        ax.set_title(f"{w.name} ({w.expect})", fontsize=9)
+    for ax in list(axes.flat)[len(items):]:
+        ax.axis("off")
+    fig.tight_layout()
+    return fig
+
+
+def oscillation_figure(world, field, runs):
+    """One panel per ``(step size, descent result)`` of ``runs``: the path and its outcome."""
+    from potnav import plots
+    plt, fig, axes = new(len(runs), 1, size=4.5)
+    for ax, (step, r) in zip(axes.flat, runs):
+        world_field(ax, world, field, resolution=120)
+        plots.draw_paths(ax, [np.asarray(r.path)[: int(r.n_steps) + 1]], [r.outcome.name])
+        ax.set_title(f"{world.name}, step {step}: {r.outcome.name.lower()}"
+                     + (f" (period {int(r.oscillation_period)})" if int(r.oscillation_period) else ""),
+                     fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def escape_figure(world, field, path, tr, ex, trapped, summary):
+    """An executed escape: the trajectory the robot followed, the descent with escapes, and
+    where plain descent is ``trapped``."""
+    from potnav import plots
+    plt, fig, axes = new(1, 1, size=5.5)
+    ax = axes[0, 0]
+    world_field(ax, world, field, resolution=120)
+    plots.draw_execution(ax, ex, planned=tr.info["path"])
+    ax.plot(*trapped, "X", color=plots.OUTCOME_COLORS["LOCAL_MINIMUM"], mec="k", ms=11)
+    ax.plot(path[:, 0], path[:, 1], color=plots.OUTCOME_COLORS["REACHED"], lw=0.6, alpha=0.6,
+            label="descent with escapes")
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    ax.set_title(f"{world.name}: escaped ({summary['n_escapes']} random walks), shortcut, executed: "
+                 f"{'goal' if ex.reached_goal else 'missed'}, {len(ex.contacts)} contacts, "
+                 f"max error {ex.max_error * 1000:.2f} mm", fontsize=9)
+    return fig

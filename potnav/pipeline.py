@@ -1,0 +1,412 @@
+"""The pipeline as Python functions: keyword arguments in, summaries out.
+
+Each function runs one job of the ``potnav`` CLI (``field``, ``plan``, ``run``, ``sweep``,
+``minima``, ``demo``) and returns its summary, a dict of plain values and NumPy arrays
+(what ``--json`` prints). With ``out_dir`` it also writes the job's files there, all of them
+or none (see :class:`potnav.writers.Output`); without it, it only computes. Bad input raises
+:class:`worlds.ParameterError` or :class:`worlds.WorldError` with a one-line message.
+
+The numbers are the library's own objects: ``params`` a :class:`fields.FieldParams`,
+``spec`` a :class:`fields.FieldSpec`, ``descent`` a :class:`navigation.DescentParams`,
+``config`` a :class:`navigation.DescentConfig`, ``timing`` a :class:`Timing`.
+
+>>> from potnav import pipeline
+>>> s = pipeline.plan("open")
+>>> s["status"], s["limits"]["within"]
+('REACHED', True)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable, Optional
+
+import numpy as np
+
+import fields
+import navigation as nav
+import worlds
+from potnav import figures
+from potnav.writers import Output, save_figure, slug, write_csv, write_json
+from worlds.checks import ParameterError, boolean, integer, one_of, positive
+
+__all__ = ["Timing", "load_world", "starts", "worlds_table", "field", "plan", "run", "sweep",
+           "minima", "demo", "MAX_SAMPLES", "SWEEP_STEP_SIZES", "SWEEP_INFLUENCES",
+           "FAILURES", "START_MARGIN", "STYLES"]
+
+#: The most rows ``trajectory.csv`` may get (duration / ``sample_dt``).
+MAX_SAMPLES = 10_000_000
+#: The default axes of a sweep: ``(lo, hi, n)`` of step sizes and influence distances (m).
+SWEEP_STEP_SIZES = (0.005, 0.2, 8)
+SWEEP_INFLUENCES = (0.2, 2.0, 8)
+#: The outcomes other than success, as the summaries name their shares.
+FAILURES = ("local_minimum", "oscillation", "collision", "max_steps", "diverged")
+#: The styles of a field figure.
+STYLES = ("contour", "heatmap")
+#: The least clearance of a random start, metres.
+START_MARGIN = 0.05
+
+
+@dataclasses.dataclass(frozen=True)
+class Timing:
+    """How a descent path is timed (see :func:`navigation.time_parameterise`).
+
+    Attributes:
+      profile: one of :data:`navigation.PROFILES`.
+      v_max, a_max: speed (m/s) and acceleration (m/s²) limits.
+      j_max: jerk limit of the S-curve, m/s³ (used by ``"scurve"`` only).
+      simplify: path simplification tolerance, m, never cutting into an obstacle.
+      shortcut: straight shortcuts keeping the robot this many metres clear (None: none).
+      sample_dt: time step of ``trajectory.csv``, s.
+    """
+
+    profile: str = "topp"
+    v_max: float = 0.5
+    a_max: float = 0.5
+    j_max: float = 2.0
+    simplify: float = 0.02
+    shortcut: Optional[float] = None
+    sample_dt: float = 0.05
+
+    def __post_init__(self):
+        one_of("Timing", "profile", self.profile, nav.PROFILES)
+        for name in ("v_max", "a_max", "j_max", "simplify", "sample_dt"):
+            positive("Timing", name, getattr(self, name))
+        if self.shortcut is not None:
+            positive("Timing", "shortcut", self.shortcut, zero=True)
+
+    @property
+    def jerk(self) -> Optional[float]:
+        """The jerk limit the profile uses (None unless ``"scurve"``)."""
+        return self.j_max if self.profile == "scurve" else None
+
+
+def load_world(world, start=None, goal=None) -> worlds.World:
+    """A :class:`worlds.World` from a ``World``, a built-in name or a world file, with its
+    start and goal replaced when given (and the result validated)."""
+    w = world if isinstance(world, worlds.World) else worlds.load(world)
+    changes = {k: tuple(v) for k, v in (("start", start), ("goal", goal)) if v is not None}
+    return worlds.validate(w.replace(**changes), f"{w.name} (start/goal)") if changes else w
+
+
+def starts(world: worlds.World, n: int, seed: int, radius: Optional[float] = None) -> np.ndarray:
+    """The world's start and ``n - 1`` seeded random free starts (within ``radius`` metres
+    of it, or anywhere), each with the robot at least :data:`START_MARGIN` clear."""
+    return worlds.sample_free(world, n, np.random.default_rng(seed), margin=START_MARGIN,
+                              include_start=True, radius=radius)
+
+
+def _output(out_dir):
+    return Output(out_dir) if out_dir is not None else None
+
+
+class _NoOutput:
+    """What a job writes into when it has no ``out_dir``: nothing."""
+
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *exc):
+        return None
+
+
+def _writing(out_dir):
+    return _output(out_dir) or _NoOutput()
+
+
+def worlds_table() -> dict:
+    """Every built-in world: name, number of obstacles, ``expect`` and description."""
+    rows = []
+    for name in worlds.names():
+        w = worlds.load(name)
+        rows.append({"name": name, "obstacles": len(w.obstacles), "expect": w.expect,
+                     "description": w.description})
+    return {"worlds": rows}
+
+
+def _descent_paths(field_, starts_, descent, config, key=None):
+    """Paths (trimmed to their steps) and outcome names of a batch of descents."""
+    r = nav.descend_batch(field_, starts_, descent, config, key)
+    n, path, status = np.asarray(r.n_steps), np.asarray(r.path), np.asarray(r.status)
+    return [path[i, : n[i] + 1] for i in range(len(n))], [nav.Status(int(s)).name for s in status]
+
+
+def _minima_rows(atlas):
+    return [{"kind": p.kind, "x": float(p.position[0]), "y": float(p.position[1]),
+             "potential": float(p.potential), "basin_fraction": float(p.basin_fraction),
+             "eigenvalues": [float(e) for e in p.eigenvalues], "n_starts": int(p.n_starts)}
+            for p in atlas.points]
+
+
+def field(world, *, params: fields.FieldParams = fields.FieldParams(),
+          spec: fields.FieldSpec = fields.FieldSpec(), part: str = "total",
+          resolution: int = 200, style: str = "contour", paths: int = 0, minima: bool = False,
+          minima_resolution: int = 31, descent: nav.DescentParams = nav.DescentParams(),
+          config: nav.DescentConfig = nav.DescentConfig(), seed: int = 0,
+          out_dir=None, svg: bool = False) -> dict:
+    """A world's potential (``part``) on a grid, optionally with the minima atlas and
+    descent paths from ``paths`` starts (the world's and ``paths - 1`` random ones); writes
+    ``field_<world>_<part>.png``."""
+    world = load_world(world)
+    one_of("field", "style", style, STYLES)
+    paths = integer("field", "paths", paths, 0)
+    f = fields.Field(world, params, spec)
+    with _writing(out_dir) as out:
+        fig, ax, grid = figures.field_figure(world, f, part, resolution, style)
+        summary = {"world": world.name, "part": part, "grid": [len(grid.x), len(grid.y)],
+                   "potential_min": float(grid.value.min()),
+                   "potential_max": float(grid.value.max())}
+        if boolean("field", "minima", minima):
+            from potnav import plots
+            atlas = nav.find_minima(f, resolution=minima_resolution)
+            plots.draw_basins(ax, atlas)
+            summary["critical_points"] = _minima_rows(atlas)
+        if paths:
+            from potnav import plots
+            p, names = _descent_paths(f, starts(world, paths, seed), descent,
+                                      dataclasses.replace(config, escapes=0))
+            plots.draw_paths(ax, p, names)
+            summary["outcomes"] = {k: names.count(k) for k in sorted(set(names))}
+        stem = f"field_{slug(world.name)}_{part}"
+        summary["files"] = save_figure(fig, out, stem, svg) if out else _close(fig)
+    return summary
+
+
+def _close(fig) -> list:
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+    return []
+
+
+def _plan(world, f, descent, config, seed, timing):
+    """The descent from the world's start and its timing: ``(result, path, trajectory,
+    summary)``."""
+    import jax
+    r = nav.descend(f, world.start, descent, config, jax.random.key(seed))
+    path = np.asarray(r.path, float)[: int(r.n_steps) + 1]
+    tr = nav.time_parameterise(path, v_max=timing.v_max, a_max=timing.a_max, j_max=timing.jerk,
+                               profile=timing.profile, simplify=timing.simplify,
+                               shortcut=timing.shortcut, world=world)
+    rep = tr.limits()
+    limits = {"v_max": timing.v_max, "a_max": timing.a_max,
+              "peak_velocity": rep.v, "peak_acceleration": rep.a, "peak_jerk": rep.j,
+              "within": bool(rep.within(timing.v_max, timing.a_max, timing.jerk, rtol=1e-6))}
+    summary = {"world": world.name, "status": r.outcome.name,
+               "reached": r.outcome == nav.Status.REACHED, "n_steps": int(r.n_steps),
+               "path_length": float(r.path_length), "min_clearance": float(r.min_clearance),
+               "n_escapes": int(r.n_escapes), "oscillation_period": int(r.oscillation_period),
+               "final_position": np.asarray(r.final_position, float), "start": world.start,
+               "goal": world.goal, "method": config.method, "step_size": descent.step_size,
+               "profile": timing.profile, "simplify": timing.simplify,
+               "shortcut": timing.shortcut, "duration": tr.duration,
+               "path_points_timed": len(tr.info["path"]), "limits": limits}
+    return r, path, tr, summary
+
+
+def _plan_files(out, world, f, path, tr, summary, timing, svg):
+    """path.csv, trajectory.csv (every ``timing.sample_dt`` s) and plan.png."""
+    dt = timing.sample_dt
+    if tr.duration / dt > MAX_SAMPLES:
+        raise ParameterError(f"Timing.sample_dt = {dt:g} s gives {tr.duration / dt:.3g} rows "
+                             f"of trajectory.csv for the {tr.duration:.3g} s trajectory, more "
+                             f"than {MAX_SAMPLES:,}; raise it")
+    files = [write_csv(out / "path.csv", ["step", "x", "y"],
+                       [(i, x, y) for i, (x, y) in enumerate(path)])]
+    t = np.arange(0.0, tr.duration + 1e-12, dt)
+    if len(t) == 0 or t[-1] < tr.duration:
+        t = np.append(t, tr.duration)
+    s = tr.sample(t)
+    files.append(write_csv(out / "trajectory.csv", ["t", "x", "y", "vx", "vy", "ax", "ay"],
+                           np.column_stack([t, s.q, s.qd, s.qdd]).tolist()))
+    return files + save_figure(figures.plan_figure(world, f, path, tr, summary), out, "plan", svg)
+
+
+def plan(world, *, start=None, goal=None, params: fields.FieldParams = fields.FieldParams(),
+         spec: fields.FieldSpec = fields.FieldSpec(),
+         descent: nav.DescentParams = nav.DescentParams(),
+         config: nav.DescentConfig = nav.DescentConfig(), seed: int = 0,
+         timing: Timing = Timing(), out_dir=None, svg: bool = False) -> dict:
+    """Gradient descent from the world's start (or ``start``), then a timing law along the
+    path; writes ``path.csv``, ``trajectory.csv``, ``plan.json`` and ``plan.png``."""
+    world = load_world(world, start, goal)
+    f = fields.Field(world, params, spec)
+    with _writing(out_dir) as out:
+        r, path, tr, summary = _plan(world, f, descent, config, seed, timing)
+        if out:
+            files = _plan_files(out, world, f, path, tr, summary, timing, svg)
+            summary["files"] = files + [write_json(out / "plan.json", dict(summary, files=files))]
+        else:
+            summary["files"] = []
+    return summary
+
+
+def run(world, *, start=None, goal=None, params: fields.FieldParams = fields.FieldParams(),
+        spec: fields.FieldSpec = fields.FieldSpec(),
+        descent: nav.DescentParams = nav.DescentParams(),
+        config: nav.DescentConfig = nav.DescentConfig(), seed: int = 0,
+        timing: Timing = Timing(), goal_tolerance: float = 0.1, gif: bool = False,
+        out_dir=None, svg: bool = False) -> dict:
+    """:func:`plan`, then execution on the Pymunk point robot with a PD plus feed-forward
+    tracker; adds ``execution.csv``, ``run.png``, ``run.json`` (and ``run.gif``)."""
+    import envs
+    world = load_world(world, start, goal)
+    f = fields.Field(world, params, spec)
+    with _writing(out_dir) as out:
+        r, path, tr, summary = _plan(world, f, descent, config, seed, timing)
+        ex = envs.execute(world, tr, goal_tolerance=goal_tolerance)
+        summary.update({
+            "reached_goal": ex.reached_goal, "final_distance": ex.final_distance,
+            "tracking": {"max_error": ex.max_error, "rms_error": ex.rms_error,
+                         "saturated_ticks": ex.saturated, "ticks": len(ex.t)},
+            "contacts": [{"obstacle": c.obstacle, "start_time": c.start_time,
+                          "end_time": c.end_time, "position": c.position, "depth": c.depth}
+                         for c in ex.contacts]})
+        if not out:
+            summary["files"] = []
+            return summary
+        files = _plan_files(out, world, f, path, tr, summary, timing, svg)
+        files.append(write_csv(out / "execution.csv",
+                               ["t", "x", "y", "vx", "vy", "x_desired", "y_desired", "error", "fx", "fy"],
+                               np.column_stack([ex.t, ex.position, ex.velocity, ex.desired_position,
+                                                ex.error, ex.force]).tolist()))
+        files += save_figure(figures.run_figure(world, f, tr, ex), out, "run", svg)
+        if boolean("run", "gif", gif):
+            files.append(figures.animation(out / "run.gif", world, ex))
+        summary["files"] = files + [write_json(out / "run.json", dict(summary, files=files))]
+    return summary
+
+
+def _sweep(world, f, step_sizes, influences, n_starts, start_radius, config, seed, progress):
+    import jax
+    res = nav.sweep(f, starts(world, n_starts, seed, start_radius), step_sizes, influences,
+                    config, key=jax.random.key(seed), progress=progress)
+    shares = {name: res.share(getattr(nav.Status, name.upper())) for name in FAILURES}
+    return res, shares
+
+
+def sweep(world, *, step_sizes=np.linspace(*SWEEP_STEP_SIZES[:2], SWEEP_STEP_SIZES[2]),
+          influences=np.linspace(*SWEEP_INFLUENCES[:2], SWEEP_INFLUENCES[2]),
+          starts: int = 32, start_radius: Optional[float] = None,
+          params: fields.FieldParams = fields.FieldParams(),
+          spec: fields.FieldSpec = fields.FieldSpec(),
+          config: nav.DescentConfig = nav.DescentConfig(safeguard=False, record_path=False),
+          seed: int = 0, out_dir=None, svg: bool = False,
+          progress: Optional[Callable[[int, int], None]] = None) -> dict:
+    """Batched descents from ``starts`` starts (the world's and ``starts - 1`` random ones,
+    within ``start_radius`` of it) for every step size and influence distance; writes
+    ``sweep.csv`` (one row per cell), ``sweep.json`` and ``sweep.png``. The safeguard is off
+    by default, so that too-large steps show their collisions."""
+    world = load_world(world)
+    f = fields.Field(world, params, spec)
+    with _writing(out_dir) as out:
+        res, shares = _sweep(world, f, step_sizes, influences, starts, start_radius, config,
+                             seed, progress)
+        diverged = [{"step_size": float(res.step_sizes[i]), "influence": float(res.influences[j]),
+                     "share": float(shares["diverged"][i, j])}
+                    for i, j in zip(*np.nonzero(shares["diverged"]))]
+        best = np.unravel_index(np.argmax(res.success_rate), res.success_rate.shape)
+        summary = {"world": world.name, "step_sizes": res.step_sizes, "influences": res.influences,
+                   "starts": int(res.status.shape[-1]), "method": config.method,
+                   "safeguard": config.safeguard, "max_steps": config.max_steps,
+                   "success_rate": res.success_rate, "mean_steps": res.mean_steps,
+                   "mean_path_length": res.mean_path_length, "shares": shares,
+                   "best": {"step_size": float(res.step_sizes[best[0]]),
+                            "influence": float(res.influences[best[1]]),
+                            "success_rate": float(res.success_rate[best])},
+                   "diverged_cells": diverged, "runs": int(res.status.size),
+                   "outcomes": {s.name.lower(): int(np.sum(res.status == s)) for s in nav.Status}}
+        if not out:
+            summary["files"] = []
+            return summary
+        rows = []
+        for i, s in enumerate(res.step_sizes):
+            for j, r in enumerate(res.influences):
+                rows.append([float(s), float(r), res.status.shape[-1], res.success_rate[i, j],
+                             res.mean_steps[i, j], res.mean_path_length[i, j]]
+                            + [shares[k][i, j] for k in shares])
+        files = [write_csv(out / "sweep.csv", ["step_size", "influence", "runs", "success_rate",
+                                               "mean_steps", "mean_path_length"] + list(shares), rows)]
+        files += save_figure(figures.sweep_figure(world, res, shares), out, "sweep", svg)
+        summary["files"] = files + [write_json(out / "sweep.json", dict(summary, files=files))]
+    return summary
+
+
+def minima(world, *, resolution: int = 31, params: fields.FieldParams = fields.FieldParams(),
+           spec: fields.FieldSpec = fields.FieldSpec(), out_dir=None, svg: bool = False) -> dict:
+    """The minima atlas: descents from a ``resolution`` x ``resolution`` grid of starts,
+    their end points clustered and classified by the Hessian; writes ``minima.csv``,
+    ``minima.json`` and ``minima_<world>.png``."""
+    world = load_world(world)
+    f = fields.Field(world, params, spec)
+    with _writing(out_dir) as out:
+        atlas = nav.find_minima(f, resolution=resolution)
+        rows = _minima_rows(atlas)
+        summary = {"world": world.name, "resolution": resolution, "critical_points": rows,
+                   "no_basin_share": float(np.mean((atlas.labels < 0)[atlas.free]))}
+        if not out:
+            summary["files"] = []
+            return summary
+        files = [write_csv(out / "minima.csv", ["kind", "x", "y", "potential", "basin_fraction",
+                                                "eigenvalue_1", "eigenvalue_2", "n_starts"],
+                           [[r["kind"], r["x"], r["y"], r["potential"], r["basin_fraction"],
+                             *r["eigenvalues"], r["n_starts"]] for r in rows])]
+        files += save_figure(figures.minima_figure(world, f, atlas), out,
+                             f"minima_{slug(world.name)}", svg)
+        summary["files"] = files + [write_json(out / "minima.json", dict(summary, files=files))]
+    return summary
+
+
+def demo(*, params: fields.FieldParams = fields.FieldParams(),
+         spec: fields.FieldSpec = fields.FieldSpec(), seed: int = 0, out_dir="figures",
+         say: Optional[Callable[[str], None]] = None) -> dict:
+    """The gallery: every world's field; u_trap's minimum and basins; corridor's
+    oscillation; a sweep of narrow_gap; a timed plan; an executed escape from u_trap.
+    ``say(message)`` hears of each figure as it is done."""
+    import envs
+    say = say or (lambda message: None)
+    with Output(out_dir) as out:
+        files = []
+        items = [(w, fields.Field(w, params, spec)) for w in map(worlds.load, worlds.names())]
+        files += save_figure(figures.worlds_figure(items), out, "worlds", dpi=70)
+        say("the fields of the built-in worlds")
+
+        w = worlds.load("u_trap")
+        f = fields.Field(w, params, spec)
+        atlas = nav.find_minima(f, resolution=31)
+        paths = _descent_paths(f, starts(w, 12, seed), nav.DescentParams(), nav.DescentConfig())
+        files += save_figure(figures.minima_figure(w, f, atlas, paths), out, "u_trap_minima", dpi=80)
+        say("u_trap's local minimum and basins")
+
+        w = worlds.load("corridor")
+        f = fields.Field(w, params, spec)
+        runs = [(step, nav.descend(f, (1.0, 5.3), nav.DescentParams(step_size=step)))
+                for step in (0.2, 0.01)]
+        files += save_figure(figures.oscillation_figure(w, f, runs), out, "corridor_oscillation",
+                             dpi=80)
+        say("corridor's oscillation")
+
+        w = worlds.load("narrow_gap")
+        res, shares = _sweep(w, fields.Field(w, params, spec), np.geomspace(0.005, 0.3, 8),
+                             np.linspace(0.1, 1.5, 8), 16, 1.0,
+                             nav.DescentConfig(safeguard=False, record_path=False), seed, None)
+        files += save_figure(figures.sweep_figure(w, res, shares), out, "sweep_narrow_gap", dpi=80)
+        say("a sweep of narrow_gap")
+
+        config = nav.DescentConfig(max_steps=2000)
+        w = worlds.load("corridor").replace(start=(1.0, 5.3))
+        f = fields.Field(w, params, spec)
+        _, path, tr, summary = _plan(w, f, nav.DescentParams(), config, seed, Timing())
+        files += save_figure(figures.plan_figure(w, f, path, tr, summary), out, "trajectory")
+        say("a timed plan on corridor")
+
+        w = worlds.load("u_trap")
+        f = fields.Field(w, params, spec)
+        _, path, tr, summary = _plan(w, f, nav.DescentParams(),
+                                     nav.DescentConfig(max_steps=20000, escapes=8), seed,
+                                     Timing(shortcut=0.05))
+        ex = envs.execute(w, tr)
+        trapped = np.asarray(nav.descend(f, w.start).final_position)  # plain descent's minimum
+        files += save_figure(figures.escape_figure(w, f, path, tr, ex, trapped, summary), out,
+                             "run_u_trap", dpi=80)
+        say("an executed escape from u_trap")
+    return {"files": files}
