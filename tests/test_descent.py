@@ -152,7 +152,8 @@ def u_trap():
                                     pytest.param("momentum", marks=pytest.mark.slow)])
 def test_descend_batch_equals_single_descents_exactly(u_trap, method):
     rng = np.random.default_rng(4)
-    starts = worlds.sample_free(worlds.load("u_trap"), 4, rng, margin=0.05)
+    starts = rng.uniform(1.0, 9.0, size=(6, 2))
+    starts = starts[np.asarray(u_trap.clearance(starts)) > 0.05][:4]
     steps = np.array([0.003, 0.01, 0.05, 0.2])[: len(starts)]
     cfg = DescentConfig(method=method, max_steps=400, escapes=2, walk_steps=20)
     key = jax.random.key(7)
