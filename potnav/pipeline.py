@@ -18,6 +18,7 @@ The numbers are the library's own objects: ``params`` a :class:`fields.FieldPara
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from typing import Callable, Optional
 
@@ -26,7 +27,7 @@ import numpy as np
 import fields
 import navigation as nav
 import worlds
-from potnav import figures
+from potnav import figures, plots
 from potnav.writers import Output, save_figure, slug, write_csv, write_json
 from worlds.checks import ParameterError, boolean, integer, one_of, positive
 
@@ -96,22 +97,10 @@ def starts(world: worlds.World, n: int, seed: int, radius: Optional[float] = Non
                               include_start=True, radius=radius)
 
 
-def _output(out_dir):
-    return Output(out_dir) if out_dir is not None else None
-
-
-class _NoOutput:
-    """What a job writes into when it has no ``out_dir``: nothing."""
-
-    def __enter__(self):
-        return None
-
-    def __exit__(self, *exc):
-        return None
-
-
 def _writing(out_dir):
-    return _output(out_dir) or _NoOutput()
+    """The job's :class:`Output` (all files or none), or, without ``out_dir``, nothing to
+    write into (``None``)."""
+    return Output(out_dir) if out_dir is not None else contextlib.nullcontext()
 
 
 def worlds_table() -> dict:
@@ -157,25 +146,22 @@ def field(world, *, params: fields.FieldParams = fields.FieldParams(),
                    "potential_min": float(grid.value.min()),
                    "potential_max": float(grid.value.max())}
         if boolean("field", "minima", minima):
-            from potnav import plots
             atlas = nav.find_minima(f, resolution=minima_resolution)
             plots.draw_basins(ax, atlas)
             summary["critical_points"] = _minima_rows(atlas)
         if paths:
-            from potnav import plots
             p, names = _descent_paths(f, starts(world, paths, seed), descent,
                                       dataclasses.replace(config, escapes=0))
             plots.draw_paths(ax, p, names)
             summary["outcomes"] = {k: names.count(k) for k in sorted(set(names))}
         stem = f"field_{slug(world.name)}_{part}"
-        summary["files"] = save_figure(fig, out, stem, svg) if out else _close(fig)
+        if out:
+            summary["files"] = save_figure(fig, out, stem, svg)
+        else:
+            import matplotlib.pyplot as plt
+            plt.close(fig)
+            summary["files"] = []
     return summary
-
-
-def _close(fig) -> list:
-    import matplotlib.pyplot as plt
-    plt.close(fig)
-    return []
 
 
 def _plan(world, f, descent, config, seed, timing):
