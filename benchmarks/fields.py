@@ -4,6 +4,10 @@
 what is measured), beside the vectorised NumPy implementation of the same potential in
 ``benchmarks/numpy_field.py``. Run: ``python benchmarks/fields.py`` (or ``make bench``).
 Target (issue 2): at least 8 M gradient evaluations per second, and 8 times NumPy.
+
+A second table (issue 12): every field kind's gradient evaluations per second on the same
+points (``field.gradient_xy`` in the same jitted loop), and the grid fields' build times at
+0.05 m and 0.02 m (median of three builds after one that compiles the node clearances).
 """
 
 from __future__ import annotations
@@ -101,6 +105,41 @@ def main():
         rate = evals / t
         print(f"{name:40s} {t:9.4f} {rate / 1e6:9.2f} {rate / numpy_rate:8.1f}")
     print(f"max relative gradient difference JAX vs NumPy: {err:.1e}")
+    kinds_table(q)
+
+
+def kinds_table(q):
+    """Gradient evaluations per second of every field kind, and grid build times."""
+    w = "cluttered"
+    qxy = jnp.asarray(q.T)
+    evals = N_POINTS * N_STEPS
+    print()
+    print(f"{'field kind':12s} {'seconds':>9s} {'M grad/s':>9s} {'build 0.05 m [s]':>17s} "
+          f"{'build 0.02 m [s]':>17s}")
+    for kind in fields.KINDS:
+        builds = []
+        if kind in fields.GRID_KINDS:
+            for h in (0.05, 0.02):
+                fields.make_field(kind, w, resolution=h)  # compiles the clearance at this size
+                times = []
+                for _ in range(3):
+                    t = time.perf_counter()
+                    f = fields.make_field(kind, w, resolution=h)
+                    times.append(time.perf_counter() - t)
+                builds.append(float(np.median(times)))
+            f = fields.make_field(kind, w)
+        else:
+            f = fields.make_field(kind, w)
+
+        @jax.jit
+        def loop(qxy, f):
+            def body(_, qxy):
+                return qxy - STEP * f.gradient_xy(qxy)
+            return jax.lax.fori_loop(0, N_STEPS, body, qxy)
+
+        t = best_of(lambda: loop(qxy, f).block_until_ready(), 3)
+        b = [f"{x:17.3f}" for x in builds] or [f"{'-':>17s}"] * 2
+        print(f"{kind:12s} {t:9.4f} {evals / t / 1e6:9.2f} {b[0]} {b[1]}")
 
 
 if __name__ == "__main__":

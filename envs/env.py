@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 
 import gymnasium as gym
+import jax
 import numpy as np
 from gymnasium import spaces
 
@@ -34,6 +36,11 @@ def resolve_world(world) -> worlds.World:
         return worlds.load(world)
     raise TypeError(f"world must be a worlds.World, a name, a path or 'random:SEED', "
                     f"got {type(world).__name__}")
+
+
+@jax.jit
+def _point_gradient(field, q):
+    return field.gradient(q)
 
 
 class PotentialNavEnv(gym.Env):
@@ -71,7 +78,8 @@ class PotentialNavEnv(gym.Env):
     | 6 + 2 g ... | range scan (if ``n_rays`` > 0): distance from the robot's centre to the first obstacle or wall along ray k at angle :math:`2\pi k / n` in the world frame, capped at ``scan_range`` | 0 | scan_range | m |
 
     :math:`U` is the potential of :mod:`fields` with ``field_params`` and ``field_spec`` and the
-    episode's goal. The speed never exceeds :math:`\sqrt 2\,` ``max_speed`` (drag), so the
+    episode's goal, or that of ``field`` (any kind of :data:`fields.KINDS`: a name, or a
+    field built on this world). The speed never exceeds :math:`\sqrt 2\,` ``max_speed`` (drag), so the
     velocity entries are inside their bounds; every entry is clipped to the box anyway.
 
     ## Rewards
@@ -107,7 +115,11 @@ class PotentialNavEnv(gym.Env):
 
     ## Arguments
     ``world`` (name, path, ``worlds.World`` or ``"random:SEED"``), ``robot``
-    (:class:`envs.RobotParams`), ``field_params``, ``field_spec``, ``gradient_obs``,
+    (:class:`envs.RobotParams`), ``field_params``, ``field_spec``, ``field`` (a kind of
+    :data:`fields.KINDS` with its defaults, or a field object built on this world, e.g.
+    ``fields.navigation_function(world, kappa=8)``; the additive kinds are evaluated per step
+    in NumPy from Pymunk's distances, the others by one compiled JAX call per step, and a
+    grid field is rebuilt, once per goal, when the episode's goal changes), ``gradient_obs``,
     ``gradient_cap`` (N), ``n_rays``, ``scan_range`` (m), ``goal_tolerance`` (m),
     ``progress_weight``, ``success_bonus``, ``collision_penalty``, ``control_cost``,
     ``terminate_on_collision``, ``max_episode_steps``, ``random_start``, ``random_goal``,
@@ -127,7 +139,7 @@ class PotentialNavEnv(gym.Env):
 
     def __init__(self, world="open", *, robot: RobotParams = RobotParams(),
                  field_params: fields.FieldParams = fields.FieldParams(),
-                 field_spec: fields.FieldSpec = fields.FieldSpec(),
+                 field_spec: fields.FieldSpec = fields.FieldSpec(), field=None,
                  gradient_obs: bool = False, gradient_cap: float = 10.0,
                  n_rays: int = 0, scan_range: float = 2.0, goal_tolerance: float = 0.1,
                  progress_weight: float = 1.0, success_bonus: float = 10.0,
@@ -146,6 +158,25 @@ class PotentialNavEnv(gym.Env):
         except TypeError:
             fail("PotentialNavEnv", "field_params", "scalars (one field per env)", field_params)
         self.field_spec = field_spec
+        self.field = None  # a field of another kind than the additive one (or None)
+        self._fields_by_goal = {}
+        if isinstance(field, str):
+            one_of("PotentialNavEnv", "field", field, fields.KINDS)
+            if field in ("khatib", "gnron"):
+                self.field_spec = dataclasses.replace(field_spec, repulsive=field)
+            else:
+                self.field = fields.make_field(field, self.world)
+        elif isinstance(field, fields.Field):
+            self.field_params, self.field_spec = field.params, field.spec
+            try:
+                self._fp = fields.FieldParams(**{k: float(v) for k, v in field.params._asdict().items()})
+            except TypeError:
+                fail("PotentialNavEnv", "field.params", "scalars (one field per env)", field.params)
+        elif field is not None:
+            if not fields.is_field(field):
+                fail("PotentialNavEnv", "field", f"a kind of {fields.KINDS} or a field object",
+                     field)
+            self.field = field
         if render_mode is not None:
             one_of("PotentialNavEnv", "render_mode", render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
@@ -195,6 +226,19 @@ class PotentialNavEnv(gym.Env):
         env itself runs no JAX while it steps (so it forks safely into async vector envs)."""
         return fields.compile_world(self.world.replace(goal=self.goal))
 
+    def kind_field(self):
+        """The non-additive field aimed at the episode's goal (built once per goal), or
+        ``None`` for the additive field."""
+        if self.field is None:
+            return None
+        goal = tuple(self.goal)
+        f = self._fields_by_goal.get(goal)
+        if f is None:
+            same = np.allclose(np.asarray(self.field.goal, float), goal, rtol=0, atol=1e-6)
+            f = self.field if same else self.field.with_goal(goal)
+            self._fields_by_goal = {goal: f}  # the current goal's only: memory stays bounded
+        return f
+
     def field_gradient(self, position) -> np.ndarray:
         r""":math:`\nabla U` at ``position`` (m) for the episode's goal, float64 ``[2]``.
 
@@ -207,6 +251,9 @@ class PotentialNavEnv(gym.Env):
         (``jax.grad``).
         """
         x, y = float(position[0]), float(position[1])
+        if self.field is not None:
+            return np.asarray(_point_gradient(self.kind_field(), np.array([x, y], np.float32)),
+                              float)
         p, xp = self._fp, fields.SCALAR
         r = self.world.robot_radius
         nearest = {}
@@ -214,16 +261,27 @@ class PotentialNavEnv(gym.Env):
         walls = self.field_spec.walls
         for hit in self.robot.point_query((x, y), p.rho0 + r):
             oid = of[hit.shape]
-            if hit.shape in self.robot.wall_shapes:  # each wall is its own term, as in fields
-                if walls:
+            if hit.shape in self.robot.wall_shapes:
+                if not walls:
+                    continue
+                # Each side of the box is its own term, as in fields; a disk workspace's
+                # circle is one term, exact below (Pymunk has it as 256 chords).
+                if self.world.workspace is None:
                     nearest[hit.shape] = hit
-            elif oid not in nearest or hit.distance < nearest[oid].distance:
+                continue
+            if oid not in nearest or hit.distance < nearest[oid].distance:
                 nearest[oid] = hit
         repulsive = fields.REPULSIVE_FORMS[self.field_spec.repulsive]
+        terms = [(hit.distance, hit.gradient) for hit in nearest.values()]
+        if walls and self.world.workspace is not None:
+            (cx, cy), r0 = self.world.workspace.center, self.world.workspace.radius
+            ox, oy = x - cx, y - cy
+            n = math.hypot(ox, oy)
+            # The distance to the circle, r0 - |q - c|: its gradient points to the centre.
+            terms.append((r0 - n, (-ox / n, -oy / n) if n > 0 else (0.0, 0.0)))
         total = rx = ry = 0.0
-        for hit in nearest.values():
-            k, slope = repulsive.kernel(hit.distance - r, p, xp)
-            gx, gy = hit.gradient
+        for distance, (gx, gy) in terms:
+            k, slope = repulsive.kernel(distance - r, p, xp)
             total += k
             rx += slope * gx
             ry += slope * gy
@@ -351,8 +409,11 @@ class PotentialNavEnv(gym.Env):
             import matplotlib
 
             q = np.stack([X, Y], axis=-1).astype(np.float32)
-            u = np.asarray(fields.potential(q, self.compiled_world(), self.field_params,
-                                            self.field_spec))
+            if self.field is not None:
+                u = np.asarray(self.kind_field().potential(q))
+            else:
+                u = np.asarray(fields.potential(q, self.compiled_world(), self.field_params,
+                                                self.field_spec))
             u = np.log1p(np.maximum(u, 0.0))
             hi = float(np.percentile(u, 98))  # the repulsion's spikes would flatten the rest
             u = np.clip((u - u.min()) / max(hi - float(u.min()), 1e-12), 0.0, 1.0)

@@ -26,6 +26,11 @@ def _gradients(q, goals, world, params, spec):
     return jax.vmap(lambda qi, gi: fields.gradient(qi, world._replace(goal=gi), params, spec))(q, goals)
 
 
+@jax.jit
+def _kind_gradients(q, goals, field):
+    return jax.vmap(lambda qi, gi: field.with_goal(gi).gradient(qi))(q, goals)
+
+
 class GradientPolicy:
     """Action from :math:`-\\nabla U`: ``policy(obs)`` for one observation ``[d]`` or a batch
     ``[n, d]`` (a vector env's), returning float32 actions ``[2]`` or ``[n, 2]``.
@@ -52,16 +57,38 @@ class GradientPolicy:
             u = env.get_attr("unwrapped")[0] if hasattr(env, "get_attr") else u
         self.world = fields.compile_world(u.world)
         self.params, self.spec = u.field_params, u.field_spec
+        self.field = getattr(u, "field", None)  # a field of another kind, or None
+        self._by_goal = {}
         self.max_force = u.robot.params.max_force
         self.gain = positive("GradientPolicy", "gain", gain, zero=True)
         self.damping = positive("GradientPolicy", "damping", damping, zero=True)
+
+    def _grid_gradients(self, q, goals):
+        """A grid field is solved for one goal: one field per distinct goal (cached; the
+        goals are rounded to a micrometre, below the observation's float32 resolution)."""
+        g = np.empty_like(q)
+        keys = [tuple(np.round(gl.astype(float), 6)) for gl in goals]
+        for key in set(keys):
+            f = self._by_goal.get(key)
+            if f is None:
+                same = np.allclose(np.asarray(self.field.goal, float), key, atol=1e-4)
+                f = self._by_goal[key] = self.field if same else self.field.with_goal(key)
+            rows = [i for i, k in enumerate(keys) if k == key]
+            g[rows] = np.asarray(f.gradient(q[rows]))
+        return g
 
     def __call__(self, obs, info=None):
         obs = np.asarray(obs, np.float32)
         single = obs.ndim == 1
         o = obs[None] if single else obs
         q, v = o[:, 0:2], o[:, 2:4]
-        g = np.asarray(_gradients(q, q + o[:, 4:6], self.world, self.params, self.spec))
+        goals = q + o[:, 4:6]
+        if self.field is None:
+            g = np.asarray(_gradients(q, goals, self.world, self.params, self.spec))
+        elif isinstance(self.field, fields.GridField):
+            g = self._grid_gradients(q, goals)
+        else:  # the goal is traced: one call for every observation's goal
+            g = np.asarray(_kind_gradients(q, goals, self.field))
         force = -self.gain * g - self.damping * v
         a = np.clip(force / self.max_force, -1.0, 1.0).astype(np.float32)
         return a[0] if single else a

@@ -177,6 +177,31 @@ def convex_pieces(polygon) -> list[list[tuple[float, float]]]:
     return pieces
 
 
+#: Pieces of a disk workspace's wall: its circle is approximated by this many chords, each
+#: touching the circle at its midpoint (the free disk is inscribed; at a chord's ends the
+#: wall lies R (1/cos(pi/n) - 1) = 0.36 mm outside the circle for R = 4.8 m).
+DISK_WALL_PIECES = 256
+
+
+def wall_pieces(world) -> list:
+    """The wall as convex static pieces (vertex lists): four thick boxes around the bounds,
+    or, for a disk workspace, :data:`DISK_WALL_PIECES` thick trapezoids around its circle."""
+    xmin, ymin, xmax, ymax = world.bounds
+    t = max(xmax - xmin, ymax - ymin)  # walls as thick as the world is wide
+    if world.workspace is None:
+        return [[(x0, y0), (x1, y0), (x1, y1), (x0, y1)] for x0, y0, x1, y1 in
+                [(xmin - t, ymin - t, xmax + t, ymin), (xmin - t, ymax, xmax + t, ymax + t),
+                 (xmin - t, ymin, xmin, ymax), (xmax, ymin, xmax + t, ymax)]]
+    (cx, cy), r = world.workspace.center, world.workspace.radius
+    n = DISK_WALL_PIECES
+    a = 2 * math.pi * np.arange(n + 1) / n
+    inner, outer = r / math.cos(math.pi / n), (r + t) / math.cos(math.pi / n)
+    return [[(cx + inner * math.cos(a[k]), cy + inner * math.sin(a[k])),
+             (cx + outer * math.cos(a[k]), cy + outer * math.sin(a[k])),
+             (cx + outer * math.cos(a[k + 1]), cy + outer * math.sin(a[k + 1])),
+             (cx + inner * math.cos(a[k + 1]), cy + inner * math.sin(a[k + 1]))] for k in range(n)]
+
+
 class PointRobot:
     """A disk robot in a Pymunk space built from a :class:`worlds.World`.
 
@@ -217,11 +242,8 @@ class PointRobot:
             for s in shapes:
                 self.obstacle_of[s] = o.id
         xmin, ymin, xmax, ymax = self.world.bounds
-        t = max(xmax - xmin, ymax - ymin)  # walls as thick as the world is wide
-        for box in [(xmin - t, ymin - t, xmax + t, ymin), (xmin - t, ymax, xmax + t, ymax + t),
-                    (xmin - t, ymin, xmin, ymax), (xmax, ymin, xmax + t, ymax)]:
-            x0, y0, x1, y1 = box
-            wall = pymunk.Poly(space.static_body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+        for verts in wall_pieces(self.world):
+            wall = pymunk.Poly(space.static_body, verts)
             self.obstacle_of[wall] = "wall"
             self.wall_shapes.add(wall)
         for s in self.obstacle_of:

@@ -1,4 +1,6 @@
-"""JAX potentials over a compiled polygon world: distances, attractive, repulsive, total.
+"""JAX potentials over a compiled polygon world behind one field protocol: the additive
+attractive + repulsive field (Khatib, Ge-Cui), navigation functions, and the harmonic and
+wavefront grid fields.
 
 >>> import fields
 >>> field = fields.Field("u_trap")
@@ -14,6 +16,12 @@ from fields.forms import (
     ATTRACTIVE_FORMS, REPULSIVE_FORMS, SCALAR, Repulsive, attractive_form, khatib_kernel,
     repulsive_form, safe_norm,
 )
+from fields.protocol import FieldBase, is_field
+from fields.navigation import NavigationFunction, NavigationParams, NavigationSpec, navigation_function
+from fields.grid_fields import (
+    DEFAULT_RESOLUTION, GRID_KINDS, Grid, GridField, GridParams, GridSpec, harmonic, wavefront,
+)
+from fields.kinds import KINDS, make_field
 from fields.potentials import (
     PARTS, Field, FieldParams, FieldSpec, attractive, clearance, evaluate_xy, gradient, gradient_xy,
     potential, potential_xy, repulsive, value_and_gradient_xy, value_xy,
@@ -25,4 +33,8 @@ __all__ = [
     "potential", "gradient", "evaluate_xy", "potential_xy", "gradient_xy", "value_and_gradient_xy", "value_xy", "attractive", "repulsive", "clearance",
     "attractive_form", "repulsive_form", "Repulsive", "khatib_kernel", "safe_norm", "SCALAR",
     "potential_grid", "PotentialGrid", "memory_budget", "check_memory",
+    "FieldBase", "is_field", "KINDS", "make_field",
+    "NavigationFunction", "NavigationParams", "NavigationSpec", "navigation_function",
+    "Grid", "GridField", "GridParams", "GridSpec", "harmonic", "wavefront", "GRID_KINDS",
+    "DEFAULT_RESOLUTION",
 ]

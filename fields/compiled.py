@@ -10,6 +10,8 @@ Notation and shapes (P polygons, M edges per polygon after padding, C circles):
 * ``circle_center`` ``[C, 2]``, ``circle_radius`` ``[C]``, ``circle_mask`` ``[C]``.
 * ``bounds`` ``[4]`` (xmin, ymin, xmax, ymax), ``start``, ``goal`` ``[2]``, ``robot_radius``
   ``[]``; all in metres.
+* ``disk`` ``[3]`` (centre x, centre y, radius) of a disk workspace and ``is_disk`` ``[]``:
+  when True the wall is that circle, not the bounds (whose box then encloses the disk).
 
 There is always at least one polygon slot and one circle slot (masked when unused), so that
 every reduction has something to reduce.
@@ -46,6 +48,8 @@ class CompiledWorld(NamedTuple):
     start: jax.Array
     goal: jax.Array
     robot_radius: jax.Array
+    disk: jax.Array
+    is_disk: jax.Array
 
     @property
     def n_polygons(self) -> int:
@@ -88,6 +92,9 @@ def _as_numpy(world: worlds.World, n_polygons: int, n_edges: int, n_circles: int
         circle_center=center, circle_radius=radius, circle_mask=np.arange(C) < len(circles),
         bounds=np.asarray(world.bounds, float), start=np.asarray(world.start, float),
         goal=np.asarray(world.goal, float), robot_radius=np.asarray(world.robot_radius, float),
+        disk=(np.asarray([*world.workspace.center, world.workspace.radius], float)
+              if world.workspace is not None else np.zeros(3)),
+        is_disk=np.asarray(world.workspace is not None),
     )
 
 

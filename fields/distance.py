@@ -16,10 +16,11 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from fields.compiled import CompiledWorld
+from fields.compiled import PAD_DISTANCE, CompiledWorld
 from fields.forms import safe_norm
 
-__all__ = ["polygon_distance", "circle_distance", "wall_distance", "wall_clearances",
+__all__ = ["polygon_distance", "circle_distance", "wall_distance", "disk_distance",
+           "workspace_distance", "wall_clearances",
            "obstacle_distances", "expand",
            "signed_distance", "segment_polygon_distance", "segment_circle_distance",
            "segment_clearance"]
@@ -119,11 +120,28 @@ def wall_distance(qx, qy, bounds):
     return -(outside + jnp.minimum(jnp.maximum(ux, uy), 0.0))
 
 
-def wall_clearances(qx, qy, bounds):
-    """The distances to each of the four walls (left, right, bottom, top): positive inside
-    the box. The repulsion gives each wall its own term."""
-    xmin, ymin, xmax, ymax = (bounds[i] for i in range(4))
-    return qx - xmin, xmax - qx, qy - ymin, ymax - qy
+def disk_distance(qx, qy, disk):
+    """Signed distance to the circle of a disk workspace ``disk`` = (cx, cy, R): positive
+    inside the disk."""
+    return disk[2] - safe_norm(qx - disk[0], qy - disk[1], jnp)
+
+
+def workspace_distance(qx, qy, world: CompiledWorld):
+    """Signed distance to the world's wall (the bounds box, or the disk workspace's circle):
+    positive in the free space."""
+    return jnp.where(world.is_disk, disk_distance(qx, qy, world.disk),
+                     wall_distance(qx, qy, world.bounds))
+
+
+def wall_clearances(qx, qy, world: CompiledWorld):
+    """The distances to each wall: the four sides of the box (left, right, bottom, top),
+    positive inside it; with a disk workspace the circle is the first and the other three
+    are far away (``PAD_DISTANCE``). The repulsion gives each wall its own term."""
+    xmin, ymin, xmax, ymax = (world.bounds[i] for i in range(4))
+    box = (qx - xmin, xmax - qx, qy - ymin, ymax - qy)
+    far = jnp.asarray(PAD_DISTANCE, qx.dtype)
+    disk = (disk_distance(qx, qy, world.disk), far, far, far)
+    return tuple(jnp.where(world.is_disk, d, b) for d, b in zip(disk, box))
 
 
 def obstacle_distances(qx, qy, world: CompiledWorld):
@@ -140,7 +158,7 @@ def signed_distance(qx, qy, world: CompiledWorld, walls: bool = True):
     big = jnp.asarray(jnp.inf, rp.dtype)
     d = jnp.minimum(jnp.min(jnp.where(expand(world.poly_mask, nb), rp, big), axis=0),
                     jnp.min(jnp.where(expand(world.circle_mask, nb), rc, big), axis=0))
-    return jnp.minimum(d, wall_distance(qx, qy, world.bounds)) if walls else d
+    return jnp.minimum(d, workspace_distance(qx, qy, world)) if walls else d
 
 
 def _point_segment_d2(px, py, ax, ay, dx, dy, inv):
@@ -217,8 +235,9 @@ def segment_clearance(ax, ay, bx, by, world: CompiledWorld):
     dc = segment_circle_distance(ax, ay, bx, by, world.circle_center, world.circle_radius)
     d = jnp.minimum(jnp.min(jnp.where(expand(world.poly_mask, nb), dp, big), axis=0),
                     jnp.min(jnp.where(expand(world.circle_mask, nb), dc, big), axis=0))
-    # The bounds are convex: a segment between two points inside stays inside.
-    wall = jnp.minimum(wall_distance(ax, ay, world.bounds), wall_distance(bx, by, world.bounds))
+    # The free space's wall is convex (box or disk): a segment between two points inside
+    # stays inside.
+    wall = jnp.minimum(workspace_distance(ax, ay, world), workspace_distance(bx, by, world))
     # A segment that starts or ends inside a polygon: its signed endpoint distance is < 0.
     ends = jnp.minimum(signed_distance(ax, ay, world, walls=False),
                        signed_distance(bx, by, world, walls=False))

@@ -9,7 +9,8 @@ import numpy as np
 
 from fields.compiled import CompiledWorld, compile_world
 from fields.memory import check_memory
-from fields.potentials import PARTS, FieldParams, FieldSpec, attractive, gradient, potential, repulsive
+from fields.potentials import Field, FieldParams, FieldSpec
+from fields.protocol import is_field
 from worlds.checks import integer, one_of
 
 __all__ = ["PotentialGrid", "potential_grid"]
@@ -27,8 +28,14 @@ class PotentialGrid(NamedTuple):
 
 def potential_grid(world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec(),
                    resolution: int = 200, part: str = "total") -> PotentialGrid:
-    """Samples the potential (``part``: ``"total"``, ``"attractive"`` or ``"repulsive"``) and
-    its gradient on ``resolution`` points along the longer side of the bounds.
+    """Samples the potential (``part``: one of the field's ``parts``, e.g. ``"total"``,
+    ``"attractive"`` or ``"repulsive"``) and its gradient on ``resolution`` points along the
+    longer side of the bounds.
+
+    ``world`` is a field of any kind (a navigation function, a grid field, a
+    :class:`fields.Field`: ``params`` and ``spec`` are then not used), or a world (a
+    :class:`CompiledWorld`, a :class:`worlds.World` or a name) for the additive field of
+    ``params`` and ``spec``.
 
     Examples:
       >>> import fields
@@ -37,8 +44,10 @@ def potential_grid(world, params: FieldParams = FieldParams(), spec: FieldSpec =
       ((50, 50), (50, 50, 2))
     """
     resolution = integer("potential_grid", "resolution", resolution, 2)
-    one_of("potential_grid", "part", part, PARTS)
-    cw = world if isinstance(world, CompiledWorld) else compile_world(world)
+    field = world if is_field(world) else Field(
+        world if isinstance(world, CompiledWorld) else compile_world(world), params, spec)
+    one_of("potential_grid", "part", part, field.parts)
+    cw = field.world
     xmin, ymin, xmax, ymax = (float(v) for v in np.asarray(cw.bounds))
     step = max(xmax - xmin, ymax - ymin) / (resolution - 1)
     x = np.linspace(xmin, xmax, max(2, int(round((xmax - xmin) / step)) + 1))
@@ -48,7 +57,6 @@ def potential_grid(world, params: FieldParams = FieldParams(), spec: FieldSpec =
     check_memory(16 * len(x) * len(y) * (cw.n_polygons + cw.n_circles + 4) * cw.bounds.dtype.itemsize,
                  f"potential_grid: a grid of {len(x)} x {len(y)} points (resolution = {resolution})")
     q = jnp.stack(jnp.meshgrid(jnp.asarray(x), jnp.asarray(y)), axis=-1).astype(cw.bounds.dtype)
-    value = {"total": potential, "attractive": attractive, "repulsive": repulsive}[part](
-        q, cw, params, spec)
-    grad = gradient(q, cw, params, spec, part)
+    value, grad = field.value_and_gradient_xy(jnp.moveaxis(q, -1, 0), part)
+    grad = jnp.moveaxis(grad, 0, -1)
     return PotentialGrid(x, y, np.asarray(value), np.asarray(grad))

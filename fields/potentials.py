@@ -44,8 +44,9 @@ import numpy as np
 
 import worlds
 from fields.compiled import CompiledWorld, compile_world
-from fields.distance import expand, obstacle_distances, signed_distance, wall_clearances, wall_distance
+from fields.distance import expand, obstacle_distances, signed_distance, wall_clearances, workspace_distance
 from fields.forms import ATTRACTIVE_FORMS, REPULSIVE_FORMS
+from fields.protocol import FieldBase
 from worlds.checks import ParameterError, boolean, fail, one_of, positive, show
 
 __all__ = ["FieldParams", "FieldSpec", "Field", "attractive", "repulsive", "potential",
@@ -125,7 +126,7 @@ def _repulsive_and_clearance_t(qx, qy, world, params, spec):
     """The repulsive potential and the clearance, from one evaluation of the distances."""
     nb = qx.ndim
     rp, rc = obstacle_distances(qx, qy, world)
-    wall = wall_distance(qx, qy, world.bounds)
+    wall = workspace_distance(qx, qy, world)
     r = world.robot_radius
     form = REPULSIVE_FORMS[spec.repulsive]
 
@@ -138,7 +139,7 @@ def _repulsive_and_clearance_t(qx, qy, world, params, spec):
     if spec.walls:
         # Each wall is its own term, as each obstacle is: the box's distance (the least of
         # the four) has a gradient that jumps across a corner's diagonal.
-        for rho in wall_clearances(qx, qy, world.bounds):
+        for rho in wall_clearances(qx, qy, world):
             total = total + kern(rho - r)
     if form.factor is not None:
         total = total * form.factor(qx - world.goal[0], qy - world.goal[1], params, jnp)[0]
@@ -201,37 +202,9 @@ def value_xy(qx, qy, world, params, spec, part="total"):
     return _attractive_t(qx, qy, world, params, spec) + _repulsive_t(qx, qy, world, params, spec)
 
 
-@functools.partial(jax.jit, static_argnames=("spec", "part"))
-def _value(q, world, params, spec, part):
-    qx, qy = _split(q)
-    return value_xy(qx, qy, world, params, spec, part)
-
-
-@functools.partial(jax.jit, static_argnames=("spec", "part"))
-def _gradient(q, world, params, spec, part="total"):
-    # Points are independent, so the gradient of the batch sum is every point's gradient.
-    return jax.grad(lambda q: jnp.sum(_value(q, world, params, spec, part)))(q)
-
-
-@functools.partial(jax.jit, static_argnames=("spec", "part"))
-def _value_and_gradient_xy(qxy, world, params, spec, part="total"):
-    def total(qx, qy):
-        u = value_xy(qx, qy, world, params, spec, part)
-        return jnp.sum(u), u
-    (_, u), (gx, gy) = jax.value_and_grad(total, argnums=(0, 1), has_aux=True)(qxy[0], qxy[1])
-    return u, jnp.stack([gx, gy])
-
-
-def _points_xy(qxy):
-    qxy = _points(qxy)
-    if qxy.shape[:1] != (2,):
-        raise ParameterError(f"qxy must have shape [2, ...], got {qxy.shape}")
-    return qxy
-
-
-@functools.partial(jax.jit, static_argnames=("spec",))
-def _potential_xy(qxy, world, params, spec):
-    return value_xy(qxy[0], qxy[1], world, params, spec, "total")
+def _field(world, params, spec) -> "Field":
+    # The module's functions are the additive field's protocol calls (fields.protocol).
+    return Field(_world(world), params, spec)
 
 
 def potential_xy(qxy, world, params: FieldParams = FieldParams(),
@@ -241,20 +214,20 @@ def potential_xy(qxy, world, params: FieldParams = FieldParams(),
     The fast layout for large batches: the batch sits in the arrays' last axis, where XLA
     vectorises it (about twice the speed of ``[..., 2]`` on a CPU).
     """
-    return _potential_xy(_points_xy(qxy), _world(world), params, spec)
+    return _field(world, params, spec).potential_xy(qxy)
 
 
 def gradient_xy(qxy, world, params: FieldParams = FieldParams(),
                 spec: FieldSpec = FieldSpec()):
     """:func:`gradient` for points laid out coordinates first: ``[2, ...]`` → ``[2, ...]``."""
-    return value_and_gradient_xy(qxy, world, params, spec)[1]
+    return _field(world, params, spec).gradient_xy(qxy)
 
 
 def value_and_gradient_xy(qxy, world, params: FieldParams = FieldParams(),
                           spec: FieldSpec = FieldSpec()):
     """The potential ``[...]`` and its gradient ``[2, ...]`` at ``qxy`` ``[2, ...]``, in one
     pass (what a descent step with a line search wants)."""
-    return _value_and_gradient_xy(_points_xy(qxy), _world(world), params, spec)
+    return _field(world, params, spec).value_and_gradient_xy(qxy)
 
 
 def potential(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec()):
@@ -265,17 +238,17 @@ def potential(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = F
       >>> float(fields.potential([8.5, 5.0], fields.compile_world("u_trap")))  # the goal
       0.0
     """
-    return _value(q, _world(world), params, spec, "total")
+    return _field(world, params, spec).potential(q)
 
 
 def attractive(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec()):
     """The attractive potential alone at ``q`` (``[..., 2]`` → ``[...]``)."""
-    return _value(q, _world(world), params, spec, "attractive")
+    return _field(world, params, spec).potential(q, "attractive")
 
 
 def repulsive(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec()):
     """The repulsive potential alone at ``q`` (``[..., 2]`` → ``[...]``)."""
-    return _value(q, _world(world), params, spec, "repulsive")
+    return _field(world, params, spec).potential(q, "repulsive")
 
 
 def gradient(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec(),
@@ -289,7 +262,7 @@ def gradient(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = Fi
       >>> [round(float(g), 6) for g in fields.gradient([7.5, 8.5], cw)]  # zeta (q - q_goal)
       [-1.0, 0.0]
     """
-    return _gradient(_points(q), _world(world), params, spec, one_of("gradient", "part", part, PARTS))
+    return _field(world, params, spec).gradient(q, one_of("gradient", "part", part, PARTS))
 
 
 @functools.partial(jax.jit, static_argnames=("walls",))
@@ -307,8 +280,9 @@ def clearance(q, world, walls: bool = True):
 @functools.partial(jax.tree_util.register_dataclass, data_fields=["world", "params"],
                    meta_fields=["spec"])
 @dataclasses.dataclass(frozen=True)
-class Field:
-    """A compiled world, its parameters and its spec, bundled: what planners take.
+class Field(FieldBase):
+    """The additive field: attraction plus repulsion (Khatib's, or Ge and Cui's goal-aware
+    ``"gnron"``), one implementation of the field protocol (:mod:`fields.protocol`).
 
     ``world`` may be given as a :class:`worlds.World` or a name; it is compiled once. A sweep
     over the influence distance is a ``vmap`` over ``field.params.rho0``.
@@ -324,6 +298,9 @@ class Field:
     params: Any = FieldParams()
     spec: FieldSpec = FieldSpec()
 
+    parts = PARTS
+    swept = "rho0"
+
     def __post_init__(self):
         # Unflattening inside JAX transformations passes arrays, tracers or placeholders:
         # only user input (a World or a name) is compiled and checked.
@@ -332,23 +309,30 @@ class Field:
             if isinstance(self.params, FieldParams):
                 self.params.validate(self.world.bounds.dtype)
 
-    def potential(self, q):
-        return potential(q, self.world, self.params, self.spec)
+    @property
+    def kind(self) -> str:
+        """The repulsive form's name (``"khatib"`` or ``"gnron"``): the CLI's ``--field``."""
+        return self.spec.repulsive
 
-    def gradient(self, q):
-        return gradient(q, self.world, self.params, self.spec)
+    def evaluate_xy(self, qx, qy):
+        # One evaluation of the distances serves the potential and the clearance.
+        return evaluate_xy(qx, qy, self.world, self.params, self.spec)
+
+    def value_xy(self, qx, qy, part="total"):
+        return value_xy(qx, qy, self.world, self.params, self.spec, part)
+
+    def with_goal(self, goal) -> "Field":
+        """The same field aiming at ``goal`` (traced: no rebuild, no recompilation)."""
+        return dataclasses.replace(self, world=self.world._replace(
+            goal=jnp.asarray(goal, self.world.goal.dtype)))
+
+    def validate_params(self, dtype=None):
+        if isinstance(self.params, FieldParams):
+            self.params.validate(dtype)
+        return self
 
     def attractive(self, q):
-        return attractive(q, self.world, self.params, self.spec)
+        return self.potential(q, "attractive")
 
     def repulsive(self, q):
-        return repulsive(q, self.world, self.params, self.spec)
-
-    def clearance(self, q):
-        return clearance(q, self.world)
-
-    def potential_xy(self, qxy):
-        return potential_xy(qxy, self.world, self.params, self.spec)
-
-    def gradient_xy(self, qxy):
-        return gradient_xy(qxy, self.world, self.params, self.spec)
+        return self.potential(q, "repulsive")

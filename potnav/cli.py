@@ -132,7 +132,12 @@ def _world(args):
 def _field(args) -> dict:
     return dict(params=fields.FieldParams(zeta=args.zeta, d_star=args.d_star, eta=args.eta,
                                           rho0=args.rho0),
-                spec=fields.FieldSpec(args.attractive, args.repulsive))
+                spec=fields.FieldSpec(args.attractive, args.repulsive),
+                **_kind(args))
+
+
+def _kind(args) -> dict:
+    return dict(kind=args.field, kappa=args.kappa, grid_resolution=args.grid_resolution)
 
 
 def _descent(args) -> dict:
@@ -222,15 +227,24 @@ def cmd_run(args):
 def cmd_sweep(args):
     config = nav.DescentConfig(method=args.method, max_steps=args.max_steps,
                                safeguard=args.safeguard, record_path=False)
+    infl = args.influence_range
+    if infl is None and args.field == "navigation":
+        infl = pipeline.SWEEP_KAPPAS
+    elif infl is None and args.field not in fields.GRID_KINDS:
+        infl = pipeline.SWEEP_INFLUENCES
+    elif infl is not None and args.field in fields.GRID_KINDS:
+        raise UsageError(f"potnav sweep: a {args.field} field has no parameter to sweep: "
+                         "give --step-size only")
     s = pipeline.sweep(_world(args), step_sizes=_values(args.step_size_range, "step" in args.log),
-                       influences=_values(args.influence_range, "influence" in args.log),
+                       influences=None if infl is None else _values(infl, "influence" in args.log),
                        starts=args.starts, start_radius=args.start_radius, **_field(args),
                        config=config, seed=args.seed, out_dir=args.out_dir, svg=args.svg,
                        progress=_progress(args, "sweep"))
     best = s["best"]
     _say(args, f"{s['world']}: {s['runs']} descents over {len(s['step_sizes'])} step sizes x "
-         f"{len(s['influences'])} influence distances; best success {best['success_rate']:.0%}"
-         f" at step {best['step_size']:.3g}, rho0 {best['influence']:.3g}"
+         f"{len(s['influences'])} values of {s['parameter']}; best success "
+         f"{best['success_rate']:.0%} at step {best['step_size']:.3g}, {s['parameter']} "
+         f"{best['influence']:.3g}"
          + (f"; {len(s['diverged_cells'])} cells with diverged runs" if s["diverged_cells"] else "")
          + _files(s))
     return s
@@ -249,10 +263,27 @@ def cmd_minima(args):
     return s
 
 
+def cmd_compare(args):
+    s = pipeline.compare(_world(args), kinds=args.kinds or fields.KINDS, starts=args.starts,
+                         seed=args.seed, kappa=args.kappa, grid_resolution=args.grid_resolution,
+                         atlas_resolution=args.atlas_resolution, out_dir=args.out_dir,
+                         svg=args.svg)
+    if not args.json and not args.quiet:
+        print(f"{'field':11s} {'minima':>6s} {'saddles':>7s} {'reached':>8s} {'path/shortest':>13s} "
+              f"{'build [s]':>9s} {'descent [s]':>11s}")
+        for r in s["fields"]:
+            print(f"{r['field']:11s} {r['local_minima']:6d} {r['saddles']:7d} {r['success_rate']:8.1%} "
+                  f"{r['mean_path_ratio']:13.3f} {r['build_seconds']:9.2f} {r['descent_seconds']:11.2f}")
+    _say(args, f"{s['world']}: {len(s['fields'])} fields compared over {s['starts']} starts"
+         + _files(s))
+    return s
+
+
 def cmd_demo(args):
     """The gallery (see :func:`potnav.pipeline.demo`)."""
     quiet = args.quiet or args.json
-    s = pipeline.demo(**_field(args), seed=args.seed, out_dir=args.out_dir,
+    s = pipeline.demo(**{k: v for k, v in _field(args).items() if k in ("params", "spec")},
+                      seed=args.seed, out_dir=args.out_dir,
                       say=None if quiet else (lambda m: print(f"demo: {m}", flush=True)))
     _say(args, f"demo: wrote {', '.join(s['files'])}")
     return s
@@ -273,7 +304,7 @@ def _numbers(group, defaults, options):
                            help=f"{words} (default {v:g})")
 
 
-def _field_args(p, rho0=True):
+def _field_args(p, rho0=True, kinds=True):
     fp = fields.FieldParams()
     g = p.add_argument_group("field")
     _numbers(g, fp, [("--zeta", "zeta", "attractive gain"),
@@ -286,7 +317,25 @@ def _field_args(p, rho0=True):
         p.set_defaults(rho0=fp.rho0)
     spec = fields.FieldSpec()
     g.add_argument("--attractive", choices=tuple(fields.ATTRACTIVE_FORMS), default=spec.attractive)
-    g.add_argument("--repulsive", choices=tuple(fields.REPULSIVE_FORMS), default=spec.repulsive)
+    g.add_argument("--repulsive", choices=tuple(fields.REPULSIVE_FORMS), default=spec.repulsive,
+                   help="the additive field's repulsion (--field khatib|gnron sets it too)")
+    if kinds:
+        _kind_args(g)
+    else:
+        p.set_defaults(field=None, kappa=None, grid_resolution=None)
+
+
+def _kind_args(g):
+    """--field and each kind's own options (None: the kind's default)."""
+    g.add_argument("--field", choices=fields.KINDS, default=None,
+                   help="the field kind (default: the additive field of --repulsive); "
+                   "navigation takes --kappa, harmonic and wavefront --grid-resolution")
+    nav_defaults = fields.NavigationParams()
+    g.add_argument("--kappa", type=_positive("--kappa"), default=None,
+                   help=f"the navigation function's exponent (default {nav_defaults.kappa:g})")
+    g.add_argument("--grid-resolution", type=_positive("--grid-resolution"), default=None,
+                   help="grid spacing of the harmonic and wavefront fields, m "
+                   f"(default {fields.DEFAULT_RESOLUTION:g})")
 
 
 def _descent_args(p, *, escapes=True):
@@ -419,8 +468,10 @@ def build_parser():
     steps, infl = pipeline.SWEEP_STEP_SIZES, pipeline.SWEEP_INFLUENCES
     s.add_argument("--step-size", dest="step_size_range", type=_range("--step-size", lo_limit=1e-9),
                    default=steps, help="LO:HI:N step sizes (default %g:%g:%d)" % steps)
-    s.add_argument("--influence", dest="influence_range", type=_range("--influence"),
-                   default=infl, help="LO:HI:N influence distances, m (default %g:%g:%d)" % infl)
+    s.add_argument("--influence", "--kappa-range", dest="influence_range", type=_range("--influence"),
+                   default=None, help="LO:HI:N values of the field's swept parameter: influence "
+                   "distances, m (default %g:%g:%d), or kappas of --field navigation (default "
+                   "%g:%g:%d); none for a grid field" % (infl + pipeline.SWEEP_KAPPAS))
     s.add_argument("--log", action="append", choices=("step", "influence"), default=[],
                    help="log spacing for an axis (repeatable)")
     s.add_argument("--starts", type=_integer("--starts", 1, 100_000), default=_default(f, "starts"),
@@ -449,13 +500,35 @@ def build_parser():
     _field_args(s)
     s.set_defaults(run=cmd_minima)
 
+    s = sub.add_parser("compare", parents=[_common()], help="every field kind side by side",
+                       description="For every field kind on the world: the local minima the "
+                       "atlas finds, the success rate of descents (normalised steps, safeguard "
+                       "on) from seeded free starts, their mean path length relative to the "
+                       "shortest collision-free path (a fine wavefront), and the build and "
+                       "descent times. Prints the table; writes compare.csv, compare.json and "
+                       "compare_<world>.png.",
+                       epilog="examples:\n  potnav compare u_trap\n  potnav compare maze "
+                       "--kinds khatib wavefront --starts 64 --json", formatter_class=raw)
+    _world_arg(s)
+    f = pipeline.compare
+    s.add_argument("--kinds", nargs="+", choices=fields.KINDS, default=None,
+                   help="the kinds to compare (default: all)")
+    s.add_argument("--starts", type=_integer("--starts", 1, 100_000), default=_default(f, "starts"),
+                   help=f"seeded free starts (default {_default(f, 'starts')})")
+    s.add_argument("--atlas-resolution", type=_integer("--atlas-resolution", 3, 301),
+                   default=_default(f, "atlas_resolution"),
+                   help=f"starts per side of the atlas grid (default {_default(f, 'atlas_resolution')})")
+    g = s.add_argument_group("field")
+    _kind_args(g)
+    s.set_defaults(run=cmd_compare, field=None)
+
     s = sub.add_parser("demo", parents=[_common("figures")], help="render the gallery",
                        description="The whole pipeline on built-in worlds: writes the gallery "
                        "(worlds, u_trap's minima, corridor's oscillation, a sweep, a timed plan, "
                        "an executed run) into --out-dir (default figures/).",
                        epilog="examples:\n  potnav demo\n  potnav demo --out-dir /tmp/gallery",
                        formatter_class=raw)
-    _field_args(s)
+    _field_args(s, kinds=False)
     s.set_defaults(run=cmd_demo)
     return p
 

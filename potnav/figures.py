@@ -28,13 +28,15 @@ def world_field(ax, world, field, part="total", resolution=160, style="contour")
     """The potential (contours or a heat map) under the world; returns the grid."""
     import fields
     from potnav import plots
-    grid = fields.potential_grid(field.world, field.params, field.spec, resolution, part)
+    grid = fields.potential_grid(field, resolution=resolution, part=part)
     if style == "heatmap":
         plots.draw_heatmap(ax, grid)
     else:
         plots.draw_field(ax, grid)
-    plots.draw_world(ax, world, influence=float(field.params.rho0))
-    ax.set_title(f"{world.name}: {part} potential", fontsize=10)
+    additive = isinstance(field, fields.Field)
+    plots.draw_world(ax, world, influence=float(field.params.rho0) if additive else None)
+    kind = "" if additive and field.kind == "khatib" else f" ({field.kind})"
+    ax.set_title(f"{world.name}: {part} potential{kind}", fontsize=10)
     return grid
 
 
@@ -189,4 +191,45 @@ def escape_figure(world, field, path, tr, ex, trapped, summary):
     ax.set_title(f"{world.name}: escaped ({summary['n_escapes']} random walks), shortcut, executed: "
                  f"{'goal' if ex.reached_goal else 'missed'}, {len(ex.contacts)} contacts, "
                  f"max error {ex.max_error * 1000:.2f} mm", fontsize=9)
+    return fig
+
+
+def compare_figure(world, drawn, rows, paths=12):
+    """One panel per field kind: its potential, ``paths`` of its descents (green: reached),
+    and its row of the comparison in the title."""
+    plt, fig, axes = new(len(drawn), 1, size=4.2)
+    for ax, (kind, f, r), row in zip(axes.flat, drawn, rows):
+        world_field(ax, world, f, resolution=120)
+        status = np.asarray(r.status)
+        for i in range(min(paths, len(status))):
+            p = np.asarray(r.path[i])[: int(r.n_steps[i]) + 1]
+            ax.plot(p[:, 0], p[:, 1], lw=1.0,
+                    color="#2ca02c" if status[i] == 0 else "#d62728")
+        ax.set_title(f"{kind}: {row['local_minima']} local minima, "
+                     f"{row['success_rate']:.0%} reach\npath x{row['mean_path_ratio']:.2f} "
+                     f"of shortest; build {row['build_seconds']:.2f} s", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def kappa_figure(ks, nf):
+    """The kappa sweep: spurious minima and the share of starts reaching the goal against
+    kappa, beside the navigation function at the threshold."""
+    plt, fig, axes = new(2, 1, size=4.6)
+    k = [r["kappa"] for r in ks["rows"]]
+    ax = axes[0, 0]
+    ax.plot(k, [r["local_minima"] for r in ks["rows"]], "o-", color="#d62728",
+            label="spurious local minima")
+    ax.set_xlabel("κ")
+    ax.set_ylabel("local minima found by the atlas")
+    ax2 = ax.twinx()
+    ax2.plot(k, [r["reached"] for r in ks["rows"]], "s--", color="#2ca02c",
+             label="share of grid starts reaching the goal")
+    ax2.set_ylim(0, 1.05)
+    ax2.set_ylabel("reached")
+    ax.set_title(f"{ks['world']}: no spurious minimum from κ = {ks['threshold']}", fontsize=10)
+    fig.legend(loc="lower right", fontsize=8)
+    import worlds
+    world_field(axes[0, 1], worlds.load(ks["world"]), nf, resolution=120)
+    fig.tight_layout()
     return fig

@@ -1,14 +1,17 @@
 """The pipeline as Python functions: keyword arguments in, summaries out.
 
 Each function runs one job of the ``potnav`` CLI (``field``, ``plan``, ``run``, ``sweep``,
-``minima``, ``demo``) and returns its summary, a dict of plain values and NumPy arrays
+``minima``, ``compare``, ``demo``) and returns its summary, a dict of plain values and NumPy arrays
 (what ``--json`` prints). With ``out_dir`` it also writes the job's files there, all of them
 or none (see :class:`potnav.writers.Output`); without it, it only computes. Bad input raises
 :class:`worlds.ParameterError` or :class:`worlds.WorldError` with a one-line message.
 
 The numbers are the library's own objects: ``params`` a :class:`fields.FieldParams`,
 ``spec`` a :class:`fields.FieldSpec`, ``descent`` a :class:`navigation.DescentParams`,
-``config`` a :class:`navigation.DescentConfig`, ``timing`` a :class:`Timing`.
+``config`` a :class:`navigation.DescentConfig`, ``timing`` a :class:`Timing`. ``kind`` picks
+the field (one of :data:`fields.KINDS`; ``None``: the additive field of ``params`` and
+``spec``), with its own options ``kappa`` (navigation) and ``grid_resolution`` (harmonic and
+wavefront, metres); ``params`` and ``spec`` belong to the additive kinds only.
 
 >>> from potnav import pipeline
 >>> s = pipeline.plan("open")
@@ -31,8 +34,9 @@ from potnav import figures, plots
 from potnav.writers import Output, save_figure, slug, write_csv, write_json
 from worlds.checks import ParameterError, boolean, integer, one_of, positive
 
-__all__ = ["Timing", "load_world", "starts", "worlds_table", "field", "plan", "run", "sweep",
-           "minima", "demo", "MAX_SAMPLES", "SWEEP_STEP_SIZES", "SWEEP_INFLUENCES",
+__all__ = ["Timing", "load_world", "starts", "worlds_table", "build_field", "field", "plan",
+           "run", "sweep", "minima", "compare", "kappa_sweep", "demo", "SWEEP_KAPPAS",
+           "COMPARE_DESCENT", "COMPARE_CONFIG", "MAX_SAMPLES", "SWEEP_STEP_SIZES", "SWEEP_INFLUENCES",
            "FAILURES", "START_MARGIN", "STYLES"]
 
 #: The most rows ``trajectory.csv`` may get (duration / ``sample_dt``).
@@ -40,6 +44,8 @@ MAX_SAMPLES = 10_000_000
 #: The default axes of a sweep: ``(lo, hi, n)`` of step sizes and influence distances (m).
 SWEEP_STEP_SIZES = (0.005, 0.2, 8)
 SWEEP_INFLUENCES = (0.2, 2.0, 8)
+#: ... and of kappas, for a navigation function.
+SWEEP_KAPPAS = (1.0, 15.0, 8)
 #: The outcomes other than success, as the summaries name their shares.
 FAILURES = ("local_minimum", "oscillation", "collision", "max_steps", "diverged")
 #: The styles of a field figure.
@@ -127,8 +133,52 @@ def _minima_rows(atlas):
             for p in atlas.points]
 
 
+def build_field(world, *, kind: Optional[str] = None,
+                params: fields.FieldParams = fields.FieldParams(),
+                spec: fields.FieldSpec = fields.FieldSpec(), kappa: Optional[float] = None,
+                grid_resolution: Optional[float] = None):
+    """The field of ``kind`` on ``world`` (see the module docstring): ``None`` is the
+    additive field of ``params`` and ``spec``; ``"khatib"`` and ``"gnron"`` the same with
+    that repulsion; the others take their own options and refuse ``params`` and ``spec``
+    that are not the defaults (they would not be used)."""
+    if kind is None:
+        kind = spec.repulsive if spec.repulsive in ("khatib", "gnron") else None
+        if kind is None:  # another registered repulsive form: the additive field itself
+            if kappa is not None or grid_resolution is not None:
+                one_of("build_field", "kind", kind, fields.KINDS)
+            return fields.Field(world, params, spec)
+    one_of("build_field", "kind", kind, fields.KINDS)
+    if kind in ("khatib", "gnron"):
+        return fields.make_field(kind, world, params=params,
+                                 spec=dataclasses.replace(spec, repulsive=kind), kappa=kappa,
+                                 resolution=grid_resolution)
+    for name, value, default in (("params", params, fields.FieldParams()),
+                                 ("spec", spec, fields.FieldSpec())):
+        if value != default:
+            raise ParameterError(f"build_field.{name} must be the default for the {kind} "
+                                 f"field (it has its own options), got {value}")
+    return fields.make_field(kind, world, kappa=kappa, resolution=grid_resolution)
+
+
+def field_summary(f) -> dict:
+    """What a summary says of its field: its kind and that kind's numbers."""
+    out = {"kind": f.kind}
+    if isinstance(f, fields.NavigationFunction):
+        out["kappa"] = float(np.max(np.asarray(f.params.kappa)))
+    elif isinstance(f, fields.GridField):
+        out.update(resolution=f.spec.resolution, build_seconds=f.build_seconds,
+                   flat_nodes=f.n_flat)
+    return out
+
+
+def _kind_args(kind, kappa, grid_resolution, params, spec):
+    return dict(kind=kind, params=params, spec=spec, kappa=kappa, grid_resolution=grid_resolution)
+
+
 def field(world, *, params: fields.FieldParams = fields.FieldParams(),
-          spec: fields.FieldSpec = fields.FieldSpec(), part: str = "total",
+          spec: fields.FieldSpec = fields.FieldSpec(), kind: Optional[str] = None,
+          kappa: Optional[float] = None, grid_resolution: Optional[float] = None,
+          part: str = "total",
           resolution: int = 200, style: str = "contour", paths: int = 0, minima: bool = False,
           minima_resolution: int = 31, descent: nav.DescentParams = nav.DescentParams(),
           config: nav.DescentConfig = nav.DescentConfig(), seed: int = 0,
@@ -139,10 +189,11 @@ def field(world, *, params: fields.FieldParams = fields.FieldParams(),
     world = load_world(world)
     one_of("field", "style", style, STYLES)
     paths = integer("field", "paths", paths, 0)
-    f = fields.Field(world, params, spec)
+    f = build_field(world, **_kind_args(kind, kappa, grid_resolution, params, spec))
     with _writing(out_dir) as out:
         fig, ax, grid = figures.field_figure(world, f, part, resolution, style)
-        summary = {"world": world.name, "part": part, "grid": [len(grid.x), len(grid.y)],
+        summary = {"world": world.name, "field": field_summary(f), "part": part,
+                   "grid": [len(grid.x), len(grid.y)],
                    "potential_min": float(grid.value.min()),
                    "potential_max": float(grid.value.max())}
         if boolean("field", "minima", minima):
@@ -177,7 +228,7 @@ def _plan(world, f, descent, config, seed, timing):
     limits = {"v_max": timing.v_max, "a_max": timing.a_max,
               "peak_velocity": rep.v, "peak_acceleration": rep.a, "peak_jerk": rep.j,
               "within": bool(rep.within(timing.v_max, timing.a_max, timing.jerk, rtol=1e-6))}
-    summary = {"world": world.name, "status": r.outcome.name,
+    summary = {"world": world.name, "field": field_summary(f), "status": r.outcome.name,
                "reached": r.outcome == nav.Status.REACHED, "n_steps": int(r.n_steps),
                "path_length": float(r.path_length), "min_clearance": float(r.min_clearance),
                "n_escapes": int(r.n_escapes), "oscillation_period": int(r.oscillation_period),
@@ -208,6 +259,8 @@ def _plan_files(out, world, f, path, tr, summary, timing, svg):
 
 
 def plan(world, *, start=None, goal=None, params: fields.FieldParams = fields.FieldParams(),
+         kind: Optional[str] = None, kappa: Optional[float] = None,
+         grid_resolution: Optional[float] = None,
          spec: fields.FieldSpec = fields.FieldSpec(),
          descent: nav.DescentParams = nav.DescentParams(),
          config: nav.DescentConfig = nav.DescentConfig(), seed: int = 0,
@@ -215,7 +268,7 @@ def plan(world, *, start=None, goal=None, params: fields.FieldParams = fields.Fi
     """Gradient descent from the world's start (or ``start``), then a timing law along the
     path; writes ``path.csv``, ``trajectory.csv``, ``plan.json`` and ``plan.png``."""
     world = load_world(world, start, goal)
-    f = fields.Field(world, params, spec)
+    f = build_field(world, **_kind_args(kind, kappa, grid_resolution, params, spec))
     with _writing(out_dir) as out:
         r, path, tr, summary = _plan(world, f, descent, config, seed, timing)
         if out:
@@ -227,6 +280,8 @@ def plan(world, *, start=None, goal=None, params: fields.FieldParams = fields.Fi
 
 
 def run(world, *, start=None, goal=None, params: fields.FieldParams = fields.FieldParams(),
+        kind: Optional[str] = None, kappa: Optional[float] = None,
+        grid_resolution: Optional[float] = None,
         spec: fields.FieldSpec = fields.FieldSpec(),
         descent: nav.DescentParams = nav.DescentParams(),
         config: nav.DescentConfig = nav.DescentConfig(), seed: int = 0,
@@ -236,7 +291,7 @@ def run(world, *, start=None, goal=None, params: fields.FieldParams = fields.Fie
     tracker; adds ``execution.csv``, ``run.png``, ``run.json`` (and ``run.gif``)."""
     import envs
     world = load_world(world, start, goal)
-    f = fields.Field(world, params, spec)
+    f = build_field(world, **_kind_args(kind, kappa, grid_resolution, params, spec))
     with _writing(out_dir) as out:
         r, path, tr, summary = _plan(world, f, descent, config, seed, timing)
         ex = envs.execute(world, tr, goal_tolerance=goal_tolerance)
@@ -271,7 +326,8 @@ def _sweep(world, f, step_sizes, influences, n_starts, start_radius, config, see
 
 
 def sweep(world, *, step_sizes=np.linspace(*SWEEP_STEP_SIZES[:2], SWEEP_STEP_SIZES[2]),
-          influences=np.linspace(*SWEEP_INFLUENCES[:2], SWEEP_INFLUENCES[2]),
+          influences=None, kind: Optional[str] = None, kappa: Optional[float] = None,
+          grid_resolution: Optional[float] = None,
           starts: int = 32, start_radius: Optional[float] = None,
           params: fields.FieldParams = fields.FieldParams(),
           spec: fields.FieldSpec = fields.FieldSpec(),
@@ -281,9 +337,16 @@ def sweep(world, *, step_sizes=np.linspace(*SWEEP_STEP_SIZES[:2], SWEEP_STEP_SIZ
     """Batched descents from ``starts`` starts (the world's and ``starts - 1`` random ones,
     within ``start_radius`` of it) for every step size and influence distance; writes
     ``sweep.csv`` (one row per cell), ``sweep.json`` and ``sweep.png``. The safeguard is off
-    by default, so that too-large steps show their collisions."""
+    by default, so that too-large steps show their collisions.
+
+    The second axis is the field's swept parameter: influence distances (default
+    :data:`SWEEP_INFLUENCES`) of the additive field, kappas (default :data:`SWEEP_KAPPAS`)
+    of a navigation function; a grid field has none (``influences`` must be ``None``)."""
     world = load_world(world)
-    f = fields.Field(world, params, spec)
+    f = build_field(world, **_kind_args(kind, kappa, grid_resolution, params, spec))
+    if influences is None and f.swept is not None:
+        lo, hi, n = SWEEP_KAPPAS if f.swept == "kappa" else SWEEP_INFLUENCES
+        influences = np.linspace(lo, hi, n)
     with _writing(out_dir) as out:
         res, shares = _sweep(world, f, step_sizes, influences, starts, start_radius, config,
                              seed, progress)
@@ -291,7 +354,8 @@ def sweep(world, *, step_sizes=np.linspace(*SWEEP_STEP_SIZES[:2], SWEEP_STEP_SIZ
                      "share": float(shares["diverged"][i, j])}
                     for i, j in zip(*np.nonzero(shares["diverged"]))]
         best = np.unravel_index(np.argmax(res.success_rate), res.success_rate.shape)
-        summary = {"world": world.name, "step_sizes": res.step_sizes, "influences": res.influences,
+        summary = {"world": world.name, "field": field_summary(f), "parameter": res.parameter,
+                   "step_sizes": res.step_sizes, "influences": res.influences,
                    "starts": int(res.status.shape[-1]), "method": config.method,
                    "safeguard": config.safeguard, "max_steps": config.max_steps,
                    "success_rate": res.success_rate, "mean_steps": res.mean_steps,
@@ -310,7 +374,8 @@ def sweep(world, *, step_sizes=np.linspace(*SWEEP_STEP_SIZES[:2], SWEEP_STEP_SIZ
                 rows.append([float(s), float(r), res.status.shape[-1], res.success_rate[i, j],
                              res.mean_steps[i, j], res.mean_path_length[i, j]]
                             + [shares[k][i, j] for k in shares])
-        files = [write_csv(out / "sweep.csv", ["step_size", "influence", "runs", "success_rate",
+        column = {"rho0": "influence", None: "none"}.get(res.parameter, res.parameter)
+        files = [write_csv(out / "sweep.csv", ["step_size", column, "runs", "success_rate",
                                                "mean_steps", "mean_path_length"] + list(shares), rows)]
         files += save_figure(figures.sweep_figure(world, res, shares), out, "sweep", svg)
         summary["files"] = files + [write_json(out / "sweep.json", dict(summary, files=files))]
@@ -318,16 +383,22 @@ def sweep(world, *, step_sizes=np.linspace(*SWEEP_STEP_SIZES[:2], SWEEP_STEP_SIZ
 
 
 def minima(world, *, resolution: int = 31, params: fields.FieldParams = fields.FieldParams(),
-           spec: fields.FieldSpec = fields.FieldSpec(), out_dir=None, svg: bool = False) -> dict:
+           spec: fields.FieldSpec = fields.FieldSpec(), kind: Optional[str] = None,
+           kappa: Optional[float] = None, grid_resolution: Optional[float] = None,
+           descent: nav.DescentParams = nav.DescentParams(),
+           config: nav.DescentConfig = nav.DescentConfig(max_steps=2000, record_path=False),
+           out_dir=None, svg: bool = False) -> dict:
     """The minima atlas: descents from a ``resolution`` x ``resolution`` grid of starts,
     their end points clustered and classified by the Hessian; writes ``minima.csv``,
     ``minima.json`` and ``minima_<world>.png``."""
     world = load_world(world)
-    f = fields.Field(world, params, spec)
+    f = build_field(world, **_kind_args(kind, kappa, grid_resolution, params, spec))
     with _writing(out_dir) as out:
-        atlas = nav.find_minima(f, resolution=resolution)
+        atlas = nav.find_minima(f, resolution=resolution, params=descent,
+                                config=dataclasses.replace(config, escapes=0, record_path=False))
         rows = _minima_rows(atlas)
-        summary = {"world": world.name, "resolution": resolution, "critical_points": rows,
+        summary = {"world": world.name, "field": field_summary(f), "resolution": resolution,
+                   "critical_points": rows,
                    "no_basin_share": float(np.mean((atlas.labels < 0)[atlas.free]))}
         if not out:
             summary["files"] = []
@@ -342,11 +413,116 @@ def minima(world, *, resolution: int = 31, params: fields.FieldParams = fields.F
     return summary
 
 
+#: The descent that :func:`compare` gives every field: steps of a fixed length (the fields'
+#: gradients differ in scale by orders of magnitude; a normalised step compares their
+#: directions), the safeguard on.
+COMPARE_DESCENT = nav.DescentParams(step_size=0.02)
+COMPARE_CONFIG = nav.DescentConfig(method="normalized", max_steps=4000)
+
+
+def _compare_kind(world, kind, kappa, grid_resolution, pts, descent, config, atlas_resolution,
+                  reference):
+    """One row of :func:`compare`, and the field and descents for the figure."""
+    import time
+    t0 = time.perf_counter()
+    f = build_field(world, kind=kind, kappa=kappa if kind == "navigation" else None,
+                    grid_resolution=grid_resolution if kind in fields.GRID_KINDS else None)
+    build = time.perf_counter() - t0
+    atlas = nav.find_minima(f, resolution=atlas_resolution)
+    t0 = time.perf_counter()
+    r = nav.descend_batch(f, pts, descent, config)
+    status = np.asarray(r.status)
+    descend_seconds = time.perf_counter() - t0
+    ok = status == nav.Status.REACHED
+    shortest = np.asarray(reference.potential(pts), float) - np.minimum(
+        np.linalg.norm(pts - np.asarray(world.goal), axis=1), 2 * reference.spec.resolution)
+    ratio = np.asarray(r.path_length, float)[ok] / np.maximum(shortest[ok], 1e-9)
+    row = {"field": kind, "local_minima": len(atlas.of_kind("local_minimum")),
+           "saddles": len(atlas.of_kind("saddle")),
+           "success_rate": float(ok.mean()),
+           "outcomes": {st.name.lower(): int(np.sum(status == st)) for st in nav.Status},
+           "mean_path_ratio": float(ratio.mean()) if len(ratio) else float("nan"),
+           "build_seconds": build, "descent_seconds": descend_seconds,
+           **{k: v for k, v in field_summary(f).items() if k != "kind"}}
+    return row, f, r
+
+
+def compare(world, *, kinds=fields.KINDS, starts: int = 256, seed: int = 0,
+            kappa: Optional[float] = None, grid_resolution: Optional[float] = None,
+            descent: nav.DescentParams = COMPARE_DESCENT,
+            config: nav.DescentConfig = COMPARE_CONFIG, atlas_resolution: int = 31,
+            reference_resolution: float = 0.02, paths: int = 12, out_dir=None,
+            svg: bool = False) -> dict:
+    """Every field kind on one world, side by side: the local minima the atlas finds, the
+    success rate of descents from ``starts`` seeded free starts, their mean path length
+    relative to the shortest collision-free path (a wavefront at ``reference_resolution``
+    metres), and the build and descent times (wall clock, compilation included); writes
+    ``compare.csv``, ``compare.json`` and ``compare_<world>.png`` (every field with ``paths``
+    of the descents)."""
+    world = load_world(world)
+    kinds = tuple(kinds)
+    if not kinds:
+        raise ParameterError("compare.kinds must name at least one of fields.KINDS, got ()")
+    for k in kinds:
+        one_of("compare", "kinds", k, fields.KINDS)
+    if kappa is not None and "navigation" not in kinds:
+        raise ParameterError(f"compare.kappa is for the navigation field, which kinds {kinds} "
+                             "does not include")
+    if grid_resolution is not None and not set(kinds) & set(fields.GRID_KINDS):
+        raise ParameterError(f"compare.grid_resolution is for the grid fields, which kinds "
+                             f"{kinds} does not include")
+    n = integer("compare", "starts", starts, 1, 100_000)
+    paths = integer("compare", "paths", paths, 0, n)
+    pts = worlds.sample_free(world, n, np.random.default_rng(seed), margin=START_MARGIN)
+    reference = fields.wavefront(world, reference_resolution)
+    config = dataclasses.replace(config, escapes=0)
+    with _writing(out_dir) as out:
+        rows, drawn = [], []
+        for kind in kinds:
+            row, f, r = _compare_kind(world, kind, kappa, grid_resolution, pts, descent, config,
+                                      atlas_resolution, reference)
+            rows.append(row)
+            drawn.append((kind, f, r))
+        summary = {"world": world.name, "starts": n, "seed": seed, "method": config.method,
+                   "step_size": float(descent.step_size), "max_steps": config.max_steps,
+                   "reference_resolution": reference_resolution, "fields": rows}
+        if not out:
+            summary["files"] = []
+            return summary
+        cols = ["field", "local_minima", "saddles", "success_rate", "mean_path_ratio",
+                "build_seconds", "descent_seconds"]
+        files = [write_csv(out / "compare.csv", cols, [[r[c] for c in cols] for r in rows])]
+        files += save_figure(figures.compare_figure(world, drawn, rows, paths), out,
+                             f"compare_{slug(world.name)}", svg)
+        summary["files"] = files + [write_json(out / "compare.json", dict(summary, files=files))]
+    return summary
+
+
+def kappa_sweep(world="sphere_world", kappas=(1, 2, 3, 4, 5, 6, 8, 10, 12, 16),
+                resolution: int = 31) -> dict:
+    """The minima atlas of the navigation function for every ``kappa``: the local minima
+    and the share of grid starts that reach the goal, and the smallest kappa from which on
+    the atlas finds no spurious minimum and every free start reaches the goal."""
+    world = load_world(world)
+    rows = []
+    for k in kappas:
+        atlas = nav.find_minima(fields.navigation_function(world, kappa=float(k)),
+                                resolution=resolution)
+        free = atlas.free
+        rows.append({"kappa": float(k), "local_minima": len(atlas.of_kind("local_minimum")),
+                     "saddles": len(atlas.of_kind("saddle")),
+                     "reached": float(np.mean(atlas.status[free] == nav.Status.REACHED))})
+    clean = [r["local_minima"] == 0 and r["reached"] == 1.0 for r in rows]
+    threshold = next((rows[i]["kappa"] for i in range(len(rows)) if all(clean[i:])), None)
+    return {"world": world.name, "resolution": resolution, "rows": rows, "threshold": threshold}
+
+
 def demo(*, params: fields.FieldParams = fields.FieldParams(),
          spec: fields.FieldSpec = fields.FieldSpec(), seed: int = 0, out_dir="figures",
          say: Optional[Callable[[str], None]] = None) -> dict:
     """The gallery: every world's field; u_trap's minimum and basins; corridor's
-    oscillation; a sweep of narrow_gap; a timed plan; an executed escape from u_trap.
+    oscillation; a sweep of narrow_gap; a timed plan; an executed escape from u_trap; the
+    four field kinds side by side on u_trap and maze; the kappa sweep on sphere_world.
     ``say(message)`` hears of each figure as it is done."""
     import envs
     say = say or (lambda message: None)
@@ -395,4 +571,23 @@ def demo(*, params: fields.FieldParams = fields.FieldParams(),
         files += save_figure(figures.escape_figure(w, f, path, tr, ex, trapped, summary), out,
                              "run_u_trap", dpi=80)
         say("an executed escape from u_trap")
+
+        for name in ("u_trap", "maze"):
+            w = worlds.load(name)
+            pts = worlds.sample_free(w, 64, np.random.default_rng(seed), margin=START_MARGIN)
+            reference = fields.wavefront(w, 0.05)
+            drawn, rows = [], []
+            for kind in ("khatib", "navigation", "harmonic", "wavefront"):
+                row, f, r = _compare_kind(w, kind, None, None, pts, COMPARE_DESCENT,
+                                          COMPARE_CONFIG, 21, reference)
+                rows.append(row)
+                drawn.append((kind, f, r))
+            files += save_figure(figures.compare_figure(w, drawn, rows, 12), out,
+                                 f"compare_{name}", dpi=70)
+            say(f"the four fields side by side on {name}")
+
+        ks = kappa_sweep("sphere_world", resolution=21)
+        files += save_figure(figures.kappa_figure(ks, fields.navigation_function(
+            "sphere_world", kappa=ks["threshold"] or 8.0)), out, "kappa_sphere_world", dpi=80)
+        say(f"the kappa sweep on sphere_world (no spurious minimum from kappa = {ks['threshold']})")
     return {"files": files}

@@ -25,11 +25,6 @@ def draw_world(ax, world, *, influence: float | None = None, label: bool = True)
     from shapely.geometry import Point
     from shapely.geometry.polygon import orient
 
-    artists = []
-    xmin, ymin, xmax, ymax = world.bounds
-    artists += ax.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin],
-                       color=COLORS["wall"], lw=1.5)
-
     def patch(geom, **kw):
         geom = orient(geom, 1.0)  # shell counter-clockwise, holes clockwise: holes stay open
         verts, codes = [], []
@@ -38,6 +33,22 @@ def draw_world(ax, world, *, influence: float | None = None, label: bool = True)
             verts.append(c)
             codes += [MplPath.MOVETO] + [MplPath.LINETO] * (len(c) - 2) + [MplPath.CLOSEPOLY]
         return ax.add_patch(PathPatch(MplPath(np.concatenate(verts), codes), **kw))
+
+    artists = []
+    xmin, ymin, xmax, ymax = world.bounds
+    if world.workspace is None:
+        artists += ax.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin],
+                           color=COLORS["wall"], lw=1.5)
+    else:  # a disk workspace: its circle is the wall, the corners of the box are outside
+        import shapely
+        (cx, cy), r0 = world.workspace.center, world.workspace.radius
+        pad = 0.02 * r0
+        outside = shapely.box(xmin - pad, ymin - pad, xmax + pad, ymax + pad).difference(
+            Point(cx, cy).buffer(r0, quad_segs=64))
+        for g in getattr(outside, "geoms", [outside]):
+            artists.append(patch(g, facecolor=COLORS["obstacle"], edgecolor="none", alpha=0.6))
+        artists.append(ax.add_patch(CirclePatch((cx, cy), r0, facecolor="none",
+                                                edgecolor=COLORS["wall"], lw=1.5)))
 
     for o in world.obstacles:
         if influence:
@@ -177,7 +188,8 @@ def draw_sweep(ax, result, values, *, title: str, cmap: str = "viridis", vmin=No
                   rotation=45, fontsize=7)
     ax.set_yticks(range(len(result.step_sizes)), [f"{s:.3g}" for s in result.step_sizes],
                   fontsize=7)
-    ax.set_xlabel("influence distance ρ0 [m]")
+    ax.set_xlabel({"rho0": "influence distance ρ0 [m]", "kappa": "κ"}.get(
+        getattr(result, "parameter", "rho0"), "(no field parameter)"))
     ax.set_ylabel("step size [m]")
     ax.set_title(title, fontsize=9)
     if v.size <= 144:

@@ -25,9 +25,13 @@ def reference_distances(world: worlds.World, q: np.ndarray):
             d = shapely.distance(o.shape.boundary, pts)
             inside = shapely.contains_xy(o.shape, q[:, 0], q[:, 1])
             polys.append(np.where(inside, -d, d))
-    box = shapely.box(*world.bounds)
-    wall = shapely.distance(box.boundary, pts)
-    wall = np.where(shapely.contains_xy(box, q[:, 0], q[:, 1]), wall, -wall)
+    if world.workspace is not None:  # a disk workspace: its circle is the wall
+        (cx, cy), r0 = world.workspace.center, world.workspace.radius
+        wall = r0 - np.hypot(q[:, 0] - cx, q[:, 1] - cy)
+    else:
+        box = shapely.box(*world.bounds)
+        wall = shapely.distance(box.boundary, pts)
+        wall = np.where(shapely.contains_xy(box, q[:, 0], q[:, 1]), wall, -wall)
     return np.array(polys).reshape(-1, len(q)), np.array(circles).reshape(-1, len(q)), wall
 
 

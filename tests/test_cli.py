@@ -153,11 +153,15 @@ def test_minima_prints_the_atlas_and_writes_it(tmp_path, capsys):
     _sensible_png(tmp_path / "minima_saddle.png")
 
 
+@pytest.mark.slow
 def test_demo_writes_the_gallery(tmp_path, capsys):
+    """(Slow: the gallery's side-by-side comparisons and kappa sweep take minutes; their
+    pipeline functions are tested on their own in test_kinds.)"""
     assert cli.main(["demo", "--out-dir", str(tmp_path), "--quiet"]) == 0
     assert capsys.readouterr().out == ""
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["corridor_oscillation.png", "run_u_trap.png", "sweep_narrow_gap.png",
+    assert names == ["compare_maze.png", "compare_u_trap.png", "corridor_oscillation.png",
+                     "kappa_sphere_world.png", "run_u_trap.png", "sweep_narrow_gap.png",
                      "trajectory.png", "u_trap_minima.png", "worlds.png"]
     for n in names:
         _sensible_png(tmp_path / n)
@@ -171,15 +175,15 @@ def test_every_command_in_the_readme_runs(tmp_path, capsys):
     assert len(lines) >= 7 and all(ln.startswith("potnav ") for ln in lines)
     for ln in lines:
         argv = shlex.split(ln)[1:]
-        if argv[0] == "demo":
-            continue  # the whole gallery: test_demo_writes_the_gallery runs it
+        if argv[0] in ("demo", "compare"):
+            continue  # the gallery: test_demo_writes_the_gallery; compare: test_kinds runs it
         assert cli.main(argv + ["--out-dir", str(tmp_path / argv[0]), "--quiet"]) == 0, ln
     assert capsys.readouterr().out == ""
 
 
 def test_help_of_every_command_exits_0_and_shows_examples(capsys):
     assert cli.main(["--help"]) == 0
-    for cmd in ("worlds", "field", "plan", "run", "sweep", "minima", "demo"):
+    for cmd in ("worlds", "field", "plan", "run", "sweep", "minima", "compare", "demo"):
         assert cli.main([cmd, "--help"]) == 0
         assert "examples:" in capsys.readouterr().out, cmd
 

@@ -124,8 +124,8 @@ def test_safeguarded_descent_never_touches_an_obstacle_on_random_worlds(method):
     from navigation.planning.descent import run_queue
 
     def one(q0, world, step):
-        return run_queue(q0, world, fields.FieldParams(), DescentParams(step_size=step),
-                    jnp.zeros((1, 2), jnp.uint32), spec, cfg)
+        return run_queue(q0, fields.Field(world, fields.FieldParams(), spec),
+                         DescentParams(step_size=step), jnp.zeros((1, 2), jnp.uint32), cfg)
 
     out = jax.jit(jax.vmap(one))(starts, cw, steps)
     status = np.asarray(out.status)[:, 0]

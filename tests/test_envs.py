@@ -102,7 +102,9 @@ def test_clearance_is_shapely_signed_distance_minus_the_radius():
         for q in pts:
             ref = w.signed_distance(q)
             if ref > 0:  # the robot's centre in free space (pieces are exact outside)
-                assert robot.clearance(q) == pytest.approx(ref - w.robot_radius, abs=1e-9)
+                # (A disk workspace's wall is 256 chords: exact to 0.4 mm.)
+                tol = 1e-9 if w.workspace is None else 4e-4
+                assert robot.clearance(q) == pytest.approx(ref - w.robot_radius, abs=tol)
 
 
 # -- the env: Gymnasium's contract ----------------------------------------------------------
@@ -126,7 +128,8 @@ def test_make_works_for_every_built_in_world(name):
     assert env.observation_space.contains(obs)
     np.testing.assert_array_equal(info["position"], w.start)
     assert info["distance_to_goal"] == pytest.approx(math.dist(w.start, w.goal))
-    assert info["clearance"] == pytest.approx(w.signed_distance(w.start) - w.robot_radius, abs=1e-9)
+    assert info["clearance"] == pytest.approx(w.signed_distance(w.start) - w.robot_radius,
+                                              abs=1e-9 if w.workspace is None else 4e-4)
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     assert env.observation_space.contains(obs) and isinstance(reward, float)
     assert env.spec.max_episode_steps == 1000

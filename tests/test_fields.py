@@ -16,7 +16,7 @@ from jax.test_util import check_grads
 
 import fields
 import worlds
-from fields.distance import obstacle_distances, wall_distance
+from fields.distance import obstacle_distances, workspace_distance
 from fields import value_xy
 from tests.conftest import reference_distances
 
@@ -27,7 +27,7 @@ SPECS = [fields.FieldSpec(a, r) for a, r in itertools.product(fields.ATTRACTIVE_
 @jax.jit
 def _distances(cw, q):
     rp, rc = obstacle_distances(q[:, 0], q[:, 1], cw)
-    return rp, rc, wall_distance(q[:, 0], q[:, 1], cw.bounds)
+    return rp, rc, workspace_distance(q[:, 0], q[:, 1], cw)
 
 
 def _random_points(world, n, seed, margin=0.0):
@@ -205,7 +205,8 @@ def test_repulsion_is_exactly_zero_beyond_rho0_and_pushes_away_inside():
         i = np.argmin(rho, axis=0)
         obstacles = [o.shape for o in w.obstacles if not o.is_circle] + \
                     [o.shape.to_shapely(256) for o in w.obstacles if o.is_circle] + \
-                    [shapely.box(*w.bounds).boundary]
+                    [shapely.box(*w.bounds).boundary if w.workspace is None else
+                     shapely.Point(w.workspace.center).buffer(w.workspace.radius, quad_segs=1024).exterior]
         for k in np.flatnonzero(single)[:200]:
             geom = obstacles[i[k]]
             target = geom.boundary if geom.geom_type == "Polygon" else geom
@@ -306,10 +307,10 @@ def test_vmap_over_field_params_equals_a_loop_and_does_not_recompile():
     batched(sweep(rho0 * 0.5, eta * 2.0))
     assert len(traces) == 1, "a second sweep with new values must not recompile"
     # The public functions do not recompile for new parameter values either.
-    before = fields.potentials._gradient._cache_size()
+    before = fields.protocol._gradient._cache_size()
     fields.gradient(q, cw, fields.FieldParams(rho0=0.3))
     fields.gradient(q, cw, fields.FieldParams(rho0=0.4, eta=3.0))
-    assert fields.potentials._gradient._cache_size() - before <= 1
+    assert fields.protocol._gradient._cache_size() - before <= 1
 
 
 def test_field_is_a_pytree_that_jits_and_vmaps_over_rho0():
@@ -418,7 +419,10 @@ def _translate(w: worlds.World, tx, ty) -> worlds.World:
         else worlds.Obstacle(o.id, shapely.affinity.translate(o.shape, tx, ty))
         for o in w.obstacles)
     xmin, ymin, xmax, ymax = w.bounds
+    disk = w.workspace and worlds.Circle((w.workspace.center[0] + tx, w.workspace.center[1] + ty),
+                                         w.workspace.radius)
     return w.replace(bounds=(xmin + tx, ymin + ty, xmax + tx, ymax + ty), obstacles=obstacles,
+                     workspace=disk,
                      start=(w.start[0] + tx, w.start[1] + ty), goal=(w.goal[0] + tx, w.goal[1] + ty))
 
 

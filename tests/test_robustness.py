@@ -554,7 +554,9 @@ CHEAP = {"field": ["open", "--resolution", "20"],
          "plan": ["open", "--max-steps", "200"], "run": ["open", "--max-steps", "200"],
          "sweep": ["open", "--starts", "2", "--step-size", "0.01:0.02:2", "--influence",
                    "0.5:1:2", "--max-steps", "50"],
-         "minima": ["open", "--resolution", "5"], "demo": [], "worlds": []}
+         "minima": ["open", "--resolution", "5"], "demo": [], "worlds": [],
+         "compare": ["open", "--starts", "2", "--atlas-resolution", "3", "--kinds", "khatib",
+                     "navigation", "wavefront"]}
 
 
 def _numeric_options():

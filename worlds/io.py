@@ -9,6 +9,9 @@ The JSON world format (units are metres)::
        {"id": "post", "circle": {"center": [2, 2], "radius": 0.5}},
        {"id": "slab", "wkt": "POLYGON ((7 1, 8 1, 8 2, 7 2, 7 1))"}]}
 
+Instead of ``bounds``, ``"workspace": {"circle": {"center": [x, y], "radius": R}}`` makes the
+free space a disk (its bounding box becomes the bounds): a sphere world.
+
 A GeoJSON ``FeatureCollection`` is read too: ``Polygon`` features are obstacles, ``Point``
 features with a ``radius`` property are circles, ``Point`` features with ``"role": "start"``
 or ``"goal"`` place the robot; ``bbox`` gives the bounds, and a top-level ``properties``
@@ -49,8 +52,8 @@ MAX_NAME_LENGTH = 100
 #: The most digits of an integer in a world file (beyond float64's range anyway).
 _MAX_DIGITS = 400
 
-_WORLD_KEYS = {"name", "description", "expect", "bounds", "robot_radius", "start", "goal",
-               "obstacles"}
+_WORLD_KEYS = {"name", "description", "expect", "bounds", "workspace", "robot_radius", "start",
+               "goal", "obstacles"}
 _OBSTACLE_KEYS = {"id", "polygon", "holes", "circle", "wkt"}
 _CIRCLE_KEYS = {"center", "radius"}
 _GEOJSON_KEYS = {"type", "features", "bbox", "properties"}
@@ -124,6 +127,35 @@ def _check_polygon(poly: Polygon, where: _Where) -> Polygon:
     return poly
 
 
+def _circle(c: Any, what: str, where: _Where) -> Circle:
+    """``{"center": [x, y], "radius": r}`` as a :class:`Circle` (``what`` names it)."""
+    if not isinstance(c, dict):
+        raise where.error(f"{what} must be an object {{center, radius}}, got {show(c)}")
+    unknown = sorted(set(c) - _CIRCLE_KEYS)
+    if unknown or set(c) != _CIRCLE_KEYS:
+        raise where.error(f"{what} needs exactly the keys 'center' and 'radius', got "
+                          f"{', '.join(map(show, sorted(c)[:5])) or 'none'}")
+    center = _point(c["center"], f"{what} center", where)
+    radius = _number(c["radius"], f"{what} radius", where)
+    if radius <= 0:
+        raise where.error(f"{what} radius must be positive, got {show(c['radius'])}")
+    return Circle(center, radius)
+
+
+def _workspace(w: Any, where: _Where) -> Circle:
+    """``{"circle": {"center": [x, y], "radius": R}}``: a disk workspace."""
+    if not isinstance(w, dict) or set(w) != {"circle"}:
+        raise where.error("workspace must be an object {\"circle\": {\"center\": [x, y], "
+                          f"\"radius\": R}}, got {show(w)}")
+    return _circle(w["circle"], "workspace circle", where)
+
+
+def disk_bounds(disk: Circle) -> tuple[float, float, float, float]:
+    """The bounding box ``(xmin, ymin, xmax, ymax)`` of a disk workspace: its bounds."""
+    (cx, cy), r = disk.center, disk.radius
+    return (cx - r, cy - r, cx + r, cy + r)
+
+
 def _obstacle(spec: Any, index: int, where: _Where) -> Obstacle:
     if not isinstance(spec, dict):
         raise where.error(f"obstacle {index} must be an object, got {show(spec)}")
@@ -143,18 +175,7 @@ def _obstacle(spec: Any, index: int, where: _Where) -> Obstacle:
     if "holes" in spec and kind != "polygon":
         raise where.error("'holes' goes with 'polygon' only")
     if kind == "circle":
-        c = spec["circle"]
-        if not isinstance(c, dict):
-            raise where.error(f"circle must be an object {{center, radius}}, got {show(c)}")
-        unknown = sorted(set(c) - _CIRCLE_KEYS)
-        if unknown or set(c) != _CIRCLE_KEYS:
-            raise where.error(f"circle needs exactly the keys 'center' and 'radius', got "
-                              f"{', '.join(map(show, sorted(c)[:5])) or 'none'}")
-        center = _point(c["center"], "circle center", where)
-        radius = _number(c["radius"], "circle radius", where)
-        if radius <= 0:
-            raise where.error(f"circle radius must be positive, got {show(c['radius'])}")
-        return Obstacle(oid, Circle(center, radius))
+        return Obstacle(oid, _circle(spec["circle"], "circle", where))
     if kind == "wkt":
         text = spec["wkt"]
         if not isinstance(text, str):
@@ -202,9 +223,13 @@ def from_dict(data: Any, source: str = "<dict>") -> World:
     if unknown:
         raise where.error(f"unknown key(s) {', '.join(map(show, unknown[:5]))} "
                           f"(allowed: {', '.join(sorted(_WORLD_KEYS))})")
-    for key in ("name", "bounds", "start", "goal"):
+    for key in ("name", "start", "goal"):
         if key not in data:
             raise where.error(f"missing key {key!r}")
+    if ("bounds" in data) == ("workspace" in data):
+        raise where.error("give the free space once: 'bounds' (a rectangle) or 'workspace' "
+                          "(a disk), not both" if "bounds" in data else
+                          "missing key 'bounds' (or 'workspace', a disk)")
     name = _check_name(data["name"], where)
     description = data.get("description", "")
     if not isinstance(description, str):
@@ -212,10 +237,15 @@ def from_dict(data: Any, source: str = "<dict>") -> World:
     expect = data.get("expect", "")
     if not isinstance(expect, str):
         raise where.error(f"expect must be a string, got {show(expect)}")
-    b = data["bounds"]
-    if not isinstance(b, (list, tuple)) or len(b) != 4:
-        raise where.error(f"bounds must be [xmin, ymin, xmax, ymax], got {show(b)}")
-    bounds = tuple(_number(v, f"bounds[{i}]", where) for i, v in enumerate(b))
+    workspace = None
+    if "workspace" in data:
+        workspace = _workspace(data["workspace"], where)
+        bounds = disk_bounds(workspace)
+    else:
+        b = data["bounds"]
+        if not isinstance(b, (list, tuple)) or len(b) != 4:
+            raise where.error(f"bounds must be [xmin, ymin, xmax, ymax], got {show(b)}")
+        bounds = tuple(_number(v, f"bounds[{i}]", where) for i, v in enumerate(b))
     radius = _number(data.get("robot_radius", 0.0), "robot_radius", where)
     obstacles = data.get("obstacles", [])
     if not isinstance(obstacles, (list, tuple)):
@@ -229,6 +259,7 @@ def from_dict(data: Any, source: str = "<dict>") -> World:
         start=_point(data["start"], "start", where),
         goal=_point(data["goal"], "goal", where),
         obstacles=tuple(_obstacle(o, i, where) for i, o in enumerate(obstacles)),
+        workspace=workspace,
     )
     return validate(world, source)
 
@@ -267,6 +298,16 @@ def validate(world: World, source: str | None = None) -> World:
         raise where.error(f"robot_radius must be >= 0, got {r!r}")
     if 2 * r >= min(xmax - xmin, ymax - ymin):
         raise where.error(f"robot_radius {r!r} does not fit in the bounds")
+    disk = world.workspace
+    if disk is not None:
+        if not isinstance(disk, Circle):
+            raise where.error(f"workspace must be a Circle or None, got {type(disk).__name__}")
+        _point(disk.center, "workspace center", where)
+        if not _number(disk.radius, "workspace radius", where) > 0:
+            raise where.error(f"workspace radius must be positive, got {disk.radius!r}")
+        if tuple(map(float, world.bounds)) != disk_bounds(disk):
+            raise where.error(f"bounds {list(world.bounds)} must be the disk workspace's "
+                              f"bounding box {list(disk_bounds(disk))}")
     if world.expect and world.expect not in EXPECTATIONS:
         raise where.error(f"unknown expect {show(world.expect)} (known: {', '.join(EXPECTATIONS)})")
     seen = set()
@@ -287,10 +328,17 @@ def validate(world: World, source: str | None = None) -> World:
                     _point(c, "polygon vertex", where.at(o.id))
         else:
             raise where.at(o.id).error(f"shape must be a Polygon or Circle, got {type(o.shape).__name__}")
+        if disk is not None:
+            _check_inside(o, disk, where.at(o.id))
     for label, q in (("start", world.start), ("goal", world.goal)):
         x, y = _point(q, label, where)
-        margin = min(x - xmin, xmax - x, y - ymin, ymax - y)
-        if margin <= r:
+        if disk is not None:
+            if world.wall_distance((x, y)) <= r:
+                (cx, cy), r0 = disk.center, disk.radius
+                raise where.error(f"{label} ({x:g}, {y:g}) is outside the disk workspace "
+                                  f"(centre ({cx:g}, {cy:g}), radius {r0:g}) shrunk by the "
+                                  f"robot radius {r:g}")
+        elif min(x - xmin, xmax - x, y - ymin, ymax - y) <= r:
             raise where.error(f"{label} ({x:g}, {y:g}) is outside the bounds "
                               f"{list(world.bounds)} shrunk by the robot radius {r:g}")
         for o in world.obstacles:
@@ -298,6 +346,20 @@ def validate(world: World, source: str | None = None) -> World:
                 raise where.at(o.id).error(f"{label} ({x:g}, {y:g}) is inside the obstacle "
                                            f"inflated by the robot radius {r:g}")
     return world
+
+
+def _check_inside(o: Obstacle, disk: Circle, where: _Where) -> None:
+    """An obstacle of a disk workspace lies inside the disk (the disk is convex: a polygon
+    is inside when its vertices are)."""
+    (cx, cy), r0 = disk.center, disk.radius
+    if o.is_circle:
+        (x, y), r = o.shape.center, o.shape.radius
+        reach = math.hypot(x - cx, y - cy) + r
+    else:
+        reach = max(math.hypot(x - cx, y - cy) for x, y, *_ in o.shape.exterior.coords)
+    if reach > r0:
+        raise where.error(f"lies outside the disk workspace (centre ({cx:g}, {cy:g}), "
+                          f"radius {r0:g}): it reaches {reach:g} m from the centre")
 
 
 def to_dict(world: World) -> dict:
@@ -312,8 +374,13 @@ def to_dict(world: World) -> dict:
             if o.shape.interiors:
                 entry["holes"] = [[list(c) for c in r.coords[:-1]] for r in o.shape.interiors]
             obstacles.append(entry)
+    if world.workspace is not None:
+        space = {"workspace": {"circle": {"center": list(world.workspace.center),
+                                          "radius": world.workspace.radius}}}
+    else:
+        space = {"bounds": list(world.bounds)}
     return {"name": world.name, "description": world.description, "expect": world.expect,
-            "bounds": list(world.bounds), "robot_radius": world.robot_radius,
+            **space, "robot_radius": world.robot_radius,
             "start": list(world.start), "goal": list(world.goal), "obstacles": obstacles}
 
 

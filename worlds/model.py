@@ -1,4 +1,4 @@
-"""The world model: a rectangle of free space with polygon and circle obstacles.
+"""The world model: a rectangle (or a disk) of free space with polygon and circle obstacles.
 
 Units are metres. A point is ``q = (x, y)``. Polygons may be non-convex and may have
 holes; circles are exact (centre and radius), not polygons. Nothing here knows JAX: the
@@ -84,12 +84,16 @@ class World:
     Attributes:
       name: short identifier, e.g. ``"u_trap"``.
       description: what the world shows, in words.
-      bounds: ``(xmin, ymin, xmax, ymax)`` in metres; the bounds are walls.
+      bounds: ``(xmin, ymin, xmax, ymax)`` in metres; the bounds are walls (with a disk
+        ``workspace``, its bounding box, which grids and plots cover).
       obstacles: tuple of :class:`Obstacle`.
       start: ``(x, y)`` start of the robot, metres.
       goal: ``(x, y)`` goal, metres.
       robot_radius: radius of the disk robot, metres (0 is a point robot).
       expect: a tag of :data:`EXPECTATIONS` saying what the world demonstrates, or ``""``.
+      workspace: ``None`` (the free space is the ``bounds`` rectangle) or a :class:`Circle`:
+        the free space is that disk, whose boundary is the wall (the sphere worlds of
+        Rimon and Koditschek's navigation functions).
     """
 
     name: str
@@ -100,6 +104,7 @@ class World:
     robot_radius: float = 0.0
     description: str = ""
     expect: str = ""
+    workspace: Circle | None = None
 
     def obstacle(self, obstacle_id: str) -> Obstacle:
         for o in self.obstacles:
@@ -113,14 +118,22 @@ class World:
         This is the slow reference that ``fields.clearance`` is checked against; it does not
         subtract the robot radius.
         """
-        xmin, ymin, xmax, ymax = self.bounds
         x, y = float(q[0]), float(q[1])
-        wall = shapely.box(xmin, ymin, xmax, ymax)
-        d = shapely.distance(wall.boundary, Point(x, y))
-        d = d if wall.contains(Point(x, y)) or wall.boundary.contains(Point(x, y)) else -d
+        d = self.wall_distance((x, y))
         for o in self.obstacles:
             d = min(d, o.distance((x, y)))
         return d
+
+    def wall_distance(self, q) -> float:
+        """Signed distance from ``q`` to the wall (the bounds, or the disk workspace's
+        circle): positive inside the free space, metres."""
+        x, y = float(q[0]), float(q[1])
+        if self.workspace is not None:
+            return -self.workspace.distance((x, y))
+        xmin, ymin, xmax, ymax = self.bounds
+        wall = shapely.box(xmin, ymin, xmax, ymax)
+        d = shapely.distance(wall.boundary, Point(x, y))
+        return d if wall.contains(Point(x, y)) or wall.boundary.contains(Point(x, y)) else -d
 
     def replace(self, **changes) -> "World":
         """A copy with some fields changed (not re-validated; use ``worlds.validate``)."""

@@ -21,9 +21,13 @@ def clearances(world: World, points) -> np.ndarray:
     inside an obstacle or outside the bounds counts as 0 distance (so its clearance is at
     most ``-robot_radius``)."""
     q = np.asarray(points, float).reshape(-1, 2)
-    xmin, ymin, xmax, ymax = world.bounds
-    d = np.maximum(np.minimum.reduce([q[:, 0] - xmin, xmax - q[:, 0], q[:, 1] - ymin,
-                                      ymax - q[:, 1]]), 0.0)
+    if world.workspace is not None:
+        (cx, cy), r0 = world.workspace.center, world.workspace.radius
+        d = np.maximum(r0 - np.hypot(q[:, 0] - cx, q[:, 1] - cy), 0.0)
+    else:
+        xmin, ymin, xmax, ymax = world.bounds
+        d = np.maximum(np.minimum.reduce([q[:, 0] - xmin, xmax - q[:, 0], q[:, 1] - ymin,
+                                          ymax - q[:, 1]]), 0.0)
     if world.obstacles:
         geoms = shapely.points(q)
         for o in world.obstacles:

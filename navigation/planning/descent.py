@@ -48,11 +48,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import fields
 from fields.distance import segment_clearance
 from fields.forms import safe_norm
 from fields.memory import check_memory
-from fields.potentials import check_representable, evaluate_xy, value_xy
+from fields.potentials import check_representable
+from fields.protocol import is_field
 from worlds.checks import ParameterError, boolean, fail, integer, interval, one_of, positive
 
 def _norm(x, y):
@@ -257,10 +257,8 @@ class Batch(NamedTuple):
     """What every step of a batch reads and none changes: the field, the members'
     parameters ``[N]``, keys ``[N, 2]``, reference distances ``[N]`` and first evaluation."""
 
-    world: Any
-    spec: Any
+    field: Any      # the field (any kind of the protocol), its params each [N]
     config: Any
-    fp: Any         # FieldParams, each [N]
     dp: Any         # DescentParams, each [N]
     keys: Any       # [N, 2]
     d_ref: Any      # [N] the distance beyond DIVERGENCE_FACTOR times which a member diverged
@@ -275,13 +273,13 @@ def _broadcast_params(p, n, dtype):
     return type(p)(*(jnp.broadcast_to(jnp.asarray(v, dtype), (n,)) for v in p))
 
 
-def evaluate(q, world, fp, spec):
+def evaluate(q, field):
     """The potential ``[C]``, gradient ``[2, C]`` and clearance ``[C]`` at ``q`` ``[2, C]``."""
-    u, gx, gy, c = evaluate_xy(q[0], q[1], world, fp, spec)
+    u, gx, gy, c = field.evaluate_xy(q[0], q[1])
     return u, jnp.stack([gx, gy]), c
 
 
-def propose(s: State, fp, dp, world, spec, config):
+def propose(s: State, field, dp, config):
     """The descent step ``dq`` ``[2, C]`` of each slot by ``config.method``, before any
     safeguard, and the new momentum velocity."""
     gnorm = _norm(s.g[0], s.g[1])
@@ -302,7 +300,7 @@ def propose(s: State, fp, dp, world, spec, config):
     def trial(carry):
         j, alpha, pending = carry
         qt = s.q - alpha * s.g
-        ut = value_xy(qt[0], qt[1], world, fp, spec, "total")
+        ut = field.value_xy(qt[0], qt[1], "total")
         ok = ut <= s.u - dp.armijo_c * alpha * g2
         pending = pending & ~ok
         return j + 1, jnp.where(pending, alpha * dp.armijo_shrink, alpha), pending
@@ -403,15 +401,16 @@ def judge(diverged, collided, reached, stuck, oscillating, last_step):
 def step(s: State, b: Batch) -> State:
     """One step of every slot: propose, safeguard, move, evaluate, test the segment, update
     the window, judge, escape, and keep the move (or not)."""
-    config, world, spec = b.config, b.world, b.spec
+    config = b.config
     N, dtype = b.q0.shape[1], s.q.dtype
     W, T, E = config.window, config.max_steps, s.esc.shape[0]
     i = jnp.clip(s.mid, 0, N - 1)
-    fp = jax.tree_util.tree_map(lambda a: a[i], b.fp)
+    field = b.field.with_params(jax.tree_util.tree_map(lambda a: a[i], b.field.params))
+    world = field.world
     dp = jax.tree_util.tree_map(lambda a: a[i], b.dp)
     d_ref = b.d_ref[i]
     active = s.status == RUNNING
-    dq, v = propose(s, fp, dp, world, spec, config)
+    dq, v = propose(s, field, dp, config)
     walking = s.walk > 0
     if config.escapes:
         dq = jnp.where(walking, dp.walk_step * walk_noise(b.keys[i], s.k, dtype), dq)
@@ -421,7 +420,7 @@ def step(s: State, b: Batch) -> State:
     # lost, and counts as no motion (a stall), not as the step that was asked for.
     dq = q1 - s.q
     step_ = _norm(dq[0], dq[1])
-    u1, g1, c1 = evaluate(q1, world, fp, spec)
+    u1, g1, c1 = evaluate(q1, field)
     gx0, gy0 = world.goal[0], world.goal[1]
     dist1 = _norm(q1[0] - gx0, q1[1] - gy0)
     finite = jnp.isfinite(u1) & jnp.all(jnp.isfinite(q1), 0) & jnp.all(jnp.isfinite(g1), 0)
@@ -522,10 +521,11 @@ def refill(s: State, free, nxt, b: Batch):
     return s, nxt
 
 
-@functools.partial(jax.jit, static_argnames=("spec", "config", "slots", "rows"))
-def run_queue(q0, world, fparams, dparams, keys, spec, config, slots=None, rows=None):
-    """The batched descent of ``N`` members, ``q0`` ``[2, N]``; params broadcast to ``[N]``;
-    ``keys`` ``[N, 2]``. Kept paths have ``rows`` rows (default ``max_steps + 1``): a
+@functools.partial(jax.jit, static_argnames=("config", "slots", "rows"))
+def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
+    """The batched descent of ``N`` members, ``q0`` ``[2, N]``, on ``field`` (any kind of
+    the field protocol); its params and ``dparams`` broadcast to ``[N]``; ``keys``
+    ``[N, 2]``. Kept paths have ``rows`` rows (default ``max_steps + 1``): a
     member's positions beyond them are dropped (see :func:`_run_paths`).
 
     A work queue: ``slots`` members (all of them by default) step together (:func:`step`);
@@ -543,15 +543,16 @@ def run_queue(q0, world, fparams, dparams, keys, spec, config, slots=None, rows=
     dtype = q0.dtype
     T = config.max_steps
     R = (T + 1 if rows is None else rows) if config.record_path else 1
-    fp_all = _broadcast_params(fparams, N, dtype)
+    field = field.with_params(_broadcast_params(field.params, N, dtype))
+    world = field.world
     dp_all = _broadcast_params(dparams, N, dtype)
     # Every start is evaluated once, up front, in one batch.
-    u_all, g_all, c_all = evaluate(q0, world, fp_all, spec)
+    u_all, g_all, c_all = evaluate(q0, field)
     dist0 = _norm(q0[0] - world.goal[0], q0[1] - world.goal[1])
     status_all = jnp.where(c_all <= 0, Status.COLLISION,
                            jnp.where(dist0 <= dp_all.goal_tolerance, Status.REACHED, RUNNING))
     status_all = status_all.astype(jnp.int32)
-    b = Batch(world=world, spec=spec, config=config, fp=fp_all, dp=dp_all, keys=keys,
+    b = Batch(field=field, config=config, dp=dp_all, keys=keys,
               d_ref=jnp.maximum(dist0, dp_all.goal_tolerance), q0=q0, u0=u_all, g0=g_all,
               c0=c_all, status0=status_all)
     E = max(config.escapes, 1)
@@ -601,7 +602,7 @@ PATH_FIRST_BYTES = 256 << 20
 PATH_FIRST_ROWS = 1 << 16
 
 
-def _run_paths(q0, world, fparams, dparams, keys, spec, config, slots=None):
+def _run_paths(q0, field, dparams, keys, config, slots=None):
     """:func:`run_queue`, with kept paths only as long as the longest descent needs.
 
     The first run keeps ``max_steps + 1`` positions per member when that is few (at most
@@ -611,7 +612,7 @@ def _run_paths(q0, world, fparams, dparams, keys, spec, config, slots=None):
     Every member runs on its own clock, so both runs give the same results, and the paths
     are complete. Under a JAX transformation the full ``max_steps + 1`` rows are kept."""
     if not config.record_path:
-        return run_queue(q0, world, fparams, dparams, keys, spec, config, slots)
+        return run_queue(q0, field, dparams, keys, config, slots)
     N, T = q0.shape[1], config.max_steps
     row_bytes = 2 * N * q0.dtype.itemsize
 
@@ -620,8 +621,8 @@ def _run_paths(q0, world, fparams, dparams, keys, spec, config, slots=None):
         check_memory(3 * rows * row_bytes,
                      f"descend: the kept paths of {N} descent(s) of up to {rows - 1} steps "
                      f"(max_steps = {T}; record_path=False keeps none)")
-        return run_queue(q0, world, fparams, dparams, keys, spec, config, slots,
-                    None if rows == T + 1 else rows)
+        return run_queue(q0, field, dparams, keys, config, slots,
+                         None if rows == T + 1 else rows)
 
     if isinstance(q0, jax.core.Tracer):
         return run(T + 1)
@@ -660,16 +661,16 @@ def _check_precision(world, starts, dtype):
 def prepare(field, starts, params, config):
     """Checks a descent's inputs; returns the starts as a ``[B, 2]`` array of the field's
     dtype, and the dtype."""
-    if not isinstance(field, fields.Field):
-        raise TypeError(f"field must be a fields.Field, got {type(field).__name__}")
+    if not is_field(field):
+        raise TypeError("field must be a field of fields.KINDS (fields.Field, "
+                        f"fields.navigation_function, fields.harmonic, ...), got {type(field).__name__}")
     if not isinstance(params, DescentParams):
         raise TypeError(f"params must be DescentParams, got {type(params).__name__}")
     if not isinstance(config, DescentConfig):
         raise TypeError(f"config must be DescentConfig, got {type(config).__name__}")
     dtype = field.world.bounds.dtype
     params.validate(dtype)
-    if isinstance(field.params, fields.FieldParams):
-        field.params.validate(dtype)
+    field.validate_params(dtype)
     raw = np.asarray(starts) if not isinstance(starts, jax.core.Tracer) else None
     if raw is not None and raw.dtype.kind in "fiu" and np.any(np.abs(raw) > np.finfo(dtype).max):
         fail("descend", "starts", f"finite in {np.dtype(dtype).name}", raw)
@@ -703,7 +704,8 @@ def descend_batch(field, starts, params: DescentParams = DescentParams(),
     """Descends from every start at once, in one compiled call.
 
     Args:
-      field: a :class:`fields.Field`; its parameters may hold one value per member ``[B]``.
+      field: a field of any kind (:data:`fields.KINDS`); its parameters may hold one value
+        per member ``[B]``.
       starts: ``[B, 2]`` start positions, metres.
       params: :class:`DescentParams`, each entry a scalar or ``[B]``.
       config: :class:`DescentConfig` (static).
@@ -719,8 +721,7 @@ def descend_batch(field, starts, params: DescentParams = DescentParams(),
     starts, _ = prepare(field, starts, params, config)
     slots = integer("descend_batch", "slots", slots, 1)
     keys = member_keys(key, starts.shape[0])
-    return _run_paths(starts.T, field.world, field.params, params, keys, field.spec, config,
-                      min(int(slots), starts.shape[0]))
+    return _run_paths(starts.T, field, params, keys, config, min(int(slots), starts.shape[0]))
 
 
 def descend(field, start, params: DescentParams = DescentParams(),
@@ -738,5 +739,5 @@ def descend(field, start, params: DescentParams = DescentParams(),
         fail("descend", "start", "of shape [2]", got=f"shape {start.shape}")
     keys = member_keys(key, 1)
     starts, _ = prepare(field, start[None], params, config)
-    out = _run_paths(starts.T, field.world, field.params, params, keys, field.spec, config)
+    out = _run_paths(starts.T, field, params, keys, config)
     return DescentResult(*(f[0] for f in out))

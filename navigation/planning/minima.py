@@ -14,7 +14,6 @@ of steps (no basin), so that a plot can colour the basins and mark every spuriou
 from __future__ import annotations
 
 import dataclasses
-import functools
 from typing import NamedTuple
 
 import jax
@@ -70,10 +69,14 @@ class MinimaAtlas:
         return tuple(p for p in self.points if p.kind == kind)
 
 
-@functools.partial(jax.jit, static_argnames=("spec",))
-def _newton(q, world, params, spec):
-    grad = lambda q: jax.grad(lambda q: fields.potential(q, world, params, spec))(q)  # noqa: E731
-    hess = jax.hessian(lambda q: fields.potential(q, world, params, spec))
+def _value(field):
+    return lambda q: field.value_xy(q[0], q[1], "total")  # noqa: E731  [2] -> []
+
+
+@jax.jit
+def _newton(q, field):
+    grad = jax.grad(_value(field))
+    hess = jax.hessian(_value(field))
 
     def step(q, _):
         h, g = hess(q), grad(q)
@@ -82,24 +85,24 @@ def _newton(q, world, params, spec):
         return jnp.where(ok, q - dq, q), None
 
     q, _ = jax.lax.scan(step, q, None, length=20)
-    return q, jnp.linalg.eigvalsh(hess(q)), fields.potential(q, world, params, spec), grad(q)
+    return q, jnp.linalg.eigvalsh(hess(q)), _value(field)(q), grad(q)
 
 
-@functools.partial(jax.jit, static_argnames=("spec",))
-def _newton_at(q, world, params, spec):
+@jax.jit
+def _newton_at(q, field):
     """The Hessian's eigenvalues and the potential at ``q`` itself (no Newton steps)."""
-    u = lambda q: fields.potential(q, world, params, spec)  # noqa: E731
+    u = _value(field)
     return q, jnp.linalg.eigvalsh(jax.hessian(u)(q)), u(q), jax.grad(u)(q)
 
 
-def find_minima(field: fields.Field, resolution: int = 41,
+def find_minima(field, resolution: int = 41,
                 params: DescentParams = DescentParams(),
                 config: DescentConfig = DescentConfig(max_steps=2000, record_path=False),
                 cluster_radius: float = 0.15) -> MinimaAtlas:
     """Maps the critical points that descent reaches, and their basins.
 
     Args:
-      field: the field.
+      field: a field of any kind (:data:`fields.KINDS`).
       resolution: starts per side of the grid (odd, so the centre lines are included).
       params, config: the descent (no escapes: a basin is where plain descent goes).
       cluster_radius: end points closer than this (single linkage) are one point, metres.
@@ -138,11 +141,11 @@ def find_minima(field: fields.Field, resolution: int = 41,
     potentials = np.asarray(run.final_potential, float)
 
     def hessian_at(q):
-        _, eig, u, _ = _newton_at(jnp.asarray(q, cw.bounds.dtype), cw, field.params, field.spec)
+        _, eig, u, _ = _newton_at(jnp.asarray(q, cw.bounds.dtype), field)
         return np.sort(np.asarray(eig, float)), float(u)
 
     def refine(seed):
-        q, eig, u, _ = _newton(jnp.asarray(seed, cw.bounds.dtype), cw, field.params, field.spec)
+        q, eig, u, _ = _newton(jnp.asarray(seed, cw.bounds.dtype), field)
         q = np.asarray(q, float)
         if not np.all(np.isfinite(q)) or np.linalg.norm(q - seed) > cluster_radius:
             # Newton left the cluster (a kink): keep where descent stopped.

@@ -1,7 +1,10 @@
-"""Parameter sweeps: step sizes x influence distances x starts, as one flat batch.
+"""Parameter sweeps: step sizes x a field parameter x starts, as one flat batch.
 
+The second axis varies the field's swept parameter (``field.swept``): the influence
+distance ``rho0`` of the additive field, ``kappa`` of a navigation function; a grid field
+(harmonic, wavefront) has none, and its sweep has one column (``influences = [nan]``).
 Member ``m`` of the flat batch is ``(s, i, n)`` in C order over ``[S, I, N]``; it runs with
-``step_size = step_sizes[s]`` and ``rho0 = influences[i]`` from ``starts[n]``. The batch is
+``step_size = step_sizes[s]`` and the parameter ``influences[i]`` from ``starts[n]``. The batch is
 cut into chunks of one fixed size (the last one padded), so one compiled function serves
 every chunk and memory stays bounded however large the grid.
 """
@@ -14,7 +17,6 @@ from typing import Callable, Optional
 import jax.numpy as jnp
 import numpy as np
 
-import fields
 from fields.memory import check_memory
 from fields.potentials import check_representable
 from navigation.planning.descent import (
@@ -31,7 +33,9 @@ class SweepResult:
 
     Attributes:
       status, n_steps, path_length, min_clearance: ``[S, I, N]`` NumPy arrays.
-      step_sizes: ``[S]``; influences: ``[I]`` (rho0, metres); starts: ``[N, 2]``.
+      step_sizes: ``[S]``; influences: ``[I]`` (the values of ``parameter``: rho0 in
+        metres, or kappa); starts: ``[N, 2]``; parameter: the swept field parameter's name,
+        or ``None`` for a field without one (then ``influences`` is ``[nan]``).
     """
 
     status: np.ndarray
@@ -41,6 +45,7 @@ class SweepResult:
     step_sizes: np.ndarray
     influences: np.ndarray
     starts: np.ndarray
+    parameter: Optional[str] = "rho0"
 
     def counts(self, status) -> np.ndarray:
         """``[S, I]``: how many runs of each cell ended with ``status``."""
@@ -81,7 +86,7 @@ def chunk_members(config: DescentConfig, budget_bytes: int = 1 << 30) -> int:
     return int(max(256, min(65536, budget_bytes // per_member)))
 
 
-def sweep(field: fields.Field, starts, step_sizes, influences,
+def sweep(field, starts, step_sizes, influences=None,
           config: DescentConfig = DescentConfig(record_path=False),
           params: DescentParams = DescentParams(), *, key=None,
           chunk_size: Optional[int] = None, budget_bytes: int = 1 << 30,
@@ -89,10 +94,12 @@ def sweep(field: fields.Field, starts, step_sizes, influences,
     """Runs a descent for every (step size, influence distance, start).
 
     Args:
-      field: the field; its ``rho0`` is replaced by each influence distance in turn.
+      field: a field of any kind; its swept parameter (``field.swept``: ``rho0`` or
+        ``kappa``) is replaced by each of ``influences`` in turn.
       starts: ``[N, 2]`` start positions, metres.
       step_sizes: ``[S]`` step sizes (``DescentParams.step_size``).
-      influences: ``[I]`` influence distances rho0, metres (above ``field.params.rho_min``).
+      influences: ``[I]`` values of the swept parameter: influence distances rho0, metres
+        (above ``field.params.rho_min``), or kappas; ``None`` for a field without one.
       config: the descent configuration; paths are not kept by default.
       params: the other descent parameters.
       key: PRNG key for escapes (member ``m`` uses ``jax.random.split(key, S*I*N)[m]``).
@@ -111,20 +118,31 @@ def sweep(field: fields.Field, starts, step_sizes, influences,
       [[1.0, 0.0]]
     """
     steps = positive("sweep", "step_sizes", step_sizes, array=True).reshape(-1)
-    rho0 = positive("sweep", "influences", influences, array=True).reshape(-1)
-    rho_min = np.asarray(field.params.rho_min, float)
-    if np.any(rho0 <= rho_min):
-        fail("sweep", "influences", f"above rho_min = {float(rho_min):g} m", influences)
+    swept = getattr(field, "swept", None)
+    if swept is None:
+        if influences is not None:
+            fail("sweep", "influences", f"None: a {getattr(field, 'kind', 'grid')} field has no "
+                 "parameter to sweep", influences)
+        rho0 = np.full(1, np.nan)
+    else:
+        if influences is None:
+            fail("sweep", "influences", f"values of {swept}", influences)
+        rho0 = positive("sweep", "influences", influences, array=True).reshape(-1)
+        if swept == "rho0":
+            rho_min = np.asarray(field.params.rho_min, float)
+            if np.any(rho0 <= rho_min):
+                fail("sweep", "influences", f"above rho_min = {float(rho_min):g} m", influences)
     starts, dtype = prepare(field, starts, params, config)
     check_representable("sweep", "step_sizes", steps, dtype)
-    check_representable("sweep", "influences", rho0, dtype)
+    if swept is not None:
+        check_representable("sweep", "influences", rho0, dtype)
     starts = np.asarray(starts)
     S, I, N = len(steps), len(rho0), len(starts)
     total = S * I * N
     # Per run: its step size, influence, start, key and four results (the chunks' own
     # arrays are bounded by budget_bytes).
-    check_memory(64 * total, f"sweep: {S} step sizes x {I} influence distances x {N} starts "
-                 f"= {total} runs")
+    axis = {"rho0": "influence distances", "kappa": "kappas"}.get(swept, "(no parameter)")
+    check_memory(64 * total, f"sweep: {S} step sizes x {I} {axis} x {N} starts = {total} runs")
     if config.record_path:  # a sweep returns no paths: keeping them would only cost memory
         config = dataclasses.replace(config, record_path=False)
     if chunk_size is not None:
@@ -140,10 +158,11 @@ def sweep(field: fields.Field, starts, step_sizes, influences,
             ("min_clearance", float))}
     for lo in range(0, total, size):
         idx = np.arange(lo, lo + size) % total  # the last chunk wraps round: same shape
-        fp = field.params._replace(rho0=jnp.asarray(member_rho0[idx], dtype))
+        f = field if swept is None else field.with_params(
+            field.params._replace(**{swept: jnp.asarray(member_rho0[idx], dtype)}))
         dp = params._replace(step_size=jnp.asarray(member_step[idx], dtype))
-        r = run_queue(jnp.asarray(member_start[idx].T, dtype), field.world, fp, dp,
-                 jnp.asarray(keys[idx]), field.spec, config, min(DEFAULT_SLOTS, size))
+        r = run_queue(jnp.asarray(member_start[idx].T, dtype), f, dp,
+                      jnp.asarray(keys[idx]), config, min(DEFAULT_SLOTS, size))
         n = min(size, total - lo)
         for k in out:
             out[k][lo:lo + n] = np.asarray(getattr(r, k))[:n]
@@ -153,4 +172,4 @@ def sweep(field: fields.Field, starts, step_sizes, influences,
     return SweepResult(status=out["status"].reshape(shape), n_steps=out["n_steps"].reshape(shape),
                        path_length=out["path_length"].reshape(shape),
                        min_clearance=out["min_clearance"].reshape(shape),
-                       step_sizes=steps, influences=rho0, starts=starts)
+                       step_sizes=steps, influences=rho0, starts=starts, parameter=swept)

@@ -1,0 +1,61 @@
+"""Every field kind by name, and one builder: what the CLI's ``--field`` and the env's
+``field=`` read.
+
+>>> import fields
+>>> fields.KINDS
+('khatib', 'gnron', 'navigation', 'harmonic', 'wavefront')
+>>> fields.make_field("navigation", "sphere_world", kappa=8.0).params.kappa
+8.0
+"""
+
+from __future__ import annotations
+
+from fields.grid_fields import DEFAULT_RESOLUTION, harmonic, wavefront
+from fields.navigation import NavigationParams, navigation_function
+from fields.potentials import Field, FieldParams, FieldSpec
+from worlds.checks import fail, one_of
+
+__all__ = ["KINDS", "make_field"]
+
+#: The field kinds: the additive field with Khatib's or Ge and Cui's repulsion, the
+#: navigation function, and the two grid fields.
+KINDS = ("khatib", "gnron", "navigation", "harmonic", "wavefront")
+
+#: The options each kind takes (beyond the world).
+OPTIONS = {"khatib": ("params", "spec"), "gnron": ("params", "spec"),
+           "navigation": ("kappa", "rho_min"), "harmonic": ("resolution", "goal_slope"),
+           "wavefront": ("resolution", "goal_slope")}
+
+
+def make_field(kind: str, world, *, params: FieldParams | None = None,
+               spec: FieldSpec | None = None, kappa: float | None = None,
+               rho_min: float | None = None, resolution: float | None = None,
+               goal_slope: float | None = None):
+    """The field of ``kind`` (one of :data:`KINDS`) on ``world``, with that kind's options;
+    an option of another kind is refused, not ignored.
+
+    ``khatib`` and ``gnron`` are :class:`fields.Field` (``params``, and ``spec`` whose
+    repulsive form the kind names; ``spec.repulsive`` must agree), ``navigation`` a
+    :class:`fields.NavigationFunction` (``kappa``, ``rho_min``), ``harmonic`` and
+    ``wavefront`` a :class:`fields.GridField` (``resolution`` metres, ``goal_slope``).
+    """
+    one_of("make_field", "kind", kind, KINDS)
+    given = {k: v for k, v in dict(params=params, spec=spec, kappa=kappa, rho_min=rho_min,
+                                   resolution=resolution, goal_slope=goal_slope).items()
+             if v is not None}
+    for name in given:
+        if name not in OPTIONS[kind]:
+            fail("make_field", name, f"None for the {kind} field (its options: "
+                 f"{', '.join(OPTIONS[kind])})", given[name])
+    if kind in ("khatib", "gnron"):
+        spec = spec or FieldSpec(repulsive=kind)
+        if spec.repulsive != kind:
+            fail("make_field", "spec.repulsive", f"{kind!r} for the {kind} field", spec.repulsive)
+        return Field(world, params or FieldParams(), spec)
+    if kind == "navigation":
+        d = NavigationParams()
+        return navigation_function(world, d.kappa if kappa is None else kappa,
+                                   d.rho_min if rho_min is None else rho_min)
+    build = harmonic if kind == "harmonic" else wavefront
+    return build(world, DEFAULT_RESOLUTION if resolution is None else resolution,
+                 goal_slope=1.0 if goal_slope is None else goal_slope)

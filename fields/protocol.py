@@ -1,0 +1,153 @@
+r"""The field protocol: what planners, the atlas, the plots and the env use of a field.
+
+A field is a pytree (a frozen dataclass registered with JAX) with
+
+* ``world``: its :class:`fields.CompiledWorld` (the exact clearance, the goal);
+* ``params``: a ``NamedTuple`` of traced numbers, each a scalar or one value per batch
+  member (a descent batch or a sweep gathers them per member);
+* ``spec``: static, hashable settings (changing them recompiles);
+
+and implements, on points laid out coordinates first (two arrays ``qx``, ``qy`` of one
+shape ``B``, traced, inside the caller's jit):
+
+* ``evaluate_xy(qx, qy) -> (u, gx, gy, clearance)``: the potential, its gradient and the
+  clearance, ``[*B]`` each;
+* ``value_xy(qx, qy, part="total") -> u``;
+
+plus ``kind`` (its name in :data:`fields.KINDS`), ``parts`` (what ``part`` may name),
+``swept`` (the entry of ``params`` that a sweep's second axis varies, or ``None``),
+``with_params(params)``, ``with_goal(goal)`` (a grid field rebuilds) and
+``validate_params(dtype)``. :class:`FieldBase` turns those into the user-level calls on
+``[..., 2]`` points: ``potential``, ``gradient``, ``clearance``, ``potential_xy``,
+``gradient_xy``, ``value_and_gradient_xy``, each compiled once per field shape.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+
+from fields.distance import signed_distance
+from worlds.checks import ParameterError, one_of
+
+__all__ = ["FieldBase", "is_field"]
+
+
+def _points(q):
+    q = jnp.asarray(q)
+    return q if jnp.issubdtype(q.dtype, jnp.floating) else q.astype(jnp.result_type(float))
+
+
+def _split(q):
+    q = _points(q)
+    if q.shape[-1:] != (2,):
+        raise ParameterError(f"q must have shape [..., 2], got {q.shape}")
+    return q, q[..., 0], q[..., 1]
+
+
+def _points_xy(qxy):
+    qxy = _points(qxy)
+    if qxy.shape[:1] != (2,):
+        raise ParameterError(f"qxy must have shape [2, ...], got {qxy.shape}")
+    return qxy
+
+
+@functools.partial(jax.jit, static_argnames=("part",))
+def _value(field, q, part):
+    return field.value_xy(q[..., 0], q[..., 1], part)
+
+
+@functools.partial(jax.jit, static_argnames=("part",))
+def _gradient(field, q, part):
+    # Points are independent, so the gradient of the batch sum is every point's gradient.
+    return jax.grad(lambda q: jnp.sum(field.value_xy(q[..., 0], q[..., 1], part)))(q)
+
+
+@functools.partial(jax.jit, static_argnames=("part",))
+def _value_and_gradient_xy(field, qxy, part):
+    def total(qx, qy):
+        u = field.value_xy(qx, qy, part)
+        return jnp.sum(u), u
+    (_, u), (gx, gy) = jax.value_and_grad(total, argnums=(0, 1), has_aux=True)(qxy[0], qxy[1])
+    return u, jnp.stack([gx, gy])
+
+
+@jax.jit
+def _clearance(world, q):
+    return signed_distance(q[..., 0], q[..., 1], world, True) - world.robot_radius
+
+
+def is_field(obj) -> bool:
+    """Whether ``obj`` implements the field protocol."""
+    return isinstance(obj, FieldBase)
+
+
+class FieldBase:
+    """The user-level calls of every field kind, from its ``value_xy`` (see the module
+    docstring). Subclasses are frozen dataclasses registered as pytrees."""
+
+    #: The parts ``value_xy`` can evaluate alone.
+    parts = ("total",)
+    #: The entry of ``params`` a sweep varies along its second axis (None: no such axis).
+    swept = None
+
+    def _part(self, part):
+        return one_of(type(self).__name__, "part", part, self.parts)
+
+    def with_params(self, params):
+        """The same field with other ``params`` (traced: no recompilation)."""
+        return dataclasses.replace(self, params=params)
+
+    def validate_params(self, dtype=None):
+        """Raises :class:`worlds.ParameterError` naming a parameter out of its range."""
+        validate = getattr(self.params, "validate", None)
+        if validate is not None:
+            validate(dtype)
+        return self
+
+    def evaluate_xy(self, qx, qy):
+        """Potential, gradient ``(gx, gy)`` and clearance at ``(qx, qy)`` (traced arrays
+        of one shape): the planners' inner step. Not jitted: call it inside your own jit."""
+        def total(qx, qy):
+            u = self.value_xy(qx, qy, "total")
+            return jnp.sum(u), u
+        (_, u), (gx, gy) = jax.value_and_grad(total, argnums=(0, 1), has_aux=True)(qx, qy)
+        clr = signed_distance(qx, qy, self.world, True) - self.world.robot_radius
+        return u, gx, gy, jax.lax.stop_gradient(clr)
+
+    # -- user-level calls on [..., 2] points ----------------------------------------------
+    def potential(self, q, part: str = "total"):
+        """The potential at ``q`` (``[..., 2]`` → ``[...]``)."""
+        q, _, _ = _split(q)
+        return _value(self, q, self._part(part))
+
+    def gradient(self, q, part: str = "total"):
+        """:math:`\\nabla U(q)` by ``jax.grad`` (``[..., 2]`` → ``[..., 2]``)."""
+        q, _, _ = _split(q)
+        return _gradient(self, q, self._part(part))
+
+    def clearance(self, q):
+        """Signed distance from ``q`` to the nearest obstacle or wall minus the robot radius,
+        metres (``[..., 2]`` → ``[...]``): exact, from the world, for every kind."""
+        q, _, _ = _split(q)
+        return _clearance(self.world, q)
+
+    def potential_xy(self, qxy, part: str = "total"):
+        """:meth:`potential` for points laid out coordinates first: ``[2, ...]`` → ``[...]``
+        (the fast layout for large batches)."""
+        return self.value_and_gradient_xy(qxy, part)[0]
+
+    def gradient_xy(self, qxy, part: str = "total"):
+        """:meth:`gradient` for points laid out coordinates first: ``[2, ...]`` → ``[2, ...]``."""
+        return self.value_and_gradient_xy(qxy, part)[1]
+
+    def value_and_gradient_xy(self, qxy, part: str = "total"):
+        """The potential ``[...]`` and its gradient ``[2, ...]`` at ``qxy`` ``[2, ...]``."""
+        return _value_and_gradient_xy(self, _points_xy(qxy), self._part(part))
+
+    @property
+    def goal(self):
+        return self.world.goal
