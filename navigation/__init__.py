@@ -16,9 +16,10 @@ True
 import importlib
 
 from navigation.timing import (
-    BSPLINE, CATMULL_ROM, PROFILES, VIA_METHODS, LimitReport, Trajectory, TrajectorySample,
-    concatenate, cubic, quintic, scurve, scurve_time, shortcut_path, simplify_path, time_parameterise,
-    trapezoidal, trapezoidal_time, via_points,
+    BSPLINE, CATMULL_ROM, CORNERS, PROFILES, VIA_METHODS, Jump, LimitReport, PathNotClear,
+    Trajectory, TrajectorySample, concatenate, cubic, quintic, scurve, scurve_time, shortcut_path,
+    simplify_path, time_parameterise, trajectory_clearance, trapezoidal, trapezoidal_time,
+    via_points,
 )
 
 _PLANNING = ("METHODS", "BatchResult", "DescentConfig", "DescentParams", "DescentResult",
@@ -29,7 +30,7 @@ __all__ = list(_PLANNING) + [
     "Trajectory", "TrajectorySample", "LimitReport", "concatenate", "cubic", "quintic",
     "trapezoidal", "trapezoidal_time", "scurve", "scurve_time", "via_points",
     "VIA_METHODS", "CATMULL_ROM", "BSPLINE", "time_parameterise", "simplify_path", "shortcut_path",
-    "PROFILES"]
+    "PROFILES", "CORNERS", "Jump", "PathNotClear", "trajectory_clearance"]
 
 
 def __getattr__(name):

@@ -150,7 +150,7 @@ def _descent(args) -> dict:
 def _timing(args) -> pipeline.Timing:
     return pipeline.Timing(profile=args.profile, v_max=args.v_max, a_max=args.a_max,
                            j_max=args.j_max, simplify=args.simplify, shortcut=args.shortcut,
-                           sample_dt=args.sample_dt)
+                           sample_dt=args.sample_dt, corners=args.corners)
 
 
 def _say(args, text):
@@ -207,7 +207,9 @@ def cmd_plan(args):
                       out_dir=args.out_dir, svg=args.svg)
     _say(args, f"{s['world']}: {s['status']} after {s['n_steps']} steps, "
          f"{s['path_length']:.2f} m; {s['profile']} {s['duration']:.2f} s "
-         f"(limits {'kept' if s['limits']['within'] else 'EXCEEDED'})" + _files(s))
+         f"(limits {'kept' if s['limits']['within'] else 'EXCEEDED'}, "
+         f"{'clear' if s['limits']['clear'] else 'NOT CLEAR'} by "
+         f"{s['limits']['clearance']:.3f} m)" + _files(s))
     return s
 
 
@@ -359,6 +361,9 @@ def _timing_args(p):
     g = p.add_argument_group("timing")
     g.add_argument("--profile", choices=nav.PROFILES, default=t.profile,
                    help=f"timing law along the path (default {t.profile})")
+    g.add_argument("--corners", choices=nav.CORNERS, default=t.corners,
+                   help=f"how the arc-length profiles take the path's corners: blended within "
+                   f"the acceleration limit, or at rest (default {t.corners}; topp ignores it)")
     _numbers(g, t, [("--v-max", "v_max", "speed limit, m/s"),
                     ("--a-max", "a_max", "acceleration limit, m/s²"),
                     ("--j-max", "j_max", "jerk limit of the S-curve, m/s³"),

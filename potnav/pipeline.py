@@ -65,6 +65,8 @@ class Timing:
       simplify: path simplification tolerance, m, never cutting into an obstacle.
       shortcut: straight shortcuts keeping the robot this many metres clear (None: none).
       sample_dt: time step of ``trajectory.csv``, s.
+      corners: how the arc-length profiles take corners, ``"blend"`` or ``"stop"`` (see
+        :func:`navigation.time_parameterise`; ``"topp"`` ignores it).
     """
 
     profile: str = "topp"
@@ -74,13 +76,20 @@ class Timing:
     simplify: float = 0.02
     shortcut: Optional[float] = None
     sample_dt: float = 0.05
+    corners: str = "blend"
 
     def __post_init__(self):
         one_of("Timing", "profile", self.profile, nav.PROFILES)
+        one_of("Timing", "corners", self.corners, nav.CORNERS)
         for name in ("v_max", "a_max", "j_max", "simplify", "sample_dt"):
             positive("Timing", name, getattr(self, name))
         if self.shortcut is not None:
             positive("Timing", "shortcut", self.shortcut, zero=True)
+
+    @property
+    def corner_mode(self) -> Optional[str]:
+        """How the arc-length profiles take corners (None for ``"topp"``, which shapes its own)."""
+        return None if self.profile == "topp" else self.corners
 
     @property
     def jerk(self) -> Optional[float]:
@@ -221,13 +230,20 @@ def _plan(world, f, descent, config, seed, timing):
     import jax
     r = nav.descend(f, world.start, descent, config, jax.random.key(seed))
     path = np.asarray(r.path, float)[: int(r.n_steps) + 1]
-    tr = nav.time_parameterise(path, v_max=timing.v_max, a_max=timing.a_max, j_max=timing.jerk,
-                               profile=timing.profile, simplify=timing.simplify,
-                               shortcut=timing.shortcut, world=world)
+    kw = dict(v_max=timing.v_max, a_max=timing.a_max, j_max=timing.jerk, profile=timing.profile,
+              corners=timing.corner_mode, simplify=timing.simplify, shortcut=timing.shortcut)
+    try:  # with the world, the timed curve is guaranteed clear ...
+        tr = nav.time_parameterise(path, world=world, **kw)
+    except nav.PathNotClear:  # ... unless the descent's own path is not (a collision)
+        tr = nav.time_parameterise(path, **dict(kw, shortcut=None))
+    clearance, where, clear = nav.trajectory_clearance(tr, world)
+    clear = bool(tr.info.get("clear", clear))
     rep = tr.limits()
+    within = bool(rep.within(timing.v_max, timing.a_max, timing.jerk, rtol=1e-6))
     limits = {"v_max": timing.v_max, "a_max": timing.a_max,
               "peak_velocity": rep.v, "peak_acceleration": rep.a, "peak_jerk": rep.j,
-              "within": bool(rep.within(timing.v_max, timing.a_max, timing.jerk, rtol=1e-6))}
+              "within": within, "clearance": clearance, "clear": clear,
+              "closest_at": where, "feasible": within and clear}
     summary = {"world": world.name, "field": field_summary(f), "status": r.outcome.name,
                "reached": r.outcome == nav.Status.REACHED, "n_steps": int(r.n_steps),
                "path_length": float(r.path_length), "min_clearance": float(r.min_clearance),

@@ -254,7 +254,8 @@ def test_time_parameterise_a_descent_path_respects_the_limits():
     r = nav.descend(fields.Field(w), w.start, nav.DescentParams(step_size=0.05))
     path = np.asarray(r.path, float)[: int(r.n_steps) + 1]
     for prof in PROFILES:
-        tr = time_parameterise(path, v_max=[0.5, 0.3], a_max=[0.4, 0.2], j_max=0.5, profile=prof)
+        tr = time_parameterise(path, v_max=[0.5, 0.3], a_max=[0.4, 0.2], profile=prof,
+                               j_max=0.5 if prof == "scurve" else None)
         ends = tr.sample([0.0, tr.duration])
         np.testing.assert_allclose(ends.q, [path[0], path[-1]], atol=1e-9)
         np.testing.assert_allclose(ends.qd, 0.0, atol=1e-9)

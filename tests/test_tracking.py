@@ -51,7 +51,8 @@ def test_every_profile_executes_a_descent_plan_on_open():
     assert r.outcome == Status.REACHED
     path = np.asarray(r.path[: int(r.n_steps) + 1], float)
     for profile in nav.PROFILES:
-        tr = nav.time_parameterise(path, v_max=0.5, a_max=0.5, j_max=2.0, profile=profile)
+        tr = nav.time_parameterise(path, v_max=0.5, a_max=0.5, profile=profile,
+                                   j_max=2.0 if profile == "scurve" else None)
         ex = execute(w, tr, goal_tolerance=0.06)  # descent stops within 0.05 m of the goal
         assert ex.max_error < 0.05 * w.robot_radius and ex.reached_goal and not ex.collided, profile
 

@@ -2,24 +2,26 @@ r"""From a path (a polyline, e.g. a descent's positions) to a timed trajectory.
 
 ``time_parameterise(path, v_max=..., a_max=..., profile=...)``:
 
-* ``profile="trapezoidal"``, ``"scurve"`` or ``"quintic"``: one 1-D profile of the arc length
-  ``s(t)`` along the polyline, rest to rest, within the speed ``v_max`` and tangential
-  acceleration ``a_max`` (``j_max`` for the S-curve); the positions follow the polyline
-  exactly, so at its corners the direction of motion turns at once (fine for densely sampled
-  paths; for corners, use ``"topp"``).
-* ``profile="topp"``: minimum time under per-axis velocity and acceleration limits along the
-  whole path. The points are interpolated in arc length, q(s), by a shape-preserving cubic
-  (PCHIP, C1): between two points each coordinate stays between its two values, so the curve
-  never leaves the box of its segment's ends (a C2 spline through sparse points can swing
-  metres wide of the polyline, and through an obstacle). The limits
-  become bounds on the path speed and acceleration :math:`\dot s, \ddot s`
-  (:math:`|q_i'\dot s| \le v_i`, :math:`|q_i'\ddot s + q_i''\dot s^2| \le a_i`), and the
-  classic forward (accelerate) and backward (decelerate) passes over :math:`x = \dot s^2` on a
-  grid give the fastest speed profile (Bobrow; Pham's TOPP-RA is the modern form). Each
-  axis's acceleration budget is split, half for turning and half along the path, which
-  decouples the bounds (at most a factor sqrt(2) slower than the coupled optimum).
-  Zig-zags of an oscillating descent are curvature, and are slowed for. The result is checked
-  against the limits analytically and stretched in time if rounding left it over.
+* ``profile="trapezoidal"``, ``"scurve"`` or ``"quintic"``: along the polyline, rest to rest,
+  within the speed ``v_max``, the acceleration ``a_max`` (norms; and the jerk ``j_max`` for
+  the S-curve). A polyline turns at once at its corners, which no finite acceleration
+  follows, so each corner is blended (``corners="blend"``: the velocity turns in a blend
+  sized so that the acceleration stays within ``a_max``; the curve cuts the corner by
+  ``info["deviation"]`` at most) or taken at rest (``corners="stop"``: at every corner
+  turning by more than ``corner_angle``; gentler ones are blended). See
+  :mod:`navigation.timing.corners`.
+* ``profile="topp"``: minimum time under per-axis velocity and acceleration limits along a
+  shape-preserving (PCHIP) curve through the points, by TOPP-RA's reachability analysis (the
+  ``toppra`` package), checked exactly; see :mod:`navigation.timing.topp`.
+
+Every result is within its limits by the exact report (:meth:`Trajectory.limits`, which
+counts jumps at knots) and continuous in velocity. Clearance: with a ``world`` (2-D paths),
+the timed curve keeps the robot clear of every obstacle and wall (checked densely with exact
+distances, :func:`trajectory_clearance`; blends are shrunk and TOPP's curve is pulled to the
+polyline where they come too close, or a :class:`PathNotClear` is raised when the polyline
+itself is not clear). Without a world no clearance is guaranteed: a blend cuts corners and
+the PCHIP curve bends within each segment's bounding box, either of which can touch an
+obstacle the polyline avoids.
 
 ``simplify``: Douglas-Peucker with tolerance ``simplify`` metres first; with a ``world``, a
 shortcut is kept only if the robot (its radius) stays clear of every obstacle and wall along
@@ -32,17 +34,16 @@ the zig-zags of oscillations, which Douglas-Peucker keeps (they are not near a l
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numpy.polynomial import polynomial as P
-from scipy.interpolate import PchipInterpolator, PPoly
 
-from navigation.timing.profiles import scurve, trapezoidal
+from navigation.timing.corners import CORNERS, blended
+from navigation.timing.topp import geometry, reversals, topp
 from navigation.timing.trajectory import POSITIVE_RANGE, Trajectory, check_finite, check_positive
 from worlds.checks import ParameterError, fail, one_of, positive
+from worlds.sample import clearances
 
-__all__ = ["time_parameterise", "simplify_path", "shortcut_path", "PROFILES"]
+__all__ = ["time_parameterise", "simplify_path", "shortcut_path", "trajectory_clearance",
+           "PathNotClear", "PROFILES", "CORNERS", "CLEARANCE_RESOLUTION"]
 
 PROFILES = ("trapezoidal", "scurve", "quintic", "topp")
 
@@ -74,18 +75,35 @@ def _segments_free(a, bs, world, margin: float = 0.0) -> np.ndarray:
     import shapely
     bs = np.atleast_2d(np.asarray(bs, float))
     r = world.robot_radius + margin
-    xmin, ymin, xmax, ymax = world.bounds
     pts = np.concatenate([np.asarray(a, float)[None], bs])
-    inside = np.min([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]],
-                    axis=0) > r  # the box is convex: both ends inside keeps the segment in
+    inside = _inside_walls(pts, world, r)  # the workspace is convex: both ends inside keeps
+    # the segment in
     free = inside[1:] & inside[0]
     lines = shapely.linestrings(np.stack([np.broadcast_to(pts[0], bs.shape), bs], axis=1))
+    free &= _clear_of_obstacles(lines, world, r)
+    return free
+
+
+def _clear_of_obstacles(geoms, world, r) -> np.ndarray:
+    """``[m]``: whether every shapely geometry stays more than ``r`` from every obstacle."""
+    import shapely
+    free = np.ones(len(geoms), bool)
     for o in world.obstacles:
         if o.is_circle:
-            free &= shapely.distance(shapely.Point(o.shape.center), lines) - o.shape.radius > r
+            free &= shapely.distance(shapely.Point(o.shape.center), geoms) - o.shape.radius > r
         else:
-            free &= ~shapely.intersects(o.shape, lines) & (shapely.distance(o.shape, lines) > r)
+            free &= ~shapely.intersects(o.shape, geoms) & (shapely.distance(o.shape, geoms) > r)
     return free
+
+
+def _inside_walls(pts, world, r) -> np.ndarray:
+    """``[m]``: whether each point is more than ``r`` inside the walls (box or disk)."""
+    if world.workspace is not None:
+        (cx, cy), r0 = world.workspace.center, world.workspace.radius
+        return np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) < r0 - r
+    xmin, ymin, xmax, ymax = world.bounds
+    return np.min([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]],
+                  axis=0) > r
 
 
 def _segment_is_free(a, b, world):
@@ -159,117 +177,157 @@ def simplify_path(path, tolerance: float, world=None) -> np.ndarray:
     return path[keep]
 
 
-def _compose(poly_s, shift, coeffs_q):
-    """Coefficients (low to high) of q(s(t)) for q a polynomial in (s - shift)."""
-    inner = P.polysub(poly_s, [shift])
-    out = np.zeros(1)
-    power = np.ones(1)
-    for c in coeffs_q:  # low to high
-        out = P.polyadd(out, c * power)
-        power = P.polymul(power, inner)
-    return out
+#: The spacing of the clearance check along a timed curve, metres: the robot moves at most
+#: this far between two checked positions, so a clearance above half of it at every one of
+#: them keeps the whole curve clear (distances are 1-Lipschitz).
+CLEARANCE_RESOLUTION = 1.0e-3
+#: Rounds of refinement (blends halved, TOPP's curve pulled to the polyline) before giving up.
+CLEARANCE_ROUNDS = 24
 
 
-def _along_polyline(s_traj: Trajectory, path, s_knots):
-    """q(t) for s(t) a 1-D trajectory along the polyline with vertices ``path`` at arc
-    lengths ``s_knots``: pieces split wherever s(t) passes a vertex."""
-    pp = s_traj.pp
-    pieces_t, pieces_c = [0.0], []
-    d = path.shape[1]
-    seg_dir = np.diff(path, axis=0) / np.diff(s_knots)[:, None]
-    for i in range(pp.c.shape[1]):
-        t0, t1 = pp.x[i], pp.x[i + 1]
-        cs = pp.c[::-1, i, 0]  # low to high, local time
-        s0, s1 = np.polyval(cs[::-1], 0.0), np.polyval(cs[::-1], t1 - t0)
-        inside = np.flatnonzero((s_knots > s0 + 1e-12) & (s_knots < s1 - 1e-12))
-        cuts = [0.0]
-        for sk in s_knots[inside]:
-            r = np.roots((cs - np.r_[sk, np.zeros(len(cs) - 1)])[::-1])
-            r = np.real(r[(np.abs(np.imag(r)) < 1e-9) & (np.real(r) > -1e-12) & (np.real(r) < t1 - t0 + 1e-12)])
-            cuts.append(float(np.clip(r.min(), 0, t1 - t0)) if len(r) else cuts[-1])
-        cuts.append(t1 - t0)
-        for a, b in zip(cuts[:-1], cuts[1:]):
-            if b - a <= 1e-15:
-                continue
-            # Re-centre s at the sub-piece start.
-            sub = np.array([np.polyval(np.polyder(cs[::-1], k), a) / math.factorial(k)
-                            if k < len(cs) else 0.0 for k in range(len(cs))])
-            s_mid = np.polyval(cs[::-1], 0.5 * (a + b))
-            seg = int(np.clip(np.searchsorted(s_knots, s_mid) - 1, 0, len(seg_dir) - 1))
-            c = np.zeros((len(cs), d))
-            for ax in range(d):
-                q = _compose(sub, s_knots[seg], [path[seg, ax], seg_dir[seg, ax]])
-                c[: len(q), ax] = q
-            pieces_c.append(c[::-1])
-            pieces_t.append(t0 + b)
-    return Trajectory(PPoly(np.stack(pieces_c, axis=1), np.asarray(pieces_t)))
+class PathNotClear(ParameterError):
+    """The polyline itself comes within the robot's radius of an obstacle or a wall, so no
+    timing along it keeps the robot clear."""
 
 
-def _stretch(tr: Trajectory, k: float) -> Trajectory:
-    """The same path k >= 1 times slower: velocity / k, acceleration / k², jerk / k³."""
-    c = tr.pp.c.copy()
-    order = c.shape[0]
-    for m in range(order):
-        c[m] /= k ** (order - 1 - m)
-    return Trajectory(PPoly(c, tr.pp.x * k), info=tr.info)
+def trajectory_clearance(tr: Trajectory, world, resolution: float = CLEARANCE_RESOLUTION):
+    """The clearance of the robot along a timed 2-D trajectory in ``world``.
+
+    Positions are taken at most ``resolution`` metres apart along the curve (time steps from
+    the exact peak speed) and measured exactly (:func:`worlds.clearances`: circles in closed
+    form, polygons by shapely). Returns ``(clearance, position, clear)``: the least sampled
+    clearance (metres beyond the robot's radius), where it occurs, and whether the whole
+    curve is clear (every sample more than ``resolution / 2`` clear: between samples the
+    robot is at most that much nearer).
+    """
+    if tr.n_axes != 2:
+        raise ParameterError("trajectory_clearance: a world goes with 2-D trajectories")
+    q = _curve_samples(tr, resolution)
+    c = clearances(world, q)
+    i = int(np.argmin(c))
+    return float(c[i]), q[i], bool(c[i] > 0.5 * resolution)
 
 
-def _topp(path, v, a, grid_per_segment=2):
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    spline = PchipInterpolator(s, path, axis=0)
-    # At least grid_per_segment intervals per segment, and none longer than 1/2000 of the
-    # path: the speed profile is exact only at grid points, so a long segment on a coarse
-    # grid would brake over its whole length instead of as late as the limits allow.
-    h = s[-1] / 2000
-    fine = np.concatenate([np.linspace(s[i], s[i + 1], max(grid_per_segment,
-                                                              int(np.ceil((s[i + 1] - s[i]) / h))) + 1)[:-1]
-                           for i in range(len(s) - 1)] + [s[-1:]])
-    d1, d2 = spline(fine, 1), spline(fine, 2)
-    ds = np.diff(fine)
+def _curve_samples(tr, resolution):
+    if tr.pp is None:
+        return tr.sample([0.0]).q
+    speed = float(np.linalg.norm(tr.limits().v)) if tr.duration > 0 else 0.0
+    speed = speed if np.isfinite(speed) else float(np.max(np.abs(tr.sample(tr.knots).qd)))
+    n = int(min(max(2, np.ceil(tr.duration * speed / resolution) + 1), 5e7))
+    return tr.sample(np.linspace(0.0, tr.duration, n)).q
 
-    # Each axis's acceleration budget is split: half for turning (q'' s'^2), half along the
-    # path (q' s''). The bounds then decouple: |s''| <= ab and s'^2 <= the velocity curve,
-    # and the passes below are exact for them (coupled bounds make the greedy passes stall).
-    d1a = np.maximum(np.abs(d1), 1e-12)
-    d2a = np.maximum(np.abs(d2), 1e-300)
-    ab = np.min(np.where(np.abs(d1) > 1e-12, 0.5 * a / d1a, np.inf), axis=1)
-    turn = np.min(np.where(np.abs(d2) > 1e-300, 0.5 * a / d2a, np.inf), axis=1)
-    speed = np.min(np.where(np.abs(d1) > 1e-12, (v / d1a) ** 2, np.inf), axis=1)
-    mvc = np.minimum(speed, turn)
-    # Backward: the fastest from which the robot can still brake to rest at the end.
-    K = np.zeros(len(fine))
-    for k in range(len(fine) - 2, -1, -1):
-        K[k] = min(mvc[k], K[k + 1] + 2 * ab[k] * ds[k])
-    # Forward: accelerate as hard as allowed while staying below that.
-    x = np.zeros(len(fine))
-    for k in range(len(fine) - 1):
-        x[k + 1] = min(K[k + 1], x[k] + 2 * ab[k] * ds[k])
-    rt = np.sqrt(np.maximum(x, 0.0))
-    dt = 2 * ds / np.maximum(rt[:-1] + rt[1:], 1e-300)
-    sdd = (x[1:] - x[:-1]) / (2 * ds)
-    # q(t) on each grid interval: the spline's cubic in s composed with s(t), degree 6,
-    # for every interval at once: with u(t) = s(t) - x_j = a0 + a1 t + a2 t², q = sum c_m u^m.
-    knots = np.concatenate([[0.0], np.cumsum(dt)])
-    K = len(dt)
-    j = np.clip(np.searchsorted(spline.x, 0.5 * (fine[:-1] + fine[1:])) - 1, 0, spline.c.shape[1] - 1)
-    u = np.stack([fine[:-1] - spline.x[j], rt[:-1], 0.5 * sdd], axis=1)  # [K, 3], low to high
 
-    def mul(p, q):  # row-wise polynomial products, low to high
-        out = np.zeros((K, p.shape[1] + q.shape[1] - 1))
-        for i in range(p.shape[1]):
-            out[:, i:i + q.shape[1]] += p[:, i:i + 1] * q
-        return out
+def _check_polyline(pts, world):
+    free = _segments_free_pairs(pts, world)
+    if not free.all():
+        i = int(np.nonzero(~free)[0][0])
+        raise PathNotClear(f"time_parameterise: the path itself comes within the robot's radius "
+                           f"of an obstacle or wall between points {i} {pts[i].round(3).tolist()} "
+                           f"and {i + 1} {pts[i + 1].round(3).tolist()}: no timing along it keeps "
+                           "the robot clear")
 
-    u2 = mul(u, u)
-    powers = [np.ones((K, 1)), u, u2, mul(u2, u)]
-    c = np.zeros((7, K, path.shape[1]))
-    for m, pw in enumerate(powers):  # spline.c is high to low: c_m is row 3 - m
-        cm = spline.c[3 - m][j]  # [K, n_axes]
-        c[7 - pw.shape[1]:] += (pw[:, ::-1].T)[:, :, None] * cm[None]
-    return Trajectory(PPoly(c, knots))
+
+def _segments_free_pairs(pts, world) -> np.ndarray:
+    """``[n - 1]``: whether each segment ``pts[k] -> pts[k + 1]`` is clear (shapely)."""
+    import shapely
+    r = world.robot_radius
+    free = _inside_walls(pts, world, r)
+    free = free[:-1] & free[1:]
+    lines = shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1))
+    free &= _clear_of_obstacles(lines, world, r)
+    return free
+
+
+def _triangles_free(tri, world) -> np.ndarray:
+    """``[m]``: whether the robot clears every triangle ``tri`` ``[m, 3, 2]`` (the hull of a
+    blend) by its radius (shapely)."""
+    import shapely
+    r = world.robot_radius
+    free = _inside_walls(tri.reshape(-1, 2), world, r).reshape(-1, 3).all(axis=1)
+    polys = shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1))
+    free &= _clear_of_obstacles(polys, world, r)
+    return free
+
+
+def _blended_clear(pts, v, a, shape, j, corners, corner_angle, world):
+    """The blended trajectory with every blend's triangle clear: blends that touch anything
+    are halved, and after :data:`CLEARANCE_ROUNDS` the robot stops at that corner."""
+    cap = np.full(len(pts), np.inf)
+    for _ in range(CLEARANCE_ROUNDS):
+        tr = blended(pts, v, a, shape, j, corners, corner_angle, cap)
+        ell = tr.info["blend_length"]
+        k = np.nonzero(ell[1:-1] > 0)[0] + 1
+        if not len(k):
+            return tr
+        u0 = (pts[k] - pts[k - 1]) / np.linalg.norm(pts[k] - pts[k - 1], axis=1)[:, None]
+        u1 = (pts[k + 1] - pts[k]) / np.linalg.norm(pts[k + 1] - pts[k], axis=1)[:, None]
+        tri = np.stack([pts[k] - ell[k, None] * u0, pts[k], pts[k] + ell[k, None] * u1], axis=1)
+        bad = ~_triangles_free(tri, world)
+        if not bad.any():
+            return tr
+        cap[k[bad]] = 0.5 * ell[k[bad]]
+    cap[k[bad]] = 0.0
+    return blended(pts, v, a, shape, j, corners, corner_angle, cap)
+
+
+def _topp_clear(pts, v, a, world):
+    """TOPP along the PCHIP curve, pulled towards the polyline where it may come too close:
+    see :func:`_pieces_free`; round each corner of a piece that fails, points are added on
+    both segments a quarter of the shorter one from it, which confines the curve there to
+    ever smaller boxes round the (clear) polyline."""
+    for _ in range(CLEARANCE_ROUNDS):
+        free = _pieces_free(pts, world)
+        if free.all():
+            return topp(pts, v, a)
+        k = np.nonzero(~free)[0]
+        corners = np.unique(np.clip(np.concatenate([k, k + 1]), 1, len(pts) - 2))
+        pts = _pull_corners(pts, corners)
+    i = int(np.nonzero(~free)[0][0])
+    raise ParameterError(f"time_parameterise: the TOPP curve could not be kept clear near "
+                         f"{pts[i].round(3).tolist()} after {CLEARANCE_ROUNDS} refinements")
+
+
+def _pieces_free(pts, world) -> np.ndarray:
+    """``[n - 1]``: whether TOPP's curve between ``pts[k]`` and ``pts[k + 1]`` is certainly
+    clear, exactly: a PCHIP piece whose end tangents are the segment's own direction is the
+    segment, tested as such; any other stays in its segment's bounding box (PCHIP is
+    monotone on every interval), which is tested instead (shapely)."""
+    import shapely
+    straight = np.zeros(len(pts) - 1, bool)
+    cuts = reversals(pts)
+    for i, k in zip(np.r_[0, cuts], np.r_[cuts, len(pts) - 1]):  # the parts topp() times
+        curve = geometry(pts[i:k + 1])
+        d = curve(curve.x, 1)
+        sec = np.diff(pts[i:k + 1], axis=0) / np.diff(curve.x)[:, None]
+        tol = 1e-9
+        straight[i:k] = (np.max(np.abs(d[:-1] - sec), axis=1) <= tol) & \
+                        (np.max(np.abs(d[1:] - sec), axis=1) <= tol)
+    free = _segments_free_pairs(pts, world)
+    lo, hi = np.minimum(pts[:-1], pts[1:]), np.maximum(pts[:-1], pts[1:])
+    boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
+    r = world.robot_radius
+    corners = np.stack([lo, np.c_[lo[:, 0], hi[:, 1]], hi, np.c_[hi[:, 0], lo[:, 1]]], axis=1)
+    box_free = _inside_walls(corners.reshape(-1, 2), world, r).reshape(-1, 4).all(axis=1)
+    box_free &= _clear_of_obstacles(boxes, world, r)
+    return np.where(straight, free, box_free)
+
+
+def _pull_corners(pts, corners):
+    """``pts`` with two points added round each corner index: a quarter of the shorter
+    adjacent segment before and after it."""
+    add = []
+    for k in corners:
+        d = 0.25 * min(np.linalg.norm(pts[k] - pts[k - 1]), np.linalg.norm(pts[k + 1] - pts[k]))
+        u0 = (pts[k] - pts[k - 1]) / np.linalg.norm(pts[k] - pts[k - 1])
+        u1 = (pts[k + 1] - pts[k]) / np.linalg.norm(pts[k + 1] - pts[k])
+        add += [(k - 0.5, pts[k] - d * u0), (k + 0.5, pts[k] + d * u1)]
+    order = np.argsort(np.concatenate([np.arange(len(pts), dtype=float), [i for i, _ in add]]),
+                       kind="stable")
+    return np.concatenate([pts, np.array([p for _, p in add]).reshape(-1, pts.shape[1])])[order]
 
 
 def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
+                      corners: str | None = None, corner_angle: float = 0.1,
                       simplify: float | None = None, shortcut: float | None = None,
                       world=None) -> Trajectory:
     """A timed, limit-respecting trajectory along ``path`` (``[n, n_axes]``), rest to rest.
@@ -277,21 +335,28 @@ def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
     Args:
       path: the points, e.g. ``DescentResult.path[: n_steps + 1]``.
       v_max, a_max: limits: per axis ``[n_axes]`` (or scalars) for ``topp``; for the
-        arc-length profiles the speed and tangential acceleration along the path (the
-        smallest entry if given per axis).
-      j_max: the jerk limit of the S-curve.
+        arc-length profiles the speed and acceleration magnitudes (the smallest entry if
+        given per axis; every axis is then within it too).
+      j_max: the jerk limit, for ``scurve`` only (the other profiles do not bound the jerk,
+        and refuse a limit they would not enforce).
       profile: one of :data:`PROFILES` (see the module docstring).
+      corners: the arc-length profiles: ``"blend"`` (the default) or ``"stop"`` (see
+        :data:`CORNERS`); ``topp`` shapes its corners itself and refuses it.
+      corner_angle: with ``corners="stop"``: come to rest at corners turning by more than
+        this, radians; blend the rest.
       simplify: Douglas-Peucker tolerance, metres (None: keep every point).
       shortcut: with a ``world``: cut the path short by :func:`shortcut_path` with this
         clearance margin, metres (None: no shortcuts). For ``topp`` the shortcut polyline is
         then resampled every ``shortcut`` metres (at most 0.25 m), so that the interpolation
         bends only near the corners, well within the margin.
-      world: a :class:`worlds.World`; with ``simplify`` or ``shortcut``, the shortened path
-        stays clear of obstacles.
+      world: a :class:`worlds.World` (2-D paths): the shortened path stays clear, and the
+        timed curve keeps the robot clear (see the module docstring); :class:`PathNotClear`
+        when the polyline itself is not. Without a world no clearance is guaranteed.
 
     Returns:
-      A :class:`Trajectory`; ``info`` holds ``path`` (the points used) and ``profile``.
-      ``tr.duration`` and ``tr.limits()`` are the duration and the limit report.
+      A :class:`Trajectory`; ``info`` holds ``path`` (the points used), ``profile``, and with
+      a world ``clearance`` (the least clearance along the timed curve, metres). ``tr.duration``
+      and ``tr.limits()`` are the duration and the limit report.
 
     Examples:
       >>> import numpy as np
@@ -309,14 +374,26 @@ def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
     n_axes = path.shape[1]
     v = np.broadcast_to(check_positive("time_parameterise", "v_max", v_max), (n_axes,)).astype(float)
     a = np.broadcast_to(check_positive("time_parameterise", "a_max", a_max), (n_axes,)).astype(float)
+    j = None
     if profile == "scurve":
         if j_max is None:
             raise ParameterError("time_parameterise: the scurve profile needs j_max")
         j = float(np.min(check_positive("time_parameterise", "j_max", j_max)))
+    elif j_max is not None:
+        raise ParameterError(f"time_parameterise: j_max is enforced by the scurve profile only; "
+                             f"profile {profile!r} does not limit the jerk, so the limit would "
+                             "not hold: leave j_max out or use scurve")
+    if profile == "topp":
+        if corners is not None:
+            raise ParameterError("time_parameterise: corners is for the arc-length profiles; topp "
+                                 "shapes its corners itself (the PCHIP curve)")
+    else:
+        corners = "blend" if corners is None else corners
+        one_of("time_parameterise", "corners", corners, CORNERS)
+        corner_angle = float(positive("time_parameterise", "corner_angle", corner_angle, zero=True))
+    if world is not None and n_axes != 2:
+        raise ParameterError("time_parameterise: a world goes with 2-D paths")
     pts = _dedupe(path)
-    if world is not None and simplify is None and shortcut is None:
-        raise ParameterError("time_parameterise: a world is used to simplify or shortcut safely; "
-                             "give simplify or shortcut too")
     if simplify is not None:
         pts = simplify_path(pts, simplify, world)
     if shortcut is not None:
@@ -327,31 +404,35 @@ def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
         if profile == "topp" and margin > 0:
             pts = _resample(pts, min(margin, 0.25))
     info = {"path": pts, "profile": profile}
+    if profile != "topp":
+        info.update(corners=corners)
     if len(pts) < 2:
-        return Trajectory(None, hold=pts[0], info=info)
+        tr = Trajectory(None, hold=pts[0], info=info)
+        if world is not None:
+            tr.info.update(clearance=float(clearances(world, pts)[0]), clear=True)
+        return tr
+    length = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    if world is not None:
+        _check_polyline(pts, world)
     if profile == "topp":
-        tr = _topp(pts, v, a)
-        rep = tr.limits()
-        k = max(1.0, float(np.max(rep.v / v)), float(np.sqrt(np.max(rep.a / a))))
-        if k > 1.0:
-            tr = _stretch(tr, k * (1 + 1e-12))
-        tr.info.update(info, stretched=k)
-        return _within_range(tr, float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1))))
-    s_knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-    L = float(s_knots[-1])
-    vs, as_ = float(v.min()), float(a.min())
-    if profile == "trapezoidal":
-        s_tr = trapezoidal(0.0, L, v_max=vs, a_max=as_)
-    elif profile == "scurve":
-        s_tr = scurve(0.0, L, v_max=vs, a_max=as_, j_max=j)
-    else:  # quintic: the shortest T with peak speed 15L/8T and peak acceleration 10L/(sqrt(3) T²)
-        from navigation.timing.profiles import quintic
-        T = max(15 * L / (8 * vs), np.sqrt(10 * L / (np.sqrt(3) * as_)))
-        # (No shorter than timing's least duration: slower is within the limits too.)
-        s_tr = quintic(0.0, L, _within_range(max(float(T), POSITIVE_RANGE[0]), L))
-    tr = _along_polyline(s_tr, pts, s_knots)
+        tr = _topp_clear(pts, v, a, world) if world is not None else topp(pts, v, a)
+    else:
+        shape_args = (float(v.min()), float(a.min()), profile, j, corners, corner_angle)
+        if world is not None:
+            tr = _blended_clear(pts, *shape_args, world)
+        else:
+            tr = blended(pts, *shape_args)
     tr.info.update(info)
-    return _within_range(tr, L)
+    _within_range(tr, length)
+    if world is not None:
+        # Guaranteed by construction (segments and blend hulls exact, TOPP's curve sampled
+        # with a bound); measured once more on the timed curve, never returned if it fails.
+        clearance, where, _ = trajectory_clearance(tr, world)
+        if clearance <= 0:
+            raise ParameterError(f"time_parameterise: the timed curve touches at "
+                                 f"{where.round(3).tolist()} (clearance {clearance:.3g} m)")
+        tr.info.update(clearance=clearance, clear=True)
+    return tr
 
 
 def _within_range(tr, length):

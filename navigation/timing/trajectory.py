@@ -17,7 +17,7 @@ from scipy.interpolate import PPoly
 
 from worlds.checks import ParameterError, fail, finite, positive
 
-__all__ = ["Trajectory", "TrajectorySample", "LimitReport", "concatenate", "from_pieces",
+__all__ = ["Trajectory", "TrajectorySample", "LimitReport", "Jump", "CONTINUITY_RTOL", "concatenate", "from_pieces",
            "merge_axes", "check_positive", "check_finite", "POSITIVE_RANGE", "MAGNITUDE_MAX"]
 
 
@@ -53,12 +53,32 @@ class TrajectorySample(NamedTuple):
     qddd: np.ndarray
 
 
+class Jump(NamedTuple):
+    """A discontinuity across an interior knot: derivative ``order`` (0 position, 1 velocity,
+    2 acceleration) of ``axis`` changes by ``size`` at time ``t``, so derivative ``order + 1``
+    is unbounded there."""
+
+    order: int
+    axis: int
+    t: float
+    size: float
+
+
+#: Two sides of a knot agree when they differ by at most this fraction of the derivative's
+#: largest magnitude over the whole trajectory (rounding of the piecewise construction).
+CONTINUITY_RTOL = 1.0e-7
+
+
 @dataclasses.dataclass(frozen=True)
 class LimitReport:
     """The largest |velocity|, |acceleration| and |jerk| of each axis and when they occur,
-    found analytically (at knots, from both sides, and where the next derivative vanishes).
+    found analytically: inside every piece (at its ends and where the next derivative
+    vanishes), and across every interior knot, where a jump of position, velocity or
+    acceleration makes the derivative above it unbounded: that peak is ``inf`` at the knot,
+    and every jump is listed in ``jumps``.
 
-    Attributes: ``v``, ``a``, ``j`` ``[n_axes]``; ``t_v``, ``t_a``, ``t_j`` ``[n_axes]`` s.
+    Attributes: ``v``, ``a``, ``j`` ``[n_axes]``; ``t_v``, ``t_a``, ``t_j`` ``[n_axes]`` s;
+    ``jumps``, a tuple of :class:`Jump` (largest first).
     """
 
     v: np.ndarray
@@ -67,14 +87,20 @@ class LimitReport:
     t_v: np.ndarray
     t_a: np.ndarray
     t_j: np.ndarray
+    jumps: tuple = ()
 
     def within(self, v_max=None, a_max=None, j_max=None, rtol: float = 1e-9) -> bool:
-        """Whether every axis stays within the given limits (relative tolerance ``rtol``)."""
+        """Whether every axis stays within the given limits (relative tolerance ``rtol``): a
+        trajectory with a jump of the order below a limit is never within it."""
         ok = True
         for peak, lim in ((self.v, v_max), (self.a, a_max), (self.j, j_max)):
             if lim is not None:
                 ok &= bool(np.all(peak <= np.asarray(lim, float) * (1 + rtol) + 1e-300))
         return ok
+
+    def continuous(self, order: int) -> bool:
+        """Whether position and its derivatives up to ``order`` are continuous at every knot."""
+        return not any(jp.order <= order for jp in self.jumps)
 
 
 class Trajectory:
@@ -147,7 +173,8 @@ class Trajectory:
         return TrajectorySample(*out)
 
     def limits(self) -> LimitReport:
-        """The exact peaks of |v|, |a|, |j| per axis (see :class:`LimitReport`)."""
+        """The exact peaks of |v|, |a|, |j| per axis, jumps at knots included (see
+        :class:`LimitReport`)."""
         n = self.n_axes
         if self.pp is None:
             z = np.zeros(n)
@@ -161,24 +188,59 @@ class Trajectory:
                 val, t = _peak(_deriv(c[:, :, ax], k), h)
                 i = int(np.argmax(val))
                 best[ax], when[ax] = val[i], x[i] + t[i]
-            peaks.append((best, when))
+            peaks.append([best, when])
+        jumps = self._jumps([np.max(np.abs(self.pp.c[-1]), axis=0)] + [p[0] for p in peaks])
+        for jp in jumps:  # largest first: the first jump of each (order, axis) is its time
+            best, when = peaks[jp.order]
+            if np.isfinite(best[jp.axis]):
+                best[jp.axis], when[jp.axis] = np.inf, jp.t
         (v, tv), (a, ta), (j, tj) = peaks
-        return LimitReport(v, a, j, tv, ta, tj)
+        return LimitReport(v, a, j, tv, ta, tj, tuple(jumps))
 
-    def then(self, other: "Trajectory") -> "Trajectory":
-        """This trajectory followed by ``other`` (shifted to start where this one ends)."""
-        return concatenate([self, other])
+    def piece_peaks(self, order: int) -> np.ndarray:
+        """``[m, n_axes]``: the largest |derivative ``order``| inside each piece (exact, as in
+        :meth:`limits`, knots not compared)."""
+        if self.pp is None:
+            return np.zeros((0, self.n_axes))
+        h = np.diff(self.pp.x)
+        return np.stack([_peak(_deriv(self.pp.c[:, :, ax], order), h)[0]
+                         for ax in range(self.n_axes)], axis=-1)
+
+    def _jumps(self, scale) -> list:
+        """Every jump of position, velocity and acceleration across an interior knot, larger
+        than :data:`CONTINUITY_RTOL` of the derivative's peak (``scale[order]``)."""
+        c, x = self.pp.c, self.pp.x
+        if len(x) < 3:
+            return []
+        h = np.diff(x)[:-1]
+        out = []
+        for order in range(3):
+            d = _deriv(c, order) if order else c
+            left = np.stack([_horner(d[:, :-1, ax], h) for ax in range(self.n_axes)], -1)
+            right = d[-1, 1:]  # the next piece at its own t = 0
+            # Knot times are rounded to about 1e-15 T: the order above moves this far.
+            tol = CONTINUITY_RTOL * scale[order] + 1e-12 * x[-1] * scale[order + 1] + 1e-300
+            size = left - right
+            for i, ax in zip(*np.nonzero(np.abs(size) > tol)):
+                out.append(Jump(order, int(ax), float(x[i + 1]), float(size[i, ax])))
+        out.sort(key=lambda jp: -abs(jp.size))
+        return out
+
+    def then(self, other: "Trajectory", velocity_jumps: bool = False) -> "Trajectory":
+        """This trajectory followed by ``other`` (shifted to start where this one ends); see
+        :func:`concatenate`."""
+        return concatenate([self, other], velocity_jumps=velocity_jumps)
 
     def __repr__(self):
         return f"Trajectory(duration={self.duration:g} s, n_axes={self.n_axes}, pieces={len(self.knots) - 1})"
 
 
 def _deriv(c, k=1):
-    """The k-th derivative of every piece: coefficients ``[order, P]``, high to low."""
+    """The k-th derivative of every piece: coefficients ``[order, P, ...]``, high to low."""
     for _ in range(k):
         if c.shape[0] == 1:
-            return np.zeros((1, c.shape[1]))
-        c = c[:-1] * np.arange(c.shape[0] - 1, 0, -1)[:, None]
+            return np.zeros((1,) + c.shape[1:])
+        c = c[:-1] * np.arange(c.shape[0] - 1, 0, -1).reshape((-1,) + (1,) * (c.ndim - 1))
     return c
 
 
@@ -225,9 +287,12 @@ def _peak(d, h):
     return best, when
 
 
-def concatenate(trajectories: Sequence[Trajectory]) -> Trajectory:
-    """Joins trajectories end to start in time (positions are not shifted: each should begin
-    where the previous ended; a jump is refused)."""
+def concatenate(trajectories: Sequence[Trajectory], velocity_jumps: bool = False) -> Trajectory:
+    """Joins trajectories end to start in time. Positions are not shifted: each must begin
+    where the previous ended, and at the velocity it ended with (a zero-duration trajectory
+    is at rest); a jump of position is refused, and so is a jump of velocity unless
+    ``velocity_jumps`` (its acceleration is unbounded: :meth:`Trajectory.limits` reports it).
+    """
     trs = [t for t in trajectories]
     if not trs:
         raise ParameterError("concatenate: no trajectories")
@@ -239,6 +304,14 @@ def concatenate(trajectories: Sequence[Trajectory]) -> Trajectory:
         if not np.allclose(end, start, rtol=1e-9, atol=1e-9):
             raise ParameterError(f"concatenate: a trajectory ends at {end.tolist()} but the next "
                                  f"starts at {start.tolist()}")
+        if velocity_jumps:
+            continue
+        v_end, v_start = _end_velocity(a, a.duration), _end_velocity(b, 0.0)
+        scale = max(1.0, float(np.max(np.abs(np.concatenate([v_end, v_start])))))
+        if not np.allclose(v_end, v_start, rtol=0.0, atol=CONTINUITY_RTOL * scale):
+            raise ParameterError(f"concatenate: a trajectory ends at velocity {v_end.tolist()} but "
+                                 f"the next starts at {v_start.tolist()} (a velocity jump: "
+                                 "unbounded acceleration); pass velocity_jumps=True to allow it")
     timed = [t for t in trs if t.pp is not None]
     if not timed:
         return trs[-1]
@@ -250,6 +323,13 @@ def concatenate(trajectories: Sequence[Trajectory]) -> Trajectory:
         xs.extend((t.pp.x[1:] + offset).tolist())
         offset += t.duration
     return Trajectory(PPoly(np.concatenate(cs, axis=1), np.asarray(xs)))
+
+
+def _end_velocity(tr: Trajectory, t: float) -> np.ndarray:
+    """The velocity at one end, taken inside the span (``sample`` is at rest outside it)."""
+    if tr.pp is None or tr._d[0] is None:
+        return np.zeros(tr.n_axes)
+    return np.asarray(tr._d[0](t), float)
 
 
 def from_pieces(knots, coeffs) -> Trajectory:
