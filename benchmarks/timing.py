@@ -5,9 +5,8 @@ persistent heading), one run, a table: the wall time and the duration of
 ``time_parameterise(profile="topp")`` (TOPP-RA's passes with both-sided acceleration bounds,
 grid refinement, an exact limit report) beside the ``toppra`` package used the standard
 way on the same curves (its stock constraints on the grid it proposes; its limits hold at
-grid points only), and the exact report of each: the peak |a| over a_max. The toppra
-trajectory's exact peaks are taken from its own constant-acceleration timing, composed
-exactly as ours is.
+grid points only), our exact peak |a| over a_max, and toppra's duration once its timing,
+composed exactly as ours is, is stretched until the exact report holds ("exact").
 """
 
 from __future__ import annotations
@@ -35,21 +34,12 @@ def walk(n, seed):
 
 
 def toppra_stock(path):
-    """(wall time, duration, exact peak |a| / a_max) of stock toppra on our curves."""
+    """(wall time, duration, duration made exact) of stock toppra on our curves and grid."""
     v, a = np.array([V, V]), np.array([A, A])
     t0 = time.perf_counter()
-    L = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
-    T0 = float(np.sqrt(L / A))
-    p = path / L
-    stops = T.reversals(p)
-    worst, total = 0.0, 0.0
-    for i, j in zip(np.r_[0, stops], np.r_[stops, len(p) - 1]):
-        curve = T.geometry(p[i:j + 1])
-        x, dur, grid = T._toppra(curve, v * T0 / L, a * T0 * T0 / L, None, stock=True)
-        total += dur
-        tr = T._compose(curve, grid, x)
-        worst = max(worst, float(np.max(tr.limits().a / (a * T0 * T0 / L))))
-    return time.perf_counter() - t0, total * T0, worst
+    d = T.toppra_duration(path, v, a)
+    elapsed = time.perf_counter() - t0
+    return elapsed, d, T.toppra_duration(path, v, a, exact=True)
 
 
 def main():
@@ -60,13 +50,13 @@ def main():
             tr = time_parameterise(path, v_max=V, a_max=A, profile="topp")
             ours = time.perf_counter() - t0
             peak = float(np.max(tr.limits().a / A))
-            t_ra, d_ra, peak_ra = toppra_stock(path)
-            rows.append((n, name, ours, tr.duration, peak, t_ra, d_ra, peak_ra))
+            t_ra, d_ra, d_exact = toppra_stock(path)
+            rows.append((n, name, ours, tr.duration, peak, t_ra, d_ra, d_exact))
     print(f"{'points':>6} {'path':>7} | {'topp s':>7} {'duration':>9} {'|a|/a_max':>9} | "
-          f"{'toppra s':>8} {'duration':>9} {'|a|/a_max':>9} | {'ratio':>6}")
-    for n, name, ours, d, pk, t_ra, d_ra, pk_ra in rows:
+          f"{'toppra s':>8} {'duration':>9} {'exact':>9} | {'ratio':>6}")
+    for n, name, ours, d, pk, t_ra, d_ra, d_exact in rows:
         print(f"{n:>6} {name:>7} | {ours:7.2f} {d:9.2f} {pk:9.4f} | {t_ra:8.2f} {d_ra:9.2f} "
-              f"{pk_ra:9.4f} | {d / d_ra:6.3f}")
+              f"{d_exact:9.2f} | {d / d_ra:6.3f}")
 
 
 if __name__ == "__main__":

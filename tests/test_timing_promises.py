@@ -147,18 +147,19 @@ def test_every_profile_on_random_polylines_keeps_its_limits(seeds):
                          ids=["4", "16"])
 def test_topp_is_near_toppra(seeds):
     """The zig-zag (TOPP-RA's 26.4 s on its own grid in the issue, against 65.3 s of the old
-    split-budget passes) and seeded random polylines of 50-500 points: within 3% of
-    TOPP-RA's duration on the same curve and initial grid (which keeps the limits at its grid
-    points only; ours keeps them exactly, by grid refinement and a final stretch)."""
+    split-budget passes) and seeded random polylines of 50-500 points: within 3% of the
+    ``toppra`` package on the same curve and grid (whose limits hold at its grid points
+    only), and faster than toppra's timing made to keep the limits exactly."""
     cases = ([_zigzag()] if 0 in seeds else []) + [_random_polyline(1000 + s) for s in seeds]
     for path in cases:
         tr = time_parameterise(path, v_max=V, a_max=A, profile="topp")
         ref = toppra_duration(path, [V, V], [A, A])
-        assert ref * 0.999 <= tr.duration <= ref * 1.03
+        assert ref * 0.999 <= tr.duration <= ref * 1.01
+        assert tr.duration < toppra_duration(path, [V, V], [A, A], exact=True)
         assert tr.limits().within(V, A, rtol=1e-9)
     if 0 in seeds:
         zig = time_parameterise(_zigzag(), v_max=V, a_max=A, profile="topp")
-        assert zig.duration < 30.0
+        assert zig.duration == pytest.approx(26.4, rel=0.01)  # the issue's TOPP-RA figure
         assert np.abs(zig.sample(np.linspace(0, zig.duration, 10001)).qd).max() > 0.6
 
 

@@ -7,14 +7,18 @@ limits :math:`|\dot q_i| \le v_i`, :math:`|\ddot q_i| \le a_i` become, with
 reachability analysis of TOPP-RA (Pham and Pham, "A new approach to time-optimal path
 parameterization based on reachability analysis", IEEE T-RO 2018) computes the controllable
 sets backward from rest at the end, then the greedy forward pass inside them, so it never
-stalls; we use the ``toppra`` package, the authors' implementation, for these passes.
+stalls; we use the ``toppra`` package, the authors' implementation, for these passes, with
+one change: PCHIP's second derivative steps at its knots, so the acceleration bound is
+imposed with q'' from both sides of every grid point (toppra's stock constraint takes the
+right side only, and its timing then exceeds the limit just before each knot).
 
 Between grid points :math:`\ddot s` is constant, so :math:`s(t)` is a quadratic in time and
 :math:`q(s(t))` (a cubic of a quadratic) is an exact polynomial of degree 6 per grid interval.
-The grid enforces the limits at its points only, so the exact report
-(:meth:`Trajectory.limits`) is taken and the whole trajectory stretched in time by the
-smallest factor that brings every peak within its limit (at most a fraction of a percent
-on a fine grid; ``info["stretched"]`` says how much).
+The grid enforces the limits at its points only: where the exact peaks inside an interval
+exceed a limit, the interval is halved and TOPP-RA run again; what is left is removed by
+stretching the trajectory in time by the smallest factor that brings every exact peak
+(:meth:`Trajectory.limits`) within its limit (a fraction of a percent;
+``info["stretched"]`` says how much).
 
 Geometry: a shape-preserving cubic (PCHIP, C1) through the points: between two points each
 coordinate stays between its two values, so the curve stays in the bounding box of each
@@ -36,7 +40,7 @@ __all__ = ["topp", "geometry", "grid", "toppra_duration"]
 #: The grid: at least this many intervals per segment of the polyline, and none longer than
 #: the path's length over :data:`GRID_INTERVALS` (the limits hold exactly at grid points).
 GRID_PER_SEGMENT = 2
-GRID_INTERVALS = 2000
+GRID_INTERVALS = 4000
 
 
 def geometry(points) -> PchipInterpolator:
@@ -45,29 +49,33 @@ def geometry(points) -> PchipInterpolator:
     return PchipInterpolator(s, points, axis=0)
 
 
-#: A grid point this fraction of its interval before every interior knot: the curve's second
-#: derivative steps at its knots (PCHIP is C1), and the grid checks each point with the piece
-#: on its right, so the left piece's end is checked here.
-KNOT_LEFT = 0.02
+#: Extra grid points at these fractions of an interval from both ends of every segment:
+#: PCHIP's second derivative steps at the knots, where TOPP-RA's interpolation scheme (the
+#: limits at both ends of an interval of constant sddot) is most conservative; clustering
+#: points there brings the duration within 1% of the converged optimum at a quarter of the
+#: uniform grid it would otherwise need.
+KNOT_FRACTIONS = (0.1, 0.4)
 
 
 def grid(s, h=None) -> np.ndarray:
     """The grid in arc length for knots ``s``, intervals at most ``h`` long (default: the
     length over :data:`GRID_INTERVALS`): see :data:`GRID_PER_SEGMENT` and
-    :data:`KNOT_LEFT`."""
+    :data:`KNOT_FRACTIONS`."""
     h = s[-1] / GRID_INTERVALS if h is None else h
     n = np.maximum(GRID_PER_SEGMENT, np.ceil(np.diff(s) / h).astype(int))
     parts = []
     for i in range(len(n)):
-        g = np.linspace(s[i], s[i + 1], n[i] + 1)[:-1]
-        if i < len(n) - 1:
-            g = np.append(g, s[i + 1] - KNOT_LEFT * (s[i + 1] - s[i]) / n[i])
-        parts.append(g)
+        w = (s[i + 1] - s[i]) / n[i]
+        ends = [s[i] + f * w for f in KNOT_FRACTIONS] + [s[i + 1] - f * w for f in KNOT_FRACTIONS]
+        parts.append(np.sort(np.concatenate([np.linspace(s[i], s[i + 1], n[i] + 1)[:-1], ends])))
     return np.concatenate(parts + [s[-1:]])
 
 
-def _toppra(curve, v, a, gridpoints):
-    """``(x, toppra's duration)``: ``x = sdot²`` ``[len(gridpoints)]`` from TOPP-RA."""
+def _toppra(curve, v, a, gridpoints, stock=False):
+    """``(x, duration, gridpoints)``: ``x = sdot²`` at the grid points (None: the grid toppra
+    proposes) from TOPP-RA, with
+    the acceleration bounded on both sides of every grid point (``stock``: toppra's own
+    constraint, which takes q'' from the right of each point only)."""
     import toppra
     import toppra.algorithm
     import toppra.constraint
@@ -88,29 +96,61 @@ def _toppra(curve, v, a, gridpoints):
         def waypoints(self):
             return None
 
+    class _Acceleration(toppra.constraint.LinearConstraint):
+        """|q' u + q'' x| <= a with q'' from both sides of every grid point: PCHIP's second
+        derivative steps at its knots, and each interval is bounded by its own piece at both
+        ends (TOPP-RA's interpolation scheme pairs point i and i + 1 for interval i)."""
+
+        def __init__(self):
+            super().__init__()
+            self.dof = curve.c.shape[2]
+            self.set_discretization_type(toppra.constraint.DiscretizationType.Interpolation)
+            self.identical = True
+
+        def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
+            d = self.dof
+            ps = curve(gridpoints, 1)
+            pss = np.concatenate([_second_left(curve, gridpoints), curve(gridpoints, 2)], axis=1)
+            F = np.concatenate([np.eye(2 * d), -np.eye(2 * d)])
+            g = np.tile(a, 4)
+            return toppra.constraint.linear_constraint.canlinear_colloc_to_interpolate(
+                np.concatenate([ps, ps], axis=1), pss, np.zeros_like(pss), F, g, None, None,
+                gridpoints, identical=True)
+
     toppra.setup_logging("WARNING")
     vlim = np.stack([-v, v], axis=1)
-    alim = np.stack([-a, a], axis=1)
     inst = toppra.algorithm.TOPPRA(
         [toppra.constraint.JointVelocityConstraint(vlim),
-         toppra.constraint.JointAccelerationConstraint(alim)],
+         toppra.constraint.JointAccelerationConstraint(np.stack([-a, a], axis=1)) if stock
+         else _Acceleration()],
         _Path(), gridpoints=gridpoints, parametrizer="ParametrizeConstAccel")
     out = inst.compute_parameterization(0.0, 0.0)
     sd = out[1]
+    if gridpoints is None:
+        gridpoints = np.asarray(inst.problem_data.gridpoints, float)
     if sd is None or not np.all(np.isfinite(sd)):
         raise ParameterError("time_parameterise: TOPP-RA found no feasible timing along the path "
                              "(a point where the limits allow no motion)")
     x = np.maximum(np.asarray(sd, float), 0.0) ** 2
     rt = np.sqrt(x)
     ds = np.diff(gridpoints)
-    return x, float(np.sum(2 * ds / np.maximum(rt[:-1] + rt[1:], 1e-300)))
+    return x, float(np.sum(2 * ds / np.maximum(rt[:-1] + rt[1:], 1e-300))), gridpoints
 
 
-def toppra_duration(points, v, a) -> float:
-    """TOPP-RA's own duration on the same curves (split at :func:`reversals`), units and
-    initial grids as :func:`topp`: its constant-acceleration timing, which keeps the limits at
-    the grid points only, before the exact check: the reference :func:`topp` is measured
-    against."""
+def _second_left(curve, s):
+    """q''(s) from the piece on the left of each ``s`` (at a knot: the piece that ends there)."""
+    i = np.clip(np.searchsorted(curve.x, s, side="left") - 1, 0, curve.c.shape[1] - 1)
+    tau = (s - curve.x[i])[:, None]
+    return 6 * curve.c[0, i] * tau + 2 * curve.c[1, i]
+
+
+def toppra_duration(points, v, a, exact: bool = False) -> float:
+    """The ``toppra`` package's duration with its stock joint velocity and acceleration
+    constraints, on the same curves (split at :func:`reversals`), units and initial grid as
+    :func:`topp`. Its limits hold at the grid points only (and there with q'' from the right
+    of each knot), so by the exact report it exceeds them; ``exact``: its timing composed
+    exactly as :func:`topp` composes its own and stretched until the exact report holds.
+    The reference :func:`topp` is measured against."""
     points, v, a = np.asarray(points, float), np.asarray(v, float), np.asarray(a, float)
     L = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
     T0 = float(np.sqrt(L / np.min(a)))
@@ -119,7 +159,11 @@ def toppra_duration(points, v, a) -> float:
     total = 0.0
     for i, j in zip(np.r_[0, stops], np.r_[stops, len(p) - 1]):
         curve = geometry(p[i:j + 1])
-        total += _toppra(curve, vu, au, grid(curve.x, 1.0 / GRID_INTERVALS))[1]
+        x, duration, g = _toppra(curve, vu, au, grid(curve.x, 1.0 / GRID_INTERVALS), stock=True)
+        if exact:
+            rep = _compose(curve, g, x).limits()
+            duration *= max(1.0, float(np.max(rep.v / vu)), float(np.sqrt(np.max(rep.a / au))))
+        total += duration
     return total * T0
 
 
@@ -164,7 +208,7 @@ def stretch(tr: Trajectory, k: float) -> Trajectory:
 #: halved and TOPP-RA run again, at most :data:`REFINE_ROUNDS` times; what is left is
 #: removed by stretching the whole trajectory.
 REFINE_RTOL = 5.0e-3
-REFINE_ROUNDS = 6
+REFINE_ROUNDS = 4
 
 
 def topp(points, v, a) -> Trajectory:
@@ -223,7 +267,7 @@ def _topp_run(points, v, a, h=None) -> Trajectory:
     x, t_ra = None, None
     for h_try in (1.0, 0.5, 2.0):  # TOPP-RA's LPs can fail on a degenerate grid: try others
         try:
-            x, t_ra = _toppra(curve, v, a, fine)
+            x, t_ra, _ = _toppra(curve, v, a, fine)
             break
         except ParameterError:
             fine = grid(curve.x, (h or curve.x[-1] / GRID_INTERVALS) * h_try / 2)
@@ -233,10 +277,9 @@ def _topp_run(points, v, a, h=None) -> Trajectory:
     best = None
     for rounds in range(REFINE_ROUNDS + 1):
         tr = _compose(curve, fine, x)
-        over = np.maximum(np.max(tr.piece_peaks(1) / v, axis=1),
-                          np.max(tr.piece_peaks(2) / a, axis=1))
-        rep = tr.limits()
-        k = max(1.0, float(np.max(rep.v / v)), float(np.sqrt(np.max(rep.a / a))))
+        pv, pa = np.max(tr.piece_peaks(1) / v, axis=1), np.max(tr.piece_peaks(2) / a, axis=1)
+        over = np.maximum(pv, pa)
+        k = max(1.0, float(pv.max()), float(np.sqrt(pa.max())))  # the stretch that would fix it
         if best is None or tr.duration * k < best[0].duration * best[1]:
             best = (tr, k, t_ra, len(fine), rounds)  # refinement need not improve: keep the best
         bad = over > 1 + REFINE_RTOL
@@ -244,11 +287,13 @@ def _topp_run(points, v, a, h=None) -> Trajectory:
             break
         finer = np.sort(np.concatenate([fine, 0.5 * (fine[:-1][bad] + fine[1:][bad])]))
         try:
-            x, t_ra = _toppra(curve, v, a, finer)
+            x, t_ra, _ = _toppra(curve, v, a, finer)
         except ParameterError:  # keep the grids that worked; the stretch does the rest
             break
         fine = finer
     tr, k, t_ra, n_grid, rounds = best
+    rep = tr.limits()  # the exact report, jumps included (velocity is continuous: none)
+    k = max(1.0, float(np.max(rep.v / v)), float(np.sqrt(np.max(rep.a / a))))
     if k > 1.0:
         tr = stretch(tr, k * (1 + 1e-12))
     tr.info.update(stretched=k, toppra_duration=t_ra, grid_points=n_grid, refinements=rounds)
