@@ -217,8 +217,8 @@ def _descent_paths(seeds):
     return out
 
 
-@pytest.mark.parametrize("seeds", [range(3), pytest.param(range(3, 100), marks=pytest.mark.slow)],
-                         ids=["3", "97"])
+@pytest.mark.parametrize("seeds", [range(1), pytest.param(range(1, 100), marks=pytest.mark.slow)],
+                         ids=["1", "99"])
 def test_timed_curves_keep_the_robot_clear_in_random_worlds(seeds):
     from envs import execute
     for w, path in _descent_paths(seeds):
