@@ -5,20 +5,27 @@
 * NumPy: the same rules, vectorised, dropping finished members as it goes
   (``benchmarks/numpy_descent.py``).
 * A Python loop over single jitted ``navigation.descend`` calls (64 starts).
+* The same batch keeping no paths (``record_path=False``).
 * A sweep: 24 step sizes x 24 influence distances x 64 starts x up to 1,000 steps, wall time
-  including compilation.
+  including compilation, and again compiled; on one device and, in a subprocess, on 4 host
+  devices (``--xla_force_host_platform_device_count=4``: the same 2 cores, so the split is
+  there for correctness, not speed); with a checkpoint directory (the cost of writing every
+  chunk) and resumed from a complete one.
 * The first ``descend`` call, compilation included (measured first, in a fresh process).
 
 Steps are the steps the members actually take (``sum(n_steps)``): members that stop early
 (most of them, at local minima of the clutter) cost nothing more. Run:
-``python benchmarks/descent.py`` (or ``make bench``). Targets (issue 3): at least 5 M steps
-per second and 5 times NumPy; the sweep under 15 s; the first call under 3 s.
+``python benchmarks/descent.py`` (or ``make bench``). Targets (issues 3 and 14): at least
+5 M useful steps per second and 5 times NumPy, every check on, with and without paths; the
+sweep under 15 s; the first call under 3 s.
 """
 
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
+import tempfile
 import time
 
 sys.path[0] = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -33,6 +40,40 @@ from benchmarks.numpy_descent import numpy_descend  # noqa: E402
 from benchmarks.numpy_field import NumpyField  # noqa: E402
 
 N_STARTS, N_STEPS = 16_384, 1_000
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+#: The sweep of the table, run here and (``--sweep-only``) in a subprocess with 4 devices.
+SWEEP_AXES = (np.geomspace(1e-3, 0.5, 24), np.linspace(0.1, 2.0, 24), 64)
+
+
+def run_sweep(field, starts, **kw):
+    step_sizes, influences, _ = SWEEP_AXES
+    return nav.sweep(field, starts, step_sizes, influences,
+                     nav.DescentConfig(max_steps=N_STEPS, record_path=False), **kw)
+
+
+def sweep_starts():
+    rng = np.random.default_rng(0)
+    return worlds.sample_free(worlds.load("cluttered"), N_STARTS, rng, margin=0.05)[:SWEEP_AXES[2]]
+
+
+def sweep_only():
+    """Times the sweep (compile included, then compiled) and prints one JSON line."""
+    import json
+    field = fields.Field("cluttered")
+    t_first, sw = timed(lambda: run_sweep(field, sweep_starts()).status)
+    t_again, sw2 = timed(lambda: run_sweep(field, sweep_starts()).status)
+    print(json.dumps({"devices": len(jax.devices()), "first": t_first, "again": t_again,
+                      "status": np.asarray(sw).ravel().tolist()}))
+
+
+def sweep_on_devices(n):
+    """:func:`sweep_only` in a subprocess with ``n`` host devices."""
+    import json
+    env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={n}")
+    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--sweep-only"], env=env,
+                       capture_output=True, text=True, check=True)
+    return json.loads(p.stdout.strip().splitlines()[-1])
 
 
 def timed(fn):
@@ -52,10 +93,15 @@ def main():
     q = worlds.sample_free(worlds.load("cluttered"), N_STARTS, rng, margin=0.05)
     cfg = nav.DescentConfig(max_steps=N_STEPS)
 
-    # 2. The batch (compile once, then time a second run).
+    # 2. The batch (compile once, then time a second run), with and without paths.
     t_compile, _ = timed(lambda: nav.descend_batch(field, q, config=cfg).status)
     t_batch, batch = timed(lambda: nav.descend_batch(field, q, config=cfg))
     steps_batch = int(np.asarray(batch.n_steps).sum())
+    cfg_np = nav.DescentConfig(max_steps=N_STEPS, record_path=False)
+    timed(lambda: nav.descend_batch(field, q, config=cfg_np).status)
+    t_nopath, nopath = timed(lambda: nav.descend_batch(field, q, config=cfg_np))
+    steps_nopath = int(np.asarray(nopath.n_steps).sum())
+    assert np.array_equal(np.asarray(nopath.status), np.asarray(batch.status))
 
     # 2b. The same batch with every stopping rule but the step budget switched off (and the
     #     oscillation window longer than the run): all 16,384 x 1,000 steps are taken.
@@ -78,19 +124,31 @@ def main():
     t_loop, outs = timed(lambda: [nav.descend(field, s).n_steps for s in single])
     steps_loop = int(sum(int(n) for n in outs))
 
-    # 5. The sweep, compilation included.
-    step_sizes = np.geomspace(1e-3, 0.5, 24)
-    influences = np.linspace(0.1, 2.0, 24)
-    starts = q[:64]
-    t_sweep, sw = timed(lambda: nav.sweep(field, starts, step_sizes, influences,
-                                          nav.DescentConfig(max_steps=N_STEPS, record_path=False)).status)
+    # 5. The sweep, compilation included, then compiled; on 4 devices; with a checkpoint.
+    starts = sweep_starts()
+    t_sweep, sw = timed(lambda: run_sweep(field, starts).status)
+    t_sweep2, _ = timed(lambda: run_sweep(field, starts).status)
+    four = sweep_on_devices(4)
+    same4 = np.array_equal(np.asarray(four["status"]), np.asarray(sw).ravel())
+    with tempfile.TemporaryDirectory() as d:
+        t_ck, swc = timed(lambda: run_sweep(field, starts, checkpoint=d).status)
+        n_chunks = len([f for f in os.listdir(d) if f.startswith("chunk-")])
+        t_resume, swr = timed(lambda: run_sweep(field, starts, checkpoint=d).status)
+    same_ck = np.array_equal(np.asarray(swc), np.asarray(sw)) and \
+        np.array_equal(np.asarray(swr), np.asarray(sw))
+    runs = 24 * 24 * SWEEP_AXES[2]
+    steps_sweep = int(np.asarray(run_sweep(field, starts).n_steps).sum())
 
     rate = steps_batch / t_batch
     rows = [
-        ("jax descend_batch, 16,384 starts", t_batch, steps_batch),
+        ("jax descend_batch, 16,384 starts, paths kept", t_batch, steps_batch),
+        ("jax descend_batch, 16,384 starts, no paths", t_nopath, steps_nopath),
         ("jax, 16,384 starts x all 1,000 steps (no path)", t_full, steps_full),
         ("numpy, vectorised + compaction, 4,096 starts", t_np, steps_np),
         ("python loop of jitted descend, 64 starts", t_loop, steps_loop),
+        ("sweep 24 x 24 x 64, 1 device, compiled", t_sweep2, steps_sweep),
+        ("sweep 24 x 24 x 64, 4 host devices, compiled", four["again"], steps_sweep),
+        ("sweep 24 x 24 x 64, 1 device, checkpointed", t_ck, steps_sweep),
     ]
     print(f"cluttered, up to {N_STEPS} steps, fixed step 0.01, safeguard on, all checks; "
           f"{jax.devices()[0].platform}, {os.cpu_count()} cores, float32")
@@ -104,11 +162,20 @@ def main():
           f"NumPy agrees on {agree:.1%} of statuses)")
     print(f"{'first descend call, compile included':48s} {t_first:8.3f} s")
     print(f"{'descend_batch compile + first run':48s} {t_compile:8.3f} s")
-    print(f"{'sweep 24 x 24 x 64, compile included':48s} {t_sweep:8.3f} s  "
-          f"({24 * 24 * 64:,} runs)")
-    print(f"JAX batch: {rate / 1e6:.2f} M steps/s with early stopping, "
+    print(f"{'sweep 24 x 24 x 64, compile included':48s} {t_sweep:8.3f} s  ({runs:,} runs)")
+    print(f"{'  the same on 4 host devices':48s} {four['first']:8.3f} s  (identical statuses: "
+          f"{same4})")
+    label = f"  checkpointed, {n_chunks} chunk(s) written"
+    print(f"{label:48s} {t_ck:8.3f} s  (overhead "
+          f"{t_ck - t_sweep2:+.3f} s over the compiled sweep)")
+    print(f"{'  resumed from the complete checkpoint':48s} {t_resume:8.3f} s  (identical: {same_ck})")
+    print(f"JAX batch: {rate / 1e6:.2f} M useful steps/s with paths, "
+          f"{steps_nopath / t_nopath / 1e6:.2f} M without, "
           f"{steps_full / t_full / 1e6:.2f} M steps/s when every start runs all {N_STEPS} steps")
 
 
 if __name__ == "__main__":
-    main()
+    if "--sweep-only" in sys.argv:
+        sweep_only()
+    else:
+        main()

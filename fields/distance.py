@@ -23,7 +23,7 @@ __all__ = ["polygon_distance", "circle_distance", "wall_distance", "disk_distanc
            "workspace_distance", "wall_clearances",
            "obstacle_distances", "expand",
            "signed_distance", "segment_polygon_distance", "segment_circle_distance",
-           "segment_clearance"]
+           "segment_obstacle_distance", "segment_clearance"]
 
 
 def expand(x, batch_ndim):
@@ -225,16 +225,27 @@ def segment_circle_distance(ax, ay, bx, by, center, radius):
     return safe_norm(jnp.sqrt(d2), jnp.zeros_like(d2), jnp) - expand(radius, nb)
 
 
-def segment_clearance(ax, ay, bx, by, world: CompiledWorld):
-    """The clearance of the straight move ``a -> b``: the least clearance (distance minus
-    the robot radius) of any point on the segment, exact up to the sign inside obstacles;
-    ``<= 0`` means the move hits something. Shape B."""
+def segment_obstacle_distance(ax, ay, bx, by, world: CompiledWorld):
+    """The least distance from the segments ``a -> b`` to any obstacle's boundary (0 where
+    one crosses it), walls excluded, shape B: :func:`segment_clearance` without its
+    endpoints' terms, for a caller that knows the endpoints' clearances already."""
     nb = ax.ndim
     big = jnp.asarray(jnp.inf, world.edge_a.dtype)
     dp = segment_polygon_distance(ax, ay, bx, by, world.edge_a, world.edge_b)
     dc = segment_circle_distance(ax, ay, bx, by, world.circle_center, world.circle_radius)
-    d = jnp.minimum(jnp.min(jnp.where(expand(world.poly_mask, nb), dp, big), axis=0),
-                    jnp.min(jnp.where(expand(world.circle_mask, nb), dc, big), axis=0))
+    return jnp.minimum(jnp.min(jnp.where(expand(world.poly_mask, nb), dp, big), axis=0),
+                       jnp.min(jnp.where(expand(world.circle_mask, nb), dc, big), axis=0))
+
+
+def segment_clearance(ax, ay, bx, by, world: CompiledWorld):
+    """The clearance of the straight move ``a -> b``: the least clearance (distance minus
+    the robot radius) of any point on the segment, exact up to the sign inside obstacles;
+    ``<= 0`` means the move hits something. Shape B.
+
+    It is ``min(segment_obstacle_distance - r, clearance(a), clearance(b))``: the walls
+    and the endpoints (a segment that starts or ends inside an obstacle) enter through the
+    endpoints' clearances."""
+    d = segment_obstacle_distance(ax, ay, bx, by, world)
     # The free space's wall is convex (box or disk): a segment between two points inside
     # stays inside.
     wall = jnp.minimum(workspace_distance(ax, ay, world), workspace_distance(bx, by, world))

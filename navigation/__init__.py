@@ -24,7 +24,7 @@ from navigation.timing import (
 
 _PLANNING = ("METHODS", "BatchResult", "DescentConfig", "DescentParams", "DescentResult",
              "Status", "descend", "descend_batch", "CriticalPoint", "MinimaAtlas", "find_minima",
-             "SweepResult", "chunk_members", "sweep")
+             "SweepResult", "chunk_members", "sweep", "CheckpointWarning", "local_devices")
 
 __all__ = list(_PLANNING) + [
     "Trajectory", "TrajectorySample", "LimitReport", "concatenate", "cubic", "quintic",

@@ -160,13 +160,15 @@ def _say(args, text):
 
 
 def _progress(args, what):
-    """A progress bar on stderr, on a terminal only (and never with --quiet or --json)."""
-    if args.quiet or args.json or not sys.stderr.isatty():
+    """A progress bar on stderr, only when stdout and stderr are a terminal (never with
+    --quiet or --json): ``show(done, total, message="")``."""
+    if args.quiet or args.json or not (sys.stdout.isatty() and sys.stderr.isatty()):
         return None
 
-    def show(done, total):
+    def show(done, total, message=""):
         n = int(30 * done / max(total, 1))
-        sys.stderr.write(f"\r{what} [{'#' * n}{'.' * (30 - n)}] {done}/{total}")
+        sys.stderr.write(f"\r\033[K{what} [{'#' * n}{'.' * (30 - n)}] {done}/{total}"
+                         + (f" {message}" if message else ""))
         if done >= total:
             sys.stderr.write("\n")
         sys.stderr.flush()
@@ -193,7 +195,8 @@ def cmd_field(args):
     s = pipeline.field(_world(args), **_field(args), part=args.part, resolution=args.resolution,
                        style=args.style, paths=args.paths, minima=args.minima,
                        minima_resolution=args.minima_resolution, descent=d["descent"],
-                       config=d["config"], seed=args.seed, out_dir=args.out_dir, svg=args.svg)
+                       config=d["config"], seed=args.seed, out_dir=args.out_dir, svg=args.svg,
+                       progress=_progress(args, "minima") if args.minima else None)
     _say(args, f"{s['world']}: {s['part']} potential on {s['grid'][0]}x{s['grid'][1]} points, min {s['potential_min']:.3g}, "
          f"max {s['potential_max']:.3g}"
          + (f"; {len(s.get('critical_points', []))} critical points" if args.minima else "")
@@ -241,7 +244,7 @@ def cmd_sweep(args):
                        influences=None if infl is None else _values(infl, "influence" in args.log),
                        starts=args.starts, start_radius=args.start_radius, **_field(args),
                        config=config, seed=args.seed, out_dir=args.out_dir, svg=args.svg,
-                       progress=_progress(args, "sweep"))
+                       progress=_progress(args, "sweep"), checkpoint=args.checkpoint)
     best = s["best"]
     _say(args, f"{s['world']}: {s['runs']} descents over {len(s['step_sizes'])} step sizes x "
          f"{len(s['influences'])} values of {s['parameter']}; best success "
@@ -254,7 +257,7 @@ def cmd_sweep(args):
 
 def cmd_minima(args):
     s = pipeline.minima(_world(args), resolution=args.resolution, **_field(args),
-                        out_dir=args.out_dir, svg=args.svg)
+                        out_dir=args.out_dir, svg=args.svg, progress=_progress(args, "minima"))
     if not args.json and not args.quiet:
         print(f"{'kind':14s} {'x [m]':>7s} {'y [m]':>7s} {'U':>9s} {'basin':>6s} {'eigenvalues':>20s}")
         for r in s["critical_points"]:
@@ -269,7 +272,7 @@ def cmd_compare(args):
     s = pipeline.compare(_world(args), kinds=args.kinds or fields.KINDS, starts=args.starts,
                          seed=args.seed, kappa=args.kappa, grid_resolution=args.grid_resolution,
                          atlas_resolution=args.atlas_resolution, out_dir=args.out_dir,
-                         svg=args.svg)
+                         svg=args.svg, progress=_progress(args, "compare"))
     if not args.json and not args.quiet:
         print(f"{'field':11s} {'minima':>6s} {'saddles':>7s} {'reached':>8s} {'path/shortest':>13s} "
               f"{'build [s]':>9s} {'descent [s]':>11s}")
@@ -283,10 +286,13 @@ def cmd_compare(args):
 
 def cmd_demo(args):
     """The gallery (see :func:`potnav.pipeline.demo`)."""
-    quiet = args.quiet or args.json
+    show, done = _progress(args, "demo"), []
+
+    def say(message):
+        done.append(message)
+        show(len(done), pipeline.DEMO_FIGURES, message)
     s = pipeline.demo(**{k: v for k, v in _field(args).items() if k in ("params", "spec")},
-                      seed=args.seed, out_dir=args.out_dir,
-                      say=None if quiet else (lambda m: print(f"demo: {m}", flush=True)))
+                      seed=args.seed, out_dir=args.out_dir, say=say if show else None)
     _say(args, f"demo: wrote {', '.join(s['files'])}")
     return s
 
@@ -489,6 +495,9 @@ def build_parser():
     s.add_argument("--max-steps", type=_integer("--max-steps", 1, MAX_STEPS), default=dc.max_steps)
     s.add_argument("--safeguard", action="store_true", default=dc.safeguard,
                    help="cap steps by the clearance")
+    s.add_argument("--checkpoint", metavar="DIR", default=None,
+                   help="keep each finished chunk in DIR; a rerun with the same DIR and inputs "
+                   "resumes where it stopped (a DIR of other inputs is refused)")
     _field_args(s, rho0=False)
     s.set_defaults(run=cmd_sweep)
 

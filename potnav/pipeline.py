@@ -191,10 +191,11 @@ def field(world, *, params: fields.FieldParams = fields.FieldParams(),
           resolution: int = 200, style: str = "contour", paths: int = 0, minima: bool = False,
           minima_resolution: int = 31, descent: nav.DescentParams = nav.DescentParams(),
           config: nav.DescentConfig = nav.DescentConfig(), seed: int = 0,
-          out_dir=None, svg: bool = False) -> dict:
+          out_dir=None, svg: bool = False,
+          progress: Optional[Callable[[int, int], None]] = None) -> dict:
     """A world's potential (``part``) on a grid, optionally with the minima atlas and
     descent paths from ``paths`` starts (the world's and ``paths - 1`` random ones); writes
-    ``field_<world>_<part>.png``."""
+    ``field_<world>_<part>.png``. ``progress(done, total)`` hears of the atlas's descents."""
     world = load_world(world)
     one_of("field", "style", style, STYLES)
     paths = integer("field", "paths", paths, 0)
@@ -206,7 +207,7 @@ def field(world, *, params: fields.FieldParams = fields.FieldParams(),
                    "potential_min": float(grid.value.min()),
                    "potential_max": float(grid.value.max())}
         if boolean("field", "minima", minima):
-            atlas = nav.find_minima(f, resolution=minima_resolution)
+            atlas = nav.find_minima(f, resolution=minima_resolution, progress=progress)
             plots.draw_basins(ax, atlas)
             summary["critical_points"] = _minima_rows(atlas)
         if paths:
@@ -333,10 +334,11 @@ def run(world, *, start=None, goal=None, params: fields.FieldParams = fields.Fie
     return summary
 
 
-def _sweep(world, f, step_sizes, influences, n_starts, start_radius, config, seed, progress):
+def _sweep(world, f, step_sizes, influences, n_starts, start_radius, config, seed, progress,
+           checkpoint=None):
     import jax
     res = nav.sweep(f, starts(world, n_starts, seed, start_radius), step_sizes, influences,
-                    config, key=jax.random.key(seed), progress=progress)
+                    config, key=jax.random.key(seed), progress=progress, checkpoint=checkpoint)
     shares = {name: res.share(getattr(nav.Status, name.upper())) for name in FAILURES}
     return res, shares
 
@@ -349,11 +351,12 @@ def sweep(world, *, step_sizes=np.linspace(*SWEEP_STEP_SIZES[:2], SWEEP_STEP_SIZ
           spec: fields.FieldSpec = fields.FieldSpec(),
           config: nav.DescentConfig = nav.DescentConfig(safeguard=False, record_path=False),
           seed: int = 0, out_dir=None, svg: bool = False,
-          progress: Optional[Callable[[int, int], None]] = None) -> dict:
+          progress: Optional[Callable[[int, int], None]] = None, checkpoint=None) -> dict:
     """Batched descents from ``starts`` starts (the world's and ``starts - 1`` random ones,
     within ``start_radius`` of it) for every step size and influence distance; writes
     ``sweep.csv`` (one row per cell), ``sweep.json`` and ``sweep.png``. The safeguard is off
-    by default, so that too-large steps show their collisions.
+    by default, so that too-large steps show their collisions. With ``checkpoint`` (a
+    directory) finished chunks are kept there and a rerun resumes (:func:`navigation.sweep`).
 
     The second axis is the field's swept parameter: influence distances (default
     :data:`SWEEP_INFLUENCES`) of the additive field, kappas (default :data:`SWEEP_KAPPAS`)
@@ -365,7 +368,7 @@ def sweep(world, *, step_sizes=np.linspace(*SWEEP_STEP_SIZES[:2], SWEEP_STEP_SIZ
         influences = np.linspace(lo, hi, n)
     with _writing(out_dir) as out:
         res, shares = _sweep(world, f, step_sizes, influences, starts, start_radius, config,
-                             seed, progress)
+                             seed, progress, checkpoint)
         diverged = [{"step_size": float(res.step_sizes[i]), "influence": float(res.influences[j]),
                      "share": float(shares["diverged"][i, j])}
                     for i, j in zip(*np.nonzero(shares["diverged"]))]
@@ -403,15 +406,18 @@ def minima(world, *, resolution: int = 31, params: fields.FieldParams = fields.F
            kappa: Optional[float] = None, grid_resolution: Optional[float] = None,
            descent: nav.DescentParams = nav.DescentParams(),
            config: nav.DescentConfig = nav.DescentConfig(max_steps=2000, record_path=False),
-           out_dir=None, svg: bool = False) -> dict:
+           out_dir=None, svg: bool = False,
+           progress: Optional[Callable[[int, int], None]] = None) -> dict:
     """The minima atlas: descents from a ``resolution`` x ``resolution`` grid of starts,
     their end points clustered and classified by the Hessian; writes ``minima.csv``,
-    ``minima.json`` and ``minima_<world>.png``."""
+    ``minima.json`` and ``minima_<world>.png``. ``progress(done, total)`` hears of the
+    descents as they finish."""
     world = load_world(world)
     f = build_field(world, **_kind_args(kind, kappa, grid_resolution, params, spec))
     with _writing(out_dir) as out:
         atlas = nav.find_minima(f, resolution=resolution, params=descent,
-                                config=dataclasses.replace(config, escapes=0, record_path=False))
+                                config=dataclasses.replace(config, escapes=0, record_path=False),
+                                progress=progress)
         rows = _minima_rows(atlas)
         summary = {"world": world.name, "field": field_summary(f), "resolution": resolution,
                    "critical_points": rows,
@@ -468,13 +474,13 @@ def compare(world, *, kinds=fields.KINDS, starts: int = 256, seed: int = 0,
             descent: nav.DescentParams = COMPARE_DESCENT,
             config: nav.DescentConfig = COMPARE_CONFIG, atlas_resolution: int = 31,
             reference_resolution: float = 0.02, paths: int = 12, out_dir=None,
-            svg: bool = False) -> dict:
+            svg: bool = False, progress: Optional[Callable[[int, int], None]] = None) -> dict:
     """Every field kind on one world, side by side: the local minima the atlas finds, the
     success rate of descents from ``starts`` seeded free starts, their mean path length
     relative to the shortest collision-free path (a wavefront at ``reference_resolution``
     metres), and the build and descent times (wall clock, compilation included); writes
     ``compare.csv``, ``compare.json`` and ``compare_<world>.png`` (every field with ``paths``
-    of the descents)."""
+    of the descents). ``progress(done, total)`` hears of each kind as it is done."""
     world = load_world(world)
     kinds = tuple(kinds)
     if not kinds:
@@ -494,11 +500,13 @@ def compare(world, *, kinds=fields.KINDS, starts: int = 256, seed: int = 0,
     config = dataclasses.replace(config, escapes=0)
     with _writing(out_dir) as out:
         rows, drawn = [], []
-        for kind in kinds:
+        for i, kind in enumerate(kinds):
             row, f, r = _compare_kind(world, kind, kappa, grid_resolution, pts, descent, config,
                                       atlas_resolution, reference)
             rows.append(row)
             drawn.append((kind, f, r))
+            if progress is not None:
+                progress(i + 1, len(kinds))
         summary = {"world": world.name, "starts": n, "seed": seed, "method": config.method,
                    "step_size": float(descent.step_size), "max_steps": config.max_steps,
                    "reference_resolution": reference_resolution, "fields": rows}
@@ -531,6 +539,10 @@ def kappa_sweep(world="sphere_world", kappas=(1, 2, 3, 4, 5, 6, 8, 10, 12, 16),
     clean = [r["local_minima"] == 0 and r["reached"] == 1.0 for r in rows]
     threshold = next((rows[i]["kappa"] for i in range(len(rows)) if all(clean[i:])), None)
     return {"world": world.name, "resolution": resolution, "rows": rows, "threshold": threshold}
+
+
+#: How many figures :func:`demo` draws (it says each as it is done).
+DEMO_FIGURES = 9
 
 
 def demo(*, params: fields.FieldParams = fields.FieldParams(),

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from potnav import cli
+from potnav import cli, pipeline
 
 
 def run(*args):
@@ -154,11 +154,16 @@ def test_minima_prints_the_atlas_and_writes_it(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_demo_writes_the_gallery(tmp_path, capsys):
+def test_demo_writes_the_gallery(tmp_path, monkeypatch, capsys):
     """(Slow: the gallery's side-by-side comparisons and kappa sweep take minutes; their
-    pipeline functions are tested on their own in test_kinds.)"""
-    assert cli.main(["demo", "--out-dir", str(tmp_path), "--quiet"]) == 0
-    assert capsys.readouterr().out == ""
+    pipeline functions are tested on their own in test_kinds.) On a terminal its progress
+    bar counts every figure."""
+    for stream in (sys.stdout, sys.stderr):
+        monkeypatch.setattr(stream, "isatty", lambda: True, raising=False)
+    assert cli.main(["demo", "--out-dir", str(tmp_path)]) == 0
+    out, err = capsys.readouterr()
+    assert out.startswith("demo: wrote ") and out.count("\n") == 1
+    assert f"{pipeline.DEMO_FIGURES}/{pipeline.DEMO_FIGURES} the kappa sweep" in err
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["compare_maze.png", "compare_u_trap.png", "corridor_oscillation.png",
                      "kappa_sphere_world.png", "run_u_trap.png", "sweep_narrow_gap.png",
@@ -247,9 +252,35 @@ def test_an_internal_failure_exits_1_with_one_line(monkeypatch, capsys):
     assert err == "potnav: internal error: RuntimeError: the planner fell over\n"
 
 
-def test_a_sweep_shows_a_progress_bar_on_a_terminal(tmp_path, monkeypatch, capsys):
+def test_a_sweep_shows_a_progress_bar_on_a_terminal_only(tmp_path, monkeypatch, capsys):
+    argv = ["sweep", "narrow_gap", "--starts", "2", "--step-size", "0.01:0.1:2", "--influence",
+            "0.2:1:2", "--out-dir", str(tmp_path)]
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
-    assert cli.main(["sweep", "narrow_gap", "--starts", "2", "--step-size", "0.01:0.1:2",
-                     "--influence", "0.2:1:2", "--out-dir", str(tmp_path)]) == 0
+    monkeypatch.setattr(sys.stdout, "isatty", lambda: False, raising=False)
+    assert cli.main(argv) == 0  # stdout is not a terminal: no bar
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(sys.stdout, "isatty", lambda: True, raising=False)
+    assert cli.main(argv + ["--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+    assert cli.main(argv) == 0
     err = capsys.readouterr().err
-    assert err.startswith("\rsweep [") and err.rstrip().endswith("8/8")
+    assert err.startswith("\r\033[Ksweep [") and err.rstrip().endswith("8/8")
+    assert cli.main(["minima", "open", "--resolution", "5", "--out-dir", str(tmp_path)]) == 0
+    assert capsys.readouterr().err.rstrip().endswith("25/25")
+
+
+def test_a_sweep_resumes_from_its_checkpoint_and_refuses_another_sweeps(tmp_path, capsys):
+    ck = tmp_path / "ck"
+    argv = ["sweep", "narrow_gap", "--starts", "2", "--step-size", "0.01:0.1:2", "--influence",
+            "0.2:1:2", "--checkpoint", str(ck)]
+    first = _main_json(capsys, *argv, "--out-dir", str(tmp_path / "a"))
+    chunks = sorted(ck.glob("chunk-*.npz"))
+    assert (ck / "manifest.json").exists() and chunks
+    stamps = [c.stat().st_mtime_ns for c in chunks]
+    again = _main_json(capsys, *argv, "--out-dir", str(tmp_path / "b"))
+    assert again["outcomes"] == first["outcomes"] and again["success_rate"] == first["success_rate"]
+    assert [c.stat().st_mtime_ns for c in chunks] == stamps  # read back, not recomputed
+    argv[argv.index("0.01:0.1:2")] = "0.01:0.2:2"
+    assert cli.main(argv + ["--out-dir", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "inputs: step_sizes differs;" in err and str(ck) in err

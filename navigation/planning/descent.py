@@ -42,17 +42,18 @@ from __future__ import annotations
 import dataclasses
 import enum
 import functools
-from typing import Any, NamedTuple
+from typing import Any, Callable, NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fields.distance import segment_clearance
+from fields.distance import segment_obstacle_distance
 from fields.forms import safe_norm
 from fields.memory import check_memory
 from fields.potentials import check_representable
 from fields.protocol import is_field
+from navigation.planning.devices import AXIS, local_devices, mesh, pad_members
 from worlds.checks import ParameterError, boolean, fail, integer, interval, one_of, positive
 
 def _norm(x, y):
@@ -332,26 +333,52 @@ def safeguard(dq, v, s: State, dp, walking, config):
     return dq, v, step
 
 
+#: The exact segment test runs on the slots that need it, gathered, while they are at most
+#: one in SEGMENT_SHARE of the slots (about one in seven need it on `cluttered`); beyond
+#: that it runs on every slot. Queues of fewer than SEGMENT_GATHER_MIN slots (whose
+#: compilation would cost more than the gathering saves) test every slot in place.
+SEGMENT_SHARE = 4
+SEGMENT_GATHER_MIN = 512
+
+
 def segment_clearances(s: State, q1, c1, step, check, world):
-    """The exact clearance ``[C]`` of each step's segment where ``check``, else inf.
+    """The exact clearance ``[C]`` of each step's segment where ``check`` and the endpoints
+    do not settle it, else inf: what the step adds to the path's least clearance.
 
     The segment is safe where the free disks around both ends cover it, and then its
     clearance is at least (c0 + c1 - step) / 2 (the clearance is 1-Lipschitz). The exact
-    segment test runs (for the whole batch) only when some member's disks are too small, or
-    when that bound could lower the member's least clearance so far: min_clearance is the
-    path's exact clearance, segments included. (While some member approaches its closest
-    point that is nearly every step, although only about one member in seven needs it: on
-    `cluttered` the batch runs about 30% slower than with the disk test alone. Gathering
-    those members and testing them alone was slower still on a CPU, and compiled for twice
-    as long.)
+    segment test runs only where some disk is too small, or where that bound could lower
+    the member's least clearance so far: min_clearance is the path's exact clearance,
+    segments included. The endpoints' own clearances (``s.c``, ``c1``) enter the least
+    clearance directly, so only the distance from the segment to the obstacles is computed
+    (:func:`fields.distance.segment_obstacle_distance`). The slots that need it (about one
+    in seven on `cluttered`, nearly every step) are gathered and tested alone when they are
+    few; when many are, all slots are tested; when none, none.
     """
+    C = c1.shape[0]
     near = jnp.minimum(s.min_c, c1)
     uncertain = check & ((step >= s.c + c1) | (0.5 * (s.c + c1 - step) < near))
-    return jax.lax.cond(
-        jnp.any(uncertain),
-        lambda: jnp.where(uncertain, segment_clearance(s.q[0], s.q[1], q1[0], q1[1], world),
-                          jnp.inf),
-        lambda: jnp.full(c1.shape, jnp.inf, c1.dtype))
+    inf = jnp.full(c1.shape, jnp.inf, c1.dtype)
+
+    def exact(ax, ay, bx, by):
+        return segment_obstacle_distance(ax, ay, bx, by, world) - world.robot_radius
+
+    def every():
+        return jnp.where(uncertain, exact(s.q[0], s.q[1], q1[0], q1[1]), jnp.inf)
+
+    K = C // SEGMENT_SHARE
+    if C < SEGMENT_GATHER_MIN:
+        return jax.lax.cond(jnp.any(uncertain), every, lambda: inf)
+
+    def gathered():
+        idx = jnp.nonzero(uncertain, size=K, fill_value=C)[0]  # C: no slot, dropped
+        j = jnp.minimum(idx, C - 1)
+        d = exact(s.q[0][j], s.q[1][j], q1[0][j], q1[1][j])
+        return inf.at[idx].set(d, mode="drop")
+
+    n = jnp.sum(uncertain, dtype=jnp.int32)
+    return jax.lax.switch(jnp.where(n == 0, 0, jnp.where(n <= K, 1, 2)),
+                          (lambda: inf, gathered, every))
 
 
 class Window(NamedTuple):
@@ -595,6 +622,41 @@ def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
         n_escapes=out.n_esc, escape_points=jnp.transpose(out.esc, (2, 0, 1)))
 
 
+@functools.lru_cache(maxsize=64)
+def _sharded_queue(devices: tuple, config, slots, rows):
+    """:func:`run_queue` over ``devices``, each running its own block of members (one
+    compiled function per devices, config, slots and rows)."""
+    m = jax.sharding.PartitionSpec(AXIS)
+    whole = jax.sharding.PartitionSpec()
+
+    def local(starts, field, fparams, dparams, keys):
+        return run_queue(starts.T, field.with_params(fparams), dparams, keys, config, slots,
+                         rows)
+    return jax.jit(jax.shard_map(local, mesh=mesh(devices), in_specs=(m, whole, m, m, m),
+                                 out_specs=m, check_vma=False))
+
+
+def run_members(q0, field, dparams, keys, config, slots=None, rows=None, devices=None):
+    """:func:`run_queue` on ``devices`` (a tuple; default: the default device alone). On
+    more than one, the members ``q0`` ``[2, N]`` are padded to a multiple of their number
+    and split into equal blocks (:mod:`navigation.planning.devices`); each device runs its
+    block as its own queue, and the result is the same, bit for bit."""
+    if not devices or len(devices) == 1 or isinstance(q0, jax.core.Tracer):
+        if devices and len(devices) == 1 and not isinstance(q0, jax.core.Tracer):
+            with jax.default_device(devices[0]):
+                return run_queue(q0, field, dparams, keys, config, slots, rows)
+        return run_queue(q0, field, dparams, keys, config, slots, rows)
+    N, D, dtype = q0.shape[1], len(devices), q0.dtype
+    n = -(-N // D) * D
+    pad = lambda a: pad_members(a, n)  # noqa: E731
+    fparams = jax.tree_util.tree_map(pad, _broadcast_params(field.params, N, dtype))
+    dp = jax.tree_util.tree_map(pad, _broadcast_params(dparams, N, dtype))
+    local_slots = min(int(slots), n // D) if slots is not None else None
+    r = _sharded_queue(tuple(devices), config, local_slots, rows)(
+        pad(q0.T), field, fparams, dp, pad(jnp.asarray(keys)))
+    return BatchResult(*(a[:N] for a in r))
+
+
 #: Bytes of kept paths allocated at the first try; longer paths are run again with room
 #: for them (see :func:`_run_paths`), so memory follows the steps taken, not ``max_steps``.
 PATH_FIRST_BYTES = 256 << 20
@@ -602,8 +664,8 @@ PATH_FIRST_BYTES = 256 << 20
 PATH_FIRST_ROWS = 1 << 16
 
 
-def _run_paths(q0, field, dparams, keys, config, slots=None):
-    """:func:`run_queue`, with kept paths only as long as the longest descent needs.
+def _run_paths(q0, field, dparams, keys, config, slots=None, devices=None):
+    """:func:`run_members`, with kept paths only as long as the longest descent needs.
 
     The first run keeps ``max_steps + 1`` positions per member when that is few (at most
     ``PATH_FIRST_ROWS``, or ``PATH_FIRST_BYTES`` for the batch, but at least 1024);
@@ -612,7 +674,7 @@ def _run_paths(q0, field, dparams, keys, config, slots=None):
     Every member runs on its own clock, so both runs give the same results, and the paths
     are complete. Under a JAX transformation the full ``max_steps + 1`` rows are kept."""
     if not config.record_path:
-        return run_queue(q0, field, dparams, keys, config, slots)
+        return run_members(q0, field, dparams, keys, config, slots, None, devices)
     N, T = q0.shape[1], config.max_steps
     row_bytes = 2 * N * q0.dtype.itemsize
 
@@ -621,8 +683,8 @@ def _run_paths(q0, field, dparams, keys, config, slots=None):
         check_memory(3 * rows * row_bytes,
                      f"descend: the kept paths of {N} descent(s) of up to {rows - 1} steps "
                      f"(max_steps = {T}; record_path=False keeps none)")
-        return run_queue(q0, field, dparams, keys, config, slots,
-                         None if rows == T + 1 else rows)
+        return run_members(q0, field, dparams, keys, config, slots,
+                           None if rows == T + 1 else rows, devices)
 
     if isinstance(q0, jax.core.Tracer):
         return run(T + 1)
@@ -698,9 +760,34 @@ def member_keys(key, n):
     fail("descend", "key", f"one PRNG key or one per member ([{n}, 2])", got=f"shape {key.shape}")
 
 
+#: A batch run with a progress callback runs in about this many pieces, one call each,
+#: none smaller than PROGRESS_PIECE_MIN members (each piece is its own work queue).
+PROGRESS_PIECES = 10
+PROGRESS_PIECE_MIN = 1024
+
+
+def _members_of(tree, idx, n):
+    """The entries ``idx`` of every leaf of ``tree`` that has one per member (a leading
+    axis of ``n``); scalars stay."""
+    return jax.tree_util.tree_map(
+        lambda a: a[idx] if jnp.ndim(a) and jnp.shape(a)[0] == n else a, tree)
+
+
+def _concat_results(parts, n):
+    """One :class:`BatchResult` of the pieces ``parts`` (their first ``n`` members); kept
+    paths are padded to the longest with each member's final position."""
+    rows = max(p.path.shape[1] for p in parts)
+    paths = [np.concatenate([np.asarray(p.path), np.repeat(np.asarray(p.path[:, -1:]),
+                             rows - p.path.shape[1], axis=1)], axis=1) for p in parts]
+    fields_ = [np.concatenate([np.asarray(getattr(p, f)) for p in parts])[:n]
+               for f in BatchResult._fields[1:]]
+    return BatchResult(np.concatenate(paths)[:n], *fields_)
+
+
 def descend_batch(field, starts, params: DescentParams = DescentParams(),
                   config: DescentConfig = DescentConfig(), key=None, *,
-                  slots: int = DEFAULT_SLOTS) -> BatchResult:
+                  slots: int = DEFAULT_SLOTS, devices=None,
+                  progress: Optional[Callable[[int, int], None]] = None) -> BatchResult:
     """Descends from every start at once, in one compiled call.
 
     Args:
@@ -710,8 +797,13 @@ def descend_batch(field, starts, params: DescentParams = DescentParams(),
       params: :class:`DescentParams`, each entry a scalar or ``[B]``.
       config: :class:`DescentConfig` (static).
       key: a PRNG key (split into one per member) or ``[B, 2]`` raw keys, for escapes.
-      slots: how many members step together (a work queue feeds the rest in as members
-        finish); results do not depend on it.
+      slots: how many members step together on each device (a work queue feeds the rest
+        in as members finish); results do not depend on it.
+      devices: where to run: ``None`` (every device of this process, the batch split
+        evenly between them), a count, a list of devices or a ``jax.sharding.Mesh``
+        (:func:`navigation.planning.devices.local_devices`); results do not depend on it.
+      progress: called as ``progress(done, total)`` as members finish; the batch then runs
+        in about :data:`PROGRESS_PIECES` pieces (same results).
 
     Returns:
       A :class:`BatchResult`: every field of :class:`DescentResult` with a leading ``[B]``.
@@ -720,8 +812,20 @@ def descend_batch(field, starts, params: DescentParams = DescentParams(),
     """
     starts, _ = prepare(field, starts, params, config)
     slots = integer("descend_batch", "slots", slots, 1)
-    keys = member_keys(key, starts.shape[0])
-    return _run_paths(starts.T, field, params, keys, config, min(int(slots), starts.shape[0]))
+    devices = local_devices(devices)
+    N = starts.shape[0]
+    keys = member_keys(key, N)
+    if progress is None or isinstance(starts, jax.core.Tracer):
+        return _run_paths(starts.T, field, params, keys, config, min(int(slots), N), devices)
+    size = min(N, max(PROGRESS_PIECE_MIN, -(-N // PROGRESS_PIECES)))
+    parts = []
+    for lo in range(0, N, size):
+        idx = np.arange(lo, lo + size) % N  # the last piece wraps round: same shape
+        parts.append(_run_paths(starts[idx].T, field.with_params(
+            _members_of(field.params, idx, N)), _members_of(params, idx, N), keys[idx],
+            config, min(int(slots), size), devices))
+        progress(min(lo + size, N), N)
+    return parts[0] if len(parts) == 1 else _concat_results(parts, N)
 
 
 def descend(field, start, params: DescentParams = DescentParams(),

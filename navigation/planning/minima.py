@@ -14,7 +14,7 @@ of steps (no basin), so that a plot can colour the basins and mark every spuriou
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
+from typing import Callable, NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
@@ -98,7 +98,8 @@ def _newton_at(q, field):
 def find_minima(field, resolution: int = 41,
                 params: DescentParams = DescentParams(),
                 config: DescentConfig = DescentConfig(max_steps=2000, record_path=False),
-                cluster_radius: float = 0.15) -> MinimaAtlas:
+                cluster_radius: float = 0.15, *, devices=None,
+                progress: Optional[Callable[[int, int], None]] = None) -> MinimaAtlas:
     """Maps the critical points that descent reaches, and their basins.
 
     Args:
@@ -106,6 +107,8 @@ def find_minima(field, resolution: int = 41,
       resolution: starts per side of the grid (odd, so the centre lines are included).
       params, config: the descent (no escapes: a basin is where plain descent goes).
       cluster_radius: end points closer than this (single linkage) are one point, metres.
+      devices: where the descents run (see :func:`navigation.descend_batch`).
+      progress: called as ``progress(done, total)`` as the grid's descents finish.
 
     Returns:
       A :class:`MinimaAtlas`.
@@ -130,7 +133,7 @@ def find_minima(field, resolution: int = 41,
     xx, yy = np.meshgrid(x, y)
     starts = np.stack([xx.ravel(), yy.ravel()], -1)
     free = np.asarray(fields.clearance(jnp.asarray(starts, cw.bounds.dtype), cw)) > 0
-    run = descend_batch(field, starts, params, config)
+    run = descend_batch(field, starts, params, config, devices=devices, progress=progress)
     status = np.asarray(run.status)
     ends = np.asarray(run.final_position, float)
     reached = free & (status == Status.REACHED)

@@ -19,9 +19,11 @@ import numpy as np
 
 from fields.memory import check_memory
 from fields.potentials import check_representable
+from navigation.planning.checkpoint import RESULTS, Checkpoint, fingerprint
 from navigation.planning.descent import (
-    DEFAULT_SLOTS, DescentConfig, DescentParams, Status, member_keys, prepare, run_queue,
+    DEFAULT_SLOTS, DescentConfig, DescentParams, Status, member_keys, prepare, run_members,
 )
+from navigation.planning.devices import allgather, local_devices, process_count, process_index
 from worlds.checks import fail, integer, positive
 
 __all__ = ["SweepResult", "sweep", "chunk_members"]
@@ -76,6 +78,14 @@ class SweepResult:
             return np.where(n > 0, total / np.maximum(n, 1), np.nan)
 
 
+#: A checkpointed sweep cuts at least CHECKPOINT_CHUNKS chunks, a sweep on several processes
+#: at least CHUNKS_PER_PROCESS per process, none of fewer than CHUNK_MIN members: a kill
+#: then loses little, and every process has work.
+CHECKPOINT_CHUNKS = 64
+CHUNKS_PER_PROCESS = 16
+CHUNK_MIN = 1024
+
+
 def chunk_members(config: DescentConfig, budget_bytes: int = 1 << 30) -> int:
     """How many members one chunk may hold to keep a chunk's arrays under ``budget_bytes``
     (each slot's state and results, the kept paths and the per-obstacle work arrays)."""
@@ -90,7 +100,8 @@ def sweep(field, starts, step_sizes, influences=None,
           config: DescentConfig = DescentConfig(record_path=False),
           params: DescentParams = DescentParams(), *, key=None,
           chunk_size: Optional[int] = None, budget_bytes: int = 1 << 30,
-          progress: Optional[Callable[[int, int], None]] = None) -> SweepResult:
+          progress: Optional[Callable[[int, int], None]] = None, devices=None,
+          checkpoint=None) -> SweepResult:
     """Runs a descent for every (step size, influence distance, start).
 
     Args:
@@ -103,10 +114,20 @@ def sweep(field, starts, step_sizes, influences=None,
       config: the descent configuration; paths are not kept by default.
       params: the other descent parameters.
       key: PRNG key for escapes (member ``m`` uses ``jax.random.split(key, S*I*N)[m]``).
-      chunk_size: members per compiled call; default from ``budget_bytes``.
+      chunk_size: members per compiled call; default from ``budget_bytes`` (and, with a
+        checkpoint or several processes, smaller: see :data:`CHECKPOINT_CHUNKS`).
       budget_bytes: memory a chunk's arrays may take (default 1 GiB; see
         :func:`chunk_members`).
-      progress: called as ``progress(done, total)`` after each chunk.
+      progress: called as ``progress(done, total)`` after each chunk (this process's
+        chunks, when there are several processes).
+      devices: this process's devices to split each chunk across (``None``: all of them;
+        see :func:`navigation.planning.devices.local_devices`). After
+        ``jax.distributed.initialize(...)`` the chunks are dealt out to the processes
+        (chunk ``k`` to process ``k % jax.process_count()``) and every process returns the
+        whole result. Results do not depend on either.
+      checkpoint: a directory: each finished chunk is written there (atomically), and a
+        rerun with the same directory and inputs skips the chunks already done; a directory
+        of a sweep of other inputs is refused (:mod:`navigation.planning.checkpoint`).
 
     Returns:
       A :class:`SweepResult`.
@@ -136,6 +157,7 @@ def sweep(field, starts, step_sizes, influences=None,
     check_representable("sweep", "step_sizes", steps, dtype)
     if swept is not None:
         check_representable("sweep", "influences", rho0, dtype)
+    devices = local_devices(devices, "sweep")
     starts = np.asarray(starts)
     S, I, N = len(steps), len(rho0), len(starts)
     total = S * I * N
@@ -148,26 +170,51 @@ def sweep(field, starts, step_sizes, influences=None,
     if chunk_size is not None:
         integer("sweep", "chunk_size", chunk_size, 1)
     size = min(chunk_size or chunk_members(config, budget_bytes), total)
+    if chunk_size is None and checkpoint is not None:
+        # Chunks small enough that a kill loses little; not by the process count, so that
+        # the sweep resumes on any number of processes.
+        size = min(size, max(CHUNK_MIN, -(-total // CHECKPOINT_CHUNKS)))
+    elif chunk_size is None and process_count() > 1:
+        size = min(size, max(CHUNK_MIN, -(-total // (CHUNKS_PER_PROCESS * process_count()))))
     m = np.arange(total)
     member_step = steps[m // (I * N)]
     member_rho0 = rho0[(m // N) % I]
     member_start = starts[m % N]
     keys = np.asarray(member_keys(key, total)) if config.escapes else np.zeros((total, 2), np.uint32)
-    out = {k: np.empty(total, t) for k, t in
-           (("status", np.int32), ("n_steps", np.int32), ("path_length", float),
-            ("min_clearance", float))}
-    for lo in range(0, total, size):
-        idx = np.arange(lo, lo + size) % total  # the last chunk wraps round: same shape
-        f = field if swept is None else field.with_params(
-            field.params._replace(**{swept: jnp.asarray(member_rho0[idx], dtype)}))
-        dp = params._replace(step_size=jnp.asarray(member_step[idx], dtype))
-        r = run_queue(jnp.asarray(member_start[idx].T, dtype), f, dp,
-                      jnp.asarray(keys[idx]), config, min(DEFAULT_SLOTS, size))
+    store = None
+    if checkpoint is not None:
+        store = Checkpoint(checkpoint, fingerprint(
+            field, starts, steps, rho0, params, config, keys if config.escapes else None,
+            dtype), size, total)
+    out = {k: np.zeros(total, t) for k, t in RESULTS}
+    chunks = range(-(-total // size))
+    mine = [c for c in chunks if c % process_count() == process_index()]
+    done, my_total = 0, sum(min(size, total - c * size) for c in mine)
+    for c in mine:
+        lo = c * size
         n = min(size, total - lo)
+        got = store.load(c) if store is not None else None
+        if got is None:
+            idx = np.arange(lo, lo + size) % total  # the last chunk wraps round: same shape
+            f = field if swept is None else field.with_params(
+                field.params._replace(**{swept: jnp.asarray(member_rho0[idx], dtype)}))
+            dp = params._replace(step_size=jnp.asarray(member_step[idx], dtype))
+            r = run_members(jnp.asarray(member_start[idx].T, dtype), f, dp,
+                            jnp.asarray(keys[idx]), config, min(DEFAULT_SLOTS, size),
+                            devices=devices)
+            got = {k: np.asarray(getattr(r, k))[:n] for k, _ in RESULTS}
+            if store is not None:
+                store.save(c, got)
         for k in out:
-            out[k][lo:lo + n] = np.asarray(getattr(r, k))[:n]
+            out[k][lo:lo + n] = got[k]
+        done += n
         if progress is not None:
-            progress(lo + n, total)
+            progress(done, my_total)
+    if process_count() > 1:
+        # Every process has filled its own chunks: gather them all, everywhere.
+        every = allgather(out)
+        owner = (m // size) % process_count()
+        out = {k: np.take_along_axis(every[k], owner[None], 0)[0].astype(t) for k, t in RESULTS}
     shape = (S, I, N)
     return SweepResult(status=out["status"].reshape(shape), n_steps=out["n_steps"].reshape(shape),
                        path_length=out["path_length"].reshape(shape),
