@@ -70,6 +70,41 @@ def _script(body: str) -> str:
         """) + textwrap.dedent(body)
 
 
+# -- the queue -------------------------------------------------------------------------------
+def _batch_runs(slot_counts):
+    f = fields.Field("cluttered")
+    q = worlds.sample_free(worlds.load("cluttered"), 1200, np.random.default_rng(11), margin=0.05)
+    cfg = nav.DescentConfig(max_steps=300)
+    return [nav.descend_batch(f, q, config=cfg, slots=n) for n in slot_counts]
+
+
+def _assert_same_runs(runs):
+    for r in runs[1:]:
+        for k in nav.DescentResult._fields:
+            assert np.array_equal(np.asarray(getattr(runs[0], k)), np.asarray(getattr(r, k))), k
+
+
+def test_the_queue_its_tail_and_the_gathered_segment_test_change_no_result():
+    """1,200 starts on `cluttered` with 1,024 slots (the slots whose segments need the exact
+    test are gathered and tested alone), 511 (every slot tested in place) and 1,200 (no
+    queue); and with 64 slots (a long queue that finishes in a queue of 16) against 128
+    (no tail queue): the same results, bit for bit."""
+    from navigation.planning import descent
+    assert 511 < descent.SEGMENT_GATHER_MIN <= 1024 and 1200 >= descent.TAIL_QUEUE * 64 > 1200 // 2
+    wide = _batch_runs((1024, 511, 1200))
+    assert np.asarray(wide[0].min_clearance).min() > 0
+    _assert_same_runs(wide)
+    _assert_same_runs(_batch_runs((64, 128)))
+
+
+@pytest.mark.xfail(strict=True, reason="known: XLA CPU sums over the obstacle axis in an order "
+                   "that depends on the batch width (under 256 members it differs from wider "
+                   "batches by 1 ulp in some members); the fix is a fixed-order fold of the "
+                   "obstacle sums in value and gradient (see the issue 14 note)")
+def test_results_do_not_depend_on_the_batch_width_across_256():
+    _assert_same_runs(_batch_runs((1024, 128)))
+
+
 # -- devices --------------------------------------------------------------------------------
 DEVICE_SCRIPT = """
     import jax, fields, worlds, navigation as nav

@@ -548,6 +548,12 @@ def refill(s: State, free, nxt, b: Batch):
     return s, nxt
 
 
+#: A queue of at least TAIL_QUEUE times as many members as slots finishes its tail in a
+#: queue TAIL_SHRINK times narrower (a second compiled loop: worth it only for long queues).
+TAIL_QUEUE = 16
+TAIL_SHRINK = 4
+
+
 @functools.partial(jax.jit, static_argnames=("config", "slots", "rows"))
 def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
     """The batched descent of ``N`` members, ``q0`` ``[2, N]``, on ``field`` (any kind of
@@ -607,8 +613,17 @@ def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
         s, nxt = refill(s, done | (s.mid < 0), nxt, b)
         return s, out, nxt
 
-    _, out, _ = jax.lax.while_loop(lambda c: jnp.any(c[0].mid >= 0), body,
-                                   (state, out, jnp.asarray(C, jnp.int32)))
+    # The queue's tail: in a long queue, once every member has a slot and at most a
+    # quarter of the slots are busy, the busy ones move into a queue a quarter the size, so
+    # that the last stragglers do not cost the full width (its own loop: static shapes).
+    carry = (state, out, jnp.asarray(C, jnp.int32))
+    tail = C // TAIL_SHRINK if N >= TAIL_QUEUE * C and C // TAIL_SHRINK >= 1 else 0
+    if tail:
+        carry = jax.lax.while_loop(
+            lambda c: (c[2] < N) | (jnp.sum(c[0].mid >= 0, dtype=jnp.int32) > tail), body, carry)
+        order = jnp.argsort(carry[0].mid < 0, stable=True)[:tail]  # busy slots first
+        carry = (jax.tree_util.tree_map(lambda a: a[..., order], carry[0]),) + carry[1:]
+    _, out, _ = jax.lax.while_loop(lambda c: jnp.any(c[0].mid >= 0), body, carry)
     path = out.path
     if config.record_path:
         row = jnp.arange(R)[:, None, None]
@@ -801,7 +816,9 @@ def descend_batch(field, starts, params: DescentParams = DescentParams(),
         in as members finish); results do not depend on it.
       devices: where to run: ``None`` (every device of this process, the batch split
         evenly between them), a count, a list of devices or a ``jax.sharding.Mesh``
-        (:func:`navigation.planning.devices.local_devices`); results do not depend on it.
+        (:func:`navigation.planning.devices.local_devices`); results do not depend on it
+        or on ``slots``, but for the known exception of :mod:`navigation.planning.devices`
+        (widths under 256 members may differ by one unit in the last place).
       progress: called as ``progress(done, total)`` as members finish; the batch then runs
         in about :data:`PROGRESS_PIECES` pieces (same results).
 

@@ -83,7 +83,7 @@ class SweepResult:
 #: then loses little, and every process has work.
 CHECKPOINT_CHUNKS = 64
 CHUNKS_PER_PROCESS = 16
-CHUNK_MIN = 1024
+CHUNK_MIN = 8192
 
 
 def chunk_members(config: DescentConfig, budget_bytes: int = 1 << 30) -> int:
@@ -170,12 +170,14 @@ def sweep(field, starts, step_sizes, influences=None,
     if chunk_size is not None:
         integer("sweep", "chunk_size", chunk_size, 1)
     size = min(chunk_size or chunk_members(config, budget_bytes), total)
-    if chunk_size is None and checkpoint is not None:
-        # Chunks small enough that a kill loses little; not by the process count, so that
-        # the sweep resumes on any number of processes.
-        size = min(size, max(CHUNK_MIN, -(-total // CHECKPOINT_CHUNKS)))
-    elif chunk_size is None and process_count() > 1:
-        size = min(size, max(CHUNK_MIN, -(-total // (CHUNKS_PER_PROCESS * process_count()))))
+    if chunk_size is None:
+        if checkpoint is not None:
+            # Chunks small enough that a kill loses little; not by the process count, so
+            # that the sweep resumes on any number of processes.
+            size = min(size, max(CHUNK_MIN, -(-total // CHECKPOINT_CHUNKS)))
+        elif process_count() > 1:
+            size = min(size, max(CHUNK_MIN, -(-total // (CHUNKS_PER_PROCESS * process_count()))))
+        size = -(-total // -(-total // size))  # equal chunks: the last one wastes least
     m = np.arange(total)
     member_step = steps[m // (I * N)]
     member_rho0 = rho0[(m // N) % I]
