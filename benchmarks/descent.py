@@ -126,14 +126,18 @@ def main():
 
     # 5. The sweep, compilation included, then compiled; on 4 devices; with a checkpoint.
     starts = sweep_starts()
+    runs_total = 24 * 24 * SWEEP_AXES[2]
     t_sweep, sw = timed(lambda: run_sweep(field, starts).status)
     t_sweep2, _ = timed(lambda: run_sweep(field, starts).status)
     four = sweep_on_devices(4)
     same4 = np.array_equal(np.asarray(four["status"]), np.asarray(sw).ravel())
-    with tempfile.TemporaryDirectory() as d:
+    with tempfile.TemporaryDirectory() as warm, tempfile.TemporaryDirectory() as d:
+        run_sweep(field, starts, checkpoint=warm).status  # compiles the checkpoint's chunk
         t_ck, swc = timed(lambda: run_sweep(field, starts, checkpoint=d).status)
         n_chunks = len([f for f in os.listdir(d) if f.startswith("chunk-")])
         t_resume, swr = timed(lambda: run_sweep(field, starts, checkpoint=d).status)
+    # The same chunks without a checkpoint: what the files themselves cost.
+    t_chunked, _ = timed(lambda: run_sweep(field, starts, chunk_size=-(-runs_total // n_chunks)).status)
     same_ck = np.array_equal(np.asarray(swc), np.asarray(sw)) and \
         np.array_equal(np.asarray(swr), np.asarray(sw))
     runs = 24 * 24 * SWEEP_AXES[2]
@@ -166,8 +170,9 @@ def main():
     print(f"{'  the same on 4 host devices':48s} {four['first']:8.3f} s  (identical statuses: "
           f"{same4})")
     label = f"  checkpointed, {n_chunks} chunk(s) written"
-    print(f"{label:48s} {t_ck:8.3f} s  (overhead "
-          f"{t_ck - t_sweep2:+.3f} s over the compiled sweep)")
+    print(f"{label:48s} {t_ck:8.3f} s  (compiled; the same {n_chunks} chunks without files "
+          f"{t_chunked:.3f} s: the files cost {t_ck - t_chunked:+.3f} s; one chunk for the "
+          f"whole sweep {t_sweep2:.3f} s)")
     print(f"{'  resumed from the complete checkpoint':48s} {t_resume:8.3f} s  (identical: {same_ck})")
     print(f"JAX batch: {rate / 1e6:.2f} M useful steps/s with paths, "
           f"{steps_nopath / t_nopath / 1e6:.2f} M without, "

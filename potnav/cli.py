@@ -472,7 +472,8 @@ def build_parser():
                        "sweep.png (success rate, mean path length, outcome shares). Safeguard off "
                        "by default, so that too-large steps show their collisions.",
                        epilog="examples:\n  potnav sweep narrow_gap\n  potnav sweep u_trap "
-                       "--step-size 0.001:0.5:10 --influence 0.1:2:10 --log step --starts 64",
+                       "--step-size 0.001:0.5:10 --influence 0.1:2:10 --log step --starts 64\n  "
+                       "potnav sweep u_trap --starts 4096 --checkpoint runs/u_trap  (rerun to resume)",
                        formatter_class=raw)
     _world_arg(s)
     f, dc = pipeline.sweep, _default(pipeline.sweep, "config")
