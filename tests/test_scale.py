@@ -213,8 +213,8 @@ def test_a_sweep_on_two_processes_gives_every_process_the_whole_result(reference
 KILL_SCRIPT = """
     import time
     from tests.test_scale import _sweep
-    # Paced, so that the kill lands halfway: a chunk every 0.15 s.
-    _sweep(checkpoint=sys.argv[1], progress=lambda done, total: time.sleep(0.15))
+    # Paced, so that the kill lands halfway even on a busy machine: a chunk every 0.5 s.
+    _sweep(checkpoint=sys.argv[1], progress=lambda done, total: time.sleep(0.5))
 """
 
 
@@ -223,9 +223,9 @@ def _chunks(d):
 
 
 def test_a_sweep_killed_halfway_resumes_to_the_uninterrupted_result(reference, tmp_path):
-    """SIGKILL a checkpointing sweep (a subprocess) once half its chunks are on disk, then
-    rerun it on the same directory: the finished chunks are not recomputed (their files are
-    untouched) and the arrays equal an uninterrupted run's."""
+    """SIGKILL a checkpointing sweep (a subprocess, 0.5 s per chunk) once half its chunks
+    are on disk, then rerun it on the same directory: the finished chunks are not
+    recomputed (their files are untouched) and the arrays equal an uninterrupted run's."""
     ck = tmp_path / "ck"
     total_chunks = -(-STEPS.size * RHO0.size * 8 // CHUNK)
     p = subprocess.Popen([sys.executable, "-c", _script(KILL_SCRIPT), str(ck)], cwd=ROOT,
