@@ -26,7 +26,7 @@ import numpy as np
 
 from worlds.checks import ParameterError
 
-__all__ = ["local_devices", "pad_members", "process_count", "process_index", "allgather"]
+__all__ = ["local_devices", "pad_members", "allgather"]
 
 AXIS = "members"
 
@@ -83,14 +83,6 @@ def pad_members(a, n: int):
 def mesh(devices: tuple) -> jax.sharding.Mesh:
     """The one-axis mesh (``members``) over ``devices``."""
     return jax.sharding.Mesh(np.asarray(devices, dtype=object), (AXIS,))
-
-
-def process_count() -> int:
-    return jax.process_count()
-
-
-def process_index() -> int:
-    return jax.process_index()
 
 
 def allgather(tree):

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Callable, Optional
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -23,7 +24,7 @@ from navigation.planning.checkpoint import RESULTS, Checkpoint, fingerprint
 from navigation.planning.descent import (
     DEFAULT_SLOTS, DescentConfig, DescentParams, Status, member_keys, prepare, run_members,
 )
-from navigation.planning.devices import allgather, local_devices, process_count, process_index
+from navigation.planning.devices import allgather, local_devices
 from worlds.checks import fail, integer, positive
 
 __all__ = ["SweepResult", "sweep", "chunk_members"]
@@ -175,8 +176,9 @@ def sweep(field, starts, step_sizes, influences=None,
             # Chunks small enough that a kill loses little; not by the process count, so
             # that the sweep resumes on any number of processes.
             size = min(size, max(CHUNK_MIN, -(-total // CHECKPOINT_CHUNKS)))
-        elif process_count() > 1:
-            size = min(size, max(CHUNK_MIN, -(-total // (CHUNKS_PER_PROCESS * process_count()))))
+        elif jax.process_count() > 1:
+            per = CHUNKS_PER_PROCESS * jax.process_count()
+            size = min(size, max(CHUNK_MIN, -(-total // per)))
         size = -(-total // -(-total // size))  # equal chunks: the last one wastes least
     m = np.arange(total)
     member_step = steps[m // (I * N)]
@@ -190,7 +192,7 @@ def sweep(field, starts, step_sizes, influences=None,
             dtype), size, total)
     out = {k: np.zeros(total, t) for k, t in RESULTS}
     chunks = range(-(-total // size))
-    mine = [c for c in chunks if c % process_count() == process_index()]
+    mine = [c for c in chunks if c % jax.process_count() == jax.process_index()]
     done, my_total = 0, sum(min(size, total - c * size) for c in mine)
     for c in mine:
         lo = c * size
@@ -212,10 +214,10 @@ def sweep(field, starts, step_sizes, influences=None,
         done += n
         if progress is not None:
             progress(done, my_total)
-    if process_count() > 1:
+    if jax.process_count() > 1:
         # Every process has filled its own chunks: gather them all, everywhere.
         every = allgather(out)
-        owner = (m // size) % process_count()
+        owner = (m // size) % jax.process_count()
         out = {k: np.take_along_axis(every[k], owner[None], 0)[0].astype(t) for k, t in RESULTS}
     shape = (S, I, N)
     return SweepResult(status=out["status"].reshape(shape), n_steps=out["n_steps"].reshape(shape),
