@@ -11,6 +11,11 @@
   devices (``--xla_force_host_platform_device_count=4``: the same 2 cores, so the split is
   there for correctness, not speed); with a checkpoint directory (the cost of writing every
   chunk) and resumed from a complete one.
+* The batch and the sweep again with one CPU device per core (in a subprocess that sets
+  ``jax_num_cpu_devices`` before JAX starts, as the ``potnav`` CLI does): JAX gives a CPU
+  one device, whose programs XLA splits op by op across the cores, which pays little for
+  the ~100 small fusions of a descent step; a device per core runs a block of members on
+  each core instead.
 * The first ``descend`` call, compilation included (measured first, in a fresh process).
 
 Steps are the steps the members actually take (``sum(n_steps)``): members that stop early
@@ -67,11 +72,39 @@ def sweep_only():
                       "status": np.asarray(sw).ravel().tolist()}))
 
 
+def cores() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+
+
+def per_core_only():
+    """The batch (paths kept and not) and the sweep with one CPU device per core (set
+    before JAX's first computation, as the CLI does), timed compiled; one JSON line."""
+    import json
+    jax.config.update("jax_num_cpu_devices", cores())
+    field = fields.Field("cluttered")
+    q = worlds.sample_free(worlds.load("cluttered"), N_STARTS, np.random.default_rng(0), margin=0.05)
+    out = {"devices": len(jax.devices())}
+    for name, paths in (("paths", True), ("nopath", False)):
+        cfg = nav.DescentConfig(max_steps=N_STEPS, record_path=paths)
+        timed(lambda: nav.descend_batch(field, q, config=cfg).status)
+        t, r = timed(lambda: nav.descend_batch(field, q, config=cfg))
+        out[name] = t
+        out[name + "_n_steps"] = np.asarray(r.n_steps).tolist()
+    timed(lambda: run_sweep(field, sweep_starts()).status)
+    out["sweep"], sw = timed(lambda: run_sweep(field, sweep_starts()).status)
+    out["sweep_status"] = np.asarray(sw).ravel().tolist()
+    print(json.dumps(out))
+
+
 def sweep_on_devices(n):
     """:func:`sweep_only` in a subprocess with ``n`` host devices."""
-    import json
     env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={n}")
-    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--sweep-only"], env=env,
+    return _subprocess("--sweep-only", env)
+
+
+def _subprocess(flag, env=None):
+    import json
+    p = subprocess.run([sys.executable, os.path.abspath(__file__), flag], env=env or os.environ,
                        capture_output=True, text=True, check=True)
     return json.loads(p.stdout.strip().splitlines()[-1])
 
@@ -142,6 +175,12 @@ def main():
         np.array_equal(np.asarray(swr), np.asarray(sw))
     runs = 24 * 24 * SWEEP_AXES[2]
     steps_sweep = int(np.asarray(run_sweep(field, starts).n_steps).sum())
+    # 6. One CPU device per core (a fresh process: the count is fixed at JAX's start).
+    per_core = _subprocess("--per-core-only")
+    same_core = per_core["paths_n_steps"] == np.asarray(batch.n_steps).tolist() and \
+        per_core["nopath_n_steps"] == np.asarray(nopath.n_steps).tolist() and \
+        per_core["sweep_status"] == np.asarray(sw).ravel().tolist()
+    n_dev = per_core["devices"]
 
     rate = steps_batch / t_batch
     rows = [
@@ -153,6 +192,9 @@ def main():
         ("sweep 24 x 24 x 64, 1 device, compiled", t_sweep2, steps_sweep),
         ("sweep 24 x 24 x 64, 4 host devices, compiled", four["again"], steps_sweep),
         ("sweep 24 x 24 x 64, 1 device, checkpointed", t_ck, steps_sweep),
+        (f"  descend_batch, paths kept, {n_dev} CPU devices", per_core["paths"], steps_batch),
+        (f"  descend_batch, no paths, {n_dev} CPU devices", per_core["nopath"], steps_nopath),
+        (f"  sweep 24 x 24 x 64, {n_dev} CPU devices", per_core["sweep"], steps_sweep),
     ]
     print(f"cluttered, up to {N_STEPS} steps, fixed step 0.01, safeguard on, all checks; "
           f"{jax.devices()[0].platform}, {os.cpu_count()} cores, float32")
@@ -174,6 +216,8 @@ def main():
           f"{t_chunked:.3f} s: the files cost {t_ck - t_chunked:+.3f} s; one chunk for the "
           f"whole sweep {t_sweep2:.3f} s)")
     print(f"{'  resumed from the complete checkpoint':48s} {t_resume:8.3f} s  (identical: {same_ck})")
+    print(f"{'  one CPU device per core (' + str(n_dev) + ')':48s} identical steps and statuses: "
+          f"{same_core}")
     print(f"JAX batch: {rate / 1e6:.2f} M useful steps/s with paths, "
           f"{steps_nopath / t_nopath / 1e6:.2f} M without, "
           f"{steps_full / t_full / 1e6:.2f} M steps/s when every start runs all {N_STEPS} steps")
@@ -182,5 +226,7 @@ def main():
 if __name__ == "__main__":
     if "--sweep-only" in sys.argv:
         sweep_only()
+    elif "--per-core-only" in sys.argv:
+        per_core_only()
     else:
         main()

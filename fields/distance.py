@@ -19,7 +19,7 @@ import jax.numpy as jnp
 from fields.compiled import PAD_DISTANCE, CompiledWorld
 from fields.forms import safe_norm
 
-__all__ = ["polygon_distance", "circle_distance", "wall_distance", "disk_distance",
+__all__ = ["obstacle_sum", "polygon_distance", "circle_distance", "wall_distance", "disk_distance",
            "workspace_distance", "wall_clearances",
            "obstacle_distances", "expand",
            "signed_distance", "segment_polygon_distance", "segment_circle_distance",
@@ -29,6 +29,28 @@ __all__ = ["polygon_distance", "circle_distance", "wall_distance", "disk_distanc
 def expand(x, batch_ndim):
     """``x`` ``[K]`` as ``[K, 1, ...]`` with ``batch_ndim`` trailing axes, to meet a batch."""
     return x.reshape(x.shape + (1,) * batch_ndim)
+
+
+#: Obstacle sums of at most this many terms are unrolled; longer ones run as a ``fori_loop``
+#: (the same order of additions, so the same result).
+UNROLL_TERMS = 64
+
+
+def obstacle_sum(x):
+    """The sum of ``x`` ``[K, *B]`` over its leading (obstacle) axis, term by term in the
+    obstacles' order: the same bits for a point whatever else is evaluated with it.
+    (``jnp.sum`` leaves the order of a reduction to XLA, which on a CPU picks it by the
+    batch's width: a point's potential would then change in its last bit with the number
+    of points evaluated beside it.)"""
+    K = x.shape[0]
+    if K == 0:
+        return jnp.zeros(x.shape[1:], x.dtype)
+    if K <= UNROLL_TERMS:
+        total = x[0]
+        for i in range(1, K):
+            total = total + x[i]
+        return total
+    return jax.lax.fori_loop(1, K, lambda i, total: total + x[i], x[0])
 
 
 #: Polygons with at most this many edges (after padding) have their edge loop unrolled;

@@ -6,8 +6,8 @@ each wall's) clearance :math:`\rho_i` and an optional factor :math:`F` of the of
 the goal (Ge and Cui's :math:`d^n`). Each piece is a function of plain array operators and
 of an array namespace ``xp`` (``where``, ``minimum``, ``maximum``, ``clip``, ``sqrt``):
 
-- the JAX field (:mod:`fields.potentials`) calls it with ``jax.numpy`` and takes the
-  gradient by ``jax.grad`` of the value;
+- the JAX field (:mod:`fields.potentials`) calls it with ``jax.numpy`` and differentiates
+  the value automatically (forward mode, :func:`fields.protocol.forward_gradient`);
 - the env (:meth:`envs.PotentialNavEnv.field_gradient`) calls it per step with
   :data:`SCALAR` (Python floats, no array dispatch) or NumPy and uses the derivative
   written beside the value, chained with the distances' unit vectors.

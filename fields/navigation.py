@@ -57,7 +57,7 @@ import numpy as np
 
 import worlds
 from fields.compiled import compile_world
-from fields.distance import disk_distance, expand, obstacle_distances, wall_clearances
+from fields.distance import disk_distance, expand, obstacle_distances, obstacle_sum, wall_clearances
 from fields.protocol import FieldBase
 from worlds.checks import positive
 
@@ -116,7 +116,7 @@ def log_beta(qx, qy, world, rho_min):
     big_r = expand(world.circle_radius, nb) + r
     circles = jnp.where(expand(world.circle_mask, nb),
                         _log_obstacle(rc - r, 2.0 * big_r, one, rho_min), 0.0)
-    total = jnp.sum(polys, axis=0) + jnp.sum(circles, axis=0)
+    total = obstacle_sum(polys) + obstacle_sum(circles)
     r0 = world.disk[2] - r
     disk = _log_obstacle(disk_distance(qx, qy, world.disk) - r, 2.0 * r0, -one, rho_min)
     box = sum(_log_obstacle(w - r, one, zero, rho_min) for w in wall_clearances(qx, qy, world))

@@ -44,9 +44,9 @@ import numpy as np
 
 import worlds
 from fields.compiled import CompiledWorld, compile_world
-from fields.distance import expand, obstacle_distances, signed_distance, wall_clearances, workspace_distance
+from fields.distance import expand, obstacle_distances, obstacle_sum, signed_distance, wall_clearances, workspace_distance
 from fields.forms import ATTRACTIVE_FORMS, REPULSIVE_FORMS
-from fields.protocol import FieldBase
+from fields.protocol import FieldBase, forward_gradient
 from worlds.checks import ParameterError, boolean, fail, one_of, positive, show
 
 __all__ = ["FieldParams", "FieldSpec", "Field", "attractive", "repulsive", "potential",
@@ -134,8 +134,8 @@ def _repulsive_and_clearance_t(qx, qy, world, params, spec):
         return form.kernel(rho, params, jnp)[0]
 
     pmask, cmask = expand(world.poly_mask, nb), expand(world.circle_mask, nb)
-    total = (jnp.sum(jnp.where(pmask, kern(rp - r), 0.0), axis=0)
-             + jnp.sum(jnp.where(cmask, kern(rc - r), 0.0), axis=0))
+    total = (obstacle_sum(jnp.where(pmask, kern(rp - r), 0.0))
+             + obstacle_sum(jnp.where(cmask, kern(rc - r), 0.0)))
     if spec.walls:
         # Each wall is its own term, as each obstacle is: the box's distance (the least of
         # the four) has a gradient that jumps across a corner's diagonal.
@@ -163,10 +163,9 @@ def evaluate_xy(qx, qy, world, params, spec):
     """
     def total(qx, qy):
         rep, clr = _repulsive_and_clearance_t(qx, qy, world, params, spec)
-        u = _attractive_t(qx, qy, world, params, spec) + rep
-        return jnp.sum(u), (u, clr)
+        return _attractive_t(qx, qy, world, params, spec) + rep, clr
 
-    (_, (u, clr)), (gx, gy) = jax.value_and_grad(total, argnums=(0, 1), has_aux=True)(qx, qy)
+    u, gx, gy, clr = forward_gradient(total, qx, qy)
     return u, gx, gy, jax.lax.stop_gradient(clr)
 
 
@@ -253,7 +252,7 @@ def repulsive(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = F
 
 def gradient(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec(),
              part: str = "total"):
-    """:math:`\\nabla U(q)` by ``jax.grad`` (``[..., 2]`` → ``[..., 2]``); ``part``:
+    """:math:`\\nabla U(q)` by forward-mode differentiation (``[..., 2]`` → ``[..., 2]``); ``part``:
     ``"total"``, ``"attractive"`` or ``"repulsive"``.
 
     Examples:

@@ -60,18 +60,36 @@ def _value(field, q, part):
     return field.value_xy(q[..., 0], q[..., 1], part)
 
 
+def forward_gradient(fn, qx, qy):
+    """``fn(qx, qy) -> (u, aux)`` at points ``(qx, qy)`` of any common shape, with the
+    gradient of ``u`` at every point by forward mode: ``(u, gx, gy, aux)``.
+
+    One tangent per coordinate, carried point by point: the gradient involves no sum over
+    the batch. (Reverse mode would transpose each broadcast of the point against the
+    obstacles into a sum over them, in an order XLA picks by the batch's width, so a point's
+    gradient would change in its last bit with the number of points evaluated beside it.)
+    """
+    one, zero = jnp.ones_like(qx), jnp.zeros_like(qx)
+    u, gx, aux = jax.jvp(fn, (qx, qy), (one, zero), has_aux=True)
+    _, gy, _ = jax.jvp(fn, (qx, qy), (zero, one), has_aux=True)
+    return u, gx, gy, aux
+
+
+def _with_nothing(value):
+    return lambda qx, qy: (value(qx, qy), ())
+
+
 @functools.partial(jax.jit, static_argnames=("part",))
 def _gradient(field, q, part):
-    # Points are independent, so the gradient of the batch sum is every point's gradient.
-    return jax.grad(lambda q: jnp.sum(field.value_xy(q[..., 0], q[..., 1], part)))(q)
+    _, gx, gy, _ = forward_gradient(_with_nothing(lambda x, y: field.value_xy(x, y, part)),
+                                    q[..., 0], q[..., 1])
+    return jnp.stack([gx, gy], -1)
 
 
 @functools.partial(jax.jit, static_argnames=("part",))
 def _value_and_gradient_xy(field, qxy, part):
-    def total(qx, qy):
-        u = field.value_xy(qx, qy, part)
-        return jnp.sum(u), u
-    (_, u), (gx, gy) = jax.value_and_grad(total, argnums=(0, 1), has_aux=True)(qxy[0], qxy[1])
+    u, gx, gy, _ = forward_gradient(_with_nothing(lambda x, y: field.value_xy(x, y, part)),
+                                    qxy[0], qxy[1])
     return u, jnp.stack([gx, gy])
 
 
@@ -111,10 +129,8 @@ class FieldBase:
     def evaluate_xy(self, qx, qy):
         """Potential, gradient ``(gx, gy)`` and clearance at ``(qx, qy)`` (traced arrays
         of one shape): the planners' inner step. Not jitted: call it inside your own jit."""
-        def total(qx, qy):
-            u = self.value_xy(qx, qy, "total")
-            return jnp.sum(u), u
-        (_, u), (gx, gy) = jax.value_and_grad(total, argnums=(0, 1), has_aux=True)(qx, qy)
+        u, gx, gy, _ = forward_gradient(_with_nothing(lambda x, y: self.value_xy(x, y, "total")),
+                                        qx, qy)
         clr = signed_distance(qx, qy, self.world, True) - self.world.robot_radius
         return u, gx, gy, jax.lax.stop_gradient(clr)
 
@@ -125,7 +141,7 @@ class FieldBase:
         return _value(self, q, self._part(part))
 
     def gradient(self, q, part: str = "total"):
-        """:math:`\\nabla U(q)` by ``jax.grad`` (``[..., 2]`` → ``[..., 2]``)."""
+        """:math:`\\nabla U(q)` by forward-mode differentiation (``[..., 2]`` → ``[..., 2]``)."""
         q, _, _ = _split(q)
         return _gradient(self, q, self._part(part))
 

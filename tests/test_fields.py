@@ -342,6 +342,25 @@ def test_xy_layout_equals_points_last_layout():
                                rtol=1e-5, atol=1e-4)
 
 
+@pytest.mark.parametrize("kind", ["khatib", "gnron", "navigation"])
+def test_a_points_value_and_gradient_do_not_depend_on_the_points_beside_it(kind):
+    """``evaluate_xy`` of 512 free points at once, 64 at a time and one at a time gives the
+    same bits: the obstacle sums run in a fixed order and the gradient in forward mode, so
+    nothing is reduced in an order XLA picks by the batch's width. (What is left is XLA's
+    contraction of a multiply and an add into one rounding, which it makes inside a fusion
+    whose extent can depend on the shape: seen within ``rho_min`` of contact, where the
+    kernels continue along their tangents, and in the grid kinds' interpolation.)"""
+    f = fields.make_field(kind, "cluttered")
+    q = worlds.sample_free(worlds.load("cluttered"), 512, np.random.default_rng(3),
+                           margin=0.05).astype(np.float32)
+    ev = jax.jit(lambda qx, qy: f.evaluate_xy(qx, qy))
+    wide = [np.asarray(a) for a in ev(q[:, 0], q[:, 1])]
+    for width, n in ((64, 512), (1, 8)):
+        parts = [ev(q[i:i + width, 0], q[i:i + width, 1]) for i in range(0, n, width)]
+        for a, narrow in zip(wide, zip(*parts)):
+            np.testing.assert_array_equal(a[:n], np.concatenate([np.asarray(p) for p in narrow]))
+
+
 def test_padding_contributes_exactly_nothing():
     # A world of padding only (no obstacles, walls off): the repulsion is exactly 0, and so
     # is its gradient.

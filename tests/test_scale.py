@@ -97,12 +97,13 @@ def test_the_queue_its_tail_and_the_gathered_segment_test_change_no_result():
     _assert_same_runs(_batch_runs((64, 128)))
 
 
-@pytest.mark.xfail(strict=True, reason="known: XLA CPU sums over the obstacle axis in an order "
-                   "that depends on the batch width (under 256 members it differs from wider "
-                   "batches by 1 ulp in some members); the fix is a fixed-order fold of the "
-                   "obstacle sums in value and gradient (see the issue 14 note)")
-def test_results_do_not_depend_on_the_batch_width_across_256():
-    _assert_same_runs(_batch_runs((1024, 128)))
+def test_results_do_not_depend_on_the_batch_width():
+    """The same 1,200 starts stepped 1,024, 128 and 64 at a time: the same bits. The field's
+    obstacle sums run in a fixed order and its gradient is taken in forward mode
+    (``fields.distance.obstacle_sum``, ``fields.protocol.forward_gradient``); with
+    ``jnp.sum`` and reverse mode, XLA on a CPU summed in an order chosen by the width, and
+    batches under 256 members differed from wider ones in the last bit."""
+    _assert_same_runs(_batch_runs((1024, 128, 64)))
 
 
 # -- devices --------------------------------------------------------------------------------

@@ -236,6 +236,9 @@ class State(NamedTuple):
     walk: Any       # [B] random-walk steps left
     n_esc: Any      # [B]
     esc: Any        # [E, 2, B]
+    fp: Any         # the field's params of each slot's member, each [B]
+    dp: Any         # DescentParams of each slot's member, each [B]
+    d_ref: Any      # [B] the member's divergence reference distance
 
 
 class Out(NamedTuple):
@@ -431,15 +434,15 @@ def step(s: State, b: Batch) -> State:
     config = b.config
     N, dtype = b.q0.shape[1], s.q.dtype
     W, T, E = config.window, config.max_steps, s.esc.shape[0]
-    i = jnp.clip(s.mid, 0, N - 1)
-    field = b.field.with_params(jax.tree_util.tree_map(lambda a: a[i], b.field.params))
+    # The members' numbers were gathered into their slots when they took them (fresh).
+    field = b.field.with_params(s.fp)
     world = field.world
-    dp = jax.tree_util.tree_map(lambda a: a[i], b.dp)
-    d_ref = b.d_ref[i]
+    dp, d_ref = s.dp, s.d_ref
     active = s.status == RUNNING
     dq, v = propose(s, field, dp, config)
     walking = s.walk > 0
     if config.escapes:
+        i = jnp.clip(s.mid, 0, N - 1)
         dq = jnp.where(walking, dp.walk_step * walk_noise(b.keys[i], s.k, dtype), dq)
     dq, v, step_ = safeguard(dq, v, s, dp, walking, config)
     q1 = s.q + dq
@@ -495,7 +498,7 @@ def step(s: State, b: Batch) -> State:
         n_steps=s.n_steps + moved, length=s.length + jnp.where(moved, step_, 0.0),
         min_c=jnp.where(moved, jnp.minimum(s.min_c, jnp.minimum(c1, seg_c)), s.min_c),
         period=jnp.where(active & (new_status == Status.OSCILLATION), w.period, s.period),
-        walk=walk, n_esc=s.n_esc + escape, esc=esc)
+        walk=walk, n_esc=s.n_esc + escape, esc=esc, fp=s.fp, dp=s.dp, d_ref=s.d_ref)
 
 
 def fresh(ids, b: Batch, E: int) -> State:
@@ -511,7 +514,9 @@ def fresh(ids, b: Batch, E: int) -> State:
         travel1=zeros, travel2=zeros, n_rev=izeros,
         status=jnp.where(ids >= 0, b.status0[i], EMPTY), n_steps=izeros, length=zeros,
         min_c=b.c0[i], period=izeros, walk=izeros, n_esc=izeros,
-        esc=jnp.zeros((E, 2, C), dtype))
+        esc=jnp.zeros((E, 2, C), dtype),
+        fp=jax.tree_util.tree_map(lambda a: a[i], b.field.params),
+        dp=jax.tree_util.tree_map(lambda a: a[i], b.dp), d_ref=b.d_ref[i])
 
 
 def record(s: State, out: Out, before) -> Out:
