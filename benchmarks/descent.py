@@ -12,10 +12,9 @@
   there for correctness, not speed); with a checkpoint directory (the cost of writing every
   chunk) and resumed from a complete one.
 * The batch and the sweep again with one CPU device per core (in a subprocess that sets
-  ``jax_num_cpu_devices`` before JAX starts, as the ``potnav`` CLI does): JAX gives a CPU
-  one device, whose programs XLA splits op by op across the cores, which pays little for
-  the ~100 small fusions of a descent step; a device per core runs a block of members on
-  each core instead.
+  ``jax_num_cpu_devices`` before JAX starts): the same results; whether it is faster than
+  JAX's one CPU device (whose operations XLA already spreads over the cores) is what the
+  rows say.
 * The first ``descend`` call, compilation included (measured first, in a fresh process).
 
 Steps are the steps the members actually take (``sum(n_steps)``): members that stop early

@@ -548,28 +548,7 @@ def build_parser():
     return p
 
 
-def one_device_per_core() -> None:
-    """Gives JAX one CPU device per core before its first computation, unless the user
-    chose a count (``JAX_NUM_CPU_DEVICES``, or ``--xla_force_host_platform_device_count``
-    in ``XLA_FLAGS``) or JAX has started already (then its devices stay as they are).
-
-    ``descend_batch``, ``sweep`` and ``find_minima`` shard their members across the
-    devices, with the same results: JAX's single CPU device would instead split each of a
-    descent step's hundred-odd small operations across the cores, which gains little.
-    (GPUs, where present, stay JAX's default devices.)"""
-    if "JAX_NUM_CPU_DEVICES" in os.environ or \
-            "xla_force_host_platform_device_count" in os.environ.get("XLA_FLAGS", ""):
-        return
-    import jax
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    try:
-        jax.config.update("jax_num_cpu_devices", max(1, cores or 1))
-    except RuntimeError:  # JAX's backends are up (main() called from a running program)
-        pass
-
-
 def main(argv=None) -> int:
-    one_device_per_core()
     parser = build_parser()
     args = None
     try:
