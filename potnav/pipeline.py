@@ -251,8 +251,8 @@ def _plan(world, f, descent, config, seed, timing):
                "n_escapes": int(r.n_escapes), "oscillation_period": int(r.oscillation_period),
                "final_position": np.asarray(r.final_position, float), "start": world.start,
                "goal": world.goal, "method": config.method, "step_size": descent.step_size,
-               "profile": timing.profile, "simplify": timing.simplify,
-               "shortcut": timing.shortcut, "duration": tr.duration,
+               "profile": timing.profile, "corners": timing.corner_mode,
+               "simplify": timing.simplify, "shortcut": timing.shortcut, "duration": tr.duration,
                "path_points_timed": len(tr.info["path"]), "limits": limits}
     return r, path, tr, summary
 

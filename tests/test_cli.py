@@ -95,6 +95,28 @@ def test_plan_writes_path_trajectory_summary_and_figure(tmp_path, capsys):
     _sensible_png(tmp_path / "plan.png")
 
 
+def test_plan_corners_stop_comes_to_rest_at_corners_and_blend_does_not(tmp_path, capsys):
+    """``--corners stop``: the trapezoidal profile runs segment by segment and comes to rest
+    at every corner (within one sample, a_max * dt, of speed 0); ``blend`` keeps moving
+    through them and arrives sooner. Both keep the limits. (Speeds are read between the
+    first and the last v_max / a_max = 0.8 s, the ramps from and to rest.)"""
+    args = ("plan", "corridor", "--start", "1,5.3", "--profile", "trapezoidal", "--v-max", "0.4",
+            "--a-max", "0.5", "--simplify", "0.05", "--sample-dt", "0.05")
+    runs = {}
+    for corners in ("blend", "stop"):
+        out = tmp_path / corners
+        s = _main_json(capsys, *args, "--corners", corners, "--out-dir", str(out))
+        assert s["corners"] == corners and s["limits"]["within"] and s["path_points_timed"] > 2
+        _, rows = _csv(out / "trajectory.csv")
+        t, v = rows[:, 0].astype(float), np.hypot(rows[:, 3].astype(float), rows[:, 4].astype(float))
+        cruise = (t > 0.8 + 1e-9) & (t < s["duration"] - 0.8 - 1e-9)
+        runs[corners] = s["duration"], v[cruise].min()
+    assert runs["stop"][1] <= 0.5 * 0.05 + 1e-9 < 0.2 < runs["blend"][1]
+    assert runs["stop"][0] > runs["blend"][0]
+    assert cli.main(["plan", "open", "--corners", "sideways"]) == 2
+    assert "invalid choice: 'sideways'" in capsys.readouterr().err
+
+
 def test_run_executes_and_reports_tracking_and_contacts(tmp_path, capsys):
     s = _main_json(capsys, "run", "open", "--out-dir", str(tmp_path), "--profile", "quintic", "--gif")
     assert s["reached_goal"] and s["contacts"] == []

@@ -661,11 +661,11 @@ def run_members(q0, field, dparams, keys, config, slots=None, rows=None, devices
     more than one, the members ``q0`` ``[2, N]`` are padded to a multiple of their number
     and split into equal blocks (:mod:`navigation.planning.devices`); each device runs its
     block as its own queue, and the result is the same, bit for bit."""
-    if not devices or len(devices) == 1 or isinstance(q0, jax.core.Tracer):
-        if devices and len(devices) == 1 and not isinstance(q0, jax.core.Tracer):
-            with jax.default_device(devices[0]):
-                return run_queue(q0, field, dparams, keys, config, slots, rows)
+    if not devices or isinstance(q0, jax.core.Tracer):
         return run_queue(q0, field, dparams, keys, config, slots, rows)
+    if len(devices) == 1:
+        with jax.default_device(devices[0]):
+            return run_queue(q0, field, dparams, keys, config, slots, rows)
     N, D, dtype = q0.shape[1], len(devices), q0.dtype
     n = -(-N // D) * D
     pad = lambda a: pad_members(a, n)  # noqa: E731
