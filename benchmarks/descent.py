@@ -77,7 +77,7 @@ def cores() -> int:
 
 def per_core_only():
     """The batch (paths kept and not) and the sweep with one CPU device per core (set
-    before JAX's first computation, as the CLI does), timed compiled; one JSON line."""
+    before JAX's first computation), timed compiled; one JSON line."""
     import json
     jax.config.update("jax_num_cpu_devices", cores())
     field = fields.Field("cluttered")

@@ -822,8 +822,8 @@ def descend_batch(field, starts, params: DescentParams = DescentParams(),
       devices: where to run: ``None`` (every device of this process, the batch split
         evenly between them), a count, a list of devices or a ``jax.sharding.Mesh``
         (:func:`navigation.planning.devices.local_devices`); results do not depend on it
-        or on ``slots``, but for the known exception of :mod:`navigation.planning.devices`
-        (widths under 256 members may differ by one unit in the last place).
+        or on ``slots``, but for the reservation of :mod:`navigation.planning.devices`
+        (a fused multiply-add near contact or in a grid field's interpolation).
       progress: called as ``progress(done, total)`` as members finish; the batch then runs
         in about :data:`PROGRESS_PIECES` pieces (same results).
 

@@ -4,10 +4,11 @@ A batch of ``N`` members (descent starts, sweep runs) is padded to a multiple of
 of devices ``D`` and cut into ``D`` equal contiguous blocks, one per device, by
 ``jax.shard_map`` over a one-axis mesh (axis ``members``). Every member runs on its own
 clock (its step count, its random stream), so where it runs changes no result: a sharded
-batch is bit-identical to the same batch on one device, with one known exception: XLA's CPU
-code sums the obstacles' terms in an order that depends on the batch width (below 256
-members it differs from wider batches), so a share under that width can differ from a
-whole batch above it by one unit in the last place. Nothing here assumes a CPU: the
+batch is bit-identical to the same batch on one device (the fields sum their obstacles in a
+fixed order and differentiate in forward mode, so no reduction depends on a share's width),
+with one reservation: XLA's CPU code contracts a multiply and an add into one rounding only
+within a fusion, whose extent can depend on the shape, which can move a value within
+``rho_min`` of contact, or of a grid field, by one unit in the last place. Nothing here assumes a CPU: the
 devices are whatever ``jax.local_devices()`` holds (GPUs on a GPU host; on a CPU host,
 ``XLA_FLAGS=--xla_force_host_platform_device_count=4`` makes four).
 
