@@ -235,7 +235,9 @@ def segment_polygon_distance(ax, ay, bx, by, edge_a, edge_b):
     else:
         best = jax.lax.fori_loop(1, n_edges, lambda m, b: jnp.minimum(b, edge(m)), best,
                                  unroll=8)
-    return jnp.sqrt(best)
+    # Double where: 0 (a crossing, a touch) with a finite, zero derivative there.
+    pos = best > 0
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, best, 1.0)), 0.0)
 
 
 def segment_circle_distance(ax, ay, bx, by, center, radius):

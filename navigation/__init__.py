@@ -24,7 +24,9 @@ from navigation.timing import (
 
 _PLANNING = ("METHODS", "BatchResult", "DescentConfig", "DescentParams", "DescentResult",
              "Status", "descend", "descend_batch", "CriticalPoint", "MinimaAtlas", "find_minima",
-             "SweepResult", "chunk_members", "sweep", "CheckpointWarning", "local_devices")
+             "SweepResult", "chunk_members", "sweep", "CheckpointWarning", "local_devices",
+             "ChompConfig", "ChompParams", "ChompResult", "OptStatus", "chomp", "resample",
+             "straight_line", "NotesResult", "notes_optimise", "sampling")
 
 __all__ = list(_PLANNING) + [
     "Trajectory", "TrajectorySample", "LimitReport", "concatenate", "cubic", "quintic",

@@ -25,7 +25,7 @@ import numpy as np
 import fields
 import navigation as nav
 import worlds
-from potnav import pipeline
+from potnav import comparison, pipeline
 from potnav.writers import jsonable
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
@@ -269,6 +269,8 @@ def cmd_minima(args):
 
 
 def cmd_compare(args):
+    if args.worlds or args.planners:
+        return _compare_planners(args)
     s = pipeline.compare(_world(args), kinds=args.kinds or fields.KINDS, starts=args.starts,
                          seed=args.seed, kappa=args.kappa, grid_resolution=args.grid_resolution,
                          atlas_resolution=args.atlas_resolution, out_dir=args.out_dir,
@@ -281,6 +283,34 @@ def cmd_compare(args):
                   f"{r['mean_path_ratio']:13.3f} {r['build_seconds']:9.2f} {r['descent_seconds']:11.2f}")
     _say(args, f"{s['world']}: {len(s['fields'])} fields compared over {s['starts']} starts"
          + _files(s))
+    return s
+
+
+def _compare_planners(args):
+    """``potnav compare WORLD --planners ...`` and ``potnav compare --worlds ...``."""
+    planners = comparison.PLANNERS if not args.planners or args.planners == ["all"] \
+        else tuple(args.planners)
+    kw = dict(planners=planners, pairs=args.pairs, seed=args.seed, time_budget=args.time_budget,
+              out_dir=args.out_dir)
+    if args.worlds:
+        if args.world is not None or args.world_file is not None:
+            raise UsageError("potnav compare: give a WORLD or --worlds, not both")
+        listed = None if args.worlds == ["all"] else args.worlds
+        s = comparison.compare_worlds(listed, progress=_progress(args, "compare"), **kw)
+        where = f"{len(s['worlds'])} worlds"
+    else:
+        s = comparison.compare_planners(_world(args), progress=_progress(args, "compare"),
+                                        svg=args.svg, **kw)
+        where = s["world"]
+    if not args.json and not args.quiet:
+        print(f"{'planner':19s} {'success':>7s} {'path/shortest':>13s} {'clearance [m]':>13s} "
+              f"{'∫a² [m²/s³]':>11s} {'plan [s]':>9s} {'compile [s]':>11s}")
+        for r in s["planners"]:
+            print(f"{r['planner']:19s} {r['success_rate']:7.0%} {r['path_ratio']:13.3f} "
+                  f"{r['min_clearance']:13.3f} {r['smoothness']:11.3f} {r['plan_seconds']:9.4f} "
+                  f"{r['compile_seconds']:11.2f}" + ("  (ompl missing)" if "missing" in r else ""))
+    _say(args, f"{where}: {len(s['planners'])} planners compared over {s['pairs']} start-goal "
+         f"pairs, {s['time_budget']:g} s budget per plan" + _files(s))
     return s
 
 
@@ -515,15 +545,25 @@ def build_parser():
     _field_args(s)
     s.set_defaults(run=cmd_minima)
 
-    s = sub.add_parser("compare", parents=[_common()], help="every field kind side by side",
+    s = sub.add_parser("compare", parents=[_common()],
+                       help="every field kind, or every planner, side by side",
                        description="For every field kind on the world: the local minima the "
                        "atlas finds, the success rate of descents (normalised steps, safeguard "
                        "on) from seeded free starts, their mean path length relative to the "
                        "shortest collision-free path (a fine wavefront), and the build and "
                        "descent times. Prints the table; writes compare.csv, compare.json and "
-                       "compare_<world>.png.",
+                       "compare_<world>.png. With --planners (or --worlds): every planner "
+                       "(descent on each field, with escapes, CHOMP, the notes' optimisation, "
+                       "OMPL's RRT, RRT-Connect, RRT* and PRM) over seeded start-goal pairs at "
+                       "one time budget per plan: success rate, path length over the shortest, "
+                       "least clearance, the integral of squared acceleration of the timed path "
+                       "and the planning time; writes planners.csv, planners.json and "
+                       "planners_<world>.png (planners_all.csv with --worlds).",
                        epilog="examples:\n  potnav compare u_trap\n  potnav compare maze "
-                       "--kinds khatib wavefront --starts 64 --json", formatter_class=raw)
+                       "--kinds khatib wavefront --starts 64 --json\n  potnav compare bugtrap "
+                       "--planners all\n  potnav compare u_trap --planners descent chomp_line "
+                       "rrt_connect --pairs 8\n  potnav compare --worlds all --pairs 4",
+                       formatter_class=raw)
     _world_arg(s)
     f = pipeline.compare
     s.add_argument("--kinds", nargs="+", choices=fields.KINDS, default=None,
@@ -533,6 +573,17 @@ def build_parser():
     s.add_argument("--atlas-resolution", type=_integer("--atlas-resolution", 3, 301),
                    default=_default(f, "atlas_resolution"),
                    help=f"starts per side of the atlas grid (default {_default(f, 'atlas_resolution')})")
+    g = s.add_argument_group("planners")
+    g.add_argument("--planners", nargs="+", choices=("all",) + comparison.PLANNERS, default=None,
+                   help="compare these planners (all: every one) instead of the field kinds")
+    g.add_argument("--worlds", nargs="+", default=None, metavar="WORLD",
+                   help="compare the planners on these worlds (all: every built-in and "
+                   f"{comparison.RANDOM_WORLDS} seeded random worlds) in one summary table")
+    cp = comparison.compare_planners
+    g.add_argument("--pairs", type=_integer("--pairs", 1, 10_000), default=_default(cp, "pairs"),
+                   help=f"seeded start-goal pairs per world (default {_default(cp, 'pairs')})")
+    g.add_argument("--time-budget", type=float, default=_default(cp, "time_budget"),
+                   help=f"seconds per plan, for every planner (default {_default(cp, 'time_budget')})")
     g = s.add_argument_group("field")
     _kind_args(g)
     s.set_defaults(run=cmd_compare, field=None)

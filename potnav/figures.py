@@ -233,3 +233,24 @@ def kappa_figure(ks, nf):
     world_field(axes[0, 1], worlds.load(ks["world"]), nf, resolution=120)
     fig.tight_layout()
     return fig
+
+
+def planners_figure(world, rows, drawn, ncols=4):
+    """One panel per planner of the comparison: the world and the planner's paths (green:
+    collision-free to the goal; red: not), its success rate and path ratio in the title."""
+    from potnav import plots
+    plt, fig, axes = new(ncols, math.ceil(len(rows) / ncols), size=3.4)
+    for ax, row, paths in zip(axes.flat, rows, drawn):
+        plots.draw_world(ax, world, label=False)
+        for p, good in paths:
+            if p is not None:
+                p = np.asarray(p)
+                ax.plot(p[:, 0], p[:, 1], lw=1.0, color="#2ca02c" if good else "#d62728",
+                        alpha=0.85)
+        title = row["planner"] if "missing" not in row else f"{row['planner']}: not installed"
+        ax.set_title(f"{title}\n{row['success_rate']:.0%} reach, path x{row['path_ratio']:.2f}",
+                     fontsize=9)
+    for ax in list(axes.flat)[len(rows):]:
+        ax.axis("off")
+    fig.tight_layout()
+    return fig

@@ -208,6 +208,17 @@ def test_every_command_in_the_readme_runs(tmp_path, capsys):
     assert capsys.readouterr().out == ""
 
 
+def test_compare_planners_writes_its_table_json_and_figure(tmp_path, capsys):
+    s = _main_json(capsys, "compare", "open", "--planners", "rrt_connect", "prm", "--pairs", "2",
+                   "--time-budget", "0.5", "--out-dir", str(tmp_path))
+    assert [r["planner"] for r in s["planners"]] == ["rrt_connect", "prm"]
+    assert all(r["success_rate"] == 1.0 for r in s["planners"])
+    head, rows = _csv(tmp_path / "planners.csv")
+    assert head[:3] == ["planner", "success_rate", "path_ratio"] and len(rows) == 2
+    _sensible_png(tmp_path / "planners_open.png")
+    assert json.loads((tmp_path / "planners.json").read_text())["pairs"] == 2
+
+
 def test_help_of_every_command_exits_0_and_shows_examples(capsys):
     assert cli.main(["--help"]) == 0
     for cmd in ("worlds", "field", "plan", "run", "sweep", "minima", "compare", "demo"):
@@ -237,6 +248,10 @@ ERRORS = [
     (["plan"], "give a WORLD"),
     (["sweep", "open", "--starts", "0"], "--starts must be an integer from 1 to 100000"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),
+    (["compare", "u_trap", "--worlds", "open"], "give a WORLD or --worlds, not both"),
+    (["compare", "u_trap", "--planners", "rrt", "--time-budget", "0"], "time_budget must be"),
+    (["compare", "u_trap", "--planners", "est"], "invalid choice: 'est'"),
+    (["compare", "--planners", "rrt"], "give a WORLD"),
 ]
 
 

@@ -16,7 +16,7 @@ from worlds import Circle, Obstacle, World, WorldError
 BAD = Path(__file__).parent / "bad_worlds"
 
 DESIGN_WORLDS = {"open", "u_trap", "narrow_gap", "corridor", "goal_near_obstacle", "saddle",
-                 "cluttered", "maze", "sphere_world"}
+                 "cluttered", "maze", "sphere_world", "bugtrap"}
 
 
 def test_builtin_names_include_every_world_of_the_design():

@@ -1,7 +1,13 @@
-"""Gradient-descent planners (JAX): descent, diagnostics, sweeps, the minima atlas; batches
-sharded across devices and processes, sweeps checkpointed."""
+"""Planners (JAX): gradient descent, diagnostics, sweeps, the minima atlas (batches sharded
+across devices and processes, sweeps checkpointed); beside them CHOMP and the notes'
+constrained optimisation, and OMPL's sampling planners (:mod:`navigation.planning.sampling`)."""
 
+from navigation.planning import sampling
 from navigation.planning.checkpoint import CheckpointWarning
+from navigation.planning.trajopt import (
+    ChompConfig, ChompParams, ChompResult, OptStatus, chomp, resample, straight_line,
+)
+from navigation.planning.notes import NotesResult, notes_optimise
 from navigation.planning.descent import (
     METHODS, BatchResult, DescentConfig, DescentParams, DescentResult, Status, descend,
     descend_batch,
@@ -12,4 +18,6 @@ from navigation.planning.sweep import SweepResult, chunk_members, sweep
 
 __all__ = ["METHODS", "BatchResult", "DescentConfig", "DescentParams", "DescentResult",
            "Status", "descend", "descend_batch", "CriticalPoint", "MinimaAtlas", "find_minima",
-           "SweepResult", "chunk_members", "sweep", "CheckpointWarning", "local_devices"]
+           "SweepResult", "chunk_members", "sweep", "CheckpointWarning", "local_devices",
+           "ChompConfig", "ChompParams", "ChompResult", "OptStatus", "chomp", "resample",
+           "straight_line", "NotesResult", "notes_optimise", "sampling"]
