@@ -25,6 +25,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/fields.py
 	$(PY) benchmarks/descent.py
 	$(PY) benchmarks/env.py
+	$(PY) benchmarks/planners.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis build *.egg-info

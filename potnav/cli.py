@@ -290,8 +290,10 @@ def _compare_planners(args):
     """``potnav compare WORLD --planners ...`` and ``potnav compare --worlds ...``."""
     planners = comparison.PLANNERS if not args.planners or args.planners == ["all"] \
         else tuple(args.planners)
-    kw = dict(planners=planners, pairs=args.pairs, seed=args.seed, time_budget=args.time_budget,
+    kw = dict(planners=planners, seed=args.seed, time_budget=args.time_budget,
               out_dir=args.out_dir)
+    if args.pairs is not None:
+        kw["pairs"] = args.pairs
     if args.worlds:
         if args.world is not None or args.world_file is not None:
             raise UsageError("potnav compare: give a WORLD or --worlds, not both")
@@ -580,8 +582,9 @@ def build_parser():
                    help="compare the planners on these worlds (all: every built-in and "
                    f"{comparison.RANDOM_WORLDS} seeded random worlds) in one summary table")
     cp = comparison.compare_planners
-    g.add_argument("--pairs", type=_integer("--pairs", 1, 10_000), default=_default(cp, "pairs"),
-                   help=f"seeded start-goal pairs per world (default {_default(cp, 'pairs')})")
+    g.add_argument("--pairs", type=_integer("--pairs", 1, 10_000), default=None,
+                   help=f"seeded start-goal pairs per world (default {_default(cp, 'pairs')}; "
+                   f"{_default(comparison.compare_worlds, 'pairs')} with --worlds)")
     g.add_argument("--time-budget", type=float, default=_default(cp, "time_budget"),
                    help=f"seconds per plan, for every planner (default {_default(cp, 'time_budget')})")
     g = s.add_argument_group("field")

@@ -1,8 +1,9 @@
 """One comparison of every planner on the same worlds, measured the same way.
 
 Planners (:data:`PLANNERS`): gradient descent on the additive (Khatib) field, plain and with
-random-walk escapes, and on the navigation, harmonic and wavefront fields; CHOMP from the
-straight line and from the plain descent's path; the notes' constrained optimisation
+random-walk escapes (fixed steps, the defaults of :class:`navigation.DescentParams`), and on
+the navigation, harmonic and wavefront fields (normalised steps of 2 cm); CHOMP from the
+straight line and from the plain descent's path (48 waypoints); the notes' constrained optimisation
 (from the wavefront descent's path: it needs a path in the right homotopy, and SLSQP keeps
 it feasible); OMPL's RRT, RRT-Connect, RRT* and PRM.
 
@@ -52,9 +53,14 @@ COLUMNS = ["planner", "success_rate", "path_ratio", "min_clearance", "smoothness
 #: How many seeded random worlds ``--worlds all`` adds to the built-ins.
 RANDOM_WORLDS = 20
 
+#: The additive field's descents: its own fixed steps (a normalised step of fixed length
+#: oscillates across a minimum, which would be labelled OSCILLATION and never escaped).
+_KHATIB = nav.DescentParams()
+_KHATIB_PLAIN = nav.DescentConfig(max_steps=20000)
+_ESCAPES = nav.DescentConfig(max_steps=20000, escapes=8)
+#: The other kinds': steps of 2 cm (their gradients differ in scale by orders of magnitude).
 _DESCENT = nav.DescentParams(step_size=0.02)
 _PLAIN = nav.DescentConfig(method="normalized", max_steps=4000)
-_ESCAPES = nav.DescentConfig(method="normalized", max_steps=20000, escapes=8)
 _FIELDS = {"descent": "khatib", "descent_escapes": "khatib", "descent_navigation": "navigation",
            "descent_harmonic": "harmonic", "descent_wavefront": "wavefront"}
 
@@ -89,9 +95,10 @@ def _timed(fn):
 
 def _descent(world, planner, starts):
     f = fields.make_field(_FIELDS[planner], world)
-    config = _ESCAPES if planner == "descent_escapes" else _PLAIN
+    params, config = ((_KHATIB, _ESCAPES) if planner == "descent_escapes" else
+                      (_KHATIB, _KHATIB_PLAIN) if planner == "descent" else (_DESCENT, _PLAIN))
     import jax
-    r, secs, comp = _timed(lambda: nav.descend_batch(f, starts, _DESCENT, config,
+    r, secs, comp = _timed(lambda: nav.descend_batch(f, starts, params, config,
                                                      jax.random.key(0)))
     ok = np.asarray(r.status) == nav.Status.REACHED
     paths = [np.asarray(r.path[i])[: int(r.n_steps[i]) + 1] for i in range(len(starts))]
@@ -104,7 +111,7 @@ def _chomp(world, planner, starts, n_waypoints):
         inits = [nav.straight_line(s, goal, n_waypoints) for s in starts]
     else:
         f = fields.make_field("khatib", world)
-        r = nav.descend_batch(f, starts, _DESCENT, _PLAIN)
+        r = nav.descend_batch(f, starts, _KHATIB, _KHATIB_PLAIN)
         inits = []
         for i in range(len(starts)):
             p = np.asarray(r.path[i])[: int(r.n_steps[i]) + 1]

@@ -1,7 +1,8 @@
 """The pipeline as Python functions: keyword arguments in, summaries out.
 
 Each function runs one job of the ``potnav`` CLI (``field``, ``plan``, ``run``, ``sweep``,
-``minima``, ``compare``, ``demo``) and returns its summary, a dict of plain values and NumPy arrays
+``minima``, ``compare``, ``demo``; ``compare --planners`` is :func:`compare_planners`,
+``compare --worlds`` :func:`compare_worlds`, from :mod:`potnav.comparison`) and returns its summary, a dict of plain values and NumPy arrays
 (what ``--json`` prints). With ``out_dir`` it also writes the job's files there, all of them
 or none (see :class:`potnav.writers.Output`); without it, it only computes. Bad input raises
 :class:`worlds.ParameterError` or :class:`worlds.WorldError` with a one-line message.
@@ -31,11 +32,13 @@ import fields
 import navigation as nav
 import worlds
 from potnav import figures, plots
+from potnav.comparison import compare_planners, compare_worlds
 from potnav.writers import Output, save_figure, slug, write_csv, write_json
 from worlds.checks import ParameterError, boolean, integer, one_of, positive
 
 __all__ = ["Timing", "load_world", "starts", "worlds_table", "build_field", "field", "plan",
-           "run", "sweep", "minima", "compare", "kappa_sweep", "demo", "SWEEP_KAPPAS",
+           "run", "sweep", "minima", "compare", "compare_planners", "compare_worlds",
+           "kappa_sweep", "demo", "SWEEP_KAPPAS",
            "COMPARE_DESCENT", "COMPARE_CONFIG", "MAX_SAMPLES", "SWEEP_STEP_SIZES", "SWEEP_INFLUENCES",
            "FAILURES", "START_MARGIN", "STYLES"]
 

@@ -221,8 +221,8 @@ def test_compare_columns_by_hand_for_descent(compared):
     row = next(r for r in s["planners"] if r["planner"] == "descent")
     w = worlds.load("u_trap")
     starts = s["starts"]
-    r = nav.descend_batch(fields.make_field("khatib", w), starts, nav.DescentParams(step_size=0.02),
-                          nav.DescentConfig(method="normalized", max_steps=4000))
+    r = nav.descend_batch(fields.make_field("khatib", w), starts, nav.DescentParams(),
+                          nav.DescentConfig(max_steps=20000))
     ok = np.asarray(r.status) == nav.Status.REACHED
     assert row["succeeded"] == ok.tolist()
     assert row["success_rate"] == pytest.approx(ok.mean())

@@ -29,10 +29,21 @@ as a whole when it would move a waypoint more than ``max_step`` metres (the dire
 kept). :math:`A` is factored once per shape, in float64 (its condition number grows as
 :math:`N^4`), and applied as a dense inverse.
 
-Outcomes (:class:`OptStatus`), honest as the descent's: ``CONVERGED`` (no waypoint moved more
-than ``tol`` metres in the last iteration, and every segment is clear by the exact segment
-test), ``NOT_CONVERGED`` (clear, but the iterations ran out while it still moved),
-``COLLISION`` (some segment still hits an obstacle), ``DIVERGED`` (a non-finite value).
+A path across a thin wall, or a straight line on an axis of symmetry, has no sideways
+gradient (the clearance's gradient points along it, and the functional gradient drops
+that part): CHOMP stalls there in collision. Then, or after ``window`` iterations still in
+collision, it restarts from the initialisation kicked across itself by a smooth random
+profile drawn from :math:`N(0, A^{-1})` (the prior of the paper's Hamiltonian Monte Carlo
+restarts), ``perturbation`` metres high times 1, 2, 3, 1, 2, ... (at most ``restarts``).
+Each member's random stream is ``fold_in(key, i)``.
+
+Outcomes (:class:`OptStatus`), honest as the descent's: ``CONVERGED`` (every segment is
+clear by the exact segment test, and the last step moved no waypoint more than ``tol``
+metres or a window of ``window`` iterations lowered the cost by less than ``rtol`` of
+it), ``NOT_CONVERGED`` (clear, but the iterations ran out first), ``COLLISION`` (some
+segment still hits an obstacle), ``DIVERGED`` (a non-finite value).
+
+Example (README): ``nav.chomp(w, nav.straight_line(w.start, w.goal, 48))`` on ``u_trap``.
 """
 
 from __future__ import annotations
