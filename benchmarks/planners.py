@@ -4,6 +4,7 @@ PythonRobotics' potential-field example; one run, one table.
 * ``cluttered``: seeded free starts to the world's goal. The JAX planners run batched (one
   compiled call for the batch; compilation is done first and not timed); the notes'
   optimisation (SciPy SLSQP) and OMPL's planners (1 s budget each) run one plan at a time.
+  Every descent here takes normalised steps of 2 cm (4,000 at most).
 * PythonRobotics' ``PathPlanning/PotentialFieldPlanning`` example: point obstacles at
   (15, 25), (5, 15), (20, 26), (25, 25), start (0, 10), goal (30, 30), attraction
   ``0.5 KP |q - goal|`` with KP = 5 (the conic form), Khatib repulsion with ETA = 100 and
