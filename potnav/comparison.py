@@ -28,7 +28,6 @@ plan exceeds it counts no success.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from typing import Callable, Optional
 
@@ -297,5 +296,3 @@ def compare_worlds(world_list=None, *, planners=PLANNERS, pairs: int = 4, seed: 
                                                dict(summary, files=files))]
     return summary
 
-
-del dataclasses

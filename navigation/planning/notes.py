@@ -29,7 +29,6 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.optimize
 
-import fields
 from fields.distance import segment_clearance, signed_distance
 from navigation.planning.trajopt import OptStatus, compiled_world, resample
 from worlds.checks import ParameterError, integer, positive
@@ -106,11 +105,9 @@ def notes_optimise(world, init, *, n_waypoints: int = 24, delta: float = 0.05,
     max_iter = integer("notes_optimise", "max_iter", max_iter, 1)
     full0 = resample(init, n)
     with jax.enable_x64(True):
-        cw = compiled_world(world.world if hasattr(world, "world") and not isinstance(
-            world, fields.CompiledWorld) else world)
-        cw = jax.tree_util.tree_map(
+        cw = jax.tree_util.tree_map(  # a field's compiled world is float32: cast it
             lambda a: jnp.asarray(a, jnp.float64) if jnp.issubdtype(a.dtype, jnp.floating) else a,
-            cw)
+            compiled_world(world))
         ends = jnp.asarray(full0[[0, -1]], jnp.float64)
         c_end = np.asarray(signed_distance(ends[:, 0], ends[:, 1], cw, True) - cw.robot_radius)
         for name, c, p in zip(("start", "goal"), c_end, full0[[0, -1]]):

@@ -200,14 +200,18 @@ def resample(path, n_waypoints: int) -> np.ndarray:
     return out
 
 
+def _is_one_path(inits) -> bool:
+    """Whether ``inits`` is one polyline ``[M, 2]`` (not a batch of them)."""
+    if len(inits) == 0:
+        raise ParameterError("chomp: no initialisation given")
+    return np.ndim(inits) == 2 if isinstance(inits, np.ndarray) else np.ndim(inits[0]) == 1
+
+
 def initial_paths(inits, n_waypoints: int) -> np.ndarray:
     """A batch ``[B, N + 2, 2]`` from one polyline ``[M, 2]``, a list of polylines (each
     resampled) or an array ``[B, M, 2]``."""
-    if isinstance(inits, np.ndarray) and inits.ndim == 2 or (
-            not isinstance(inits, np.ndarray) and np.ndim(inits[0]) == 1):
+    if _is_one_path(inits):
         return resample(inits, n_waypoints)[None]
-    if len(inits) == 0:
-        raise ParameterError("chomp: no initialisation given")
     return np.stack([resample(p, n_waypoints) for p in inits])
 
 
@@ -421,7 +425,7 @@ def chomp(world, init, params: ChompParams = ChompParams(),
     if not isinstance(config, ChompConfig):
         raise ParameterError(f"chomp: config must be a ChompConfig, got {type(config).__name__}")
     params = ChompParams(*params).validate()
-    single = np.ndim(init[0]) == 1 if not isinstance(init, np.ndarray) else init.ndim == 2
+    single = _is_one_path(init)
     full0 = initial_paths(init, config.n_waypoints)
     cw = compiled_world(world)
     dtype = cw.edge_a.dtype
