@@ -23,7 +23,7 @@ __all__ = ["obstacle_sum", "polygon_distance", "circle_distance", "wall_distance
            "workspace_distance", "wall_clearances",
            "obstacle_distances", "expand",
            "signed_distance", "segment_polygon_distance", "segment_circle_distance",
-           "segment_obstacle_distance", "segment_clearance"]
+           "segment_obstacle_distance", "segment_clearance", "clearance_at", "segments_clearance"]
 
 
 def expand(x, batch_ndim):
@@ -277,3 +277,16 @@ def segment_clearance(ax, ay, bx, by, world: CompiledWorld):
     ends = jnp.minimum(signed_distance(ax, ay, world, walls=False),
                        signed_distance(bx, by, world, walls=False))
     return jnp.minimum(jnp.minimum(d, wall), ends) - world.robot_radius
+
+
+@jax.jit
+def clearance_at(world: CompiledWorld, qx, qy):
+    """The clearance (signed distance minus the robot radius) at ``(qx, qy)``, jitted: for
+    callers on the host (a grid's nodes, a sampling planner's states)."""
+    return signed_distance(qx, qy, world, True) - world.robot_radius
+
+
+@jax.jit
+def segments_clearance(world: CompiledWorld, ax, ay, bx, by):
+    """:func:`segment_clearance` jitted, the world first: for callers on the host."""
+    return segment_clearance(ax, ay, bx, by, world)

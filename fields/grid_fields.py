@@ -54,7 +54,7 @@ import scipy.sparse.csgraph
 import scipy.sparse.linalg
 
 from fields.compiled import CompiledWorld, compile_world
-from fields.distance import segment_clearance, signed_distance
+from fields.distance import clearance_at, segments_clearance
 from fields.memory import check_memory
 from fields.protocol import FieldBase
 from worlds.checks import fail, positive
@@ -189,14 +189,6 @@ def _nodes(cw: CompiledWorld, resolution):
     return np.array([xmin, ymin]), nx, ny
 
 
-@jax.jit
-def _node_clearance(cw, qx, qy):
-    return signed_distance(qx, qy, cw, True) - cw.robot_radius
-
-
-@jax.jit
-def _segments_clear(cw, ax, ay, bx, by):
-    return segment_clearance(ax, ay, bx, by, cw)
 
 
 def _prepare(world, resolution, goal, who, per_node_bytes):
@@ -222,8 +214,8 @@ def _prepare(world, resolution, goal, who, per_node_bytes):
     ys = origin[1] + resolution * np.arange(ny)
     X, Y = np.meshgrid(xs, ys)
     dt = cw.bounds.dtype
-    clear = np.asarray(_node_clearance(cw, jnp.asarray(X, dt), jnp.asarray(Y, dt)), float)
-    goal_clear = float(_node_clearance(cw, jnp.asarray(goal[0], dt), jnp.asarray(goal[1], dt)))
+    clear = np.asarray(clearance_at(cw, jnp.asarray(X, dt), jnp.asarray(Y, dt)), float)
+    goal_clear = float(clearance_at(cw, jnp.asarray(goal[0], dt), jnp.asarray(goal[1], dt)))
     if goal_clear <= 0:
         fail(who, "goal", "in free space (the robot would overlap an obstacle or wall there)", goal)
     return cw, resolution, origin, nx, ny, X, Y, clear, goal
@@ -246,7 +238,7 @@ def _clear_segments(cw, xs, ys, a, b):
     dt = cw.bounds.dtype
     for lo in range(0, len(a), SEGMENT_CHUNK):
         sl = np.arange(lo, lo + SEGMENT_CHUNK) % len(a)
-        c = _segments_clear(cw, jnp.asarray(xs[a[sl]], dt), jnp.asarray(ys[a[sl]], dt),
+        c = segments_clearance(cw, jnp.asarray(xs[a[sl]], dt), jnp.asarray(ys[a[sl]], dt),
                             jnp.asarray(xs[b[sl]], dt), jnp.asarray(ys[b[sl]], dt))
         n = min(SEGMENT_CHUNK, len(a) - lo)
         out[lo:lo + n] = np.asarray(c)[:n] > 0

@@ -257,9 +257,9 @@ def test_bugtrap_traps_descent_and_its_exit_is_the_narrow_channel():
     assert r.outcome == nav.Status.LOCAL_MINIMUM
     trap = w.obstacles[0].shape
     assert trap.convex_hull.contains(shapely.Point(r.final_position))
-    # The only way out: free space inside the hull connects to outside through a channel
-    # narrower than 0.5 m.
-    free = shapely.box(*w.bounds).difference(trap.buffer(w.robot_radius))
-    assert free.geom_type == "Polygon", "one connected free space: the trap has a way out"
-    assert trap.buffer(0.26).convex_hull.difference(trap.buffer(0.26)).area < \
-        trap.convex_hull.difference(trap).area
+    # One way out, and a narrow one: the robot's free space is connected, but a robot
+    # 0.26 m in radius (the channel is 0.5 m wide) is shut inside.
+    for radius, pieces in ((w.robot_radius, 1), (0.26, 2)):
+        free = shapely.box(*w.bounds).buffer(-radius).difference(trap.buffer(radius))
+        n = len(free.geoms) if hasattr(free, "geoms") else 1
+        assert n == pieces, (radius, n)

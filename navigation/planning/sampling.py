@@ -24,11 +24,10 @@ import functools
 import time
 from typing import Any, NamedTuple, Optional
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fields.distance import segment_clearance, signed_distance
+from fields.distance import clearance_at, segments_clearance
 from navigation.planning.trajopt import compiled_world
 from worlds.checks import ParameterError, boolean, integer, one_of, positive
 
@@ -87,16 +86,6 @@ class SamplingResult(NamedTuple):
     seed: int
 
 
-@jax.jit
-def _point_clearance(world, x, y):
-    return signed_distance(x, y, world, True) - world.robot_radius
-
-
-@jax.jit
-def _segment_clearance(world, ax, ay, bx, by):
-    return segment_clearance(ax, ay, bx, by, world)
-
-
 @functools.lru_cache(maxsize=1)
 def _validator_class():
     base = _ompl()[0]
@@ -111,7 +100,7 @@ def _validator_class():
             self.world = world
 
         def checkMotion(self, s1, s2):  # noqa: N802 (OMPL's name)
-            return bool(_segment_clearance(self.world, s1[0], s1[1], s2[0], s2[1]) > 0)
+            return bool(segments_clearance(self.world, s1[0], s1[1], s2[0], s2[1]) > 0)
 
     return ExactSegments
 
@@ -152,12 +141,12 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
     for name, p in (("start", start), ("goal", goal)):
         if p.shape != (2,) or not np.all(np.isfinite(p)):
             raise ParameterError(f"ompl plan: {name} must be two finite numbers, got {p.tolist()}")
-        c = float(_point_clearance(cw, p[0], p[1]))
+        c = float(clearance_at(cw, p[0], p[1]))
         if c <= 0:
             raise ParameterError(f"ompl plan: the {name} {tuple(np.round(p, 6))} is in collision "
                                  f"(clearance {c:.3g} m)")
     # Compile the motion check now, not inside OMPL's time budget.
-    _segment_clearance(cw, float(start[0]), float(start[1]), float(goal[0]), float(goal[1]))
+    segments_clearance(cw, float(start[0]), float(start[1]), float(goal[0]), float(goal[1]))
     xmin, ymin, xmax, ymax = (float(v) for v in np.asarray(cw.bounds))
     if bool(cw.is_disk):
         cx, cy, r = (float(v) for v in np.asarray(cw.disk))
@@ -172,7 +161,7 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
     bounds.setHigh(1, ymax)
     space.setBounds(bounds)
     si = base.SpaceInformation(space)
-    si.setStateValidityChecker(lambda s: bool(_point_clearance(cw, s[0], s[1]) > 0))
+    si.setStateValidityChecker(lambda s: bool(clearance_at(cw, s[0], s[1]) > 0))
     validator = _validator_class()(si, cw)
     si.setMotionValidator(validator)
     si.setup()
@@ -201,7 +190,7 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
     if path is None:
         return SamplingResult(planner, False, status.asString(), None, float("nan"),
                               float("nan"), elapsed, seed)
-    seg = _segment_clearance(cw, jnp.asarray(path[:-1, 0]), jnp.asarray(path[:-1, 1]),
+    seg = segments_clearance(cw, jnp.asarray(path[:-1, 0]), jnp.asarray(path[:-1, 1]),
                              jnp.asarray(path[1:, 0]), jnp.asarray(path[1:, 1]))
     return SamplingResult(planner, True, status.asString(), path,
                           float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
