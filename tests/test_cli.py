@@ -64,6 +64,7 @@ def test_field_writes_png_and_svg_and_a_summary(tmp_path, capsys):
     assert summary["potential_min"] == 0.0 and summary["potential_max"] > 0
 
 
+@pytest.mark.slow  # make test's budget: the longest, covered in part by cheaper tests
 def test_field_with_paths_and_minima(tmp_path, capsys):
     # (12 paths and a 31 x 31 atlas on u_trap are what the demo draws: one compilation.)
     summary = _main_json(capsys, "field", "u_trap", "--out-dir", str(tmp_path), "--resolution",
@@ -221,7 +222,8 @@ def test_compare_planners_writes_its_table_json_and_figure(tmp_path, capsys):
 
 def test_help_of_every_command_exits_0_and_shows_examples(capsys):
     assert cli.main(["--help"]) == 0
-    for cmd in ("worlds", "field", "plan", "run", "sweep", "minima", "compare", "demo"):
+    for cmd in ("worlds", "field", "plan", "run", "sweep", "minima", "compare", "demo", "train",
+                "evaluate"):
         assert cli.main([cmd, "--help"]) == 0
         assert "examples:" in capsys.readouterr().out, cmd
 

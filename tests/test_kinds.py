@@ -337,6 +337,7 @@ def test_cli_run_with_a_grid_field_executes(tmp_path, capsys):
     assert s["status"] == "REACHED" and s["reached_goal"]
 
 
+@pytest.mark.slow  # make test's budget: the longest, covered in part by cheaper tests
 def test_compare_on_the_cli_as_the_readme_gives_it(tmp_path, capsys):
     """The README's line: Khatib's field has u_trap's minimum, the wavefront none."""
     assert cli.main(["compare", "u_trap", "--kinds", "khatib", "wavefront", "--starts", "16",
@@ -363,6 +364,7 @@ def test_compare_from_python_equals_the_cli_table(tmp_path, capsys):
         assert a["mean_path_ratio"] == b["mean_path_ratio"]
 
 
+@pytest.mark.slow  # make test's budget: the longest, covered in part by cheaper tests
 def test_kappa_sweep_reports_the_threshold():
     ks = pipeline.kappa_sweep("sphere_world", kappas=(1, 8), resolution=15)
     assert ks["rows"][0]["local_minima"] >= 1

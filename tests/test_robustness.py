@@ -123,6 +123,7 @@ def test_walls_repel_each_on_its_own_so_the_field_is_smooth_at_a_corner():
     assert rep == pytest.approx(2 * k, rel=1e-5)
 
 
+@pytest.mark.slow  # make test's budget: the longest, covered in part by cheaper tests
 def test_descents_to_a_goal_near_a_corner_settle_and_the_atlas_names_the_minimum():
     field = fields.Field(CORNER)
     atlas = nav.find_minima(field, resolution=15)  # 225 descents from a grid of starts
@@ -271,6 +272,7 @@ def test_a_huge_max_steps_records_only_the_steps_taken(tmp_path, capsys):
     assert len(rows) == 1 + 1 + json.loads((tmp_path / "plan.json").read_text())["n_steps"]
 
 
+@pytest.mark.slow  # make test's budget: the longest, covered in part by cheaper tests
 def test_paths_longer_than_the_first_try_are_run_again_complete(monkeypatch):
     field = fields.Field("open")
     q = np.array([[1.5, 1.5], [2.0, 8.0], [8.0, 8.0]])
@@ -555,6 +557,8 @@ CHEAP = {"field": ["open", "--resolution", "20"],
          "sweep": ["open", "--starts", "2", "--step-size", "0.01:0.02:2", "--influence",
                    "0.5:1:2", "--max-steps", "50"],
          "minima": ["open", "--resolution", "5"], "demo": [], "worlds": [],
+         "train": ["open", "--steps", "64", "--envs", "2", "--max-episode-steps", "5"],
+         "evaluate": ["/nonexistent/policy.npz"],
          "compare": ["open", "--starts", "2", "--atlas-resolution", "3", "--kinds", "khatib",
                      "navigation", "wavefront"]}
 

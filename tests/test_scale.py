@@ -84,6 +84,7 @@ def _assert_same_runs(runs):
             assert np.array_equal(np.asarray(getattr(runs[0], k)), np.asarray(getattr(r, k))), k
 
 
+@pytest.mark.slow  # make test's budget: the longest, covered in part by cheaper tests
 def test_the_queue_its_tail_and_the_gathered_segment_test_change_no_result():
     """1,200 starts on `cluttered` with 1,024 slots (the slots whose segments need the exact
     test are gathered and tested alone), 511 (every slot tested in place) and 1,200 (no
@@ -128,6 +129,7 @@ DEVICE_SCRIPT = """
 """
 
 
+@pytest.mark.slow  # make test's budget: the longest, covered in part by cheaper tests
 def test_a_batch_split_across_4_devices_is_bit_identical_to_one_device(reference, tmp_path):
     """descend_batch, sweep and find_minima on 4 host devices (a subprocess with
     ``--xla_force_host_platform_device_count=4``) against one device, here and there."""
