@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-all bench figures clean
+.PHONY: demo test test-all bench agent figures clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -26,6 +26,11 @@ bench: $(STAMP)
 	$(PY) benchmarks/descent.py
 	$(PY) benchmarks/env.py
 	$(PY) benchmarks/planners.py
+
+# The README's agent on u_trap: PPO on the JAX twin (about 4 minutes here), judged in Pymunk.
+agent: $(STAMP)
+	$(VENV)/bin/potnav train u_trap --out-dir figures/agent
+	$(VENV)/bin/potnav evaluate figures/agent/policy.npz --episodes 200 --out-dir figures/agent
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis build *.egg-info

@@ -10,7 +10,14 @@ reaches full speed and hits walls) drives:
 * the same env through ``gymnasium.make`` (its checker, order and ``TimeLimit`` wrappers).
 
 No rendering. The env resets when an episode ends (1,000 steps at most), as a training loop
-does. Each figure is the best of three runs after a warm-up run. Run: ``python benchmarks/env.py`` (or
+does.
+
+Then the JAX twin (``envs.make_twin``, issue 16) on ``cluttered``: 1, 64, 1,024 and 4,096
+envs stepped together in one compiled ``lax.scan`` of vmapped ``AutoReset`` steps (random
+actions drawn in the loop, random free starts), with and without the gradient
+observation, beside the Pymunk env on the same world in the same run; and the wall time
+and steps of a PPO training run on ``u_trap`` (``--train``: ``envs.ppo.train``, 512 envs).
+Targets: at least 3 M steps/s at 4,096 envs and 50 times the Pymunk env. Each figure is the best of three runs after a warm-up run. Run: ``python benchmarks/env.py`` (or
 ``make bench``). Targets (issue 5): at least 20,000 env steps per second, and the env no
 slower than 3 times raw Pymunk.
 """
@@ -92,6 +99,60 @@ def main():
             print(f"{world:14s} {label:28s} {N_STEPS / t:10,.0f} {t / N_STEPS * 1e6:8.1f} "
                   f"{t / raw:6.2f}")
         print()
+    twin_table(acts)
+    if "--train" in sys.argv:
+        train_row()
+
+
+TWIN_ENVS = (1, 64, 1024, 4096)
+
+
+def twin_rate(n_envs, gradient_obs, n_steps):
+    """Steps per second of ``n_envs`` twin envs on cluttered (best of 3, compiled)."""
+    import jax
+
+    twin, params = envs.make_twin("cluttered", random_start=True, auto_reset=True,
+                                  gradient_obs=gradient_obs)
+    _, state = jax.vmap(twin.reset, (0, None))(jax.random.split(jax.random.key(0), n_envs), params)
+
+    @jax.jit
+    def run(state, params, key):
+        def one(state, k):
+            ka, ks = jax.random.split(k)
+            a = jax.random.uniform(ka, (n_envs, 2), minval=-1, maxval=1)
+            _, state, r, *_ = jax.vmap(twin.step, (0, 0, 0, None))(
+                jax.random.split(ks, n_envs), state, a, params)
+            return state, r.sum()
+        return jax.lax.scan(one, state, jax.random.split(key, n_steps))
+
+    jax.block_until_ready(run(state, params, jax.random.key(1)))
+    t = best_of(lambda: jax.block_until_ready(run(state, params, jax.random.key(2))))
+    return n_envs * n_steps / t
+
+
+def twin_table(acts):
+    print("the JAX twin on cluttered (AutoReset, random actions, random starts; compiled)")
+    pymunk = {}
+    for label, kw in (("obs", {}), ("obs + gradient", dict(gradient_obs=True))):
+        env = envs.PotentialNavEnv("cluttered", max_episode_steps=1000, **kw)
+        pymunk[label] = N_STEPS / best_of(env_loop(env, acts))
+    print(f"{'envs':>6s} {'observation':16s} {'steps/s':>12s} {'x Pymunk env':>13s}")
+    print("-" * 52)
+    for label, grad in (("obs", False), ("obs + gradient", True)):
+        print(f"{'Pymunk':>6s} {label:16s} {pymunk[label]:12,.0f} {1.0:13.1f}")
+        for n in TWIN_ENVS:
+            rate = twin_rate(n, grad, n_steps=max(200, 200_000 // n))
+            print(f"{n:6d} {label:16s} {rate:12,.0f} {rate / pymunk[label]:13.1f}")
+    print()
+
+
+def train_row(steps=20_000_000):
+    from potnav import pipeline
+
+    s = pipeline.train("u_trap", steps=steps, max_episode_steps=400)
+    print(f"PPO on the twin of u_trap: {s['steps']:,} steps, {s['updates']} updates of "
+          f"{s['num_envs']} envs, {s['wall_time_s']:.0f} s wall ({s['steps_per_s']:,.0f} steps/s "
+          f"including the updates and compilation)")
 
 
 if __name__ == "__main__":

@@ -14,12 +14,14 @@ Importing ``envs`` registers ``potnav/PointNav-v0`` (Gymnasium also resolves
 import gymnasium as _gym
 
 from envs.env import PotentialNavEnv, resolve_world
-from envs.policies import GradientPolicy
+from envs.policies import GradientPolicy, evaluate_policy
 from envs.simulation import Contact, PointRobot, RobotParams, convex_pieces
 from envs.tracking import TRACKING_ROBOT, Execution, execute
+from envs.twin import AutoReset, PointNavTwin, TwinParams, TwinState, make_twin, twin_params
 
 __all__ = ["RobotParams", "PointRobot", "Contact", "convex_pieces", "execute", "Execution", "TRACKING_ROBOT",
-           "PotentialNavEnv", "resolve_world", "GradientPolicy", "ENV_ID"]
+           "PotentialNavEnv", "resolve_world", "GradientPolicy", "evaluate_policy", "ENV_ID",
+           "PointNavTwin", "TwinParams", "TwinState", "AutoReset", "make_twin", "twin_params"]
 
 ENV_ID = "potnav/PointNav-v0"
 

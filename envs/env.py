@@ -16,7 +16,24 @@ import worlds
 from envs.simulation import PointRobot, RobotParams
 from worlds.checks import ParameterError, fail, finite, integer, one_of, positive
 
-__all__ = ["PotentialNavEnv", "resolve_world"]
+__all__ = ["PotentialNavEnv", "resolve_world", "REWARD_TYPES", "goal_reward"]
+
+#: The rewards of the goal-conditioned env (``goal_conditioned=True``): ``"sparse"``,
+#: -1 until the goal is within ``goal_tolerance`` and 0 there (Gymnasium-Robotics' Fetch
+#: and PointMaze), or ``"dense"``, minus the distance to the goal (m).
+REWARD_TYPES = ("sparse", "dense")
+
+
+def goal_reward(achieved_goal, desired_goal, goal_tolerance: float, reward_type: str):
+    """The goal-conditioned reward for goals in the last axis (``[..., 2]`` each, any
+    leading batch): float64 ``[...]``. Shared by :meth:`PotentialNavEnv.compute_reward`
+    and the JAX twin (whose ``jnp`` arrays it takes as they are)."""
+    xp = np if isinstance(achieved_goal, (np.ndarray, list, tuple, float, int)) else jax.numpy
+    a = xp.asarray(achieved_goal)
+    d = xp.sqrt(xp.sum((a - xp.asarray(desired_goal)) ** 2, axis=-1))
+    if reward_type == "dense":
+        return -d
+    return -(d > goal_tolerance).astype(d.dtype)
 
 
 def resolve_world(world) -> worlds.World:
@@ -95,6 +112,19 @@ class PotentialNavEnv(gym.Env):
     with :math:`w_p` = ``progress_weight`` (per m), :math:`w_s` = ``success_bonus``,
     :math:`w_c` = ``collision_penalty`` and :math:`w_u` = ``control_cost``.
 
+    ## Goal-conditioned
+    With ``goal_conditioned=True`` the observation is the ``Dict`` of Gymnasium-Robotics'
+    goal environments: ``observation`` (the vector above), ``achieved_goal`` (the position,
+    m) and ``desired_goal`` (the episode's goal, m), each float32; the reward is
+    :meth:`compute_reward` of the two goals, ``"sparse"`` (-1, or 0 within
+    ``goal_tolerance``) or ``"dense"`` (:math:`-d_t`) by ``reward_type``, vectorised over a
+    batch in the leading axis, so that hindsight relabelling works unchanged:
+
+    >>> env = PotentialNavEnv("open", goal_conditioned=True)
+    >>> obs, info = env.reset(seed=0)
+    >>> sorted(obs), float(env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+    (['achieved_goal', 'desired_goal', 'observation'], -1.0)
+
     ## Starting State
     The world's start, at rest, unless ``random_start`` (uniform over the free space, at
     least ``2 * robot_radius`` from every obstacle and wall, from ``np_random``) or
@@ -124,7 +154,8 @@ class PotentialNavEnv(gym.Env):
     ``progress_weight``, ``success_bonus``, ``collision_penalty``, ``control_cost``,
     ``terminate_on_collision``, ``max_episode_steps``, ``random_start``, ``random_goal``,
     ``render_mode`` (``"rgb_array"`` or None), ``render_size`` (pixels along the longer side),
-    ``render_field`` (draw the potential behind the world).
+    ``render_field`` (draw the potential behind the world), ``goal_conditioned`` and
+    ``reward_type`` (above).
 
     >>> env = PotentialNavEnv("open", gradient_obs=True, n_rays=8)
     >>> obs, info = env.reset(seed=1)
@@ -147,7 +178,8 @@ class PotentialNavEnv(gym.Env):
                  terminate_on_collision: bool = False, max_episode_steps: int | None = 1000,
                  random_start: bool = False, random_goal: bool = False,
                  render_mode: str | None = None, render_size: int = 400,
-                 render_field: bool = False):
+                 render_field: bool = False, goal_conditioned: bool = False,
+                 reward_type: str = "sparse"):
         self.world = resolve_world(world)
         if not isinstance(robot, RobotParams):
             raise TypeError(f"PotentialNavEnv.robot must be an envs.RobotParams, got {type(robot).__name__}")
@@ -210,8 +242,15 @@ class PotentialNavEnv(gym.Env):
         high += [self.scan_range] * self.n_rays
         self.observation_space = spaces.Box(np.array(low, np.float32), np.array(high, np.float32),
                                             dtype=np.float32)
-        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self._low, self._high = self.observation_space.low, self.observation_space.high
+        self.goal_conditioned = bool(goal_conditioned)
+        self.reward_type = one_of(me, "reward_type", reward_type, REWARD_TYPES)
+        if self.goal_conditioned:
+            box = spaces.Box(np.array([xmin, ymin], np.float32), np.array([xmax, ymax], np.float32),
+                             dtype=np.float32)
+            self.observation_space = spaces.Dict({"observation": self.observation_space,
+                                                  "achieved_goal": box, "desired_goal": box})
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         k = np.arange(self.n_rays)
         self._rays = np.stack([np.cos(2 * np.pi * k / max(self.n_rays, 1)),
                                np.sin(2 * np.pi * k / max(self.n_rays, 1))], axis=1)
@@ -349,7 +388,26 @@ class PotentialNavEnv(gym.Env):
         out = np.array(obs, np.float32)
         if self.n_rays:
             out = np.concatenate([out, self.robot.scan(self._rays, self.scan_range).astype(np.float32)])
-        return np.minimum(np.maximum(out, self._low), self._high)  # (np.clip is slower)
+        out = np.minimum(np.maximum(out, self._low), self._high)  # (np.clip is slower)
+        if self.goal_conditioned:
+            return {"observation": out, "achieved_goal": out[0:2].copy(),
+                    "desired_goal": np.minimum(np.maximum(np.array(self.goal, np.float32),
+                                                          self._low[0:2]), self._high[0:2])}
+        return out
+
+    def compute_reward(self, achieved_goal, desired_goal, info=None):
+        """The goal-conditioned reward (``reward_type``) of ``achieved_goal`` against
+        ``desired_goal`` (``[2]`` each, or ``[n, 2]`` batches: then ``[n]``), as
+        Gymnasium-Robotics' goal environments have it, so that hindsight relabelling
+        (Stable-Baselines3's ``HerReplayBuffer``) can recompute it; ``info`` is not used.
+        The reward ``step`` returns in goal-conditioned mode is this of the step's
+        achieved and desired goals."""
+        a = np.asarray(achieved_goal, np.float64)
+        g = np.asarray(desired_goal, np.float64)
+        if a.shape[-1:] != (2,) or g.shape[-1:] != (2,):
+            raise ParameterError(f"compute_reward: goals are points in the last axis ([..., 2]), got "
+                                 f"shapes {a.shape} and {g.shape}")
+        return goal_reward(a, g, self.goal_tolerance, self.reward_type)
 
     def _state(self):
         p, v = self.robot.body.position, self.robot.body.velocity
@@ -382,13 +440,18 @@ class PotentialNavEnv(gym.Env):
         d = math.hypot(gx - x, gy - y)
         success = d <= self.goal_tolerance
         contact = self.robot.touched
-        reward = (self.progress_weight * (self._distance - d) + self.success_bonus * success
-                  - self.collision_penalty * contact - self.control_cost * (ax * ax + ay * ay))
+        obs = self._observation(x, y, vx, vy)
+        if self.goal_conditioned:  # of the observed goals, as relabelling recomputes it
+            reward = float(goal_reward(obs["achieved_goal"].astype(np.float64),
+                                       obs["desired_goal"].astype(np.float64),
+                                       self.goal_tolerance, self.reward_type))
+        else:
+            reward = (self.progress_weight * (self._distance - d) + self.success_bonus * success
+                      - self.collision_penalty * contact - self.control_cost * (ax * ax + ay * ay))
         self._distance = d
         terminated = success or (self.terminate_on_collision and contact)
         truncated = self.max_episode_steps is not None and self._steps >= self.max_episode_steps
-        return (self._observation(x, y, vx, vy), reward, terminated, truncated,
-                self._info(x, y, vx, vy, success))
+        return obs, reward, terminated, truncated, self._info(x, y, vx, vy, success)
 
     # -- rendering -------------------------------------------------------------------------
     def _pixels(self):

@@ -17,7 +17,7 @@ import numpy as np
 import fields
 from worlds.checks import positive
 
-__all__ = ["GradientPolicy"]
+__all__ = ["GradientPolicy", "evaluate_policy"]
 
 
 @functools.partial(jax.jit, static_argnames=("spec",))
@@ -78,6 +78,8 @@ class GradientPolicy:
         return g
 
     def __call__(self, obs, info=None):
+        if isinstance(obs, dict):  # a goal-conditioned env's observation
+            obs = obs["observation"]
         obs = np.asarray(obs, np.float32)
         single = obs.ndim == 1
         o = obs[None] if single else obs
@@ -92,3 +94,39 @@ class GradientPolicy:
         force = -self.gain * g - self.damping * v
         a = np.clip(force / self.max_force, -1.0, 1.0).astype(np.float32)
         return a[0] if single else a
+
+
+def evaluate_policy(env, policy, episodes: int, *, seed: int = 0, max_steps: int = 1000,
+                    keep_paths: bool = False) -> dict:
+    """Runs ``policy`` (``obs -> action``) for ``episodes`` seeded episodes (seeds ``seed``,
+    ``seed + 1``, ...) in ``env`` (a :class:`envs.PotentialNavEnv`), each ending on success
+    or after ``max_steps`` steps. Returns ``success_rate``, ``successes``, ``mean_steps``,
+    ``contacts`` (episodes that touched something) and, with ``keep_paths``, ``paths``
+    (each ``[n, 2]``, m) and ``success`` (per episode)."""
+    from worlds.checks import integer
+
+    episodes = integer("evaluate_policy", "episodes", episodes, 1)
+    max_steps = integer("evaluate_policy", "max_steps", max_steps, 1)
+    successes, steps, contacts, paths, flags = 0, [], 0, [], []
+    for k in range(episodes):
+        obs, info = env.reset(seed=seed + k)
+        path = [info["position"]]
+        touched = False
+        for n in range(1, max_steps + 1):
+            obs, _, term, trunc, info = env.step(policy(obs))
+            touched |= bool(info["contact"])
+            if keep_paths:
+                path.append(info["position"])
+            if term or trunc:
+                break
+        successes += bool(info["is_success"])
+        flags.append(bool(info["is_success"]))
+        steps.append(n)
+        contacts += touched
+        if keep_paths:
+            paths.append(np.array(path))
+    out = {"episodes": episodes, "successes": successes, "success_rate": successes / episodes,
+           "mean_steps": float(np.mean(steps)), "contacts": contacts}
+    if keep_paths:
+        out.update(paths=paths, success=flags)
+    return out

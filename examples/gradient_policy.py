@@ -14,28 +14,14 @@ baseline any learned agent is compared with.
 
 import argparse
 
-import numpy as np
-
 import envs
 import worlds
 
 
 def run(world: str, episodes: int, random_start: bool, max_steps: int = 1000):
     env = envs.PotentialNavEnv(world, random_start=random_start, max_episode_steps=max_steps)
-    policy = envs.GradientPolicy(env)
-    successes, steps, contacts = 0, [], 0
-    for seed in range(episodes):
-        obs, info = env.reset(seed=seed)
-        touched = False
-        for k in range(1, max_steps + 1):
-            obs, _, term, trunc, info = env.step(policy(obs))
-            touched |= info["contact"]
-            if term or trunc:
-                break
-        successes += info["is_success"]
-        steps.append(k)
-        contacts += touched
-    return successes / episodes, float(np.mean(steps)), contacts
+    r = envs.evaluate_policy(env, envs.GradientPolicy(env), episodes, max_steps=max_steps)
+    return r["success_rate"], r["mean_steps"], r["contacts"]
 
 
 def main(argv=None):

@@ -316,6 +316,39 @@ def _compare_planners(args):
     return s
 
 
+def cmd_train(args):
+    if args.resume is not None and not os.path.exists(args.resume):
+        raise UsageError(f"potnav train: no such policy file: {args.resume}")
+    show = _progress(args, "train")
+    s = pipeline.train(_world(args), steps=args.steps, num_envs=args.envs,
+                       gradient_obs=args.gradient_obs, n_rays=args.rays,
+                       collision_penalty=args.collision_penalty, resume=args.resume,
+                       max_episode_steps=args.max_episode_steps, seed=args.seed,
+                       out_dir=args.out_dir, svg=args.svg,
+                       progress=(lambda done, total: show(done, total)) if show else None)
+    s.pop("policy", None)
+    rate = s["final_success_rate"]
+    _say(args, f"{s['world']}: PPO on the JAX twin, {s['steps']:,} steps in {s['wall_time_s']:.1f} s "
+         f"({s['steps_per_s']:,.0f} steps/s); success rate of the last tenth's episodes "
+         f"{'n/a' if rate is None else f'{rate:.0%}'}" + _files(s))
+    return s
+
+
+def cmd_evaluate(args):
+    if not args.policy:
+        raise UsageError("potnav evaluate: give the policy file (policy.npz from potnav train)")
+    if not os.path.exists(args.policy):
+        raise UsageError(f"potnav evaluate: no such policy file: {args.policy}")
+    s = pipeline.evaluate(args.policy, world=args.world, episodes=args.episodes, seed=args.seed,
+                          baseline=not args.no_baseline, out_dir=args.out_dir, svg=args.svg)
+    if not args.json and not args.quiet:
+        print(f"{'policy':28s} {'success':>8s} {'mean_steps':>10s} {'contacts':>8s}")
+        for r in s["policies"]:
+            print(f"{r['policy']:28s} {r['success_rate']:8.0%} {r['mean_steps']:10.1f} {r['contacts']:8d}")
+    _say(args, f"{s['world']}: {s['episodes']} episodes from random starts in the Pymunk env" + _files(s))
+    return s
+
+
 def cmd_demo(args):
     """The gallery (see :func:`potnav.pipeline.demo`)."""
     show, done = _progress(args, "demo"), []
@@ -590,6 +623,49 @@ def build_parser():
     g = s.add_argument_group("field")
     _kind_args(g)
     s.set_defaults(run=cmd_compare, field=None)
+
+    s = sub.add_parser("train", parents=[_common()], help="train a PPO agent on the JAX twin",
+                       description="Trains a policy with PPO on the JAX twin of the world's env "
+                       "(random free starts, the world's goal; thousands of envs in one compiled "
+                       "call). Writes policy.npz, curve.csv (success rate and return against "
+                       "environment steps), learning_curve.png and train.json. Judge it in the "
+                       "Pymunk env with potnav evaluate.",
+                       epilog="examples:\n  potnav train open --steps 1000000\n  potnav train u_trap "
+                       "--steps 20000000 --out-dir out/u_trap", formatter_class=raw)
+    _world_arg(s)
+    f = pipeline.train
+    s.add_argument("--steps", type=_integer("--steps", 1, 10**11), default=_default(f, "steps"),
+                   help=f"environment steps in all (default {_default(f, 'steps'):,})")
+    s.add_argument("--envs", type=_integer("--envs", 1, 1_000_000), default=_default(f, "num_envs"),
+                   help=f"envs stepped together (default {_default(f, 'num_envs')})")
+    s.add_argument("--max-episode-steps", type=_integer("--max-episode-steps", 1, 10**6),
+                   default=_default(f, "max_episode_steps"),
+                   help=f"steps before an episode is truncated (default {_default(f, 'max_episode_steps')})")
+    s.add_argument("--collision-penalty", type=_positive("--collision-penalty", zero=True),
+                   default=_default(f, "collision_penalty"),
+                   help=f"reward lost per step in contact (default {_default(f, 'collision_penalty')}; "
+                   "the env's own 1.0 makes PPO keep still near walls)")
+    s.add_argument("--gradient-obs", action="store_true", help="observe the potential's -grad U")
+    s.add_argument("--resume", metavar="POLICY", default=None,
+                   help="go on training from this policy.npz (same world and observation)")
+    s.add_argument("--rays", type=_integer("--rays", 0, 1024), default=0,
+                   help="rays of the range scan observed (default 0)")
+    s.set_defaults(run=cmd_train)
+
+    s = sub.add_parser("evaluate", parents=[_common()],
+                       help="run a trained policy in the Pymunk env beside GradientPolicy",
+                       description="Runs a policy from potnav train in the Pymunk env (the twin "
+                       "trained, the original judges) from seeded random free starts, beside "
+                       "GradientPolicy on the same starts. Prints the success rates; writes "
+                       "evaluate.json and policies.png (the paths over the field).",
+                       epilog="examples:\n  potnav evaluate out/policy.npz\n  potnav evaluate "
+                       "out/u_trap/policy.npz --episodes 200", formatter_class=raw)
+    s.add_argument("policy", nargs="?", help="policy.npz written by potnav train")
+    s.add_argument("--world", default=None, help="the world (default: the one it was trained on)")
+    s.add_argument("--episodes", type=_integer("--episodes", 1, 100_000), default=100,
+                   help="seeded episodes per policy (default 100)")
+    s.add_argument("--no-baseline", action="store_true", help="skip GradientPolicy")
+    s.set_defaults(run=cmd_evaluate)
 
     s = sub.add_parser("demo", parents=[_common("figures")], help="render the gallery",
                        description="The whole pipeline on built-in worlds: writes the gallery "

@@ -254,3 +254,34 @@ def planners_figure(world, rows, drawn, ncols=4):
         ax.axis("off")
     fig.tight_layout()
     return fig
+
+
+def learning_curve_figure(curve, title):
+    """Success rate and mean return of the episodes ended in each update, against env steps."""
+    plt, fig, axes = new(2, 1, size=4.2)
+    steps = np.array([r["steps"] for r in curve], float)
+    for ax, key, label in ((axes[0, 0], "success_rate", "success rate"),
+                           (axes[0, 1], "return", "mean episode return")):
+        y = np.array([np.nan if r[key] is None else r[key] for r in curve], float)
+        ax.plot(steps, y, lw=1.2)
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_ylim(-0.02, 1.02)
+    fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def policies_figure(world, field, results):
+    """One panel per policy: its episodes' paths over the field, reached in one colour and
+    failed in another, its success rate in the title. ``results``: ``[(name, result)]``
+    with the ``paths`` and ``success`` of :func:`envs.evaluate_policy`."""
+    from potnav import plots
+    plt, fig, axes = new(len(results), 1, size=4.6)
+    for ax, (name, r) in zip(axes[0], results):
+        world_field(ax, world, field, resolution=120)
+        plots.draw_paths(ax, r["paths"], ["REACHED" if s else "MAX_STEPS" for s in r["success"]],
+                         lw=0.8)
+        ax.set_title(f"{name}: {r['success_rate']:.0%} of {r['episodes']} random starts",
+                     fontsize=10)
+    return fig

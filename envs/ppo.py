@@ -1,0 +1,357 @@
+r"""Proximal policy optimisation on the JAX twin, and the learned policy it leaves.
+
+A compact PPO (Schulman et al. 2017, clipped objective, GAE(λ)) in the style of
+PureJaxRL: the rollout, the advantages and the epochs of minibatch updates are one
+compiled function of the runner's state, called once per update from Python (so that a
+progress bar can follow); the optimiser is optax's Adam with gradient clipping. The actor
+and the critic are separate tanh MLPs on the observation scaled to [-1, 1] by the
+observation box (no running statistics: the policy is a pure function of its weights and
+the box); the actor's Gaussian has a state-independent log standard deviation and the env
+clips its samples to the action box. A truncated episode bootstraps from the value of its
+last observation (``info["final_observation"]`` of :class:`envs.AutoReset`).
+
+>>> import envs, envs.ppo as ppo
+>>> twin, params = envs.make_twin("open", random_start=True, auto_reset=True,
+...                               max_episode_steps=200)
+>>> cfg = ppo.PPOConfig(total_steps=1_000_000, num_envs=256, num_steps=32)
+>>> cfg.updates  # then: policy, curve = ppo.train(twin, params, cfg)
+122
+
+The learned policy is judged in the Pymunk env (``potnav evaluate``): the twin trains,
+the original judges.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from worlds.checks import ParameterError, integer, positive
+
+__all__ = ["PPOConfig", "LearnedPolicy", "train", "evaluate_twin", "mlp_init", "mlp_apply"]
+
+
+@dataclasses.dataclass(frozen=True)
+class PPOConfig:
+    """PPO's numbers (CleanRL's and PureJaxRL's defaults for continuous control, with
+    more envs and a longer horizon: gamma = 0.995, so that a success 200 steps away still
+    counts when the way out of u_trap's cup first leads away from the goal). ``total_steps`` env steps in all, in updates of ``num_envs`` x
+    ``num_steps``; each update runs ``epochs`` passes of ``minibatches`` minibatches."""
+
+    total_steps: int = 2_000_000
+    num_envs: int = 512
+    num_steps: int = 64
+    epochs: int = 4
+    minibatches: int = 8
+    learning_rate: float = 3e-4
+    anneal_lr: bool = True
+    gamma: float = 0.995
+    gae_lambda: float = 0.95
+    clip: float = 0.2
+    entropy_coef: float = 0.0
+    value_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    hidden: tuple = (64, 64)
+    log_std_init: float = -0.5
+    seed: int = 0
+
+    def validate(self) -> "PPOConfig":
+        me = "PPOConfig"
+        for name in ("total_steps", "num_envs", "num_steps", "epochs", "minibatches"):
+            integer(me, name, getattr(self, name), 1)
+        for name in ("learning_rate", "gamma", "gae_lambda", "clip", "max_grad_norm"):
+            positive(me, name, getattr(self, name))
+        positive(me, "entropy_coef", self.entropy_coef, zero=True)
+        positive(me, "value_coef", self.value_coef, zero=True)
+        if (self.num_envs * self.num_steps) % self.minibatches:
+            raise ParameterError(f"PPOConfig: num_envs * num_steps ({self.num_envs * self.num_steps}) "
+                                 f"is not a multiple of minibatches ({self.minibatches})")
+        if not self.hidden or any(int(h) < 1 for h in self.hidden):
+            raise ParameterError(f"PPOConfig: hidden {self.hidden!r} must be positive layer widths")
+        return self
+
+    @property
+    def updates(self) -> int:
+        return max(1, self.total_steps // (self.num_envs * self.num_steps))
+
+
+# -- networks ------------------------------------------------------------------------------
+def mlp_init(key, sizes, last_scale: float):
+    """A tanh MLP's layers ``[(W, b), ...]``: orthogonal weights (gain √2, the last
+    ``last_scale``), zero biases, as CleanRL initialises PPO's networks."""
+    layers = []
+    keys = jax.random.split(key, len(sizes) - 1)
+    for i, (k, n_in, n_out) in enumerate(zip(keys, sizes[:-1], sizes[1:])):
+        gain = last_scale if i == len(sizes) - 2 else np.sqrt(2.0)
+        w = jax.nn.initializers.orthogonal(gain)(k, (n_in, n_out), jnp.float32)
+        layers.append((w, jnp.zeros(n_out, jnp.float32)))
+    return layers
+
+
+def mlp_apply(layers, x):
+    for w, b in layers[:-1]:
+        x = jnp.tanh(x @ w + b)
+    w, b = layers[-1]
+    return x @ w + b
+
+
+def _scale(obs, low, high):
+    mid, half = 0.5 * (high + low), 0.5 * (high - low)
+    return (obs - mid) / jnp.where(half > 0, half, 1.0)
+
+
+def _log_prob(mean, log_std, a):
+    z = (a - mean) * jnp.exp(-log_std)
+    return jnp.sum(-0.5 * z * z - log_std - 0.5 * jnp.log(2 * jnp.pi), axis=-1)
+
+
+class _Runner(NamedTuple):
+    weights: Any
+    opt_state: Any
+    env_state: Any
+    obs: Any
+    key: Any
+    episode_return: Any
+
+
+# -- the learned policy ------------------------------------------------------------------
+class LearnedPolicy:
+    """The actor's mean action, clipped to the box: ``policy(obs)`` for one observation
+    ``[d]`` (or a goal-conditioned dict) or a batch ``[n, d]``, float32 actions. ``save``
+    and ``load`` write and read one ``.npz`` (weights, observation box and ``meta``, a
+    JSON-able dict of how it was trained: the world and the env's options)."""
+
+    def __init__(self, weights, low, high, meta=None):
+        self.weights = jax.tree.map(jnp.asarray, weights)
+        self.low, self.high = np.asarray(low, np.float32), np.asarray(high, np.float32)
+        self.meta = dict(meta or {})
+        self._act = jax.jit(lambda w, o: jnp.clip(mlp_apply(w["actor"], _scale(o, self.low, self.high)),
+                                                  -1.0, 1.0))
+
+    def __call__(self, obs, info=None):
+        if isinstance(obs, dict):
+            obs = obs["observation"]
+        obs = np.asarray(obs, np.float32)
+        if obs.shape[-1] != self.low.shape[0]:
+            raise ParameterError(f"LearnedPolicy: observations of size {obs.shape[-1]}, but it was "
+                                 f"trained on size {self.low.shape[0]} ({self.meta.get('options', {})})")
+        return np.asarray(self._act(self.weights, obs))
+
+    def save(self, path) -> str:
+        path = os.fspath(path)
+        flat, _ = jax.tree.flatten(self.weights)
+        np.savez(path, low=self.low, high=self.high, meta=json.dumps(self.meta),
+                 hidden=np.array([w.shape[1] for w, _ in self.weights["actor"][:-1]]),
+                 log_std=np.asarray(self.weights["log_std"]),
+                 **{f"w{i}": np.asarray(x) for i, x in enumerate(flat)})
+        return path if path.endswith(".npz") else path + ".npz"
+
+    @classmethod
+    def load(cls, path) -> "LearnedPolicy":
+        try:
+            data = np.load(os.fspath(path), allow_pickle=False)
+        except (OSError, ValueError) as e:
+            raise ParameterError(f"{os.fspath(path)}: not a saved policy ({e})") from None
+        try:
+            low, high, hidden = data["low"], data["high"], [int(h) for h in data["hidden"]]
+            meta = json.loads(str(data["meta"]))
+            template = _weights(jax.random.key(0), low.shape[0], tuple(hidden), 0.0)
+            leaves, treedef = jax.tree.flatten(template)
+            flat = [data[f"w{i}"] for i in range(len(leaves))]
+        except KeyError as e:
+            raise ParameterError(f"{os.fspath(path)}: not a saved policy (no {e})") from None
+        for got, want in zip(flat, leaves):
+            if got.shape != want.shape:
+                raise ParameterError(f"{os.fspath(path)}: a weight of shape {got.shape} where "
+                                     f"{want.shape} belongs")
+        return cls(jax.tree.unflatten(treedef, flat), low, high, meta)
+
+
+def _weights(key, n_obs, hidden, log_std_init):
+    ka, kc = jax.random.split(key)
+    return {"actor": mlp_init(ka, (n_obs, *hidden, 2), 0.01),
+            "critic": mlp_init(kc, (n_obs, *hidden, 1), 1.0),
+            "log_std": jnp.full(2, log_std_init, jnp.float32)}
+
+
+# -- training ------------------------------------------------------------------------------
+def _make_update(twin, params, config: PPOConfig, low, high, tx):
+    n, steps = config.num_envs, config.num_steps
+    batch = n * steps
+    mb = batch // config.minibatches
+    step_env = jax.vmap(twin.step, in_axes=(0, 0, 0, None))
+
+    def policy(w, obs):
+        x = _scale(obs, low, high)
+        return mlp_apply(w["actor"], x), w["log_std"], mlp_apply(w["critic"], x)[..., 0]
+
+    def rollout(runner: _Runner):
+        def one(carry, _):
+            w, env_state, obs, key, ep_ret = carry
+            key, k_act, k_env = jax.random.split(key, 3)
+            mean, log_std, value = policy(w, obs)
+            action = mean + jnp.exp(log_std) * jax.random.normal(k_act, mean.shape)
+            logp = _log_prob(mean, log_std, action)
+            obs2, env_state, reward, term, trunc, info = step_env(
+                jax.random.split(k_env, n), env_state, action, params)
+            # A truncated (not terminated) episode: bootstrap from its last observation.
+            v_final = policy(w, info["final_observation"].astype(jnp.float32))[2]
+            boot = jnp.where(trunc & ~term, config.gamma * v_final, 0.0)
+            done = term | trunc
+            ep_ret = ep_ret + reward
+            out = dict(obs=obs, action=action, logp=logp, value=value,
+                       reward=(reward + boot).astype(jnp.float32), done=done,
+                       ended=done, success=done & info["is_success"],
+                       episode_return=jnp.where(done, ep_ret, 0.0))
+            ep_ret = jnp.where(done, 0.0, ep_ret)
+            return (w, env_state, obs2.astype(jnp.float32), key, ep_ret), out
+
+        (w, env_state, obs, key, ep_ret), traj = jax.lax.scan(
+            one, (runner.weights, runner.env_state, runner.obs, runner.key,
+                  runner.episode_return), None, length=steps)
+        return runner._replace(env_state=env_state, obs=obs, key=key, episode_return=ep_ret), traj
+
+    def advantages(traj, last_value):
+        def back(carry, t):
+            gae, next_value = carry
+            nonterminal = 1.0 - t["done"].astype(jnp.float32)
+            delta = t["reward"] + config.gamma * next_value * nonterminal - t["value"]
+            gae = delta + config.gamma * config.gae_lambda * nonterminal * gae
+            return (gae, t["value"]), gae
+
+        _, adv = jax.lax.scan(back, (jnp.zeros_like(last_value), last_value),
+                              {k: traj[k] for k in ("done", "reward", "value")}, reverse=True)
+        return adv, adv + traj["value"]
+
+    def loss(w, b):
+        mean, log_std, value = policy(w, b["obs"])
+        logp = _log_prob(mean, log_std, b["action"])
+        ratio = jnp.exp(logp - b["logp"])
+        adv = (b["adv"] - b["adv"].mean()) / (b["adv"].std() + 1e-8)
+        pg = -jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - config.clip, 1 + config.clip) * adv).mean()
+        # No value clipping: with unnormalised returns (a contact costs 1 per step, a
+        # success brings 10) a clip of 0.2 on the value's change stalls the critic.
+        vf = 0.5 * ((value - b["ret"]) ** 2).mean()
+        entropy = jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e))
+        return pg + config.value_coef * vf - config.entropy_coef * entropy
+
+    def update(runner: _Runner):
+        runner, traj = rollout(runner)
+        last_value = policy(runner.weights, runner.obs)[2]
+        adv, ret = advantages(traj, last_value)
+        data = dict(obs=traj["obs"], action=traj["action"], logp=traj["logp"],
+                    value=traj["value"], adv=adv, ret=ret)
+        data = jax.tree.map(lambda x: x.reshape((batch,) + x.shape[2:]), data)
+
+        def epoch(carry, key):
+            w, opt_state = carry
+            perm = jax.random.permutation(key, batch)
+            shuffled = jax.tree.map(lambda x: x[perm].reshape((config.minibatches, mb) + x.shape[1:]),
+                                    data)
+
+            def minibatch(carry, b):
+                w, opt_state = carry
+                grads = jax.grad(loss)(w, b)
+                upd, opt_state = tx.update(grads, opt_state, w)
+                return (optax.apply_updates(w, upd), opt_state), None
+
+            return jax.lax.scan(minibatch, (w, opt_state), shuffled)[0], None
+
+        key, k_epochs = jax.random.split(runner.key)
+        (w, opt_state), _ = jax.lax.scan(epoch, (runner.weights, runner.opt_state),
+                                         jax.random.split(k_epochs, config.epochs))
+        ended = traj["ended"].sum()
+        metrics = dict(episodes=ended, successes=traj["success"].sum(),
+                       return_sum=traj["episode_return"].sum())
+        return runner._replace(weights=w, opt_state=opt_state, key=key), metrics
+
+    return jax.jit(update)
+
+
+def train(twin, params, config: PPOConfig = PPOConfig(), *, progress=None, meta=None,
+          init: "LearnedPolicy | None" = None):
+    """Trains a policy on ``twin`` (an :class:`envs.AutoReset` twin) with ``params`` (one
+    world's), from fresh weights or from those of ``init`` (a saved policy: training goes
+    on from it, with a fresh optimiser state). Returns ``(policy, curve)``: the :class:`LearnedPolicy` and one row per update,
+    ``steps`` (env steps so far), ``episodes`` ended in the update, their ``success_rate``
+    and mean ``return`` (NaN where none ended). ``progress(done, total)`` is called after
+    each update."""
+    from envs.twin import AutoReset
+
+    config = config.validate()
+    if not isinstance(twin, AutoReset):
+        raise ParameterError("ppo.train: the twin must reset its envs (make_twin(..., auto_reset=True))")
+    low, high = (jnp.asarray(v, jnp.float32) for v in twin.observation_bounds(params))
+    if low.ndim != 1:
+        raise ParameterError("ppo.train: params of one world (not a stack)")
+    key = jax.random.key(config.seed)
+    k_w, k_env, k_run = jax.random.split(key, 3)
+    weights = _weights(k_w, low.shape[0], tuple(int(h) for h in config.hidden),
+                       config.log_std_init)
+    if init is not None:
+        shapes = [np.shape(x) for x in jax.tree.leaves(weights)]
+        if [np.shape(x) for x in jax.tree.leaves(init.weights)] != shapes:
+            raise ParameterError(f"ppo.train: the policy to resume has other layers than "
+                                 f"{low.shape[0]} observations through hidden {tuple(config.hidden)}")
+        if not (np.array_equal(init.low, np.asarray(low)) and np.array_equal(init.high, np.asarray(high))):
+            raise ParameterError("ppo.train: the policy to resume was trained on another "
+                                 "observation box (another world or observation)")
+        weights = jax.tree.map(jnp.asarray, init.weights)
+    lr = (optax.linear_schedule(config.learning_rate, 0.0,
+                                config.updates * config.epochs * config.minibatches)
+          if config.anneal_lr else config.learning_rate)
+    tx = optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(lr, eps=1e-5))
+    obs, env_state = jax.vmap(twin.reset, in_axes=(0, None))(
+        jax.random.split(k_env, config.num_envs), params)
+    runner = _Runner(weights, tx.init(weights), env_state, obs.astype(jnp.float32), k_run,
+                     jnp.zeros(config.num_envs, jnp.float32))
+    update = _make_update(twin, params, config, low, high, tx)
+    curve, per_update = [], config.num_envs * config.num_steps
+    for i in range(config.updates):
+        runner, m = update(runner)
+        m = jax.device_get(m)
+        episodes = int(m["episodes"])
+        curve.append({"steps": (i + 1) * per_update, "episodes": episodes,
+                      "success_rate": float(m["successes"]) / episodes if episodes else float("nan"),
+                      "return": float(m["return_sum"]) / episodes if episodes else float("nan")})
+        if progress is not None:
+            progress(i + 1, config.updates)
+    return LearnedPolicy(runner.weights, low, high, meta), curve
+
+
+def evaluate_twin(policy: LearnedPolicy, twin, params, episodes: int = 512, *, seed: int = 0):
+    """The share of ``episodes`` twin episodes (reset by ``twin`` from ``seed``, run until
+    they end or the params' ``max_episode_steps``) that ``policy``'s mean action brings to
+    the goal: a quick judge in the twin (the Pymunk env is the real one)."""
+    from envs.twin import AutoReset
+
+    base = twin.twin if isinstance(twin, AutoReset) else twin
+    episodes = integer("evaluate_twin", "episodes", episodes, 1)
+    low, high = policy.low, policy.high
+    horizon = int(params.max_episode_steps)
+
+    @jax.jit
+    def run(weights, key):
+        obs, state = jax.vmap(base.reset, in_axes=(0, None))(jax.random.split(key, episodes), params)
+
+        def one(carry, _):
+            obs, state, done, success = carry
+            a = jnp.clip(mlp_apply(weights["actor"], _scale(obs.astype(jnp.float32), low, high)), -1, 1)
+            obs, state2, _, term, trunc, info = jax.vmap(base.step, in_axes=(None, 0, 0, None))(
+                key, state, a, params)
+            success = success | (~done & info["is_success"])
+            state = jax.tree.map(lambda old, new: jnp.where(
+                done.reshape(done.shape + (1,) * (old.ndim - 1)), old, new), state, state2)
+            return (obs, state, done | term | trunc, success), None
+
+        init = (obs, state, jnp.zeros(episodes, bool), jnp.zeros(episodes, bool))
+        return jax.lax.scan(one, init, None, length=horizon)[0][3].mean()
+
+    return float(run(policy.weights, jax.random.key(seed)))
