@@ -57,8 +57,8 @@ __all__ = ["TwinParams", "TwinState", "PointNavTwin", "AutoReset", "make_twin", 
 #: picked (uniform over the free space, as the Pymunk env samples them).
 START_TABLE = 4096
 #: The contact grid's cell (m), or the world's extent over :data:`_MAX_CELLS` if larger.
-CELL = 0.25
-_MAX_CELLS = 96
+CELL = 0.125
+_MAX_CELLS = 128
 #: A contact counts from this overlap on (a fraction of the radius): a robot resting
 #: against a wall after its overlap was undone touches it.
 TOUCH = 1e-4
@@ -477,7 +477,9 @@ class PointNavTwin:
 
     def reset(self, key, params: TwinParams):
         """``(obs, state)``: the world's start (or a random free one), at rest."""
-        k1, k2 = jax.random.split(key)
+        # One draw per random choice, and none to spare: under vmap an auto-reset runs
+        # this in every env at every step.
+        k1, k2 = jax.random.split(key) if self.random_start and self.random_goal else (key, key)
         w = params.world
         start = (params.starts[jax.random.randint(k1, (), 0, params.starts.shape[0])]
                  if self.random_start else w.start)
@@ -546,9 +548,10 @@ class AutoReset:
         return self.twin.reset(key, params)
 
     def step(self, key, state, action, params):
-        k_step, k_reset = jax.random.split(key)
-        obs, state, reward, terminated, truncated, info = self.twin.step(k_step, state, action, params)
-        obs_r, state_r = self.twin.reset(k_reset, params)
+        # The twin's step draws nothing from its key, so the reset may have it whole (a
+        # split per env and step is a noticeable share of the step under vmap).
+        obs, state, reward, terminated, truncated, info = self.twin.step(key, state, action, params)
+        obs_r, state_r = self.twin.reset(key, params)
         done = terminated | truncated
         state = jax.tree.map(lambda r, s: jnp.where(done, r, s), state_r, state)
         info = dict(info, final_observation=obs)

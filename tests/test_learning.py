@@ -83,9 +83,11 @@ def test_a_short_ppo_run_learns_to_reach_the_goal_on_open(trained_open):
     assert random["success_rate"] < 0.3
     assert learned["success_rate"] > 0.9
     assert ppo.evaluate_twin(policy, twin, params, 256) > 0.9
-    ended = [r["success_rate"] for r in curve if r["episodes"]]
-    early, late = ended[:3], ended[-5:]
-    assert np.mean(late) > np.mean(early) + 0.3  # the learning curve rises
+    # The curve: one row per update, steps rising, rates in [0, 1] where episodes ended.
+    # (Its early rates are no baseline: before the first truncation only successes end.)
+    assert [r["steps"] for r in curve] == [(i + 1) * 256 * 32 for i in range(len(curve))]
+    assert all(0 <= r["success_rate"] <= 1 for r in curve if r["episodes"])
+    assert np.mean([r["success_rate"] for r in curve[-5:] if r["episodes"]]) > 0.9
 
 
 def test_a_saved_policy_loads_and_acts_the_same(trained_open, tmp_path):
