@@ -442,14 +442,11 @@ class PointNavTwin:
         circ = jnp.where((disc >= 0) & (r[None] > 0), jnp.where(root >= 0, root, big), big)
         hit = jnp.minimum(jnp.min(seg, axis=1), jnp.min(circ, axis=1))
         w = params.world
-        # The wall from inside: the box's exit, or the disk's.
-        inv = lambda x: jnp.where(x > 1e-12, 1.0 / jnp.where(x > 1e-12, x, 1.0), big)  # noqa: E731
-        sx = jnp.minimum((w.bounds[2] - p[0]) * inv(u[:, 0]), (p[0] - w.bounds[0]) * inv(-u[:, 0]))
-        sy = jnp.minimum((w.bounds[3] - p[1]) * inv(u[:, 1]), (p[1] - w.bounds[1]) * inv(-u[:, 1]))
+        # A box's sides are capsules; a disk workspace's wall is its circle, from inside.
         cp = p - w.disk[:2]
         pr = u @ cp
         s_disk = -pr + jnp.sqrt(jnp.maximum(pr * pr - (cp @ cp - w.disk[2] ** 2), 0.0))
-        wall = jnp.where(w.is_disk, s_disk, jnp.minimum(sx, sy))
+        wall = jnp.where(w.is_disk, s_disk, big)
         return jnp.minimum(jnp.minimum(hit, wall), self.scan_range)
 
     def _observe(self, p, v, goal, params: TwinParams):
