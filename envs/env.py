@@ -26,11 +26,9 @@ REWARD_TYPES = ("sparse", "dense")
 
 def goal_reward(achieved_goal, desired_goal, goal_tolerance: float, reward_type: str):
     """The goal-conditioned reward for goals in the last axis (``[..., 2]`` each, any
-    leading batch): float64 ``[...]``. Shared by :meth:`PotentialNavEnv.compute_reward`
-    and the JAX twin (whose ``jnp`` arrays it takes as they are)."""
-    xp = np if isinstance(achieved_goal, (np.ndarray, list, tuple, float, int)) else jax.numpy
-    a = xp.asarray(achieved_goal)
-    d = xp.sqrt(xp.sum((a - xp.asarray(desired_goal)) ** 2, axis=-1))
+    leading batch): ``[...]``. :meth:`PotentialNavEnv.compute_reward` and ``step`` both
+    call it."""
+    d = np.sqrt(np.sum((np.asarray(achieved_goal) - np.asarray(desired_goal)) ** 2, axis=-1))
     if reward_type == "dense":
         return -d
     return -(d > goal_tolerance).astype(d.dtype)

@@ -15,7 +15,7 @@ import jax
 import numpy as np
 
 import fields
-from worlds.checks import positive
+from worlds.checks import integer, positive
 
 __all__ = ["GradientPolicy", "evaluate_policy"]
 
@@ -103,8 +103,6 @@ def evaluate_policy(env, policy, episodes: int, *, seed: int = 0, max_steps: int
     or after ``max_steps`` steps. Returns ``success_rate``, ``successes``, ``mean_steps``,
     ``contacts`` (episodes that touched something) and, with ``keep_paths``, ``paths``
     (each ``[n, 2]``, m) and ``success`` (per episode)."""
-    from worlds.checks import integer
-
     episodes = integer("evaluate_policy", "episodes", episodes, 1)
     max_steps = integer("evaluate_policy", "max_steps", max_steps, 1)
     successes, steps, contacts, paths, flags = 0, [], 0, [], []

@@ -202,7 +202,8 @@ def _make_update(twin, params, config: PPOConfig, low, high, tx):
             obs2, env_state, reward, term, trunc, info = step_env(
                 jax.random.split(k_env, n), env_state, action, params)
             # A truncated (not terminated) episode: bootstrap from its last observation.
-            v_final = policy(w, info["final_observation"].astype(jnp.float32))[2]
+            v_final = mlp_apply(w["critic"], _scale(info["final_observation"].astype(jnp.float32),
+                                                    low, high))[..., 0]
             boot = jnp.where(trunc & ~term, config.gamma * v_final, 0.0)
             done = term | trunc
             ep_ret = ep_ret + reward

@@ -174,9 +174,9 @@ def near_primitives(world: worlds.World, robot: RobotParams = RobotParams()):
 
 
 def _one_params(world: worlds.World, robot, field_params, rewards, max_steps, seed, dtype,
-                sizes=None):
+                sizes=None, grid=None):
     a, b, r = _capsules(world)
-    origin, cell, table = near_primitives(world, robot)
+    origin, cell, table = grid if grid is not None else near_primitives(world, robot)
     if sizes is not None:  # pad to the stack's sizes: capsules, grid, near set
         n_cap, gx, gy, gk = sizes
         pad_a = np.full((n_cap, 2), _FAR)
@@ -240,11 +240,11 @@ def twin_params(world, *, robot: RobotParams = RobotParams(),
         w = loaded[0]
         return TwinParams(world=fields.compile_world(w, dtype=dtype),
                           **_one_params(w, robot, field_params, rewards, max_steps, seed, dtype))
-    grids = [near_primitives(w, robot)[2] for w in loaded]
+    grids = [near_primitives(w, robot) for w in loaded]
     sizes = (max(len(_capsules(w)[0]) for w in loaded),
-             *(max(g.shape[i] for g in grids) for i in range(3)))
-    each = [_one_params(w, robot, field_params, rewards, max_steps, seed, dtype, sizes)
-            for w in loaded]
+             *(max(g[2].shape[i] for g in grids) for i in range(3)))
+    each = [_one_params(w, robot, field_params, rewards, max_steps, seed, dtype, sizes, g)
+            for w, g in zip(loaded, grids)]
     stacked = {k: jax.tree.map(lambda *v: jnp.stack(v), *[e[k] for e in each]) for k in each[0]}
     return TwinParams(world=fields.compile_worlds(loaded, dtype=dtype), **stacked)
 
