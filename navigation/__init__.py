@@ -17,7 +17,7 @@ import importlib
 
 from navigation.timing import (
     BSPLINE, CATMULL_ROM, CORNERS, PROFILES, VIA_METHODS, Jump, LimitReport, PathNotClear,
-    Trajectory, TrajectorySample, concatenate, cubic, quintic, scurve, scurve_time, shortcut_path,
+    Trajectory, TrajectorySample, concatenate, cubic, linear, quintic, scurve, scurve_time, shortcut_path,
     simplify_path, time_parameterise, trajectory_clearance, trapezoidal, trapezoidal_time,
     via_points,
 )
@@ -29,7 +29,7 @@ _PLANNING = ("METHODS", "BatchResult", "DescentConfig", "DescentParams", "Descen
              "straight_line", "NotesResult", "notes_optimise", "sampling")
 
 __all__ = list(_PLANNING) + [
-    "Trajectory", "TrajectorySample", "LimitReport", "concatenate", "cubic", "quintic",
+    "Trajectory", "TrajectorySample", "LimitReport", "concatenate", "linear", "cubic", "quintic",
     "trapezoidal", "trapezoidal_time", "scurve", "scurve_time", "via_points",
     "VIA_METHODS", "CATMULL_ROM", "BSPLINE", "time_parameterise", "simplify_path", "shortcut_path",
     "PROFILES", "CORNERS", "Jump", "PathNotClear", "trajectory_clearance"]

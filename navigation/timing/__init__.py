@@ -7,7 +7,7 @@ time-optimal TOPP-RA), all as a :class:`Trajectory` (a SciPy ``PPoly``) whose
 :meth:`Trajectory.limits` report counts the jumps at its knots.
 """
 
-from navigation.timing.profiles import cubic, quintic, scurve, scurve_time, trapezoidal, trapezoidal_time
+from navigation.timing.profiles import linear, cubic, quintic, scurve, scurve_time, trapezoidal, trapezoidal_time
 from navigation.timing.corners import CORNERS
 from navigation.timing.retime import (
     PROFILES, PathNotClear, shortcut_path, simplify_path, time_parameterise, trajectory_clearance,
@@ -16,7 +16,7 @@ from navigation.timing.topp import toppra_duration
 from navigation.timing.trajectory import Jump, LimitReport, Trajectory, TrajectorySample, concatenate
 from navigation.timing.via import BSPLINE, CATMULL_ROM, VIA_METHODS, via_points
 
-__all__ = ["Trajectory", "TrajectorySample", "LimitReport", "concatenate", "cubic", "quintic",
+__all__ = ["Trajectory", "TrajectorySample", "LimitReport", "concatenate", "linear", "cubic", "quintic",
            "trapezoidal", "trapezoidal_time", "scurve", "scurve_time", "via_points",
            "VIA_METHODS", "CATMULL_ROM", "BSPLINE", "time_parameterise", "simplify_path", "shortcut_path",
            "PROFILES", "CORNERS", "Jump", "PathNotClear", "trajectory_clearance", "toppra_duration"]

@@ -6,6 +6,9 @@ starts and ends together. Coefficients follow the lecture notes (Niku ch. 5, Cra
 * cubic: :math:`a_0 = q_0,\ a_1 = v_0,\ a_2 = 3\Delta/T^2 - (2v_0 + v_f)/T,\
   a_3 = -2\Delta/T^3 + (v_f + v_0)/T^2`, with :math:`\Delta = q_f - q_0`.
 * quintic: the 6x6 boundary-value system in position, velocity and acceleration.
+* linear: constant velocity from start to end, the lecture notes' joint-space example
+  (Niku sec. 5.4: "the arm will be instantaneously accelerated"); it jumps from rest to
+  speed and back, so its limit report names those two jumps and an unbounded acceleration.
 * trapezoidal (LSPB): constant acceleration, cruise, constant deceleration.
 * scurve: the jerk-limited double S (Biagiotti and Melchiorri, *Trajectory Planning for
   Automatic Machines and Robots*, sec. 3.4), minimum time, rest to rest.
@@ -26,7 +29,7 @@ from navigation.timing.trajectory import (
 )
 from worlds.checks import ParameterError, fail
 
-__all__ = ["cubic", "quintic", "trapezoidal", "scurve", "trapezoidal_time", "scurve_time", "lspb_axis"]
+__all__ = ["linear", "cubic", "quintic", "trapezoidal", "scurve", "trapezoidal_time", "scurve_time", "lspb_axis"]
 
 
 def _axes(owner, *values, names):
@@ -58,6 +61,39 @@ def cubic(q0, qf, duration, v0=0.0, vf=0.0) -> Trajectory:
     a2 = 3 * d / T**2 - (2 * v0 + vf) / T
     a3 = -2 * d / T**3 + (vf + v0) / T**2
     return from_pieces([0.0, T], np.stack([a3, a2, v0, q0])[:, None, :])
+
+
+def linear(q0, qf, duration=None, *, v_max=None) -> Trajectory:
+    """Constant velocity from ``q0`` to ``qf``: by ``duration``, or in minimum time at
+    ``v_max`` (per axis), every axis arriving together (the notes' normalised joints).
+
+    It starts and stops with a velocity jump from and to rest: ``info["rest_ends"]`` makes
+    :meth:`Trajectory.limits` list both jumps, so its acceleration is never within a limit.
+    For the non-normalised case (each axis at its own ``v_max``, stopping when it arrives),
+    see :func:`arms.joint_trajectory`.
+
+    Examples:
+      >>> tr = linear([20.0, 30.0], [40.0, 80.0], v_max=10.0)    # degrees, 10 deg/s
+      >>> tr.duration, tr.sample([1.0]).q.round(6).tolist()
+      (5.0, [[24.0, 40.0]])
+      >>> tr.limits().within(v_max=10.0), tr.limits().within(a_max=1e6)
+      (True, False)
+    """
+    q0, qf = _axes("linear", q0, qf, names=("q0", "qf"))
+    d = qf - q0
+    n = len(d)
+    if (duration is None) == (v_max is None):
+        raise ParameterError("linear: give a duration or v_max (not both)")
+    if duration is None:
+        v = np.broadcast_to(check_positive("linear", "v_max", v_max), (n,)).astype(float)
+        T = float(np.max(np.abs(d) / v))
+        if T == 0:
+            return Trajectory(None, hold=q0, info={"profile": ["rest"] * n})
+    else:
+        T = _duration("linear", duration)
+    tr = from_pieces([0.0, T], np.stack([d / T, q0])[:, None, :])
+    tr.info.update(profile=["rest" if d[i] == 0 else "linear" for i in range(n)], rest_ends=True)
+    return tr
 
 
 def quintic(q0, qf, duration, v0=0.0, vf=0.0, a0=0.0, af=0.0) -> Trajectory:

@@ -73,7 +73,8 @@ CONTINUITY_RTOL = 1.0e-7
 class LimitReport:
     """The largest |velocity|, |acceleration| and |jerk| of each axis and when they occur,
     found analytically: inside every piece (at its ends and where the next derivative
-    vanishes), and across every interior knot, where a jump of position, velocity or
+    vanishes), and across every interior knot (and at the two ends of a trajectory whose
+    ``info["rest_ends"]`` says it starts and stops at rest), where a jump of position, velocity or
     acceleration makes the derivative above it unbounded: that peak is ``inf`` at the knot,
     and every jump is listed in ``jumps``.
 
@@ -190,6 +191,8 @@ class Trajectory:
                 best[ax], when[ax] = val[i], x[i] + t[i]
             peaks.append([best, when])
         jumps = self._jumps([np.max(np.abs(self.pp.c[-1]), axis=0)] + [p[0] for p in peaks])
+        jumps += self._rest_jumps(peaks[0][0])
+        jumps.sort(key=lambda jp: -abs(jp.size))
         for jp in jumps:  # largest first: the first jump of each (order, axis) is its time
             best, when = peaks[jp.order]
             if np.isfinite(best[jp.axis]):
@@ -224,6 +227,18 @@ class Trajectory:
             for i, ax in zip(*np.nonzero(np.abs(size) > tol)):
                 out.append(Jump(order, int(ax), float(x[i + 1]), float(size[i, ax])))
         out.sort(key=lambda jp: -abs(jp.size))
+        return out
+
+    def _rest_jumps(self, v_peak) -> list:
+        """With ``info["rest_ends"]`` (a trajectory from rest to rest that starts or stops
+        moving, such as :func:`~navigation.timing.linear`): the velocity jumps at its two ends."""
+        if not self.info.get("rest_ends"):
+            return []
+        out = []
+        for t in (0.0, self.duration):
+            v = np.asarray(self._d[0](t), float) if self._d[0] is not None else np.zeros(self.n_axes)
+            for ax in np.nonzero(np.abs(v) > CONTINUITY_RTOL * v_peak + 1e-300)[0]:
+                out.append(Jump(1, int(ax), t, float(v[ax] if t == 0.0 else -v[ax])))
         return out
 
     def then(self, other: "Trajectory", velocity_jumps: bool = False) -> "Trajectory":

@@ -1,0 +1,218 @@
+r"""Inverse kinematics: damped least squares (Levenberg-Marquardt) within joint limits, with
+failures labelled instead of wrong answers.
+
+The residual is the task error: position (``xy`` or ``xyz``), and for a ``pose`` arm also
+the difference of the rotation matrices :math:`R(q) - R^*` scaled by the arm's reach, which
+is zero only when the orientations agree (unlike the skew-part error, which also vanishes
+at half a turn). Each iteration takes
+:math:`\Delta q = (J^\top J + \lambda\,\mathrm{diag}(J^\top J))^{-1} J^\top e`,
+projects ``q + Δq`` onto the joint limits, and keeps it only if the error falls (then
+:math:`\lambda \leftarrow \lambda/3`, else :math:`\lambda \leftarrow 4\lambda`), so it is
+damped far from the solution and Gauss-Newton (quadratic) near it. The seed and ``restarts``
+more starts (seeded, within the limits) run together; the answer is the solution nearest the
+seed: the branch the seed picks.
+
+Labels (:class:`IKStatus`), decided on the host after the solve: ``SOLVED`` (position within
+``tol`` times the reach and orientation within ``tol`` rad, measured with SciPy's
+``Rotation``), ``OUT_OF_REACH`` (the target lies outside the shell of :attr:`Arm.reach`: no
+configuration reaches it), ``JOINT_LIMIT`` (a joint rests on a limit that the error pushes
+it against), ``SINGULAR`` (stuck at a configuration whose Jacobian has lost rank: the
+target is at the edge of the workspace or the solver cannot leave the singularity) and
+``NOT_CONVERGED``.
+"""
+
+from __future__ import annotations
+
+import enum
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from arms.chain import Arm, check_q
+from worlds.checks import ParameterError, fail, finite, integer, positive
+
+__all__ = ["IKStatus", "IKResult", "inverse_kinematics", "target_pose", "SINGULAR_RTOL"]
+
+#: A configuration is singular when the smallest singular value of its task Jacobian is
+#: below this fraction of the largest.
+SINGULAR_RTOL = 1.0e-4
+
+
+class IKStatus(enum.IntEnum):
+    SOLVED = 0
+    OUT_OF_REACH = 1
+    JOINT_LIMIT = 2
+    SINGULAR = 3
+    NOT_CONVERGED = 4
+
+
+class IKResult(NamedTuple):
+    """Per target: ``q`` ``[..., n]`` (the best configuration found, meaningful only where
+    ``status`` is ``SOLVED``), ``status`` ``[...]`` (:class:`IKStatus` values),
+    ``position_error`` (task units), ``angle_error`` (rad; 0 without orientation) and
+    ``sigma_min`` (the task Jacobian's smallest singular value at ``q``)."""
+
+    q: np.ndarray
+    status: np.ndarray
+    position_error: np.ndarray
+    angle_error: np.ndarray
+    sigma_min: np.ndarray
+
+    @property
+    def solved(self) -> np.ndarray:
+        return self.status == IKStatus.SOLVED
+
+
+def target_pose(position, rotvec=None) -> np.ndarray:
+    """A 4x4 pose from a position ``[..., 3]`` and an angle-axis rotation vector ``[..., 3]``
+    (SciPy's ``Rotation.from_rotvec``; none: the identity)."""
+    p = finite("target_pose", "position", position, array=True)
+    if p.shape[-1:] != (3,):
+        fail("target_pose", "position", "of shape [..., 3]", got=f"shape {p.shape}")
+    T = np.broadcast_to(np.eye(4), p.shape[:-1] + (4, 4)).copy()
+    T[..., :3, 3] = p
+    if rotvec is not None:
+        r = finite("target_pose", "rotvec", rotvec, array=True)
+        if r.shape != p.shape:
+            fail("target_pose", "rotvec", f"of the position's shape {p.shape}", got=f"shape {r.shape}")
+        T[..., :3, :3] = Rotation.from_rotvec(r.reshape(-1, 3)).as_matrix().reshape(p.shape[:-1] + (3, 3))
+    return T
+
+
+def _targets(arm: Arm, target):
+    """Targets as ``[N, 4, 4]`` poses (positions padded) and their leading shape."""
+    t = finite("inverse_kinematics", "target", target, array=True)
+    if arm.task == "pose":
+        if t.shape[-2:] != (4, 4):
+            fail("inverse_kinematics", "target", "4x4 poses [..., 4, 4] for a pose arm "
+                 "(see arms.target_pose)", got=f"shape {t.shape}")
+        R = t[..., :3, :3]
+        if not np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3), atol=1e-6):
+            raise ParameterError("inverse_kinematics: target rotations must be orthonormal")
+        return t.reshape(-1, 4, 4), t.shape[:-2]
+    m = 2 if arm.task == "xy" else 3
+    if t.ndim == 0 or t.shape[-1] != m:
+        fail("inverse_kinematics", "target", f"positions [..., {m}] for an {arm.task} arm", got=f"shape {t.shape}")
+    T = np.broadcast_to(np.eye(4), t.shape[:-1] + (4, 4)).copy()
+    T[..., :m, 3] = t
+    if m == 2:
+        T[..., 2, 3] = np.asarray(arm.base)[2, 3]
+    return T.reshape(-1, 4, 4), t.shape[:-1]
+
+
+@functools.lru_cache(maxsize=64)
+def _solver(arm: Arm, iterations: int):
+    lo, hi = arm.qlim[:, 0], arm.qlim[:, 1]
+    s = arm.scale
+
+    def residual(q, T):
+        F = arm.pose(q)
+        if arm.task == "xy":
+            return T[:2, 3] - F[:2, 3]
+        if arm.task == "xyz":
+            return T[:3, 3] - F[:3, 3]
+        return jnp.concatenate([T[:3, 3] - F[:3, 3], s * (T[:3, :3] - F[:3, :3]).ravel()])
+
+    def solve(q, T):
+        def body(_, carry):
+            q, lam, e2 = carry
+            e = residual(q, T)
+            J = -jax.jacfwd(residual)(q, T)
+            A = J.T @ J
+            dq = jnp.linalg.solve(A + lam * (jnp.diag(jnp.diag(A)) + 1e-12 * s * s * jnp.eye(arm.n)), J.T @ e)
+            dq = dq * jnp.minimum(1.0, 0.5 / jnp.maximum(jnp.max(jnp.abs(dq)), 1e-300))  # at most 0.5 rad
+            qn = jnp.clip(q + dq, lo, hi)
+            en = residual(qn, T)
+            en2 = en @ en
+            ok = en2 < e2
+            return (jnp.where(ok, qn, q), jnp.clip(jnp.where(ok, lam / 3, lam * 4), 1e-15, 1e8),
+                    jnp.where(ok, en2, e2))
+
+        q = jnp.clip(q, lo, hi)
+        e0 = residual(q, T)
+        q, _, _ = jax.lax.fori_loop(0, iterations, body, (q, jnp.asarray(1e-2, q.dtype), e0 @ e0))
+        e = residual(q, T)
+        J = arm.task_jacobian(q)
+        sv = jnp.linalg.svd(J, compute_uv=False)
+        grad = (-jax.jacfwd(residual)(q, T)).T @ e  # the descent direction of |e|²/2
+        return q, arm.pose(q), sv[-1], sv[0], grad
+
+    return jax.jit(jax.vmap(solve))
+
+
+def inverse_kinematics(arm: Arm, target, seed=None, *, tol: float | None = None, iterations: int = 60,
+                       restarts: int = 8, key: int = 0) -> IKResult:
+    """Joint angles that put the end effector at ``target``, honouring the joint limits.
+
+    Args:
+      arm: an :class:`~arms.Arm`.
+      target: positions ``[..., 2]`` (xy arms) or ``[..., 3]`` (xyz), or 4x4 poses
+        ``[..., 4, 4]`` (pose arms; :func:`target_pose` builds them from angle-axis).
+      seed: ``[n]`` or ``[..., n]`` joint angles, rad: the solution nearest it is returned
+        (the middle of the limits when not given).
+      tol: the position tolerance as a fraction of the arm's reach, and the orientation
+        tolerance in rad (default 1e-10 in float64, 1e-5 in float32).
+      iterations: Levenberg-Marquardt iterations per start.
+      restarts: further starts, uniform within the limits (seeded by ``key``).
+
+    Returns: an :class:`IKResult`; see the module docstring for the labels.
+
+    Examples:
+      >>> import numpy as np, arms
+      >>> r = inverse_kinematics(arms.planar_2r(), [[1.0, 1.0], [3.0, 0.0]], seed=[0.0, 1.0])
+      >>> [s.name for s in map(IKStatus, r.status)], (np.degrees(r.q[0]).round(3) + 0.0).tolist()
+      (['SOLVED', 'OUT_OF_REACH'], [0.0, 90.0])
+    """
+    T, shape = _targets(arm, target)
+    N = len(T)
+    x64 = jnp.result_type(float) == jnp.float64
+    tol = (1e-10 if x64 else 1e-5) if tol is None else positive("inverse_kinematics", "tol", tol, lo=1e-14, hi=0.5)
+    iterations = integer("inverse_kinematics", "iterations", iterations, lo=1, hi=10_000)
+    restarts = integer("inverse_kinematics", "restarts", restarts, lo=0, hi=1000)
+    lo, hi = arm.qlim[:, 0], arm.qlim[:, 1]
+    if seed is None:
+        seeds = np.broadcast_to((lo + hi) / 2, (N, arm.n))
+    else:
+        sd = check_q(arm, seed, "inverse_kinematics")
+        if sd.ndim > 1 and sd.shape[:-1] != shape:
+            fail("inverse_kinematics", "seed", f"[{arm.n}] or of the targets' shape {shape + (arm.n,)}",
+                 got=f"shape {sd.shape}")
+        seeds = np.broadcast_to(sd.reshape(-1, arm.n) if sd.ndim > 1 else sd, (N, arm.n))
+    rng = np.random.default_rng(key)
+    starts = np.concatenate([seeds[:, None], lo + (hi - lo) * rng.random((N, restarts, arm.n))], axis=1)
+    K = restarts + 1
+    dt = jnp.result_type(float)
+    q, F, smin, smax, grad = (np.asarray(x, float) for x in _solver(arm, iterations)(
+        jnp.asarray(starts.reshape(N * K, arm.n), dt), jnp.asarray(np.repeat(T, K, axis=0), dt)))
+    Tk = np.repeat(T, K, axis=0)
+    m = 2 if arm.task == "xy" else 3
+    perr = np.linalg.norm(F[:, :m, 3] - Tk[:, :m, 3], axis=1)
+    if arm.task == "pose":
+        aerr = Rotation.from_matrix(np.einsum("nji,njk->nik", Tk[:, :3, :3], F[:, :3, :3])).magnitude()
+    else:
+        aerr = np.zeros(len(q))
+    solved = (perr <= tol * arm.scale) & (aerr <= max(tol, 1e-12))
+    # The branch the seed picks: the solved start whose answer is nearest the seed.
+    dist = np.linalg.norm(q.reshape(N, K, arm.n) - seeds[:, None], axis=2)
+    dist = np.where(solved.reshape(N, K), dist, np.inf)
+    pick = np.where(np.isfinite(dist.min(1)), np.argmin(dist, 1), 0)  # none solved: the seed's run
+    idx = np.arange(N) * K + pick
+    q, perr, aerr, smin, smax, grad = q[idx], perr[idx], aerr[idx], smin[idx], smax[idx], grad[idx]
+    status = np.full(N, IKStatus.NOT_CONVERGED, int)
+    centre, r_min, r_max = arm.reach
+    r = np.linalg.norm(T[:, :m, 3] - centre[:m], axis=1)
+    eps = 1e-9 * arm.scale
+    outside = (r > r_max + eps) | (r < r_min - eps)
+    q_lo, q_hi = q <= lo + 1e-9, q >= hi - 1e-9
+    pushed = np.any((q_lo & (grad < 0)) | (q_hi & (grad > 0)), axis=1)
+    singular = smin <= SINGULAR_RTOL * np.maximum(smax, 1e-300)
+    status = np.where(singular, IKStatus.SINGULAR, status)
+    status = np.where(pushed, IKStatus.JOINT_LIMIT, status)
+    status = np.where(outside, IKStatus.OUT_OF_REACH, status)
+    status = np.where(solved[idx], IKStatus.SOLVED, status)
+    return IKResult(q.reshape(shape + (arm.n,)), status.reshape(shape), perr.reshape(shape),
+                    aerr.reshape(shape), smin.reshape(shape))

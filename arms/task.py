@@ -1,0 +1,254 @@
+r"""Task-space (Cartesian) trajectories: a straight line or via wayframes in position and
+angle-axis orientation, timed along the path by a profile of :mod:`navigation.timing`, and
+converted to joints by inverse kinematics at every sample (Niku sec. 5.3-5.4 and 5.9: the
+procedure "increment t, compute the hand's pose from the trajectory function, solve the
+inverse kinematics, send the joints").
+
+The path parameter runs along each segment from one wayframe to the next; a segment's length
+is ``hypot(|Δp|, ρ |Δθ|)`` with the rotation ``Δθ`` (SciPy ``Rotation``, the angle of the
+relative rotation) weighed by ``rotation_scale`` ρ (a length). Orientation is SciPy's
+``Slerp`` between the wayframes, position linear; the profile runs along each segment, rest
+to rest (the trapezoidal profile along a line is the notes' division by x = ½at² until
+cruise; the linear profile sampled evenly is their division into equal segments).
+
+What can go wrong is detected and labelled (:data:`PROBLEMS`), never hidden:
+
+* ``out_of_reach``: a sample outside the workspace (the line leaves it);
+* ``joint_limit``: a sample reachable only beyond a joint limit;
+* ``singular``: a sample at or near a singularity (the task Jacobian's singular values
+  ratio below ``singular_rtol``): the joint rates blow up as ``1/σ_min``;
+* ``joint_rate``: a joint rate ``J⁺ẋ`` above ``joint_v_max``;
+* ``branch_jump``: consecutive samples more than ``max_joint_step`` apart in a joint (the
+  notes' "sudden change in the joint angles", figure 5.3b);
+* ``not_converged``: IK failed for another reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from arms.chain import Arm, check_q, end_pose, jacobian
+from arms.ik import IKStatus, inverse_kinematics
+from arms.joint import JOINT_PROFILES, joint_trajectory
+from navigation.timing import VIA_METHODS, Trajectory, concatenate, via_points
+from navigation.timing.trajectory import check_finite, check_positive
+from worlds.checks import ParameterError, fail, integer, one_of, positive
+
+__all__ = ["PROBLEMS", "TaskProblem", "TaskTrajectory", "task_trajectory"]
+
+PROBLEMS = ("out_of_reach", "joint_limit", "singular", "joint_rate", "branch_jump", "not_converged")
+_IK_PROBLEM = {IKStatus.OUT_OF_REACH: "out_of_reach", IKStatus.JOINT_LIMIT: "joint_limit",
+               IKStatus.SINGULAR: "singular", IKStatus.NOT_CONVERGED: "not_converged"}
+
+
+class TaskProblem(NamedTuple):
+    """One labelled problem: ``kind`` (one of :data:`PROBLEMS`), the sample ``index``, its
+    time ``t`` (s) and a ``detail`` in words."""
+
+    kind: str
+    index: int
+    t: float
+    detail: str
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskTrajectory:
+    """A task-space trajectory and its joint-space image.
+
+    Attributes:
+      times: ``[N]`` sample times, s.
+      points: ``[N, m]`` the path's end-effector positions at the samples (m = 2 or 3).
+      poses: ``[N, 4, 4]`` the path's poses at the samples.
+      q: ``[N, n]`` IK solutions (meaningful where ``status`` is SOLVED).
+      status: ``[N]`` :class:`~arms.IKStatus` per sample.
+      deviation: ``[N]`` distance of FK(q) from the path at the samples (task units).
+      deviation_between: the largest distance of the joint trajectory's end effector from
+        the timed path between samples (4 points per interval); NaN without a joint trajectory.
+      sigma_ratio: ``[N]`` σ_min / σ_max of the task Jacobian at the samples.
+      joint_rates: ``[N, n]`` ``J⁺ ẋ`` at the samples (rad/s).
+      path: the timed path parameter (a 1-axis Trajectory of arc length).
+      joint: a Trajectory through the samples (``joint_method``), or None when a sample failed.
+      problems: a tuple of :class:`TaskProblem`.
+    """
+
+    times: np.ndarray
+    points: np.ndarray
+    poses: np.ndarray
+    q: np.ndarray
+    status: np.ndarray
+    deviation: np.ndarray
+    deviation_between: float
+    sigma_ratio: np.ndarray
+    joint_rates: np.ndarray
+    path: Trajectory
+    joint: Trajectory | None
+    problems: tuple
+
+    @property
+    def ok(self) -> bool:
+        """No problem at all."""
+        return not self.problems
+
+    def kinds(self) -> set:
+        """The kinds of problem found."""
+        return {p.kind for p in self.problems}
+
+
+def _wayframes(arm: Arm, waypoints, rotvecs, q_seed):
+    W = check_finite("task_trajectory", "waypoints", waypoints).astype(float)
+    m = 2 if arm.task == "xy" else 3
+    if W.ndim != 2 or W.shape[1] != m or len(W) < 2:
+        fail("task_trajectory", "waypoints", f"[k >= 2, {m}] positions for the {arm.name} arm",
+             got=f"shape {W.shape}")
+    base_pose = end_pose(arm, q_seed)
+    if rotvecs is None:
+        R = Rotation.from_matrix(np.broadcast_to(base_pose[:3, :3], (len(W), 3, 3)))
+    else:
+        if arm.task != "pose":
+            raise ParameterError(f"task_trajectory: rotvecs need a pose arm; {arm.name} is {arm.task}")
+        rv = check_finite("task_trajectory", "rotvecs", rotvecs).astype(float)
+        if rv.shape != (len(W), 3):
+            fail("task_trajectory", "rotvecs", f"[{len(W)}, 3] angle-axis vectors", got=f"shape {rv.shape}")
+        R = Rotation.from_rotvec(rv)
+    P = np.zeros((len(W), 3))
+    P[:, :m] = W
+    if m == 2:
+        P[:, 2] = base_pose[2, 3]
+    return P, R, m
+
+
+def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapezoidal",
+                    duration=None, v_max=None, a_max=None, j_max=None, samples: int | None = None,
+                    seed=None, rotation_scale: float | None = None, joint_method: str = "cubic-c2",
+                    joint_v_max=None, singular_rtol: float = 1e-2,
+                    max_joint_step: float = np.pi / 4) -> TaskTrajectory:
+    """A timed path through ``waypoints`` (a straight line for two), solved by IK at every
+    sample (see the module docstring).
+
+    Args:
+      arm: an :class:`~arms.Arm`.
+      waypoints: ``[k, 2]`` (xy arms) or ``[k, 3]`` positions, the arm's units.
+      rotvecs: ``[k, 3]`` angle-axis orientations (pose arms; None: the seed's orientation
+        throughout).
+      profile: one of :data:`~arms.JOINT_PROFILES`, run along each segment.
+      duration: the whole motion, s (split in proportion to the segments' lengths); or
+        minimum time under ``v_max``, ``a_max`` (and ``j_max`` for scurve) along the path.
+      samples: the number of samples, evenly spaced in time (the notes' 5 segments are 6
+        samples); default 101.
+      seed: the starting joint angles: IK picks the branch nearest them, then follows it.
+      rotation_scale: ρ, a length (default a tenth of the reach).
+      joint_method: the via-point method of the joint trajectory through the samples.
+      joint_v_max: per-joint rate limit for the ``joint_rate`` label (None: not checked).
+      singular_rtol, max_joint_step: the thresholds of ``singular`` and ``branch_jump``.
+
+    Examples (the notes' figure 5.6: α, β from 20°, 30° to 40°, 80° in a line, 5 segments):
+      >>> import numpy as np, arms
+      >>> arm = arms.planar_2r()
+      >>> a, b = arms.end_pose(arm, np.radians([[20, 30], [40, 80]]))[:, :2, 3]
+      >>> tt = task_trajectory(arm, [a, b], profile="linear", duration=5.0, samples=6,
+      ...                      seed=np.radians([20, 30]))
+      >>> np.degrees(tt.q).round().astype(int).tolist()
+      [[20, 30], [15, 55], [16, 69], [21, 77], [29, 81], [40, 80]]
+      >>> tt.ok, bool(tt.deviation.max() < 1e-6)
+      (True, True)
+    """
+    profile = one_of("task_trajectory", "profile", profile, JOINT_PROFILES)
+    joint_method = one_of("task_trajectory", "joint_method", joint_method, VIA_METHODS)
+    lo, hi = arm.qlim.T
+    q_seed = (lo + hi) / 2 if seed is None else check_q(arm, seed, "task_trajectory")
+    if q_seed.ndim != 1:
+        fail("task_trajectory", "seed", f"[{arm.n}] joint angles", got=f"shape {q_seed.shape}")
+    P, R, m = _wayframes(arm, waypoints, rotvecs, q_seed)
+    rho = 0.1 * arm.scale if rotation_scale is None else positive("task_trajectory", "rotation_scale", rotation_scale)
+    samples = 101 if samples is None else integer("task_trajectory", "samples", samples, lo=2, hi=100_000)
+    singular_rtol = positive("task_trajectory", "singular_rtol", singular_rtol, lo=1e-12, hi=1.0)
+    max_joint_step = positive("task_trajectory", "max_joint_step", max_joint_step)
+    if joint_v_max is not None:
+        joint_v_max = np.broadcast_to(check_positive("task_trajectory", "joint_v_max", joint_v_max), (arm.n,))
+    rel = [R[i].inv() * R[i + 1] for i in range(len(P) - 1)]
+    L = np.array([np.hypot(np.linalg.norm(P[i + 1] - P[i]), rho * rel[i].magnitude()) for i in range(len(P) - 1)])
+    if np.any(L <= 0):
+        raise ParameterError(f"task_trajectory: wayframes {int(np.argmin(L))} and {int(np.argmin(L)) + 1} are the same")
+    S = np.concatenate([[0.0], np.cumsum(L)])  # arc length at the wayframes
+    if duration is not None:
+        T = float(check_positive("task_trajectory", "duration", duration))
+        legs = [joint_trajectory([S[k]], [S[k + 1]], profile=profile, duration=T * L[k] / S[-1])
+                for k in range(len(L))]
+    else:
+        legs = [joint_trajectory([S[k]], [S[k + 1]], profile=profile, v_max=v_max, a_max=a_max, j_max=j_max)
+                for k in range(len(L))]
+    ends = np.concatenate([[0.0], np.cumsum([g.duration for g in legs])])
+    times = np.linspace(0.0, ends[-1], samples)
+
+    def along(t):
+        """Pose [k, 4, 4], linear velocity [k, 3] and angular velocity [k, 3] at times t."""
+        k = np.clip(np.searchsorted(ends, t, side="right") - 1, 0, len(legs) - 1)
+        poses, vel, omega = np.zeros((len(t), 4, 4)), np.zeros((len(t), 3)), np.zeros((len(t), 3))
+        for i, leg in enumerate(legs):
+            sel = k == i
+            if not np.any(sel):
+                continue
+            smp = leg.sample(t[sel] - ends[i])
+            u = np.clip((smp.q[:, 0] - S[i]) / L[i], 0.0, 1.0)
+            ud = smp.qd[:, 0] / L[i]
+            poses[sel, :3, 3] = P[i] + u[:, None] * (P[i + 1] - P[i])
+            poses[sel, :3, :3] = Slerp([0.0, 1.0], Rotation.concatenate([R[i], R[i + 1]]))(u).as_matrix()
+            poses[sel, 3, 3] = 1.0
+            vel[sel] = ud[:, None] * (P[i + 1] - P[i])
+            omega[sel] = ud[:, None] * R[i].apply(rel[i].as_rotvec())
+        return poses, vel, omega
+
+    poses, vel, omega = along(times)
+    targets = poses if arm.task == "pose" else poses[:, :m, 3]
+    q = np.zeros((samples, arm.n))
+    status = np.zeros(samples, int)
+    last = q_seed
+    for i in range(samples):  # the notes' loop: each sample seeded by the last solution
+        r = inverse_kinematics(arm, targets[i], last, restarts=8 if i == 0 else 0)
+        if r.status != IKStatus.SOLVED and i:  # lost the branch: the nearest solution anywhere
+            r2 = inverse_kinematics(arm, targets[i], last, restarts=8)
+            r = r2 if r2.status == IKStatus.SOLVED else r
+        q[i], status[i] = r.q, int(r.status)
+        if r.status == IKStatus.SOLVED:
+            last = r.q
+    F = end_pose(arm, q)
+    deviation = np.linalg.norm(F[:, :m, 3] - poses[:, :m, 3], axis=1)
+    J = jacobian(arm, q)
+    sv = np.linalg.svd(J, compute_uv=False)
+    sigma_ratio = sv[:, -1] / np.maximum(sv[:, 0], 1e-300)
+    xd = np.concatenate([vel, omega], 1) if arm.task == "pose" else vel[:, :m]
+    rates = np.stack([np.linalg.lstsq(J[i], xd[i], rcond=None)[0] for i in range(samples)])
+    problems = []
+    for i in range(samples):
+        if status[i] != IKStatus.SOLVED:
+            problems.append(TaskProblem(_IK_PROBLEM[IKStatus(status[i])], i, float(times[i]),
+                                        f"IK: {IKStatus(status[i]).name.lower()} at {np.round(poses[i, :m, 3], 6).tolist()}"))
+        elif sigma_ratio[i] < singular_rtol:
+            problems.append(TaskProblem("singular", i, float(times[i]),
+                                        f"σ_min/σ_max = {sigma_ratio[i]:.3g}; joint rates up to {np.abs(rates[i]).max():.3g}"))
+        if joint_v_max is not None and status[i] == IKStatus.SOLVED and np.any(np.abs(rates[i]) > joint_v_max):
+            j = int(np.argmax(np.abs(rates[i]) / joint_v_max))
+            problems.append(TaskProblem("joint_rate", i, float(times[i]),
+                                        f"joint {j} at {rates[i, j]:.3g} rad/s, limit {joint_v_max[j]:g}"))
+    ok = np.nonzero(status == IKStatus.SOLVED)[0]
+    for a, b in zip(ok[:-1], ok[1:]):
+        step = np.abs(q[b] - q[a])
+        if step.max() > max_joint_step:
+            j = int(np.argmax(step))
+            problems.append(TaskProblem("branch_jump", int(b), float(times[b]),
+                                        f"joint {j} moves {step[j]:.3g} rad between samples {a} and {b}"))
+    joint, between = None, float("nan")
+    if len(ok) == samples:
+        joint = via_points(times, q, joint_method)
+        tm = (times[:-1, None] + np.diff(times)[:, None] * np.array([0.2, 0.4, 0.6, 0.8])).ravel()
+        want, _, _ = along(tm)
+        got = end_pose(arm, joint.sample(tm).q)
+        between = float(np.linalg.norm(got[:, :m, 3] - want[:, :m, 3], axis=1).max())
+    path = concatenate(legs, velocity_jumps=profile == "linear") if len(legs) > 1 else legs[0]
+    problems.sort(key=lambda p: (p.index, PROBLEMS.index(p.kind)))
+    return TaskTrajectory(times, poses[:, :m, 3], poses, q, status, deviation, between,
+                          sigma_ratio, rates, path, joint, tuple(problems))
