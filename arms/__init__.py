@@ -16,3 +16,6 @@ __all__ += ["JOINT_PROFILES", "joint_trajectory", "profile_time"]
 from arms.task import PROBLEMS, TaskProblem, TaskTrajectory, task_trajectory  # noqa: E402
 
 __all__ += ["PROBLEMS", "TaskProblem", "TaskTrajectory", "task_trajectory"]
+from arms.cspace import ARM_WORLDS, ArmField, ArmSpec, arm_field, arm_world  # noqa: E402
+
+__all__ += ["ArmField", "ArmSpec", "arm_field", "arm_world", "ARM_WORLDS"]

@@ -16,8 +16,10 @@ shape ``B``, traced, inside the caller's jit):
 
 plus ``kind`` (its name in :data:`fields.KINDS`), ``parts`` (what ``part`` may name),
 ``swept`` (the entry of ``params`` that a sweep's second axis varies, or ``None``),
-``with_params(params)``, ``with_goal(goal)`` (a grid field rebuilds) and
-``validate_params(dtype)``. :class:`FieldBase` turns those into the user-level calls on
+``with_params(params)``, ``with_goal(goal)`` (a grid field rebuilds),
+``validate_params(dtype)`` and ``segment_clearance(ax, ay, bx, by)`` (the descent's test of a
+step's segment; a field whose points are not the world's, such as an arm's configuration
+space, answers it itself). :class:`FieldBase` turns those into the user-level calls on
 ``[..., 2]`` points: ``potential``, ``gradient``, ``clearance``, ``potential_xy``,
 ``gradient_xy``, ``value_and_gradient_xy``, each compiled once per field shape.
 """
@@ -30,7 +32,7 @@ import functools
 import jax
 import jax.numpy as jnp
 
-from fields.distance import signed_distance
+from fields.distance import segment_obstacle_distance, signed_distance
 from worlds.checks import ParameterError, one_of
 
 __all__ = ["FieldBase", "is_field"]
@@ -133,6 +135,13 @@ class FieldBase:
                                         qx, qy)
         clr = signed_distance(qx, qy, self.world, True) - self.world.robot_radius
         return u, gx, gy, jax.lax.stop_gradient(clr)
+
+    def segment_clearance(self, ax, ay, bx, by):
+        """The least clearance along the straight segments ``a -> b`` (shape B), leaving out
+        the endpoints' own clearances, which the caller has: what the descent's segment test
+        asks of a step that its end disks do not cover. Here: the exact distance from the
+        segment to the world's obstacles minus the robot radius (walls excluded)."""
+        return segment_obstacle_distance(ax, ay, bx, by, self.world) - self.world.robot_radius
 
     # -- user-level calls on [..., 2] points ----------------------------------------------
     def potential(self, q, part: str = "total"):

@@ -48,7 +48,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fields.distance import segment_obstacle_distance
 from fields.forms import safe_norm
 from fields.memory import check_memory
 from fields.potentials import check_representable
@@ -344,7 +343,7 @@ SEGMENT_SHARE = 4
 SEGMENT_GATHER_MIN = 512
 
 
-def segment_clearances(s: State, q1, c1, step, check, world):
+def segment_clearances(s: State, q1, c1, step, check, field):
     """The exact clearance ``[C]`` of each step's segment where ``check`` and the endpoints
     do not settle it, else inf: what the step adds to the path's least clearance.
 
@@ -354,7 +353,8 @@ def segment_clearances(s: State, q1, c1, step, check, world):
     the member's least clearance so far: min_clearance is the path's exact clearance,
     segments included. The endpoints' own clearances (``s.c``, ``c1``) enter the least
     clearance directly, so only the distance from the segment to the obstacles is computed
-    (:func:`fields.distance.segment_obstacle_distance`). The slots that need it (about one
+    (the field's ``segment_clearance``: for a world's field,
+    :func:`fields.distance.segment_obstacle_distance`). The slots that need it (about one
     in seven on `cluttered`, nearly every step) are gathered and tested alone when they are
     few; when many are, all slots are tested; when none, none.
     """
@@ -364,7 +364,7 @@ def segment_clearances(s: State, q1, c1, step, check, world):
     inf = jnp.full(c1.shape, jnp.inf, c1.dtype)
 
     def exact(ax, ay, bx, by):
-        return segment_obstacle_distance(ax, ay, bx, by, world) - world.robot_radius
+        return field.segment_clearance(ax, ay, bx, by)
 
     def every():
         return jnp.where(uncertain, exact(s.q[0], s.q[1], q1[0], q1[1]), jnp.inf)
@@ -455,7 +455,7 @@ def step(s: State, b: Batch) -> State:
     dist1 = _norm(q1[0] - gx0, q1[1] - gy0)
     finite = jnp.isfinite(u1) & jnp.all(jnp.isfinite(q1), 0) & jnp.all(jnp.isfinite(g1), 0)
     diverged = ~finite | (dist1 > DIVERGENCE_FACTOR * d_ref)
-    seg_c = segment_clearances(s, q1, c1, step_, active & ~diverged, world)
+    seg_c = segment_clearances(s, q1, c1, step_, active & ~diverged, field)
     collided = (c1 <= 0) | (seg_c <= 0)
     reached = dist1 <= dp.goal_tolerance
     w = window(s, dq, step_, q1, dp, walking, W)

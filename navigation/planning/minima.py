@@ -21,7 +21,6 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
 
-import fields
 from fields.memory import check_memory
 from navigation.planning.descent import DescentConfig, DescentParams, Status, descend_batch
 from worlds.checks import fail, integer, positive
@@ -132,7 +131,7 @@ def find_minima(field, resolution: int = 41,
     y = np.linspace(ymin + inset, ymax - inset, resolution)
     xx, yy = np.meshgrid(x, y)
     starts = np.stack([xx.ravel(), yy.ravel()], -1)
-    free = np.asarray(fields.clearance(jnp.asarray(starts, cw.bounds.dtype), cw)) > 0
+    free = np.asarray(field.clearance(jnp.asarray(starts, cw.bounds.dtype))) > 0
     run = descend_batch(field, starts, params, config, devices=devices, progress=progress)
     status = np.asarray(run.status)
     ends = np.asarray(run.final_position, float)
