@@ -1,4 +1,4 @@
-"""The Pymunk point robot, trajectory tracking, the Gymnasium environment and baselines.
+"""The Pymunk point robot (and the 2R arm), trajectory tracking, the Gymnasium environment and baselines.
 
 Importing ``envs`` registers ``potnav/PointNav-v0`` (Gymnasium also resolves
 ``gymnasium.make("envs:potnav/PointNav-v0")`` with no import):
@@ -13,6 +13,7 @@ Importing ``envs`` registers ``potnav/PointNav-v0`` (Gymnasium also resolves
 
 import gymnasium as _gym
 
+from envs.arm import ArmExecution, ArmParams, PymunkArm, execute_arm
 from envs.env import PotentialNavEnv, resolve_world
 from envs.policies import GradientPolicy, evaluate_policy
 from envs.simulation import Contact, PointRobot, RobotParams, convex_pieces
@@ -21,7 +22,8 @@ from envs.twin import AutoReset, PointNavTwin, TwinParams, TwinState, make_twin,
 
 __all__ = ["RobotParams", "PointRobot", "Contact", "convex_pieces", "execute", "Execution", "TRACKING_ROBOT",
            "PotentialNavEnv", "resolve_world", "GradientPolicy", "evaluate_policy", "ENV_ID",
-           "PointNavTwin", "TwinParams", "TwinState", "AutoReset", "make_twin", "twin_params"]
+           "PointNavTwin", "TwinParams", "TwinState", "AutoReset", "make_twin", "twin_params",
+           "ArmParams", "PymunkArm", "ArmExecution", "execute_arm"]
 
 ENV_ID = "potnav/PointNav-v0"
 
