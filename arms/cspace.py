@@ -290,7 +290,7 @@ def arm_world(name: str = "arm_post"):
     """
     if name not in ARM_WORLDS:
         fail("arm_world", "name", f"one of {', '.join(ARM_WORLDS)}", name)
-    w = worlds.World(name="arm_post", bounds=(-2.5, -2.5, 2.5, 2.5), start=(2.0, 0.0), goal=(-1.4, 0.2),
+    w = worlds.World(name="arm_post", bounds=(-2.5, -2.5, 2.5, 2.5), start=(1.955, 0.296), goal=(-1.4, 0.2),
                      obstacles=(worlds.Obstacle("post", worlds.Circle((-0.55, 0.85), 0.25)),),
                      robot_radius=0.05, expect="local_minimum",
                      description="a 2R arm, a post in the elbow-up way to the target")

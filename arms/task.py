@@ -18,7 +18,9 @@ What can go wrong is detected and labelled (:data:`PROBLEMS`), never hidden:
 * ``singular``: a sample at or near a singularity (the task Jacobian's singular values
   ratio below ``singular_rtol``): the joint rates blow up as ``1/σ_min``;
 * ``joint_rate``: a joint rate ``J⁺ẋ`` above ``joint_v_max``;
-* ``branch_jump``: consecutive samples more than ``max_joint_step`` apart in a joint (the
+* ``branch_jump``: consecutive samples on different IK branches (the sign of the square
+  Jacobian's determinant changes away from a singularity), or a joint moving more than
+  ``max_joint_step`` and more than twice what its rates at the two samples explain (the
   notes' "sudden change in the joint angles", figure 5.3b);
 * ``not_converged``: IK failed for another reason.
 """
@@ -235,12 +237,19 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
             problems.append(TaskProblem("joint_rate", i, float(times[i]),
                                         f"joint {j} at {rates[i, j]:.3g} rad/s, limit {joint_v_max[j]:g}"))
     ok = np.nonzero(status == IKStatus.SOLVED)[0]
+    square = J.shape[1] == J.shape[2]
+    det = np.linalg.det(J) if square else np.ones(samples)
     for a, b in zip(ok[:-1], ok[1:]):
         step = np.abs(q[b] - q[a])
-        if step.max() > max_joint_step:
-            j = int(np.argmax(step))
+        # What the rates at both ends explain (with margin), never less than max_joint_step.
+        allowed = np.maximum(max_joint_step, 2.0 * (times[b] - times[a]) * np.maximum(np.abs(rates[a]), np.abs(rates[b])))
+        flipped = square and det[a] * det[b] < 0 and sigma_ratio[a] >= singular_rtol and sigma_ratio[b] >= singular_rtol
+        if np.any(step > allowed) or flipped:
+            j = int(np.argmax(step / allowed))
+            why = "the Jacobian's determinant changes sign: another IK branch" if flipped else \
+                f"more than the joint rates explain ({allowed[j]:.3g} rad)"
             problems.append(TaskProblem("branch_jump", int(b), float(times[b]),
-                                        f"joint {j} moves {step[j]:.3g} rad between samples {a} and {b}"))
+                                        f"joint {j} moves {step[j]:.3g} rad between samples {a} and {b}: {why}"))
     joint, between = None, float("nan")
     if len(ok) == samples:
         joint = via_points(times, q, joint_method)

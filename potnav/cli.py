@@ -334,6 +334,44 @@ def cmd_train(args):
     return s
 
 
+def cmd_arm(args):
+    if args.cspace is not None:
+        if args.from_ is not None or args.to is not None:
+            raise UsageError("arm: --from and --to are for joint vs task space; with --cspace give --start")
+        s = pipeline.arm_cspace(args.cspace, start=args.start, resolution=args.resolution, gif=args.gif,
+                                out_dir=args.out_dir, svg=args.svg, progress=_progress(args, "atlas"))
+        if not args.json and not args.quiet:
+            for d in s["descents"]:
+                print(f"  descent from ({d['start_deg'][0]:.1f}, {d['start_deg'][1]:.1f}) deg: "
+                      f"{d['status'].lower().replace('_', ' ')} at ({d['end_deg'][0]:.1f}, {d['end_deg'][1]:.1f}) deg "
+                      f"in {d['n_steps']} steps")
+            ex = s["execution"]
+            if ex:
+                print(f"  Pymunk arm: max tracking error {ex['max_error_rad']:.2e} rad, {len(ex['contacts'])} contacts")
+        kinds = [p["kind"] for p in s["critical_points"]]
+        _say(args, f"{s['world']}: {kinds.count('local_minimum')} spurious minima, goal at "
+                   f"({s['goal_deg'][0]:.1f}, {s['goal_deg'][1]:.1f}) deg" + _files(s))
+        return s
+    if args.start is not None:
+        raise UsageError("arm: --start goes with --cspace; for joint vs task space give --from and --to")
+    s = pipeline.arm(args.arm, start=args.from_, goal=args.to, profile=args.profile, v_max=args.v_max,
+                     a_max=args.a_max, j_max=args.j_max, segments=args.segments, gif=args.gif,
+                     out_dir=args.out_dir, svg=args.svg)
+    if not args.json and not args.quiet:
+        for name in ("non_normalised", "normalised", "task_space"):
+            print(f"  {name.replace('_', ' ')} ({s[name]['duration']:.2f} s):")
+            for row in s[name]["samples_deg"]:
+                print("    t = {:6.2f} s  ".format(row[0]) + "  ".join(f"{v:8.2f}" for v in row[1:]))
+        ts = s["task_space"]
+        print(f"  task space: hand off the line by {ts['deviation_at_samples']:.2e} at the samples, "
+              f"{ts['deviation_between_samples']:.3g} between them")
+        for p in ts["problems"]:
+            print(f"  problem: {p['kind']} at t = {p['t']:.2f} s: {p['detail']}")
+    _say(args, f"{s['arm']}: joint vs task space, {len(s['task_space']['problems'])} task-space problems"
+         + _files(s))
+    return s
+
+
 def cmd_evaluate(args):
     if not args.policy:
         raise UsageError("potnav evaluate: give the policy file (policy.npz from potnav train)")
@@ -666,6 +704,39 @@ def build_parser():
                    help="seeded episodes per policy (default 100)")
     s.add_argument("--no-baseline", action="store_true", help="skip GradientPolicy")
     s.set_defaults(run=cmd_evaluate)
+
+    s = sub.add_parser("arm", parents=[_common()], help="arms: joint vs task space, the C-space field",
+                       description="Joint space against task space for an arm (the notes' figures 5.4-5.6): "
+                       "every joint at its rate (non-normalised), all together (normalised), and the hand "
+                       "on a straight line with IK at each sample, with the task-space problems labelled. "
+                       "Prints the joint angles at the samples; writes joints.csv, arm.json and "
+                       "arm_<arm>.png. With --cspace: the C-space potential of a 2R arm in its world, its "
+                       "minima atlas, descents and their execution on the Pymunk arm (arm_cspace.json, "
+                       "cspace_<world>.png). Angles in degrees.",
+                       epilog="examples:\n  potnav arm\n  potnav arm lab\n  potnav arm 2r --from 20 30 "
+                       "--to 40 80 --profile trapezoidal\n  potnav arm --cspace arm_post --gif",
+                       formatter_class=raw)
+    import arms as _arms
+    s.add_argument("arm", nargs="?", default="2r", choices=list(_arms.MODELS),
+                   help="the arm (default 2r: the notes' 2-DOF arm)")
+    s.add_argument("--from", dest="from_", type=float, nargs="+", default=None,
+                   help="start joint angles, deg (default: the notes' example)")
+    s.add_argument("--to", type=float, nargs="+", default=None, help="end joint angles, deg")
+    s.add_argument("--profile", default="linear", choices=list(_arms.JOINT_PROFILES),
+                   help="the timing profile per joint and along the line (default linear: the notes')")
+    s.add_argument("--v-max", type=_positive("--v-max"), default=10.0, help="joint rate limit, deg/s (default 10)")
+    s.add_argument("--a-max", type=_positive("--a-max"), default=20.0, help="joint acceleration limit, deg/s² (default 20)")
+    s.add_argument("--j-max", type=_positive("--j-max", hi=1e9), default=100.0, help="joint jerk limit of scurve, deg/s³")
+    s.add_argument("--segments", type=_integer("--segments", 1, 10_000), default=None,
+                   help="segments of the straight line (default 5 for 2r, 10 otherwise, as the notes)")
+    s.add_argument("--cspace", nargs="?", const="arm_post", default=None, choices=list(_arms.ARM_WORLDS),
+                   help="the C-space field of the 2R arm in this arm world (default arm_post)")
+    s.add_argument("--start", type=float, nargs=2, default=None, help="with --cspace: the start, deg")
+    res = _default(pipeline.arm_cspace, "resolution")
+    s.add_argument("--resolution", type=_integer("--resolution", 3, 301), default=res,
+                   help=f"with --cspace: atlas starts per side (default {res})")
+    s.add_argument("--gif", action="store_true", help="also write the motion as a GIF")
+    s.set_defaults(run=cmd_arm)
 
     s = sub.add_parser("demo", parents=[_common("figures")], help="render the gallery",
                        description="The whole pipeline on built-in worlds: writes the gallery "

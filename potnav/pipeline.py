@@ -40,7 +40,7 @@ __all__ = ["Timing", "load_world", "starts", "worlds_table", "build_field", "fie
            "run", "sweep", "minima", "compare", "compare_planners", "compare_worlds",
            "kappa_sweep", "demo", "SWEEP_KAPPAS",
            "COMPARE_DESCENT", "COMPARE_CONFIG", "MAX_SAMPLES", "SWEEP_STEP_SIZES", "SWEEP_INFLUENCES",
-           "FAILURES", "START_MARGIN", "STYLES"]
+           "FAILURES", "START_MARGIN", "STYLES", "arm", "arm_cspace", "ARM_EXAMPLES", "ARM_DESCENT", "ARM_CONFIG"]
 
 #: The most rows ``trajectory.csv`` may get (duration / ``sample_dt``).
 MAX_SAMPLES = 10_000_000
@@ -545,7 +545,7 @@ def kappa_sweep(world="sphere_world", kappas=(1, 2, 3, 4, 5, 6, 8, 10, 12, 16),
 
 
 #: How many figures :func:`demo` draws (it says each as it is done).
-DEMO_FIGURES = 9
+DEMO_FIGURES = 11
 
 
 def demo(*, params: fields.FieldParams = fields.FieldParams(),
@@ -553,7 +553,8 @@ def demo(*, params: fields.FieldParams = fields.FieldParams(),
          say: Optional[Callable[[str], None]] = None) -> dict:
     """The gallery: every world's field; u_trap's minimum and basins; corridor's
     oscillation; a sweep of narrow_gap; a timed plan; an executed escape from u_trap; the
-    four field kinds side by side on u_trap and maze; the kappa sweep on sphere_world.
+    four field kinds side by side on u_trap and maze; the notes' 2-DOF arm in joint and task
+    space; the C-space of a 2R arm with its spurious minimum; the kappa sweep on sphere_world.
     ``say(message)`` hears of each figure as it is done."""
     import envs
     say = say or (lambda message: None)
@@ -616,6 +617,22 @@ def demo(*, params: fields.FieldParams = fields.FieldParams(),
             files += save_figure(figures.compare_figure(w, drawn, rows, 12), out,
                                  f"compare_{name}", dpi=70)
             say(f"the four fields side by side on {name}")
+
+        import arms
+        from potnav import arm_figures
+        a = arms.model("2r")
+        lim = {"v_max": 10.0}
+        _, schemes, _, _ = _arm_schemes(a, np.array(ARM_EXAMPLES["2r"][0]), np.array(ARM_EXAMPLES["2r"][1]),
+                                        "linear", lim, 5)
+        files += save_figure(arm_figures.arm_comparison_figure(a, schemes), out, "arm_2R", dpi=70)
+        say("the notes' 2-DOF arm: joint space against task space")
+
+        w, a, s0, fp = arms.arm_world("arm_post")
+        f, atlas, runs, _ = _arm_cspace_run(w, a, [np.asarray(s0, float), np.array([0.0, -0.3])], fp, 31,
+                                            1.0, 2.0, None)
+        files += save_figure(arm_figures.arm_cspace_figure(w, a, f, atlas, runs, _cspace_grid(f, 121)), out,
+                             "cspace_arm_post", dpi=80)
+        say("the C-space of a 2R arm: a spurious minimum, and a descent that reaches")
 
         ks = kappa_sweep("sphere_world", resolution=21)
         files += save_figure(figures.kappa_figure(ks, fields.navigation_function(
@@ -733,4 +750,201 @@ def evaluate(policy, *, world=None, episodes: int = 100, seed: int = 0, baseline
         f = build_field(w)
         files = save_figure(figures.policies_figure(w, f, results), out, "policies", svg)
         summary["files"] = files + [write_json(out / "evaluate.json", dict(summary, files=files))]
+    return summary
+
+
+# -- arms ----------------------------------------------------------------------------
+
+#: The notes' examples of each shipped arm: start and end joint angles, degrees (the lab
+#: arm's are the notes' line from (9, 6, 10) to (3, 5, 8) in; the Puma's, two poses in front of it).
+ARM_EXAMPLES = {"2r": ((20.0, 30.0), (40.0, 80.0)),
+                "lab": ((56.31, 27.18, 104.7), (30.96, 18.9, 142.16)),
+                "puma560": ((0.0, 45.0, -60.0, 0.0, -30.0, 0.0), (40.0, 20.0, -40.0, 20.0, -50.0, 30.0))}
+#: The descent on an arm's C-space: backtracking (the C-space valleys are narrow: fixed
+#: steps oscillate in them), rates in rad.
+ARM_DESCENT = nav.DescentParams(step_size=0.5, stall_tolerance=1e-4, goal_tolerance=0.02)
+ARM_CONFIG = nav.DescentConfig(method="armijo", max_steps=3000)
+
+
+def _deg_points(owner, name, value, n):
+    a = np.asarray(value, float) if value is not None else None
+    if a is not None and (a.shape != (n,) or not np.all(np.isfinite(a))):
+        raise ParameterError(f"{owner}: {name} must be {n} finite joint angles in degrees, got {value!r}")
+    return a
+
+
+def _arm_schemes(a, q0, q1, profile, lim, segments):
+    """The three schemes of :func:`arm` and its summary (no files)."""
+    import arms as arms_
+    schemes, table_rows = {}, []
+    for name, normalised in (("non_normalised", False), ("normalised", True)):
+        tr = arms_.joint_trajectory(q0, q1, profile=profile, normalised=normalised, **lim)
+        ts = np.linspace(0.0, tr.duration, segments + 1)
+        tf = np.linspace(0.0, tr.duration, 201)
+        rep = tr.limits()
+        schemes[name] = {"trajectory": tr, "duration": tr.duration, "times": ts,
+                         "table": np.column_stack([ts, tr.sample(ts).q]),
+                         "dense": (tf, arms_.joint_origins(a, np.radians(tr.sample(tf).q))),
+                         "skeletons": arms_.joint_origins(a, np.radians(tr.sample(ts).q)),
+                         "hand_path": arms_.joint_origins(a, np.radians(tr.sample(tf).q))[:, -1],
+                         "arrival": tr.info["arrival"], "v_peak": rep.v, "a_peak": rep.a,
+                         "jumps": len(rep.jumps)}
+    T = schemes["normalised"]["duration"]
+    P = arms_.end_pose(a, np.radians(np.stack([q0, q1])))
+    m = 2 if a.task == "xy" else 3
+    from scipy.spatial.transform import Rotation
+    rot = Rotation.from_matrix(P[:, :3, :3]).as_rotvec() if a.task == "pose" else None
+    tt = arms_.task_trajectory(a, P[:, :m, 3], rotvecs=rot, profile=profile, duration=T, samples=segments + 1,
+                               seed=np.radians(q0))
+    tt_dense = arms_.task_trajectory(a, P[:, :m, 3], rotvecs=rot, profile=profile, duration=T, samples=201,
+                                     seed=np.radians(q0))
+    problems = [{"kind": p.kind, "t": p.t, "index": p.index, "detail": p.detail} for p in tt.problems]
+    text = ("the line is clear of the task-space problems" if not problems else
+            "task-space problems: " + ", ".join(sorted({p["kind"] for p in problems})))
+    q_task = np.degrees(tt.q)
+    dense_q = tt.joint.sample(tt_dense.times).q if tt.joint is not None else tt_dense.q
+    schemes["task_space"] = {"duration": T, "times": tt.times, "table": np.column_stack([tt.times, q_task]),
+                             "dense": (tt_dense.times, arms_.joint_origins(a, dense_q)),
+                             "skeletons": arms_.joint_origins(a, tt.q),
+                             "hand_path": arms_.joint_origins(a, dense_q)[:, -1], "problems_text": text}
+    for sc in schemes.values():
+        sc["line"] = (P[0, :3, 3], P[1, :3, 3])
+    for name, sc in schemes.items():
+        table_rows += [[name, *row] for row in sc["table"].tolist()]
+    summary = {"arm": a.name, "description": a.description, "profile": profile, "segments": segments,
+               "start_deg": q0.tolist(), "goal_deg": q1.tolist(),
+               "non_normalised": {"duration": schemes["non_normalised"]["duration"],
+                                  "arrival": schemes["non_normalised"]["arrival"].tolist(),
+                                  "v_peak": schemes["non_normalised"]["v_peak"].tolist(),
+                                  "samples_deg": schemes["non_normalised"]["table"].tolist()},
+               "normalised": {"duration": T, "v_peak": schemes["normalised"]["v_peak"].tolist(),
+                              "samples_deg": schemes["normalised"]["table"].tolist()},
+               "task_space": {"duration": T, "samples_deg": schemes["task_space"]["table"].tolist(),
+                              "ik_status": [arms_.IKStatus(s).name for s in tt.status],
+                              "deviation_at_samples": float(np.max(tt.deviation)),
+                              "deviation_between_samples": tt.deviation_between,
+                              "joint_rate_peak_deg": (np.degrees(np.abs(tt.joint_rates).max(0))).tolist(),
+                              "problems": problems}}
+    return a, schemes, table_rows, summary
+
+
+def arm(arm: str = "2r", *, start=None, goal=None, profile: str = "linear", v_max: float = 10.0,
+        a_max: float = 20.0, j_max: float = 100.0, segments: int | None = None, gif: bool = False,
+        out_dir=None, svg: bool = False) -> dict:
+    """Joint space against task space for one arm and move (Niku sec. 5.4): every joint at
+    its ``v_max`` (deg/s) stopping when it arrives (non-normalised), all joints together
+    (normalised), and the hand along the straight line between the two poses in ``segments``
+    equal-time segments, solved by IK at each sample, in the normalised move's duration.
+
+    ``arm``: one of :data:`arms.MODELS`; ``start``, ``goal``: joint angles in degrees (the
+    notes' examples by default, :data:`ARM_EXAMPLES`); ``profile`` one of
+    :data:`arms.JOINT_PROFILES` with ``a_max`` (deg/s²) and ``j_max`` (deg/s³) as it needs.
+    Writes ``arm.json``, ``joints.csv``, ``arm_<name>.png`` (and ``arm.gif``).
+    """
+    import arms as arms_
+    a = arms_.model(arm)
+    one_of("arm", "profile", profile, arms_.JOINT_PROFILES)
+    s0, s1 = ARM_EXAMPLES[arm]
+    q0 = _deg_points("arm", "start", s0 if start is None else start, a.n)
+    q1 = _deg_points("arm", "goal", s1 if goal is None else goal, a.n)
+    segments = (5 if arm == "2r" else 10) if segments is None else integer("arm", "segments", segments, lo=1, hi=10_000)
+    lim = dict(v_max=positive("arm", "v_max", v_max, lo=1e-6, hi=1e6),
+               a_max=positive("arm", "a_max", a_max, lo=1e-6, hi=1e6),
+               j_max=positive("arm", "j_max", j_max, lo=1e-6, hi=1e9))
+    need = {"linear": ("v_max",), "scurve": ("v_max", "a_max", "j_max")}.get(profile, ("v_max", "a_max"))
+    lim = {k: v for k, v in lim.items() if k in need}
+    for name, q in (("start", q0), ("goal", q1)):
+        lo, hi = np.degrees(a.qlim).T
+        if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9):
+            raise ParameterError(f"arm: {name} {q.tolist()} is outside the joint limits {np.round(np.degrees(a.qlim), 3).tolist()} deg")
+    a, schemes, table_rows, summary = _arm_schemes(a, q0, q1, profile, lim, segments)
+    with _writing(out_dir) as out:
+        if not out:
+            summary["files"] = []
+            return summary
+        files = [write_csv(out / "joints.csv", ["scheme", "t"] + [f"q{i + 1}_deg" for i in range(a.n)], table_rows)]
+        from potnav import arm_figures
+        files += save_figure(arm_figures.arm_comparison_figure(a, schemes), out, f"arm_{slug(a.name)}", svg)
+        if boolean("arm", "gif", gif):
+            files.append(arm_figures.arm_animation(
+                out / "arm.gif", a, {arm_figures.SCHEME_TITLES[k]: sc["dense"] for k, sc in schemes.items()}))
+        summary["files"] = files + [write_json(out / "arm.json", dict(summary, files=files))]
+    return summary
+
+
+def _cspace_grid(f, resolution):
+    import jax.numpy as jnp
+    lo1, lo2, hi1, hi2 = (float(v) for v in np.asarray(f.world.bounds))
+    t1, t2 = np.linspace(lo1, hi1, resolution), np.linspace(lo2, hi2, resolution)
+    qq = np.stack(np.meshgrid(t1, t2), -1)
+    q = jnp.asarray(qq.reshape(-1, 2), f.world.bounds.dtype)
+    u = np.asarray(f.potential(q)).reshape(qq.shape[:2])
+    free = np.asarray(f.arm_clearance(q)).reshape(qq.shape[:2]) > 0
+    return {"theta1": t1, "theta2": t2, "potential": u, "free": free}
+
+
+def _arm_cspace_run(w, a, starts_, params, resolution, v_max, a_max, progress):
+    """The field, atlas, descents and execution of :func:`arm_cspace` (no files)."""
+    import arms as arms_
+    import envs
+    f = arms_.arm_field(w, a, start=starts_[0], params=params)
+    atlas = nav.find_minima(f, resolution=resolution, params=ARM_DESCENT,
+                            config=dataclasses.replace(ARM_CONFIG, record_path=False), progress=progress)
+    runs, colors = [], ["tab:red", "tab:cyan", "tab:orange"]
+    for k, s in enumerate(starts_):
+        r = nav.descend(f, s, ARM_DESCENT, ARM_CONFIG)
+        path = np.asarray(r.path[: int(r.n_steps) + 1], float)
+        runs.append({"start_deg": np.degrees(s).tolist(), "status": r.outcome.name, "n_steps": int(r.n_steps),
+                     "end_deg": np.degrees(path[-1]).tolist(), "min_clearance_rad": float(r.min_clearance),
+                     "path": path, "skeletons": arms_.joint_origins(a, path), "color": colors[k % 3]})
+    reached = [r for r in runs if r["status"] == "REACHED"]
+    execution = None
+    if reached:
+        tr = nav.time_parameterise(reached[0]["path"], v_max=v_max, a_max=a_max)
+        ex = envs.execute_arm(w, a, tr)
+        execution = {"duration": tr.duration, "max_error_rad": ex.max_error, "rms_error_rad": ex.rms_error,
+                     "max_hand_error": ex.max_hand_error, "final_error_rad": ex.final_error,
+                     "saturated_ticks": ex.saturated,
+                     "contacts": [{"obstacle": c.obstacle, "start_time": c.start_time, "end_time": c.end_time,
+                                   "position": c.position} for c in ex.contacts]}
+    summary = {"world": w.name, "arm": a.description, "goal_deg": np.degrees(np.asarray(f.world.goal, float)).tolist(),
+               "resolution": resolution, "critical_points": [
+                   {**row, "theta1_deg": float(np.degrees(row["x"])), "theta2_deg": float(np.degrees(row["y"]))}
+                   for row in _minima_rows(atlas)],
+               "free_share": float(atlas.free.mean()),
+               "descents": [{k: v for k, v in r.items() if k not in ("path", "skeletons", "color")} for r in runs],
+               "execution": execution}
+    return f, atlas, runs, summary
+
+
+def arm_cspace(world: str = "arm_post", *, start=None, resolution: int = 31, grid: int = 121,
+               v_max: float = 1.0, a_max: float = 2.0, gif: bool = False, out_dir=None, svg: bool = False,
+               progress: Optional[Callable[[int, int], None]] = None) -> dict:
+    """The C-space field of a planar arm in its world (one of :data:`arms.ARM_WORLDS`): the
+    minima atlas on a ``resolution``² grid of starts, a descent from the scenario's start
+    (a spurious minimum) and one from under the shoulder (it reaches), or from ``start``
+    (degrees) alone; the reaching path timed (TOPP-RA, ``v_max`` rad/s, ``a_max`` rad/s²)
+    and executed on the Pymunk arm. Writes ``arm_cspace.json`` and ``cspace_<world>.png``
+    (and ``arm_cspace.gif``)."""
+    import arms as arms_
+    w, a, s0, params = arms_.arm_world(world)
+    resolution = integer("arm_cspace", "resolution", resolution, lo=3, hi=301)
+    grid = integer("arm_cspace", "grid", grid, lo=3, hi=1001)
+    v_max = positive("arm_cspace", "v_max", v_max, lo=1e-6, hi=1e6)
+    a_max = positive("arm_cspace", "a_max", a_max, lo=1e-6, hi=1e6)
+    starts_ = ([np.asarray(s0, float), np.array([0.0, -0.3])] if start is None else
+               [np.radians(_deg_points("arm_cspace", "start", start, 2))])
+    f, atlas, runs, summary = _arm_cspace_run(w, a, starts_, params, resolution, v_max, a_max, progress)
+    with _writing(out_dir) as out:
+        if not out:
+            summary["files"] = []
+            return summary
+        from potnav import arm_figures
+        files = save_figure(arm_figures.arm_cspace_figure(w, a, f, atlas, runs, _cspace_grid(f, grid)), out,
+                            f"cspace_{slug(w.name)}", svg)
+        if boolean("arm_cspace", "gif", gif):
+            tracks = {f"{r['status'].lower().replace('_', ' ')}": (np.arange(len(r["path"])), r["skeletons"])
+                      for r in runs}
+            files.append(arm_figures.arm_animation(out / "arm_cspace.gif", a, tracks, world=w))
+        summary["files"] = files + [write_json(out / "arm_cspace.json", dict(summary, files=files))]
     return summary

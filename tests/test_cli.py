@@ -188,9 +188,9 @@ def test_demo_writes_the_gallery(tmp_path, monkeypatch, capsys):
     assert out.startswith("demo: wrote ") and out.count("\n") == 1
     assert f"{pipeline.DEMO_FIGURES}/{pipeline.DEMO_FIGURES} the kappa sweep" in err
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["compare_maze.png", "compare_u_trap.png", "corridor_oscillation.png",
-                     "kappa_sphere_world.png", "run_u_trap.png", "sweep_narrow_gap.png",
-                     "trajectory.png", "u_trap_minima.png", "worlds.png"]
+    assert names == ["arm_2R.png", "compare_maze.png", "compare_u_trap.png", "corridor_oscillation.png",
+                     "cspace_arm_post.png", "kappa_sphere_world.png", "run_u_trap.png",
+                     "sweep_narrow_gap.png", "trajectory.png", "u_trap_minima.png", "worlds.png"]
     for n in names:
         _sensible_png(tmp_path / n)
 
@@ -223,7 +223,7 @@ def test_compare_planners_writes_its_table_json_and_figure(tmp_path, capsys):
 def test_help_of_every_command_exits_0_and_shows_examples(capsys):
     assert cli.main(["--help"]) == 0
     for cmd in ("worlds", "field", "plan", "run", "sweep", "minima", "compare", "demo", "train",
-                "evaluate"):
+                "evaluate", "arm"):
         assert cli.main([cmd, "--help"]) == 0
         assert "examples:" in capsys.readouterr().out, cmd
 
@@ -254,6 +254,12 @@ ERRORS = [
     (["compare", "u_trap", "--planners", "rrt", "--time-budget", "0"], "time_budget must be"),
     (["compare", "u_trap", "--planners", "est"], "invalid choice: 'est'"),
     (["compare", "--planners", "rrt"], "give a WORLD"),
+    (["arm", "--from", "1", "2", "3"], "start must be 2 finite joint angles in degrees"),
+    (["arm", "lab", "--to", "0", "0", "200"], "goal [0.0, 0.0, 200.0] is outside the joint limits"),
+    (["arm", "--start", "0", "10"], "--start goes with --cspace"),
+    (["arm", "--cspace", "--from", "0", "10"], "--from and --to are for joint vs task space"),
+    (["arm", "scara"], "invalid choice: 'scara'"),
+    (["arm", "--v-max", "0"], "--v-max must be from 1e-06 to 1e+06"),
 ]
 
 
@@ -323,3 +329,29 @@ def test_a_sweep_resumes_from_its_checkpoint_and_refuses_another_sweeps(tmp_path
     assert cli.main(argv + ["--out-dir", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "inputs: step_sizes differs;" in err and str(ck) in err
+
+def test_arm_prints_the_notes_tables_and_writes_its_files(tmp_path, capsys):
+    s = _main_json(capsys, "arm", "--out-dir", str(tmp_path), "--gif")
+    assert [row[1:] for row in s["non_normalised"]["samples_deg"]] == [
+        [20, 30], [30, 40], [40, 50], [40, 60], [40, 70], [40, 80]]
+    assert [row[1:] for row in s["normalised"]["samples_deg"]] == [
+        [20, 30], [24, 40], [28, 50], [32, 60], [36, 70], [40, 80]]
+    task = np.array(s["task_space"]["samples_deg"])[:, 1:]
+    assert np.abs(task - [[20, 30], [14, 55], [16, 69], [21, 77], [29, 81], [40, 80]]).max() <= 1.0
+    assert s["task_space"]["problems"] == []
+    _sensible_png(tmp_path / "arm_2R.png")
+    assert (tmp_path / "arm.gif").read_bytes()[:6] == b"GIF89a"
+    head, rows = _csv(tmp_path / "joints.csv")
+    assert head == ["scheme", "t", "q1_deg", "q2_deg"] and len(rows) == 18
+    # A line out of the workspace: the problems are printed and in the summary.
+    s = _main_json(capsys, "arm", "--from", "0", "10", "--to", "180", "10", "--out-dir", str(tmp_path / "b"))
+    assert {p["kind"] for p in s["task_space"]["problems"]} & {"singular", "branch_jump"}
+
+
+def test_arm_cspace_on_the_command_line(tmp_path, capsys):
+    s = _main_json(capsys, "arm", "--cspace", "arm_post", "--resolution", "11", "--gif", "--out-dir", str(tmp_path))
+    assert [d["status"] for d in s["descents"]] == ["LOCAL_MINIMUM", "REACHED"]
+    assert s["execution"]["contacts"] == [] and s["execution"]["max_error_rad"] < 1e-2
+    _sensible_png(tmp_path / "cspace_arm_post.png")
+    assert (tmp_path / "arm_cspace.gif").read_bytes()[:6] == b"GIF89a"
+    assert json.loads((tmp_path / "arm_cspace.json").read_text())["world"] == "arm_post"

@@ -558,7 +558,7 @@ CHEAP = {"field": ["open", "--resolution", "20"],
                    "0.5:1:2", "--max-steps", "50"],
          "minima": ["open", "--resolution", "5"], "demo": [], "worlds": [],
          "train": ["open", "--steps", "64", "--envs", "2", "--max-episode-steps", "5"],
-         "evaluate": ["/nonexistent/policy.npz"],
+         "evaluate": ["/nonexistent/policy.npz"], "arm": ["--segments", "2"],
          "compare": ["open", "--starts", "2", "--atlas-resolution", "3", "--kinds", "khatib",
                      "navigation", "wavefront"]}
 
