@@ -274,3 +274,22 @@ def test_bad_input():
         arms.task_trajectory(arm, [[1.0, 0.0], [1.0, 0.5]], rotvecs=[[0, 0, 0], [0, 0, 1]], duration=1.0)
     with pytest.raises(ParameterError, match="qlim must be"):
         arms.Arm("bad", (arms.Link(a=1.0, qlim=(1.0, -1.0)),), task="xy")
+
+
+def test_wayframes_are_visited_in_turn():
+    """Via wayframes: each leg runs its profile rest to rest, so the hand is at each
+    wayframe, at rest, when its leg ends; and the line between them is kept."""
+    arm = arms.planar_2r()
+    W = np.array([[1.2, 0.3], [0.8, 1.0], [-0.4, 1.2], [-1.0, 0.5]])
+    tt = arms.task_trajectory(arm, W, profile="quintic", v_max=0.5, a_max=1.0, samples=301, seed=[0.0, 1.0])
+    assert tt.ok and tt.deviation.max() < 1e-6
+    ends = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(W, axis=0), axis=1))])
+    s = tt.path.sample(tt.times)
+    for k, L in enumerate(ends):
+        i = int(np.argmin(np.abs(s.q[:, 0] - L)))
+        np.testing.assert_allclose(tt.points[i], W[k], atol=2e-3)
+    # The hand stops at every wayframe: the path speed vanishes at the legs' ends.
+    at = tt.path.sample(tt.path.knots)
+    at_wayframe = np.isclose(at.q[:, 0][:, None], ends[None, :], atol=1e-12).any(1)
+    assert at_wayframe.sum() == len(W)
+    np.testing.assert_allclose(at.qd[at_wayframe, 0], 0.0, atol=1e-12)
