@@ -82,18 +82,37 @@ class Arm:
         if not self.links:
             raise ParameterError(f"Arm {self.name!r}: no links")
         for i, ln in enumerate(self.links):
+            owner = f"Arm {self.name!r} link {i}"
             for attr in ("a", "alpha", "d", "offset"):
-                finite(f"Arm {self.name!r} link {i}", attr, getattr(ln, attr))
-            lo, hi = (finite(f"Arm {self.name!r} link {i}", "qlim", v) for v in ln.qlim)
+                finite(owner, attr, getattr(ln, attr))
+            if not isinstance(ln.flip, (bool, np.bool_)):
+                fail(owner, "flip", "True or False", ln.flip)
+            if np.shape(ln.qlim) != (2,):
+                fail(owner, "qlim", "(lo, hi) with lo < hi", ln.qlim)
+            lo, hi = (finite(owner, "qlim", v) for v in ln.qlim)
             if not lo < hi:
-                fail(f"Arm {self.name!r} link {i}", "qlim", "(lo, hi) with lo < hi", ln.qlim)
+                fail(owner, "qlim", "(lo, hi) with lo < hi", ln.qlim)
         for name in ("base", "tool"):
             m = np.asarray(getattr(self, name), float)
             if m.shape != (4, 4) or not np.all(np.isfinite(m)) or not np.allclose(m[3], [0, 0, 0, 1]) \
                     or not np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-9):
                 fail(f"Arm {self.name!r}", name, "a finite 4x4 rigid transform", got=f"{m.tolist()}")
-        if self.task == "xy" and any(ln.alpha != 0 or ln.d != 0 for ln in self.links):
-            raise ParameterError(f"Arm {self.name!r}: an xy arm is planar (alpha = d = 0 on every link)")
+        if self.task == "xy":
+            if any(ln.alpha != 0 or ln.d != 0 for ln in self.links):
+                raise ParameterError(f"Arm {self.name!r}: an xy arm is planar (alpha = d = 0 on every link)")
+            for name in ("base", "tool"):
+                m = np.asarray(getattr(self, name), float)
+                if not (np.allclose(m[:3, 2], [0, 0, 1], atol=1e-12) and abs(m[2, 3]) <= 1e-12 * max(1.0, np.abs(m).max())
+                        if name == "tool" else np.allclose(m[:3, 2], [0, 0, 1], atol=1e-12)):
+                    raise ParameterError(f"Arm {self.name!r}: an xy arm's {name} may only turn about z "
+                                         f"and move in the plane")
+        for key, q in self.named.items():
+            q = np.asarray(q, float)
+            lim = np.array([ln.qlim for ln in self.links], float)
+            if q.shape != (len(self.links),) or not np.all(np.isfinite(q)) \
+                    or np.any(q < lim[:, 0]) or np.any(q > lim[:, 1]):
+                fail(f"Arm {self.name!r}", f"named[{key!r}]", f"{len(self.links)} joint angles within the limits",
+                     q.tolist())
 
     @property
     def n(self) -> int:
@@ -113,9 +132,11 @@ class Arm:
     @property
     def reach(self) -> tuple:
         """``(centre [3], r_min, r_max)``: every end-effector position lies in the shell
-        ``r_min <= |p - centre| <= r_max`` (a proof, not an estimate; exact for the planar
-        arms and for the lab arm). The centre is the first joint's fixed point at its
-        ``d``; ``r_max`` sums the lengths of every link after it and of the tool."""
+        ``r_min <= |p - centre| <= r_max`` (a proof, not an estimate). The centre is the
+        first joint's fixed point at its ``d``; ``r_max`` sums the lengths of every link
+        after it and of the tool (the exact outer radius of the planar arms and of the lab
+        arm). ``r_min`` is the planar arms' hole ``|l1 - l2|`` and 0 otherwise; neither
+        counts the joint limits, which can only shrink the reachable set."""
         base, tool = np.asarray(self.base), np.asarray(self.tool)
         ln = self.links
         centre = base[:3, 3] + base[:3, 2] * ln[0].d
@@ -249,7 +270,7 @@ def planar_2r(l1: float = 1.0, l2: float | None = None, *, qlim=((-math.pi, math
     links = tuple(Link(a=a, qlim=tuple(map(float, lim))) for a, lim in zip((l1, l2), qlim))
     return Arm("2R", links, task="xy", base=tuple(map(tuple, B)),
                description=f"planar 2R arm, links {l1:g} m and {l2:g} m",
-               named={"zero": (0.0, 0.0)})
+               named={"zero": (0.0, 0.0)} if all(ln.qlim[0] <= 0.0 <= ln.qlim[1] for ln in links) else {})
 
 
 def lab_arm(link: float = 9.0, height: float = 8.0) -> Arm:
@@ -273,15 +294,15 @@ def puma560() -> Arm:
     """The Puma 560 of Corke's Robotics Toolbox (``models.DH.Puma560``: standard DH from
     Corke and Armstrong-Helouvry 1995, the pedestal folded into ``d1`` = 26.45 in), metres,
     with the Toolbox's joint limits and named configurations ``qz`` (zero, the 'L' pose),
-    ``qr`` (ready, vertical), ``qs`` (stretched along x) and ``qn`` (nominal, non-singular).
+    ``qr`` (ready, vertical) and ``qs`` (stretched along x). The Toolbox's ``qn`` (0, 45°,
+    180°, 0, 45°, 0) is left out: its q3 lies outside the Toolbox's own limit of ±135°.
     Its task is the full pose."""
     deg, h = math.pi / 180, math.pi / 2
     rows = ((0.67183, 0.0, h, 160), (0.0, 0.4318, 0.0, 110), (0.15005, 0.0203, -h, 135),
             (0.4318, 0.0, h, 266), (0.0, 0.0, -h, 100), (0.0, 0.0, 0.0, 266))
     links = tuple(Link(a=a, alpha=al, d=d, qlim=(-lim * deg, lim * deg)) for d, a, al, lim in rows)
     return Arm("puma560", links, task="pose", description="Puma 560 (Corke's toolbox, standard DH)",
-               named={"qz": (0.0,) * 6, "qr": (0, h, -h, 0, 0, 0), "qs": (0, 0, -h, 0, 0, 0),
-                      "qn": (0, math.pi / 4, math.pi, 0, math.pi / 4, 0)})
+               named={"qz": (0.0,) * 6, "qr": (0, h, -h, 0, 0, 0), "qs": (0, 0, -h, 0, 0, 0)})
 
 
 #: The shipped models by name (each call builds a new :class:`Arm`).

@@ -29,9 +29,10 @@ way. A step's segment that the two end disks do not cover is tested at 17 points
 Lipschitz bound between them (a collision is then reported if some link comes within 1/32
 of the step times K of touching).
 
-The goal configuration is the one inside the joint limits that puts the hand on the target;
-a target with two (both elbows within the limits) is refused: the field would have two
-global minima and a descent reaching the other would not count as reached.
+The goal configuration is the one inside the joint limits, with the links clear of the
+obstacles, that puts the hand on the target; a target with two such (both elbows within the
+limits and clear) is refused: the field would have two global minima and a descent reaching
+the other would not count as reached.
 """
 
 from __future__ import annotations

@@ -99,8 +99,6 @@ def _targets(arm: Arm, target):
         fail("inverse_kinematics", "target", f"positions [..., {m}] for an {arm.task} arm", got=f"shape {t.shape}")
     T = np.broadcast_to(np.eye(4), t.shape[:-1] + (4, 4)).copy()
     T[..., :m, 3] = t
-    if m == 2:
-        T[..., 2, 3] = np.asarray(arm.base)[2, 3]
     return T.reshape(-1, 4, 4), t.shape[:-1]
 
 
@@ -153,7 +151,7 @@ def inverse_kinematics(arm: Arm, target, seed=None, *, tol: float | None = None,
       target: positions ``[..., 2]`` (xy arms) or ``[..., 3]`` (xyz), or 4x4 poses
         ``[..., 4, 4]`` (pose arms; :func:`target_pose` builds them from angle-axis).
       seed: ``[n]`` or ``[..., n]`` joint angles, rad: the solution nearest it is returned
-        (the middle of the limits when not given).
+        (the middle of the limits when not given); a seed outside the limits is refused.
       tol: the position tolerance as a fraction of the arm's reach, and the orientation
         tolerance in rad (default 1e-10 in float64, 1e-5 in float32).
       iterations: Levenberg-Marquardt iterations per start.
@@ -178,6 +176,11 @@ def inverse_kinematics(arm: Arm, target, seed=None, *, tol: float | None = None,
         seeds = np.broadcast_to((lo + hi) / 2, (N, arm.n))
     else:
         sd = check_q(arm, seed, "inverse_kinematics")
+        out = (sd < lo - 1e-12) | (sd > hi + 1e-12)
+        if np.any(out):
+            j = int(np.nonzero(out.reshape(-1, arm.n).any(0))[0][0])
+            fail("inverse_kinematics", "seed", f"within the joint limits (joint {j}: "
+                 f"[{lo[j]:.6g}, {hi[j]:.6g}] rad)", got=f"{np.round(sd.reshape(-1, arm.n)[:, j], 6).tolist()[:4]}")
         if sd.ndim > 1 and sd.shape[:-1] != shape:
             fail("inverse_kinematics", "seed", f"[{arm.n}] or of the targets' shape {shape + (arm.n,)}",
                  got=f"shape {sd.shape}")

@@ -12,7 +12,8 @@ Profiles (:data:`JOINT_PROFILES`): ``linear`` (constant rate, the notes' example
 speed), ``cubic``, ``quintic``, ``trapezoidal`` (LSPB) and ``scurve``. In minimum time each
 joint's duration follows from its limits in closed form (the cubic peaks at 1.5 Δ/T in
 velocity and 6 Δ/T² in acceleration; the quintic at 1.875 Δ/T and 10/√3 Δ/T²); give a
-``duration`` instead for a normalised move of that length.
+``duration`` instead for a normalised move of that length (the scurve is then the double S
+with limits in proportion to each joint's distance, stretched in time to the duration).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from navigation.timing import Trajectory, cubic, linear, quintic, scurve, trapezoidal
+from navigation.timing.topp import stretch
 from navigation.timing.trajectory import check_finite, check_positive, merge_axes
 from worlds.checks import ParameterError, boolean, one_of
 
@@ -73,7 +75,18 @@ def _one(profile, q0, qf, T, lim):
         return (cubic if profile == "cubic" else quintic)(q0, qf, T)
     if profile == "trapezoidal":
         return trapezoidal(q0, qf, T) if T is not None else trapezoidal(q0, qf, v_max=lim["v_max"], a_max=lim["a_max"])
-    return scurve(q0, qf, v_max=lim["v_max"], a_max=lim["a_max"], j_max=lim["j_max"])
+    if T is None:
+        return scurve(q0, qf, v_max=lim["v_max"], a_max=lim["a_max"], j_max=lim["j_max"])
+    # By duration: the double S whose limits are proportional to each axis' distance (the
+    # same duration for every axis), stretched in time to T.
+    d = np.abs(qf - q0)
+    unit = np.where(d > 0, d, 1.0)
+    tr = scurve(q0, qf, v_max=unit, a_max=unit, j_max=unit)
+    if tr.pp is None:
+        return tr
+    out = stretch(tr, T / tr.duration)
+    out.info["profile"] = tr.info["profile"]
+    return out
 
 
 def _hold_to(pp: PPoly, T: float) -> PPoly:
@@ -116,12 +129,12 @@ def joint_trajectory(q0, qf, *, profile: str = "trapezoidal", normalised: bool =
                              f"{q0.shape} and {qf.shape}")
     n = len(q0)
     if duration is not None:
+        if any(x is not None for x in (v_max, a_max, j_max)):
+            raise ParameterError("joint_trajectory: limits go with minimum time; with a duration "
+                                 "the limits are not checked: give one or the other")
         if not normalised:
             raise ParameterError("joint_trajectory: a duration makes every joint move together: "
                                  "normalised=False runs each joint at its limits instead")
-        if profile == "scurve":
-            raise ParameterError("joint_trajectory: the scurve profile is minimum time: give "
-                                 "v_max, a_max, j_max, not a duration")
         T = float(check_positive("joint_trajectory", "duration", duration))
         tr = _one(profile, q0, qf, T, {})
         tr.info.update(arrival=np.full(n, T), normalised=True)

@@ -164,6 +164,8 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
     q_seed = (lo + hi) / 2 if seed is None else check_q(arm, seed, "task_trajectory")
     if q_seed.ndim != 1:
         fail("task_trajectory", "seed", f"[{arm.n}] joint angles", got=f"shape {q_seed.shape}")
+    if np.any(q_seed < lo - 1e-12) or np.any(q_seed > hi + 1e-12):
+        fail("task_trajectory", "seed", f"within the joint limits {np.round(arm.qlim, 6).tolist()}", q_seed.tolist())
     P, R, m = _wayframes(arm, waypoints, rotvecs, q_seed)
     rho = 0.1 * arm.scale if rotation_scale is None else positive("task_trajectory", "rotation_scale", rotation_scale)
     samples = 101 if samples is None else integer("task_trajectory", "samples", samples, lo=2, hi=100_000)
@@ -177,6 +179,8 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
         raise ParameterError(f"task_trajectory: wayframes {int(np.argmin(L))} and {int(np.argmin(L)) + 1} are the same")
     S = np.concatenate([[0.0], np.cumsum(L)])  # arc length at the wayframes
     if duration is not None:
+        if any(x is not None for x in (v_max, a_max, j_max)):
+            raise ParameterError("task_trajectory: give a duration or the path limits, not both")
         T = float(check_positive("task_trajectory", "duration", duration))
         legs = [joint_trajectory([S[k]], [S[k + 1]], profile=profile, duration=T * L[k] / S[-1])
                 for k in range(len(L))]

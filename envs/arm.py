@@ -64,16 +64,22 @@ class ArmParams:
 class PymunkArm:
     """The 2R arm in Pymunk (see the module docstring). ``q``, ``qd``: joint angles (rad)
     and rates (rad/s), relative (θ2 from link 1); ``contacts``: every :class:`envs.Contact`
-    of a link with an obstacle, ``position`` the contact point."""
+    of a link with an obstacle, ``position`` the contact point where it began, ``depth`` the
+    deepest overlap at the end of a control period (m)."""
 
     def __init__(self, world, arm, q0, params: ArmParams = ArmParams()):
         self.world = world if isinstance(world, worlds.World) else worlds.load(world)
-        if arm.task != "xy" or arm.n != 2 or any(ln.offset or ln.flip for ln in arm.links):
-            raise ParameterError("PymunkArm: the arm must be a planar 2R arm (arms.planar_2r)")
+        if arm.task != "xy" or arm.n != 2 or any(ln.offset or ln.flip for ln in arm.links) \
+                or not np.allclose(np.asarray(arm.base)[:3, :3], np.eye(3)) or not np.allclose(np.asarray(arm.tool), np.eye(4)):
+            raise ParameterError("PymunkArm: the arm must be a planar 2R arm (arms.planar_2r: no offsets, "
+                                 "flips, base rotation or tool)")
+        if not self.world.robot_radius > 0:
+            raise ParameterError(f"PymunkArm: the links' radius is the world's robot_radius, which must be "
+                                 f"positive, got {self.world.robot_radius!r}")
         self.arm, self.params = arm, params.validate()
         self.lengths = [float(ln.a) for ln in arm.links]
         self.base = (float(np.asarray(arm.base)[0, 3]), float(np.asarray(arm.base)[1, 3]))
-        self.radius = max(float(self.world.robot_radius), 1e-3)
+        self.radius = float(self.world.robot_radius)
         space = pymunk.Space()
         space.collision_slop = 0.001 * self.radius
         self.space = space
@@ -112,13 +118,20 @@ class PymunkArm:
         pts = arbiter.contact_point_set.points
         p = pts[0].point_a if pts else (math.nan, math.nan)
         c = Contact(self.obstacle_of.get(other, "?"), self.time, (float(p[0]), float(p[1])))
-        self._open[id(arbiter.shapes[0]), id(arbiter.shapes[1])] = c
+        c.depth = max([0.0] + [-q.distance for q in pts])
+        self._open[id(arbiter.shapes[0]), id(arbiter.shapes[1])] = (c, arbiter.shapes[0], arbiter.shapes[1])
         self.contacts.append(c)
 
     def _separate(self, arbiter, space, data):
         c = self._open.pop((id(arbiter.shapes[0]), id(arbiter.shapes[1])), None)
         if c is not None:
-            c.end_time = self.time + self.params.dt
+            c[0].end_time = self.time + self.params.dt
+
+    def _deepen(self):
+        """Each open contact's depth: the deepest overlap at the end of a control period."""
+        for c, a, b in self._open.values():
+            pts = a.shapes_collide(b).points
+            c.depth = max([c.depth] + [-q.distance for q in pts])
 
     def set_state(self, q, qd=(0.0, 0.0)):
         """Put the arm at joint angles ``q`` with rates ``qd`` (bodies placed consistently)."""
@@ -170,6 +183,7 @@ class PymunkArm:
         for _ in range(self.params.substeps):
             b1.torque, b2.torque = float(t1 - t2), float(t2)
             self.space.step(h)
+        self._deepen()
         self.time += self.params.dt
 
 

@@ -131,7 +131,6 @@ def arm_animation(path, arm, tracks, world=None, frames=60):
             tr, = ax.plot([], [], [], color="tab:red", lw=1)
         ax.set_title(title, fontsize=8)
         lines.append((ln, tr))
-    n = max(len(t) for _, (t, _) in data)
     idx = np.linspace(0, 1, frames)
 
     def frame(k):
@@ -148,7 +147,6 @@ def arm_animation(path, arm, tracks, world=None, frames=60):
             out += [ln, tr]
         return out
 
-    del n
     FuncAnimation(fig, frame, frames=frames, blit=False).save(path.staged, writer=PillowWriter(fps=12), dpi=60)
     plt.close(fig)
     return str(path)

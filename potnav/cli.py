@@ -334,11 +334,18 @@ def cmd_train(args):
     return s
 
 
+_ARM_TASK_OPTIONS = (("arm", "ARM"), ("from_", "--from"), ("to", "--to"), ("profile", "--profile"),
+                     ("v_max", "--v-max"), ("a_max", "--a-max"), ("j_max", "--j-max"), ("segments", "--segments"))
+
+
 def cmd_arm(args):
     if args.cspace is not None:
-        if args.from_ is not None or args.to is not None:
-            raise UsageError("arm: --from and --to are for joint vs task space; with --cspace give --start")
-        s = pipeline.arm_cspace(args.cspace, start=args.start, resolution=args.resolution, gif=args.gif,
+        given = [flag for dest, flag in _ARM_TASK_OPTIONS if getattr(args, dest) is not None]
+        if given:
+            raise UsageError(f"arm: {', '.join(given)}: for joint vs task space only (the C-space is the "
+                             "2R arm's); with --cspace give --start and --resolution")
+        s = pipeline.arm_cspace(args.cspace, start=args.start, gif=args.gif,
+                                **({} if args.resolution is None else {"resolution": args.resolution}),
                                 out_dir=args.out_dir, svg=args.svg, progress=_progress(args, "atlas"))
         if not args.json and not args.quiet:
             for d in s["descents"]:
@@ -352,11 +359,12 @@ def cmd_arm(args):
         _say(args, f"{s['world']}: {kinds.count('local_minimum')} spurious minima, goal at "
                    f"({s['goal_deg'][0]:.1f}, {s['goal_deg'][1]:.1f}) deg" + _files(s))
         return s
-    if args.start is not None:
-        raise UsageError("arm: --start goes with --cspace; for joint vs task space give --from and --to")
-    s = pipeline.arm(args.arm, start=args.from_, goal=args.to, profile=args.profile, v_max=args.v_max,
-                     a_max=args.a_max, j_max=args.j_max, segments=args.segments, gif=args.gif,
-                     out_dir=args.out_dir, svg=args.svg)
+    if args.start is not None or args.resolution is not None:
+        raise UsageError("arm: --start and --resolution go with --cspace; for joint vs task space give "
+                         "--from and --to")
+    options = {k: getattr(args, k) for k in ("profile", "v_max", "a_max", "j_max") if getattr(args, k) is not None}
+    s = pipeline.arm(args.arm or "2r", start=args.from_, goal=args.to, segments=args.segments, gif=args.gif,
+                     out_dir=args.out_dir, svg=args.svg, **options)
     if not args.json and not args.quiet:
         for name in ("non_normalised", "normalised", "task_space"):
             print(f"  {name.replace('_', ' ')} ({s[name]['duration']:.2f} s):")
@@ -717,23 +725,26 @@ def build_parser():
                        "--to 40 80 --profile trapezoidal\n  potnav arm --cspace arm_post --gif",
                        formatter_class=raw)
     import arms as _arms
-    s.add_argument("arm", nargs="?", default="2r", choices=list(_arms.MODELS),
+    s.add_argument("arm", nargs="?", default=None, choices=list(_arms.MODELS),
                    help="the arm (default 2r: the notes' 2-DOF arm)")
     s.add_argument("--from", dest="from_", type=float, nargs="+", default=None,
                    help="start joint angles, deg (default: the notes' example)")
     s.add_argument("--to", type=float, nargs="+", default=None, help="end joint angles, deg")
-    s.add_argument("--profile", default="linear", choices=list(_arms.JOINT_PROFILES),
+    s.add_argument("--profile", default=None, choices=list(_arms.JOINT_PROFILES),
                    help="the timing profile per joint and along the line (default linear: the notes')")
-    s.add_argument("--v-max", type=_positive("--v-max"), default=10.0, help="joint rate limit, deg/s (default 10)")
-    s.add_argument("--a-max", type=_positive("--a-max"), default=20.0, help="joint acceleration limit, deg/s² (default 20)")
-    s.add_argument("--j-max", type=_positive("--j-max", hi=1e9), default=100.0, help="joint jerk limit of scurve, deg/s³")
+    for flag, dest, words in (("--v-max", "v_max", "joint rate limit, deg/s"),
+                              ("--a-max", "a_max", "joint acceleration limit, deg/s²"),
+                              ("--j-max", "j_max", "joint jerk limit of scurve, deg/s³")):
+        d = _default(pipeline.arm, dest)
+        s.add_argument(flag, dest=dest, type=_positive(flag, hi=1e9 if dest == "j_max" else HI), default=None,
+                       help=f"{words} (default {d:g})")
     s.add_argument("--segments", type=_integer("--segments", 1, 10_000), default=None,
                    help="segments of the straight line (default 5 for 2r, 10 otherwise, as the notes)")
     s.add_argument("--cspace", nargs="?", const="arm_post", default=None, choices=list(_arms.ARM_WORLDS),
                    help="the C-space field of the 2R arm in this arm world (default arm_post)")
     s.add_argument("--start", type=float, nargs=2, default=None, help="with --cspace: the start, deg")
     res = _default(pipeline.arm_cspace, "resolution")
-    s.add_argument("--resolution", type=_integer("--resolution", 3, 301), default=res,
+    s.add_argument("--resolution", type=_integer("--resolution", 3, 301), default=None,
                    help=f"with --cspace: atlas starts per side (default {res})")
     s.add_argument("--gif", action="store_true", help="also write the motion as a GIF")
     s.set_defaults(run=cmd_arm)

@@ -943,8 +943,8 @@ def arm_cspace(world: str = "arm_post", *, start=None, resolution: int = 31, gri
         files = save_figure(arm_figures.arm_cspace_figure(w, a, f, atlas, runs, _cspace_grid(f, grid)), out,
                             f"cspace_{slug(w.name)}", svg)
         if boolean("arm_cspace", "gif", gif):
-            tracks = {f"{r['status'].lower().replace('_', ' ')}": (np.arange(len(r["path"])), r["skeletons"])
-                      for r in runs}
+            tracks = {f"{k + 1}: {r['status'].lower().replace('_', ' ')}": (np.arange(len(r["path"])), r["skeletons"])
+                      for k, r in enumerate(runs)}
             files.append(arm_figures.arm_animation(out / "arm_cspace.gif", a, tracks, world=w))
         summary["files"] = files + [write_json(out / "arm_cspace.json", dict(summary, files=files))]
     return summary

@@ -40,6 +40,7 @@ def test_contacts_with_the_post_are_reported():
     assert ex.collided and {c.obstacle for c in ex.contacts} == {"post"}
     assert ex.max_error > 0.05   # the post stops the arm
     c = ex.contacts[0]
+    assert 0 < c.depth < 0.05
     assert np.hypot(c.position[0] + 0.55, c.position[1] - 0.85) < 0.25 + 0.06
     # The other way round, under the shoulder, to the elbow-down solution: no contact.
     ok = arms.joint_trajectory(start, np.radians([-143.13, -90.0]), profile="quintic", v_max=1.0, a_max=2.0)
@@ -53,6 +54,10 @@ def test_bad_input():
         execute_arm("open", arm, tr)
     with pytest.raises(ParameterError, match="planar 2R"):
         PymunkArm("open", arms.lab_arm(), (0, 0, 0))
+    import worlds
+    thin = worlds.load("open").replace(robot_radius=0.0)
+    with pytest.raises(ParameterError, match="must be positive"):
+        PymunkArm(thin, arm, (0.0, 0.0))
     with pytest.raises(ParameterError, match="masses"):
         ArmParams(masses=(1.0,)).validate()
     with pytest.raises(ParameterError, match="kp must be"):

@@ -145,7 +145,7 @@ def test_puma_wrist_centre_closed_form():
     c1, s1 = np.cos(q[:, 0]), np.sin(q[:, 0])
     want = np.stack([c1 * x - s1 * y, s1 * x + c1 * y, z], 1)
     np.testing.assert_allclose(arms.end_pose(p, q)[:, :3, 3], want, atol=1e-12)
-    T = arms.end_pose(p, p.named["qn"])
+    T = arms.end_pose(p, [0.0, np.pi / 4, np.pi, 0.0, np.pi / 4, 0.0])   # the Toolbox's qn
     np.testing.assert_allclose(T[:3, :3], [[0, 0, 1], [0, 1, 0], [-1, 0, 0]], atol=1e-12)
 
 
@@ -161,7 +161,7 @@ def test_ik_labels(models):
     assert r.status == IKStatus.JOINT_LIMIT
     # Starting straight out, aiming inward along the arm: the Jacobian has lost the radial row.
     r = arms.inverse_kinematics(arm, [1.0, 0.0], seed=[0.0, 0.0], restarts=0)
-    assert r.status in (IKStatus.SOLVED, IKStatus.SINGULAR)
+    assert r.status == IKStatus.SINGULAR
     for name in ("lab", "puma560"):
         far = models[name].reach[0] + [0, 0, 2.0 * models[name].reach[2]]
         tgt = far if name == "lab" else arms.target_pose(far)
@@ -208,12 +208,13 @@ def test_task_space_lines_stay_on_the_line_and_problems_are_labelled(models):
 
 def test_puma_line_with_orientation(models):
     p = models["puma560"]
-    T0 = arms.end_pose(p, p.named["qn"])
+    q0 = D([0.0, 45.0, -60.0, 0.0, -30.0, 0.0])
+    T0 = arms.end_pose(p, q0)
     from scipy.spatial.transform import Rotation
     r0 = Rotation.from_matrix(T0[:3, :3]).as_rotvec()
     r1 = (Rotation.from_rotvec([0.3, 0.0, 0.2]) * Rotation.from_rotvec(r0)).as_rotvec()
     tt = arms.task_trajectory(p, [T0[:3, 3], T0[:3, 3] + [0.0, 0.3, -0.2]], rotvecs=[r0, r1],
-                              v_max=0.2, a_max=0.5, seed=p.named["qn"], joint_v_max=2.0)
+                              v_max=0.2, a_max=0.5, seed=q0, joint_v_max=2.0)
     assert tt.ok
     back = arms.end_pose(p, tt.q)
     np.testing.assert_allclose(back[:, :3, 3], tt.poses[:, :3, 3], atol=1e-9)
@@ -236,6 +237,15 @@ def test_every_profile_per_joint(profile):
         assert v_ok.all(), (profile, normalised, rep.v)
         if profile != "linear":
             assert rep.within(a_max=lim["a_max"]), (profile, normalised, rep.a)
+        if normalised:  # by duration too: every axis arrives at T, at rest
+            byd = arms.joint_trajectory(q0, qf, profile=profile, duration=3.0)
+            smp = byd.sample([0.0, 3.0])
+            np.testing.assert_allclose(smp.q, [q0, qf], atol=1e-12)
+            if profile == "linear":  # at speed from start to end: the jumps are reported
+                assert {(jp.order, jp.t) for jp in byd.limits().jumps} == {(1, 0.0), (1, 3.0)}
+            else:
+                np.testing.assert_allclose(smp.qd, 0.0, atol=1e-12)
+            assert byd.duration == pytest.approx(3.0, rel=1e-12)
         arrival = tr.info["arrival"]
         if normalised:
             assert np.allclose(arrival, tr.duration)
@@ -274,6 +284,18 @@ def test_bad_input():
         arms.task_trajectory(arm, [[1.0, 0.0], [1.0, 0.5]], rotvecs=[[0, 0, 0], [0, 0, 1]], duration=1.0)
     with pytest.raises(ParameterError, match="qlim must be"):
         arms.Arm("bad", (arms.Link(a=1.0, qlim=(1.0, -1.0)),), task="xy")
+    with pytest.raises(ParameterError, match="qlim must be"):
+        arms.Arm("bad", (arms.Link(a=1.0, qlim=(1.0,)),), task="xy")
+    with pytest.raises(ParameterError, match=r"named\['up'\] must be 1 joint angles within the limits"):
+        arms.Arm("bad", (arms.Link(a=1.0, qlim=(-1.0, 1.0)),), task="xy", named={"up": (2.0,)})
+    tilted = np.eye(4)
+    tilted[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]
+    with pytest.raises(ParameterError, match="may only turn about z"):
+        arms.Arm("bad", (arms.Link(a=1.0),), task="xy", base=tuple(map(tuple, tilted)))
+    with pytest.raises(ParameterError, match="seed must be within the joint limits"):
+        arms.inverse_kinematics(arm, [1.0, 1.0], seed=[4.0, 0.0])
+    with pytest.raises(ParameterError, match="limits go with minimum time"):
+        arms.joint_trajectory([0], [1], profile="cubic", duration=2.0, v_max=1.0)
 
 
 def test_wayframes_are_visited_in_turn():
@@ -293,3 +315,13 @@ def test_wayframes_are_visited_in_turn():
     at_wayframe = np.isclose(at.q[:, 0][:, None], ends[None, :], atol=1e-12).any(1)
     assert at_wayframe.sum() == len(W)
     np.testing.assert_allclose(at.qd[at_wayframe, 0], 0.0, atol=1e-12)
+
+
+def test_linear_rest_jumps_survive_concatenation():
+    """Two linear legs joined: the jumps from rest, between the legs and back to rest are all
+    reported (left minus right), so the joined path is never within an acceleration limit."""
+    from navigation.timing import concatenate, linear
+    tr = concatenate([linear(0.0, 1.0, 1.0), linear(1.0, 3.0, 1.0)], velocity_jumps=True)
+    jumps = sorted((jp.t, jp.size) for jp in tr.limits().jumps)
+    assert jumps == [(0.0, -1.0), (1.0, -1.0), (2.0, 2.0)]
+    assert not tr.limits().within(a_max=1e9) and tr.limits().within(v_max=2.0)

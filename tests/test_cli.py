@@ -257,7 +257,9 @@ ERRORS = [
     (["arm", "--from", "1", "2", "3"], "start must be 2 finite joint angles in degrees"),
     (["arm", "lab", "--to", "0", "0", "200"], "goal [0.0, 0.0, 200.0] is outside the joint limits"),
     (["arm", "--start", "0", "10"], "--start goes with --cspace"),
-    (["arm", "--cspace", "--from", "0", "10"], "--from and --to are for joint vs task space"),
+    (["arm", "--cspace", "--from", "0", "10"], "--from: for joint vs task space only"),
+    (["arm", "lab", "--cspace"], "ARM: for joint vs task space only"),
+    (["arm", "--resolution", "11"], "--start and --resolution go with --cspace"),
     (["arm", "scara"], "invalid choice: 'scara'"),
     (["arm", "--v-max", "0"], "--v-max must be from 1e-06 to 1e+06"),
 ]
@@ -343,9 +345,12 @@ def test_arm_prints_the_notes_tables_and_writes_its_files(tmp_path, capsys):
     assert (tmp_path / "arm.gif").read_bytes()[:6] == b"GIF89a"
     head, rows = _csv(tmp_path / "joints.csv")
     assert head == ["scheme", "t", "q1_deg", "q2_deg"] and len(rows) == 18
-    # A line out of the workspace: the problems are printed and in the summary.
+    # A line through the singular centre (the folded arm): the problems are in the summary.
     s = _main_json(capsys, "arm", "--from", "0", "10", "--to", "180", "10", "--out-dir", str(tmp_path / "b"))
-    assert {p["kind"] for p in s["task_space"]["problems"]} & {"singular", "branch_jump"}
+    assert "branch_jump" in {p["kind"] for p in s["task_space"]["problems"]}
+    # Every profile times the joints and the line (the S-curve by duration too).
+    s = _main_json(capsys, "arm", "--profile", "scurve", "--out-dir", str(tmp_path / "c"))
+    assert s["profile"] == "scurve" and s["task_space"]["problems"] == []
 
 
 def test_arm_cspace_on_the_command_line(tmp_path, capsys):

@@ -174,7 +174,9 @@ class DescentResult(NamedTuple):
       status: a :class:`Status` value.
       path_length: metres travelled.
       min_clearance: the least clearance along the path, metres: exact over every point
-        and every straight segment between two (``fields.distance.segment_clearance``).
+        and every straight segment between two (``fields.distance.segment_clearance``); in
+        the field's own units for a field whose points are not a world's (an arm's C-space:
+        radians, a lower bound).
       final_gradient_norm: the gradient norm at the final position.
       final_position: ``[2]``.
       final_potential: the potential at the final position.

@@ -54,9 +54,10 @@ class TrajectorySample(NamedTuple):
 
 
 class Jump(NamedTuple):
-    """A discontinuity across an interior knot: derivative ``order`` (0 position, 1 velocity,
-    2 acceleration) of ``axis`` changes by ``size`` at time ``t``, so derivative ``order + 1``
-    is unbounded there."""
+    """A discontinuity across a knot (an interior one, or an end of a trajectory that starts
+    and stops at rest: ``info["rest_ends"]``): derivative ``order`` (0 position, 1 velocity,
+    2 acceleration) of ``axis`` changes by ``size`` (left minus right) at time ``t``, so
+    derivative ``order + 1`` is unbounded there."""
 
     order: int
     axis: int
@@ -238,7 +239,8 @@ class Trajectory:
         for t in (0.0, self.duration):
             v = np.asarray(self._d[0](t), float) if self._d[0] is not None else np.zeros(self.n_axes)
             for ax in np.nonzero(np.abs(v) > CONTINUITY_RTOL * v_peak + 1e-300)[0]:
-                out.append(Jump(1, int(ax), t, float(v[ax] if t == 0.0 else -v[ax])))
+                # left minus right, as at an interior knot: rest before t = 0, rest after the end.
+                out.append(Jump(1, int(ax), t, float(-v[ax] if t == 0.0 else v[ax])))
         return out
 
     def then(self, other: "Trajectory", velocity_jumps: bool = False) -> "Trajectory":
@@ -337,7 +339,8 @@ def concatenate(trajectories: Sequence[Trajectory], velocity_jumps: bool = False
         cs.append(np.concatenate([np.zeros((order - c.shape[0],) + c.shape[1:]), c]))
         xs.extend((t.pp.x[1:] + offset).tolist())
         offset += t.duration
-    return Trajectory(PPoly(np.concatenate(cs, axis=1), np.asarray(xs)))
+    rest = any(t.info.get("rest_ends") for t in timed)  # a linear piece: the ends start and stop moving
+    return Trajectory(PPoly(np.concatenate(cs, axis=1), np.asarray(xs)), info={"rest_ends": True} if rest else None)
 
 
 def _end_velocity(tr: Trajectory, t: float) -> np.ndarray:
