@@ -37,6 +37,9 @@ from worlds.checks import ParameterError, fail, finite, integer, positive
 
 __all__ = ["IKStatus", "IKResult", "inverse_kinematics", "target_pose", "SINGULAR_RTOL"]
 
+#: How far outside its limits (rad) a seed may be and count as on them: float32's rounding of
+#: an angle of up to a few turns (an IK answer at π in float32 is 8.7e-8 beyond it).
+ANGLE_ROUNDING = 1.0e-6
 #: A configuration is singular when the smallest singular value of its task Jacobian is
 #: below this fraction of the largest.
 SINGULAR_RTOL = 1.0e-4
@@ -176,7 +179,8 @@ def inverse_kinematics(arm: Arm, target, seed=None, *, tol: float | None = None,
         seeds = np.broadcast_to((lo + hi) / 2, (N, arm.n))
     else:
         sd = check_q(arm, seed, "inverse_kinematics")
-        out = (sd < lo - 1e-12) | (sd > hi + 1e-12)
+        # A seed within rounding of a limit (a float32 answer at π) is on it.
+        out = (sd < lo - ANGLE_ROUNDING) | (sd > hi + ANGLE_ROUNDING)
         if np.any(out):
             j = int(np.nonzero(out.reshape(-1, arm.n).any(0))[0][0])
             fail("inverse_kinematics", "seed", f"within the joint limits (joint {j}: "
@@ -184,7 +188,7 @@ def inverse_kinematics(arm: Arm, target, seed=None, *, tol: float | None = None,
         if sd.ndim > 1 and sd.shape[:-1] != shape:
             fail("inverse_kinematics", "seed", f"[{arm.n}] or of the targets' shape {shape + (arm.n,)}",
                  got=f"shape {sd.shape}")
-        seeds = np.broadcast_to(sd.reshape(-1, arm.n) if sd.ndim > 1 else sd, (N, arm.n))
+        seeds = np.clip(np.broadcast_to(sd.reshape(-1, arm.n) if sd.ndim > 1 else sd, (N, arm.n)), lo, hi)
     rng = np.random.default_rng(key)
     starts = np.concatenate([seeds[:, None], lo + (hi - lo) * rng.random((N, restarts, arm.n))], axis=1)
     K = restarts + 1

@@ -34,7 +34,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from arms.chain import Arm, check_q, end_pose, jacobian
-from arms.ik import IKStatus, inverse_kinematics
+from arms.ik import ANGLE_ROUNDING, IKStatus, inverse_kinematics
 from arms.joint import JOINT_PROFILES, joint_trajectory
 from navigation.timing import VIA_METHODS, Trajectory, concatenate, via_points
 from navigation.timing.trajectory import check_finite, check_positive
@@ -164,7 +164,7 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
     q_seed = (lo + hi) / 2 if seed is None else check_q(arm, seed, "task_trajectory")
     if q_seed.ndim != 1:
         fail("task_trajectory", "seed", f"[{arm.n}] joint angles", got=f"shape {q_seed.shape}")
-    if np.any(q_seed < lo - 1e-12) or np.any(q_seed > hi + 1e-12):
+    if np.any(q_seed < lo - ANGLE_ROUNDING) or np.any(q_seed > hi + ANGLE_ROUNDING):
         fail("task_trajectory", "seed", f"within the joint limits {np.round(arm.qlim, 6).tolist()}", q_seed.tolist())
     P, R, m = _wayframes(arm, waypoints, rotvecs, q_seed)
     rho = 0.1 * arm.scale if rotation_scale is None else positive("task_trajectory", "rotation_scale", rotation_scale)

@@ -256,7 +256,7 @@ ERRORS = [
     (["compare", "--planners", "rrt"], "give a WORLD"),
     (["arm", "--from", "1", "2", "3"], "start must be 2 finite joint angles in degrees"),
     (["arm", "lab", "--to", "0", "0", "200"], "goal [0.0, 0.0, 200.0] is outside the joint limits"),
-    (["arm", "--start", "0", "10"], "--start goes with --cspace"),
+    (["arm", "--start", "0", "10"], "--start and --resolution go with --cspace"),
     (["arm", "--cspace", "--from", "0", "10"], "--from: for joint vs task space only"),
     (["arm", "lab", "--cspace"], "ARM: for joint vs task space only"),
     (["arm", "--resolution", "11"], "--start and --resolution go with --cspace"),

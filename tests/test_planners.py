@@ -194,8 +194,10 @@ def test_ompl_reports_failure_not_a_path_when_the_goal_is_walled_off():
 
 
 def test_ompl_rrt_connect_is_reproducible_with_a_seed():
-    a = sampling.plan("cluttered", planner="rrt_connect", time_budget=1.0, seed=7)
-    b = sampling.plan("cluttered", planner="rrt_connect", time_budget=1.0, seed=7)
+    # RRT-Connect stops at its first solution: the budget is only a bound, generous so that a
+    # loaded machine (the suite runs two workers) cannot make it fail.
+    a = sampling.plan("cluttered", planner="rrt_connect", time_budget=5.0, seed=7)
+    b = sampling.plan("cluttered", planner="rrt_connect", time_budget=5.0, seed=7)
     assert a.solved and np.array_equal(a.path, b.path)
 
 
