@@ -177,6 +177,17 @@ class ArmField(FieldBase):
             raise ParameterError(f"q must have shape [..., 2], got {q.shape}")
         return _arm_clearance(self, q)
 
+    @property
+    def cspace_world(self) -> worlds.World:
+        """The C-space as a :class:`worlds.World` (the joint limits as bounds, the start and
+        goal configurations, no obstacles: they are in the clearance), for the plots that draw
+        a field over its world (``potnav.figures``)."""
+        b = [float(v) for v in np.asarray(self.world.bounds)]
+        return worlds.World(name=f"{self.spec.arm.name} C-space", bounds=tuple(b),
+                            start=tuple(float(v) for v in np.asarray(self.world.start)),
+                            goal=tuple(float(v) for v in np.asarray(self.world.goal)),
+                            description="configuration space (θ1, θ2), rad")
+
     def with_goal(self, goal) -> "ArmField":
         """The same field aiming at another goal configuration (the hand's target follows)."""
         g = jnp.asarray(goal, self.world.goal.dtype)

@@ -135,3 +135,22 @@ def test_bad_input(scene):
         arms.arm_field(w, arm, start=start, goal=(np.radians(126.87), np.pi / 2))
     with pytest.raises(ParameterError, match="shape"):
         f.clearance(jnp.zeros((3,)))
+
+
+def test_the_existing_plots_draw_the_arm_field(scene, tmp_path):
+    """The field protocol carries the C-space field into potnav's own figures unchanged."""
+    from potnav import figures
+    from potnav.writers import Output, save_figure
+    _, arm, start, f = scene
+    atlas = navigation.find_minima(f, resolution=9, params=DESCENT,
+                                   config=navigation.DescentConfig(max_steps=3000, method="armijo", record_path=False))
+    cw = f.cspace_world
+    np.testing.assert_allclose(cw.bounds, arm.qlim.T.ravel(), atol=1e-6)    # float32 rounding
+    np.testing.assert_allclose(cw.goal, np.asarray(f.goal, float))
+    grid = fields.potential_grid(f, resolution=40)
+    assert np.all(np.isfinite(grid.value)) and np.all(np.isfinite(grid.gradient))
+    with Output(tmp_path) as out:
+        files = save_figure(figures.minima_figure(cw, f, atlas), out, "minima")
+        fig, _, _ = figures.field_figure(cw, f, "total", 60, "heatmap")
+        files += save_figure(fig, out, "field")
+    assert all((tmp_path / p.split("/")[-1]).stat().st_size > 1000 for p in files)
