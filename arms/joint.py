@@ -23,7 +23,7 @@ import math
 import numpy as np
 from scipy.interpolate import PPoly
 
-from navigation.timing import Trajectory, cubic, linear, quintic, scurve, trapezoidal
+from navigation.timing import Trajectory, cubic, linear, quintic, scurve, scurve_time, trapezoidal, trapezoidal_time
 from navigation.timing.topp import stretch
 from navigation.timing.trajectory import check_finite, check_positive, merge_axes
 from worlds.checks import ParameterError, boolean, one_of
@@ -53,7 +53,6 @@ def _limits(n, profile, v_max, a_max, j_max):
 def profile_time(profile: str, distance, *, v_max=None, a_max=None, j_max=None) -> np.ndarray:
     """The minimum duration of each axis' rest-to-rest ``profile`` over ``distance`` under its
     limits (closed forms)."""
-    from navigation.timing import scurve_time, trapezoidal_time
     D = np.abs(np.atleast_1d(np.asarray(distance, float)))
     lim = _limits(len(D), profile, v_max, a_max, j_max)
     v = lim["v_max"]

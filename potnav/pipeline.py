@@ -796,15 +796,18 @@ def _arm_schemes(a, q0, q1, profile, lim, segments):
     rot = Rotation.from_matrix(P[:, :3, :3]).as_rotvec() if a.task == "pose" else None
     tt = arms_.task_trajectory(a, P[:, :m, 3], rotvecs=rot, profile=profile, duration=T, samples=segments + 1,
                                seed=np.radians(q0))
-    tt_dense = arms_.task_trajectory(a, P[:, :m, 3], rotvecs=rot, profile=profile, duration=T, samples=201,
-                                     seed=np.radians(q0))
+    t_dense = np.linspace(0.0, T, 201)
+    if tt.joint is not None:  # the joints between the samples, as the arm would move
+        dense_q = tt.joint.sample(t_dense).q
+    else:  # a sample failed: draw the IK of a fine sampling of the line instead
+        dense_q = arms_.task_trajectory(a, P[:, :m, 3], rotvecs=rot, profile=profile, duration=T,
+                                        samples=201, seed=np.radians(q0)).q
     problems = [{"kind": p.kind, "t": p.t, "index": p.index, "detail": p.detail} for p in tt.problems]
     text = ("the line is clear of the task-space problems" if not problems else
             "task-space problems: " + ", ".join(sorted({p["kind"] for p in problems})))
     q_task = np.degrees(tt.q)
-    dense_q = tt.joint.sample(tt_dense.times).q if tt.joint is not None else tt_dense.q
     schemes["task_space"] = {"duration": T, "times": tt.times, "table": np.column_stack([tt.times, q_task]),
-                             "dense": (tt_dense.times, arms_.joint_origins(a, dense_q)),
+                             "dense": (t_dense, arms_.joint_origins(a, dense_q)),
                              "skeletons": arms_.joint_origins(a, tt.q),
                              "hand_path": arms_.joint_origins(a, dense_q)[:, -1], "problems_text": text}
     for sc in schemes.values():
