@@ -190,7 +190,7 @@ class ArmField(FieldBase):
 
     def with_goal(self, goal) -> "ArmField":
         """The same field aiming at another goal configuration (the hand's target follows)."""
-        g = jnp.asarray(goal, self.world.goal.dtype)
+        g = jnp.asarray(self.checked_goal(goal), self.world.goal.dtype)
         hx, hy = self.skeleton(g[0], g[1])[-1]
         return dataclasses.replace(self, world=self.world._replace(goal=g),
                                    workspace=self.workspace._replace(goal=jnp.stack([hx, hy])))

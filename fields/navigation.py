@@ -203,8 +203,8 @@ class NavigationFunction(FieldBase):
         return descent_form(x, self.params.kappa)
 
     def with_goal(self, goal) -> "NavigationFunction":
-        return dataclasses.replace(self, world=self.world._replace(
-            goal=jnp.asarray(goal, self.world.goal.dtype)))
+        """The same field aiming at ``goal`` (traced: no rebuild, no recompilation)."""
+        return dataclasses.replace(self, world=self.world._replace(goal=self.checked_goal(goal)))
 
 
 def navigation_function(world, kappa=NavigationParams._field_defaults["kappa"],

@@ -322,8 +322,7 @@ class Field(FieldBase):
 
     def with_goal(self, goal) -> "Field":
         """The same field aiming at ``goal`` (traced: no rebuild, no recompilation)."""
-        return dataclasses.replace(self, world=self.world._replace(
-            goal=jnp.asarray(goal, self.world.goal.dtype)))
+        return dataclasses.replace(self, world=self.world._replace(goal=self.checked_goal(goal)))
 
     def validate_params(self, dtype=None):
         if isinstance(self.params, FieldParams):

@@ -31,9 +31,10 @@ import functools
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from fields.distance import segment_obstacle_distance, signed_distance
-from worlds.checks import ParameterError, one_of
+from worlds.checks import ParameterError, one_of, show
 
 __all__ = ["FieldBase", "is_field"]
 
@@ -120,6 +121,30 @@ class FieldBase:
     def with_params(self, params):
         """The same field with other ``params`` (traced: no recompilation)."""
         return dataclasses.replace(self, params=params)
+
+    def checked_goal(self, goal, who: str | None = None):
+        """``goal`` as an array of the world's dtype, checked as a world checks its own: a
+        finite point ``(x, y)`` with a positive clearance (inside the workspace, the robot
+        clear of every obstacle and wall; for an arm, within the joint limits with the links
+        clear). Raises :class:`worlds.ParameterError` otherwise. A traced goal (inside the
+        caller's jit or vmap) cannot be looked at and is passed through: check it before."""
+        who = who or f"{type(self).__name__}.with_goal"
+        if isinstance(goal, jax.core.Tracer):
+            return goal
+        try:
+            g = np.asarray(goal, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise ParameterError(f"{who}: goal must be a finite point (x, y), got "
+                                 f"{show(goal)}") from e
+        if g.shape != (2,) or not np.all(np.isfinite(g)):
+            raise ParameterError(f"{who}: goal must be a finite point (x, y), got {show(goal)}")
+        g = jnp.asarray(g, self.world.goal.dtype)
+        clear = float(self.clearance(g))
+        if not clear > 0:
+            raise ParameterError(f"{who}: goal {show(g.tolist())} is not in free space (its "
+                                 f"clearance is {clear:.3g}: outside the workspace, or the robot "
+                                 "would overlap an obstacle or wall there)")
+        return g
 
     def validate_params(self, dtype=None):
         """Raises :class:`worlds.ParameterError` naming a parameter out of its range."""

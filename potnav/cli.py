@@ -3,7 +3,8 @@
 Every command writes its files under ``--out-dir`` and prints a short summary (``--json``:
 the summary as JSON; ``--quiet``: nothing). Exit status: 0 on success, 2 on bad input (a
 one-line message on stderr, no traceback: a usage error, a :class:`worlds.WorldError` or a
-:class:`worlds.ParameterError`), 1 on an internal error (any other exception).
+:class:`worlds.ParameterError`), 1 on an internal error (any other exception), 130 on
+Ctrl-C (one line; the job's files are all or none, so none are left).
 
 The choices and defaults of the options are the library's own: the forms of
 ``fields.ATTRACTIVE_FORMS`` and ``REPULSIVE_FORMS``, ``navigation.METHODS`` and
@@ -29,6 +30,8 @@ from potnav import comparison, pipeline
 from potnav.writers import jsonable
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
+#: Ctrl-C: the shell's code for SIGINT (128 + 2).
+EXIT_INTERRUPTED = 130
 
 
 class UsageError(Exception):
@@ -765,14 +768,19 @@ def main(argv=None) -> int:
     args = None
     try:
         args = parser.parse_args(argv)
-        if not args.out_dir or not args.out_dir.strip():
-            raise UsageError("--out-dir must name a folder, got ''")
+        for flag in ("out_dir", "checkpoint"):
+            value = getattr(args, flag, None)
+            if value is not None and not value.strip():
+                raise UsageError(f"--{flag.replace('_', '-')} must name a folder, got {value!r}")
         summary = args.run(args)
     except (UsageError, worlds.WorldError, worlds.ParameterError) as e:
         print(f"potnav: {e}" if not str(e).startswith("potnav") else str(e), file=sys.stderr)
         return EXIT_USAGE
     except SystemExit as e:  # --help
         return int(e.code or 0)
+    except KeyboardInterrupt:  # Ctrl-C: the job's files were discarded (writers.Output)
+        print("potnav: interrupted; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except Exception as e:  # noqa: BLE001 - an internal failure: say so, exit 1
         print(f"potnav: internal error: {type(e).__name__}: {e}", file=sys.stderr)
         if os.environ.get("POTNAV_DEBUG"):

@@ -415,3 +415,29 @@ def test_the_grid_field_is_a_pytree_reused_by_descents_and_rebuilt_for_a_new_goa
     assert moved.build_seconds > 0 and not np.allclose(np.asarray(moved.grid.values),
                                                        np.asarray(wf.grid.values))
     assert float(moved.potential([3.0, 3.0])) < 1e-6
+
+
+# -- goals are checked as the world checks its own (issue 28, item 6) -----------------------
+@pytest.mark.parametrize("goal, why", [([math.nan, 1.0], "finite point"),
+                                       ([1.0, math.inf], "finite point"),
+                                       ([1.0, 2.0, 3.0], "finite point"),
+                                       ([5.7, 5.0], "free space"),    # inside the cup's wall
+                                       ([20.0, 5.0], "free space|on the grid")])
+def test_every_kind_refuses_a_goal_that_is_not_free(kinds, goal, why):
+    """Before, ``with_goal([nan, 1])`` then ``descend`` was REACHED after 0 steps with U =
+    NaN, and a goal inside an obstacle gave U = 0 everywhere near it."""
+    for kind, f in kinds.items():
+        with pytest.raises(ParameterError, match=why) as e:
+            f.with_goal(goal)
+        assert "goal" in str(e.value) and "\n" not in str(e.value), kind
+
+
+def test_a_goal_outside_a_disk_workspace_is_refused_and_a_free_one_taken():
+    f = fields.make_field("navigation", "sphere_world")
+    with pytest.raises(ParameterError, match="not in free space"):
+        f.with_goal([0.5, 0.5])  # inside the bounding box, outside the disk
+    g = f.with_goal([7.0, 5.0])
+    assert g.goal.tolist() == [7.0, 5.0]
+    r = nav.descend(g, [5.0, 8.5])
+    assert r.outcome == nav.Status.REACHED and np.isfinite(float(r.final_potential))
+    assert np.hypot(*(np.asarray(r.final_position) - [7.0, 5.0])) < 0.05

@@ -13,6 +13,7 @@ import signal
 import socket
 import subprocess
 import sys
+import shutil
 import textwrap
 import time
 import warnings
@@ -25,7 +26,7 @@ import pytest
 import fields
 import navigation as nav
 import worlds
-from navigation.planning.checkpoint import CheckpointWarning
+from navigation.planning.checkpoint import Checkpoint, CheckpointWarning
 from navigation.planning.devices import local_devices
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -214,10 +215,13 @@ def test_a_sweep_on_two_processes_gives_every_process_the_whole_result(reference
 
 # -- checkpoints ----------------------------------------------------------------------------
 KILL_SCRIPT = """
-    import time
+    import os, signal
     from tests.test_scale import _sweep
-    # Paced, so that the kill lands halfway even on a busy machine: a chunk every 0.5 s.
-    _sweep(checkpoint=sys.argv[1], progress=lambda done, total: time.sleep(0.5))
+    half = int(sys.argv[2])
+    def progress(done, total):  # the sweep kills itself once half its chunks are on disk
+        if done >= half:
+            os.kill(os.getpid(), signal.SIGKILL)
+    _sweep(checkpoint=sys.argv[1], progress=progress)
 """
 
 
@@ -226,23 +230,18 @@ def _chunks(d):
 
 
 def test_a_sweep_killed_halfway_resumes_to_the_uninterrupted_result(reference, tmp_path):
-    """SIGKILL a checkpointing sweep (a subprocess, 0.5 s per chunk) once half its chunks
-    are on disk, then rerun it on the same directory: the finished chunks are not
-    recomputed (their files are untouched) and the arrays equal an uninterrupted run's."""
+    """SIGKILL a checkpointing sweep (a subprocess that kills itself once half its chunks
+    are on disk: a bound on work, not on time), then rerun it on the same directory: the
+    finished chunks are not recomputed (their files are untouched) and the arrays equal an
+    uninterrupted run's."""
     ck = tmp_path / "ck"
     total_chunks = -(-STEPS.size * RHO0.size * 8 // CHUNK)
-    p = subprocess.Popen([sys.executable, "-c", _script(KILL_SCRIPT), str(ck)], cwd=ROOT,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    t0 = time.monotonic()
-    while len(_chunks(ck)) < total_chunks // 2:
-        assert p.poll() is None, p.stderr.read()[-3000:]
-        assert time.monotonic() - t0 < 300, "the sweep made no progress"
-        time.sleep(0.005)
-    p.send_signal(signal.SIGKILL)
-    p.wait()
-    assert p.returncode == -signal.SIGKILL
+    half = total_chunks // 2
+    p = subprocess.run([sys.executable, "-c", _script(KILL_SCRIPT), str(ck), str(half * CHUNK)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert p.returncode == -signal.SIGKILL, p.stderr[-3000:]
     done = {f.name: f.stat().st_mtime_ns for f in _chunks(ck)}
-    assert total_chunks // 2 <= len(done) < total_chunks
+    assert len(done) == half
     assert (ck / "manifest.json").exists()
     calls = []
     with warnings.catch_warnings():
@@ -300,3 +299,81 @@ def test_a_checkpoint_of_other_inputs_is_refused_naming_what_differs(tmp_path):
     (tmp_path / "bad" / "manifest.json").write_text("{not json")
     with pytest.raises(worlds.ParameterError, match="not a manifest"):
         nav.sweep(f, q, STEPS[:2], RHO0[:2], CONFIG, checkpoint=tmp_path / "bad")
+
+
+def test_chunks_of_another_sweep_or_index_are_recomputed_never_used(reference, tmp_path):
+    """The issue's case: chunk 0 of a sweep with other step sizes copied in, and two of
+    the sweep's own chunks swapped. Each is reported and recomputed; the result equals an
+    uninterrupted run's (before, success_rate silently went from [[1,0],[1,0]] to
+    [[1,1],[0,0]])."""
+    ck, other = tmp_path / "ck", tmp_path / "other"
+    _sweep(checkpoint=ck)
+    nav.sweep(fields.Field("cluttered"), _starts(), STEPS[::-1], RHO0, CONFIG,
+              chunk_size=CHUNK, checkpoint=other)
+    mine, theirs = _chunks(ck), _chunks(other)
+    mine[0].write_bytes(theirs[0].read_bytes())
+    a, b = mine[1].read_bytes(), mine[2].read_bytes()
+    mine[1].write_bytes(b)
+    mine[2].write_bytes(a)
+    with pytest.warns(CheckpointWarning) as caught:
+        r = _sweep(checkpoint=ck)
+    said = " ".join(str(w.message) for w in caught)
+    assert len(caught) == 3 and all(f.name in said for f in mine[:3]), said
+    assert "another sweep" in said
+    assert_same(reference, _arrays(r))
+
+
+def test_a_second_writer_is_refused_while_a_sweep_holds_the_directory(tmp_path):
+    inputs = {"starts": "x"}
+    with Checkpoint(tmp_path / "ck", inputs, 16, 64):
+        with pytest.raises(worlds.ParameterError, match="in use by another sweep"):
+            Checkpoint(tmp_path / "ck", inputs, 16, 64)
+        # Another process of one distributed sweep holds its own lock.
+        Checkpoint(tmp_path / "ck", inputs, 16, 64, process=1).close()
+    Checkpoint(tmp_path / "ck", inputs, 16, 64).close()  # released when the sweep ends
+    with pytest.raises(worlds.ParameterError, match="other inputs"):
+        Checkpoint(tmp_path / "ck", {"starts": "y"}, 16, 64)
+
+
+@pytest.mark.parametrize("where", ["under_a_file", "empty"])
+def test_a_checkpoint_where_none_can_be_written_is_refused_in_one_line(tmp_path, where):
+    (tmp_path / "file").write_text("x")
+    path = {"under_a_file": str(tmp_path / "file" / "ck"), "empty": ""}[where]
+    with pytest.raises(worlds.ParameterError, match="checkpoint") as e:
+        nav.sweep(fields.Field("cluttered"), _starts(), STEPS[:1], RHO0[:1], CONFIG,
+                  chunk_size=CHUNK, checkpoint=path)
+    assert "\n" not in str(e.value)
+    assert not Path("manifest.json").exists()
+
+
+def test_checkpoint_fuzz_resumes_to_the_uninterrupted_result_bit_for_bit(reference, tmp_path):
+    """Seeded damage to a finished checkpoint: chunks copied from another sweep, renamed,
+    truncated, duplicated over others, deleted. Every resumed result equals the
+    uninterrupted run's."""
+    other = tmp_path / "other"
+    nav.sweep(fields.Field("cluttered"), _starts(), STEPS[::-1], RHO0, CONFIG,
+              chunk_size=CHUNK, checkpoint=other)
+    pristine = tmp_path / "pristine"
+    _sweep(checkpoint=pristine)
+    rng = np.random.default_rng(28)
+    for trial in range(6):
+        ck = tmp_path / f"ck{trial}"
+        shutil.copytree(pristine, ck)
+        files, theirs = _chunks(ck), _chunks(other)
+        for _ in range(3):
+            i, j = rng.choice(len(files), 2, replace=False)
+            what = rng.integers(5)
+            if what == 0:
+                files[i].write_bytes(theirs[i].read_bytes())  # another sweep's
+            elif what == 1:
+                shutil.copy(pristine / files[j].name, files[i])  # duplicated
+            elif what == 2:
+                data = (pristine / files[i].name).read_bytes()
+                files[i].write_bytes(data[: rng.integers(len(data))])  # truncated
+            elif what == 3 and files[i].exists():
+                os.replace(files[i], files[j])  # renamed over another
+            else:
+                files[i].unlink(missing_ok=True)  # lost
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", CheckpointWarning)
+            assert_same(reference, _arrays(_sweep(checkpoint=ck)))

@@ -9,15 +9,25 @@ A checkpoint directory holds ``manifest.json`` and one file per finished chunk,
   whose manifest differs is refused, with the inputs that differ named: results of other
   inputs are never mixed in.
 * A chunk file holds the chunk's ``status``, ``n_steps``, ``path_length`` and
-  ``min_clearance`` and the digest of those arrays. It is written to a temporary file in
-  the same directory, flushed to disk and renamed into place (``os.replace``, atomic), so a
-  sweep killed at any moment leaves each chunk either complete or absent; a stray
-  temporary file is ignored. A chunk whose file cannot be read, has the wrong shapes or
-  fails its digest is reported (a ``CheckpointWarning``) and computed again, never used.
+  ``min_clearance`` and one digest over the manifest's own digest (the sweep's identity),
+  the chunk's index and those arrays: a chunk of another sweep, or of another index of this
+  one (copied, renamed, swapped), fails it as a damaged chunk does. It is written to a
+  temporary file in the same directory, flushed to disk and renamed into place
+  (``os.replace``, atomic), so a sweep killed at any moment leaves each chunk either
+  complete or absent; a stray temporary file is ignored. A chunk whose file cannot be read,
+  has the wrong shapes or fails its digest is reported (a ``CheckpointWarning``) and
+  computed again, never used.
+* The manifest is created once, without overwriting (``os.link`` of a finished temporary
+  file), so of two sweeps started together on one empty directory one writes it and the
+  other finds it and is refused if its inputs differ. While a sweep runs it holds an
+  exclusive lock (``flock``) on ``lock-<process>``: a second sweep on the same directory
+  from the same process index is refused until the first ends, so two writers never
+  interleave their chunks (the processes of one distributed sweep each hold their own).
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import io
 import json
@@ -34,7 +44,7 @@ from worlds.checks import ParameterError
 
 __all__ = ["Checkpoint", "CheckpointWarning", "fingerprint", "RESULTS"]
 
-FORMAT = 1
+FORMAT = 2
 #: The arrays a chunk file holds, and their dtypes.
 RESULTS = (("status", np.int32), ("n_steps", np.int32), ("path_length", np.float64),
            ("min_clearance", np.float64))
@@ -106,19 +116,76 @@ class Checkpoint:
         ``[k * chunk_size, min((k + 1) * chunk_size, members))``.
     """
 
-    def __init__(self, directory, inputs: dict, chunk_size: int, members: int):
+    def __init__(self, directory, inputs: dict, chunk_size: int, members: int,
+                 process: int = 0):
         self.directory = Path(directory)
-        if self.directory.exists() and not self.directory.is_dir():
-            raise ParameterError(f"sweep: checkpoint {str(self.directory)!r} is not a directory")
-        self.directory.mkdir(parents=True, exist_ok=True)
+        if str(directory) == "":
+            raise ParameterError("sweep: checkpoint '' is not a directory; name one")
         self.chunk_size, self.members = int(chunk_size), int(members)
         manifest = {"format": FORMAT, "what": "potnav sweep", "inputs": inputs,
                     "chunk_size": self.chunk_size, "members": self.members}
         path = self.directory / "manifest.json"
-        if path.exists():
+        self._lock = None
+        try:
+            if self.directory.exists() and not self.directory.is_dir():
+                raise NotADirectoryError("it is not a directory")
+            self.directory.mkdir(parents=True, exist_ok=True)
+            self._lock = self._acquire(self.directory / f"lock-{int(process)}")
+            if not path.exists():
+                self._create(path, manifest)
+        except OSError as e:
+            self.close()
+            why = e.strerror or str(e)
+            raise ParameterError(f"sweep: checkpoint {str(self.directory)!r} cannot be used "
+                                 f"({why.lower() if why else e}); choose a directory that "
+                                 "can be written") from None
+        try:
             self._check(path, manifest)
-        else:
-            _write_atomic(path, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+        except BaseException:
+            self.close()
+            raise
+        #: Binds every chunk to this sweep: the digest of the manifest as written.
+        self.identity = _digest(json.dumps(manifest, sort_keys=True))
+
+    def _acquire(self, path: Path):
+        f = open(path, "a+")
+        try:
+            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.close()
+            raise ParameterError(f"sweep: checkpoint {str(self.directory)!r} is in use by "
+                                 "another sweep (it holds its lock); wait for it to end, or "
+                                 "choose another directory") from None
+        return f
+
+    @staticmethod
+    def _create(path: Path, manifest: dict):
+        """Writes the manifest unless one exists (then the existing one is checked)."""
+        data = (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode()
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+            try:
+                os.link(tmp, path)  # never replaces a manifest another sweep wrote
+            except FileExistsError:
+                pass
+        finally:
+            os.unlink(tmp)
+
+    def close(self):
+        """Releases the directory's lock (the sweep calls it when it ends)."""
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
     def _check(self, path: Path, manifest: dict):
         try:
@@ -141,6 +208,9 @@ class Checkpoint:
                 f"{', '.join(differ)} differ{'s' if len(differ) == 1 else ''}; rerun with the "
                 "same inputs to resume, or choose another directory")
 
+    def _chunk_digest(self, k: int, arrays: dict) -> str:
+        return _digest(self.identity, f"chunk {int(k)}", *(arrays[name] for name, _ in RESULTS))
+
     def path(self, k: int) -> Path:
         return self.directory / f"chunk-{k:06d}.npz"
 
@@ -162,8 +232,9 @@ class Checkpoint:
                 if arrays[name].shape != (n,) or arrays[name].dtype != dtype:
                     raise ValueError(f"{name} has shape {arrays[name].shape} and dtype "
                                      f"{arrays[name].dtype}, not ({n},) {np.dtype(dtype).name}")
-            if digest != _digest(*(arrays[name] for name, _ in RESULTS)):
-                raise ValueError("its contents do not match their digest")
+            if digest != self._chunk_digest(k, arrays):
+                raise ValueError("its contents do not match their digest: damaged, or a "
+                                 "chunk of another sweep or of another index")
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
             warnings.warn(f"sweep: checkpoint chunk {str(path)!r} is unusable ({e}); computing "
                           "it again", CheckpointWarning, stacklevel=3)
@@ -174,5 +245,5 @@ class Checkpoint:
         """Writes chunk ``k`` (atomically)."""
         arrays = {name: np.ascontiguousarray(arrays[name], dtype) for name, dtype in RESULTS}
         buf = io.BytesIO()
-        np.savez(buf, digest=np.asarray(_digest(*arrays.values())), **arrays)
+        np.savez(buf, digest=np.asarray(self._chunk_digest(k, arrays)), **arrays)
         _write_atomic(self.path(k), buf.getvalue())

@@ -97,6 +97,36 @@ def chunk_members(config: DescentConfig, budget_bytes: int = 1 << 30) -> int:
     return int(max(256, min(65536, budget_bytes // per_member)))
 
 
+def _run_chunks(field, swept, params, config, devices, dtype, size, total, store, progress,
+                member_start, member_step, member_rho0, keys) -> dict:
+    """This process's chunks of a sweep (from the checkpoint where done), as flat arrays."""
+    out = {k: np.zeros(total, t) for k, t in RESULTS}
+    chunks = range(-(-total // size))
+    mine = [c for c in chunks if c % jax.process_count() == jax.process_index()]
+    done, my_total = 0, sum(min(size, total - c * size) for c in mine)
+    for c in mine:
+        lo = c * size
+        n = min(size, total - lo)
+        got = store.load(c) if store is not None else None
+        if got is None:
+            idx = np.arange(lo, lo + size) % total  # the last chunk wraps round: same shape
+            f = field if swept is None else field.with_params(
+                field.params._replace(**{swept: jnp.asarray(member_rho0[idx], dtype)}))
+            dp = params._replace(step_size=jnp.asarray(member_step[idx], dtype))
+            r = run_members(jnp.asarray(member_start[idx].T, dtype), f, dp,
+                            jnp.asarray(keys[idx]), config, min(DEFAULT_SLOTS, size),
+                            devices=devices)
+            got = {k: np.asarray(getattr(r, k))[:n] for k, _ in RESULTS}
+            if store is not None:
+                store.save(c, got)
+        for k in out:
+            out[k][lo:lo + n] = got[k]
+        done += n
+        if progress is not None:
+            progress(done, my_total)
+    return out
+
+
 def sweep(field, starts, step_sizes, influences=None,
           config: DescentConfig = DescentConfig(record_path=False),
           params: DescentParams = DescentParams(), *, key=None,
@@ -189,31 +219,13 @@ def sweep(field, starts, step_sizes, influences=None,
     if checkpoint is not None:
         store = Checkpoint(checkpoint, fingerprint(
             field, starts, steps, rho0, params, config, keys if config.escapes else None,
-            dtype), size, total)
-    out = {k: np.zeros(total, t) for k, t in RESULTS}
-    chunks = range(-(-total // size))
-    mine = [c for c in chunks if c % jax.process_count() == jax.process_index()]
-    done, my_total = 0, sum(min(size, total - c * size) for c in mine)
-    for c in mine:
-        lo = c * size
-        n = min(size, total - lo)
-        got = store.load(c) if store is not None else None
-        if got is None:
-            idx = np.arange(lo, lo + size) % total  # the last chunk wraps round: same shape
-            f = field if swept is None else field.with_params(
-                field.params._replace(**{swept: jnp.asarray(member_rho0[idx], dtype)}))
-            dp = params._replace(step_size=jnp.asarray(member_step[idx], dtype))
-            r = run_members(jnp.asarray(member_start[idx].T, dtype), f, dp,
-                            jnp.asarray(keys[idx]), config, min(DEFAULT_SLOTS, size),
-                            devices=devices)
-            got = {k: np.asarray(getattr(r, k))[:n] for k, _ in RESULTS}
-            if store is not None:
-                store.save(c, got)
-        for k in out:
-            out[k][lo:lo + n] = got[k]
-        done += n
-        if progress is not None:
-            progress(done, my_total)
+            dtype), size, total, process=jax.process_index())
+    try:
+        out = _run_chunks(field, swept, params, config, devices, dtype, size, total, store,
+                          progress, member_start, member_step, member_rho0, keys)
+    finally:
+        if store is not None:
+            store.close()
     if jax.process_count() > 1:
         # Every process has filled its own chunks: gather them all, everywhere.
         every = allgather(out)
