@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import enum
 import functools
+import hashlib
 from typing import NamedTuple
 
 import jax
@@ -43,6 +44,9 @@ ANGLE_ROUNDING = 1.0e-6
 #: A configuration is singular when the smallest singular value of its task Jacobian is
 #: below this fraction of the largest.
 SINGULAR_RTOL = 1.0e-4
+#: Targets not solved from the seed and ``restarts`` starts get a second round of this many
+#: times as many starts.
+RETRY_FACTOR = 4
 
 
 class IKStatus(enum.IntEnum):
@@ -96,6 +100,9 @@ def _targets(arm: Arm, target):
         R = t[..., :3, :3]
         if not np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3), atol=1e-6):
             raise ParameterError("inverse_kinematics: target rotations must be orthonormal")
+        if np.any(np.linalg.det(R) <= 0):
+            raise ParameterError("inverse_kinematics: target rotations must be proper "
+                                 "(determinant +1), got a reflection (determinant -1)")
         return t.reshape(-1, 4, 4), t.shape[:-2]
     m = 2 if arm.task == "xy" else 3
     if t.ndim == 0 or t.shape[-1] != m:
@@ -158,7 +165,10 @@ def inverse_kinematics(arm: Arm, target, seed=None, *, tol: float | None = None,
       tol: the position tolerance as a fraction of the arm's reach, and the orientation
         tolerance in rad (default 1e-10 in float64, 1e-5 in float32).
       iterations: Levenberg-Marquardt iterations per start.
-      restarts: further starts, uniform within the limits (seeded by ``key``).
+      restarts: further starts, uniform within the limits, drawn for each target from its
+        own generator (seeded by ``key``, the target and its seed: the answer for a target
+        does not depend on the others in the batch). A target that is inside the reach
+        and not solved gets a second round of ``RETRY_FACTOR * restarts`` starts.
 
     Returns: an :class:`IKResult`; see the module docstring for the labels.
 
@@ -189,37 +199,60 @@ def inverse_kinematics(arm: Arm, target, seed=None, *, tol: float | None = None,
             fail("inverse_kinematics", "seed", f"[{arm.n}] or of the targets' shape {shape + (arm.n,)}",
                  got=f"shape {sd.shape}")
         seeds = np.clip(np.broadcast_to(sd.reshape(-1, arm.n) if sd.ndim > 1 else sd, (N, arm.n)), lo, hi)
-    rng = np.random.default_rng(key)
-    starts = np.concatenate([seeds[:, None], lo + (hi - lo) * rng.random((N, restarts, arm.n))], axis=1)
-    K = restarts + 1
     dt = jnp.result_type(float)
-    q, F, smin, smax, grad = (np.asarray(x, float) for x in _solver(arm, iterations)(
-        jnp.asarray(starts.reshape(N * K, arm.n), dt), jnp.asarray(np.repeat(T, K, axis=0), dt)))
-    Tk = np.repeat(T, K, axis=0)
+    solver = _solver(arm, iterations)
     m = 2 if arm.task == "xy" else 3
-    perr = np.linalg.norm(F[:, :m, 3] - Tk[:, :m, 3], axis=1)
-    if arm.task == "pose":
-        aerr = Rotation.from_matrix(np.einsum("nji,njk->nik", Tk[:, :3, :3], F[:, :3, :3])).magnitude()
-    else:
-        aerr = np.zeros(len(q))
-    solved = (perr <= tol * arm.scale) & (aerr <= max(tol, 1e-12))
-    # The branch the seed picks: the solved start whose answer is nearest the seed.
-    dist = np.linalg.norm(q.reshape(N, K, arm.n) - seeds[:, None], axis=2)
-    dist = np.where(solved.reshape(N, K), dist, np.inf)
-    pick = np.where(np.isfinite(dist.min(1)), np.argmin(dist, 1), 0)  # none solved: the seed's run
-    idx = np.arange(N) * K + pick
-    q, perr, aerr, smin, smax, grad = q[idx], perr[idx], aerr[idx], smin[idx], smax[idx], grad[idx]
-    status = np.full(N, IKStatus.NOT_CONVERGED, int)
+    # Each target's restarts come from its own generator, keyed by `key` and by the target
+    # and seed themselves: a target's answer never depends on the other targets beside it.
+    rngs = [np.random.default_rng([int(key) & 0xFFFFFFFF, *np.frombuffer(hashlib.blake2b(
+        T[i].tobytes() + seeds[i].tobytes(), digest_size=16).digest(), np.uint32)]) for i in range(N)]
+
+    def attempt(rows, k):
+        """The seed and k random starts of each target in ``rows``, solved together."""
+        starts = np.stack([np.concatenate([seeds[i][None], lo + (hi - lo) * rngs[i].random((k, arm.n))])
+                           for i in rows])
+        K = k + 1
+        Tk = np.repeat(T[rows], K, axis=0)
+        q0 = starts.reshape(-1, arm.n)
+        pad = (1 << max(len(q0) - 1, 0).bit_length()) - len(q0)  # a few compiled sizes
+        q, F, smin, smax, grad = (np.asarray(x, float)[:len(q0)] for x in solver(
+            jnp.asarray(np.concatenate([q0, q0[-1:].repeat(pad, 0)]), dt),
+            jnp.asarray(np.concatenate([Tk, Tk[-1:].repeat(pad, 0)]), dt)))
+        perr = np.linalg.norm(F[:, :m, 3] - Tk[:, :m, 3], axis=1)
+        if arm.task == "pose":
+            aerr = Rotation.from_matrix(np.einsum("nji,njk->nik", Tk[:, :3, :3], F[:, :3, :3])).magnitude()
+        else:
+            aerr = np.zeros(len(q))
+        solved = (perr <= tol * arm.scale) & (aerr <= max(tol, 1e-12))
+        # The branch the seed picks: the solved start whose answer is nearest the seed.
+        dist = np.linalg.norm(q.reshape(len(rows), K, arm.n) - seeds[rows][:, None], axis=2)
+        dist = np.where(solved.reshape(len(rows), K), dist, np.inf)
+        pick = np.where(np.isfinite(dist.min(1)), np.argmin(dist, 1), 0)  # none solved: the seed's
+        idx = np.arange(len(rows)) * K + pick
+        return q[idx], perr[idx], aerr[idx], smin[idx], smax[idx], grad[idx], solved[idx]
+
+    rows = np.arange(N)
+    q, perr, aerr, smin, smax, grad, solved = attempt(rows, restarts)
     centre, r_min, r_max = arm.reach
     r = np.linalg.norm(T[:, :m, 3] - centre[:m], axis=1)
     eps = 1e-9 * arm.scale
     outside = (r > r_max + eps) | (r < r_min - eps)
+    again = rows[~solved & ~outside]
+    if restarts and len(again):
+        # A second round for the targets that may be reachable and were not solved: more
+        # starts, from the same generators (near a singularity or a limit, most of them are
+        # solved from another start).
+        more = attempt(again, RETRY_FACTOR * restarts)
+        better = more[-1]
+        for a, b in zip((q, perr, aerr, smin, smax, grad, solved), more):
+            a[again[better]] = b[better]
+    status = np.full(N, IKStatus.NOT_CONVERGED, int)
     q_lo, q_hi = q <= lo + 1e-9, q >= hi - 1e-9
     pushed = np.any((q_lo & (grad < 0)) | (q_hi & (grad > 0)), axis=1)
     singular = smin <= SINGULAR_RTOL * np.maximum(smax, 1e-300)
     status = np.where(singular, IKStatus.SINGULAR, status)
     status = np.where(pushed, IKStatus.JOINT_LIMIT, status)
     status = np.where(outside, IKStatus.OUT_OF_REACH, status)
-    status = np.where(solved[idx], IKStatus.SOLVED, status)
+    status = np.where(solved, IKStatus.SOLVED, status)
     return IKResult(q.reshape(shape + (arm.n,)), status.reshape(shape), perr.reshape(shape),
                     aerr.reshape(shape), smin.reshape(shape))

@@ -111,6 +111,32 @@ def test_ik_round_trip_on_10000_random_poses(models, name):
     assert np.all((r.q >= lo - 1e-12) & (r.q <= hi + 1e-12))
 
 
+@pytest.mark.parametrize("name", ["2r", "puma560"])
+def test_ik_answers_a_target_the_same_alone_and_in_a_batch(models, name):
+    """Each target's restarts come from its own generator: in a batch of 300 FK-generated
+    (reachable) targets, seeded at the middle of the limits, every label and answer (of every
+    fifth, checked) equals the one for that target alone. (Before, restarts were drawn per batch: a reachable 2R
+    target was JOINT_LIMIT in the batch and SOLVED alone.) With the second round of
+    restarts at least 98% of the Puma's targets are solved (272 of 300 before, 297 now)."""
+    arm = models[name]
+    lo, hi = arm.qlim.T
+    q = lo + (hi - lo) * np.random.default_rng(0).random((300, arm.n))
+    target = _targets(arm, q)
+    r = arms.inverse_kinematics(arm, target)
+    assert r.solved.mean() >= 0.98, np.bincount(r.status)
+    for i in range(0, 300, 5):
+        one = arms.inverse_kinematics(arm, target[i:i + 1])
+        assert one.status[0] == r.status[i], i
+        np.testing.assert_allclose(one.q[0], r.q[i], atol=1e-12)
+
+
+def test_ik_refuses_a_reflection_as_a_target(models):
+    T = np.eye(4)
+    T[2, 2] = -1.0  # orthonormal, determinant -1
+    with pytest.raises(ParameterError, match="determinant"):
+        arms.inverse_kinematics(models["puma560"], T)
+
+
 @pytest.mark.parametrize("name", ["2r", "lab", "puma560"])
 def test_jacobian_against_central_differences(models, name):
     arm = models[name]
