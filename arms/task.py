@@ -13,7 +13,10 @@ cruise; the linear profile sampled evenly is their division into equal segments)
 
 What can go wrong is detected and labelled (:data:`PROBLEMS`), never hidden:
 
-* ``out_of_reach``: a sample outside the workspace (the line leaves it);
+* ``out_of_reach``: a sample outside the workspace (the line leaves it), or the path
+  between two samples passing through the workspace's hole (inside ``r_min`` of
+  :attr:`Arm.reach`, by the closed-form distance from each straight piece to the centre),
+  at the time it enters;
 * ``joint_limit``: a sample reachable only beyond a joint limit;
 * ``singular``: a sample at or near a singularity (the task Jacobian's singular values
   ratio below ``singular_rtol``): the joint rates blow up as ``1/σ_min``;
@@ -22,7 +25,9 @@ What can go wrong is detected and labelled (:data:`PROBLEMS`), never hidden:
   Jacobian's determinant changes away from a singularity), or a joint moving more than
   ``max_joint_step`` and more than twice what its rates at the two samples explain (the
   notes' "sudden change in the joint angles", figure 5.3b);
-* ``not_converged``: IK failed for another reason.
+* ``not_converged``: IK failed for another reason;
+* ``deviation``: the joint trajectory through the samples takes the hand further than
+  ``deviation_tol`` from the path between samples (checked at 4 points per interval).
 """
 
 from __future__ import annotations
@@ -42,7 +47,11 @@ from worlds.checks import ParameterError, fail, integer, one_of, positive
 
 __all__ = ["PROBLEMS", "TaskProblem", "TaskTrajectory", "task_trajectory"]
 
-PROBLEMS = ("out_of_reach", "joint_limit", "singular", "joint_rate", "branch_jump", "not_converged")
+PROBLEMS = ("out_of_reach", "joint_limit", "singular", "joint_rate", "branch_jump", "not_converged",
+            "deviation")
+#: The default ``deviation_tol`` as a fraction of the arm's reach. The notes' figure 5.6 (the
+#: 2R's line in 5 segments) leaves the line by 5.0 cm between samples, 2.5% of the 2 m reach.
+DEVIATION_TOL = 0.05
 _IK_PROBLEM = {IKStatus.OUT_OF_REACH: "out_of_reach", IKStatus.JOINT_LIMIT: "joint_limit",
                IKStatus.SINGULAR: "singular", IKStatus.NOT_CONVERGED: "not_converged"}
 
@@ -127,7 +136,7 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
                     duration=None, v_max=None, a_max=None, j_max=None, samples: int | None = None,
                     seed=None, rotation_scale: float | None = None, joint_method: str = "cubic-c2",
                     joint_v_max=None, singular_rtol: float = 1e-2,
-                    max_joint_step: float = np.pi / 4) -> TaskTrajectory:
+                    max_joint_step: float = np.pi / 4, deviation_tol=None) -> TaskTrajectory:
     """A timed path through ``waypoints`` (a straight line for two), solved by IK at every
     sample (see the module docstring).
 
@@ -146,6 +155,8 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
       joint_method: the via-point method of the joint trajectory through the samples.
       joint_v_max: per-joint rate limit for the ``joint_rate`` label (None: not checked).
       singular_rtol, max_joint_step: the thresholds of ``singular`` and ``branch_jump``.
+      deviation_tol: the ``deviation`` label's threshold, the arm's units (default
+        :data:`DEVIATION_TOL` times the reach).
 
     Examples (the notes' figure 5.6: α, β from 20°, 30° to 40°, 80° in a line, 5 segments):
       >>> import numpy as np, arms
@@ -171,6 +182,8 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
     samples = 101 if samples is None else integer("task_trajectory", "samples", samples, lo=2, hi=100_000)
     singular_rtol = positive("task_trajectory", "singular_rtol", singular_rtol, lo=1e-12, hi=1.0)
     max_joint_step = positive("task_trajectory", "max_joint_step", max_joint_step)
+    deviation_tol = DEVIATION_TOL * arm.scale if deviation_tol is None else \
+        positive("task_trajectory", "deviation_tol", deviation_tol)
     if joint_v_max is not None:
         joint_v_max = np.broadcast_to(check_positive("task_trajectory", "joint_v_max", joint_v_max), (arm.n,))
     rel = [R[i].inv() * R[i + 1] for i in range(len(P) - 1)]
@@ -254,14 +267,77 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
                 f"more than the joint rates explain ({allowed[j]:.3g} rad)"
             problems.append(TaskProblem("branch_jump", int(b), float(times[b]),
                                         f"joint {j} moves {step[j]:.3g} rad between samples {a} and {b}: {why}"))
+    problems += _through_the_hole(arm, m, legs, ends, S, P, times, poses[:, :m, 3])
     joint, between = None, float("nan")
     if len(ok) == samples:
         joint = via_points(times, q, joint_method)
         tm = (times[:-1, None] + np.diff(times)[:, None] * np.array([0.2, 0.4, 0.6, 0.8])).ravel()
         want, _, _ = along(tm)
         got = end_pose(arm, joint.sample(tm).q)
-        between = float(np.linalg.norm(got[:, :m, 3] - want[:, :m, 3], axis=1).max())
+        off = np.linalg.norm(got[:, :m, 3] - want[:, :m, 3], axis=1)
+        between = float(off.max())
+        if between > deviation_tol:
+            j = int(np.argmax(off > deviation_tol))
+            i = j // 4
+            problems.append(TaskProblem("deviation", i, float(tm[j]),
+                                        f"between samples {i} and {i + 1} the hand leaves the path by "
+                                        f"up to {between:.3g} (tolerance {deviation_tol:.3g}): more samples "
+                                        "keep it nearer"))
     path = concatenate(legs, velocity_jumps=profile == "linear") if len(legs) > 1 else legs[0]
     problems.sort(key=lambda p: (p.index, PROBLEMS.index(p.kind)))
     return TaskTrajectory(times, poses[:, :m, 3], poses, q, status, deviation, between,
                           sigma_ratio, rates, path, joint, tuple(problems))
+
+
+def _through_the_hole(arm: Arm, m: int, legs, ends, S, P, times, points) -> list:
+    """``out_of_reach`` where the path between two samples enters the reach shell's hole
+    (``|p - c| < r_min``) from outside it, with the time it enters. Between samples the path is
+    straight (or bends at a wayframe, which is added as a vertex), and the distance from a
+    straight piece to the centre has a closed form: the nearest point is the projection of
+    the centre, clipped to the piece. (Leaving through ``r_max`` between samples is
+    impossible: the distance to the centre is convex along a straight piece, so it is largest
+    at an end, a sample or a wayframe, each checked by IK.)"""
+    centre, r_min, _ = arm.reach
+    if r_min <= 0:
+        return []
+    c = np.asarray(centre, float)[:m]
+    eps = 1e-9 * arm.scale
+    found = []
+    for i in range(len(times) - 1):
+        # The path from sample i to i + 1: the samples with the wayframes reached between
+        # them; piece j lies on leg k + j.
+        k = int(np.clip(np.searchsorted(ends, times[i], side="right") - 1, 0, len(legs) - 1))
+        inner = [w for w in range(1, len(ends) - 1) if times[i] < ends[w] < times[i + 1]]
+        verts = [points[i]] + [P[w, :m] for w in inner] + [points[i + 1]]
+        for j, (a, b) in enumerate(zip(verts[:-1], verts[1:])):
+            d, e = b - a, a - c
+            A = float(np.dot(d, d))
+            u = float(np.clip(-np.dot(e, d) / max(A, 1e-300), 0.0, 1.0))
+            nearest = float(np.linalg.norm(e + u * d))
+            if nearest >= r_min - eps or np.linalg.norm(e) < r_min - eps:
+                continue  # clear of the hole, or already in it (the sample says so)
+            # Where it enters: the smaller root of |e + u d| = r_min (both ends are outside).
+            B, C = 2 * float(np.dot(d, e)), float(np.dot(e, e)) - r_min ** 2
+            u0 = float(np.clip((-B - np.sqrt(max(B * B - 4 * A * C, 0.0))) / (2 * A), 0.0, 1.0))
+            t = _time_at(legs[k + j], ends[k + j], S[k + j], S[k + j + 1], P[k + j, :m],
+                         P[k + j + 1, :m], a + u0 * d, max(times[i], ends[k + j]),
+                         min(times[i + 1], ends[k + j + 1]))
+            found.append(TaskProblem("out_of_reach", i, t,
+                                     f"between samples {i} and {i + 1} the path passes {nearest:.3g} from "
+                                     f"the centre, inside the workspace's hole (r_min = {r_min:.3g})"))
+            break
+    return found
+
+
+def _time_at(leg, start, s0, s1, p0, p1, point, lo, hi) -> float:
+    """The time in ``[lo, hi]`` at which a leg (from ``p0`` at arc length ``s0``, starting at
+    time ``start``, to ``p1`` at ``s1``) passes ``point`` on it: bisection on its arc length,
+    which is monotone in time (every profile is rest to rest)."""
+    target = s0 + (s1 - s0) * np.linalg.norm(point - p0) / max(np.linalg.norm(p1 - p0), 1e-300)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if leg.sample(np.array([mid - start])).q[0, 0] < target:
+            lo = mid
+        else:
+            hi = mid
+    return float(0.5 * (lo + hi))

@@ -232,6 +232,32 @@ def test_task_space_lines_stay_on_the_line_and_problems_are_labelled(models):
     assert "joint_rate" in fast.kinds()
 
 
+def test_a_line_through_the_hole_between_samples_is_out_of_reach_at_the_time_it_enters():
+    """The issue's case: both samples of the 2R (1, 0.5) line y = 0.3 are reachable, but the
+    line passes at r = 0.3 inside r_min = 0.5 between them (before: ok, no problem). It
+    enters the hole at x = -0.4, t = 0.2 s on the linear profile (1 m in 2 s); the hand
+    leaves the line between the samples too (0.27 m, over the 7.5 cm tolerance). With
+    wayframes, a bend at a wayframe between two samples is a vertex of the path checked."""
+    arm = arms.planar_2r(1.0, 0.5)
+    tt = arms.task_trajectory(arm, [[-0.5, 0.3], [0.5, 0.3]], samples=2, profile="linear", duration=2.0)
+    assert not tt.ok and tt.kinds() == {"out_of_reach", "deviation"}
+    hole = [p for p in tt.problems if p.kind == "out_of_reach"]
+    assert len(hole) == 1 and hole[0].index == 0 and hole[0].t == pytest.approx(0.2, abs=1e-9)
+    assert tt.deviation_between == pytest.approx(0.267, abs=1e-3)
+    # Six samples: the hole's entry at 0.2 s comes before the first unreachable sample (0.4 s).
+    six = arms.task_trajectory(arm, [[-0.5, 0.3], [0.5, 0.3]], samples=6, profile="linear", duration=2.0)
+    first = min(six.problems, key=lambda p: p.t)
+    assert first.kind == "out_of_reach" and first.t == pytest.approx(0.2, abs=1e-9)
+    # A bend through the hole between two samples: (-0.6, 0) -> (0, 0.35) -> (0.6, 0), 2 samples.
+    bend = arms.task_trajectory(arm, [[-0.6, 0.0], [0.0, 0.35], [0.6, 0.0]], samples=2,
+                                profile="linear", duration=2.0)
+    assert "out_of_reach" in bend.kinds()
+    # A line clear of the hole keeps to it and has no problem.
+    clear = arms.task_trajectory(arm, [[-1.2, 0.6], [1.2, 0.6]], samples=41, profile="linear", duration=2.0,
+                                 seed=[2.0, -1.0])
+    assert clear.ok and clear.deviation_between < 0.05 * arm.scale
+
+
 def test_puma_line_with_orientation(models):
     p = models["puma560"]
     q0 = D([0.0, 45.0, -60.0, 0.0, -30.0, 0.0])
