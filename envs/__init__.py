@@ -14,14 +14,14 @@ Importing ``envs`` registers ``potnav/PointNav-v0`` (Gymnasium also resolves
 import gymnasium as _gym
 
 from envs.arm import ArmExecution, ArmParams, PymunkArm, execute_arm
-from envs.env import PotentialNavEnv, resolve_world
+from envs.env import MAX_EPISODE_STEPS, MAX_RAYS, PotentialNavEnv, resolve_world
 from envs.policies import GradientPolicy, evaluate_policy
 from envs.simulation import Contact, PointRobot, RobotParams, convex_pieces
 from envs.tracking import TRACKING_ROBOT, Execution, execute
 from envs.twin import AutoReset, PointNavTwin, TwinParams, TwinState, make_twin, twin_params
 
 __all__ = ["RobotParams", "PointRobot", "Contact", "convex_pieces", "execute", "Execution", "TRACKING_ROBOT",
-           "PotentialNavEnv", "resolve_world", "GradientPolicy", "evaluate_policy", "ENV_ID",
+           "PotentialNavEnv", "resolve_world", "MAX_EPISODE_STEPS", "MAX_RAYS", "GradientPolicy", "evaluate_policy", "ENV_ID",
            "PointNavTwin", "TwinParams", "TwinState", "AutoReset", "make_twin", "twin_params",
            "ArmParams", "PymunkArm", "ArmExecution", "execute_arm"]
 

@@ -22,6 +22,11 @@ __all__ = ["PotentialNavEnv", "resolve_world", "REWARD_TYPES", "goal_reward"]
 #: -1 until the goal is within ``goal_tolerance`` and 0 there (Gymnasium-Robotics' Fetch
 #: and PointMaze), or ``"dense"``, minus the distance to the goal (m).
 REWARD_TYPES = ("sparse", "dense")
+#: The longest episode an env (and the twin, and ``potnav train``) takes, steps: beyond it
+#: a policy file or a caller would hold a run for hours.
+MAX_EPISODE_STEPS = 10**6
+#: The most rays of the range scan (``potnav train --rays``' range).
+MAX_RAYS = 1024
 
 
 def goal_reward(achieved_goal, desired_goal, goal_tolerance: float, reward_type: str):
@@ -214,7 +219,7 @@ class PotentialNavEnv(gym.Env):
         self.gradient_obs = bool(gradient_obs)
         me = "PotentialNavEnv"
         self.gradient_cap = positive(me, "gradient_cap", gradient_cap)
-        self.n_rays = integer(me, "n_rays", n_rays, 0)
+        self.n_rays = integer(me, "n_rays", n_rays, 0, MAX_RAYS)
         self.scan_range = positive(me, "scan_range", scan_range)
         self.goal_tolerance = positive(me, "goal_tolerance", goal_tolerance)
         self.progress_weight = finite(me, "progress_weight", progress_weight)
@@ -223,7 +228,8 @@ class PotentialNavEnv(gym.Env):
         self.control_cost = finite(me, "control_cost", control_cost)
         self.terminate_on_collision = bool(terminate_on_collision)
         self.max_episode_steps = (None if max_episode_steps is None
-                                  else integer(me, "max_episode_steps", max_episode_steps, 1))
+                                  else integer(me, "max_episode_steps", max_episode_steps, 1,
+                                               MAX_EPISODE_STEPS))
         self.random_start, self.random_goal = bool(random_start), bool(random_goal)
         self.render_size = integer(me, "render_size", render_size, 16, 4096)
         self.render_field = bool(render_field)

@@ -25,7 +25,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
+import zipfile
+import zlib
 from typing import Any, NamedTuple
 
 import jax
@@ -33,9 +36,11 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from navigation.planning.checkpoint import digest
 from worlds.checks import ParameterError, integer, positive
 
-__all__ = ["PPOConfig", "LearnedPolicy", "train", "evaluate_twin", "mlp_init", "mlp_apply"]
+__all__ = ["PPOConfig", "LearnedPolicy", "POLICY_LIMITS", "policy_digest", "train", "evaluate_twin", "mlp_init",
+           "mlp_apply"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,31 +152,144 @@ class LearnedPolicy:
     def save(self, path) -> str:
         path = os.fspath(path)
         flat, _ = jax.tree.flatten(self.weights)
-        np.savez(path, low=self.low, high=self.high, meta=json.dumps(self.meta),
-                 hidden=np.array([w.shape[1] for w, _ in self.weights["actor"][:-1]]),
-                 log_std=np.asarray(self.weights["log_std"]),
-                 **{f"w{i}": np.asarray(x) for i, x in enumerate(flat)})
+        arrays = dict(low=self.low, high=self.high, meta=np.asarray(json.dumps(self.meta)),
+                      hidden=np.array([w.shape[1] for w, _ in self.weights["actor"][:-1]]),
+                      log_std=np.asarray(self.weights["log_std"]),
+                      **{f"w{i}": np.asarray(x) for i, x in enumerate(flat)})
+        np.savez(path, digest=np.asarray(policy_digest(arrays)), **arrays)
         return path if path.endswith(".npz") else path + ".npz"
 
     @classmethod
     def load(cls, path) -> "LearnedPolicy":
+        """Reads a policy that :meth:`save` wrote. Anything else (a damaged or truncated
+        file, arrays of other shapes or kinds, widths or sizes beyond :data:`POLICY_LIMITS`,
+        meta that is not a JSON object of the known env options) is refused with a
+        :class:`worlds.ParameterError` naming the problem, before anything of the stated
+        size is allocated: the array headers are read first, and every shape is checked
+        against the one the widths imply."""
+        name = os.fspath(path)
+
+        def bad(why):
+            return ParameterError(f"{name}: not a saved policy ({why})")
+
         try:
-            data = np.load(os.fspath(path), allow_pickle=False)
-        except (OSError, ValueError) as e:
-            raise ParameterError(f"{os.fspath(path)}: not a saved policy ({e})") from None
-        try:
-            low, high, hidden = data["low"], data["high"], [int(h) for h in data["hidden"]]
-            meta = json.loads(str(data["meta"]))
-            template = _weights(jax.random.key(0), low.shape[0], tuple(hidden), 0.0)
-            leaves, treedef = jax.tree.flatten(template)
-            flat = [data[f"w{i}"] for i in range(len(leaves))]
-        except KeyError as e:
-            raise ParameterError(f"{os.fspath(path)}: not a saved policy (no {e})") from None
-        for got, want in zip(flat, leaves):
-            if got.shape != want.shape:
-                raise ParameterError(f"{os.fspath(path)}: a weight of shape {got.shape} where "
-                                     f"{want.shape} belongs")
+            with zipfile.ZipFile(name) as z:
+                headers = {n[:-4]: _npy_header(z, n) for n in z.namelist() if n.endswith(".npy")}
+                needed = {"low", "high", "meta", "hidden", "log_std"}
+                if not needed <= set(headers):
+                    raise bad(f"no {sorted(needed - set(headers))[0]}")
+                hidden_array = _read(z, "hidden", headers, np.integer, bad)
+                hidden = _checked_hidden(hidden_array, bad)
+                low = _read(z, "low", headers, np.floating, bad)
+                high = _read(z, "high", headers, np.floating, bad)
+                if low.ndim != 1 or low.shape != high.shape or not 1 <= len(low) <= POLICY_LIMITS["obs"]:
+                    raise bad(f"an observation box of shapes {low.shape} and {high.shape}: need two "
+                              f"equal [d], d from 1 to {POLICY_LIMITS['obs']}")
+                if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low <= high)):
+                    raise bad("an observation box that is not finite with low <= high")
+                meta_text = _read(z, "meta", headers, np.str_, bad)
+                meta = _checked_meta(meta_text, bad)
+                shapes = _weight_shapes(len(low), hidden)
+                flat, raw = [], []
+                for k, want in enumerate(shapes):
+                    key = f"w{k}"
+                    if key not in headers:
+                        raise bad(f"no {key}")
+                    if headers[key][0] != want:
+                        raise bad(f"a weight {key} of shape {headers[key][0]} where {want} belongs")
+                    w = _read(z, key, headers, np.floating, bad)
+                    if not np.all(np.isfinite(w)):
+                        raise bad(f"weight {key} is not finite")
+                    raw.append(w)
+                    flat.append(w.astype(np.float32))
+                if f"w{len(shapes)}" in headers:
+                    raise bad(f"more weights than its widths {hidden} take")
+                if "digest" not in headers:
+                    raise bad("no digest: written by an older potnav; train it again")
+                arrays = dict(low=low, high=high, meta=meta_text, hidden=hidden_array,
+                              log_std=_read(z, "log_std", headers, np.floating, bad),
+                              **{f"w{k}": w for k, w in enumerate(raw)})
+                if str(_read(z, "digest", headers, np.str_, bad)) != policy_digest(arrays):
+                    raise bad("its arrays do not match their digest: damaged or edited")
+        except ParameterError:
+            raise
+        except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error,
+                NotImplementedError) as e:
+            raise bad(f"{type(e).__name__}: {e}") from None
+        _, treedef = jax.tree.flatten(jax.eval_shape(
+            lambda: _weights(jax.random.key(0), len(low), tuple(hidden), 0.0)))
         return cls(jax.tree.unflatten(treedef, flat), low, high, meta)
+
+
+#: The largest policy a file may hold: layer widths, layers, the observation's size and
+#: the meta's length (a policy that potnav trains is far inside them).
+POLICY_LIMITS = {"width": 4096, "layers": 8, "obs": 4096, "meta": 65536}
+
+
+def _npy_header(z: zipfile.ZipFile, member: str):
+    """``(shape, dtype)`` of an ``.npy`` member from its header alone (nothing allocated)."""
+    with z.open(member) as f:
+        version = np.lib.format.read_magic(f)
+        read = {(1, 0): np.lib.format.read_array_header_1_0,
+                (2, 0): np.lib.format.read_array_header_2_0}.get(version)
+        if read is None:
+            raise ValueError(f"{member}: .npy format version {version} is not one numpy writes")
+        shape, _, dtype = read(f)
+    return tuple(shape), np.dtype(dtype)
+
+
+def _read(z: zipfile.ZipFile, key: str, headers: dict, kind, bad):
+    """Member ``key``'s array, if its dtype is of ``kind`` and it is small enough to be a
+    policy's (checked from the header first)."""
+    shape, dtype = headers[key]
+    if not np.issubdtype(dtype, kind) or dtype.hasobject:
+        words = {np.floating: "real numbers", np.integer: "integers", np.str_: "text"}[kind]
+        raise bad(f"{key} has dtype {dtype}, not {words}")
+    limit = POLICY_LIMITS["width"] * (POLICY_LIMITS["width"] + 1) if key.startswith("w") \
+        else POLICY_LIMITS["meta"]
+    if math.prod(shape) > limit:
+        raise bad(f"{key} of shape {shape} is larger than any policy's")
+    with z.open(key + ".npy") as f:
+        return np.lib.format.read_array(f, allow_pickle=False)
+
+
+def _checked_hidden(hidden, bad) -> tuple:
+    if hidden.ndim != 1 or not 1 <= len(hidden) <= POLICY_LIMITS["layers"]:
+        raise bad(f"hidden widths of shape {hidden.shape}: need 1 to {POLICY_LIMITS['layers']} layers")
+    if np.any(hidden < 1) or np.any(hidden > POLICY_LIMITS["width"]):
+        raise bad(f"hidden widths {hidden.tolist()}: each must be from 1 to {POLICY_LIMITS['width']}")
+    return tuple(int(h) for h in hidden)
+
+
+def _checked_meta(meta, bad) -> dict:
+    if meta.ndim != 0:
+        raise bad(f"meta of shape {meta.shape}, not one JSON text")
+    try:
+        meta = json.loads(str(meta))
+    except ValueError as e:
+        raise bad(f"meta is not JSON: {e}") from None
+    if not isinstance(meta, dict):
+        raise bad(f"meta is a JSON {type(meta).__name__}, not an object")
+    if "world" in meta and not isinstance(meta["world"], str):
+        raise bad(f"meta's world is a {type(meta['world']).__name__}, not a name")
+    if not isinstance(meta.get("options", {}), dict):
+        raise bad("meta's options are not an object")
+    return meta
+
+
+def policy_digest(arrays: dict) -> str:
+    """SHA-256 of a policy file's arrays (names, dtypes, shapes and bytes), in name order."""
+    return digest(*(x for name in sorted(arrays) for x in (name, np.asarray(arrays[name]))))
+
+
+def _weight_shapes(n_obs: int, hidden: tuple) -> list:
+    """The shapes of the flattened weights (actor, critic, log_std) for these widths."""
+    shapes = []
+    for out in (2, 1):
+        sizes = (n_obs, *hidden, out)
+        for a, b in zip(sizes[:-1], sizes[1:]):
+            shapes += [(a, b), (b,)]
+    return shapes + [(2,)]
 
 
 def _weights(key, n_obs, hidden, log_std_init):

@@ -46,7 +46,7 @@ from gymnasium import spaces
 
 import fields
 import worlds
-from envs.env import PotentialNavEnv, resolve_world
+from envs.env import MAX_RAYS, PotentialNavEnv, resolve_world
 from envs.simulation import RobotParams
 from worlds.checks import ParameterError, fail, finite, integer, positive
 
@@ -63,6 +63,8 @@ _MAX_CELLS = 128
 #: against a wall after its overlap was undone touches it.
 TOUCH = 1e-4
 _FAR = 1e6
+#: The step counter is int32: an episode that is never truncated ends at its largest value.
+_NEVER = 2**31 - 1
 
 
 class TwinParams(NamedTuple):
@@ -234,7 +236,7 @@ def twin_params(world, *, robot: RobotParams = RobotParams(),
                    success_bonus=finite(me, "success_bonus", success_bonus),
                    collision_penalty=finite(me, "collision_penalty", collision_penalty),
                    control_cost=finite(me, "control_cost", control_cost))
-    max_steps = integer(me, "max_episode_steps", max_episode_steps, 1)
+    max_steps = integer(me, "max_episode_steps", max_episode_steps, 1, _NEVER)
     dtype = dtype or jnp.result_type(float)
     if not many:
         w = loaded[0]
@@ -360,7 +362,7 @@ class PointNavTwin:
         self.substeps = integer(me, "substeps", substeps, 1)
         self.gradient_obs = bool(gradient_obs)
         self.gradient_cap = positive(me, "gradient_cap", gradient_cap)
-        self.n_rays = integer(me, "n_rays", n_rays, 0)
+        self.n_rays = integer(me, "n_rays", n_rays, 0, MAX_RAYS)
         self.scan_range = positive(me, "scan_range", scan_range)
         if not isinstance(field_spec, fields.FieldSpec):
             fail(me, "field_spec", "a fields.FieldSpec", field_spec)
@@ -386,7 +388,7 @@ class PointNavTwin:
                    gradient_cap=u.gradient_cap, n_rays=u.n_rays, scan_range=u.scan_range,
                    field_spec=u.field_spec, random_start=u.random_start,
                    random_goal=u.random_goal, terminate_on_collision=u.terminate_on_collision)
-        steps = u.max_episode_steps if u.max_episode_steps is not None else 2 ** 31 - 1
+        steps = u.max_episode_steps if u.max_episode_steps is not None else _NEVER
         params = twin_params(u.world, robot=u.robot.params, field_params=u.field_params,
                              goal_tolerance=u.goal_tolerance, progress_weight=u.progress_weight,
                              success_bonus=u.success_bonus, collision_penalty=u.collision_penalty,

@@ -34,7 +34,7 @@ import worlds
 from potnav import figures, plots
 from potnav.comparison import compare_planners, compare_worlds
 from potnav.writers import Output, save_figure, slug, write_csv, write_json
-from worlds.checks import ParameterError, boolean, integer, one_of, positive
+from worlds.checks import ParameterError, boolean, integer, one_of, positive, show
 
 __all__ = ["Timing", "load_world", "starts", "worlds_table", "build_field", "field", "plan",
            "run", "sweep", "minima", "compare", "compare_planners", "compare_worlds",
@@ -668,12 +668,13 @@ def train(world, *, steps: int = 20_000_000, num_envs: int = 512, gradient_obs: 
 
     w = load_world(world)
     options = dict(gradient_obs=boolean("train", "gradient_obs", gradient_obs),
-                   n_rays=integer("train", "n_rays", n_rays, 0),
+                   n_rays=integer("train", "n_rays", n_rays, 0, envs.MAX_RAYS),
                    scan_range=positive("train", "scan_range", scan_range),
                    goal_tolerance=positive("train", "goal_tolerance", goal_tolerance),
                    collision_penalty=positive("train", "collision_penalty", collision_penalty,
                                               zero=True),
-                   max_episode_steps=integer("train", "max_episode_steps", max_episode_steps, 1))
+                   max_episode_steps=integer("train", "max_episode_steps", max_episode_steps, 1,
+                                             envs.MAX_EPISODE_STEPS))
     base = config if config is not None else ppo.PPOConfig()
     config = dataclasses.replace(base, total_steps=integer("train", "steps", steps, 1),
                                  num_envs=integer("train", "num_envs", num_envs, 1),
@@ -720,6 +721,8 @@ def evaluate(policy, *, world=None, episodes: int = 100, seed: int = 0, baseline
     original judges), beside :class:`envs.GradientPolicy` on the same starts
     (``baseline``). ``world`` defaults to the one it was trained on. Writes
     ``evaluate.json`` and ``policies.png`` (the paths over the field)."""
+    from gymnasium import spaces
+
     import envs
     from envs import ppo
 
@@ -729,12 +732,28 @@ def evaluate(policy, *, world=None, episodes: int = 100, seed: int = 0, baseline
     unknown = set(options) - set(POLICY_OPTIONS)
     if unknown:
         raise ParameterError(f"evaluate: the policy names unknown env options {sorted(unknown)}")
-    name = world if world is not None else policy.meta.get("world")
-    if name is None:
-        raise ParameterError("evaluate: the policy does not say its world; give world=")
-    w = load_world(name)
+    if world is None:
+        world = policy.meta.get("world")
+        if world is None:
+            raise ParameterError("evaluate: the policy does not say its world; give world=")
+        # A file's word is taken only for what names no path: a path comes from the user.
+        if world not in worlds.names() and not world.startswith("random:"):
+            raise ParameterError(f"evaluate: the policy was trained on {show(world)}, which is not "
+                                 "a built-in world or random:SEED; give the world file with world= "
+                                 "(--world)")
+    w = envs.resolve_world(world)
     steps = options.pop("max_episode_steps", 1000)
     env = envs.PotentialNavEnv(w, random_start=True, max_episode_steps=steps, **options)
+    box = env.observation_space
+    box = box["observation"] if isinstance(box, spaces.Dict) else box
+    if box.shape != policy.low.shape or not (np.array_equal(box.low, policy.low)
+                                             and np.array_equal(box.high, policy.high)):
+        raise ParameterError(
+            f"evaluate: {w.name}'s observation box differs from the one the policy was trained on "
+            f"(low {show(policy.low.tolist())}, high {show(policy.high.tolist())}; here low "
+            f"{show(box.low.tolist())}, high {show(box.high.tolist())}): the policy scales its "
+            "observations by its own box, so positions here would not mean what they meant in "
+            "training; evaluate on a world with the training world's bounds")
     results = [("learned (PPO on the twin)", envs.evaluate_policy(
         env, policy, episodes, seed=seed, max_steps=steps, keep_paths=True))]
     if boolean("evaluate", "baseline", baseline):

@@ -2,8 +2,10 @@
 learns to reach the goal and is judged in the Pymunk env, policies saved and loaded, and
 ``potnav train`` / ``potnav evaluate``."""
 
+import io
 import json
 import warnings
+from pathlib import Path
 
 import gymnasium
 import jax
@@ -153,8 +155,120 @@ def test_potnav_train_then_evaluate(tmp_path, capsys):
     (["train", "open", "--steps", "0"], "--steps"),
     (["train"], "give a WORLD"),
     (["train", "open", "--resume", "/nonexistent/p.npz"], "no such policy file"),
+    # Trained on u_trap's 10 m box; sphere_world's box is 0.2-9.8 m: positions would be
+    # scaled by the wrong box.
+    (["evaluate", "figures/agent/policy.npz", "--world", "sphere_world"], "observation box differs"),
+    (["train", "open", "--max-episode-steps", str(10**6 + 1)], "--max-episode-steps"),
 ])
-def test_potnav_train_and_evaluate_refuse_bad_input(argv, match, capsys, tmp_path):
-    assert cli.main(argv + ["--out-dir", str(tmp_path)]) == 2
+def test_potnav_train_and_evaluate_refuse_bad_input(argv, match, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    assert cli.main(argv + ["--out-dir", str(tmp_path / "out")]) == 2
+    assert not (tmp_path / "out").exists()
     err = capsys.readouterr().err
     assert match in err and len(err.strip().splitlines()) == 1
+
+
+# -- policy files: every corruption refused in one line (issue 28, items 8 and 11) ----------
+POLICY = Path(__file__).resolve().parents[1] / "figures" / "agent" / "policy.npz"
+
+
+def _arrays(path):
+    with np.load(path, allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
+def _resaved(arrays, **changes):
+    """The policy's arrays with ``changes``, its digest recomputed: damage that only the
+    loader's own checks can catch."""
+    a = {k: v for k, v in arrays.items() if k != "digest"}
+    a.update(changes)
+    a = {k: v for k, v in a.items() if v is not None}
+    buf = io.BytesIO()
+    np.savez(buf, digest=np.asarray(ppo.policy_digest(a)), **a)
+    return buf.getvalue()
+
+
+def _meta(arrays, **edit):
+    meta = json.loads(str(arrays["meta"]))
+    options = dict(meta["options"], **edit.pop("options", {}))
+    return np.asarray(json.dumps(dict(meta, options=options, **edit)))
+
+
+def _semantic_corruptions(a):
+    """Files whose digest is right but whose contents no policy has."""
+    w0 = a["w0"]
+    return [
+        _resaved(a, hidden=np.array([30000, 30000])),                  # 13 GB of template before
+        _resaved(a, hidden=np.array([-64, 64])),
+        _resaved(a, hidden=np.array([64])),                            # widths and weights disagree
+        _resaved(a, low=np.float32(0.0)),                              # a 0-d low
+        _resaved(a, low=a["high"] + 1),                                # low above high
+        _resaved(a, w0=w0.astype(str)),                                # string weights
+        _resaved(a, w0=w0.astype(complex)),
+        _resaved(a, w0=np.full_like(w0, np.nan)),
+        _resaved(a, w0=None),
+        _resaved(a, meta=np.asarray("{not json")),
+        _resaved(a, meta=np.asarray("[1, 2]")),                        # not a dict
+        _resaved(a, meta=_meta(a, world=7)),                           # a non-string world
+        _resaved(a, meta=_meta(a, world="../../etc/passwd")),          # a path from a file
+        _resaved(a, meta=_meta(a, options={"max_episode_steps": 10**12})),
+        _resaved(a, meta=_meta(a, options={"n_rays": 10**9})),
+        _resaved(a, meta=_meta(a, options={"unknown": 1})),
+    ]
+
+
+def test_policy_file_fuzz_every_corruption_is_refused_in_one_line(tmp_path, capsys):
+    """200 seeded corruptions of the gallery's real policy.npz: truncations, flipped bytes,
+    arrays replaced (digest not updated), meta edited, and the semantic ones above (digest
+    recomputed). Through ``potnav evaluate``: each exits 2 with one line and writes nothing,
+    and the whole run stays within 1 GB of memory. A flip that changes nothing the file holds
+    (a zip header's timestamp) may load, and then to exactly the original policy."""
+    import resource
+
+    original = POLICY.read_bytes()
+    a = _arrays(POLICY)
+    reference = ppo.LearnedPolicy.load(POLICY)
+    rng = np.random.default_rng(28)
+    cases = _semantic_corruptions(a)
+    while len(cases) < 200:
+        kind = len(cases) % 4
+        if kind == 0:
+            cases.append(original[: int(rng.integers(len(original)))])
+        elif kind == 1:
+            b = bytearray(original)
+            for i in rng.integers(len(b), size=int(rng.integers(1, 5))):
+                b[i] ^= int(rng.integers(1, 256))
+            cases.append(bytes(b))
+        elif kind == 2:
+            name = str(rng.choice(sorted(k for k in a if k not in ("digest", "meta"))))
+            buf = io.BytesIO()
+            np.savez(buf, **dict(a, **{name: np.zeros((3, 3)) if rng.integers(2) else a[name] + 1}))
+            cases.append(buf.getvalue())
+        else:  # meta edited, digest not updated
+            buf = io.BytesIO()
+            np.savez(buf, **dict(a, meta=_meta(a, seed=int(rng.integers(1, 1000)))))
+            cases.append(buf.getvalue())
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    path, out = tmp_path / "policy.npz", tmp_path / "out"
+    loaded = 0
+    for i, data in enumerate(cases):
+        path.write_bytes(data)
+        try:
+            p = ppo.LearnedPolicy.load(path)
+        except ValueError:
+            p = None
+        if p is not None and i >= 16 and data is not original:
+            # Nothing it holds was changed: it must be the original policy, bit for bit.
+            same = all(np.array_equal(x, y) for x, y in zip(jax.tree.leaves(p.weights),
+                                                             jax.tree.leaves(reference.weights)))
+            if same and p.meta == reference.meta and np.array_equal(p.low, reference.low):
+                loaded += 1
+                continue
+        assert cli.main(["evaluate", str(path), "--episodes", "1", "--no-baseline",
+                         "--out-dir", str(out)]) == 2, i
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and err.startswith("potnav:"), (i, err)
+        assert not out.exists(), i
+    grown = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before  # KiB on Linux
+    assert grown < 1 << 20, f"{grown} KiB"
+    assert loaded < 20  # the harmless flips are few

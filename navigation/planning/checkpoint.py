@@ -42,7 +42,7 @@ import numpy as np
 
 from worlds.checks import ParameterError
 
-__all__ = ["Checkpoint", "CheckpointWarning", "fingerprint", "RESULTS"]
+__all__ = ["Checkpoint", "CheckpointWarning", "fingerprint", "digest", "RESULTS"]
 
 FORMAT = 2
 #: The arrays a chunk file holds, and their dtypes.
@@ -54,7 +54,7 @@ class CheckpointWarning(UserWarning):
     """A chunk file that could not be used (and is computed again)."""
 
 
-def _digest(*items) -> str:
+def digest(*items) -> str:
     """SHA-256 of a sequence of arrays, strings and numbers (dtype and shape included)."""
     h = hashlib.sha256()
     for x in items:
@@ -69,7 +69,7 @@ def _digest(*items) -> str:
 
 def _tree_digest(tree) -> str:
     leaves, treedef = jax.tree_util.tree_flatten(tree)
-    return _digest(str(treedef), *leaves)
+    return digest(str(treedef), *leaves)
 
 
 def fingerprint(field, starts, step_sizes, influences, params, config, keys, dtype) -> dict:
@@ -78,15 +78,15 @@ def fingerprint(field, starts, step_sizes, influences, params, config, keys, dty
     world = [leaf for path, leaf in flat if jax.tree_util.keystr(path).startswith(".world")]
     rest = [leaf for path, leaf in flat if not jax.tree_util.keystr(path).startswith(".world")]
     return {
-        "world": _digest(*world),
-        "field": _digest(type(field).__name__, str(treedef), *rest),
+        "world": digest(*world),
+        "field": digest(type(field).__name__, str(treedef), *rest),
         "params": _tree_digest(params),
-        "config": _digest(repr(config)),
-        "starts": _digest(starts),
-        "step_sizes": _digest(step_sizes),
-        "influences": _digest(influences),
-        "key": _digest("unused") if keys is None else _digest(keys),
-        "dtype": _digest(np.dtype(dtype).name),
+        "config": digest(repr(config)),
+        "starts": digest(starts),
+        "step_sizes": digest(step_sizes),
+        "influences": digest(influences),
+        "key": digest("unused") if keys is None else digest(keys),
+        "dtype": digest(np.dtype(dtype).name),
     }
 
 
@@ -145,7 +145,7 @@ class Checkpoint:
             self.close()
             raise
         #: Binds every chunk to this sweep: the digest of the manifest as written.
-        self.identity = _digest(json.dumps(manifest, sort_keys=True))
+        self.identity = digest(json.dumps(manifest, sort_keys=True))
 
     def _acquire(self, path: Path):
         f = open(path, "a+")
@@ -209,7 +209,7 @@ class Checkpoint:
                 "same inputs to resume, or choose another directory")
 
     def _chunk_digest(self, k: int, arrays: dict) -> str:
-        return _digest(self.identity, f"chunk {int(k)}", *(arrays[name] for name, _ in RESULTS))
+        return digest(self.identity, f"chunk {int(k)}", *(arrays[name] for name, _ in RESULTS))
 
     def path(self, k: int) -> Path:
         return self.directory / f"chunk-{k:06d}.npz"
@@ -226,13 +226,13 @@ class Checkpoint:
         try:
             with np.load(io.BytesIO(path.read_bytes()), allow_pickle=False) as z:
                 arrays = {name: z[name] for name, _ in RESULTS}
-                digest = str(z["digest"])
+                stored = str(z["digest"])
             n = self._size(k)
             for name, dtype in RESULTS:
                 if arrays[name].shape != (n,) or arrays[name].dtype != dtype:
                     raise ValueError(f"{name} has shape {arrays[name].shape} and dtype "
                                      f"{arrays[name].dtype}, not ({n},) {np.dtype(dtype).name}")
-            if digest != self._chunk_digest(k, arrays):
+            if stored != self._chunk_digest(k, arrays):
                 raise ValueError("its contents do not match their digest: damaged, or a "
                                  "chunk of another sweep or of another index")
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
