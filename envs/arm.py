@@ -33,11 +33,14 @@ import pymunk
 import worlds
 from arms.chain import end_pose
 from envs.simulation import OBSTACLE, Contact, convex_pieces
+from envs.tracking import control_ticks
 from worlds.checks import ParameterError, fail, finite, integer, positive
 
 __all__ = ["ArmParams", "PymunkArm", "ArmExecution", "execute_arm"]
 
 ARM = 3
+#: Bytes one control tick of an arm's execution holds (joint and hand states, poses).
+ARM_TICK_BYTES = 2000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -240,7 +243,7 @@ def execute_arm(world, arm, trajectory, *, params: ArmParams = ArmParams(), kp: 
     finite("execute_arm", "trajectory start", q0, array=True)
     sim = PymunkArm(world, arm, q0, params)
     dt = params.dt
-    n = int(math.ceil((trajectory.duration + settle) / dt)) + 1
+    n = control_ticks("execute_arm", trajectory.duration, settle, dt, ARM_TICK_BYTES)
     t = np.arange(n) * dt
     want = trajectory.sample(t)
     ff = trajectory.sample(np.minimum(t + 0.5 * dt, trajectory.duration)).qdd

@@ -36,6 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from fields.memory import check_memory
 from navigation.planning.checkpoint import digest
 from worlds.checks import ParameterError, integer, positive
 
@@ -219,6 +220,13 @@ class LearnedPolicy:
         _, treedef = jax.tree.flatten(jax.eval_shape(
             lambda: _weights(jax.random.key(0), len(low), tuple(hidden), 0.0)))
         return cls(jax.tree.unflatten(treedef, flat), low, high, meta)
+
+
+def rollout_bytes(n_obs: int) -> int:
+    """Bytes one env step of a PPO update holds, for observations of ``n_obs`` numbers: the
+    rollout's arrays, the twin's states and the minibatches' gradients (measured: 16.9 GB
+    for a million envs of 6 numbers, 64 steps, about 264 bytes a step)."""
+    return 4 * (4 * n_obs + 42)
 
 
 #: The largest policy a file may hold: layer widths, layers, the observation's size and
@@ -410,6 +418,9 @@ def train(twin, params, config: PPOConfig = PPOConfig(), *, progress=None, meta=
     low, high = (jnp.asarray(v, jnp.float32) for v in twin.observation_bounds(params))
     if low.ndim != 1:
         raise ParameterError("ppo.train: params of one world (not a stack)")
+    check_memory(config.num_envs * config.num_steps * rollout_bytes(low.shape[0]),
+                 f"ppo.train: the rollout of num_envs = {config.num_envs:,} x num_steps = "
+                 f"{config.num_steps} env steps per update")
     key = jax.random.key(config.seed)
     k_w, k_env, k_run = jax.random.split(key, 3)
     weights = _weights(k_w, low.shape[0], tuple(int(h) for h in config.hidden),

@@ -24,13 +24,30 @@ import numpy as np
 
 import worlds
 from envs.simulation import Contact, PointRobot, RobotParams
+from fields.memory import check_memory
 from worlds.checks import ParameterError, fail, positive
 
-__all__ = ["Execution", "execute", "TRACKING_ROBOT"]
+__all__ = ["Execution", "execute", "TRACKING_ROBOT", "control_ticks", "TICK_BYTES"]
 
 #: The robot that :func:`execute` simulates by default: the env's robot, controlled at
 #: 100 Hz (the env's is 20 Hz) with the same 5 ms Pymunk step.
 TRACKING_ROBOT = RobotParams(dt=0.01, substeps=2)
+#: Bytes one control tick of an execution holds: the desired states sampled up front, the
+#: plain floats the loop reads, the recorded states (measured about 600 on CPython 3.11).
+TICK_BYTES = 700
+#: Ticks between two calls of an execution's ``progress``.
+PROGRESS_TICKS = 10_000
+
+
+def control_ticks(owner: str, duration: float, settle: float, dt: float,
+                  tick_bytes: int = TICK_BYTES) -> int:
+    """The control ticks of executing a trajectory of ``duration`` s plus ``settle`` s at
+    period ``dt``, refused (naming them) when their memory exceeds the budget
+    (:func:`fields.memory.check_memory`), before anything is allocated."""
+    n = int(math.ceil((duration + settle) / dt)) + 1
+    check_memory(n * tick_bytes, f"{owner}: the trajectory's {duration:.4g} s plus {settle:g} s of "
+                 f"settling at dt = {dt:g} s, {n:,} control ticks,")
+    return n
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,7 +89,7 @@ class Execution:
 
 def execute(world, trajectory, *, robot: RobotParams = TRACKING_ROBOT, kp: float = 400.0,
             kd: float = 40.0, settle: float = 1.0, goal=None,
-            goal_tolerance: float = 0.05) -> Execution:
+            goal_tolerance: float = 0.05, progress=None) -> Execution:
     """Follow ``trajectory`` (a 2-axis :class:`navigation.Trajectory`, metres) with the point
     robot in ``world`` (a :class:`worlds.World`, a name or a path), from the trajectory's
     first point at rest.
@@ -83,6 +100,9 @@ def execute(world, trajectory, *, robot: RobotParams = TRACKING_ROBOT, kp: float
       settle: seconds to keep holding the final point after the trajectory ends.
       goal: the point that counts as the goal (default the world's).
       goal_tolerance: m.
+      progress: called as ``progress(done, total)`` in control ticks as it goes (a long
+        execution: about 100,000 ticks a second here). Executions whose ticks would not
+        fit in memory are refused before they start (:func:`control_ticks`).
 
     Returns:
       An :class:`Execution`.
@@ -114,7 +134,7 @@ def execute(world, trajectory, *, robot: RobotParams = TRACKING_ROBOT, kp: float
     p = sim.params
     dt, m, fmax = p.dt, p.mass, p.max_force
     c = m * (1.0 - p.drag) / p.h
-    n = int(math.ceil((trajectory.duration + settle) / dt)) + 1
+    n = control_ticks("execute", trajectory.duration, settle, dt)
     t = np.arange(n) * dt
     desired = trajectory.sample(t)
     a_ff = trajectory.sample(np.minimum(t + 0.5 * dt, trajectory.duration)).qdd
@@ -127,6 +147,8 @@ def execute(world, trajectory, *, robot: RobotParams = TRACKING_ROBOT, kp: float
     for k in range(n):
         (x, y), (vx, vy) = sim.position, sim.velocity
         pos[k], vel[k] = (x, y), (vx, vy)
+        if progress is not None and (k % PROGRESS_TICKS == 0 or k == n - 1):
+            progress(k + 1, n)
         if k == n - 1:
             break
         (xd, yd), (vxd, vyd), (axd, ayd) = qd_[k], vd_[k], ad_[k]

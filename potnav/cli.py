@@ -223,7 +223,7 @@ def cmd_run(args):
     s = pipeline.run(_world(args), start=args.start, goal=args.goal, **_field(args),
                      **_descent(args), seed=args.seed, timing=_timing(args),
                      goal_tolerance=args.goal_tolerance, gif=args.gif, out_dir=args.out_dir,
-                     svg=args.svg)
+                     svg=args.svg, progress=_progress(args, "execute"))
     where = ("to the goal" if s["reached_goal"]
              else f"to {s['final_distance']:.2f} m from the goal")
     _say(args, f"{s['world']}: planned {s['status']}, executed {where}; "

@@ -306,15 +306,21 @@ def run(world, *, start=None, goal=None, params: fields.FieldParams = fields.Fie
         descent: nav.DescentParams = nav.DescentParams(),
         config: nav.DescentConfig = nav.DescentConfig(), seed: int = 0,
         timing: Timing = Timing(), goal_tolerance: float = 0.1, gif: bool = False,
-        out_dir=None, svg: bool = False) -> dict:
+        out_dir=None, svg: bool = False, progress: Optional[Callable[[int, int], None]] = None) -> dict:
     """:func:`plan`, then execution on the Pymunk point robot with a PD plus feed-forward
-    tracker; adds ``execution.csv``, ``run.png``, ``run.json`` (and ``run.gif``)."""
+    tracker; adds ``execution.csv``, ``run.png``, ``run.json`` (and ``run.gif``).
+    ``progress(done, total)`` follows the execution's control ticks."""
     import envs
     world = load_world(world, start, goal)
     f = build_field(world, **_kind_args(kind, kappa, grid_resolution, params, spec))
     with _writing(out_dir) as out:
         r, path, tr, summary = _plan(world, f, descent, config, seed, timing)
-        ex = envs.execute(world, tr, goal_tolerance=goal_tolerance)
+        try:
+            ex = envs.execute(world, tr, goal_tolerance=goal_tolerance, progress=progress)
+        except ParameterError as e:  # say which of the caller's numbers made it so long
+            raise ParameterError(f"run: {e} (the path of {summary['path_length']:.3g} m timed "
+                                 f"under v_max = {timing.v_max:g} m/s, a_max = {timing.a_max:g} "
+                                 "m/s²)") from None
         summary.update({
             "reached_goal": ex.reached_goal, "final_distance": ex.final_distance,
             "tracking": {"max_error": ex.max_error, "rms_error": ex.rms_error,

@@ -168,7 +168,10 @@ def test_ompl_planners_return_collision_free_paths_on_every_builtin_world(name):
     w = worlds.load(name)
     solved = {}
     for p in sampling.PLANNERS:
-        r = sampling.plan(w, planner=p, time_budget=1.0, seed=1)
+        # The tree planners by iterations (the same work on any machine; the time budget a
+        # hang guard), PRM by time (it grows on a thread of its own).
+        budget = dict(time_budget=1.0) if p == "prm" else dict(time_budget=120.0, iterations=2000)
+        r = sampling.plan(w, planner=p, seed=1, **budget)
         solved[p] = r.solved
         if r.solved:
             assert r.path.shape[1] == 2 and len(r.path) >= 2
@@ -178,9 +181,10 @@ def test_ompl_planners_return_collision_free_paths_on_every_builtin_world(name):
             assert r.min_clearance > 0
         else:
             assert r.path is None and np.isnan(r.path_length)
-    # Within a 1 s budget on a loaded machine not every planner finds the narrow channels
-    # every time; the failures are reported as failures (above), and one always succeeds.
-    assert any(solved.values()), solved
+    # PRM's 1 s may not find the narrow channels on a loaded machine; a failure is reported
+    # as one (above). The tree planners' iterations do the same work on any machine, and
+    # RRT-Connect's 2000 find every passage.
+    assert solved["rrt_connect"], solved
 
 
 def test_ompl_reports_failure_not_a_path_when_the_goal_is_walled_off():
@@ -193,12 +197,18 @@ def test_ompl_reports_failure_not_a_path_when_the_goal_is_walled_off():
         assert "Exact" not in r.status
 
 
-def test_ompl_rrt_connect_is_reproducible_with_a_seed():
-    # RRT-Connect stops at its first solution: the budget is only a bound, generous so that a
-    # loaded machine (the suite runs two workers) cannot make it fail.
-    a = sampling.plan("cluttered", planner="rrt_connect", time_budget=5.0, seed=7)
-    b = sampling.plan("cluttered", planner="rrt_connect", time_budget=5.0, seed=7)
+@pytest.mark.parametrize("planner", ["rrt_connect", "rrt_star"])
+def test_ompl_tree_planners_repeat_a_seeded_plan_under_an_iteration_budget(planner):
+    """An iteration budget (and a time budget that never binds: a hang guard) makes the work
+    the machine's speed cannot change: RRT*, which spends its whole budget, repeats too."""
+    a, b = (sampling.plan("cluttered", planner=planner, time_budget=120.0, iterations=400, seed=7)
+            for _ in range(2))
     assert a.solved and np.array_equal(a.path, b.path)
+
+
+def test_prm_takes_no_iteration_budget():
+    with pytest.raises(ParameterError, match="prm takes no iteration budget"):
+        sampling.plan("cluttered", planner="prm", iterations=100)
 
 
 # -- the comparison -----------------------------------------------------------------------------

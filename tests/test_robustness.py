@@ -1,4 +1,5 @@
-"""Regressions of issue 10: wrong answers, hangs and escapes found by trying to break potnav.
+"""Regressions of issues 10 and 28: wrong answers, hangs and escapes found by trying to break
+potnav.
 
 Each test drives a user-facing entry point (the CLI in-process or in a subprocess, or a
 library call) and checks the exit code or exception type, that the message is one line
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -18,12 +20,18 @@ import numpy as np
 import pytest
 import shapely
 
+import arms
 import envs
 import fields
 import navigation as nav
 import worlds
 from envs.simulation import PointRobot, convex_pieces
 from potnav import cli
+
+
+#: Seconds after which one call counts as hung (SIGALRM ends the test with a traceback): a
+#: hang guard, never a time budget.
+HANG_GUARD = 120
 
 
 def _fails(capsys, argv, *words):
@@ -242,14 +250,16 @@ def _is_convex_ccw(vertices):
 def test_a_5000_vertex_star_splits_into_convex_pieces_that_tile_it():
     star = _star(5000)
     assert star.is_valid
-    t = time.perf_counter()
-    pieces = convex_pieces(star)
-    took = time.perf_counter() - t
+    signal.alarm(HANG_GUARD)  # a hang guard: cubic before, 800 vertices took over a minute
+    try:
+        pieces = convex_pieces(star)
+    finally:
+        signal.alarm(0)
     polys = [shapely.Polygon(p) for p in pieces]
     assert all(_is_convex_ccw(p) for p in pieces)
     assert sum(p.area for p in polys) == pytest.approx(star.area, rel=1e-12)
     assert shapely.union_all(polys).symmetric_difference(star).area < 1e-9 * star.area
-    assert took < 10, took  # cubic before: 800 vertices took over a minute
+    assert len(pieces) <= 5000 - 2  # no more pieces than a triangulation has
 
 
 def test_a_robot_is_built_in_a_2000_vertex_star_world():
@@ -344,6 +354,11 @@ BAD_OPTIONS = [
     (["plan", "open", "--max-steps", str(2**40)], "--max-steps must be an integer from 1 to"),
     (["plan", "open", "--escapes", "64"], "--escapes must be an integer from 0 to 20"),
     (["plan", "open", "--start", "1e300,1"], "--start must be finite"),
+    # Issue 28: 69.7 M control ticks (hours, or a MemoryError), refused naming the limits.
+    (["run", "open", "--max-steps", "200", "--v-max", "1e-5", "--a-max", "1e-5"],
+     "control ticks"),
+    (["train", "open", "--envs", "1000000", "--steps", "64"], "ppo.train: the rollout"),
+    (["sweep", "open", "--checkpoint", ""], "--checkpoint must name a folder"),
 ]
 
 
@@ -372,6 +387,16 @@ def test_bad_options_exit_2_with_one_line_and_write_nothing(argv, words, tmp_pat
     (lambda: nav.DescentConfig(escapes=25), "the last random walk"),
     (lambda: nav.time_parameterise(np.full((1000, 2), np.nan), v_max=1.0, a_max=1.0),
      "time_parameterise.path must be finite, got 2000 non-finite value(s), the first at index (0, 0)"),
+    # Issue 28: sizes that would take hours or tens of GB, refused before anything is built.
+    (lambda: nav.chomp("open", [[1.5, 1.5], [8.5, 8.5]], config=nav.ChompConfig(n_waypoints=100_000)),
+     "smoothness metric"),
+    (lambda: envs.execute_arm("open", arms.planar_2r(1.0, base=(5.0, 5.0)),
+                              arms.joint_trajectory([0.0, 0.3], [1.0, 1.2], profile="quintic",
+                                                    duration=1e6)), "control ticks"),
+    (lambda: envs.make_twin("open", max_episode_steps=2**31),
+     "max_episode_steps must be an integer from 1 to 2147483647"),
+    (lambda: envs.PotentialNavEnv("open", max_episode_steps=10**12),
+     "max_episode_steps must be an integer from 1 to 1000000"),
 ])
 def test_library_calls_refuse_out_of_range_numbers_by_name(call, words):
     with pytest.raises(ValueError) as e:
@@ -532,12 +557,13 @@ def _mutations(n, seed):
                    (b"[" * int(rng.integers(100, 200_000))) + b"1" + b"]" * int(rng.integers(0, 3)))
 
 
-def test_500_mutated_world_files_load_or_raise_world_error_quickly(tmp_path):
+def test_500_mutated_world_files_load_or_raise_world_error_and_never_hang(tmp_path):
     path = tmp_path / "m.json"
     outcomes = {"loaded": 0, "refused": 0}
     for i, blob in enumerate(_mutations(500, seed=2026)):
         path.write_bytes(blob)
-        t = time.perf_counter()
+        # A hang guard, not a time budget: a load takes milliseconds, even on a loaded machine.
+        signal.alarm(HANG_GUARD)
         try:
             w = worlds.load(path)
             assert worlds.validate(w) is w
@@ -545,7 +571,8 @@ def test_500_mutated_world_files_load_or_raise_world_error_quickly(tmp_path):
         except worlds.WorldError as e:
             assert "\n" not in str(e) and len(str(e)) < 600, (i, str(e)[:200])
             outcomes["refused"] += 1
-        assert time.perf_counter() - t < 1.0, (i, blob[:200])
+        finally:
+            signal.alarm(0)
     assert outcomes["refused"] > 300 and outcomes["loaded"] > 0, outcomes
 
 

@@ -10,9 +10,15 @@ solution: an approximate one (the nearest the tree came to the goal) is reported
 failure, without a path. Solutions are optionally shortened by OMPL's own
 ``PathSimplifier`` (``simplifyMax``), which keeps them valid under the same checks.
 
-Reproducibility: RRT and RRT-Connect stop at their first solution, so a seed gives the
-same path run after run; RRT* spends its whole budget and PRM grows its roadmap on a
-thread of its own, so theirs depend on the machine's speed.
+Budgets: ``time_budget`` seconds, and optionally ``iterations``: the planner stops after
+that many of its iterations (counted by OMPL's termination condition, which the planners
+ask once per iteration) or when the time is up, whichever comes first. With an iteration
+budget and a time budget generous enough never to bind, RRT, RRT-Connect and RRT* do the
+same work on any machine, so a seed gives the same path run after run, however loaded the
+machine. (RRT and RRT-Connect stop at their first solution even without one.) PRM grows
+its roadmap on a thread of its own while the caller's thread looks for a solution, so its
+result depends on the machine's speed, and it takes no iteration budget (a Python
+termination condition asked from both threads deadlocks OMPL's bindings): it is refused.
 
 Without an importable ``ompl`` (a platform it has no wheel for) the rest of potnav works;
 :func:`available` says so and :func:`plan` raises :class:`OmplMissing`.
@@ -36,6 +42,8 @@ __all__ = ["PLANNERS", "SamplingResult", "OmplMissing", "available", "plan"]
 #: The OMPL planners, by the names the comparison uses.
 PLANNERS = ("rrt", "rrt_connect", "rrt_star", "prm")
 _CLASSES = {"rrt": "RRT", "rrt_connect": "RRTConnect", "rrt_star": "RRTstar", "prm": "PRM"}
+#: The largest iteration budget.
+MAX_ITERATIONS = 10**9
 
 
 class OmplMissing(ImportError):
@@ -106,7 +114,8 @@ def _validator_class():
 
 
 def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
-         time_budget: float = 1.0, seed: int = 0, simplify: bool = True,
+         time_budget: float = 1.0, iterations: Optional[int] = None, seed: int = 0,
+         simplify: bool = True,
          goal_tolerance: float = 0.05, planner_range: Optional[float] = None) -> SamplingResult:
     """A plan by OMPL's ``planner`` from ``start`` to ``goal`` (default: the world's).
 
@@ -114,6 +123,8 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
       world: a :class:`worlds.World`, a name or a path (a field: its world).
       planner: one of :data:`PLANNERS`.
       time_budget: seconds OMPL may spend (positive).
+      iterations: the most planner iterations (``None``: the time budget alone; not for
+        ``prm``); see the module docstring.
       seed: OMPL's random seed.
       simplify: shorten the solution with OMPL's path simplifier.
       goal_tolerance: metres from the goal that count as arrived.
@@ -127,6 +138,11 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
     """
     one_of("ompl plan", "planner", planner, PLANNERS)
     budget = positive("ompl plan", "time_budget", time_budget)
+    if iterations is not None:
+        iterations = integer("ompl plan", "iterations", iterations, 1, MAX_ITERATIONS)
+        if planner == "prm":
+            raise ParameterError("ompl plan: prm takes no iteration budget (it grows its roadmap "
+                                 "on a thread of its own); give it a time_budget alone")
     seed = integer("ompl plan", "seed", seed, 0, 2**31 - 1)
     simplify = boolean("ompl plan", "simplify", simplify)
     tol = positive("ompl plan", "goal_tolerance", goal_tolerance)
@@ -176,7 +192,16 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
     setup.setPlanner(p)
     setup.setup()
     t0 = time.perf_counter()
-    status = setup.solve(budget)
+    if iterations is None:
+        status = setup.solve(budget)
+    else:
+        asked = [0]
+
+        def spent():  # OMPL asks once per planner iteration
+            asked[0] += 1
+            return asked[0] > iterations
+        status = setup.solve(base.plannerOrTerminationCondition(
+            base.PlannerTerminationCondition(spent), base.timedPlannerTerminationCondition(budget)))
     exact = status == base.PlannerStatus.EXACT_SOLUTION and setup.haveSolutionPath()
     if exact and not setup.haveExactSolutionPath():  # PRM may call a reached goal approximate
         exact = False

@@ -59,6 +59,7 @@ import numpy as np
 import scipy.linalg
 
 import fields
+from fields.memory import check_memory
 from fields.distance import segment_clearance, signed_distance
 from fields.protocol import forward_gradient, is_field
 from worlds.checks import ParameterError, integer, positive
@@ -221,9 +222,16 @@ def _differences(n: int, order: int) -> np.ndarray:
     return np.diff(np.eye(n + 2), n=order, axis=0)
 
 
+#: Dense ``[N, N]`` float64 matrices CHOMP holds at once while it builds its metric (measured:
+#: 2 GB at N = 6,000, about 7).
+METRIC_MATRICES = 8
+
+
 @functools.lru_cache(maxsize=32)
 def _metric(n: int, w_v: float, w_a: float):
     """``A`` ``[n, n]``, its inverse and the Cholesky factor of the inverse (float64)."""
+    check_memory(METRIC_MATRICES * 8 * n * n, f"chomp: the dense {n:,} x {n:,} smoothness metric "
+                 f"(its inverse and factors, float64) of n_waypoints = {n:,}")
     dt = 1.0 / (n + 1)
     k1, k2 = _differences(n, 1), _differences(n, 2)
     a = (w_v * k1.T @ k1 / dt + w_a * k2.T @ k2 / dt ** 3)[1:-1, 1:-1]
