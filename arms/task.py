@@ -136,7 +136,8 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
                     duration=None, v_max=None, a_max=None, j_max=None, samples: int | None = None,
                     seed=None, rotation_scale: float | None = None, joint_method: str = "cubic-c2",
                     joint_v_max=None, singular_rtol: float = 1e-2,
-                    max_joint_step: float = np.pi / 4, deviation_tol=None) -> TaskTrajectory:
+                    max_joint_step: float = np.pi / 4, deviation_tol=None,
+                    progress=None) -> TaskTrajectory:
     """A timed path through ``waypoints`` (a straight line for two), solved by IK at every
     sample (see the module docstring).
 
@@ -157,6 +158,7 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
       singular_rtol, max_joint_step: the thresholds of ``singular`` and ``branch_jump``.
       deviation_tol: the ``deviation`` label's threshold, the arm's units (default
         :data:`DEVIATION_TOL` times the reach).
+      progress: called as ``progress(done, samples)`` after each sample's IK.
 
     Examples (the notes' figure 5.6: α, β from 20°, 30° to 40°, 80° in a line, 5 segments):
       >>> import numpy as np, arms
@@ -234,6 +236,8 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
         q[i], status[i] = r.q, int(r.status)
         if r.status == IKStatus.SOLVED:
             last = r.q
+        if progress is not None:
+            progress(i + 1, samples)
     F = end_pose(arm, q)
     deviation = np.linalg.norm(F[:, :m, 3] - poses[:, :m, 3], axis=1)
     J = jacobian(arm, q)

@@ -41,21 +41,8 @@ def goal_reward(achieved_goal, desired_goal, goal_tolerance: float, reward_type:
 
 def resolve_world(world) -> worlds.World:
     """A :class:`worlds.World` from a ``World``, a built-in name, a world file path, or
-    ``"random:SEED"`` (a seeded :func:`worlds.random_world` with every obstacle kind)."""
-    if isinstance(world, worlds.World):
-        return world
-    if isinstance(world, str) and world.startswith("random:"):
-        try:
-            seed = int(world.split(":", 1)[1])
-        except ValueError:
-            raise ParameterError(f"world {world!r}: a random world is 'random:SEED' with an integer "
-                                 f"SEED") from None
-        return worlds.random_world(seed, n_obstacles=12,
-                                   kinds=worlds.generate.KINDS)
-    if isinstance(world, (str, os.PathLike)):
-        return worlds.load(world)
-    raise TypeError(f"world must be a worlds.World, a name, a path or 'random:SEED', "
-                    f"got {type(world).__name__}")
+    ``"random:SEED"``: :func:`worlds.resolve`."""
+    return worlds.resolve(world)
 
 
 @jax.jit

@@ -271,13 +271,32 @@ def cmd_minima(args):
     return s
 
 
+#: compare's options that only one of its two modes takes: (dest, flag).
+_KINDS_ONLY = (("kinds", "--kinds"), ("starts", "--starts"), ("atlas_resolution", "--atlas-resolution"),
+               ("kappa", "--kappa"), ("grid_resolution", "--grid-resolution"))
+_PLANNERS_ONLY = (("pairs", "--pairs"), ("time_budget", "--time-budget"))
+
+
 def cmd_compare(args):
-    if args.worlds or args.planners:
+    planners = bool(args.worlds or args.planners)
+    if args.field is not None:
+        raise UsageError("potnav compare: --field does not apply: the field kinds are compared "
+                         "with --kinds, and --planners sets each planner's own field")
+    given = [flag for dest, flag in (_KINDS_ONLY if planners else _PLANNERS_ONLY)
+             if getattr(args, dest) is not None]
+    if given:
+        raise UsageError(f"potnav compare: {', '.join(given)} only with "
+                         + ("the field kinds (no --planners or --worlds)" if planners
+                            else "--planners or --worlds"))
+    if planners:
         return _compare_planners(args)
-    s = pipeline.compare(_world(args), kinds=args.kinds or fields.KINDS, starts=args.starts,
+    f = pipeline.compare
+    s = pipeline.compare(_world(args), kinds=args.kinds or fields.KINDS,
+                         starts=args.starts if args.starts is not None else _default(f, "starts"),
                          seed=args.seed, kappa=args.kappa, grid_resolution=args.grid_resolution,
-                         atlas_resolution=args.atlas_resolution, out_dir=args.out_dir,
-                         svg=args.svg, progress=_progress(args, "compare"))
+                         atlas_resolution=(args.atlas_resolution if args.atlas_resolution is not None
+                                           else _default(f, "atlas_resolution")),
+                         out_dir=args.out_dir, svg=args.svg, progress=_progress(args, "compare"))
     if not args.json and not args.quiet:
         print(f"{'field':11s} {'minima':>6s} {'saddles':>7s} {'reached':>8s} {'path/shortest':>13s} "
               f"{'build [s]':>9s} {'descent [s]':>11s}")
@@ -293,8 +312,9 @@ def _compare_planners(args):
     """``potnav compare WORLD --planners ...`` and ``potnav compare --worlds ...``."""
     planners = comparison.PLANNERS if not args.planners or args.planners == ["all"] \
         else tuple(args.planners)
-    kw = dict(planners=planners, seed=args.seed, time_budget=args.time_budget,
-              out_dir=args.out_dir)
+    kw = dict(planners=planners, seed=args.seed, out_dir=args.out_dir,
+              time_budget=(args.time_budget if args.time_budget is not None
+                           else _default(comparison.compare_planners, "time_budget")))
     if args.pairs is not None:
         kw["pairs"] = args.pairs
     if args.worlds:
@@ -313,7 +333,8 @@ def _compare_planners(args):
         for r in s["planners"]:
             print(f"{r['planner']:19s} {r['success_rate']:7.0%} {r['path_ratio']:13.3f} "
                   f"{r['min_clearance']:13.3f} {r['smoothness']:11.3f} {r['plan_seconds']:9.4f} "
-                  f"{r['compile_seconds']:11.2f}" + ("  (ompl missing)" if "missing" in r else ""))
+                  f"{r['compile_seconds']:11.2f}" + ("  (ompl missing)" if "missing" in r else "")
+                  + (f"  (could not run: {r['failed']})" if "failed" in r else ""))
     _say(args, f"{where}: {len(s['planners'])} planners compared over {s['pairs']} start-goal "
          f"pairs, {s['time_budget']:g} s budget per plan" + _files(s))
     return s
@@ -367,7 +388,7 @@ def cmd_arm(args):
                          "--from and --to")
     options = {k: getattr(args, k) for k in ("profile", "v_max", "a_max", "j_max") if getattr(args, k) is not None}
     s = pipeline.arm(args.arm or "2r", start=args.from_, goal=args.to, segments=args.segments, gif=args.gif,
-                     out_dir=args.out_dir, svg=args.svg, **options)
+                     out_dir=args.out_dir, svg=args.svg, progress=_progress(args, "IK"), **options)
     if not args.json and not args.quiet:
         for name in ("non_normalised", "normalised", "task_space"):
             print(f"  {name.replace('_', ' ')} ({s[name]['duration']:.2f} s):")
@@ -652,23 +673,26 @@ def build_parser():
     f = pipeline.compare
     s.add_argument("--kinds", nargs="+", choices=fields.KINDS, default=None,
                    help="the kinds to compare (default: all)")
-    s.add_argument("--starts", type=_integer("--starts", 1, 100_000), default=_default(f, "starts"),
+    s.add_argument("--starts", type=_integer("--starts", 1, 100_000), default=None,
                    help=f"seeded free starts (default {_default(f, 'starts')})")
     s.add_argument("--atlas-resolution", type=_integer("--atlas-resolution", 3, 301),
-                   default=_default(f, "atlas_resolution"),
+                   default=None,
                    help=f"starts per side of the atlas grid (default {_default(f, 'atlas_resolution')})")
     g = s.add_argument_group("planners")
     g.add_argument("--planners", nargs="+", choices=("all",) + comparison.PLANNERS, default=None,
                    help="compare these planners (all: every one) instead of the field kinds")
     g.add_argument("--worlds", nargs="+", default=None, metavar="WORLD",
-                   help="compare the planners on these worlds (all: every built-in and "
-                   f"{comparison.RANDOM_WORLDS} seeded random worlds) in one summary table")
+                   help="compare the planners on these worlds (names, files or random:SEED; "
+                   f"all: every built-in and {comparison.RANDOM_WORLDS} seeded random worlds) "
+                   "in one summary table")
     cp = comparison.compare_planners
     g.add_argument("--pairs", type=_integer("--pairs", 1, 10_000), default=None,
                    help=f"seeded start-goal pairs per world (default {_default(cp, 'pairs')}; "
                    f"{_default(comparison.compare_worlds, 'pairs')} with --worlds)")
-    g.add_argument("--time-budget", type=float, default=_default(cp, "time_budget"),
-                   help=f"seconds per plan, for every planner (default {_default(cp, 'time_budget')})")
+    lo, hi = comparison.TIME_BUDGET
+    g.add_argument("--time-budget", type=_positive("--time-budget", lo=lo, hi=hi), default=None,
+                   help=f"seconds per plan, for every planner, from {lo:g} to {hi:g} "
+                   f"(default {_default(cp, 'time_budget')})")
     g = s.add_argument_group("field")
     _kind_args(g)
     s.set_defaults(run=cmd_compare, field=None)
@@ -739,7 +763,7 @@ def build_parser():
                               ("--a-max", "a_max", "joint acceleration limit, deg/s²"),
                               ("--j-max", "j_max", "joint jerk limit of scurve, deg/s³")):
         d = _default(pipeline.arm, dest)
-        s.add_argument(flag, dest=dest, type=_positive(flag, hi=1e9 if dest == "j_max" else HI), default=None,
+        s.add_argument(flag, dest=dest, type=_positive(flag), default=None,
                        help=f"{words} (default {d:g})")
     s.add_argument("--segments", type=_integer("--segments", 1, 10_000), default=None,
                    help="segments of the straight line (default 5 for 2r, 10 otherwise, as the notes)")

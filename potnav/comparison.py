@@ -41,7 +41,7 @@ from potnav.writers import save_figure, slug, write_csv, write_json
 from worlds.checks import ParameterError, integer, one_of, positive
 
 __all__ = ["PLANNERS", "JAX_PLANNERS", "COLUMNS", "compare_planners", "compare_worlds",
-           "RANDOM_WORLDS", "smoothness"]
+           "RANDOM_WORLDS", "TIME_BUDGET", "smoothness"]
 
 JAX_PLANNERS = ("descent", "descent_escapes", "descent_navigation", "descent_harmonic",
                 "descent_wavefront", "chomp_line", "chomp_descent", "notes")
@@ -49,6 +49,8 @@ PLANNERS = JAX_PLANNERS + tuple(nav.sampling.PLANNERS)
 #: The table's columns.
 COLUMNS = ["planner", "success_rate", "path_ratio", "min_clearance", "smoothness",
            "plan_seconds", "compile_seconds"]
+#: The range of the time budget per plan, s.
+TIME_BUDGET = (1e-3, 3600.0)
 #: How many seeded random worlds ``--worlds all`` adds to the built-ins.
 RANDOM_WORLDS = 20
 
@@ -180,9 +182,12 @@ def _row(world, planner, starts, budget, seed, n_waypoints, reference):
         lengths.append(float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))))
         clear.append(float(np.asarray(path_clearance(cw, p))))
         smooth.append(smoothness(p))
-    shortest = np.asarray(reference.potential(starts), float) - np.minimum(
-        np.linalg.norm(starts - np.asarray(world.goal), axis=1), 2 * reference.spec.resolution)
-    ratio = np.asarray(lengths) / np.maximum(shortest[ok], 1e-9)
+    if reference is None:
+        ratio = np.array([])
+    else:
+        shortest = np.asarray(reference.potential(starts), float) - np.minimum(
+            np.linalg.norm(starts - np.asarray(world.goal), axis=1), 2 * reference.spec.resolution)
+        ratio = np.asarray(lengths) / np.maximum(shortest[ok], 1e-9)
     nan = float("nan")
     row = {"planner": planner, "success_rate": float(np.mean(ok)),
            "path_ratio": float(ratio.mean()) if len(ratio) else nan,
@@ -193,6 +198,14 @@ def _row(world, planner, starts, budget, seed, n_waypoints, reference):
     return row, [(p, bool(g)) for p, g in zip(paths, ok)]
 
 
+def _failed_row(planner, n, why):
+    """The row of a planner that could not run on the world: no success, and the reason."""
+    nan = float("nan")
+    return {"planner": planner, "success_rate": 0.0, "path_ratio": nan, "min_clearance": nan,
+            "smoothness": nan, "plan_seconds": nan, "compile_seconds": nan,
+            "succeeded": [False] * n, "failed": why}
+
+
 def _check(planners, pairs, time_budget, n_waypoints):
     planners = tuple(planners)
     if not planners:
@@ -201,7 +214,8 @@ def _check(planners, pairs, time_budget, n_waypoints):
     for p in planners:
         one_of("compare_planners", "planners", p, PLANNERS)
     return (planners, integer("compare_planners", "pairs", pairs, 1, 10_000),
-            positive("compare_planners", "time_budget", time_budget),
+            positive("compare_planners", "time_budget", time_budget, lo=TIME_BUDGET[0],
+                     hi=TIME_BUDGET[1]),
             integer("compare_planners", "n_waypoints", n_waypoints, 1, 1000))
 
 
@@ -217,11 +231,18 @@ def compare_planners(world, *, planners=PLANNERS, pairs: int = 16, seed: int = 0
     world = load_world(world)
     planners, n, budget, n_waypoints = _check(planners, pairs, time_budget, n_waypoints)
     starts = _pairs(world, n, seed)
-    reference = fields.wavefront(world, reference_resolution)
+    try:
+        reference = fields.wavefront(world, reference_resolution)
+        unmeasured = None
+    except ParameterError as e:  # no shortest path to measure against (the goal cut off)
+        reference, unmeasured = None, str(e)
     with _writing(out_dir) as out:
         rows, drawn = [], []
         for i, p in enumerate(planners):
-            row, paths = _row(world, p, starts, budget, seed, n_waypoints, reference)
+            try:
+                row, paths = _row(world, p, starts, budget, seed, n_waypoints, reference)
+            except ParameterError as e:  # this planner cannot run here: a row that says why
+                row, paths = _failed_row(p, len(starts), str(e)), []
             rows.append(row)
             drawn.append(paths)
             if progress is not None:
@@ -229,6 +250,8 @@ def compare_planners(world, *, planners=PLANNERS, pairs: int = 16, seed: int = 0
         summary = {"world": world.name, "pairs": n, "seed": seed, "time_budget": budget,
                    "n_waypoints": n_waypoints, "reference_resolution": reference_resolution,
                    "starts": starts, "goal": world.goal, "planners": rows}
+        if unmeasured is not None:
+            summary["no_shortest_path"] = unmeasured
         if not out:
             summary["files"] = []
             return summary
@@ -261,6 +284,12 @@ def compare_worlds(world_list=None, *, planners=PLANNERS, pairs: int = 4, seed: 
     world_list = [load_world(w) for w in world_list]
     if not world_list:
         raise ParameterError("compare_worlds: no worlds given")
+    seen = set()
+    for w in world_list:
+        if w.name in seen:
+            raise ParameterError(f"compare_worlds: world {w.name!r} is listed twice; each world "
+                                 "counts once in the table")
+        seen.add(w.name)
     planners, n, budget, n_waypoints = _check(planners, pairs, time_budget, n_waypoints)
     per_world = []
     for i, w in enumerate(world_list):

@@ -247,7 +247,8 @@ def planners_figure(world, rows, drawn, ncols=4):
                 p = np.asarray(p)
                 ax.plot(p[:, 0], p[:, 1], lw=1.0, color="#2ca02c" if good else "#d62728",
                         alpha=0.85)
-        title = row["planner"] if "missing" not in row else f"{row['planner']}: not installed"
+        title = (f"{row['planner']}: not installed" if "missing" in row else
+                 f"{row['planner']}: could not run" if "failed" in row else row["planner"])
         ax.set_title(f"{title}\n{row['success_rate']:.0%} reach, path x{row['path_ratio']:.2f}",
                      fontsize=9)
     for ax in list(axes.flat)[len(rows):]:

@@ -101,9 +101,10 @@ class Timing:
 
 
 def load_world(world, start=None, goal=None) -> worlds.World:
-    """A :class:`worlds.World` from a ``World``, a built-in name or a world file, with its
-    start and goal replaced when given (and the result validated)."""
-    w = world if isinstance(world, worlds.World) else worlds.load(world)
+    """A :class:`worlds.World` from a ``World``, a built-in name, a world file or
+    ``"random:SEED"`` (:func:`worlds.resolve`), with its start and goal replaced when given
+    (and the result validated)."""
+    w = world if isinstance(world, worlds.World) else worlds.resolve(world)
     changes = {k: tuple(v) for k, v in (("start", start), ("goal", goal)) if v is not None}
     return worlds.validate(w.replace(**changes), f"{w.name} (start/goal)") if changes else w
 
@@ -747,7 +748,7 @@ def evaluate(policy, *, world=None, episodes: int = 100, seed: int = 0, baseline
             raise ParameterError(f"evaluate: the policy was trained on {show(world)}, which is not "
                                  "a built-in world or random:SEED; give the world file with world= "
                                  "(--world)")
-    w = envs.resolve_world(world)
+    w = load_world(world)
     steps = options.pop("max_episode_steps", 1000)
     env = envs.PotentialNavEnv(w, random_start=True, max_episode_steps=steps, **options)
     box = env.observation_space
@@ -798,7 +799,7 @@ def _deg_points(owner, name, value, n):
     return a
 
 
-def _arm_schemes(a, q0, q1, profile, lim, segments):
+def _arm_schemes(a, q0, q1, profile, lim, segments, progress=None):
     """The three schemes of :func:`arm` and its summary (no files)."""
     import arms as arms_
     schemes, table_rows = {}, []
@@ -815,11 +816,17 @@ def _arm_schemes(a, q0, q1, profile, lim, segments):
                          "arrival": tr.info["arrival"], "v_peak": rep.v, "a_peak": rep.a,
                          "jumps": len(rep.jumps)}
     T = schemes["normalised"]["duration"]
+    longest = nav.timing.trajectory.POSITIVE_RANGE[1]
+    if T > longest:  # the line takes the joints' time: say which of the user's numbers set it
+        raise ParameterError(f"arm: under {', '.join(f'{k} = {v:g}' for k, v in lim.items())} the "
+                             f"move takes {T:.4g} s, longer than the {longest:g} s a trajectory "
+                             "may last; raise the limits")
     P = arms_.end_pose(a, np.radians(np.stack([q0, q1])))
     m = 2 if a.task == "xy" else 3
     from scipy.spatial.transform import Rotation
     rot = Rotation.from_matrix(P[:, :3, :3]).as_rotvec() if a.task == "pose" else None
     tt = arms_.task_trajectory(a, P[:, :m, 3], rotvecs=rot, profile=profile, duration=T, samples=segments + 1,
+                               progress=progress,
                                seed=np.radians(q0))
     t_dense = np.linspace(0.0, T, 201)
     if tt.joint is not None:  # the joints between the samples, as the arm would move
@@ -858,7 +865,7 @@ def _arm_schemes(a, q0, q1, profile, lim, segments):
 
 def arm(arm: str = "2r", *, start=None, goal=None, profile: str = "linear", v_max: float = 10.0,
         a_max: float = 20.0, j_max: float = 100.0, segments: int | None = None, gif: bool = False,
-        out_dir=None, svg: bool = False) -> dict:
+        out_dir=None, svg: bool = False, progress: Optional[Callable[[int, int], None]] = None) -> dict:
     """Joint space against task space for one arm and move (Niku sec. 5.4): every joint at
     its ``v_max`` (deg/s) stopping when it arrives (non-normalised), all joints together
     (normalised), and the hand along the straight line between the two poses in ``segments``
@@ -868,6 +875,7 @@ def arm(arm: str = "2r", *, start=None, goal=None, profile: str = "linear", v_ma
     notes' examples by default, :data:`ARM_EXAMPLES`); ``profile`` one of
     :data:`arms.JOINT_PROFILES` with ``a_max`` (deg/s²) and ``j_max`` (deg/s³) as it needs.
     Writes ``arm.json``, ``joints.csv``, ``arm_<name>.png`` (and ``arm.gif``).
+    ``progress(done, total)`` follows the line's IK, sample by sample.
     """
     import arms as arms_
     a = arms_.model(arm)
@@ -878,14 +886,14 @@ def arm(arm: str = "2r", *, start=None, goal=None, profile: str = "linear", v_ma
     segments = (5 if arm == "2r" else 10) if segments is None else integer("arm", "segments", segments, lo=1, hi=10_000)
     lim = dict(v_max=positive("arm", "v_max", v_max, lo=1e-6, hi=1e6),
                a_max=positive("arm", "a_max", a_max, lo=1e-6, hi=1e6),
-               j_max=positive("arm", "j_max", j_max, lo=1e-6, hi=1e9))
+               j_max=positive("arm", "j_max", j_max, lo=1e-6, hi=1e6))
     need = {"linear": ("v_max",), "scurve": ("v_max", "a_max", "j_max")}.get(profile, ("v_max", "a_max"))
     lim = {k: v for k, v in lim.items() if k in need}
     for name, q in (("start", q0), ("goal", q1)):
         lo, hi = np.degrees(a.qlim).T
         if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9):
             raise ParameterError(f"arm: {name} {q.tolist()} is outside the joint limits {np.round(np.degrees(a.qlim), 3).tolist()} deg")
-    a, schemes, table_rows, summary = _arm_schemes(a, q0, q1, profile, lim, segments)
+    a, schemes, table_rows, summary = _arm_schemes(a, q0, q1, profile, lim, segments, progress)
     with _writing(out_dir) as out:
         if not out:
             summary["files"] = []

@@ -11,8 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import shapely
 
-from potnav import cli, pipeline
+import worlds
+from potnav import cli, comparison, pipeline
 
 
 def run(*args):
@@ -251,7 +253,7 @@ ERRORS = [
     (["sweep", "open", "--starts", "0"], "--starts must be an integer from 1 to 100000"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),
     (["compare", "u_trap", "--worlds", "open"], "give a WORLD or --worlds, not both"),
-    (["compare", "u_trap", "--planners", "rrt", "--time-budget", "0"], "time_budget must be"),
+    (["compare", "u_trap", "--planners", "rrt", "--time-budget", "0"], "--time-budget must be from 0.001 to 3600"),
     (["compare", "u_trap", "--planners", "est"], "invalid choice: 'est'"),
     (["compare", "--planners", "rrt"], "give a WORLD"),
     (["arm", "--from", "1", "2", "3"], "start must be 2 finite joint angles in degrees"),
@@ -262,6 +264,17 @@ ERRORS = [
     (["arm", "--resolution", "11"], "--start and --resolution go with --cspace"),
     (["arm", "scara"], "invalid choice: 'scara'"),
     (["arm", "--v-max", "0"], "--v-max must be from 1e-06 to 1e+06"),
+    # Issue 28, item 12: options accepted and ignored, ranges that were not the library's.
+    (["compare", "u_trap", "--field", "khatib"], "--field does not apply"),
+    (["compare", "u_trap", "--planners", "rrt", "--kinds", "khatib"], "--kinds only with the field kinds"),
+    (["compare", "u_trap", "--planners", "rrt", "--kappa", "5"], "--kappa only with the field kinds"),
+    (["compare", "u_trap", "--kinds", "khatib", "--pairs", "2"], "--pairs only with --planners"),
+    (["compare", "--worlds", "open", "open", "--planners", "rrt"], "world 'open' is listed twice"),
+    (["compare", "u_trap", "--planners", "rrt", "--time-budget", "1e9"], "--time-budget must be from 0.001 to 3600"),
+    (["arm", "--profile", "scurve", "--j-max", "1e9"], "--j-max must be from 1e-06 to 1e+06"),
+    (["arm", "--v-max", "1e-6"], "under v_max = 1e-06 the move takes"),
+    (["sweep", "open", "--checkpoint", "{file}/ck"], "checkpoint"),
+    (["sweep", "open", "--checkpoint", ""], "--checkpoint must name a folder"),
 ]
 
 
@@ -360,3 +373,33 @@ def test_arm_cspace_on_the_command_line(tmp_path, capsys):
     _sensible_png(tmp_path / "cspace_arm_post.png")
     assert (tmp_path / "arm_cspace.gif").read_bytes()[:6] == b"GIF89a"
     assert json.loads((tmp_path / "arm_cspace.json").read_text())["world"] == "arm_post"
+
+
+def test_ctrl_c_is_one_line_exit_130_and_leaves_no_partial_output(tmp_path, capsys, monkeypatch):
+    """Interrupted while writing its figure, after its CSV files were written: the job's files
+    are all or none, so none are left, and the message is one line."""
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(pipeline, "save_figure", interrupted)
+    out = tmp_path / "o"
+    assert cli.main(["plan", "open", "--max-steps", "200", "--out-dir", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert err.strip() == "potnav: interrupted; nothing was written"
+    assert not out.exists()
+
+
+def test_compare_takes_random_worlds_and_a_planner_that_cannot_run_gets_a_row(tmp_path, capsys):
+    """``--worlds random:SEED`` as every other command; a world whose goal is walled off: the
+    grid field's descent cannot be built there, so its row says it failed and why, beside
+    the other planners' honest failures (before, the whole comparison was refused)."""
+    s = comparison.compare_worlds(["random:5"], planners=("rrt_connect",), pairs=1, time_budget=1.0)
+    assert s["worlds"] == ["random_5"]
+    wall = worlds.Obstacle("wall", shapely.Polygon([(5, 0), (5.3, 0), (5.3, 10), (5, 10)]))
+    walled = worlds.validate(worlds.load("open").replace(name="walled", obstacles=(wall,),
+                                                         start=(2.0, 5.0), goal=(8.0, 5.0)))
+    s = comparison.compare_planners(walled, planners=("descent_wavefront", "rrt_connect"), pairs=1,
+                                    time_budget=0.2)  # the world's start: behind the wall
+    rows = {r["planner"]: r for r in s["planners"]}
+    assert rows["descent_wavefront"]["success_rate"] == 0 and "goal" in rows["descent_wavefront"]["failed"]
+    assert rows["rrt_connect"]["success_rate"] == 0 and "failed" not in rows["rrt_connect"]
+    assert "no_shortest_path" in s

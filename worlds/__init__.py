@@ -12,9 +12,10 @@ from worlds.generate import CLUTTERED_SEED, cluttered, random_world
 from worlds.io import MAX_COORD, MAX_FILE_BYTES, MAX_NAME_LENGTH, WorldError, from_dict, load, names, save, to_dict, validate
 from worlds.model import EXPECTATIONS, Circle, Obstacle, World
 from worlds.sample import clearances, sample_free
+from worlds.sources import resolve
 
 __all__ = [
     "World", "Obstacle", "Circle", "EXPECTATIONS", "WorldError", "ParameterError", "MAX_COORD", "MAX_FILE_BYTES", "MAX_NAME_LENGTH",
-    "load", "save", "names", "from_dict", "to_dict", "validate",
+    "load", "resolve", "save", "names", "from_dict", "to_dict", "validate",
     "random_world", "cluttered", "CLUTTERED_SEED", "sample_free", "clearances",
 ]
