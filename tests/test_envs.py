@@ -359,11 +359,11 @@ def test_random_starts_and_goals_come_from_np_random():
 
 
 @pytest.mark.parametrize("kw, message", [
-    (dict(n_rays=-1), "PotentialNavEnv.n_rays must be an integer >= 0"),
+    (dict(n_rays=-1), "PotentialNavEnv.n_rays must be an integer from 0 to 1024"),
     (dict(scan_range=0.0), "PotentialNavEnv.scan_range must be positive and finite"),
     (dict(goal_tolerance=float("nan")), "PotentialNavEnv.goal_tolerance must be positive and finite"),
     (dict(control_cost=float("inf")), "PotentialNavEnv.control_cost must be finite"),
-    (dict(max_episode_steps=0), "PotentialNavEnv.max_episode_steps must be an integer >= 1"),
+    (dict(max_episode_steps=0), "PotentialNavEnv.max_episode_steps must be an integer from 1 to 1000000"),
     (dict(render_mode="human"), "PotentialNavEnv.render_mode must be one of"),
     (dict(render_size=8), "PotentialNavEnv.render_size must be an integer from 16 to 4096"),
     (dict(field_params=fields.FieldParams(rho0=-1.0)), "FieldParams.rho0 must be positive"),
