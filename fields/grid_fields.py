@@ -9,16 +9,20 @@ when the robot's clearance there is positive (exact, from :mod:`fields.distance`
 
 * **Harmonic** (Connolly, Burns and Weiss 1990; Kim and Khosla 1992): Laplace's equation
   :math:`\nabla^2 u = 0` on the free nodes (the 5-point stencil), :math:`u = 1` on obstacles
-  and walls and :math:`u = 0` at the goal (its nearest free node: a point sink), solved by
+  and walls and :math:`u = 0` at the goal (its nearest free node that sees it: a point sink).
+  A stencil edge links two free nodes only when its straight segment is free, tested exactly
+  as the wavefront's edges are (:func:`_free_edges`): a neighbour across a wall thinner than
+  the spacing is a boundary node (:math:`u = 1`), not a neighbour. The system is solved by
   SciPy's sparse direct solver in float64. Far from the goal :math:`1 - u` decays
   exponentially (in a corridor of width :math:`w` as :math:`e^{-\pi x / w}`), so the solve is
   for :math:`w = 1 - u` (1 at the goal, 0 on obstacles) and the field stores
   :math:`U = -\log w`, which is about linear in the distance along a corridor instead of a
   flat 1. A discrete harmonic function has no interior minimum (each node is the mean of its
   neighbours), so neither has :math:`U`. Nodes where :math:`w` is 0 (not connected to the
-  goal) or not resolved (its relative residual exceeds ``1e-6``) are *flat*:
-  ``grid.flat`` marks them and ``grid.n_flat`` counts them, instead of a planner silently
-  stalling there.
+  goal: sealed off from it by walls, however thin) or not resolved (its relative residual
+  exceeds ``1e-6``) are *flat*: ``grid.flat`` marks them and ``grid.n_flat`` counts them,
+  instead of a planner silently stalling there; a start whose node is cut off from the goal
+  is refused, as the wavefront refuses it.
 * **Wavefront / NF1** (Latombe 1991; LaValle, *Planning Algorithms* 8.4): the geodesic
   distance to the goal over the free nodes (here: clearance above one spacing, so that a
   geodesic, which hugs the obstacles, keeps the robot off them) by Dijkstra's algorithm (SciPy's
@@ -245,6 +249,17 @@ def _clear_segments(cw, xs, ys, a, b):
     return out
 
 
+def _free_edges(cw, xs, ys, a, b, cl, length):
+    """Whether each grid edge from node ``a`` to node ``b`` (``length`` metres) is a free
+    straight segment. ``cl`` is every node's clearance above the free space's margin: two
+    free disks that cover the segment prove it free; the rest are tested exactly."""
+    doubt = np.flatnonzero(cl[a] + cl[b] <= length)
+    good = np.ones(len(a), bool)
+    if len(doubt):
+        good[doubt] = _clear_segments(cw, xs, ys, a[doubt], b[doubt])
+    return good
+
+
 def _visible(cw, X, Y, idx, goal):
     """Which nodes ``idx`` see the goal along a free straight segment."""
     if len(idx) == 0:
@@ -317,12 +332,15 @@ def harmonic(world, resolution: float = DEFAULT_RESOLUTION, *, goal=None,
     params = GridParams(goal_slope).validate()
     free = clear > 0
     n = nx * ny
-    idx, _ = _goal_nodes(X, Y, free, goal, h, 1.0)
-    if len(idx) == 0:
-        idx, _ = _goal_nodes(X, Y, free, goal, h, 2.0)
-    if len(idx) == 0:
-        fail("harmonic", "resolution", "fine enough that a free grid node lies within two "
-             "spacings of the goal", h)
+    # The sink: the nearest free node that sees the goal (within one spacing, else two).
+    for radius in (1.0, 2.0):
+        idx, _ = _goal_nodes(X, Y, free, goal, h, radius)
+        idx = idx[_visible(cw, X, Y, idx, goal)]
+        if len(idx):
+            break
+    else:
+        fail("harmonic", "resolution", "fine enough that a free grid node within two "
+             "spacings of the goal sees it", h)
     d_goal = np.hypot(X.ravel()[idx] - goal[0], Y.ravel()[idx] - goal[1])
     sink = idx[np.argmin(d_goal)]
     flat_free = free.ravel()
@@ -330,22 +348,26 @@ def harmonic(world, resolution: float = DEFAULT_RESOLUTION, *, goal=None,
     unknown[sink] = False
     number = -np.ones(n, np.int64)
     number[unknown] = np.arange(int(unknown.sum()))
-    rows, cols, rhs = [], [], np.zeros(int(unknown.sum()))
+    # The stencil's edges between free nodes (each once), kept where the segment is free: a
+    # neighbour across a wall is a boundary node (w = 0), so the diagonal stays 4.
     jj, ii = np.divmod(np.arange(n), nx)
-    diag = np.full(int(unknown.sum()), 4.0)
-    for dj, di in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+    ea, eb = [], []
+    for dj, di in ((0, 1), (1, 0)):
         j2, i2 = jj + dj, ii + di
-        inside = (j2 >= 0) & (j2 < ny) & (i2 >= 0) & (i2 < nx)
-        nb = np.where(inside, j2 * nx + i2, 0)
-        src = unknown & inside
-        to_unknown = src & unknown[nb]
-        rows.append(number[to_unknown])
-        cols.append(number[nb[to_unknown]])
-        to_sink = src & (nb == sink)
-        rhs[number[to_sink]] += 1.0
-    r = np.concatenate(rows)
-    c = np.concatenate(cols)
+        a = np.flatnonzero((j2 < ny) & (i2 < nx) & flat_free)
+        b = j2[a] * nx + i2[a]
+        keep = flat_free[b]
+        ea.append(a[keep])
+        eb.append(b[keep])
+    a, b = np.concatenate(ea), np.concatenate(eb)
+    good = _free_edges(cw, X.ravel(), Y.ravel(), a, b, clear.ravel(), np.full(len(a), h))
+    a, b = np.concatenate([a[good], b[good]]), np.concatenate([b[good], a[good]])  # both ways
+    src = unknown[a]
+    to_unknown = src & unknown[b]
+    r, c = number[a[to_unknown]], number[b[to_unknown]]
     m = int(unknown.sum())
+    rhs = np.bincount(number[a[src & (b == sink)]], minlength=m).astype(float)
+    diag = np.full(m, 4.0)
     A = scipy.sparse.csc_matrix((np.concatenate([diag, -np.ones(len(r))]),
                                  (np.concatenate([np.arange(m), r]),
                                   np.concatenate([np.arange(m), c]))), shape=(m, m))
@@ -406,10 +428,7 @@ def wavefront(world, resolution: float = DEFAULT_RESOLUTION, *, goal=None,
         cols.append(b[keep])
         weights.append(np.full(int(keep.sum()), h * math.hypot(di, dj)))
     a, b, length = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
-    # Two free disks that cover the segment prove it free; the rest are tested exactly.
-    doubt = np.flatnonzero(cl[a] + cl[b] <= length)
-    good = np.ones(len(a), bool)
-    good[doubt] = _clear_segments(cw, xs, ys, a[doubt], b[doubt])
+    good = _free_edges(cw, xs, ys, a, b, cl, length)
     rows, cols, weights = [a[good]], [b[good]], [length[good]]
     # A virtual source (node n) joined to the free nodes near the goal that see it.
     idx, d = _goal_nodes(X, Y, free, goal, h, 3.0)

@@ -407,6 +407,38 @@ def test_a_passage_the_grid_cannot_resolve_is_refused():
         fields.harmonic(w, resolution=0.15)
 
 
+def _sealed_ring(start):
+    """A goal sealed inside a ring of 5 mm wall, for a 1 cm robot on a 0.05 m grid: free
+    nodes lie on both sides of the wall one spacing apart (issue 28)."""
+    c = shapely.Point(2.0, 2.0)
+    ring = c.buffer(0.5, quad_segs=8).difference(c.buffer(0.495, quad_segs=8))
+    return worlds.World(name="ring", bounds=(0, 0, 4, 4), start=start, goal=(2.0, 2.0),
+                        obstacles=(worlds.Obstacle("ring", ring),), robot_radius=0.01)
+
+
+def test_the_harmonic_stencil_does_not_connect_across_a_thin_wall(tmp_path, capsys):
+    """Every stencil edge's segment is tested as the wavefront's are: the nodes outside the
+    ring are cut off from the goal (flat, counted), and a start out there is refused, by
+    the library and by potnav plan (exit 2), in the wavefront's words."""
+    h = fields.harmonic(_sealed_ring((2.2, 2.1)), resolution=0.05)
+    free, flat = np.asarray(h.grid.free), np.asarray(h.grid.flat)
+    o, s = np.asarray(h.grid.origin), float(h.grid.spacing)
+    ny, nx = free.shape
+    X, Y = np.meshgrid(o[0] + s * np.arange(nx), o[1] + s * np.arange(ny))
+    outside = np.hypot(X - 2.0, Y - 2.0) > 0.5
+    np.testing.assert_array_equal(flat, free & outside)
+    assert h.n_flat == int((free & outside).sum()) > 5000
+    w = _sealed_ring((0.5, 0.5))
+    refusal = "resolution must be fine enough that the start's free grid node connects"
+    for kind in fields.GRID_KINDS:
+        with pytest.raises(ParameterError, match=f"{kind}.{refusal}"):
+            fields.make_field(kind, w, resolution=0.05)
+    worlds.save(w, tmp_path / "ring.json")
+    assert cli.main(["plan", "--world-file", str(tmp_path / "ring.json"), "--field", "harmonic",
+                     "--grid-resolution", "0.05", "--out-dir", str(tmp_path / "out")]) == 2
+    assert f"harmonic.{refusal}" in capsys.readouterr().err
+
+
 def test_the_grid_field_is_a_pytree_reused_by_descents_and_rebuilt_for_a_new_goal():
     wf = fields.wavefront("open", resolution=0.1)
     leaves = jax.tree_util.tree_leaves(wf)
