@@ -42,6 +42,26 @@ evaluated by the branch that is exact for small and for large :math:`s`. Near th
 :math:`\kappa`); at a boundary :math:`U \to \infty` like :math:`-\log\rho`. Below
 ``rho_min`` (touching or inside an obstacle) each :math:`\log\beta_i` continues along its
 tangent, so :math:`U` stays finite and its negative gradient points out of the obstacle.
+
+The range of :math:`\kappa` where descent works. Behind an obstacle (on its side away from
+the goal, at distance :math:`d` from it) the attraction pushes into the obstacle with slope
+about :math:`2\kappa/d`, and below ``rho_min`` the repulsion holds back with slope about
+:math:`1/\rho_{min}` only (the tangent). For
+
+.. math:: \kappa > \kappa_{max} = \min_i \frac{d_i}{2\rho_{min}},
+
+:math:`d_i` the distance from the goal to obstacle :math:`i`'s far side (for a circle
+:math:`\|c_i - q_{goal}\| + r_i + r`), :math:`U` falls into that obstacle: a descent that
+comes round it is pressed against it, the safeguard shortens its steps to nothing, and it
+stops there with a gradient that does not vanish (the minima atlas calls it a ``stall``
+against an obstacle, not a critical point). On ``sphere_world`` (:math:`d = 3.58` m behind
+the disk at (6.2, 3.4); :math:`\kappa_{max} \approx 180` at the default ``rho_min`` of
+1 cm): every start of a 21 x 21 atlas reaches at :math:`\kappa` = 150, 5.5% stall at 200,
+22% at 300 and 39-40% from 1000 to 10⁶; with ``rho_min`` = 1 mm the limit is ten
+times higher (97.6% reach at 1000, 8% stall at 2000). The accepted range is wider (any
+positive :math:`\kappa` that float32 holds): a larger one is legal and stalls, as the atlas
+shows; for descent keep :math:`\kappa\,\rho_{min}` below about half the distance from the
+goal to the nearest obstacle's far side.
 """
 
 from __future__ import annotations
@@ -69,7 +89,9 @@ class NavigationParams(NamedTuple):
 
     Attributes:
       kappa: the exponent :math:`\\kappa` (> 0): larger removes spurious minima of a sphere
-        world, at the price of a flatter :math:`\\varphi`.
+        world, at the price of a flatter :math:`\\varphi`; above about
+        :math:`d / (2\\rho_{min})` (``d`` the distance from the goal to an obstacle's far
+        side) descents stall against that obstacle (see the module docstring).
       rho_min: clearance below which each obstacle function continues along its tangent,
         metres.
     """

@@ -24,7 +24,7 @@ from navigation.timing import (
 
 _PLANNING = ("METHODS", "BatchResult", "DescentConfig", "DescentParams", "DescentResult",
              "Status", "descend", "descend_batch", "CriticalPoint", "MinimaAtlas", "find_minima",
-             "SweepResult", "chunk_members", "sweep", "CheckpointWarning", "local_devices",
+             "CRITICAL_KINDS", "STALL_RELATIVE", "SweepResult", "chunk_members", "sweep", "CheckpointWarning", "local_devices",
              "ChompConfig", "ChompParams", "ChompResult", "OptStatus", "chomp", "resample",
              "straight_line", "NotesResult", "notes_optimise", "sampling")
 

@@ -73,7 +73,7 @@ def arm_cspace_figure(world, arm, field, atlas, runs, grid):
     ax.contourf(t1, t2, np.where(grid["free"], u, np.nan), levels=30, cmap="viridis")
     ax.contourf(t1, t2, (~grid["free"]).astype(float), levels=[0.5, 1.5], colors=["#888888"])
     marks = {"goal": ("*", "gold", 14), "local_minimum": ("X", "red", 9), "saddle": ("^", "white", 6),
-             "maximum": ("v", "white", 6)}
+             "maximum": ("v", "white", 6), "stall": ("s", "#8c564b", 7)}
     for p in atlas.points:
         m, c, s = marks.get(p.kind, ("o", "white", 5))
         ax.plot(*np.degrees(p.position), m, color=c, ms=s, mec="k", mew=0.6)
@@ -81,13 +81,15 @@ def arm_cspace_figure(world, arm, field, atlas, runs, grid):
         path = np.degrees(r["path"])
         ax.plot(path[:, 0], path[:, 1], color=r["color"], lw=2, label=f"{r['status'].lower().replace('_', ' ')}")
         ax.plot(*path[0], "o", color=r["color"], ms=5, mec="k")
-    lo1, lo2, hi1, hi2 = (float(v) for v in np.asarray(field.world.bounds))
-    at_limit = [p for p in atlas.of_kind("local_minimum")
-                if min(p.position[0] - lo1, hi1 - p.position[0], p.position[1] - lo2, hi2 - p.position[1]) < 1e-3]
+    # Descents stopped at a joint stop or against a C-obstacle have no vanishing gradient:
+    # the atlas counts them apart, as stalls (squares).
+    at_stop = [p for p in atlas.of_kind("stall") if p.against == "joint_stop"]
     n_min = len(atlas.of_kind("local_minimum"))
+    n_other = len(atlas.of_kind("stall")) - len(at_stop)
     goal = atlas.of_kind("goal")
-    ax.set_title(f"C-space, log(1 + U): {n_min - len(at_limit)} spurious minima inside, {len(at_limit)} at a "
-                 f"joint stop (X);\ngrey: a link touches an obstacle; the goal's (*) basin is "
+    ax.set_title(f"C-space, log(1 + U): {n_min} spurious minima (X), {len(at_stop)} stalls at a joint "
+                 f"stop" + (f", {n_other} other stalls" if n_other else "") + " (squares);\n"
+                 f"grey: a link touches an obstacle; the goal's (*) basin is "
                  f"{100 * (goal[0].basin_fraction if goal else 0):.0f}% of the free starts", fontsize=9)
     ax.set_xlabel("θ1 [deg]")
     ax.set_ylabel("θ2 [deg]")

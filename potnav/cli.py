@@ -262,12 +262,19 @@ def cmd_minima(args):
     s = pipeline.minima(_world(args), resolution=args.resolution, **_field(args),
                         out_dir=args.out_dir, svg=args.svg, progress=_progress(args, "minima"))
     if not args.json and not args.quiet:
-        print(f"{'kind':14s} {'x [m]':>7s} {'y [m]':>7s} {'U':>9s} {'basin':>6s} {'eigenvalues':>20s}")
+        print(f"{'kind':14s} {'x [m]':>7s} {'y [m]':>7s} {'U':>9s} {'basin':>6s} {'eigenvalues':>20s} "
+              f"{'|grad U|':>9s} against")
         for r in s["critical_points"]:
             e = ", ".join(f"{v:.3g}" for v in r["eigenvalues"])
             print(f"{r['kind']:14s} {r['x']:7.3f} {r['y']:7.3f} {r['potential']:9.4g} "
-                  f"{r['basin_fraction']:6.1%} {e:>20s}")
-    _say(args, f"{s['world']}: {len(s['critical_points'])} critical points" + _files(s))
+                  f"{r['basin_fraction']:6.1%} {e:>20s} {r['gradient_norm']:9.2g} "
+                  f"{r['against'] or '-'}")
+    stalls = [r for r in s["critical_points"] if r["kind"] == "stall"]
+    _say(args, f"{s['world']}: {len(s['critical_points']) - len(stalls)} critical points"
+         + (f", {len(stalls)} stalls (descents stopped with |grad U| >= "
+            f"{nav.STALL_RELATIVE:g} x the field's {s['gradient_scale']:.3g}: "
+            + ", ".join(sorted({f"against {r['against']}" if r["against"] else "in free space"
+                                for r in stalls})) + ")" if stalls else "") + _files(s))
     return s
 
 
@@ -298,10 +305,11 @@ def cmd_compare(args):
                                            else _default(f, "atlas_resolution")),
                          out_dir=args.out_dir, svg=args.svg, progress=_progress(args, "compare"))
     if not args.json and not args.quiet:
-        print(f"{'field':11s} {'minima':>6s} {'saddles':>7s} {'reached':>8s} {'path/shortest':>13s} "
-              f"{'build [s]':>9s} {'descent [s]':>11s}")
+        print(f"{'field':11s} {'minima':>6s} {'saddles':>7s} {'stalls':>6s} {'reached':>8s} "
+              f"{'path/shortest':>13s} {'build [s]':>9s} {'descent [s]':>11s}")
         for r in s["fields"]:
-            print(f"{r['field']:11s} {r['local_minima']:6d} {r['saddles']:7d} {r['success_rate']:8.1%} "
+            print(f"{r['field']:11s} {r['local_minima']:6d} {r['saddles']:7d} {r['stalls']:6d} "
+                  f"{r['success_rate']:8.1%} "
                   f"{r['mean_path_ratio']:13.3f} {r['build_seconds']:9.2f} {r['descent_seconds']:11.2f}")
     _say(args, f"{s['world']}: {len(s['fields'])} fields compared over {s['starts']} starts"
          + _files(s))
@@ -564,7 +572,7 @@ def build_parser():
     s.add_argument("--paths", type=_integer("--paths", 0, 10_000), default=_default(f, "paths"),
                    help="overlay descent paths from N starts (the world's and N-1 random ones)")
     s.add_argument("--minima", action="store_true",
-                   help="mark local minima and saddles, colour the basins of attraction")
+                   help="mark local minima, saddles and stalls, colour the basins of attraction")
     s.add_argument("--minima-resolution", type=_integer("--minima-resolution", 3, 301),
                    default=_default(f, "minima_resolution"),
                    help="starts per side of the minima atlas grid (default "
@@ -639,8 +647,10 @@ def build_parser():
 
     s = sub.add_parser("minima", parents=[_common()], help="the minima atlas: critical points and basins",
                        description="Descends from a grid of starts, clusters where they stop and "
-                       "classifies each point by its Hessian (goal, local minimum, saddle). Prints "
-                       "the table; writes minima.csv, minima.json and a basin figure.",
+                       "classifies each point by its Hessian (goal, local minimum, saddle), or "
+                       "as a stall where the gradient does not vanish (descents pressed against "
+                       "an obstacle, a wall or a joint stop). Prints the table; writes "
+                       "minima.csv, minima.json and a basin figure.",
                        epilog="examples:\n  potnav minima u_trap\n  potnav minima saddle --resolution 41",
                        formatter_class=raw)
     _world_arg(s)

@@ -144,9 +144,10 @@ def minima_figure(world, field, atlas, paths=None):
     plots.draw_basins(ax, atlas)
     if paths is not None:
         plots.draw_paths(ax, *paths, legend=False)
-    n_min = len(atlas.of_kind("local_minimum"))
+    n_min, n_stall = len(atlas.of_kind("local_minimum")), len(atlas.of_kind("stall"))
     ax.set_title(f"{world.name}: {n_min} local minim{'um' if n_min == 1 else 'a'}, "
-                 f"{len(atlas.of_kind('saddle'))} saddle(s); basins coloured", fontsize=10)
+                 f"{len(atlas.of_kind('saddle'))} saddle(s)"
+                 + (f", {n_stall} stall(s)" if n_stall else "") + "; basins coloured", fontsize=10)
     return fig
 
 

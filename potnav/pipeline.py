@@ -142,7 +142,8 @@ def _descent_paths(field_, starts_, descent, config, key=None):
 def _minima_rows(atlas):
     return [{"kind": p.kind, "x": float(p.position[0]), "y": float(p.position[1]),
              "potential": float(p.potential), "basin_fraction": float(p.basin_fraction),
-             "eigenvalues": [float(e) for e in p.eigenvalues], "n_starts": int(p.n_starts)}
+             "eigenvalues": [float(e) for e in p.eigenvalues], "n_starts": int(p.n_starts),
+             "gradient_norm": float(p.gradient_norm), "against": p.against}
             for p in atlas.points]
 
 
@@ -430,15 +431,17 @@ def minima(world, *, resolution: int = 31, params: fields.FieldParams = fields.F
                                 progress=progress)
         rows = _minima_rows(atlas)
         summary = {"world": world.name, "field": field_summary(f), "resolution": resolution,
-                   "critical_points": rows,
+                   "critical_points": rows, "gradient_scale": float(atlas.gradient_scale),
                    "no_basin_share": float(np.mean((atlas.labels < 0)[atlas.free]))}
         if not out:
             summary["files"] = []
             return summary
         files = [write_csv(out / "minima.csv", ["kind", "x", "y", "potential", "basin_fraction",
-                                                "eigenvalue_1", "eigenvalue_2", "n_starts"],
+                                                "eigenvalue_1", "eigenvalue_2", "n_starts",
+                                                "gradient_norm", "against"],
                            [[r["kind"], r["x"], r["y"], r["potential"], r["basin_fraction"],
-                             *r["eigenvalues"], r["n_starts"]] for r in rows])]
+                             *r["eigenvalues"], r["n_starts"], r["gradient_norm"], r["against"]]
+                            for r in rows])]
         files += save_figure(figures.minima_figure(world, f, atlas), out,
                              f"minima_{slug(world.name)}", svg)
         summary["files"] = files + [write_json(out / "minima.json", dict(summary, files=files))]
@@ -470,7 +473,7 @@ def _compare_kind(world, kind, kappa, grid_resolution, pts, descent, config, atl
         np.linalg.norm(pts - np.asarray(world.goal), axis=1), 2 * reference.spec.resolution)
     ratio = np.asarray(r.path_length, float)[ok] / np.maximum(shortest[ok], 1e-9)
     row = {"field": kind, "local_minima": len(atlas.of_kind("local_minimum")),
-           "saddles": len(atlas.of_kind("saddle")),
+           "saddles": len(atlas.of_kind("saddle")), "stalls": len(atlas.of_kind("stall")),
            "success_rate": float(ok.mean()),
            "outcomes": {st.name.lower(): int(np.sum(status == st)) for st in nav.Status},
            "mean_path_ratio": float(ratio.mean()) if len(ratio) else float("nan"),
@@ -523,7 +526,7 @@ def compare(world, *, kinds=fields.KINDS, starts: int = 256, seed: int = 0,
         if not out:
             summary["files"] = []
             return summary
-        cols = ["field", "local_minima", "saddles", "success_rate", "mean_path_ratio",
+        cols = ["field", "local_minima", "saddles", "stalls", "success_rate", "mean_path_ratio",
                 "build_seconds", "descent_seconds"]
         files = [write_csv(out / "compare.csv", cols, [[r[c] for c in cols] for r in rows])]
         files += save_figure(figures.compare_figure(world, drawn, rows, paths), out,
@@ -545,6 +548,7 @@ def kappa_sweep(world="sphere_world", kappas=(1, 2, 3, 4, 5, 6, 8, 10, 12, 16),
         free = atlas.free
         rows.append({"kappa": float(k), "local_minima": len(atlas.of_kind("local_minimum")),
                      "saddles": len(atlas.of_kind("saddle")),
+                     "stalls": len(atlas.of_kind("stall")),
                      "reached": float(np.mean(atlas.status[free] == nav.Status.REACHED))})
     clean = [r["local_minima"] == 0 and r["reached"] == 1.0 for r in rows]
     threshold = next((rows[i]["kappa"] for i in range(len(rows)) if all(clean[i:])), None)

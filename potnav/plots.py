@@ -97,7 +97,8 @@ OUTCOME_COLORS = {"REACHED": "#2ca02c", "LOCAL_MINIMUM": "#d62728", "OSCILLATION
                   "COLLISION": "#9467bd", "MAX_STEPS": "#7f7f7f", "DIVERGED": "#8c564b"}
 #: Critical points of the minima atlas.
 CRITICAL_MARKERS = {"goal": ("*", COLORS["goal"]), "local_minimum": ("X", "#d62728"),
-                    "saddle": ("P", "#ff7f0e"), "maximum": ("^", "#9467bd")}
+                    "saddle": ("P", "#ff7f0e"), "maximum": ("^", "#9467bd"),
+                    "stall": ("s", "#8c564b")}
 
 
 def draw_heatmap(ax, grid, *, cap: float | None = None):
@@ -147,13 +148,17 @@ def draw_basins(ax, atlas, *, alpha: float = 0.45):
 
 
 def draw_critical_points(ax, points):
-    """Marks critical points by kind (goal, local minimum, saddle, maximum)."""
+    """Marks critical points by kind (goal, local minimum, saddle, maximum) and the stalls
+    (labelled by what they are pressed against)."""
     artists, seen = [], set()
     for p in points:
         marker, color = CRITICAL_MARKERS[p.kind]
+        name = p.kind.replace("_", " ")
+        if p.kind == "stall":
+            name += f" ({p.against.replace('_', ' ')})" if p.against else " (free space)"
         # The goal is in the legend already (draw_world).
-        label = p.kind.replace("_", " ") if p.kind not in seen and p.kind != "goal" else None
-        seen.add(p.kind)
+        label = name if name not in seen and p.kind != "goal" else None
+        seen.add(name)
         artists += ax.plot(*p.position, marker, color=color, mec="k", ms=11, label=label)
     if artists:
         ax.legend(loc="upper right", fontsize=7, framealpha=0.8)

@@ -110,6 +110,10 @@ def test_the_arm_world_has_a_spurious_minimum_and_a_descent_that_reaches(scene):
                                    config=navigation.DescentConfig(max_steps=3000, method="armijo", record_path=False))
     kinds = [p.kind for p in atlas.points]
     assert "goal" in kinds and "local_minimum" in kinds
+    # Descents stopped at the elbow's stop have a gradient there: stalls at a joint stop,
+    # not saddles (issue 28); the two spurious minima have a vanishing one.
+    assert "saddle" not in kinds and {p.against for p in atlas.of_kind("stall")} == {"joint_stop"}
+    assert all(p.gradient_norm <= 1e-3 * atlas.gradient_scale for p in atlas.of_kind("local_minimum"))
     assert 0.2 < atlas.of_kind("goal")[0].basin_fraction < 0.8
     assert not atlas.free.all()   # the post's C-obstacle
 

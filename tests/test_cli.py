@@ -172,9 +172,11 @@ def test_minima_prints_the_atlas_and_writes_it(tmp_path, capsys):
     assert table.splitlines()[0].split()[0] == "kind" and "saddle" in table
     head, rows = _csv(tmp_path / "minima.csv")
     assert head[:3] == ["kind", "x", "y"] and {"goal", "saddle"} <= set(rows[:, 0])
+    assert head[-2:] == ["gradient_norm", "against"]
     j = json.loads((tmp_path / "minima.json").read_text())
     saddle = [p for p in j["critical_points"] if p["kind"] == "saddle"][0]
     assert saddle["eigenvalues"][0] < 0 < saddle["eigenvalues"][1]
+    assert saddle["gradient_norm"] <= 1e-3 * j["gradient_scale"] and saddle["against"] == ""
     _sensible_png(tmp_path / "minima_saddle.png")
 
 

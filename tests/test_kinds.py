@@ -104,6 +104,29 @@ def test_sphere_world_atlas_has_spurious_minima_at_kappa_1_and_none_above_the_th
     assert np.all(high.status[high.free] == nav.Status.REACHED)
 
 
+def test_descents_pressed_against_an_obstacle_are_stalls_not_saddles(tmp_path, capsys):
+    """Issue 28: above kappa_max = d / (2 rho_min) (about 180 on sphere_world: d = 3.58 m
+    behind the disk at (6.2, 3.4)) the descents that come round an obstacle are pressed
+    against it, where the gradient is as large as anywhere: the atlas calls them stalls
+    against an obstacle, never saddles; the table, the summary and the JSON say so. Below
+    the limit every start reaches. (21 x 21 starts: the compilation of the test above.)"""
+    below = nav.find_minima(fields.navigation_function("sphere_world", kappa=150.0), resolution=21)
+    assert [p.kind for p in below.points] == ["goal"]
+    assert np.all(below.status[below.free] == nav.Status.REACHED)
+    assert cli.main(["minima", "sphere_world", "--field", "navigation", "--kappa", "1e6",
+                     "--resolution", "21", "--out-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "against obstacle" in out and out.splitlines()[0].split()[-2:] == ["U|", "against"]
+    s = json.loads((tmp_path / "minima.json").read_text())
+    kinds = [p["kind"] for p in s["critical_points"]]
+    assert "saddle" not in kinds and "local_minimum" not in kinds and kinds.count("goal") == 1
+    stalls = [p for p in s["critical_points"] if p["kind"] == "stall"]
+    assert stalls and {p["against"] for p in stalls} == {"obstacle"}
+    assert all(p["gradient_norm"] > 0.1 * s["gradient_scale"] for p in stalls)
+    assert 0.3 < sum(p["basin_fraction"] for p in stalls) < 0.5  # 40%: descent has failed
+    assert (tmp_path / "minima_sphere_world.png").stat().st_size > 1000
+
+
 @pytest.mark.parametrize("kappa", [1.0, 3.0, 8.0, 20.0, 50.0])
 def test_navigation_descent_works_in_float32_for_every_kappa(kappa):
     """Where phi itself rounds to 1 (most of the free space at large kappa), the descent

@@ -76,6 +76,13 @@ def check_saddle(name):
     assert saddles and min(np.linalg.norm(p.position - end) for p in saddles) < 0.05
     s = min(saddles, key=lambda p: np.linalg.norm(p.position - end))
     assert s.eigenvalues[0] < 0 < s.eigenvalues[1]
+    assert s.gradient_norm <= 1e-3 * atlas.gradient_scale  # a critical point
+    # A true saddle's basin is near zero: the starts on its stable manifold (the symmetry
+    # axis) and no others, one row of the grid.
+    k = next(i for i, p in enumerate(atlas.points) if p is s)
+    x, y = atlas.grid
+    rows, _ = np.nonzero(atlas.labels == k)
+    assert np.all(np.abs(y[rows] - end[1]) < 1e-9) and s.basin_fraction < 2 / len(y)
 
 
 def check_benchmark(name):

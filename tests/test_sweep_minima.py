@@ -51,13 +51,14 @@ def test_sweep_statistics(gap):
 
 @pytest.mark.slow  # chunking is also checked by the test above
 def test_sweep_memory_is_bounded_by_chunks(gap):
-    """A sweep larger than its memory budget runs in chunks (here the smallest, 256 members),
-    with the same results as one big call."""
+    """A sweep larger than its memory budget runs in chunks (the smallest is 256 members, and
+    400 are cut into two equal chunks of 200, which waste least), with the same results as
+    one big call."""
     starts = np.tile([[1.5, 5.0]], (100, 1)) + np.linspace(0, 0.5, 100)[:, None] * [0, 1]
     calls = []
     small = nav.sweep(gap, starts, [0.01, 0.05], [0.3, 1.0], budget_bytes=1,
                       progress=lambda d, t: calls.append(d))
-    assert calls == [256, 400]
+    assert calls == [200, 400]
     big = nav.sweep(gap, starts, [0.01, 0.05], [0.3, 1.0])
     assert np.array_equal(small.status, big.status)
     # The budget is honoured: 2 GiB holds the largest chunk, paths kept or not.

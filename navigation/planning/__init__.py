@@ -13,11 +13,13 @@ from navigation.planning.descent import (
     descend_batch,
 )
 from navigation.planning.devices import local_devices
-from navigation.planning.minima import CriticalPoint, MinimaAtlas, find_minima
+from navigation.planning.minima import (
+    CRITICAL_KINDS, STALL_RELATIVE, CriticalPoint, MinimaAtlas, find_minima,
+)
 from navigation.planning.sweep import SweepResult, chunk_members, sweep
 
 __all__ = ["METHODS", "BatchResult", "DescentConfig", "DescentParams", "DescentResult",
            "Status", "descend", "descend_batch", "CriticalPoint", "MinimaAtlas", "find_minima",
-           "SweepResult", "chunk_members", "sweep", "CheckpointWarning", "local_devices",
+           "CRITICAL_KINDS", "STALL_RELATIVE", "SweepResult", "chunk_members", "sweep", "CheckpointWarning", "local_devices",
            "ChompConfig", "ChompParams", "ChompResult", "OptStatus", "chomp", "resample",
            "straight_line", "NotesResult", "notes_optimise", "sampling"]

@@ -9,6 +9,17 @@ positive; also a minimum that the repulsion has moved a little off the goal), ``
 (one negative), ``maximum`` (both negative). Each start gets the
 label of the cluster it ended in, or -1 when its run collided, oscillated, diverged or ran out
 of steps (no basin), so that a plot can colour the basins and mark every spurious minimum.
+
+A critical point has a vanishing gradient, relative to the field's scale: the atlas's
+``gradient_scale`` is the median gradient norm over the grid's free starts, and a gradient
+norm of at most ``max(gradient_tolerance, STALL_RELATIVE * gradient_scale)`` vanishes
+(``STALL_RELATIVE`` = 1e-3; where Newton's method ends, or else where the descent stopped). A
+cluster where descents stopped without one is a ``stall``, at the descent's own end point:
+a descent pressed against something (``against``: ``"obstacle"``, ``"wall"`` or, for an
+arm, ``"joint_stop"``: its clearance there is at most ``stall_tolerance``; the safeguard
+shortens each step to a fraction of the clearance, so a descent that the gradient pushes
+into an obstacle creeps towards it and stops), or one stopped in free space on a kink of a
+non-smooth field (``against`` is ``""``). Its Hessian's signature means nothing there.
 """
 
 from __future__ import annotations
@@ -21,11 +32,18 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
 
+from fields.distance import workspace_distance
 from fields.memory import check_memory
 from navigation.planning.descent import DescentConfig, DescentParams, Status, descend_batch
 from worlds.checks import fail, integer, positive
 
-__all__ = ["CriticalPoint", "MinimaAtlas", "find_minima"]
+__all__ = ["CriticalPoint", "MinimaAtlas", "find_minima", "CRITICAL_KINDS", "STALL_RELATIVE"]
+
+#: The kinds of :class:`CriticalPoint`: the critical points by the Hessian, and ``stall``.
+CRITICAL_KINDS = ("goal", "local_minimum", "saddle", "maximum", "stall")
+#: A gradient at most this fraction of the field's scale (``MinimaAtlas.gradient_scale``)
+#: vanishes (or at most the descent's own ``gradient_tolerance``).
+STALL_RELATIVE = 1e-3
 
 
 class CriticalPoint(NamedTuple):
@@ -33,11 +51,17 @@ class CriticalPoint(NamedTuple):
 
     Attributes:
       position: ``[2]``, metres.
-      kind: ``"goal"``, ``"local_minimum"``, ``"saddle"`` or ``"maximum"``.
+      kind: ``"goal"``, ``"local_minimum"``, ``"saddle"``, ``"maximum"`` or ``"stall"``
+        (not a critical point: where descents stopped with a gradient that does not vanish;
+        see the module docstring).
       potential: U at ``position``.
       basin_fraction: the share of the grid's free starts that end here.
       eigenvalues: ``[2]`` of the Hessian at ``position``, ascending.
       n_starts: how many grid starts end here.
+      gradient_norm: the gradient norm at ``position``.
+      against: for a ``stall``, what the descents are pressed against: ``"obstacle"``,
+        ``"wall"``, ``"joint_stop"`` (an arm's joint limit) or ``""`` (nothing: a kink in
+        free space); ``""`` for every other kind.
     """
 
     position: np.ndarray
@@ -46,6 +70,8 @@ class CriticalPoint(NamedTuple):
     basin_fraction: float
     eigenvalues: np.ndarray
     n_starts: int
+    gradient_norm: float = 0.0
+    against: str = ""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,6 +82,8 @@ class MinimaAtlas:
       grid: ``(x [nx], y [ny])`` the starts, metres.
       status: ``[ny, nx]`` each start's :class:`Status`.
       free: ``[ny, nx]`` whether the start was in free space.
+      gradient_scale: the median gradient norm over the free starts: the field's
+        scale, against which a gradient vanishes (see the module docstring).
     """
 
     points: tuple
@@ -63,6 +91,7 @@ class MinimaAtlas:
     grid: tuple
     status: np.ndarray
     free: np.ndarray
+    gradient_scale: float = float("nan")
 
     def of_kind(self, kind: str) -> tuple:
         return tuple(p for p in self.points if p.kind == kind)
@@ -132,6 +161,12 @@ def find_minima(field, resolution: int = 41,
     xx, yy = np.meshgrid(x, y)
     starts = np.stack([xx.ravel(), yy.ravel()], -1)
     free = np.asarray(field.clearance(jnp.asarray(starts, cw.bounds.dtype))) > 0
+    # The field's scale: the typical gradient norm over the free starts.
+    g_free = np.asarray(field.gradient(jnp.asarray(starts[free], cw.bounds.dtype)), float)
+    g_norm = np.linalg.norm(g_free, axis=-1)
+    scale = float(np.median(g_norm[np.isfinite(g_norm)])) if np.isfinite(g_norm).any() else 0.0
+    vanishing = max(float(np.max(np.asarray(params.gradient_tolerance))), STALL_RELATIVE * scale)
+    pressed = float(np.max(np.asarray(params.stall_tolerance)))
     run = descend_batch(field, starts, params, config, devices=devices, progress=progress)
     status = np.asarray(run.status)
     ends = np.asarray(run.final_position, float)
@@ -143,16 +178,30 @@ def find_minima(field, resolution: int = 41,
     potentials = np.asarray(run.final_potential, float)
 
     def hessian_at(q):
-        _, eig, u, _ = _newton_at(jnp.asarray(q, cw.bounds.dtype), field)
-        return np.sort(np.asarray(eig, float)), float(u)
+        _, eig, u, g = _newton_at(jnp.asarray(q, cw.bounds.dtype), field)
+        return np.sort(np.asarray(eig, float)), float(u), float(np.linalg.norm(np.asarray(g)))
 
     def refine(seed):
-        q, eig, u, _ = _newton(jnp.asarray(seed, cw.bounds.dtype), field)
-        q = np.asarray(q, float)
-        if not np.all(np.isfinite(q)) or np.linalg.norm(q - seed) > cluster_radius:
-            # Newton left the cluster (a kink): keep where descent stopped.
-            return (np.asarray(seed, float), *hessian_at(seed))
-        return q, np.sort(np.asarray(eig, float)), float(u)
+        """Newton's point from ``seed`` if its gradient vanishes (within the cluster), else
+        ``seed`` itself: ``(q, eigenvalues, U, |grad U|)``."""
+        q, eig, u, g = _newton(jnp.asarray(seed, cw.bounds.dtype), field)
+        q, gn = np.asarray(q, float), float(np.linalg.norm(np.asarray(g)))
+        if (np.all(np.isfinite(q)) and np.linalg.norm(q - seed) <= cluster_radius
+                and gn <= vanishing):
+            return q, np.sort(np.asarray(eig, float)), float(u), gn
+        # Newton left the cluster (a kink) or found no critical point: where descent stopped.
+        return (np.asarray(seed, float), *hessian_at(seed))
+
+    def against(q):
+        """What a stall at ``q`` is pressed against (see :class:`CriticalPoint`)."""
+        qd = jnp.asarray(q, cw.bounds.dtype)
+        c = float(field.clearance(qd))
+        if not c <= pressed:
+            return ""
+        wall = float(workspace_distance(qd[0], qd[1], cw) - cw.robot_radius)
+        if wall <= c + pressed:
+            return "joint_stop" if getattr(field, "kind", "") == "arm" else "wall"
+        return "obstacle"
 
     # The goal's basin: the runs that reached it, and any minimum found within the goal
     # tolerance of it. A minimum farther off is a local minimum, however near the goal: the
@@ -166,26 +215,30 @@ def find_minima(field, resolution: int = 41,
                   if len(idx) > 1 else np.ones(1, int))
         for gid in np.unique(groups):
             members = idx[groups == gid]
-            q, eig, u = refine(ends[members[np.argmin(potentials[members])]])
+            q, eig, u, gn = refine(ends[members[np.argmin(potentials[members])]])
             if np.linalg.norm(q - goal) <= tol:
                 goal_members.append(members)
                 continue
+            if gn > vanishing:  # no critical point: the descents stalled here
+                found.append((u, q, "stall", eig, members, gn, against(q)))
+                continue
             kind = ("local_minimum" if eig[0] > 0 else "maximum" if eig[1] < 0 else "saddle")
-            found.append((u, q, kind, eig, members))
+            found.append((u, q, kind, eig, members, gn, ""))
     goal_members = np.concatenate(goal_members)
     if len(goal_members):
-        q, eig, u = refine(goal)
+        q, eig, u, gn = refine(goal)
         if np.linalg.norm(q - goal) > tol:  # the field's minimum is off the goal
-            q, (eig, u) = goal, hessian_at(goal)
-        found.append((u, q, "goal", eig, goal_members))
+            q, (eig, u, gn) = goal, hessian_at(goal)
+        found.append((u, q, "goal", eig, goal_members, gn, ""))
     found.sort(key=lambda f: f[0])
     n_free = max(int(free.sum()), 1)
     points = []
-    for k, (u, q, kind, eig, members) in enumerate(found):
+    for k, (u, q, kind, eig, members, gn, by) in enumerate(found):
         labels[members] = k
         points.append(CriticalPoint(position=q, kind=kind, potential=u,
                                     basin_fraction=len(members) / n_free, eigenvalues=eig,
-                                    n_starts=len(members)))
+                                    n_starts=len(members), gradient_norm=gn, against=by))
     shape = (resolution, resolution)
     return MinimaAtlas(points=tuple(points), labels=labels.reshape(shape), grid=(x, y),
-                       status=status.reshape(shape), free=free.reshape(shape))
+                       status=status.reshape(shape), free=free.reshape(shape),
+                       gradient_scale=scale)
