@@ -21,10 +21,12 @@ mass ``m`` driven by a force held for ``dt``, integrated in ``substeps`` steps o
 :math:`h` in Chipmunk's order (the position with the previous velocity, then
 :math:`v \leftarrow \gamma v + (F/m) h` with the same drag :math:`\gamma`), so that in free
 space the two agree to rounding. Contacts are frictionless and inelastic, from the exact
-distances: after every substep the overlap with the obstacles and walls
-is undone (projected Gauss-Seidel on the constraints linearised at the substep's position)
-and the velocity loses its part into them. A substep moves the robot less than its radius
-(:class:`envs.RobotParams` refuses more), so it cannot tunnel.
+distances: after every substep the overlap with the obstacles and walls is undone by the
+least displacement, as the Pymunk env undoes it (over the two constraints, linearised at
+the substep's position, that bind most: exact for a wedge of any angle), and the velocity
+loses its part into them by the least change (none is left into either side of a wedge).
+A substep moves the robot less than its radius (:class:`envs.RobotParams` refuses more),
+so it cannot tunnel.
 
 Contacts look only at the obstacles near the robot: the primitives (polygon edges, circles)
 within reach of a cell of a grid laid over the world when the params are built, where
@@ -302,32 +304,77 @@ def _constraints(px, py, near, params: TwinParams):
     return out + [_disk_wall(px, py, params)]
 
 
-#: Sweeps of the contact projection (see :func:`_resolve`).
-SWEEPS = 3
+#: The slack of a feasibility check in :func:`_least_norm` (a fraction of the radius for a
+#: displacement, of ``max_speed`` for a velocity): rounding, not an overlap let through.
+SLACK = 1e-5
+#: Two constraints whose normals are closer to parallel than this (the sine of the angle
+#: between them, that of a wedge's opening) are not intersected: their offset lines meet
+#: far away, or nowhere.
+_PARALLEL = 1e-4
+
+
+def _most_violated(cons, dx=None, dy=None):
+    """The constraint ``(nx, ny, b)`` of ``cons`` that the displacement ``(dx, dy)`` (none:
+    0) violates most, and by how much (``b - n . delta``; negative: none)."""
+    cx, cy, cb = cons[0]
+    worst = cb if dx is None else cb - (cx * dx + cy * dy)
+    for nx, ny, b in cons[1:]:
+        v = b if dx is None else b - (nx * dx + ny * dy)
+        more = v > worst
+        worst = jnp.where(more, v, worst)
+        cx, cy, cb = jnp.where(more, nx, cx), jnp.where(more, ny, cy), jnp.where(more, b, cb)
+    return cx, cy, cb, worst
+
+
+def _least_norm(cons, tol, apex=None):
+    r"""The least displacement :math:`\delta` with :math:`n_i \cdot \delta \ge b_i` for the
+    constraints ``(nx, ny, b)`` of ``cons`` (unit normals; a ``b`` far below zero never
+    binds): two iterations of the dual active-set method in two unknowns. The first
+    projects onto the most violated constraint A; the second takes the one C most
+    violated after that, and the least displacement that satisfies both: C's projection
+    if that satisfies A (to ``tol``), else the intersection of their offset lines
+    (``apex`` if every line passes through it), else (parallel or opposed normals:
+    enclosed) the first's. Exact when what binds is A and C (a wedge of any angle, a
+    corner, a gap narrower than the robot), or A alone; anything left is undone at the
+    next substep. Gauss-Seidel instead converges as :math:`\cos^2` of a wedge's angle per
+    sweep: hundreds of sweeps in a 5° pocket, thousands in a 2° one. Returns
+    ``(dx, dy)``."""
+    ax, ay, ab, _ = _most_violated(cons)
+    k = jnp.maximum(ab, 0.0)  # (nothing violated: no displacement)
+    dx, dy = k * ax, k * ay
+    cx, cy, cb, worst = _most_violated(cons, dx, dy)
+    k = jnp.maximum(cb, 0.0)
+    ex, ey = k * cx, k * cy
+    alone = ax * ex + ay * ey >= ab - tol
+    det = ax * cy - ay * cx
+    meet = jnp.abs(det) > _PARALLEL
+    if apex is None:
+        inv = 1.0 / jnp.where(meet, det, 1.0)
+        qx, qy = (ab * cy - cb * ay) * inv, (ax * cb - cx * ab) * inv
+    else:
+        qx, qy = apex
+    go = worst > 0
+    dx = jnp.where(go & alone, ex, jnp.where(go & meet, qx, dx))
+    dy = jnp.where(go & alone, ey, jnp.where(go & meet, qy, dy))
+    return dx, dy
 
 
 def _resolve(px, py, vx, vy, near, params: TwinParams, radius):
-    """Undo the overlap with every constraint and remove the velocity into it: projected
-    Gauss-Seidel on the constraints linearised at the substep's position (exact for
-    straight edges; a corner of two takes one sweep if they meet at a right angle, and
-    converges geometrically if acute), :data:`SWEEPS` sweeps. Returns the new position
-    and velocity and whether the robot touched something."""
+    """Undo the overlap with every constraint by the least displacement, and remove the
+    velocity into those touched by the least change (:func:`_least_norm`, on the
+    constraints linearised at the substep's position: exact for straight edges, a wedge
+    of any angle included; the velocity's lines all pass through a velocity of 0). Returns
+    the new position and velocity and whether the robot touched something."""
     cons = _constraints(px, py, near, params)
-    dx = jnp.zeros_like(px)
-    dy = jnp.zeros_like(py)
+    dx, dy = _least_norm([(nx, ny, radius - d) for d, nx, ny in cons], SLACK * radius)
+    into = []
     touched = jnp.zeros(px.shape, bool)
-    for sweep in range(SWEEPS):
-        for d, nx, ny in cons:
-            gap = d + nx * dx + ny * dy - radius  # the linearised clearance after delta
-            push = jnp.maximum(-gap, 0.0)
-            dx, dy = dx + push * nx, dy + push * ny
-            if sweep == 0:
-                touch = gap < TOUCH * radius
-                touched = touched | touch
-                into = vx * nx + vy * ny
-                hit = touch & (into < 0)
-                vx, vy = jnp.where(hit, vx - into * nx, vx), jnp.where(hit, vy - into * ny, vy)
-    return px + dx, py + dy, vx, vy, touched
+    for d, nx, ny in cons:
+        touch = d + nx * dx + ny * dy - radius < TOUCH * radius
+        touched = touched | touch
+        into.append((nx, ny, jnp.where(touch, -(vx * nx + vy * ny), -_FAR)))
+    wx, wy = _least_norm(into, SLACK * params.max_speed, (-vx, -vy))
+    return px + dx, py + dy, vx + wx, vy + wy, touched
 
 
 def _overlap(px, py, near, params, radius):

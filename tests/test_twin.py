@@ -177,6 +177,65 @@ def test_soak_1024_envs_2000_steps_corner_actions_every_world():
                        extra=[thin_walls()]))
 
 
+POCKETS = (2, 5, 10, 45, 90)
+
+
+def pocket(angle_deg):
+    """A V-notch opening to the left whose inside corner is ``angle_deg`` degrees, deep
+    enough that the robot's centre gets 1 m inside its mouth (its apex, where the robot
+    touches both sides, is ``r / sin(angle / 2)`` from the tip), the robot 0.5 m before the
+    mouth."""
+    a = np.radians(angle_deg) / 2
+    r, tip = 0.1, (9.0, 2.0)
+    depth = r / np.sin(a) + 1.0
+    x0, h = tip[0] - depth * np.cos(a), depth * np.sin(a)
+    poly = [[x0, tip[1] - h], [x0, 0.2], [9.5, 0.2], [9.5, 3.8], [x0, 3.8], [x0, tip[1] + h],
+            list(tip)]
+    return worlds.from_dict({"name": f"pocket_{angle_deg}", "bounds": [0, 0, 10, 4],
+                             "robot_radius": r, "start": [x0 - 0.5, 2.0], "goal": [0.3, 3.7],
+                             "obstacles": [{"id": "v", "polygon": poly}]})
+
+
+def test_full_force_into_pockets_of_2_to_90_degrees_overlaps_under_1_percent_as_pymunk():
+    # Projected Gauss-Seidel converges as cos^2 of the angle per sweep: three sweeps let
+    # the twin sink 45% of its radius into the 2° pocket, 14% into 5°, 5.6% into 10°, and
+    # keep 0.95 m/s into the 2° one, at rest.
+    ws = [pocket(a) for a in POCKETS]
+    k = np.arange(300)
+    acts = np.stack([np.ones(300), 0.06 * np.sin(0.07 * k)], axis=1)  # into the apex, swaying
+    with jax.enable_x64(True):
+        twin, params = envs.make_twin(ws, dtype=jnp.float64, diagnostics=True,
+                                      max_episode_steps=10**6)
+
+        @jax.jit
+        def run(params):  # every pocket in one program
+            def per_world(p):
+                _, st = twin.reset(jax.random.key(0), p)
+
+                def one(s, a):
+                    _, s, *_, info = twin.step(None, s, a, p)
+                    return s, (s.position, s.velocity, info["penetration"])
+
+                return jax.lax.scan(one, st, jnp.asarray(acts))[1]
+
+            return jax.vmap(per_world)(params)
+
+        path, vel, pen = (np.asarray(v) for v in run(params))
+    for angle, w, p, v, d in zip(POCKETS, ws, path, vel, pen):
+        r = w.robot_radius
+        apex = 9.0 - r / np.sin(np.radians(angle) / 2)  # where the centre touches both sides
+        env = envs.PotentialNavEnv(w, max_episode_steps=None)
+        env.reset(seed=0)
+        pym = np.array([env.step(a.astype(np.float32))[4]["position"] for a in acts])
+        twin_deep = max(r - w.signed_distance(q) for q in p) / r  # exact, at each step's end
+        pym_deep = max(r - w.signed_distance(q) for q in pym) / r
+        assert d.max() / r < 0.01 and twin_deep < 0.01, (w.name, d.max() / r, twin_deep)
+        assert pym_deep < 0.01, (w.name, pym_deep)
+        assert abs(p[-1, 0] - apex) < 1e-3, (w.name, "the twin rests in the apex", p[-1])
+        assert np.abs(v[-50:]).max() < 1e-3, (w.name, "at rest there", v[-50:])
+        assert np.hypot(*(p[-1] - pym[-1])) < 0.01, (w.name, "where Pymunk's robot is")
+
+
 # -- determinism, worlds in a batch --------------------------------------------------------
 @pytest.fixture(scope="module")
 def stacked():
