@@ -90,20 +90,28 @@ def fingerprint(field, starts, step_sizes, influences, params, config, keys, dty
     }
 
 
-def _write_atomic(path: Path, data: bytes):
+def _write_atomic(path: Path, data: bytes, replace: bool = True):
+    """Writes ``data`` to a temporary file beside ``path``, flushed to disk, then puts it in
+    place at once: over any old file (``replace``), or only if there is none (``os.link``:
+    then an existing file, another writer's, is left as it is)."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
+        if replace:
+            os.replace(tmp, path)
+        else:
+            try:
+                os.link(tmp, path)
+            except FileExistsError:
+                pass
+    finally:
         try:
             os.unlink(tmp)
-        except FileNotFoundError:
+        except FileNotFoundError:  # (replaced into place)
             pass
-        raise
 
 
 class Checkpoint:
@@ -131,8 +139,9 @@ class Checkpoint:
                 raise NotADirectoryError("it is not a directory")
             self.directory.mkdir(parents=True, exist_ok=True)
             self._lock = self._acquire(self.directory / f"lock-{int(process)}")
-            if not path.exists():
-                self._create(path, manifest)
+            if not path.exists():  # never replaces a manifest another sweep wrote
+                _write_atomic(path, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode(),
+                              replace=False)
         except OSError as e:
             self.close()
             why = e.strerror or str(e)
@@ -157,23 +166,6 @@ class Checkpoint:
                                  "another sweep (it holds its lock); wait for it to end, or "
                                  "choose another directory") from None
         return f
-
-    @staticmethod
-    def _create(path: Path, manifest: dict):
-        """Writes the manifest unless one exists (then the existing one is checked)."""
-        data = (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode()
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(data)
-                f.flush()
-                os.fsync(f.fileno())
-            try:
-                os.link(tmp, path)  # never replaces a manifest another sweep wrote
-            except FileExistsError:
-                pass
-        finally:
-            os.unlink(tmp)
 
     def close(self):
         """Releases the directory's lock (the sweep calls it when it ends)."""
