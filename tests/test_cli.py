@@ -214,8 +214,10 @@ def test_every_command_in_the_readme_runs(tmp_path, capsys):
 
 
 def test_compare_planners_writes_its_table_json_and_figure(tmp_path, capsys):
+    # Both stop at their first solution: the budget is a hang guard, generous so that a
+    # loaded machine cannot make a plan in the open world fail (0.5 s failed under stress).
     s = _main_json(capsys, "compare", "open", "--planners", "rrt_connect", "prm", "--pairs", "2",
-                   "--time-budget", "0.5", "--out-dir", str(tmp_path))
+                   "--time-budget", "60", "--out-dir", str(tmp_path))
     assert [r["planner"] for r in s["planners"]] == ["rrt_connect", "prm"]
     assert all(r["success_rate"] == 1.0 for r in s["planners"])
     head, rows = _csv(tmp_path / "planners.csv")

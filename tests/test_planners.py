@@ -214,8 +214,10 @@ def test_prm_takes_no_iteration_budget():
 # -- the comparison -----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def compared():
+    # A budget that never binds (a JAX planner slower than it counts no success): these
+    # tests check the columns, not the machine's speed.
     kw = dict(planners=("descent", "chomp_line", "rrt_connect"), pairs=3, seed=2,
-              reference_resolution=0.05)
+              reference_resolution=0.05, time_budget=60.0)
     return comparison.compare_planners("u_trap", **kw), comparison.compare_planners("u_trap", **kw)
 
 
