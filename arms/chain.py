@@ -29,7 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from worlds.checks import ParameterError, fail, finite, positive
+from potnav.worlds.checks import ParameterError, fail, finite, positive
 
 __all__ = ["Link", "Arm", "TASKS", "planar_2r", "lab_arm", "puma560", "MODELS", "model",
            "forward_kinematics", "end_pose", "joint_origins", "jacobian", "check_q"]

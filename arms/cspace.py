@@ -46,16 +46,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import worlds
-from arms.chain import Arm, check_q, planar_2r
-from arms.ik import IKStatus, inverse_kinematics
-from fields.compiled import compile_world
-from fields.distance import segment_obstacle_distance, signed_distance
-from fields.potentials import FieldParams, FieldSpec, value_xy as workspace_value
-from fields.protocol import FieldBase, forward_gradient
-from worlds.checks import ParameterError, fail, integer, positive
+from potnav import worlds
+from potnav.arms.chain import Arm, check_q, planar_2r
+from potnav.arms.ik import IKStatus, inverse_kinematics
+from potnav.fields.compiled import compile_world
+from potnav.fields.distance import segment_obstacle_distance, signed_distance
+from potnav.fields.potentials import FieldParams, FieldSpec, value_xy as workspace_value
+from potnav.fields.protocol import FieldBase, forward_gradient
+from potnav.worlds.checks import ParameterError, fail, integer, positive
 
-__all__ = ["ArmSpec", "ArmField", "arm_field", "arm_world", "ARM_WORLDS", "SEGMENT_SAMPLES"]
+__all__ = ["ArmSpec", "ArmField", "arm_field", "arm_world", "cspace_grid", "ARM_WORLDS",
+           "SEGMENT_SAMPLES"]
 
 #: Points at which a step's segment is tested when its end disks do not cover it.
 SEGMENT_SAMPLES = 17
@@ -284,6 +285,22 @@ def arm_field(world, arm: Arm | None = None, *, start, goal=None, params: FieldP
     if float(f.arm_clearance(jnp.asarray(qg))) <= 0:
         raise ParameterError(f"arm_field: the goal configuration {np.round(qg, 4).tolist()} puts the arm in an obstacle")
     return f
+
+
+def cspace_grid(field: ArmField, resolution: int) -> dict:
+    """The C-space field on a ``resolution`` x ``resolution`` grid of joint angles over its
+    bounds, for plots: ``theta1`` ``[n]``, ``theta2`` ``[n]`` (rad), ``potential`` ``[n, n]``
+    and ``free`` ``[n, n]`` (the arm clear of every obstacle). Unlike
+    :func:`fields.potential_grid` both axes get ``resolution`` points, whatever their ranges.
+    """
+    resolution = integer("cspace_grid", "resolution", resolution, 2)
+    lo1, lo2, hi1, hi2 = (float(v) for v in np.asarray(field.world.bounds))
+    t1, t2 = np.linspace(lo1, hi1, resolution), np.linspace(lo2, hi2, resolution)
+    qq = np.stack(np.meshgrid(t1, t2), -1)
+    q = jnp.asarray(qq.reshape(-1, 2), field.world.bounds.dtype)
+    u = np.asarray(field.potential(q)).reshape(qq.shape[:2])
+    free = np.asarray(field.arm_clearance(q)).reshape(qq.shape[:2]) > 0
+    return {"theta1": t1, "theta2": t2, "potential": u, "free": free}
 
 
 #: Arm worlds by name: a polygon world and the arm, start and settings that go with it.

@@ -33,8 +33,8 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from arms.chain import Arm, check_q
-from worlds.checks import ParameterError, fail, finite, integer, positive
+from potnav.arms.chain import Arm, check_q
+from potnav.worlds.checks import ParameterError, fail, finite, integer, positive
 
 __all__ = ["IKStatus", "IKResult", "inverse_kinematics", "target_pose", "SINGULAR_RTOL"]
 
@@ -173,7 +173,8 @@ def inverse_kinematics(arm: Arm, target, seed=None, *, tol: float | None = None,
     Returns: an :class:`IKResult`; see the module docstring for the labels.
 
     Examples:
-      >>> import numpy as np, arms
+      >>> import numpy as np
+      >>> from potnav import arms
       >>> r = inverse_kinematics(arms.planar_2r(), [[1.0, 1.0], [3.0, 0.0]], seed=[0.0, 1.0])
       >>> [s.name for s in map(IKStatus, r.status)], (np.degrees(r.q[0]).round(3) + 0.0).tolist()
       (['SOLVED', 'OUT_OF_REACH'], [0.0, 90.0])

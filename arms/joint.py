@@ -23,10 +23,10 @@ import math
 import numpy as np
 from scipy.interpolate import PPoly
 
-from navigation.timing import Trajectory, cubic, linear, quintic, scurve, scurve_time, trapezoidal, trapezoidal_time
-from navigation.timing.topp import stretch
-from navigation.timing.trajectory import check_finite, check_positive, merge_axes
-from worlds.checks import ParameterError, boolean, one_of
+from potnav.navigation.timing import Trajectory, cubic, linear, quintic, scurve, scurve_time, trapezoidal, trapezoidal_time
+from potnav.navigation.timing.topp import stretch
+from potnav.navigation.timing.trajectory import check_finite, check_positive, merge_axes
+from potnav.worlds.checks import ParameterError, boolean, one_of
 
 __all__ = ["JOINT_PROFILES", "joint_trajectory", "profile_time"]
 

@@ -38,14 +38,14 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from arms.chain import Arm, check_q, end_pose, jacobian
-from arms.ik import ANGLE_ROUNDING, IKStatus, inverse_kinematics
-from arms.joint import JOINT_PROFILES, joint_trajectory
-from navigation.timing import VIA_METHODS, Trajectory, concatenate, via_points
-from navigation.timing.trajectory import check_finite, check_positive
-from worlds.checks import ParameterError, fail, integer, one_of, positive
+from potnav.arms.chain import Arm, check_q, end_pose, jacobian
+from potnav.arms.ik import ANGLE_ROUNDING, IKStatus, inverse_kinematics
+from potnav.arms.joint import JOINT_PROFILES, joint_trajectory
+from potnav.navigation.timing import VIA_METHODS, Trajectory, concatenate, via_points
+from potnav.navigation.timing.trajectory import check_finite, check_positive
+from potnav.worlds.checks import ParameterError, fail, integer, one_of, positive
 
-__all__ = ["PROBLEMS", "TaskProblem", "TaskTrajectory", "task_trajectory"]
+__all__ = ["PROBLEMS", "TaskProblem", "TaskTrajectory", "task_trajectory", "task_line"]
 
 PROBLEMS = ("out_of_reach", "joint_limit", "singular", "joint_rate", "branch_jump", "not_converged",
             "deviation")
@@ -161,7 +161,8 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
       progress: called as ``progress(done, samples)`` after each sample's IK.
 
     Examples (the notes' figure 5.6: α, β from 20°, 30° to 40°, 80° in a line, 5 segments):
-      >>> import numpy as np, arms
+      >>> import numpy as np
+      >>> from potnav import arms
       >>> arm = arms.planar_2r()
       >>> a, b = arms.end_pose(arm, np.radians([[20, 30], [40, 80]]))[:, :2, 3]
       >>> tt = task_trajectory(arm, [a, b], profile="linear", duration=5.0, samples=6,
@@ -345,3 +346,27 @@ def _time_at(leg, start, s0, s1, p0, p1, point, lo, hi) -> float:
         else:
             hi = mid
     return float(0.5 * (lo + hi))
+
+
+def task_line(arm: Arm, q0, q1, *, profile: str, duration: float, samples: int, dense: int = 201,
+              progress=None):
+    """The hand on the straight line between its poses at the joint angles ``q0`` and ``q1``
+    (radians), in ``duration`` seconds and ``samples`` samples of :func:`task_trajectory`
+    (seeded at ``q0``), and the joints at ``dense`` equal times for drawing: the joint
+    trajectory's where every sample solved, else IK at each of the dense times.
+
+    Returns ``(trajectory, ends, dense_t, dense_q)``: the :class:`TaskTrajectory`, the hand's
+    two positions ``[2, 3]``, the times ``[dense]`` and the joint angles ``[dense, n]``.
+    """
+    P = end_pose(arm, np.stack([np.asarray(q0, float), np.asarray(q1, float)]))
+    m = 2 if arm.task == "xy" else 3
+    rot = Rotation.from_matrix(P[:, :3, :3]).as_rotvec() if arm.task == "pose" else None
+    tt = task_trajectory(arm, P[:, :m, 3], rotvecs=rot, profile=profile, duration=duration,
+                         samples=samples, progress=progress, seed=q0)
+    t_dense = np.linspace(0.0, duration, dense)
+    if tt.joint is not None:  # the joints between the samples, as the arm would move
+        dense_q = tt.joint.sample(t_dense).q
+    else:  # a sample failed: the IK of a fine sampling of the line instead
+        dense_q = task_trajectory(arm, P[:, :m, 3], rotvecs=rot, profile=profile,
+                                  duration=duration, samples=dense, seed=q0).q
+    return tt, P[:, :3, 3], t_dense, dense_q

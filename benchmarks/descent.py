@@ -37,9 +37,9 @@ sys.path[0] = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
-import fields  # noqa: E402
-import navigation as nav  # noqa: E402
-import worlds  # noqa: E402
+from potnav import fields  # noqa: E402
+from potnav import navigation as nav  # noqa: E402
+from potnav import worlds  # noqa: E402
 from benchmarks.numpy_descent import numpy_descend  # noqa: E402
 from benchmarks.numpy_field import NumpyField  # noqa: E402
 

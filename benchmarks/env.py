@@ -32,7 +32,7 @@ sys.path[0] = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 import gymnasium  # noqa: E402
 import numpy as np  # noqa: E402
 
-import envs  # noqa: E402
+from potnav import envs  # noqa: E402
 from benchmarks.fields import best_of as _best_of  # noqa: E402
 
 

@@ -24,7 +24,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-import fields  # noqa: E402
+from potnav import fields  # noqa: E402
 from benchmarks.numpy_field import NumpyField  # noqa: E402
 
 N_POINTS = 16_384

@@ -26,11 +26,11 @@ sys.path[0] = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
-import fields  # noqa: E402
-import navigation as nav  # noqa: E402
-import worlds  # noqa: E402
-from navigation.planning import sampling  # noqa: E402
-from worlds import Circle, Obstacle  # noqa: E402
+from potnav import fields  # noqa: E402
+from potnav import navigation as nav  # noqa: E402
+from potnav import worlds  # noqa: E402
+from potnav.navigation.planning import sampling  # noqa: E402
+from potnav.worlds import Circle, Obstacle  # noqa: E402
 
 PYTHONROBOTICS_MS = 48.0
 
@@ -54,10 +54,10 @@ def cluttered():
     starts = worlds.sample_free(w, 1024, np.random.default_rng(0), margin=0.05,
                                 include_start=True, away_from=w.goal, min_distance=1.0)
     step = nav.DescentParams(step_size=0.02)
-    plain = nav.DescentConfig(method="normalized", max_steps=4000, record_path=False)
+    plain = nav.DescentConfig(method="normalised", max_steps=4000, record_path=False)
     for name, kind, config in (("descent (khatib)", "khatib", plain),
                                ("descent with 8 escapes", "khatib",
-                                nav.DescentConfig(method="normalized", max_steps=20000, escapes=8,
+                                nav.DescentConfig(method="normalised", max_steps=20000, escapes=8,
                                                   record_path=False)),
                                ("descent (navigation)", "navigation", plain),
                                ("descent (harmonic)", "harmonic", plain),
@@ -70,13 +70,13 @@ def cluttered():
     r, s = timed(lambda: nav.chomp(w, inits))
     row("CHOMP from the straight line", n, n, s, np.mean(r.min_clearance > 0))
     d = nav.descend_batch(fields.make_field("khatib", w), starts[:n], step,
-                          nav.DescentConfig(method="normalized", max_steps=4000))
+                          nav.DescentConfig(method="normalised", max_steps=4000))
     inits = [np.vstack([np.asarray(d.path[i])[: int(d.n_steps[i]) + 1], goal]) for i in range(n)]
     r, s = timed(lambda: nav.chomp(w, inits))
     row("CHOMP from the descent path", n, n, s, np.mean(r.min_clearance > 0))
     m = 16
     wf = fields.make_field("wavefront", w)
-    d = nav.descend_batch(wf, starts[:m], step, nav.DescentConfig(method="normalized",
+    d = nav.descend_batch(wf, starts[:m], step, nav.DescentConfig(method="normalised",
                                                                   max_steps=4000))
     inits = [np.vstack([np.asarray(d.path[i])[: int(d.n_steps[i]) + 1], goal]) for i in range(m)]
     nav.notes_optimise(w, inits[0])  # compile
@@ -103,7 +103,7 @@ def pythonrobotics():
     f = fields.Field(w, fields.FieldParams(zeta=5.0, eta=100.0, rho0=5.0),
                      fields.FieldSpec(attractive="conic", walls=False))
     params = nav.DescentParams(step_size=0.5, goal_tolerance=0.5)
-    config = nav.DescentConfig(method="normalized", max_steps=1000)
+    config = nav.DescentConfig(method="normalised", max_steps=1000)
     r, s = timed(lambda: nav.descend(f, w.start, params, config), repeat=20)
     print(f"| potnav descend, one plan | 1 | 1 | {s:.5f} | {1 / s:,.0f} | "
           f"{r.outcome.name} in {int(r.n_steps)} steps |")

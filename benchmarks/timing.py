@@ -15,8 +15,8 @@ import time
 
 import numpy as np
 
-from navigation.timing import time_parameterise
-from navigation.timing import topp as T
+from potnav.navigation.timing import time_parameterise
+from potnav.navigation.timing import topp as T
 
 V, A = 0.8, 1.5
 

@@ -30,11 +30,11 @@ import math
 import numpy as np
 import pymunk
 
-import worlds
-from arms.chain import end_pose
-from envs.simulation import OBSTACLE, Contact, convex_pieces
-from envs.tracking import control_ticks
-from worlds.checks import ParameterError, fail, finite, integer, positive
+from potnav import worlds
+from potnav.arms.chain import end_pose
+from potnav.envs.simulation import OBSTACLE, Contact, convex_pieces
+from potnav.envs.tracking import control_ticks
+from potnav.worlds.checks import ParameterError, fail, finite, integer, positive
 
 __all__ = ["ArmParams", "PymunkArm", "ArmExecution", "execute_arm"]
 
@@ -228,7 +228,8 @@ def execute_arm(world, arm, trajectory, *, params: ArmParams = ArmParams(), kp: 
     by default), then holds its end for ``settle`` s.
 
     Examples:
-      >>> import arms, numpy as np
+      >>> import numpy as np
+      >>> from potnav import arms
       >>> tr = arms.joint_trajectory([0.0, 0.3], [1.0, 1.2], profile="quintic", v_max=1.0, a_max=2.0)
       >>> ex = execute_arm("open", arms.planar_2r(1.0, base=(5.0, 5.0)), tr)
       >>> bool(ex.max_error < 1e-3), ex.collided

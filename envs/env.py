@@ -11,10 +11,10 @@ import jax
 import numpy as np
 from gymnasium import spaces
 
-import fields
-import worlds
-from envs.simulation import PointRobot, RobotParams
-from worlds.checks import ParameterError, fail, finite, integer, one_of, positive
+from potnav import fields
+from potnav import worlds
+from potnav.envs.simulation import PointRobot, RobotParams
+from potnav.worlds.checks import ParameterError, fail, finite, integer, one_of, positive
 
 __all__ = ["PotentialNavEnv", "resolve_world", "REWARD_TYPES", "goal_reward"]
 

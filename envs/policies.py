@@ -14,8 +14,8 @@ import functools
 import jax
 import numpy as np
 
-import fields
-from worlds.checks import integer, positive
+from potnav import fields
+from potnav.worlds.checks import integer, positive
 
 __all__ = ["GradientPolicy", "evaluate_policy"]
 
@@ -43,7 +43,7 @@ class GradientPolicy:
       damping: :math:`k_v`, N·s/m, on top of the robot's drag.
 
     Examples:
-      >>> from envs import PotentialNavEnv, GradientPolicy
+      >>> from potnav.envs import PotentialNavEnv, GradientPolicy
       >>> env = PotentialNavEnv("open")
       >>> policy = GradientPolicy(env)
       >>> obs, info = env.reset(seed=0)

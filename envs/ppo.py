@@ -10,7 +10,8 @@ the box); the actor's Gaussian has a state-independent log standard deviation an
 clips its samples to the action box. A truncated episode bootstraps from the value of its
 last observation (``info["final_observation"]`` of :class:`envs.AutoReset`).
 
->>> import envs, envs.ppo as ppo
+>>> from potnav import envs
+>>> from potnav.envs import ppo
 >>> twin, params = envs.make_twin("open", random_start=True, auto_reset=True,
 ...                               max_episode_steps=200)
 >>> cfg = ppo.PPOConfig(total_steps=1_000_000, num_envs=256, num_steps=32)
@@ -36,12 +37,12 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from fields.memory import check_memory
-from navigation.planning.checkpoint import digest
-from worlds.checks import ParameterError, integer, positive
+from potnav.fields.memory import check_memory
+from potnav.navigation.planning.checkpoint import digest
+from potnav.worlds.checks import ParameterError, integer, positive
 
 __all__ = ["PPOConfig", "LearnedPolicy", "POLICY_LIMITS", "policy_digest", "train", "evaluate_twin", "mlp_init",
-           "mlp_apply"]
+           "mlp_apply", "init_weights"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -218,7 +219,7 @@ class LearnedPolicy:
                 NotImplementedError) as e:
             raise bad(f"{type(e).__name__}: {e}") from None
         _, treedef = jax.tree.flatten(jax.eval_shape(
-            lambda: _weights(jax.random.key(0), len(low), tuple(hidden), 0.0)))
+            lambda: init_weights(jax.random.key(0), len(low), tuple(hidden), 0.0)))
         return cls(jax.tree.unflatten(treedef, flat), low, high, meta)
 
 
@@ -300,7 +301,7 @@ def _weight_shapes(n_obs: int, hidden: tuple) -> list:
     return shapes + [(2,)]
 
 
-def _weights(key, n_obs, hidden, log_std_init):
+def init_weights(key, n_obs, hidden, log_std_init):
     ka, kc = jax.random.split(key)
     return {"actor": mlp_init(ka, (n_obs, *hidden, 2), 0.01),
             "critic": mlp_init(kc, (n_obs, *hidden, 1), 1.0),
@@ -410,7 +411,7 @@ def train(twin, params, config: PPOConfig = PPOConfig(), *, progress=None, meta=
     ``steps`` (env steps so far), ``episodes`` ended in the update, their ``success_rate``
     and mean ``return`` (NaN where none ended). ``progress(done, total)`` is called after
     each update."""
-    from envs.twin import AutoReset
+    from potnav.envs.twin import AutoReset
 
     config = config.validate()
     if not isinstance(twin, AutoReset):
@@ -423,7 +424,7 @@ def train(twin, params, config: PPOConfig = PPOConfig(), *, progress=None, meta=
                  f"{config.num_steps} env steps per update")
     key = jax.random.key(config.seed)
     k_w, k_env, k_run = jax.random.split(key, 3)
-    weights = _weights(k_w, low.shape[0], tuple(int(h) for h in config.hidden),
+    weights = init_weights(k_w, low.shape[0], tuple(int(h) for h in config.hidden),
                        config.log_std_init)
     if init is not None:
         shapes = [np.shape(x) for x in jax.tree.leaves(weights)]
@@ -460,7 +461,7 @@ def evaluate_twin(policy: LearnedPolicy, twin, params, episodes: int = 512, *, s
     """The share of ``episodes`` twin episodes (reset by ``twin`` from ``seed``, run until
     they end or the params' ``max_episode_steps``) that ``policy``'s mean action brings to
     the goal: a quick judge in the twin (the Pymunk env is the real one)."""
-    from envs.twin import AutoReset
+    from potnav.envs.twin import AutoReset
 
     base = twin.twin if isinstance(twin, AutoReset) else twin
     episodes = integer("evaluate_twin", "episodes", episodes, 1)

@@ -36,8 +36,8 @@ import numpy as np
 import pymunk
 import shapely
 
-import worlds
-from worlds.checks import ParameterError, fail, integer, positive
+from potnav import worlds
+from potnav.worlds.checks import ParameterError, fail, integer, positive
 
 __all__ = ["RobotParams", "Contact", "PointRobot", "convex_pieces"]
 
@@ -212,7 +212,7 @@ class PointRobot:
     callbacks, and ``touching`` says whether the robot is in contact now.
 
     Examples:
-      >>> import worlds
+      >>> from potnav import worlds
       >>> robot = PointRobot(worlds.load("open"))
       >>> robot.step([5.0, 0.0])  # the largest force, from rest, for one period
       >>> p = robot.params

@@ -22,10 +22,10 @@ import math
 
 import numpy as np
 
-import worlds
-from envs.simulation import Contact, PointRobot, RobotParams
-from fields.memory import check_memory
-from worlds.checks import ParameterError, fail, positive
+from potnav import worlds
+from potnav.envs.simulation import Contact, PointRobot, RobotParams
+from potnav.fields.memory import check_memory
+from potnav.worlds.checks import ParameterError, fail, positive
 
 __all__ = ["Execution", "execute", "TRACKING_ROBOT", "control_ticks", "TICK_BYTES"]
 
@@ -109,7 +109,7 @@ def execute(world, trajectory, *, robot: RobotParams = TRACKING_ROBOT, kp: float
 
     Examples:
       >>> import numpy as np
-      >>> from navigation import time_parameterise
+      >>> from potnav.navigation import time_parameterise
       >>> tr = time_parameterise(np.array([[1.5, 1.5], [8.5, 8.5]]), v_max=0.8, a_max=1.0,
       ...                        profile="quintic")
       >>> ex = execute("open", tr)

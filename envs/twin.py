@@ -8,7 +8,8 @@ the compiled world, the robot's numbers, the field's, the rewards'); the static 
 (observation layout, substeps, episode end) are the :class:`PointNavTwin`'s own. ``step``
 does not reset; :class:`AutoReset` does, as gymnax's environments and Brax's wrappers do.
 
->>> import jax, envs
+>>> import jax
+>>> from potnav import envs
 >>> twin, params = envs.make_twin("open")
 >>> obs, state = twin.reset(jax.random.key(0), params)
 >>> obs, state, reward, terminated, truncated, info = twin.step(
@@ -46,14 +47,14 @@ import jax.numpy as jnp
 import numpy as np
 from gymnasium import spaces
 
-import fields
-import worlds
-from envs.env import MAX_RAYS, PotentialNavEnv, resolve_world
-from envs.simulation import RobotParams
-from worlds.checks import ParameterError, fail, finite, integer, positive
+from potnav import fields
+from potnav import worlds
+from potnav.envs.env import MAX_RAYS, PotentialNavEnv, resolve_world
+from potnav.envs.simulation import RobotParams
+from potnav.worlds.checks import ParameterError, fail, finite, integer, positive
 
 __all__ = ["TwinParams", "TwinState", "PointNavTwin", "AutoReset", "make_twin", "twin_params",
-           "near_primitives", "START_TABLE"]
+           "near_primitives", "capsules", "START_TABLE"]
 
 #: Free points drawn when the params are built, from which random starts and goals are
 #: picked (uniform over the free space, as the Pymunk env samples them).
@@ -115,7 +116,7 @@ class TwinState(NamedTuple):
 
 
 # -- building the params (host side, NumPy) -----------------------------------------------
-def _capsules(world: worlds.World):
+def capsules(world: worlds.World):
     """The world's obstacles as capsules: edges (radius 0), circles (a point and radius),
     and the bounds box's four sides (a disk workspace's circle is not a capsule: it is the
     one constraint every substep checks)."""
@@ -157,12 +158,12 @@ def reach(robot: RobotParams, robot_radius: float) -> float:
 
 def near_primitives(world: worlds.World, robot: RobotParams = RobotParams()):
     """The contact grid of ``world``: ``(origin, cell, cells)`` with ``cells`` ``[nx, ny,
-    K]`` the indices (into :func:`_capsules`' arrays; the pad is the last) of every capsule
+    K]`` the indices (into :func:`capsules`' arrays; the pad is the last) of every capsule
     within :func:`reach` of some point of each cell."""
     xmin, ymin, xmax, ymax = (float(v) for v in world.bounds)
     cell = max(CELL, max(xmax - xmin, ymax - ymin) / _MAX_CELLS)
     nx, ny = max(1, math.ceil((xmax - xmin) / cell)), max(1, math.ceil((ymax - ymin) / cell))
-    a, b, r = _capsules(world)
+    a, b, r = capsules(world)
     cx = xmin + (np.arange(nx) + 0.5) * cell
     cy = ymin + (np.arange(ny) + 0.5) * cell
     centres = np.stack(np.meshgrid(cx, cy, indexing="ij"), axis=-1).reshape(-1, 2)
@@ -179,7 +180,7 @@ def near_primitives(world: worlds.World, robot: RobotParams = RobotParams()):
 
 def _one_params(world: worlds.World, robot, field_params, rewards, max_steps, seed, dtype,
                 sizes=None, grid=None):
-    a, b, r = _capsules(world)
+    a, b, r = capsules(world)
     origin, cell, table = grid if grid is not None else near_primitives(world, robot)
     if sizes is not None:  # pad to the stack's sizes: capsules, grid, near set
         n_cap, gx, gy, gk = sizes
@@ -245,7 +246,7 @@ def twin_params(world, *, robot: RobotParams = RobotParams(),
         return TwinParams(world=fields.compile_world(w, dtype=dtype),
                           **_one_params(w, robot, field_params, rewards, max_steps, seed, dtype))
     grids = [near_primitives(w, robot) for w in loaded]
-    sizes = (max(len(_capsules(w)[0]) for w in loaded),
+    sizes = (max(len(capsules(w)[0]) for w in loaded),
              *(max(g[2].shape[i] for g in grids) for i in range(3)))
     each = [_one_params(w, robot, field_params, rewards, max_steps, seed, dtype, sizes, g)
             for w, g in zip(loaded, grids)]

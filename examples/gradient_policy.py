@@ -14,8 +14,8 @@ baseline any learned agent is compared with.
 
 import argparse
 
-import envs
-import worlds
+from potnav import envs
+from potnav import worlds
 
 
 def run(world: str, episodes: int, random_start: bool, max_steps: int = 1000):

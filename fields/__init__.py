@@ -2,27 +2,27 @@
 attractive + repulsive field (Khatib, Ge-Cui), navigation functions, and the harmonic and
 wavefront grid fields.
 
->>> import fields
+>>> from potnav import fields
 >>> field = fields.Field("u_trap")
 >>> g = field.gradient([[2.0, 5.0], [3.0, 5.0]])
 >>> g.shape
 (2, 2)
 """
 
-from fields.compiled import PAD_DISTANCE, CompiledWorld, compile_world, compile_worlds
-from fields.grid import PotentialGrid, potential_grid
-from fields.memory import check_memory, memory_budget
-from fields.forms import (
+from potnav.fields.compiled import PAD_DISTANCE, CompiledWorld, compile_world, compile_worlds
+from potnav.fields.grid import PotentialGrid, potential_grid
+from potnav.fields.memory import check_memory, memory_budget
+from potnav.fields.forms import (
     ATTRACTIVE_FORMS, REPULSIVE_FORMS, SCALAR, Repulsive, attractive_form, khatib_kernel,
     repulsive_form, safe_norm,
 )
-from fields.protocol import FieldBase, is_field
-from fields.navigation import NavigationFunction, NavigationParams, NavigationSpec, navigation_function
-from fields.grid_fields import (
+from potnav.fields.protocol import FieldBase, is_field
+from potnav.fields.navigation import NavigationFunction, NavigationParams, NavigationSpec, navigation_function
+from potnav.fields.grid_fields import (
     DEFAULT_RESOLUTION, GRID_KINDS, Grid, GridField, GridParams, GridSpec, harmonic, wavefront,
 )
-from fields.kinds import KINDS, make_field
-from fields.potentials import (
+from potnav.fields.kinds import KINDS, make_field
+from potnav.fields.potentials import (
     PARTS, Field, FieldParams, FieldSpec, attractive, clearance, evaluate_xy, gradient, gradient_xy,
     potential, potential_xy, repulsive, value_and_gradient_xy, value_xy,
 )

@@ -25,8 +25,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import worlds
-from worlds.checks import ParameterError
+from potnav import worlds
+from potnav.worlds.checks import ParameterError
 
 __all__ = ["CompiledWorld", "compile_world", "compile_worlds", "PAD_DISTANCE"]
 
@@ -118,7 +118,7 @@ def compile_world(world, *, n_polygons: int | None = None, n_edges: int | None =
       A :class:`CompiledWorld`.
 
     Examples:
-      >>> import fields
+      >>> from potnav import fields
       >>> cw = fields.compile_world("u_trap")
       >>> cw.edge_a.shape
       (1, 8, 2)

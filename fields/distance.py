@@ -16,8 +16,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from fields.compiled import PAD_DISTANCE, CompiledWorld
-from fields.forms import safe_norm
+from potnav.fields.compiled import PAD_DISTANCE, CompiledWorld
+from potnav.fields.forms import safe_norm
 
 __all__ = ["obstacle_sum", "polygon_distance", "circle_distance", "wall_distance", "disk_distance",
            "workspace_distance", "wall_clearances",

@@ -20,7 +20,7 @@ with ``jax.grad`` of its value) sit in one place. Parameters are read by name fr
 A new form is one decorated function here: it is then a choice of ``FieldSpec``, of the
 CLI and of the env, with no second edit.
 
->>> import fields
+>>> from potnav import fields
 >>> v, (gx, gy) = fields.ATTRACTIVE_FORMS["quadratic"](3.0, 4.0, fields.FieldParams(), fields.SCALAR)
 >>> v, gx, gy
 (12.5, 3.0, 4.0)

@@ -7,11 +7,11 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from fields.compiled import CompiledWorld, compile_world
-from fields.memory import check_memory
-from fields.potentials import Field, FieldParams, FieldSpec
-from fields.protocol import is_field
-from worlds.checks import integer, one_of
+from potnav.fields.compiled import CompiledWorld, compile_world
+from potnav.fields.memory import check_memory
+from potnav.fields.potentials import Field, FieldParams, FieldSpec
+from potnav.fields.protocol import is_field
+from potnav.worlds.checks import integer, one_of
 
 __all__ = ["PotentialGrid", "potential_grid"]
 
@@ -38,7 +38,7 @@ def potential_grid(world, params: FieldParams = FieldParams(), spec: FieldSpec =
     ``params`` and ``spec``.
 
     Examples:
-      >>> import fields
+      >>> from potnav import fields
       >>> g = fields.potential_grid("u_trap", resolution=50)
       >>> g.value.shape, g.gradient.shape
       ((50, 50), (50, 50, 2))

@@ -57,11 +57,11 @@ import scipy.sparse
 import scipy.sparse.csgraph
 import scipy.sparse.linalg
 
-from fields.compiled import CompiledWorld, compile_world
-from fields.distance import clearance_at, segments_clearance
-from fields.memory import check_memory
-from fields.protocol import FieldBase
-from worlds.checks import fail, positive
+from potnav.fields.compiled import CompiledWorld, compile_world
+from potnav.fields.distance import clearance_at, segments_clearance
+from potnav.fields.memory import check_memory
+from potnav.fields.protocol import FieldBase
+from potnav.worlds.checks import fail, positive
 
 __all__ = ["Grid", "GridParams", "GridSpec", "GridField", "harmonic", "wavefront",
            "GRID_KINDS", "DEFAULT_RESOLUTION", "wavefront_offsets"]
@@ -139,7 +139,7 @@ class GridField(FieldBase):
     :func:`harmonic` or :func:`wavefront`.
 
     Examples:
-      >>> import fields
+      >>> from potnav import fields
       >>> wf = fields.wavefront("open", resolution=0.1)
       >>> round(float(wf.potential([8.5, 8.5])), 3)  # at the goal
       0.0

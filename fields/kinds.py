@@ -1,7 +1,7 @@
 """Every field kind by name, and one builder: what the CLI's ``--field`` and the env's
 ``field=`` read.
 
->>> import fields
+>>> from potnav import fields
 >>> fields.KINDS
 ('khatib', 'gnron', 'navigation', 'harmonic', 'wavefront')
 >>> fields.make_field("navigation", "sphere_world", kappa=8.0).params.kappa
@@ -10,10 +10,10 @@
 
 from __future__ import annotations
 
-from fields.grid_fields import DEFAULT_RESOLUTION, harmonic, wavefront
-from fields.navigation import NavigationParams, navigation_function
-from fields.potentials import Field, FieldParams, FieldSpec
-from worlds.checks import fail, one_of
+from potnav.fields.grid_fields import DEFAULT_RESOLUTION, harmonic, wavefront
+from potnav.fields.navigation import NavigationParams, navigation_function
+from potnav.fields.potentials import Field, FieldParams, FieldSpec
+from potnav.worlds.checks import fail, one_of
 
 __all__ = ["KINDS", "make_field"]
 

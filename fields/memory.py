@@ -8,7 +8,7 @@ refuses what cannot fit, naming the input, instead of failing inside XLA or the 
 from __future__ import annotations
 
 import os
-from worlds.checks import ParameterError
+from potnav.worlds.checks import ParameterError
 
 __all__ = ["memory_budget", "check_memory", "format_bytes"]
 

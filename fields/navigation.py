@@ -75,11 +75,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import worlds
-from fields.compiled import compile_world
-from fields.distance import disk_distance, expand, obstacle_distances, obstacle_sum, wall_clearances
-from fields.protocol import FieldBase
-from worlds.checks import positive
+from potnav import worlds
+from potnav.fields.compiled import compile_world
+from potnav.fields.distance import disk_distance, expand, obstacle_distances, obstacle_sum, wall_clearances
+from potnav.fields.protocol import FieldBase
+from potnav.worlds.checks import positive
 
 __all__ = ["NavigationParams", "NavigationSpec", "NavigationFunction", "navigation_function"]
 
@@ -100,7 +100,7 @@ class NavigationParams(NamedTuple):
     rho_min: Any = 0.01
 
     def validate(self, dtype=None) -> "NavigationParams":
-        from fields.potentials import check_representable
+        from potnav.fields.potentials import check_representable
         for name, v in self._asdict().items():
             if isinstance(v, jax.core.Tracer):
                 return self
@@ -194,7 +194,7 @@ class NavigationFunction(FieldBase):
     :math:`\\varphi` itself.
 
     Examples:
-      >>> import fields
+      >>> from potnav import fields
       >>> nf = fields.navigation_function("sphere_world", kappa=6.0)
       >>> round(float(nf.potential([8.6, 5.0])), 6)  # the goal
       0.0

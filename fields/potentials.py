@@ -42,12 +42,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import worlds
-from fields.compiled import CompiledWorld, compile_world
-from fields.distance import expand, obstacle_distances, obstacle_sum, signed_distance, wall_clearances, workspace_distance
-from fields.forms import ATTRACTIVE_FORMS, REPULSIVE_FORMS
-from fields.protocol import FieldBase, forward_gradient
-from worlds.checks import ParameterError, boolean, fail, one_of, positive, show
+from potnav import worlds
+from potnav.fields.compiled import CompiledWorld, compile_world
+from potnav.fields.distance import expand, obstacle_distances, obstacle_sum, signed_distance, wall_clearances, workspace_distance
+from potnav.fields.forms import ATTRACTIVE_FORMS, REPULSIVE_FORMS
+from potnav.fields.protocol import FieldBase, forward_gradient
+from potnav.worlds.checks import ParameterError, boolean, fail, one_of, positive, show
 
 __all__ = ["FieldParams", "FieldSpec", "Field", "attractive", "repulsive", "potential",
            "gradient", "clearance", "evaluate_xy", "potential_xy", "gradient_xy", "value_and_gradient_xy", "value_xy", "check_representable"]
@@ -233,7 +233,7 @@ def potential(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = F
     """The total potential :math:`U_{att} + U_{rep}` at ``q`` (``[..., 2]`` → ``[...]``).
 
     Examples:
-      >>> import fields
+      >>> from potnav import fields
       >>> float(fields.potential([8.5, 5.0], fields.compile_world("u_trap")))  # the goal
       0.0
     """
@@ -256,7 +256,7 @@ def gradient(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = Fi
     ``"total"``, ``"attractive"`` or ``"repulsive"``.
 
     Examples:
-      >>> import fields
+      >>> from potnav import fields
       >>> cw = fields.compile_world("open")
       >>> [round(float(g), 6) for g in fields.gradient([7.5, 8.5], cw)]  # zeta (q - q_goal)
       [-1.0, 0.0]
@@ -287,7 +287,7 @@ class Field(FieldBase):
     over the influence distance is a ``vmap`` over ``field.params.rho0``.
 
     Examples:
-      >>> import fields
+      >>> from potnav import fields
       >>> f = fields.Field("u_trap", fields.FieldParams(rho0=0.5))
       >>> f.potential([[9.0, 5.0]]).shape
       (1,)

@@ -33,8 +33,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fields.distance import segment_obstacle_distance, signed_distance
-from worlds.checks import ParameterError, one_of, show
+from potnav.fields.distance import segment_obstacle_distance, signed_distance
+from potnav.worlds.checks import ParameterError, one_of, show
 
 __all__ = ["FieldBase", "is_field"]
 

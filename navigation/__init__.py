@@ -1,10 +1,10 @@
 """Navigation: gradient-descent planners on potential fields (``navigation.planning``, JAX)
 and trajectory timing (``navigation.timing``, NumPy/SciPy, any number of axes).
 
-The two halves load apart: ``import navigation.timing`` (or a timing name from here) loads
+The two halves load apart: ``from potnav.navigation import timing`` (or a timing name from here) loads
 no JAX; the planning names load :mod:`navigation.planning`, and JAX, on first use (PEP 562).
 
->>> import fields, navigation
+>>> from potnav import fields, navigation
 >>> r = navigation.descend(fields.Field("open"), [1.5, 1.5])
 >>> r.outcome.name
 'REACHED'
@@ -15,7 +15,7 @@ True
 
 import importlib
 
-from navigation.timing import (
+from potnav.navigation.timing import (
     BSPLINE, CATMULL_ROM, CORNERS, PROFILES, VIA_METHODS, Jump, LimitReport, PathNotClear,
     Trajectory, TrajectorySample, concatenate, cubic, linear, quintic, scurve, scurve_time, shortcut_path,
     simplify_path, time_parameterise, trajectory_clearance, trapezoidal, trapezoidal_time,
@@ -37,12 +37,12 @@ __all__ = list(_PLANNING) + [
 
 def __getattr__(name):
     if name in _PLANNING:
-        value = getattr(importlib.import_module("navigation.planning"), name)
+        value = getattr(importlib.import_module("potnav.navigation.planning"), name)
         globals()[name] = value  # once loaded, a plain attribute
         return value
     if name == "planning":
-        return importlib.import_module("navigation.planning")
-    raise AttributeError(f"module 'navigation' has no attribute {name!r}")
+        return importlib.import_module("potnav.navigation.planning")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def __dir__():

@@ -23,15 +23,18 @@ import sys
 
 import numpy as np
 
-import fields
-import navigation as nav
-import worlds
-from potnav import comparison, pipeline
+from potnav import fields
+from potnav import navigation as nav
+from potnav import worlds
+from potnav import pipeline
 from potnav.writers import jsonable
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
 #: Ctrl-C: the shell's code for SIGINT (128 + 2).
 EXIT_INTERRUPTED = 130
+
+
+_RAW = argparse.RawDescriptionHelpFormatter
 
 
 class UsageError(Exception):
@@ -183,6 +186,13 @@ def _files(summary) -> str:
 
 
 # -- commands: parse, call the pipeline, say what it did ---------------------------------------
+def _worlds_parser(sub):
+    s = sub.add_parser("worlds", parents=[_common()], help="list the built-in worlds",
+                       description="The built-in worlds: name, obstacles, what each demonstrates.",
+                       epilog="examples:\n  potnav worlds\n  potnav worlds --json", formatter_class=_RAW)
+    s.set_defaults(run=cmd_worlds)
+
+
 def cmd_worlds(args):
     summary = pipeline.worlds_table()
     if not args.json and not args.quiet:
@@ -193,11 +203,39 @@ def cmd_worlds(args):
     return summary
 
 
+def _field_parser(sub):
+    s = sub.add_parser("field", parents=[_common()], help="plot a world's potential",
+                       description="Contours (or a heat map) of the potential and its negative "
+                       "gradient, the obstacles with their influence band, start and goal; "
+                       "optionally descent paths coloured by outcome and the minima atlas.",
+                       epilog="examples:\n  potnav field u_trap\n  potnav field u_trap --paths 20 "
+                       "--minima\n  potnav field my_world.json --part repulsive --rho0 0.5 --svg",
+                       formatter_class=_RAW)
+    _world_arg(s)
+    f = pipeline.field
+    s.add_argument("--part", choices=fields.PARTS, default=_default(f, "part"))
+    s.add_argument("--style", choices=pipeline.STYLES, default=_default(f, "style"))
+    s.add_argument("--resolution", type=_integer("--resolution", 2, 2000),
+                   default=_default(f, "resolution"),
+                   help=f"grid points along the longer side (default {_default(f, 'resolution')})")
+    s.add_argument("--paths", type=_integer("--paths", 0, 10_000), default=_default(f, "paths"),
+                   help="overlay descent paths from N starts (the world's and N-1 random ones)")
+    s.add_argument("--minima", action="store_true",
+                   help="mark local minima, saddles and stalls, colour the basins of attraction")
+    s.add_argument("--minima-resolution", type=_integer("--minima-resolution", 3, 301),
+                   default=_default(f, "atlas_resolution"),
+                   help="starts per side of the minima atlas grid (default "
+                   f"{_default(f, 'atlas_resolution')})")
+    _field_args(s)
+    _descent_args(s, escapes=False)
+    s.set_defaults(run=cmd_field)
+
+
 def cmd_field(args):
     d = _descent(args)
     s = pipeline.field(_world(args), **_field(args), part=args.part, resolution=args.resolution,
-                       style=args.style, paths=args.paths, minima=args.minima,
-                       minima_resolution=args.minima_resolution, descent=d["descent"],
+                       style=args.style, paths=args.paths, atlas=args.minima,
+                       atlas_resolution=args.minima_resolution, descent=d["descent"],
                        config=d["config"], seed=args.seed, out_dir=args.out_dir, svg=args.svg,
                        progress=_progress(args, "minima") if args.minima else None)
     _say(args, f"{s['world']}: {s['part']} potential on {s['grid'][0]}x{s['grid'][1]} points, min {s['potential_min']:.3g}, "
@@ -205,6 +243,37 @@ def cmd_field(args):
          + (f"; {len(s.get('critical_points', []))} critical points" if args.minima else "")
          + (f"; paths: {s['outcomes']}" if args.paths else "") + _files(s))
     return s
+
+
+def _plan_run_parsers(sub):
+    """``plan`` and ``run``: the same options, ``run`` adds its own."""
+    for name, fn, helptext, desc, ex in [
+        ("plan", cmd_plan, "descend, then time the path",
+         "Gradient descent from the world's start, then a timing law along the path. Writes "
+         "path.csv, trajectory.csv, plan.json and plan.png (the path over the field beside "
+         "position, velocity and acceleration against time).",
+         "examples:\n  potnav plan corridor --start 1,5.3\n  potnav plan u_trap --escapes 8 "
+         "--max-steps 20000 --shortcut 0.05"),
+        ("run", cmd_run, "plan, then execute on the Pymunk robot",
+         "plan, then execution on the Pymunk point robot with a PD plus feed-forward tracker. "
+         "Adds execution.csv, run.png (executed over planned, tracking error), run.json with "
+         "the tracking error and contacts, and optionally run.gif.",
+         "examples:\n  potnav run open\n  potnav run u_trap --escapes 8 --max-steps 20000 "
+         "--shortcut 0.05 --gif")]:
+        s = sub.add_parser(name, parents=[_common()], help=helptext, description=desc, epilog=ex,
+                           formatter_class=_RAW)
+        _world_arg(s)
+        s.add_argument("--start", type=_point("--start"), help="start X,Y, m (default the world's)")
+        s.add_argument("--goal", type=_point("--goal"), help="goal X,Y, m (default the world's)")
+        if name == "run":
+            tol = _default(pipeline.run, "goal_tolerance")
+            s.add_argument("--gif", action="store_true", help="also write an animation, run.gif")
+            s.add_argument("--goal-tolerance", type=_positive("--goal-tolerance"), default=tol,
+                           help=f"how near the goal the robot must end, m (default {tol:g})")
+        _field_args(s)
+        _descent_args(s)
+        _timing_args(s)
+        s.set_defaults(run=fn)
 
 
 def cmd_plan(args):
@@ -230,6 +299,44 @@ def cmd_run(args):
          f"tracking max {s['tracking']['max_error'] * 1000:.2f} mm, {len(s['contacts'])} contacts"
          + _files(s))
     return s
+
+
+def _sweep_parser(sub):
+    s = sub.add_parser("sweep", parents=[_common()], help="outcomes over step size x influence distance",
+                       description="Batched descents from many starts for every step size and "
+                       "influence distance. Writes sweep.csv (one row per cell), sweep.json and "
+                       "sweep.png (success rate, mean path length, outcome shares). Safeguard off "
+                       "by default, so that too-large steps show their collisions.",
+                       epilog="examples:\n  potnav sweep narrow_gap\n  potnav sweep u_trap "
+                       "--step-size 0.001:0.5:10 --influence 0.1:2:10 --log step --starts 64\n  "
+                       "potnav sweep u_trap --starts 4096 --checkpoint runs/u_trap  (rerun to resume)",
+                       formatter_class=_RAW)
+    _world_arg(s)
+    f, dc = pipeline.sweep, _default(pipeline.sweep, "config")
+    steps, infl = pipeline.SWEEP_STEP_SIZES, pipeline.SWEEP_INFLUENCES
+    s.add_argument("--step-size", dest="step_size_range", type=_range("--step-size", lo_limit=1e-9),
+                   default=steps, help="LO:HI:N step sizes (default %g:%g:%d)" % steps)
+    s.add_argument("--influence", "--kappa-range", dest="influence_range", type=_range("--influence"),
+                   default=None, help="LO:HI:N values of the field's swept parameter: influence "
+                   "distances, m (default %g:%g:%d), or kappas of --field navigation (default "
+                   "%g:%g:%d); none for a grid field" % (infl + pipeline.SWEEP_KAPPAS))
+    s.add_argument("--log", action="append", choices=("step", "influence"), default=[],
+                   help="log spacing for an axis (repeatable)")
+    s.add_argument("--starts", type=_integer("--starts", 1, 100_000), default=_default(f, "starts"),
+                   help=f"starts per cell: the world's and N-1 random (default {_default(f, 'starts')})")
+    s.add_argument("--start-radius", type=_positive("--start-radius"),
+                   default=_default(f, "start_radius"),
+                   help="draw the random starts within this many metres of the world's start "
+                   "(default: anywhere in free space)")
+    s.add_argument("--method", choices=nav.METHODS, default=dc.method)
+    s.add_argument("--max-steps", type=_integer("--max-steps", 1, MAX_STEPS), default=dc.max_steps)
+    s.add_argument("--safeguard", action="store_true", default=dc.safeguard,
+                   help="cap steps by the clearance")
+    s.add_argument("--checkpoint", metavar="DIR", default=None,
+                   help="keep each finished chunk in DIR; a rerun with the same DIR and inputs "
+                   "resumes where it stopped (a DIR of other inputs is refused)")
+    _field_args(s, rho0=False)
+    s.set_defaults(run=cmd_sweep)
 
 
 def cmd_sweep(args):
@@ -258,6 +365,23 @@ def cmd_sweep(args):
     return s
 
 
+def _minima_parser(sub):
+    s = sub.add_parser("minima", parents=[_common()], help="the minima atlas: critical points and basins",
+                       description="Descends from a grid of starts, clusters where they stop and "
+                       "classifies each point by its Hessian (goal, local minimum, saddle), or "
+                       "as a stall where the gradient does not vanish (descents pressed against "
+                       "an obstacle, a wall or a joint stop). Prints the table; writes "
+                       "minima.csv, minima.json and a basin figure.",
+                       epilog="examples:\n  potnav minima u_trap\n  potnav minima saddle --resolution 41",
+                       formatter_class=_RAW)
+    _world_arg(s)
+    res = _default(pipeline.minima, "resolution")
+    s.add_argument("--resolution", type=_integer("--resolution", 3, 301), default=res,
+                   help=f"starts per side of the grid (default {res})")
+    _field_args(s)
+    s.set_defaults(run=cmd_minima)
+
+
 def cmd_minima(args):
     s = pipeline.minima(_world(args), resolution=args.resolution, **_field(args),
                         out_dir=args.out_dir, svg=args.svg, progress=_progress(args, "minima"))
@@ -282,6 +406,55 @@ def cmd_minima(args):
 _KINDS_ONLY = (("kinds", "--kinds"), ("starts", "--starts"), ("atlas_resolution", "--atlas-resolution"),
                ("kappa", "--kappa"), ("grid_resolution", "--grid-resolution"))
 _PLANNERS_ONLY = (("pairs", "--pairs"), ("time_budget", "--time-budget"))
+
+
+def _compare_parser(sub):
+    s = sub.add_parser("compare", parents=[_common()],
+                       help="every field kind, or every planner, side by side",
+                       description="For every field kind on the world: the local minima the "
+                       "atlas finds, the success rate of descents (normalised steps, safeguard "
+                       "on) from seeded free starts, their mean path length relative to the "
+                       "shortest collision-free path (a fine wavefront), and the build and "
+                       "descent times. Prints the table; writes compare.csv, compare.json and "
+                       "compare_<world>.png. With --planners (or --worlds): every planner "
+                       "(descent on each field, with escapes, CHOMP, the notes' optimisation, "
+                       "OMPL's RRT, RRT-Connect, RRT* and PRM) over seeded start-goal pairs at "
+                       "one time budget per plan: success rate, path length over the shortest, "
+                       "least clearance, the integral of squared acceleration of the timed path "
+                       "and the planning time; writes planners.csv, planners.json and "
+                       "planners_<world>.png (planners_all.csv with --worlds).",
+                       epilog="examples:\n  potnav compare u_trap\n  potnav compare maze "
+                       "--kinds khatib wavefront --starts 64 --json\n  potnav compare bugtrap "
+                       "--planners all\n  potnav compare u_trap --planners descent chomp_line "
+                       "rrt_connect --pairs 8\n  potnav compare --worlds all --pairs 4",
+                       formatter_class=_RAW)
+    _world_arg(s)
+    f = pipeline.compare
+    s.add_argument("--kinds", nargs="+", choices=fields.KINDS, default=None,
+                   help="the kinds to compare (default: all)")
+    s.add_argument("--starts", type=_integer("--starts", 1, 100_000), default=None,
+                   help=f"seeded free starts (default {_default(f, 'starts')})")
+    s.add_argument("--atlas-resolution", type=_integer("--atlas-resolution", 3, 301),
+                   default=None,
+                   help=f"starts per side of the atlas grid (default {_default(f, 'atlas_resolution')})")
+    g = s.add_argument_group("planners")
+    g.add_argument("--planners", nargs="+", choices=("all",) + pipeline.PLANNERS, default=None,
+                   help="compare these planners (all: every one) instead of the field kinds")
+    g.add_argument("--worlds", nargs="+", default=None, metavar="WORLD",
+                   help="compare the planners on these worlds (names, files or random:SEED; "
+                   f"all: every built-in and {pipeline.RANDOM_WORLDS} seeded random worlds) "
+                   "in one summary table")
+    cp = pipeline.compare_planners
+    g.add_argument("--pairs", type=_integer("--pairs", 1, 10_000), default=None,
+                   help=f"seeded start-goal pairs per world (default {_default(cp, 'pairs')}; "
+                   f"{_default(pipeline.compare_worlds, 'pairs')} with --worlds)")
+    lo, hi = pipeline.TIME_BUDGET
+    g.add_argument("--time-budget", type=_positive("--time-budget", lo=lo, hi=hi), default=None,
+                   help=f"seconds per plan, for every planner, from {lo:g} to {hi:g} "
+                   f"(default {_default(cp, 'time_budget')})")
+    g = s.add_argument_group("field")
+    _kind_args(g)
+    s.set_defaults(run=cmd_compare, field=None)
 
 
 def cmd_compare(args):
@@ -318,21 +491,21 @@ def cmd_compare(args):
 
 def _compare_planners(args):
     """``potnav compare WORLD --planners ...`` and ``potnav compare --worlds ...``."""
-    planners = comparison.PLANNERS if not args.planners or args.planners == ["all"] \
+    planners = pipeline.PLANNERS if not args.planners or args.planners == ["all"] \
         else tuple(args.planners)
     kw = dict(planners=planners, seed=args.seed, out_dir=args.out_dir,
               time_budget=(args.time_budget if args.time_budget is not None
-                           else _default(comparison.compare_planners, "time_budget")))
+                           else _default(pipeline.compare_planners, "time_budget")))
     if args.pairs is not None:
         kw["pairs"] = args.pairs
     if args.worlds:
         if args.world is not None or args.world_file is not None:
             raise UsageError("potnav compare: give a WORLD or --worlds, not both")
         listed = None if args.worlds == ["all"] else args.worlds
-        s = comparison.compare_worlds(listed, progress=_progress(args, "compare"), **kw)
+        s = pipeline.compare_worlds(listed, progress=_progress(args, "compare"), **kw)
         where = f"{len(s['worlds'])} worlds"
     else:
-        s = comparison.compare_planners(_world(args), progress=_progress(args, "compare"),
+        s = pipeline.compare_planners(_world(args), progress=_progress(args, "compare"),
                                         svg=args.svg, **kw)
         where = s["world"]
     if not args.json and not args.quiet:
@@ -346,6 +519,36 @@ def _compare_planners(args):
     _say(args, f"{where}: {len(s['planners'])} planners compared over {s['pairs']} start-goal "
          f"pairs, {s['time_budget']:g} s budget per plan" + _files(s))
     return s
+
+
+def _train_parser(sub):
+    s = sub.add_parser("train", parents=[_common()], help="train a PPO agent on the JAX twin",
+                       description="Trains a policy with PPO on the JAX twin of the world's env "
+                       "(random free starts, the world's goal; thousands of envs in one compiled "
+                       "call). Writes policy.npz, curve.csv (success rate and return against "
+                       "environment steps), learning_curve.png and train.json. Judge it in the "
+                       "Pymunk env with potnav evaluate.",
+                       epilog="examples:\n  potnav train open --steps 1000000\n  potnav train u_trap "
+                       "--steps 20000000 --out-dir out/u_trap", formatter_class=_RAW)
+    _world_arg(s)
+    f = pipeline.train
+    s.add_argument("--steps", type=_integer("--steps", 1, 10**11), default=_default(f, "steps"),
+                   help=f"environment steps in all (default {_default(f, 'steps'):,})")
+    s.add_argument("--envs", type=_integer("--envs", 1, 1_000_000), default=_default(f, "num_envs"),
+                   help=f"envs stepped together (default {_default(f, 'num_envs')})")
+    s.add_argument("--max-episode-steps", type=_integer("--max-episode-steps", 1, 10**6),
+                   default=_default(f, "max_episode_steps"),
+                   help=f"steps before an episode is truncated (default {_default(f, 'max_episode_steps')})")
+    s.add_argument("--collision-penalty", type=_positive("--collision-penalty", zero=True),
+                   default=_default(f, "collision_penalty"),
+                   help=f"reward lost per step in contact (default {_default(f, 'collision_penalty')}; "
+                   "the env's own 1.0 makes PPO keep still near walls)")
+    s.add_argument("--gradient-obs", action="store_true", help="observe the potential's -grad U")
+    s.add_argument("--resume", metavar="POLICY", default=None,
+                   help="go on training from this policy.npz (same world and observation)")
+    s.add_argument("--rays", type=_integer("--rays", 0, 1024), default=0,
+                   help="rays of the range scan observed (default 0)")
+    s.set_defaults(run=cmd_train)
 
 
 def cmd_train(args):
@@ -368,6 +571,44 @@ def cmd_train(args):
 
 _ARM_TASK_OPTIONS = (("arm", "ARM"), ("from_", "--from"), ("to", "--to"), ("profile", "--profile"),
                      ("v_max", "--v-max"), ("a_max", "--a-max"), ("j_max", "--j-max"), ("segments", "--segments"))
+
+
+def _arm_parser(sub):
+    s = sub.add_parser("arm", parents=[_common()], help="arms: joint vs task space, the C-space field",
+                       description="Joint space against task space for an arm (the notes' figures 5.4-5.6): "
+                       "every joint at its rate (non-normalised), all together (normalised), and the hand "
+                       "on a straight line with IK at each sample, with the task-space problems labelled. "
+                       "Prints the joint angles at the samples; writes joints.csv, arm.json and "
+                       "arm_<arm>.png. With --cspace: the C-space potential of a 2R arm in its world, its "
+                       "minima atlas, descents and their execution on the Pymunk arm (arm_cspace.json, "
+                       "cspace_<world>.png). Angles in degrees.",
+                       epilog="examples:\n  potnav arm\n  potnav arm lab\n  potnav arm 2r --from 20 30 "
+                       "--to 40 80 --profile trapezoidal\n  potnav arm --cspace arm_post --gif",
+                       formatter_class=_RAW)
+    from potnav import arms as _arms
+    s.add_argument("arm", nargs="?", default=None, choices=list(_arms.MODELS),
+                   help="the arm (default 2r: the notes' 2-DOF arm)")
+    s.add_argument("--from", dest="from_", type=float, nargs="+", default=None,
+                   help="start joint angles, deg (default: the notes' example)")
+    s.add_argument("--to", type=float, nargs="+", default=None, help="end joint angles, deg")
+    s.add_argument("--profile", default=None, choices=list(_arms.JOINT_PROFILES),
+                   help="the timing profile per joint and along the line (default linear: the notes')")
+    for flag, dest, words in (("--v-max", "v_max", "joint rate limit, deg/s"),
+                              ("--a-max", "a_max", "joint acceleration limit, deg/s²"),
+                              ("--j-max", "j_max", "joint jerk limit of scurve, deg/s³")):
+        d = _default(pipeline.arm, dest)
+        s.add_argument(flag, dest=dest, type=_positive(flag), default=None,
+                       help=f"{words} (default {d:g})")
+    s.add_argument("--segments", type=_integer("--segments", 1, 10_000), default=None,
+                   help="segments of the straight line (default 5 for 2r, 10 otherwise, as the notes)")
+    s.add_argument("--cspace", nargs="?", const="arm_post", default=None, choices=list(_arms.ARM_WORLDS),
+                   help="the C-space field of the 2R arm in this arm world (default arm_post)")
+    s.add_argument("--start", type=float, nargs=2, default=None, help="with --cspace: the start, deg")
+    res = _default(pipeline.arm_cspace, "resolution")
+    s.add_argument("--resolution", type=_integer("--resolution", 3, 301), default=None,
+                   help=f"with --cspace: atlas starts per side (default {res})")
+    s.add_argument("--gif", action="store_true", help="also write the motion as a GIF")
+    s.set_defaults(run=cmd_arm)
 
 
 def cmd_arm(args):
@@ -412,6 +653,23 @@ def cmd_arm(args):
     return s
 
 
+def _evaluate_parser(sub):
+    s = sub.add_parser("evaluate", parents=[_common()],
+                       help="run a trained policy in the Pymunk env beside GradientPolicy",
+                       description="Runs a policy from potnav train in the Pymunk env (the twin "
+                       "trained, the original judges) from seeded random free starts, beside "
+                       "GradientPolicy on the same starts. Prints the success rates; writes "
+                       "evaluate.json and policies.png (the paths over the field).",
+                       epilog="examples:\n  potnav evaluate out/policy.npz\n  potnav evaluate "
+                       "out/u_trap/policy.npz --episodes 200", formatter_class=_RAW)
+    s.add_argument("policy", nargs="?", help="policy.npz written by potnav train")
+    s.add_argument("--world", default=None, help="the world (default: the one it was trained on)")
+    s.add_argument("--episodes", type=_integer("--episodes", 1, 100_000), default=100,
+                   help="seeded episodes per policy (default 100)")
+    s.add_argument("--no-baseline", action="store_true", help="skip GradientPolicy")
+    s.set_defaults(run=cmd_evaluate)
+
+
 def cmd_evaluate(args):
     if not args.policy:
         raise UsageError("potnav evaluate: give the policy file (policy.npz from potnav train)")
@@ -427,6 +685,17 @@ def cmd_evaluate(args):
     return s
 
 
+def _demo_parser(sub):
+    s = sub.add_parser("demo", parents=[_common("figures")], help="render the gallery",
+                       description="The whole pipeline on built-in worlds: writes the gallery "
+                       "(worlds, u_trap's minima, corridor's oscillation, a sweep, a timed plan, "
+                       "an executed run) into --out-dir (default figures/).",
+                       epilog="examples:\n  potnav demo\n  potnav demo --out-dir /tmp/gallery",
+                       formatter_class=_RAW)
+    _field_args(s, kinds=False)
+    s.set_defaults(run=cmd_demo)
+
+
 def cmd_demo(args):
     """The gallery (see :func:`potnav.pipeline.demo`)."""
     show, done = _progress(args, "demo"), []
@@ -440,7 +709,7 @@ def cmd_demo(args):
     return s
 
 
-# -- the parser ------------------------------------------------------------------------------
+# -- the parsers' pieces ------------------------------------------------------------------------------
 def _default(fn, name):
     """The default of keyword ``name`` of the pipeline function ``fn``: one source."""
     return inspect.signature(fn).parameters[name].default
@@ -544,256 +813,17 @@ def _common(out_dir="out"):
     return common
 
 
+#: The commands' parsers, in the order of ``potnav --help``; each sits beside its command.
+_PARSERS = (_worlds_parser, _field_parser, _plan_run_parsers, _sweep_parser, _minima_parser, _compare_parser, _train_parser, _evaluate_parser, _arm_parser, _demo_parser)
+
+
 def build_parser():
-    raw = argparse.RawDescriptionHelpFormatter
+    """The ``potnav`` parser: every command's, assembled."""
     p = _Parser(prog="potnav", description="Potential-field navigation sandbox: fields, descent "
                 "planners and their failures, timing, execution on a Pymunk robot.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    s = sub.add_parser("worlds", parents=[_common()], help="list the built-in worlds",
-                       description="The built-in worlds: name, obstacles, what each demonstrates.",
-                       epilog="examples:\n  potnav worlds\n  potnav worlds --json", formatter_class=raw)
-    s.set_defaults(run=cmd_worlds)
-
-    s = sub.add_parser("field", parents=[_common()], help="plot a world's potential",
-                       description="Contours (or a heat map) of the potential and its negative "
-                       "gradient, the obstacles with their influence band, start and goal; "
-                       "optionally descent paths coloured by outcome and the minima atlas.",
-                       epilog="examples:\n  potnav field u_trap\n  potnav field u_trap --paths 20 "
-                       "--minima\n  potnav field my_world.json --part repulsive --rho0 0.5 --svg",
-                       formatter_class=raw)
-    _world_arg(s)
-    f = pipeline.field
-    s.add_argument("--part", choices=fields.PARTS, default=_default(f, "part"))
-    s.add_argument("--style", choices=pipeline.STYLES, default=_default(f, "style"))
-    s.add_argument("--resolution", type=_integer("--resolution", 2, 2000),
-                   default=_default(f, "resolution"),
-                   help=f"grid points along the longer side (default {_default(f, 'resolution')})")
-    s.add_argument("--paths", type=_integer("--paths", 0, 10_000), default=_default(f, "paths"),
-                   help="overlay descent paths from N starts (the world's and N-1 random ones)")
-    s.add_argument("--minima", action="store_true",
-                   help="mark local minima, saddles and stalls, colour the basins of attraction")
-    s.add_argument("--minima-resolution", type=_integer("--minima-resolution", 3, 301),
-                   default=_default(f, "minima_resolution"),
-                   help="starts per side of the minima atlas grid (default "
-                   f"{_default(f, 'minima_resolution')})")
-    _field_args(s)
-    _descent_args(s, escapes=False)
-    s.set_defaults(run=cmd_field)
-
-    for name, fn, helptext, desc, ex in [
-        ("plan", cmd_plan, "descend, then time the path",
-         "Gradient descent from the world's start, then a timing law along the path. Writes "
-         "path.csv, trajectory.csv, plan.json and plan.png (the path over the field beside "
-         "position, velocity and acceleration against time).",
-         "examples:\n  potnav plan corridor --start 1,5.3\n  potnav plan u_trap --escapes 8 "
-         "--max-steps 20000 --shortcut 0.05"),
-        ("run", cmd_run, "plan, then execute on the Pymunk robot",
-         "plan, then execution on the Pymunk point robot with a PD plus feed-forward tracker. "
-         "Adds execution.csv, run.png (executed over planned, tracking error), run.json with "
-         "the tracking error and contacts, and optionally run.gif.",
-         "examples:\n  potnav run open\n  potnav run u_trap --escapes 8 --max-steps 20000 "
-         "--shortcut 0.05 --gif")]:
-        s = sub.add_parser(name, parents=[_common()], help=helptext, description=desc, epilog=ex,
-                           formatter_class=raw)
-        _world_arg(s)
-        s.add_argument("--start", type=_point("--start"), help="start X,Y, m (default the world's)")
-        s.add_argument("--goal", type=_point("--goal"), help="goal X,Y, m (default the world's)")
-        if name == "run":
-            tol = _default(pipeline.run, "goal_tolerance")
-            s.add_argument("--gif", action="store_true", help="also write an animation, run.gif")
-            s.add_argument("--goal-tolerance", type=_positive("--goal-tolerance"), default=tol,
-                           help=f"how near the goal the robot must end, m (default {tol:g})")
-        _field_args(s)
-        _descent_args(s)
-        _timing_args(s)
-        s.set_defaults(run=fn)
-
-    s = sub.add_parser("sweep", parents=[_common()], help="outcomes over step size x influence distance",
-                       description="Batched descents from many starts for every step size and "
-                       "influence distance. Writes sweep.csv (one row per cell), sweep.json and "
-                       "sweep.png (success rate, mean path length, outcome shares). Safeguard off "
-                       "by default, so that too-large steps show their collisions.",
-                       epilog="examples:\n  potnav sweep narrow_gap\n  potnav sweep u_trap "
-                       "--step-size 0.001:0.5:10 --influence 0.1:2:10 --log step --starts 64\n  "
-                       "potnav sweep u_trap --starts 4096 --checkpoint runs/u_trap  (rerun to resume)",
-                       formatter_class=raw)
-    _world_arg(s)
-    f, dc = pipeline.sweep, _default(pipeline.sweep, "config")
-    steps, infl = pipeline.SWEEP_STEP_SIZES, pipeline.SWEEP_INFLUENCES
-    s.add_argument("--step-size", dest="step_size_range", type=_range("--step-size", lo_limit=1e-9),
-                   default=steps, help="LO:HI:N step sizes (default %g:%g:%d)" % steps)
-    s.add_argument("--influence", "--kappa-range", dest="influence_range", type=_range("--influence"),
-                   default=None, help="LO:HI:N values of the field's swept parameter: influence "
-                   "distances, m (default %g:%g:%d), or kappas of --field navigation (default "
-                   "%g:%g:%d); none for a grid field" % (infl + pipeline.SWEEP_KAPPAS))
-    s.add_argument("--log", action="append", choices=("step", "influence"), default=[],
-                   help="log spacing for an axis (repeatable)")
-    s.add_argument("--starts", type=_integer("--starts", 1, 100_000), default=_default(f, "starts"),
-                   help=f"starts per cell: the world's and N-1 random (default {_default(f, 'starts')})")
-    s.add_argument("--start-radius", type=_positive("--start-radius"),
-                   default=_default(f, "start_radius"),
-                   help="draw the random starts within this many metres of the world's start "
-                   "(default: anywhere in free space)")
-    s.add_argument("--method", choices=nav.METHODS, default=dc.method)
-    s.add_argument("--max-steps", type=_integer("--max-steps", 1, MAX_STEPS), default=dc.max_steps)
-    s.add_argument("--safeguard", action="store_true", default=dc.safeguard,
-                   help="cap steps by the clearance")
-    s.add_argument("--checkpoint", metavar="DIR", default=None,
-                   help="keep each finished chunk in DIR; a rerun with the same DIR and inputs "
-                   "resumes where it stopped (a DIR of other inputs is refused)")
-    _field_args(s, rho0=False)
-    s.set_defaults(run=cmd_sweep)
-
-    s = sub.add_parser("minima", parents=[_common()], help="the minima atlas: critical points and basins",
-                       description="Descends from a grid of starts, clusters where they stop and "
-                       "classifies each point by its Hessian (goal, local minimum, saddle), or "
-                       "as a stall where the gradient does not vanish (descents pressed against "
-                       "an obstacle, a wall or a joint stop). Prints the table; writes "
-                       "minima.csv, minima.json and a basin figure.",
-                       epilog="examples:\n  potnav minima u_trap\n  potnav minima saddle --resolution 41",
-                       formatter_class=raw)
-    _world_arg(s)
-    res = _default(pipeline.minima, "resolution")
-    s.add_argument("--resolution", type=_integer("--resolution", 3, 301), default=res,
-                   help=f"starts per side of the grid (default {res})")
-    _field_args(s)
-    s.set_defaults(run=cmd_minima)
-
-    s = sub.add_parser("compare", parents=[_common()],
-                       help="every field kind, or every planner, side by side",
-                       description="For every field kind on the world: the local minima the "
-                       "atlas finds, the success rate of descents (normalised steps, safeguard "
-                       "on) from seeded free starts, their mean path length relative to the "
-                       "shortest collision-free path (a fine wavefront), and the build and "
-                       "descent times. Prints the table; writes compare.csv, compare.json and "
-                       "compare_<world>.png. With --planners (or --worlds): every planner "
-                       "(descent on each field, with escapes, CHOMP, the notes' optimisation, "
-                       "OMPL's RRT, RRT-Connect, RRT* and PRM) over seeded start-goal pairs at "
-                       "one time budget per plan: success rate, path length over the shortest, "
-                       "least clearance, the integral of squared acceleration of the timed path "
-                       "and the planning time; writes planners.csv, planners.json and "
-                       "planners_<world>.png (planners_all.csv with --worlds).",
-                       epilog="examples:\n  potnav compare u_trap\n  potnav compare maze "
-                       "--kinds khatib wavefront --starts 64 --json\n  potnav compare bugtrap "
-                       "--planners all\n  potnav compare u_trap --planners descent chomp_line "
-                       "rrt_connect --pairs 8\n  potnav compare --worlds all --pairs 4",
-                       formatter_class=raw)
-    _world_arg(s)
-    f = pipeline.compare
-    s.add_argument("--kinds", nargs="+", choices=fields.KINDS, default=None,
-                   help="the kinds to compare (default: all)")
-    s.add_argument("--starts", type=_integer("--starts", 1, 100_000), default=None,
-                   help=f"seeded free starts (default {_default(f, 'starts')})")
-    s.add_argument("--atlas-resolution", type=_integer("--atlas-resolution", 3, 301),
-                   default=None,
-                   help=f"starts per side of the atlas grid (default {_default(f, 'atlas_resolution')})")
-    g = s.add_argument_group("planners")
-    g.add_argument("--planners", nargs="+", choices=("all",) + comparison.PLANNERS, default=None,
-                   help="compare these planners (all: every one) instead of the field kinds")
-    g.add_argument("--worlds", nargs="+", default=None, metavar="WORLD",
-                   help="compare the planners on these worlds (names, files or random:SEED; "
-                   f"all: every built-in and {comparison.RANDOM_WORLDS} seeded random worlds) "
-                   "in one summary table")
-    cp = comparison.compare_planners
-    g.add_argument("--pairs", type=_integer("--pairs", 1, 10_000), default=None,
-                   help=f"seeded start-goal pairs per world (default {_default(cp, 'pairs')}; "
-                   f"{_default(comparison.compare_worlds, 'pairs')} with --worlds)")
-    lo, hi = comparison.TIME_BUDGET
-    g.add_argument("--time-budget", type=_positive("--time-budget", lo=lo, hi=hi), default=None,
-                   help=f"seconds per plan, for every planner, from {lo:g} to {hi:g} "
-                   f"(default {_default(cp, 'time_budget')})")
-    g = s.add_argument_group("field")
-    _kind_args(g)
-    s.set_defaults(run=cmd_compare, field=None)
-
-    s = sub.add_parser("train", parents=[_common()], help="train a PPO agent on the JAX twin",
-                       description="Trains a policy with PPO on the JAX twin of the world's env "
-                       "(random free starts, the world's goal; thousands of envs in one compiled "
-                       "call). Writes policy.npz, curve.csv (success rate and return against "
-                       "environment steps), learning_curve.png and train.json. Judge it in the "
-                       "Pymunk env with potnav evaluate.",
-                       epilog="examples:\n  potnav train open --steps 1000000\n  potnav train u_trap "
-                       "--steps 20000000 --out-dir out/u_trap", formatter_class=raw)
-    _world_arg(s)
-    f = pipeline.train
-    s.add_argument("--steps", type=_integer("--steps", 1, 10**11), default=_default(f, "steps"),
-                   help=f"environment steps in all (default {_default(f, 'steps'):,})")
-    s.add_argument("--envs", type=_integer("--envs", 1, 1_000_000), default=_default(f, "num_envs"),
-                   help=f"envs stepped together (default {_default(f, 'num_envs')})")
-    s.add_argument("--max-episode-steps", type=_integer("--max-episode-steps", 1, 10**6),
-                   default=_default(f, "max_episode_steps"),
-                   help=f"steps before an episode is truncated (default {_default(f, 'max_episode_steps')})")
-    s.add_argument("--collision-penalty", type=_positive("--collision-penalty", zero=True),
-                   default=_default(f, "collision_penalty"),
-                   help=f"reward lost per step in contact (default {_default(f, 'collision_penalty')}; "
-                   "the env's own 1.0 makes PPO keep still near walls)")
-    s.add_argument("--gradient-obs", action="store_true", help="observe the potential's -grad U")
-    s.add_argument("--resume", metavar="POLICY", default=None,
-                   help="go on training from this policy.npz (same world and observation)")
-    s.add_argument("--rays", type=_integer("--rays", 0, 1024), default=0,
-                   help="rays of the range scan observed (default 0)")
-    s.set_defaults(run=cmd_train)
-
-    s = sub.add_parser("evaluate", parents=[_common()],
-                       help="run a trained policy in the Pymunk env beside GradientPolicy",
-                       description="Runs a policy from potnav train in the Pymunk env (the twin "
-                       "trained, the original judges) from seeded random free starts, beside "
-                       "GradientPolicy on the same starts. Prints the success rates; writes "
-                       "evaluate.json and policies.png (the paths over the field).",
-                       epilog="examples:\n  potnav evaluate out/policy.npz\n  potnav evaluate "
-                       "out/u_trap/policy.npz --episodes 200", formatter_class=raw)
-    s.add_argument("policy", nargs="?", help="policy.npz written by potnav train")
-    s.add_argument("--world", default=None, help="the world (default: the one it was trained on)")
-    s.add_argument("--episodes", type=_integer("--episodes", 1, 100_000), default=100,
-                   help="seeded episodes per policy (default 100)")
-    s.add_argument("--no-baseline", action="store_true", help="skip GradientPolicy")
-    s.set_defaults(run=cmd_evaluate)
-
-    s = sub.add_parser("arm", parents=[_common()], help="arms: joint vs task space, the C-space field",
-                       description="Joint space against task space for an arm (the notes' figures 5.4-5.6): "
-                       "every joint at its rate (non-normalised), all together (normalised), and the hand "
-                       "on a straight line with IK at each sample, with the task-space problems labelled. "
-                       "Prints the joint angles at the samples; writes joints.csv, arm.json and "
-                       "arm_<arm>.png. With --cspace: the C-space potential of a 2R arm in its world, its "
-                       "minima atlas, descents and their execution on the Pymunk arm (arm_cspace.json, "
-                       "cspace_<world>.png). Angles in degrees.",
-                       epilog="examples:\n  potnav arm\n  potnav arm lab\n  potnav arm 2r --from 20 30 "
-                       "--to 40 80 --profile trapezoidal\n  potnav arm --cspace arm_post --gif",
-                       formatter_class=raw)
-    import arms as _arms
-    s.add_argument("arm", nargs="?", default=None, choices=list(_arms.MODELS),
-                   help="the arm (default 2r: the notes' 2-DOF arm)")
-    s.add_argument("--from", dest="from_", type=float, nargs="+", default=None,
-                   help="start joint angles, deg (default: the notes' example)")
-    s.add_argument("--to", type=float, nargs="+", default=None, help="end joint angles, deg")
-    s.add_argument("--profile", default=None, choices=list(_arms.JOINT_PROFILES),
-                   help="the timing profile per joint and along the line (default linear: the notes')")
-    for flag, dest, words in (("--v-max", "v_max", "joint rate limit, deg/s"),
-                              ("--a-max", "a_max", "joint acceleration limit, deg/s²"),
-                              ("--j-max", "j_max", "joint jerk limit of scurve, deg/s³")):
-        d = _default(pipeline.arm, dest)
-        s.add_argument(flag, dest=dest, type=_positive(flag), default=None,
-                       help=f"{words} (default {d:g})")
-    s.add_argument("--segments", type=_integer("--segments", 1, 10_000), default=None,
-                   help="segments of the straight line (default 5 for 2r, 10 otherwise, as the notes)")
-    s.add_argument("--cspace", nargs="?", const="arm_post", default=None, choices=list(_arms.ARM_WORLDS),
-                   help="the C-space field of the 2R arm in this arm world (default arm_post)")
-    s.add_argument("--start", type=float, nargs=2, default=None, help="with --cspace: the start, deg")
-    res = _default(pipeline.arm_cspace, "resolution")
-    s.add_argument("--resolution", type=_integer("--resolution", 3, 301), default=None,
-                   help=f"with --cspace: atlas starts per side (default {res})")
-    s.add_argument("--gif", action="store_true", help="also write the motion as a GIF")
-    s.set_defaults(run=cmd_arm)
-
-    s = sub.add_parser("demo", parents=[_common("figures")], help="render the gallery",
-                       description="The whole pipeline on built-in worlds: writes the gallery "
-                       "(worlds, u_trap's minima, corridor's oscillation, a sweep, a timed plan, "
-                       "an executed run) into --out-dir (default figures/).",
-                       epilog="examples:\n  potnav demo\n  potnav demo --out-dir /tmp/gallery",
-                       formatter_class=raw)
-    _field_args(s, kinds=False)
-    s.set_defaults(run=cmd_demo)
+    for add in _PARSERS:
+        add(sub)
     return p
 
 

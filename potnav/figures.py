@@ -26,7 +26,7 @@ def new(ncols=1, nrows=1, size=5.0, **kw):
 
 def world_field(ax, world, field, part="total", resolution=160, style="contour"):
     """The potential (contours or a heat map) under the world; returns the grid."""
-    import fields
+    from potnav import fields
     from potnav import plots
     grid = fields.potential_grid(field, resolution=resolution, part=part)
     if style == "heatmap":
@@ -230,7 +230,7 @@ def kappa_figure(ks, nf):
     ax2.set_ylabel("reached")
     ax.set_title(f"{ks['world']}: no spurious minimum from κ = {ks['threshold']}", fontsize=10)
     fig.legend(loc="lower right", fontsize=8)
-    import worlds
+    from potnav import worlds
     world_field(axes[0, 1], worlds.load(ks["world"]), nf, resolution=120)
     fig.tight_layout()
     return fig

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from worlds.checks import ParameterError
+from potnav.worlds.checks import ParameterError
 
 __all__ = ["Output", "Target", "write_csv", "write_json", "save_figure", "jsonable", "slug"]
 

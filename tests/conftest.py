@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import shapely
 
-import worlds
+from potnav import worlds
 
 RANDOM_KINDS = ("box", "rotated", "circle", "polygon", "l_shape")
 

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString
 
-import arms
-import fields
-import navigation
-from navigation import Status
-from worlds.checks import ParameterError
+from potnav import arms
+from potnav import fields
+from potnav import navigation
+from potnav.navigation import Status
+from potnav.worlds.checks import ParameterError
 
 DESCENT = navigation.DescentParams(step_size=0.5, stall_tolerance=1e-4, goal_tolerance=0.02)
 ARMIJO = navigation.DescentConfig(max_steps=3000, method="armijo")

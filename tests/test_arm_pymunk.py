@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-import arms
-from envs.arm import ArmParams, PymunkArm, execute_arm
-from worlds.checks import ParameterError
+from potnav import arms
+from potnav.envs.arm import ArmParams, PymunkArm, execute_arm
+from potnav.worlds.checks import ParameterError
 
 
 def test_tracks_every_profile_in_free_space():
@@ -54,7 +54,7 @@ def test_bad_input():
         execute_arm("open", arm, tr)
     with pytest.raises(ParameterError, match="planar 2R"):
         PymunkArm("open", arms.lab_arm(), (0, 0, 0))
-    import worlds
+    from potnav import worlds
     thin = worlds.load("open").replace(robot_radius=0.0)
     with pytest.raises(ParameterError, match="must be positive"):
         PymunkArm(thin, arm, (0.0, 0.0))

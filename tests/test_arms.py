@@ -5,9 +5,9 @@ import jax
 import numpy as np
 import pytest
 
-import arms
-from arms import IKStatus
-from worlds.checks import ParameterError
+from potnav import arms
+from potnav.arms import IKStatus
+from potnav.worlds.checks import ParameterError
 
 D = np.radians
 
@@ -372,7 +372,7 @@ def test_wayframes_are_visited_in_turn():
 def test_linear_rest_jumps_survive_concatenation():
     """Two linear legs joined: the jumps from rest, between the legs and back to rest are all
     reported (left minus right), so the joined path is never within an acceleration limit."""
-    from navigation.timing import concatenate, linear
+    from potnav.navigation.timing import concatenate, linear
     tr = concatenate([linear(0.0, 1.0, 1.0), linear(1.0, 3.0, 1.0)], velocity_jumps=True)
     jumps = sorted((jp.t, jp.size) for jp in tr.limits().jumps)
     assert jumps == [(0.0, -1.0), (1.0, -1.0), (2.0, 2.0)]

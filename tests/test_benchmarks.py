@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-import fields
-import worlds
+from potnav import fields
+from potnav import worlds
 from benchmarks.numpy_field import NumpyField
 
 
@@ -28,7 +28,7 @@ def test_the_env_benchmarks_raw_pymunk_loop_is_the_envs_physics():
     # drive the robot along the same path, bit for bit, or the ratio would mean nothing.
     from benchmarks.env import actions, raw_pymunk
 
-    import envs
+    from potnav import envs
     acts = actions(600, seed=3)
     robot = envs.PointRobot("maze")
     raw_pymunk(robot, acts)()

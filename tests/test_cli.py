@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 import shapely
 
-import worlds
-from potnav import cli, comparison, pipeline
+from potnav import worlds
+from potnav import cli, pipeline
+from potnav.jobs import plan as plan_job
 
 
 def run(*args):
@@ -47,7 +48,7 @@ def _main_json(capsys, *argv):
 
 
 def test_worlds_lists_every_builtin_as_json(capsys):
-    import worlds
+    from potnav import worlds
     rows = _main_json(capsys, "worlds")["worlds"]
     assert [r["name"] for r in rows] == worlds.names()
     assert all(r["expect"] and r["description"] and r["obstacles"] >= 0 for r in rows)
@@ -300,7 +301,7 @@ def test_the_console_script_gives_the_same_one_line_errors(bad_world):
 
 
 def test_world_file_option_takes_a_world(tmp_path, capsys):
-    import worlds
+    from potnav import worlds
     worlds.save(worlds.load("saddle"), tmp_path / "s.json")
     s = _main_json(capsys, "field", "--world-file", str(tmp_path / "s.json"), "--resolution",
                    "20", "--out-dir", str(tmp_path))
@@ -384,7 +385,7 @@ def test_ctrl_c_is_one_line_exit_130_and_leaves_no_partial_output(tmp_path, caps
     are all or none, so none are left, and the message is one line."""
     def interrupted(*a, **k):
         raise KeyboardInterrupt
-    monkeypatch.setattr(pipeline, "save_figure", interrupted)
+    monkeypatch.setattr(plan_job, "save_figure", interrupted)
     out = tmp_path / "o"
     assert cli.main(["plan", "open", "--max-steps", "200", "--out-dir", str(out)]) == 130
     err = capsys.readouterr().err
@@ -396,12 +397,12 @@ def test_compare_takes_random_worlds_and_a_planner_that_cannot_run_gets_a_row(tm
     """``--worlds random:SEED`` as every other command; a world whose goal is walled off: the
     grid field's descent cannot be built there, so its row says it failed and why, beside
     the other planners' honest failures (before, the whole comparison was refused)."""
-    s = comparison.compare_worlds(["random:5"], planners=("rrt_connect",), pairs=1, time_budget=1.0)
+    s = pipeline.compare_worlds(["random:5"], planners=("rrt_connect",), pairs=1, time_budget=1.0)
     assert s["worlds"] == ["random_5"]
     wall = worlds.Obstacle("wall", shapely.Polygon([(5, 0), (5.3, 0), (5.3, 10), (5, 10)]))
     walled = worlds.validate(worlds.load("open").replace(name="walled", obstacles=(wall,),
                                                          start=(2.0, 5.0), goal=(8.0, 5.0)))
-    s = comparison.compare_planners(walled, planners=("descent_wavefront", "rrt_connect"), pairs=1,
+    s = pipeline.compare_planners(walled, planners=("descent_wavefront", "rrt_connect"), pairs=1,
                                     time_budget=0.2)  # the world's start: behind the wall
     rows = {r["planner"]: r for r in s["planners"]}
     assert rows["descent_wavefront"]["success_rate"] == 0 and "goal" in rows["descent_wavefront"]["failed"]

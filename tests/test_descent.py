@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import shapely
 
-import fields
-import navigation as nav
-import worlds
-from navigation import DescentConfig, DescentParams, Status
+from potnav import fields
+from potnav import navigation as nav
+from potnav import worlds
+from potnav.navigation import DescentConfig, DescentParams, Status
 from tests.conftest import RANDOM_KINDS
 
 STRICT = dict(goal_tolerance=1e-9, gradient_tolerance=1e-30, stall_tolerance=1e-30)
@@ -71,7 +71,7 @@ def thin_wall():
 
 
 def test_a_step_that_jumps_a_thin_wall_is_a_collision(thin_wall):
-    cfg = DescentConfig(method="normalized", safeguard=False, max_steps=50)
+    cfg = DescentConfig(method="normalised", safeguard=False, max_steps=50)
     # From 2 m before the wall (beyond rho0, so only the attraction acts) one 2.5 m step
     # lands 0.45 m behind it.
     r = nav.descend(thin_wall, [3.0, 5.0], DescentParams(step_size=2.5), cfg)
@@ -81,7 +81,7 @@ def test_a_step_that_jumps_a_thin_wall_is_a_collision(thin_wall):
     assert float(thin_wall.clearance(end)) > 0 and float(r.min_clearance) <= 0
     # With the safeguard on, the same steps never cross.
     safe = nav.descend(thin_wall, [3.0, 5.0], DescentParams(step_size=2.5),
-                       DescentConfig(method="normalized", max_steps=50))
+                       DescentConfig(method="normalised", max_steps=50))
     assert safe.outcome != Status.COLLISION and float(safe.min_clearance) > 0
 
 
@@ -121,7 +121,7 @@ def test_safeguarded_descent_never_touches_an_obstacle_on_random_worlds(method):
                         jnp.float32)
     cfg = DescentConfig(method=method, max_steps=300)
     spec = fields.FieldSpec()
-    from navigation.planning.descent import run_queue
+    from potnav.navigation.planning.descent import run_queue
 
     def one(q0, world, step):
         return run_queue(q0, fields.Field(world, fields.FieldParams(), spec),
@@ -148,7 +148,7 @@ def u_trap():
 # Two methods by default (the fixed step and the line search with its batch-wide loop); every
 # method under `make test-all`.
 @pytest.mark.parametrize("method", ["fixed", pytest.param("armijo", marks=pytest.mark.slow),
-                                    pytest.param("normalized", marks=pytest.mark.slow),
+                                    pytest.param("normalised", marks=pytest.mark.slow),
                                     pytest.param("momentum", marks=pytest.mark.slow)])
 def test_descend_batch_equals_single_descents_exactly(u_trap, method):
     rng = np.random.default_rng(4)
@@ -182,7 +182,7 @@ def test_same_key_same_result_bit_for_bit(u_trap):
 
 
 @pytest.mark.parametrize("method", ["fixed", pytest.param("momentum", marks=pytest.mark.slow),
-                                    pytest.param("normalized", marks=pytest.mark.slow),
+                                    pytest.param("normalised", marks=pytest.mark.slow),
                                     pytest.param("armijo", marks=pytest.mark.slow)])
 def test_no_nan_for_huge_tiny_and_boundary_step_sizes(u_trap, method):
     steps = jnp.asarray([1e-12, 1e-6, 1.0, 2.0, 1e3, 1e12], jnp.float32)
@@ -235,10 +235,10 @@ def test_a_start_inside_an_obstacle_is_a_collision_at_step_0(u_trap):
     assert r.outcome == Status.COLLISION and int(r.n_steps) == 0
 
 
-def test_normalized_steps_have_the_step_length_and_armijo_always_descends():
+def test_normalised_steps_have_the_step_length_and_armijo_always_descends():
     f = fields.Field("open")
     r = nav.descend(f, [1.5, 1.5], DescentParams(step_size=0.1),
-                    DescentConfig(method="normalized", safeguard=False))
+                    DescentConfig(method="normalised", safeguard=False))
     path = np.asarray(r.path)[: int(r.n_steps) + 1]
     np.testing.assert_allclose(np.linalg.norm(np.diff(path, axis=0), axis=1), 0.1, rtol=1e-5)
     r = nav.descend(fields.Field("u_trap"), [1.5, 5.0], DescentParams(step_size=0.5),
@@ -260,7 +260,7 @@ def test_escape_leaves_the_u_trap_and_reports_where(u_trap):
 
 @pytest.mark.slow  # a rate over 32 seeds of 20,000 steps; one escape is tested above
 def test_escape_success_rate_over_seeds(u_trap):
-    """The randomized planner gets out of the trap for nearly every seed (32 seeds)."""
+    """The randomised planner gets out of the trap for nearly every seed (32 seeds)."""
     starts = np.tile([1.5, 5.0], (32, 1))
     r = nav.descend_batch(u_trap, starts, config=DescentConfig(escapes=8, max_steps=20000,
                                                                record_path=False),

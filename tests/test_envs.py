@@ -15,10 +15,10 @@ import pytest
 import shapely
 from gymnasium.utils.env_checker import check_env
 
-import envs
-import fields
-import worlds
-from envs import PointRobot, PotentialNavEnv, RobotParams, convex_pieces
+from potnav import envs
+from potnav import fields
+from potnav import worlds
+from potnav.envs import PointRobot, PotentialNavEnv, RobotParams, convex_pieces
 
 BUILT_IN = worlds.names()
 RANDOM = ["random:1", "random:2", "random:3"]
@@ -150,7 +150,7 @@ def test_world_from_a_file_a_world_object_and_a_random_seed(tmp_path):
 
 
 def test_the_module_entry_point_resolves_without_an_import():
-    code = ("import gymnasium; env = gymnasium.make('envs:potnav/PointNav-v0', world='open'); "
+    code = ("import gymnasium; env = gymnasium.make('potnav.envs:potnav/PointNav-v0', world='open'); "
             "print(env.reset(seed=0)[0].shape)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "(6,)"

@@ -14,10 +14,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from jax.test_util import check_grads
 
-import fields
-import worlds
-from fields.distance import obstacle_distances, workspace_distance
-from fields import value_xy
+from potnav import fields
+from potnav import worlds
+from potnav.fields.distance import obstacle_distances, workspace_distance
+from potnav.fields import value_xy
 from tests.conftest import reference_distances
 
 SPECS = [fields.FieldSpec(a, r) for a, r in itertools.product(fields.ATTRACTIVE_FORMS,

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 import shapely
 
-import envs
-import fields
-import navigation as nav
-import worlds
+from potnav import envs
+from potnav import fields
+from potnav import navigation as nav
+from potnav import worlds
 from potnav import cli, pipeline
-from worlds.checks import ParameterError
+from potnav.worlds.checks import ParameterError
 
 #: kappa above the threshold the atlas reports on sphere_world (6 at 31 x 31 starts).
 KAPPA_CLEAN = 8.0
@@ -143,7 +143,7 @@ def test_navigation_descent_works_in_float32_for_every_kappa(kappa):
     # (At kappa = 1 the world's start lies in a spurious minimum's basin: start nearer.)
     start = (1.6, 4.0) if kappa >= 3 else (7.5, 6.5)
     r = nav.descend(nf, start, nav.DescentParams(step_size=0.02),
-                    nav.DescentConfig(method="normalized", max_steps=3000))
+                    nav.DescentConfig(method="normalised", max_steps=3000))
     assert r.outcome == nav.Status.REACHED  # ... the descent form is not
 
 
@@ -209,12 +209,12 @@ def test_grid_fields_have_no_spurious_minimum_and_every_free_start_reaches(kind,
     f = fields.make_field(kind, w)
     assert f.n_flat == 0
     atlas = nav.find_minima(f, resolution=21, params=nav.DescentParams(step_size=0.02),
-                            config=nav.DescentConfig(method="normalized", max_steps=3000,
+                            config=nav.DescentConfig(method="normalised", max_steps=3000,
                                                      record_path=False))
     assert [p.kind for p in atlas.points] == ["goal"]
     starts = worlds.sample_free(w, 64, np.random.default_rng(3))
     for params, config in ((nav.DescentParams(step_size=0.02), nav.DescentConfig(
-            method="normalized", max_steps=3000, record_path=False)),
+            method="normalised", max_steps=3000, record_path=False)),
                            (nav.DescentParams(step_size=0.01), nav.DescentConfig(
                                max_steps=4000, record_path=False))):
         r = nav.descend_batch(f, starts, params, config)
@@ -288,14 +288,14 @@ def test_every_consumer_works_on_every_kind(kinds, kind):
     run through most of them, under make test-all)."""
     f = kinds[kind]
     w = worlds.load("u_trap")
-    p, c = nav.DescentParams(step_size=0.02), nav.DescentConfig(method="normalized", max_steps=600)
+    p, c = nav.DescentParams(step_size=0.02), nav.DescentConfig(method="normalised", max_steps=600)
     starts = np.array([[8.0, 8.0], [8.0, 2.0], [2.0, 1.0]])
     one = nav.descend(f, starts[0], p, c)
     batch = nav.descend_batch(f, starts, p, c)
     assert int(one.status) == int(batch.status[0]) == nav.Status.REACHED
     np.testing.assert_allclose(np.asarray(batch.final_position[0]), np.asarray(one.final_position), atol=1e-5)
     values = {"rho0": [0.5, 1.0], "kappa": [2.0, 8.0], None: None}[f.swept]
-    s = nav.sweep(f, starts, [0.01, 0.02], values, nav.DescentConfig(method="normalized",
+    s = nav.sweep(f, starts, [0.01, 0.02], values, nav.DescentConfig(method="normalised",
                                                                       max_steps=600, record_path=False))
     assert s.status.shape == (2, 1 if values is None else 2, 3) and s.parameter == f.swept
     atlas = nav.find_minima(f, resolution=7)
@@ -330,11 +330,11 @@ def test_the_env_takes_a_kind_by_name_and_a_grid_field_follows_a_new_goal():
 # -- the CLI and the pipeline --------------------------------------------------------------
 @pytest.mark.parametrize("command, extra, kind", [
     ("field", ["--resolution", "30"], "wavefront"),
-    ("plan", ["--method", "normalized", "--step-size", "0.02"], "navigation"),
+    ("plan", ["--method", "normalised", "--step-size", "0.02"], "navigation"),
     ("minima", ["--resolution", "5"], "wavefront"),
     ("sweep", ["--starts", "2", "--step-size", "0.01:0.02:2", "--max-steps", "100"], "navigation"),
     pytest.param("field", ["--resolution", "30"], "navigation", marks=pytest.mark.slow),
-    pytest.param("plan", ["--method", "normalized", "--step-size", "0.02"], "wavefront",
+    pytest.param("plan", ["--method", "normalised", "--step-size", "0.02"], "wavefront",
                  marks=pytest.mark.slow),
     pytest.param("minima", ["--resolution", "5"], "navigation", marks=pytest.mark.slow),
     pytest.param("sweep", ["--starts", "2", "--step-size", "0.01:0.02:2", "--max-steps", "100"],
@@ -354,7 +354,7 @@ def test_cli_field_option_on_every_command(tmp_path, capsys, command, extra, kin
 
 def test_cli_run_with_a_grid_field_executes(tmp_path, capsys):
     assert cli.main(["run", "open", "--field", "harmonic", "--grid-resolution", "0.1",
-                     "--method", "normalized", "--step-size", "0.02", "--max-steps", "2000",
+                     "--method", "normalised", "--step-size", "0.02", "--max-steps", "2000",
                      "--out-dir", str(tmp_path), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert s["status"] == "REACHED" and s["reached_goal"]

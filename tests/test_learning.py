@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import envs
-from envs import ppo
+from potnav import envs
+from potnav.envs import ppo
 from potnav import cli
 
 
@@ -141,7 +141,7 @@ def test_potnav_train_then_evaluate(tmp_path, capsys):
                      "--json"]) == 0
     capsys.readouterr()
     first = ppo.LearnedPolicy.load(out / "policy.npz")
-    fresh = ppo._weights(jax.random.key(0), 6, (64, 64), -0.5)
+    fresh = ppo.init_weights(jax.random.key(0), 6, (64, 64), -0.5)
     again = ppo.LearnedPolicy.load(more / "policy.npz")
     assert again.meta["resumed"]
     w0, w1, wf = (np.asarray(p.weights["log_std"] if hasattr(p, "weights") else p["log_std"])

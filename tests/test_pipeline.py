@@ -10,10 +10,10 @@ import re
 import numpy as np
 import pytest
 
-import envs
-import fields
-import navigation as nav
-import worlds
+from potnav import envs
+from potnav import fields
+from potnav import navigation as nav
+from potnav import worlds
 from potnav import cli, pipeline
 from potnav.writers import jsonable
 

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 import shapely
 
-import fields
-import navigation as nav
-import worlds
-from navigation.planning import trajopt as chomp_mod
-from navigation.planning import sampling
-from potnav import comparison
-from worlds import ParameterError
+from potnav import fields
+from potnav import navigation as nav
+from potnav import worlds
+from potnav.navigation.planning import trajopt as chomp_mod
+from potnav.navigation.planning import sampling
+from potnav import pipeline
+from potnav.worlds import ParameterError
 
 
 def _clear_by_shapely(world, path, tol=1e-6):
@@ -78,9 +78,9 @@ def test_chomp_covariant_update_is_the_gradient_preconditioned_by_a_inverse():
     with jax.enable_x64(True):
         cw = fields.compile_world(w, dtype=np.float64)
         grad = np.asarray(chomp_mod.chomp_gradient(cw, full, params, config))
-        _, inv, _ = chomp_mod._metric(20, 0.5, 1.0)
+        _, inv, _ = chomp_mod.metric_factors(20, 0.5, 1.0)
         step = np.asarray(chomp_mod.chomp_step(cw, full, params, config, inv))
-        got = float(chomp_mod._smoothness(jax.numpy.asarray(full), config)[0])
+        got = float(chomp_mod.smoothness_terms(jax.numpy.asarray(full), config)[0])
     assert grad.dtype == np.float64 and np.abs(grad).max() > 0
     dense = -np.linalg.solve(a, grad) / 2.5
     np.testing.assert_allclose(step, dense, rtol=1e-9, atol=1e-12 * np.abs(dense).max())
@@ -124,8 +124,8 @@ def test_resample_keeps_the_ends_and_spaces_the_points_equally():
     (lambda: sampling.plan("u_trap", planner="rrt", time_budget=-1.0), "time_budget"),
     (lambda: sampling.plan("u_trap", (5.7, 5.0), (8.5, 5.0)), "start .* in collision"),
     (lambda: sampling.plan("u_trap", planner="est"), "planner"),
-    (lambda: comparison.compare_planners("u_trap", time_budget=0), "time_budget"),
-    (lambda: comparison.compare_planners("u_trap", planners=()), "at least one"),
+    (lambda: pipeline.compare_planners("u_trap", time_budget=0), "time_budget"),
+    (lambda: pipeline.compare_planners("u_trap", planners=()), "at least one"),
 ])
 def test_bad_input_gets_a_one_line_error(call, match):
     with pytest.raises(ParameterError, match=match) as e:
@@ -142,7 +142,7 @@ def test_notes_optimisation_satisfies_its_constraints_on_cluttered_from_16_pairs
         s, g = pts[2 * i], pts[2 * i + 1]
         wf = fields.wavefront(w.replace(start=tuple(s), goal=tuple(g)), 0.05)
         d = nav.descend(wf, s, nav.DescentParams(step_size=0.05),
-                        nav.DescentConfig(method="normalized", max_steps=2000))
+                        nav.DescentConfig(method="normalised", max_steps=2000))
         assert d.outcome == nav.Status.REACHED
         init = np.vstack([np.asarray(d.path)[: int(d.n_steps) + 1], g])
         r = nav.notes_optimise(w, init, delta=delta, tol=tol)
@@ -218,14 +218,14 @@ def compared():
     # tests check the columns, not the machine's speed.
     kw = dict(planners=("descent", "chomp_line", "rrt_connect"), pairs=3, seed=2,
               reference_resolution=0.05, time_budget=60.0)
-    return comparison.compare_planners("u_trap", **kw), comparison.compare_planners("u_trap", **kw)
+    return pipeline.compare_planners("u_trap", **kw), pipeline.compare_planners("u_trap", **kw)
 
 
 def test_compare_rows_repeat_bit_for_bit_for_the_jax_planners(compared):
     a, b = compared
     np.testing.assert_array_equal(a["starts"], b["starts"])
     for ra, rb in zip(a["planners"], b["planners"]):
-        if ra["planner"] in comparison.JAX_PLANNERS:
+        if ra["planner"] in pipeline.JAX_PLANNERS:
             for c in ("success_rate", "path_ratio", "min_clearance", "smoothness", "succeeded"):
                 assert ra[c] == rb[c] or (np.isnan(ra[c]) and np.isnan(rb[c])), (ra["planner"], c)
 
@@ -256,7 +256,7 @@ def test_compare_columns_by_hand_for_descent(compared):
 
 
 def test_compare_worlds_summarises_every_world_in_one_table(tmp_path):
-    s = comparison.compare_worlds(["open", "bugtrap"], planners=("rrt_connect",), pairs=1,
+    s = pipeline.compare_worlds(["open", "bugtrap"], planners=("rrt_connect",), pairs=1,
                                   out_dir=tmp_path)
     assert s["worlds"] == ["open", "bugtrap"]
     row = s["planners"][0]

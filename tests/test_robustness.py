@@ -13,19 +13,18 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import shapely
 
-import arms
-import envs
-import fields
-import navigation as nav
-import worlds
-from envs.simulation import PointRobot, convex_pieces
+from potnav import arms
+from potnav import envs
+from potnav import fields
+from potnav import navigation as nav
+from potnav import worlds
+from potnav.envs.simulation import PointRobot, convex_pieces
 from potnav import cli
 
 
@@ -87,7 +86,7 @@ def test_min_clearance_of_a_long_step_past_a_pin_is_the_segments():
                                 {"id": "pin", "circle": {"center": [4.5, 5.2], "radius": 0.01}}]})
     field = fields.Field(pin, fields.FieldParams(eta=1e-6))
     r = nav.descend(field, pin.start, nav.DescentParams(step_size=1.0),
-                    nav.DescentConfig(method="normalized", safeguard=False, max_steps=50))
+                    nav.DescentConfig(method="normalised", safeguard=False, max_steps=50))
     path = np.asarray(r.path, float)[: int(r.n_steps) + 1]
     exact = _path_clearance(pin, path)
     point_only = float(np.min(np.asarray(field.clearance(path))))
@@ -97,7 +96,7 @@ def test_min_clearance_of_a_long_step_past_a_pin_is_the_segments():
 
 
 @pytest.mark.parametrize("name, method, step", [("u_trap", "fixed", 0.05),
-                                                ("cluttered", "normalized", 0.2)])
+                                                ("cluttered", "normalised", 0.2)])
 def test_min_clearance_is_exact_on_random_descents(name, method, step):
     w = worlds.load(name)
     field = fields.Field(w)
@@ -216,7 +215,7 @@ def test_fifo_device_and_oversized_files_are_refused_at_once(tmp_path):
     big = tmp_path / "big.json"
     with open(big, "wb") as f:
         f.truncate(worlds.MAX_FILE_BYTES + 1)  # sparse: no disk is spent
-    code = ("import worlds, sys\n"
+    code = ("import sys\nfrom potnav import worlds\n"
             "for p in sys.argv[1:]:\n"
             "    try: worlds.load(p)\n"
             "    except worlds.WorldError as e: print(e)\n")

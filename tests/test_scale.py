@@ -15,7 +15,6 @@ import subprocess
 import sys
 import shutil
 import textwrap
-import time
 import warnings
 from pathlib import Path
 
@@ -23,11 +22,11 @@ import jax
 import numpy as np
 import pytest
 
-import fields
-import navigation as nav
-import worlds
-from navigation.planning.checkpoint import Checkpoint, CheckpointWarning
-from navigation.planning.devices import local_devices
+from potnav import fields
+from potnav import navigation as nav
+from potnav import worlds
+from potnav.navigation.planning.checkpoint import Checkpoint, CheckpointWarning
+from potnav.navigation.planning.devices import local_devices
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -91,7 +90,7 @@ def test_the_queue_its_tail_and_the_gathered_segment_test_change_no_result():
     test are gathered and tested alone), 511 (every slot tested in place) and 1,200 (no
     queue); and with 64 slots (a long queue that finishes in a queue of 16) against 128
     (no tail queue): the same results, bit for bit."""
-    from navigation.planning import descent
+    from potnav.navigation.planning import descent
     assert 511 < descent.SEGMENT_GATHER_MIN <= 1024 and 1200 >= descent.TAIL_QUEUE * 64 > 1200 // 2
     wide = _batch_runs((1024, 511, 1200))
     assert np.asarray(wide[0].min_clearance).min() > 0
@@ -110,7 +109,8 @@ def test_results_do_not_depend_on_the_batch_width():
 
 # -- devices --------------------------------------------------------------------------------
 DEVICE_SCRIPT = """
-    import jax, fields, worlds, navigation as nav
+    import jax
+    from potnav import fields, worlds, navigation as nav
     from tests.test_scale import _sweep, _arrays, _starts
     assert len(jax.devices()) == 4, jax.devices()
     out = {}

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 import shapely
 
-import fields
-import navigation as nav
-import worlds
-from navigation import DescentConfig, DescentParams, Status
+from potnav import fields
+from potnav import navigation as nav
+from potnav import worlds
+from potnav.navigation import DescentConfig, DescentParams, Status
 
 
 def _descend(name, params=DescentParams(), config=DescentConfig(), key=None):

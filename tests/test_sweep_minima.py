@@ -7,9 +7,9 @@ import re
 import numpy as np
 import pytest
 
-import fields
-import navigation as nav
-from navigation import DescentConfig, DescentParams, Status
+from potnav import fields
+from potnav import navigation as nav
+from potnav.navigation import DescentConfig, DescentParams, Status
 
 
 @pytest.fixture(scope="module")

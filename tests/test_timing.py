@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import fields
-import navigation as nav
-import worlds
-from navigation.timing import (
+from potnav import fields
+from potnav import navigation as nav
+from potnav import worlds
+from potnav.navigation.timing import (
     BSPLINE, CATMULL_ROM, PROFILES, VIA_METHODS, Trajectory, concatenate, cubic, quintic,
     scurve, scurve_time, simplify_path, time_parameterise, trapezoidal, trapezoidal_time,
     via_points,
@@ -346,13 +346,13 @@ def test_normalised_joint_motion_of_the_notes():
 
 
 def test_timing_loads_no_jax():
-    """``import navigation.timing`` (and its names through ``navigation``) in a fresh
+    """``potnav.navigation.timing`` (and its names through ``potnav.navigation``) in a fresh
     interpreter loads neither JAX nor fields; a planning name then loads them."""
     import subprocess
     import sys
-    code = ("import sys, navigation.timing, navigation\n"
-            "from navigation import time_parameterise, cubic, PROFILES\n"
-            "assert 'jax' not in sys.modules and 'fields' not in sys.modules, 'jax loaded'\n"
+    code = ("import sys\nfrom potnav.navigation import timing\nfrom potnav import navigation\n"
+            "from potnav.navigation import time_parameterise, cubic, PROFILES\n"
+            "assert 'jax' not in sys.modules and 'potnav.fields' not in sys.modules, 'jax loaded'\n"
             "navigation.Status\n"
             "assert 'jax' in sys.modules, 'planning did not load'\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

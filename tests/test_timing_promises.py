@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 import shapely
 
-import navigation as nav
-import worlds
-from navigation.timing import concatenate, cubic, time_parameterise, toppra_duration
-from navigation.timing.trajectory import from_pieces
+from potnav import navigation as nav
+from potnav import worlds
+from potnav.navigation.timing import concatenate, cubic, time_parameterise, toppra_duration
+from potnav.navigation.timing.trajectory import from_pieces
 
 V, A, J = 0.8, 1.5, 4.0
 
@@ -183,7 +183,7 @@ def _shapely_clearance(world, tr, n=100_001):
 
 
 def test_the_post_beside_a_corner_is_cleared_by_every_profile():
-    from envs import execute
+    from potnav.envs import execute
     w = _post_world()
     path = np.array([[1.0, 1.0], [5.0, 5.0], [9.0, 1.0]])
     bare = time_parameterise(path, v_max=V, a_max=A, profile="topp")
@@ -205,7 +205,7 @@ def test_a_path_that_is_not_clear_is_refused():
 
 
 def _descent_paths(seeds):
-    import fields
+    from potnav import fields
     out = []
     for seed in seeds:
         w = worlds.random_world(seed, 12, kinds=("box", "circle"))
@@ -220,7 +220,7 @@ def _descent_paths(seeds):
 @pytest.mark.parametrize("seeds", [range(1), pytest.param(range(1, 100), marks=pytest.mark.slow)],
                          ids=["1", "99"])
 def test_timed_curves_keep_the_robot_clear_in_random_worlds(seeds):
-    from envs import execute
+    from potnav.envs import execute
     for w, path in _descent_paths(seeds):
         for simplify in (0.3, 1.0):
             for profile in nav.PROFILES:

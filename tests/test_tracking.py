@@ -8,12 +8,12 @@ import jax
 import numpy as np
 import pytest
 
-import envs
-import fields
-import navigation as nav
-import worlds
-from envs import GradientPolicy, PotentialNavEnv, execute
-from navigation import DescentConfig, Status
+from potnav import envs
+from potnav import fields
+from potnav import navigation as nav
+from potnav import worlds
+from potnav.envs import GradientPolicy, PotentialNavEnv, execute
+from potnav.navigation import DescentConfig, Status
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 import shapely
 
-import envs
-import fields
-import worlds
-from envs import twin as tw
-from fields import distance as fd
+from potnav import envs
+from potnav import fields
+from potnav import worlds
+from potnav.envs import twin as tw
+from potnav.fields import distance as fd
 
 BUILT_IN = worlds.names()
 CORNERS = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1], [1, 0], [0, 1], [-1, 0], [0, -1]],
@@ -105,7 +105,7 @@ def test_near_sets_hold_every_capsule_within_reach_shapely(name):
     world = envs.resolve_world(name)
     robot = envs.RobotParams()
     (x0, y0), cell, table = tw.near_primitives(world, robot)
-    a, b, r = tw._capsules(world)
+    a, b, r = tw.capsules(world)
     shapes = [shapely.Point(p) if np.all(p == q) else shapely.LineString([p, q])
               for p, q in zip(a[:-1], b[:-1])]
     reach = tw.reach(robot, world.robot_radius)

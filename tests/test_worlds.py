@@ -10,8 +10,8 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import worlds
-from worlds import Circle, Obstacle, World, WorldError
+from potnav import worlds
+from potnav.worlds import Circle, Obstacle, World, WorldError
 
 BAD = Path(__file__).parent / "bad_worlds"
 

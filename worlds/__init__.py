@@ -1,18 +1,18 @@
 """Polygon worlds: the model, file formats, validation and the built-in scenario library.
 
->>> import worlds
+>>> from potnav import worlds
 >>> "u_trap" in worlds.names()
 True
 >>> worlds.load("saddle").obstacles[0].shape
 Circle(center=(5.0, 5.0), radius=1.0)
 """
 
-from worlds.checks import ParameterError
-from worlds.generate import CLUTTERED_SEED, cluttered, random_world
-from worlds.io import MAX_COORD, MAX_FILE_BYTES, MAX_NAME_LENGTH, WorldError, from_dict, load, names, save, to_dict, validate
-from worlds.model import EXPECTATIONS, Circle, Obstacle, World
-from worlds.sample import clearances, sample_free
-from worlds.sources import resolve
+from potnav.worlds.checks import ParameterError
+from potnav.worlds.generate import CLUTTERED_SEED, cluttered, random_world
+from potnav.worlds.io import MAX_COORD, MAX_FILE_BYTES, MAX_NAME_LENGTH, WorldError, from_dict, load, names, save, to_dict, validate
+from potnav.worlds.model import EXPECTATIONS, Circle, Obstacle, World
+from potnav.worlds.sample import clearances, sample_free
+from potnav.worlds.sources import resolve
 
 __all__ = [
     "World", "Obstacle", "Circle", "EXPECTATIONS", "WorldError", "ParameterError", "MAX_COORD", "MAX_FILE_BYTES", "MAX_NAME_LENGTH",

@@ -9,13 +9,13 @@ turns it into exit status 2, while any other ``ValueError`` is a bug (exit statu
 This module sits in the lowest layer and loads nothing but NumPy, so every layer (timing
 too, which loads no JAX) shares it.
 
->>> from worlds.checks import positive
+>>> from potnav.worlds.checks import positive
 >>> positive("RobotParams", "mass", 2)
 2.0
 >>> positive("RobotParams", "mass", -1.0)
 Traceback (most recent call last):
 ...
-worlds.checks.ParameterError: RobotParams.mass must be positive and finite, got -1.0
+potnav.worlds.checks.ParameterError: RobotParams.mass must be positive and finite, got -1.0
 """
 
 from __future__ import annotations

@@ -10,9 +10,9 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from worlds.io import validate
-from worlds.model import Circle, Obstacle, World
-from worlds.checks import ParameterError, integer, one_of
+from potnav.worlds.io import validate
+from potnav.worlds.model import Circle, Obstacle, World
+from potnav.worlds.checks import ParameterError, integer, one_of
 
 __all__ = ["random_world", "cluttered", "CLUTTERED_SEED"]
 

@@ -35,8 +35,8 @@ from typing import Any, Union
 import shapely
 from shapely.geometry import Polygon
 
-from worlds.checks import show
-from worlds.model import EXPECTATIONS, Circle, Obstacle, World
+from potnav.worlds.checks import show
+from potnav.worlds.model import EXPECTATIONS, Circle, Obstacle, World
 
 __all__ = ["WorldError", "load", "save", "names", "from_dict", "to_dict", "validate", "MAX_COORD",
            "MAX_FILE_BYTES", "MAX_NAME_LENGTH"]
@@ -462,7 +462,7 @@ def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
 
 
 def _library():
-    return resources.files("worlds") / "library"
+    return resources.files("potnav.worlds") / "library"
 
 
 def names() -> list[str]:
@@ -537,7 +537,7 @@ def load(source: Union[str, Path, World]) -> World:
       WorldError: one line naming the file, the obstacle and the problem.
 
     Examples:
-      >>> import worlds
+      >>> from potnav import worlds
       >>> w = worlds.load("u_trap")
       >>> w.expect
       'local_minimum'

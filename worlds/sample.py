@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from worlds.checks import ParameterError, finite, integer, positive
-from worlds.model import World
+from potnav.worlds.checks import ParameterError, finite, integer, positive
+from potnav.worlds.model import World
 
 __all__ = ["clearances", "sample_free"]
 

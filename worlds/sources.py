@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import os
 
-from worlds.checks import ParameterError
-from worlds.generate import KINDS, random_world
-from worlds.io import load
-from worlds.model import World
+from potnav.worlds.checks import ParameterError
+from potnav.worlds.generate import KINDS, random_world
+from potnav.worlds.io import load
+from potnav.worlds.model import World
 
 __all__ = ["resolve", "RANDOM_OBSTACLES"]
 
@@ -20,7 +20,7 @@ def resolve(source) -> World:
     ``"random:SEED"`` (a seeded :func:`worlds.random_world` of :data:`RANDOM_OBSTACLES`
     obstacles of every kind).
 
-    >>> import worlds
+    >>> from potnav import worlds
     >>> worlds.resolve("random:3").name, worlds.resolve("u_trap").expect
     ('random_3', 'local_minimum')
     """

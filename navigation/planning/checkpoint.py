@@ -40,7 +40,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from worlds.checks import ParameterError
+from potnav.worlds.checks import ParameterError
 
 __all__ = ["Checkpoint", "CheckpointWarning", "fingerprint", "digest", "RESULTS"]
 

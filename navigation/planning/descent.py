@@ -10,7 +10,7 @@ is how a sweep over step sizes and influence distances runs in one compiled call
 Update rules (``DescentConfig.method``):
 
 * ``fixed``: :math:`q \leftarrow q - \gamma g`.
-* ``normalized``: :math:`q \leftarrow q - \gamma g / \|g\|` (steps of ``step_size`` metres).
+* ``normalised``: :math:`q \leftarrow q - \gamma g / \|g\|` (steps of ``step_size`` metres).
 * ``armijo``: backtracking from :math:`\alpha = \gamma` by ``armijo_shrink`` until
   :math:`U(q - \alpha g) \le U(q) - c_1 \alpha \|g\|^2`.
 * ``momentum``: heavy ball, :math:`v \leftarrow \mu v - \gamma g,\ q \leftarrow q + v`.
@@ -31,7 +31,7 @@ travelled, and the swing is not dying out: the second half of the window travels
 reversals) and, when ``max_steps`` run out, ``MAX_STEPS``. Windows are consecutive: each
 closes after ``window`` descent steps and is judged then.
 
-Escapes (``DescentConfig.escapes``): Barraquand and Latombe's randomized potential planner.
+Escapes (``DescentConfig.escapes``): Barraquand and Latombe's randomised potential planner.
 At a local minimum the robot makes a random walk (Gaussian steps of ``walk_step`` metres,
 always capped by the clearance), ``walk_steps`` long and twice as long at each further
 escape, then descends again. Random numbers come from the JAX key only.
@@ -48,12 +48,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fields.forms import safe_norm
-from fields.memory import check_memory
-from fields.potentials import check_representable
-from fields.protocol import is_field
-from navigation.planning.devices import AXIS, local_devices, mesh, pad_members
-from worlds.checks import ParameterError, boolean, fail, integer, interval, one_of, positive
+from potnav.fields.forms import safe_norm
+from potnav.fields.memory import check_memory
+from potnav.fields.potentials import check_representable
+from potnav.fields.protocol import is_field
+from potnav.navigation.planning.devices import AXIS, local_devices, mesh, pad_members
+from potnav.worlds.checks import ParameterError, boolean, fail, integer, interval, one_of, positive
 
 def _norm(x, y):
     return safe_norm(x, y, jnp)
@@ -62,7 +62,7 @@ def _norm(x, y):
 __all__ = ["Status", "DescentParams", "DescentConfig", "DescentResult", "BatchResult",
            "descend", "descend_batch", "METHODS", "DEFAULT_SLOTS"]
 
-METHODS = ("fixed", "normalized", "armijo", "momentum")
+METHODS = ("fixed", "normalised", "armijo", "momentum")
 RUNNING = -1
 EMPTY = -2  # a work-queue slot with no member
 #: Members stepped together by default. Fewer slots waste less on a finished batch's tail;
@@ -90,7 +90,7 @@ class DescentParams(NamedTuple):
     """The numbers of a descent, all traced (scalars, or one value per batch member).
 
     Attributes:
-      step_size: gamma (for ``normalized``: the step length in metres).
+      step_size: gamma (for ``normalised``: the step length in metres).
       goal_tolerance: distance to the goal that counts as reached, metres.
       gradient_tolerance: gradient norm below which the robot is at a critical point.
       stall_tolerance: metres travelled over a window below which the robot is stuck.
@@ -131,7 +131,7 @@ class DescentConfig:
     """The shape of a descent (static: changing it recompiles).
 
     Attributes:
-      method: one of ``fixed``, ``normalized``, ``armijo``, ``momentum``.
+      method: one of ``fixed``, ``normalised``, ``armijo``, ``momentum``.
       max_steps: the most steps a member takes.
       window: steps over which stalls and oscillations are judged.
       safeguard: cap every step by the clearance (no collision is then possible).
@@ -290,7 +290,7 @@ def propose(s: State, field, dp, config):
     gnorm = _norm(s.g[0], s.g[1])
     if config.method == "fixed":
         return -dp.step_size * s.g, s.v
-    if config.method == "normalized":
+    if config.method == "normalised":
         return -dp.step_size * s.g / jnp.where(gnorm > 0, gnorm, 1.0), s.v
     if config.method == "momentum":
         v = dp.momentum * s.v - dp.step_size * s.g
@@ -857,7 +857,7 @@ def descend(field, start, params: DescentParams = DescentParams(),
     """Descends the potential of ``field`` from ``start`` (``[2]``, metres).
 
     Examples:
-      >>> import fields, navigation
+      >>> from potnav import fields, navigation
       >>> r = navigation.descend(fields.Field("u_trap"), [1.5, 5.0])
       >>> navigation.Status(int(r.status)).name
       'LOCAL_MINIMUM'

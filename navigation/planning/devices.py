@@ -25,7 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from worlds.checks import ParameterError
+from potnav.worlds.checks import ParameterError
 
 __all__ = ["local_devices", "pad_members", "allgather"]
 

@@ -32,10 +32,10 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
 
-from fields.distance import workspace_distance
-from fields.memory import check_memory
-from navigation.planning.descent import DescentConfig, DescentParams, Status, descend_batch
-from worlds.checks import fail, integer, positive
+from potnav.fields.distance import workspace_distance
+from potnav.fields.memory import check_memory
+from potnav.navigation.planning.descent import DescentConfig, DescentParams, Status, descend_batch
+from potnav.worlds.checks import fail, integer, positive
 
 __all__ = ["CriticalPoint", "MinimaAtlas", "find_minima", "CRITICAL_KINDS", "STALL_RELATIVE"]
 
@@ -142,7 +142,7 @@ def find_minima(field, resolution: int = 41,
       A :class:`MinimaAtlas`.
 
     Examples:
-      >>> import fields, navigation
+      >>> from potnav import fields, navigation
       >>> atlas = navigation.find_minima(fields.Field("u_trap"), resolution=21)
       >>> sorted({p.kind for p in atlas.points}) == ["goal", "local_minimum"]
       True

@@ -29,9 +29,9 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.optimize
 
-from fields.distance import segment_clearance, signed_distance
-from navigation.planning.trajopt import OptStatus, compiled_world, resample
-from worlds.checks import ParameterError, integer, positive
+from potnav.fields.distance import segment_clearance, signed_distance
+from potnav.navigation.planning.trajopt import OptStatus, compiled_world, resample
+from potnav.worlds.checks import ParameterError, integer, positive
 
 __all__ = ["NotesResult", "notes_optimise"]
 

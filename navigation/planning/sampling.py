@@ -33,9 +33,9 @@ from typing import Any, NamedTuple, Optional
 import jax.numpy as jnp
 import numpy as np
 
-from fields.distance import clearance_at, segments_clearance
-from navigation.planning.trajopt import compiled_world
-from worlds.checks import ParameterError, boolean, integer, one_of, positive
+from potnav.fields.distance import clearance_at, segments_clearance
+from potnav.navigation.planning.trajopt import compiled_world
+from potnav.worlds.checks import ParameterError, boolean, integer, one_of, positive
 
 __all__ = ["PLANNERS", "SamplingResult", "OmplMissing", "available", "plan"]
 

@@ -18,14 +18,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fields.memory import check_memory
-from fields.potentials import check_representable
-from navigation.planning.checkpoint import RESULTS, Checkpoint, fingerprint
-from navigation.planning.descent import (
+from potnav.fields.memory import check_memory
+from potnav.fields.potentials import check_representable
+from potnav.navigation.planning.checkpoint import RESULTS, Checkpoint, fingerprint
+from potnav.navigation.planning.descent import (
     DEFAULT_SLOTS, DescentConfig, DescentParams, Status, member_keys, prepare, run_members,
 )
-from navigation.planning.devices import allgather, local_devices
-from worlds.checks import fail, integer, positive
+from potnav.navigation.planning.devices import allgather, local_devices
+from potnav.worlds.checks import fail, integer, positive
 
 __all__ = ["SweepResult", "sweep", "chunk_members"]
 
@@ -164,7 +164,7 @@ def sweep(field, starts, step_sizes, influences=None,
       A :class:`SweepResult`.
 
     Examples:
-      >>> import fields, navigation
+      >>> from potnav import fields, navigation
       >>> r = navigation.sweep(fields.Field("narrow_gap"), [[1.5, 5.0]], [0.01], [0.2, 1.0])
       >>> r.success_rate.tolist()
       [[1.0, 0.0]]

@@ -58,15 +58,15 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.linalg
 
-import fields
-from fields.memory import check_memory
-from fields.distance import segment_clearance, signed_distance
-from fields.protocol import forward_gradient, is_field
-from worlds.checks import ParameterError, integer, positive
+from potnav import fields
+from potnav.fields.memory import check_memory
+from potnav.fields.distance import segment_clearance, signed_distance
+from potnav.fields.protocol import forward_gradient, is_field
+from potnav.worlds.checks import ParameterError, integer, positive
 
 __all__ = ["OptStatus", "ChompParams", "ChompConfig", "ChompResult", "chomp", "straight_line",
            "resample", "smoothness_metric", "obstacle_cost", "chomp_costs", "chomp_gradient",
-           "chomp_step", "path_clearance", "compiled_world", "initial_paths"]
+           "chomp_step", "path_clearance", "compiled_world", "initial_paths", "metric_factors", "smoothness_terms"]
 
 
 class OptStatus(enum.IntEnum):
@@ -228,7 +228,7 @@ METRIC_MATRICES = 8
 
 
 @functools.lru_cache(maxsize=32)
-def _metric(n: int, w_v: float, w_a: float):
+def metric_factors(n: int, w_v: float, w_a: float):
     """``A`` ``[n, n]``, its inverse and the Cholesky factor of the inverse (float64)."""
     check_memory(METRIC_MATRICES * 8 * n * n, f"chomp: the dense {n:,} x {n:,} smoothness metric "
                  f"(its inverse and factors, float64) of n_waypoints = {n:,}")
@@ -242,7 +242,7 @@ def _metric(n: int, w_v: float, w_a: float):
 
 def smoothness_metric(config: ChompConfig = ChompConfig()) -> np.ndarray:
     """The metric ``A`` ``[N, N]`` (float64) of the smoothness ``½ ξᵀAξ + ξᵀb + c``."""
-    return _metric(config.n_waypoints, float(config.velocity_weight),
+    return metric_factors(config.n_waypoints, float(config.velocity_weight),
                    float(config.acceleration_weight))[0].copy()
 
 
@@ -278,7 +278,7 @@ def _kinematics(full):
     return vel, acc, dt
 
 
-def _smoothness(full, config: ChompConfig):
+def smoothness_terms(full, config: ChompConfig):
     """``F_smooth`` of ``full`` and its gradient ``A ξ + b`` ``[N, 2]``, in difference form
     (``½ QᵀMQ`` with the metric's large entries would cancel catastrophically in float32)."""
     dt = 1.0 / (full.shape[0] - 1)
@@ -303,7 +303,7 @@ def _evaluate(world, full, params: ChompParams, config: ChompConfig):
     moving = speed2 > 0
     speed = jnp.sqrt(jnp.where(moving, speed2, 1.0))
     f_obs = jnp.sum(jnp.where(moving, speed, 0.0) * cost * dt)
-    f_smooth, g_smooth = _smoothness(full, config)
+    f_smooth, g_smooth = smoothness_terms(full, config)
     dcost = jnp.where(d < 0, -1.0, jnp.where(d <= eps, (d - eps) / eps, 0.0))
     grad_c = dcost[:, None] * grad_d
     unit = vel / speed[:, None]
@@ -446,7 +446,7 @@ def chomp(world, init, params: ChompParams = ChompParams(),
                              f"value per initialisation ({B})") from None
     key = jax.random.key(0) if key is None else key
     keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(B))
-    _, inv, chol = _metric(config.n_waypoints, float(config.velocity_weight),
+    _, inv, chol = metric_factors(config.n_waypoints, float(config.velocity_weight),
                            float(config.acceleration_weight))
     r = _run_batch(cw, jnp.asarray(full0, dtype), p, keys, jnp.asarray(inv, dtype),
                    jnp.asarray(chol, dtype), config)

@@ -7,14 +7,14 @@ time-optimal TOPP-RA), all as a :class:`Trajectory` (a SciPy ``PPoly``) whose
 :meth:`Trajectory.limits` report counts the jumps at its knots.
 """
 
-from navigation.timing.profiles import linear, cubic, quintic, scurve, scurve_time, trapezoidal, trapezoidal_time
-from navigation.timing.corners import CORNERS
-from navigation.timing.retime import (
+from potnav.navigation.timing.profiles import linear, cubic, quintic, scurve, scurve_time, trapezoidal, trapezoidal_time
+from potnav.navigation.timing.corners import CORNERS
+from potnav.navigation.timing.retime import (
     PROFILES, PathNotClear, shortcut_path, simplify_path, time_parameterise, trajectory_clearance,
 )
-from navigation.timing.topp import toppra_duration
-from navigation.timing.trajectory import Jump, LimitReport, Trajectory, TrajectorySample, concatenate
-from navigation.timing.via import BSPLINE, CATMULL_ROM, VIA_METHODS, via_points
+from potnav.navigation.timing.topp import toppra_duration
+from potnav.navigation.timing.trajectory import Jump, LimitReport, Trajectory, TrajectorySample, concatenate
+from potnav.navigation.timing.via import BSPLINE, CATMULL_ROM, VIA_METHODS, via_points
 
 __all__ = ["Trajectory", "TrajectorySample", "LimitReport", "concatenate", "linear", "cubic", "quintic",
            "trapezoidal", "trapezoidal_time", "scurve", "scurve_time", "via_points",

@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import PPoly
 
-from navigation.timing.trajectory import Trajectory
+from potnav.navigation.timing.trajectory import Trajectory
 
 __all__ = ["blended", "SHAPES", "CORNERS"]
 

@@ -24,10 +24,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import PPoly
 
-from navigation.timing.trajectory import (
+from potnav.navigation.timing.trajectory import (
     Trajectory, check_finite, check_positive, from_pieces, merge_axes,
 )
-from worlds.checks import ParameterError, fail
+from potnav.worlds.checks import ParameterError, fail
 
 __all__ = ["linear", "cubic", "quintic", "trapezoidal", "scurve", "trapezoidal_time", "scurve_time", "lspb_axis"]
 

@@ -36,11 +36,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from navigation.timing.corners import CORNERS, blended
-from navigation.timing.topp import geometry, reversals, topp
-from navigation.timing.trajectory import POSITIVE_RANGE, Trajectory, check_finite, check_positive
-from worlds.checks import ParameterError, fail, one_of, positive
-from worlds.sample import clearances
+from potnav.navigation.timing.corners import CORNERS, blended
+from potnav.navigation.timing.topp import geometry, reversals, topp
+from potnav.navigation.timing.trajectory import POSITIVE_RANGE, Trajectory, check_finite, check_positive
+from potnav.worlds.checks import ParameterError, fail, one_of, positive
+from potnav.worlds.sample import clearances
 
 __all__ = ["time_parameterise", "simplify_path", "shortcut_path", "trajectory_clearance",
            "PathNotClear", "PROFILES", "CORNERS", "CLEARANCE_RESOLUTION"]
@@ -128,7 +128,8 @@ def shortcut_path(path, world, margin: float = 0.05) -> np.ndarray:
     escapes and the zig-zags of an oscillation are cut.
 
     Examples:
-      >>> import numpy as np, worlds
+      >>> import numpy as np
+      >>> from potnav import worlds
       >>> shortcut_path(np.array([[1.0, 1.0], [2.0, 1.5], [3.0, 1.0], [9.0, 9.0]]),
       ...               worlds.load("open")).tolist()
       [[1.0, 1.0], [9.0, 9.0]]

@@ -32,8 +32,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import PchipInterpolator, PPoly
 
-from navigation.timing.trajectory import Trajectory, concatenate
-from worlds.checks import ParameterError
+from potnav.navigation.timing.trajectory import Trajectory, concatenate
+from potnav.worlds.checks import ParameterError
 
 __all__ = ["topp", "geometry", "grid", "toppra_duration"]
 

@@ -15,7 +15,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 from scipy.interpolate import PPoly
 
-from worlds.checks import ParameterError, fail, finite, positive
+from potnav.worlds.checks import ParameterError, fail, finite, positive
 
 __all__ = ["Trajectory", "TrajectorySample", "LimitReport", "Jump", "CONTINUITY_RTOL", "concatenate", "from_pieces",
            "merge_axes", "check_positive", "check_finite", "POSITIVE_RANGE", "MAGNITUDE_MAX"]
@@ -116,7 +116,7 @@ class Trajectory:
     Outside ``[0, duration]`` the trajectory holds its end positions at rest.
 
     Examples:
-      >>> from navigation.timing import cubic
+      >>> from potnav.navigation.timing import cubic
       >>> tr = cubic(30.0, 75.0, 5.0)
       >>> tr.duration, tr.n_axes
       (5.0, 1)
@@ -242,6 +242,14 @@ class Trajectory:
                 # left minus right, as at an interior knot: rest before t = 0, rest after the end.
                 out.append(Jump(1, int(ax), t, float(-v[ax] if t == 0.0 else v[ax])))
         return out
+
+    def acceleration_integral(self, dt: float = 0.01, min_samples: int = 200) -> float:
+        """The integral of the squared acceleration over the trajectory, (units)²/s³: what a
+        robot following it feels. The trapezoid rule on an even sampling, ``dt`` s apart (at
+        least ``min_samples`` samples)."""
+        t = np.linspace(0.0, self.duration, max(min_samples, int(self.duration / dt)))
+        a = self.sample(t).qdd
+        return float(np.trapezoid(np.sum(a * a, axis=1), t))
 
     def then(self, other: "Trajectory", velocity_jumps: bool = False) -> "Trajectory":
         """This trajectory followed by ``other`` (shifted to start where this one ends); see

@@ -28,12 +28,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline, PPoly
 
-from navigation.timing.profiles import lspb_axis
-from navigation.timing.profiles import cubic, quintic
-from navigation.timing.trajectory import (
+from potnav.navigation.timing.profiles import lspb_axis
+from potnav.navigation.timing.profiles import cubic, quintic
+from potnav.navigation.timing.trajectory import (
     Trajectory, check_finite, check_positive, concatenate, from_pieces, merge_axes,
 )
-from worlds.checks import ParameterError, fail, one_of
+from potnav.worlds.checks import ParameterError, fail, one_of
 
 __all__ = ["via_points", "VIA_METHODS", "CATMULL_ROM", "BSPLINE"]
 

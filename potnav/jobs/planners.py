@@ -33,12 +33,15 @@ from typing import Callable, Optional
 
 import numpy as np
 
-import fields
-import navigation as nav
-import worlds
-from navigation.planning.trajopt import path_clearance
+from potnav import fields
+from potnav import navigation as nav
+from potnav import worlds
+from potnav import figures
+from potnav.jobs.common import load_world, shortest_lengths, writing
+from potnav.jobs.compare import COMPARE_CONFIG, COMPARE_DESCENT
+from potnav.navigation.planning.trajopt import path_clearance
 from potnav.writers import save_figure, slug, write_csv, write_json
-from worlds.checks import ParameterError, integer, one_of, positive
+from potnav.worlds.checks import ParameterError, integer, one_of, positive
 
 __all__ = ["PLANNERS", "JAX_PLANNERS", "COLUMNS", "compare_planners", "compare_worlds",
            "RANDOM_WORLDS", "TIME_BUDGET", "smoothness"]
@@ -59,9 +62,9 @@ RANDOM_WORLDS = 20
 _KHATIB = nav.DescentParams()
 _KHATIB_PLAIN = nav.DescentConfig(max_steps=20000)
 _ESCAPES = nav.DescentConfig(max_steps=20000, escapes=8)
-#: The other kinds': steps of 2 cm (their gradients differ in scale by orders of magnitude).
-_DESCENT = nav.DescentParams(step_size=0.02)
-_PLAIN = nav.DescentConfig(method="normalized", max_steps=4000)
+#: The other kinds' are :func:`potnav.jobs.compare.compare`'s: steps of 2 cm (their
+#: gradients differ in scale by orders of magnitude).
+_DESCENT, _PLAIN = COMPARE_DESCENT, COMPARE_CONFIG
 _FIELDS = {"descent": "khatib", "descent_escapes": "khatib", "descent_navigation": "navigation",
            "descent_harmonic": "harmonic", "descent_wavefront": "wavefront"}
 
@@ -69,11 +72,8 @@ _FIELDS = {"descent": "khatib", "descent_escapes": "khatib", "descent_navigation
 def smoothness(path, v_max: float = 0.5, a_max: float = 0.5) -> float:
     """The integral of squared acceleration (m²/s³) of ``path`` timed by the trapezoidal
     profile with blended corners."""
-    tr = nav.time_parameterise(np.asarray(path, float), v_max=v_max, a_max=a_max,
-                               profile="trapezoidal", corners="blend")
-    t = np.linspace(0.0, tr.duration, max(200, int(tr.duration / 0.01)))
-    a = tr.sample(t).qdd
-    return float(np.trapezoid(np.sum(a * a, axis=1), t))
+    return nav.time_parameterise(np.asarray(path, float), v_max=v_max, a_max=a_max,
+                                 profile="trapezoidal", corners="blend").acceleration_integral()
 
 
 def _pairs(world, n, seed):
@@ -185,8 +185,7 @@ def _row(world, planner, starts, budget, seed, n_waypoints, reference):
     if reference is None:
         ratio = np.array([])
     else:
-        shortest = np.asarray(reference.potential(starts), float) - np.minimum(
-            np.linalg.norm(starts - np.asarray(world.goal), axis=1), 2 * reference.spec.resolution)
+        shortest = shortest_lengths(reference, world, starts)
         ratio = np.asarray(lengths) / np.maximum(shortest[ok], 1e-9)
     nan = float("nan")
     row = {"planner": planner, "success_rate": float(np.mean(ok)),
@@ -227,7 +226,6 @@ def compare_planners(world, *, planners=PLANNERS, pairs: int = 16, seed: int = 0
     the module docstring); writes ``planners.csv``, ``planners.json`` and
     ``planners_<world>.png`` (every planner's paths: green collision-free to the goal, red
     not)."""
-    from potnav.pipeline import _writing, load_world
     world = load_world(world)
     planners, n, budget, n_waypoints = _check(planners, pairs, time_budget, n_waypoints)
     starts = _pairs(world, n, seed)
@@ -236,7 +234,7 @@ def compare_planners(world, *, planners=PLANNERS, pairs: int = 16, seed: int = 0
         unmeasured = None
     except ParameterError as e:  # no shortest path to measure against (the goal cut off)
         reference, unmeasured = None, str(e)
-    with _writing(out_dir) as out:
+    with writing(out_dir) as out:
         rows, drawn = [], []
         for i, p in enumerate(planners):
             try:
@@ -256,7 +254,6 @@ def compare_planners(world, *, planners=PLANNERS, pairs: int = 16, seed: int = 0
             summary["files"] = []
             return summary
         files = [write_csv(out / "planners.csv", COLUMNS, [[r[c] for c in COLUMNS] for r in rows])]
-        from potnav import figures
         files += save_figure(figures.planners_figure(world, rows, drawn), out,
                              f"planners_{slug(world.name)}", svg)
         summary["files"] = files + [write_json(out / "planners.json", dict(summary, files=files))]
@@ -278,7 +275,6 @@ def compare_worlds(world_list=None, *, planners=PLANNERS, pairs: int = 4, seed: 
     seeded random worlds of 12 boxes), summarised in one table: per planner its success
     rate over all pairs, and the means of the other columns over the worlds it succeeded
     on; writes ``planners_all.csv`` and ``planners_all.json``."""
-    from potnav.pipeline import _writing, load_world
     if world_list is None:
         world_list = _all_worlds(integer("compare_worlds", "n_random", n_random, 0), seed)
     world_list = [load_world(w) for w in world_list]
@@ -315,7 +311,7 @@ def compare_worlds(world_list=None, *, planners=PLANNERS, pairs: int = 4, seed: 
                      "worlds_solved": int(sum(r["success_rate"] > 0 for r in col))})
     summary = {"worlds": [w.name for w in world_list], "pairs": n, "seed": seed,
                "time_budget": budget, "planners": rows, "per_world": per_world}
-    with _writing(out_dir) as out:
+    with writing(out_dir) as out:
         if not out:
             summary["files"] = []
             return summary
