@@ -174,12 +174,7 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
     """
     profile = one_of("task_trajectory", "profile", profile, JOINT_PROFILES)
     joint_method = one_of("task_trajectory", "joint_method", joint_method, VIA_METHODS)
-    lo, hi = arm.qlim.T
-    q_seed = (lo + hi) / 2 if seed is None else check_q(arm, seed, "task_trajectory")
-    if q_seed.ndim != 1:
-        fail("task_trajectory", "seed", f"[{arm.n}] joint angles", got=f"shape {q_seed.shape}")
-    if np.any(q_seed < lo - ANGLE_ROUNDING) or np.any(q_seed > hi + ANGLE_ROUNDING):
-        fail("task_trajectory", "seed", f"within the joint limits {np.round(arm.qlim, 6).tolist()}", q_seed.tolist())
+    q_seed = _seed(arm, seed)
     P, R, m = _wayframes(arm, waypoints, rotvecs, q_seed)
     rho = 0.1 * arm.scale if rotation_scale is None else positive("task_trajectory", "rotation_scale", rotation_scale)
     samples = 101 if samples is None else integer("task_trajectory", "samples", samples, lo=2, hi=100_000)
@@ -189,25 +184,73 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
         positive("task_trajectory", "deviation_tol", deviation_tol)
     if joint_v_max is not None:
         joint_v_max = np.broadcast_to(check_positive("task_trajectory", "joint_v_max", joint_v_max), (arm.n,))
-    rel = [R[i].inv() * R[i + 1] for i in range(len(P) - 1)]
-    L = np.array([np.hypot(np.linalg.norm(P[i + 1] - P[i]), rho * rel[i].magnitude()) for i in range(len(P) - 1)])
-    if np.any(L <= 0):
-        raise ParameterError(f"task_trajectory: wayframes {int(np.argmin(L))} and {int(np.argmin(L)) + 1} are the same")
-    S = np.concatenate([[0.0], np.cumsum(L)])  # arc length at the wayframes
-    if duration is not None:
-        if any(x is not None for x in (v_max, a_max, j_max)):
-            raise ParameterError("task_trajectory: give a duration or the path limits, not both")
-        T = float(check_positive("task_trajectory", "duration", duration))
-        legs = [joint_trajectory([S[k]], [S[k + 1]], profile=profile, duration=T * L[k] / S[-1])
-                for k in range(len(L))]
-    else:
-        legs = [joint_trajectory([S[k]], [S[k + 1]], profile=profile, v_max=v_max, a_max=a_max, j_max=j_max)
-                for k in range(len(L))]
-    ends = np.concatenate([[0.0], np.cumsum([g.duration for g in legs])])
-    times = np.linspace(0.0, ends[-1], samples)
+    path = _TimedPath(P, R, rho, profile, duration, v_max, a_max, j_max)
+    times = np.linspace(0.0, path.ends[-1], samples)
+    poses, vel, omega = path.along(times)
+    targets = poses if arm.task == "pose" else poses[:, :m, 3]
+    q, status = _solve(arm, targets, q_seed, progress)
+    F = end_pose(arm, q)
+    deviation = np.linalg.norm(F[:, :m, 3] - poses[:, :m, 3], axis=1)
+    J = jacobian(arm, q)
+    sv = np.linalg.svd(J, compute_uv=False)
+    sigma_ratio = sv[:, -1] / np.maximum(sv[:, 0], 1e-300)
+    xd = np.concatenate([vel, omega], 1) if arm.task == "pose" else vel[:, :m]
+    rates = np.stack([np.linalg.lstsq(J[i], xd[i], rcond=None)[0] for i in range(samples)])
+    problems = _sample_problems(status, times, poses[:, :m, 3], sigma_ratio, rates, singular_rtol,
+                                joint_v_max)
+    problems += _branch_jumps(q, status, times, J, sigma_ratio, rates, singular_rtol, max_joint_step)
+    problems += _through_the_hole(arm, m, path.legs, path.ends, path.S, P, times, poses[:, :m, 3])
+    joint, between = None, float("nan")
+    if np.all(status == IKStatus.SOLVED):
+        joint = via_points(times, q, joint_method)
+        between, problem = _deviation_between(arm, m, path, joint, times, deviation_tol)
+        problems += problem
+    legs = path.legs
+    timed = concatenate(legs, velocity_jumps=profile == "linear") if len(legs) > 1 else legs[0]
+    problems.sort(key=lambda p: (p.index, PROBLEMS.index(p.kind)))
+    return TaskTrajectory(times, poses[:, :m, 3], poses, q, status, deviation, between,
+                          sigma_ratio, rates, timed, joint, tuple(problems))
 
-    def along(t):
+
+def _seed(arm: Arm, seed) -> np.ndarray:
+    """The IK's first seed: ``seed`` checked, or the middle of the joint ranges."""
+    lo, hi = arm.qlim.T
+    q_seed = (lo + hi) / 2 if seed is None else check_q(arm, seed, "task_trajectory")
+    if q_seed.ndim != 1:
+        fail("task_trajectory", "seed", f"[{arm.n}] joint angles", got=f"shape {q_seed.shape}")
+    if np.any(q_seed < lo - ANGLE_ROUNDING) or np.any(q_seed > hi + ANGLE_ROUNDING):
+        fail("task_trajectory", "seed", f"within the joint limits {np.round(arm.qlim, 6).tolist()}", q_seed.tolist())
+    return q_seed
+
+
+class _TimedPath:
+    """The wayframes ``P`` ``[k, 3]``, ``R`` (rotations) joined by straight segments of length
+    ``hypot(|Δp|, ρ|Δθ|)``, each timed rest to rest by the profile along its arc length:
+    ``L`` the lengths, ``S`` the arc length at the wayframes, ``legs`` the timed segments and
+    ``ends`` the times at which they end (from 0)."""
+
+    def __init__(self, P, R, rho, profile, duration, v_max, a_max, j_max):
+        self.P, self.R = P, R
+        self.rel = rel = [R[i].inv() * R[i + 1] for i in range(len(P) - 1)]
+        L = np.array([np.hypot(np.linalg.norm(P[i + 1] - P[i]), rho * rel[i].magnitude()) for i in range(len(P) - 1)])
+        if np.any(L <= 0):
+            raise ParameterError(f"task_trajectory: wayframes {int(np.argmin(L))} and {int(np.argmin(L)) + 1} are the same")
+        S = np.concatenate([[0.0], np.cumsum(L)])  # arc length at the wayframes
+        if duration is not None:
+            if any(x is not None for x in (v_max, a_max, j_max)):
+                raise ParameterError("task_trajectory: give a duration or the path limits, not both")
+            T = float(check_positive("task_trajectory", "duration", duration))
+            legs = [joint_trajectory([S[k]], [S[k + 1]], profile=profile, duration=T * L[k] / S[-1])
+                    for k in range(len(L))]
+        else:
+            legs = [joint_trajectory([S[k]], [S[k + 1]], profile=profile, v_max=v_max, a_max=a_max, j_max=j_max)
+                    for k in range(len(L))]
+        self.L, self.S, self.legs = L, S, legs
+        self.ends = np.concatenate([[0.0], np.cumsum([g.duration for g in legs])])
+
+    def along(self, t):
         """Pose [k, 4, 4], linear velocity [k, 3] and angular velocity [k, 3] at times t."""
+        P, R, L, S, legs, ends, rel = self.P, self.R, self.L, self.S, self.legs, self.ends, self.rel
         k = np.clip(np.searchsorted(ends, t, side="right") - 1, 0, len(legs) - 1)
         poses, vel, omega = np.zeros((len(t), 4, 4)), np.zeros((len(t), 3)), np.zeros((len(t), 3))
         for i, leg in enumerate(legs):
@@ -224,8 +267,10 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
             omega[sel] = ud[:, None] * R[i].apply(rel[i].as_rotvec())
         return poses, vel, omega
 
-    poses, vel, omega = along(times)
-    targets = poses if arm.task == "pose" else poses[:, :m, 3]
+
+def _solve(arm: Arm, targets, q_seed, progress):
+    """The notes' loop: IK at each sample, seeded by the last solution; ``(q, status)``."""
+    samples = len(targets)
     q = np.zeros((samples, arm.n))
     status = np.zeros(samples, int)
     last = q_seed
@@ -239,18 +284,16 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
             last = r.q
         if progress is not None:
             progress(i + 1, samples)
-    F = end_pose(arm, q)
-    deviation = np.linalg.norm(F[:, :m, 3] - poses[:, :m, 3], axis=1)
-    J = jacobian(arm, q)
-    sv = np.linalg.svd(J, compute_uv=False)
-    sigma_ratio = sv[:, -1] / np.maximum(sv[:, 0], 1e-300)
-    xd = np.concatenate([vel, omega], 1) if arm.task == "pose" else vel[:, :m]
-    rates = np.stack([np.linalg.lstsq(J[i], xd[i], rcond=None)[0] for i in range(samples)])
+    return q, status
+
+
+def _sample_problems(status, times, points, sigma_ratio, rates, singular_rtol, joint_v_max) -> list:
+    """Each sample's own problems: IK failures, singularities, joint rates over the limit."""
     problems = []
-    for i in range(samples):
+    for i in range(len(times)):
         if status[i] != IKStatus.SOLVED:
             problems.append(TaskProblem(_IK_PROBLEM[IKStatus(status[i])], i, float(times[i]),
-                                        f"IK: {IKStatus(status[i]).name.lower()} at {np.round(poses[i, :m, 3], 6).tolist()}"))
+                                        f"IK: {IKStatus(status[i]).name.lower()} at {np.round(points[i], 6).tolist()}"))
         elif sigma_ratio[i] < singular_rtol:
             problems.append(TaskProblem("singular", i, float(times[i]),
                                         f"σ_min/σ_max = {sigma_ratio[i]:.3g}; joint rates up to {np.abs(rates[i]).max():.3g}"))
@@ -258,9 +301,15 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
             j = int(np.argmax(np.abs(rates[i]) / joint_v_max))
             problems.append(TaskProblem("joint_rate", i, float(times[i]),
                                         f"joint {j} at {rates[i, j]:.3g} rad/s, limit {joint_v_max[j]:g}"))
+    return problems
+
+
+def _branch_jumps(q, status, times, J, sigma_ratio, rates, singular_rtol, max_joint_step) -> list:
+    """``branch_jump`` between consecutive solved samples (see the module docstring)."""
+    problems = []
     ok = np.nonzero(status == IKStatus.SOLVED)[0]
     square = J.shape[1] == J.shape[2]
-    det = np.linalg.det(J) if square else np.ones(samples)
+    det = np.linalg.det(J) if square else np.ones(len(times))
     for a, b in zip(ok[:-1], ok[1:]):
         step = np.abs(q[b] - q[a])
         # What the rates at both ends explain (with margin), never less than max_joint_step.
@@ -272,26 +321,25 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
                 f"more than the joint rates explain ({allowed[j]:.3g} rad)"
             problems.append(TaskProblem("branch_jump", int(b), float(times[b]),
                                         f"joint {j} moves {step[j]:.3g} rad between samples {a} and {b}: {why}"))
-    problems += _through_the_hole(arm, m, legs, ends, S, P, times, poses[:, :m, 3])
-    joint, between = None, float("nan")
-    if len(ok) == samples:
-        joint = via_points(times, q, joint_method)
-        tm = (times[:-1, None] + np.diff(times)[:, None] * np.array([0.2, 0.4, 0.6, 0.8])).ravel()
-        want, _, _ = along(tm)
-        got = end_pose(arm, joint.sample(tm).q)
-        off = np.linalg.norm(got[:, :m, 3] - want[:, :m, 3], axis=1)
-        between = float(off.max())
-        if between > deviation_tol:
-            j = int(np.argmax(off > deviation_tol))
-            i = j // 4
-            problems.append(TaskProblem("deviation", i, float(tm[j]),
-                                        f"between samples {i} and {i + 1} the hand leaves the path by "
-                                        f"up to {between:.3g} (tolerance {deviation_tol:.3g}): more samples "
-                                        "keep it nearer"))
-    path = concatenate(legs, velocity_jumps=profile == "linear") if len(legs) > 1 else legs[0]
-    problems.sort(key=lambda p: (p.index, PROBLEMS.index(p.kind)))
-    return TaskTrajectory(times, poses[:, :m, 3], poses, q, status, deviation, between,
-                          sigma_ratio, rates, path, joint, tuple(problems))
+    return problems
+
+
+def _deviation_between(arm: Arm, m: int, path: _TimedPath, joint, times, deviation_tol):
+    """How far the joint trajectory through the samples takes the hand off the path, at 4
+    points per interval, and the ``deviation`` problem if that is over the tolerance."""
+    tm = (times[:-1, None] + np.diff(times)[:, None] * np.array([0.2, 0.4, 0.6, 0.8])).ravel()
+    want, _, _ = path.along(tm)
+    got = end_pose(arm, joint.sample(tm).q)
+    off = np.linalg.norm(got[:, :m, 3] - want[:, :m, 3], axis=1)
+    between = float(off.max())
+    if between <= deviation_tol:
+        return between, []
+    j = int(np.argmax(off > deviation_tol))
+    i = j // 4
+    return between, [TaskProblem("deviation", i, float(tm[j]),
+                                 f"between samples {i} and {i + 1} the hand leaves the path by "
+                                 f"up to {between:.3g} (tolerance {deviation_tol:.3g}): more samples "
+                                 "keep it nearer")]
 
 
 def _through_the_hole(arm: Arm, m: int, legs, ends, S, P, times, points) -> list:

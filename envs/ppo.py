@@ -309,71 +309,84 @@ def init_weights(key, n_obs, hidden, log_std_init):
 
 
 # -- training ------------------------------------------------------------------------------
+def _policy(w, obs, low, high):
+    """The actor's mean, its log std and the critic's value at ``obs``."""
+    x = _scale(obs, low, high)
+    return mlp_apply(w["actor"], x), w["log_std"], mlp_apply(w["critic"], x)[..., 0]
+
+
+def _rollout(runner: _Runner, step_env, params, config: PPOConfig, low, high):
+    """``config.num_steps`` steps of every env under the runner's policy: the runner after
+    them and the trajectory (observations, actions, log-probabilities, values, rewards with
+    truncations bootstrapped, episode ends and returns)."""
+    n = config.num_envs
+
+    def one(carry, _):
+        w, env_state, obs, key, ep_ret = carry
+        key, k_act, k_env = jax.random.split(key, 3)
+        mean, log_std, value = _policy(w, obs, low, high)
+        action = mean + jnp.exp(log_std) * jax.random.normal(k_act, mean.shape)
+        logp = _log_prob(mean, log_std, action)
+        obs2, env_state, reward, term, trunc, info = step_env(
+            jax.random.split(k_env, n), env_state, action, params)
+        # A truncated (not terminated) episode: bootstrap from its last observation.
+        v_final = mlp_apply(w["critic"], _scale(info["final_observation"].astype(jnp.float32),
+                                                low, high))[..., 0]
+        boot = jnp.where(trunc & ~term, config.gamma * v_final, 0.0)
+        done = term | trunc
+        ep_ret = ep_ret + reward
+        out = dict(obs=obs, action=action, logp=logp, value=value,
+                   reward=(reward + boot).astype(jnp.float32), done=done,
+                   ended=done, success=done & info["is_success"],
+                   episode_return=jnp.where(done, ep_ret, 0.0))
+        ep_ret = jnp.where(done, 0.0, ep_ret)
+        return (w, env_state, obs2.astype(jnp.float32), key, ep_ret), out
+
+    (w, env_state, obs, key, ep_ret), traj = jax.lax.scan(
+        one, (runner.weights, runner.env_state, runner.obs, runner.key,
+              runner.episode_return), None, length=config.num_steps)
+    return runner._replace(env_state=env_state, obs=obs, key=key, episode_return=ep_ret), traj
+
+
+def _advantages(traj, last_value, config: PPOConfig):
+    """Generalised advantage estimates and the returns they imply (GAE(λ))."""
+    def back(carry, t):
+        gae, next_value = carry
+        nonterminal = 1.0 - t["done"].astype(jnp.float32)
+        delta = t["reward"] + config.gamma * next_value * nonterminal - t["value"]
+        gae = delta + config.gamma * config.gae_lambda * nonterminal * gae
+        return (gae, t["value"]), gae
+
+    _, adv = jax.lax.scan(back, (jnp.zeros_like(last_value), last_value),
+                          {k: traj[k] for k in ("done", "reward", "value")}, reverse=True)
+    return adv, adv + traj["value"]
+
+
+def _loss(w, b, config: PPOConfig, low, high):
+    """PPO's clipped surrogate, the value error and the entropy bonus on minibatch ``b``."""
+    mean, log_std, value = _policy(w, b["obs"], low, high)
+    logp = _log_prob(mean, log_std, b["action"])
+    ratio = jnp.exp(logp - b["logp"])
+    adv = (b["adv"] - b["adv"].mean()) / (b["adv"].std() + 1e-8)
+    pg = -jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - config.clip, 1 + config.clip) * adv).mean()
+    # No value clipping: with unnormalised returns (a contact costs 1 per step, a
+    # success brings 10) a clip of 0.2 on the value's change stalls the critic.
+    vf = 0.5 * ((value - b["ret"]) ** 2).mean()
+    entropy = jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e))
+    return pg + config.value_coef * vf - config.entropy_coef * entropy
+
+
 def _make_update(twin, params, config: PPOConfig, low, high, tx):
-    n, steps = config.num_envs, config.num_steps
-    batch = n * steps
+    """One PPO update, jitted: a rollout, its advantages, then ``config.epochs`` epochs of
+    minibatch steps of ``tx`` on the loss."""
+    batch = config.num_envs * config.num_steps
     mb = batch // config.minibatches
     step_env = jax.vmap(twin.step, in_axes=(0, 0, 0, None))
 
-    def policy(w, obs):
-        x = _scale(obs, low, high)
-        return mlp_apply(w["actor"], x), w["log_std"], mlp_apply(w["critic"], x)[..., 0]
-
-    def rollout(runner: _Runner):
-        def one(carry, _):
-            w, env_state, obs, key, ep_ret = carry
-            key, k_act, k_env = jax.random.split(key, 3)
-            mean, log_std, value = policy(w, obs)
-            action = mean + jnp.exp(log_std) * jax.random.normal(k_act, mean.shape)
-            logp = _log_prob(mean, log_std, action)
-            obs2, env_state, reward, term, trunc, info = step_env(
-                jax.random.split(k_env, n), env_state, action, params)
-            # A truncated (not terminated) episode: bootstrap from its last observation.
-            v_final = mlp_apply(w["critic"], _scale(info["final_observation"].astype(jnp.float32),
-                                                    low, high))[..., 0]
-            boot = jnp.where(trunc & ~term, config.gamma * v_final, 0.0)
-            done = term | trunc
-            ep_ret = ep_ret + reward
-            out = dict(obs=obs, action=action, logp=logp, value=value,
-                       reward=(reward + boot).astype(jnp.float32), done=done,
-                       ended=done, success=done & info["is_success"],
-                       episode_return=jnp.where(done, ep_ret, 0.0))
-            ep_ret = jnp.where(done, 0.0, ep_ret)
-            return (w, env_state, obs2.astype(jnp.float32), key, ep_ret), out
-
-        (w, env_state, obs, key, ep_ret), traj = jax.lax.scan(
-            one, (runner.weights, runner.env_state, runner.obs, runner.key,
-                  runner.episode_return), None, length=steps)
-        return runner._replace(env_state=env_state, obs=obs, key=key, episode_return=ep_ret), traj
-
-    def advantages(traj, last_value):
-        def back(carry, t):
-            gae, next_value = carry
-            nonterminal = 1.0 - t["done"].astype(jnp.float32)
-            delta = t["reward"] + config.gamma * next_value * nonterminal - t["value"]
-            gae = delta + config.gamma * config.gae_lambda * nonterminal * gae
-            return (gae, t["value"]), gae
-
-        _, adv = jax.lax.scan(back, (jnp.zeros_like(last_value), last_value),
-                              {k: traj[k] for k in ("done", "reward", "value")}, reverse=True)
-        return adv, adv + traj["value"]
-
-    def loss(w, b):
-        mean, log_std, value = policy(w, b["obs"])
-        logp = _log_prob(mean, log_std, b["action"])
-        ratio = jnp.exp(logp - b["logp"])
-        adv = (b["adv"] - b["adv"].mean()) / (b["adv"].std() + 1e-8)
-        pg = -jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - config.clip, 1 + config.clip) * adv).mean()
-        # No value clipping: with unnormalised returns (a contact costs 1 per step, a
-        # success brings 10) a clip of 0.2 on the value's change stalls the critic.
-        vf = 0.5 * ((value - b["ret"]) ** 2).mean()
-        entropy = jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e))
-        return pg + config.value_coef * vf - config.entropy_coef * entropy
-
     def update(runner: _Runner):
-        runner, traj = rollout(runner)
-        last_value = policy(runner.weights, runner.obs)[2]
-        adv, ret = advantages(traj, last_value)
+        runner, traj = _rollout(runner, step_env, params, config, low, high)
+        last_value = _policy(runner.weights, runner.obs, low, high)[2]
+        adv, ret = _advantages(traj, last_value, config)
         data = dict(obs=traj["obs"], action=traj["action"], logp=traj["logp"],
                     value=traj["value"], adv=adv, ret=ret)
         data = jax.tree.map(lambda x: x.reshape((batch,) + x.shape[2:]), data)
@@ -386,7 +399,7 @@ def _make_update(twin, params, config: PPOConfig, low, high, tx):
 
             def minibatch(carry, b):
                 w, opt_state = carry
-                grads = jax.grad(loss)(w, b)
+                grads = jax.grad(_loss)(w, b, config, low, high)
                 upd, opt_state = tx.update(grads, opt_state, w)
                 return (optax.apply_updates(w, upd), opt_state), None
 

@@ -1,4 +1,5 @@
-"""Exact signed distances from points to polygons, circles and the bounds wall.
+"""Exact signed distances from points to polygons, circles and the bounds wall, and the
+one clearance: the signed distance minus the robot's radius.
 
 Points come as two coordinate arrays ``qx``, ``qy`` of any common shape ``B`` (the batch
 lives in the arrays' last axes, where XLA vectorises it); a polygon distance is
@@ -9,6 +10,14 @@ The polygon distance has a hand-written derivative (``jax.custom_jvp``): the gra
 signed distance is the unit vector from the nearest boundary point, so reverse mode never
 walks back through the per-edge arithmetic. The derivative is taken with respect to the
 point; the world's geometry is data here (its tangents are not propagated).
+
+The clearance is written once, here, for points (:func:`clearance`) and for straight moves
+(:func:`segment_clearance`, :func:`segment_obstacle_clearance`); every layer that asks how
+far the robot is from touching something calls these. They take the points first and the
+world last, and are traced (call them inside your own ``jit``); the ``*_jit`` twins are
+the same functions jitted, for callers on the host (a grid's nodes, a sampling planner's
+states). (The NumPy side, for the layers that load no JAX, is
+:func:`worlds.clearances` and :func:`worlds.clear_of_obstacles`.)
 """
 
 from __future__ import annotations
@@ -23,7 +32,9 @@ __all__ = ["obstacle_sum", "polygon_distance", "circle_distance", "wall_distance
            "workspace_distance", "wall_clearances",
            "obstacle_distances", "expand",
            "signed_distance", "segment_polygon_distance", "segment_circle_distance",
-           "segment_obstacle_distance", "segment_clearance", "clearance_at", "segments_clearance"]
+           "segment_obstacle_distance", "clearance", "segment_clearance",
+           "segment_obstacle_clearance", "clearance_jit", "segment_clearance_jit",
+           "capsule_offset", "capsule_distances", "ray_cast"]
 
 
 def expand(x, batch_ndim):
@@ -183,11 +194,61 @@ def signed_distance(qx, qy, world: CompiledWorld, walls: bool = True):
     return jnp.minimum(d, workspace_distance(qx, qy, world)) if walls else d
 
 
+def capsule_offset(px, py, ax, ay, dx, dy, inv):
+    """The offset ``(ox, oy)`` of the points ``p`` from the nearest point of the segments
+    ``a + t d``, ``t`` in [0, 1] (``inv`` = 1/|d|², 0 where ``d`` = 0: a point): the core of
+    a capsule, whose distance is ``hypot(ox, oy) - r``. NumPy or JAX arrays (or traced
+    scalars) alike, broadcast together."""
+    ux, uy = px - ax, py - ay
+    t = ((ux * dx + uy * dy) * inv).clip(0.0, 1.0)
+    return ux - t * dx, uy - t * dy
+
+
+def capsule_distances(q, a, b, r):
+    """Distances ``[n, K]`` from the points ``q`` ``[n, 2]`` to the capsules ``a -> b``
+    of radius ``r`` (``[K, 2]``, ``[K, 2]``, ``[K]``; ``a = b`` a disk), NumPy, on the
+    host: for tables built once (the twin's contact grid)."""
+    import numpy as np
+    d = b - a
+    len2 = np.sum(d * d, axis=1)
+    inv = np.where(len2 > 0, 1.0 / np.where(len2 > 0, len2, 1.0), 0.0)
+    ox, oy = capsule_offset(q[:, None, 0], q[:, None, 1], a[None, :, 0], a[None, :, 1],
+                            d[None, :, 0], d[None, :, 1], inv[None])
+    return np.hypot(ox, oy) - r[None]
+
+
+def ray_cast(p, directions, a, b, r, world: CompiledWorld):
+    """The distance along each ray from ``p`` ``[2]`` in ``directions`` ``[R, 2]`` (unit
+    vectors) to the first of the capsules ``a -> b`` (``[N, 2]`` each; segments of radius
+    ``r`` = 0, or disks with ``a = b`` and ``r`` > 0) or to a disk workspace's circle (from
+    inside), ``[R]``; ``inf`` where a ray meets nothing. Traced."""
+    u = jnp.asarray(directions, p.dtype)
+    big = jnp.asarray(jnp.inf, p.dtype)
+    e = b - a
+    # Segments (r = 0): p + s u = a + t e with s >= 0, 0 <= t <= 1.
+    ap = a - p
+    den = u[:, None, 0] * e[None, :, 1] - u[:, None, 1] * e[None, :, 0]  # [R, N]
+    ok = jnp.abs(den) > 1e-12
+    sden = jnp.where(ok, den, 1.0)
+    s = (ap[None, :, 0] * e[None, :, 1] - ap[None, :, 1] * e[None, :, 0]) / sden
+    t = (ap[None, :, 0] * u[:, None, 1] - ap[None, :, 1] * u[:, None, 0]) / sden
+    seg = jnp.where(ok & (s >= 0) & (t >= 0) & (t <= 1) & (r[None] == 0), s, big)
+    # Circles (a = b, r > 0): |p + s u - a|^2 = r^2, the first root s >= 0.
+    proj = jnp.sum(ap[None] * u[:, None], axis=-1)  # [R, N]
+    disc = proj ** 2 - (jnp.sum(ap * ap, axis=-1) - r * r)[None]
+    root = proj - jnp.sqrt(jnp.maximum(disc, 0.0))
+    circ = jnp.where((disc >= 0) & (r[None] > 0), jnp.where(root >= 0, root, big), big)
+    hit = jnp.minimum(jnp.min(seg, axis=1), jnp.min(circ, axis=1))
+    # A disk workspace's wall is its circle, seen from inside.
+    cp = p - world.disk[:2]
+    pr = u @ cp
+    s_disk = -pr + jnp.sqrt(jnp.maximum(pr * pr - (cp @ cp - world.disk[2] ** 2), 0.0))
+    return jnp.minimum(hit, jnp.where(world.is_disk, s_disk, big))
+
+
 def _point_segment_d2(px, py, ax, ay, dx, dy, inv):
     """Squared distance from points p to segments a + t d (``inv`` = 1/|d|², 0 if |d| = 0)."""
-    ux, uy = px - ax, py - ay
-    t = jnp.clip((ux * dx + uy * dy) * inv, 0.0, 1.0)
-    rx, ry = ux - t * dx, uy - t * dy
+    rx, ry = capsule_offset(px, py, ax, ay, dx, dy, inv)
     return rx * rx + ry * ry
 
 
@@ -279,14 +340,26 @@ def segment_clearance(ax, ay, bx, by, world: CompiledWorld):
     return jnp.minimum(jnp.minimum(d, wall), ends) - world.robot_radius
 
 
-@jax.jit
-def clearance_at(world: CompiledWorld, qx, qy):
-    """The clearance (signed distance minus the robot radius) at ``(qx, qy)``, jitted: for
-    callers on the host (a grid's nodes, a sampling planner's states)."""
-    return signed_distance(qx, qy, world, True) - world.robot_radius
+def clearance(qx, qy, world: CompiledWorld, walls: bool = True):
+    """The clearance at ``(qx, qy)``: the signed distance to the nearest obstacle (and
+    wall) minus the robot radius, metres, shape B; ``<= 0`` is a collision. Traced."""
+    return signed_distance(qx, qy, world, walls) - world.robot_radius
+
+
+def segment_obstacle_clearance(ax, ay, bx, by, world: CompiledWorld):
+    """The clearance of the straight moves ``a -> b`` from the obstacles alone, walls and
+    endpoints' own terms left out (:func:`segment_obstacle_distance` minus the robot
+    radius): for a caller that knows the endpoints' clearances already. Traced."""
+    return segment_obstacle_distance(ax, ay, bx, by, world) - world.robot_radius
 
 
 @jax.jit
-def segments_clearance(world: CompiledWorld, ax, ay, bx, by):
-    """:func:`segment_clearance` jitted, the world first: for callers on the host."""
+def clearance_jit(qx, qy, world: CompiledWorld):
+    """:func:`clearance` jitted (walls included): for callers on the host."""
+    return clearance(qx, qy, world)
+
+
+@jax.jit
+def segment_clearance_jit(ax, ay, bx, by, world: CompiledWorld):
+    """:func:`segment_clearance` jitted: for callers on the host."""
     return segment_clearance(ax, ay, bx, by, world)

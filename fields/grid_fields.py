@@ -58,7 +58,7 @@ import scipy.sparse.csgraph
 import scipy.sparse.linalg
 
 from potnav.fields.compiled import CompiledWorld, compile_world
-from potnav.fields.distance import clearance_at, segments_clearance
+from potnav.fields.distance import clearance_jit, segment_clearance_jit
 from potnav.fields.memory import check_memory
 from potnav.fields.protocol import FieldBase
 from potnav.worlds.checks import fail, positive
@@ -218,8 +218,8 @@ def _prepare(world, resolution, goal, who, per_node_bytes):
     ys = origin[1] + resolution * np.arange(ny)
     X, Y = np.meshgrid(xs, ys)
     dt = cw.bounds.dtype
-    clear = np.asarray(clearance_at(cw, jnp.asarray(X, dt), jnp.asarray(Y, dt)), float)
-    goal_clear = float(clearance_at(cw, jnp.asarray(goal[0], dt), jnp.asarray(goal[1], dt)))
+    clear = np.asarray(clearance_jit(jnp.asarray(X, dt), jnp.asarray(Y, dt), cw), float)
+    goal_clear = float(clearance_jit(jnp.asarray(goal[0], dt), jnp.asarray(goal[1], dt), cw))
     if goal_clear <= 0:
         fail(who, "goal", "in free space (the robot would overlap an obstacle or wall there)", goal)
     return cw, resolution, origin, nx, ny, X, Y, clear, goal
@@ -242,8 +242,8 @@ def _clear_segments(cw, xs, ys, a, b):
     dt = cw.bounds.dtype
     for lo in range(0, len(a), SEGMENT_CHUNK):
         sl = np.arange(lo, lo + SEGMENT_CHUNK) % len(a)
-        c = segments_clearance(cw, jnp.asarray(xs[a[sl]], dt), jnp.asarray(ys[a[sl]], dt),
-                            jnp.asarray(xs[b[sl]], dt), jnp.asarray(ys[b[sl]], dt))
+        c = segment_clearance_jit(jnp.asarray(xs[a[sl]], dt), jnp.asarray(ys[a[sl]], dt),
+                                  jnp.asarray(xs[b[sl]], dt), jnp.asarray(ys[b[sl]], dt), cw)
         n = min(SEGMENT_CHUNK, len(a) - lo)
         out[lo:lo + n] = np.asarray(c)[:n] > 0
     return out

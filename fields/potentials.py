@@ -44,7 +44,8 @@ import numpy as np
 
 from potnav import worlds
 from potnav.fields.compiled import CompiledWorld, compile_world
-from potnav.fields.distance import expand, obstacle_distances, obstacle_sum, signed_distance, wall_clearances, workspace_distance
+from potnav.fields.distance import clearance as distance_clearance
+from potnav.fields.distance import expand, obstacle_distances, obstacle_sum, wall_clearances, workspace_distance
 from potnav.fields.forms import ATTRACTIVE_FORMS, REPULSIVE_FORMS
 from potnav.fields.protocol import FieldBase, forward_gradient
 from potnav.worlds.checks import ParameterError, boolean, fail, one_of, positive, show
@@ -267,7 +268,7 @@ def gradient(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = Fi
 @functools.partial(jax.jit, static_argnames=("walls",))
 def _clearance(q, world, walls):
     qx, qy = _split(q)
-    return signed_distance(qx, qy, world, walls) - world.robot_radius
+    return distance_clearance(qx, qy, world, walls)
 
 
 def clearance(q, world, walls: bool = True):

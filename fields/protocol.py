@@ -33,7 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from potnav.fields.distance import segment_obstacle_distance, signed_distance
+from potnav.fields.distance import clearance, segment_obstacle_clearance
 from potnav.worlds.checks import ParameterError, one_of, show
 
 __all__ = ["FieldBase", "is_field"]
@@ -98,7 +98,7 @@ def _value_and_gradient_xy(field, qxy, part):
 
 @jax.jit
 def _clearance(world, q):
-    return signed_distance(q[..., 0], q[..., 1], world, True) - world.robot_radius
+    return clearance(q[..., 0], q[..., 1], world)
 
 
 def is_field(obj) -> bool:
@@ -158,7 +158,7 @@ class FieldBase:
         of one shape): the planners' inner step. Not jitted: call it inside your own jit."""
         u, gx, gy, _ = forward_gradient(_with_nothing(lambda x, y: self.value_xy(x, y, "total")),
                                         qx, qy)
-        clr = signed_distance(qx, qy, self.world, True) - self.world.robot_radius
+        clr = clearance(qx, qy, self.world)
         return u, gx, gy, jax.lax.stop_gradient(clr)
 
     def segment_clearance(self, ax, ay, bx, by):
@@ -166,7 +166,7 @@ class FieldBase:
         the endpoints' own clearances, which the caller has: what the descent's segment test
         asks of a step that its end disks do not cover. Here: the exact distance from the
         segment to the world's obstacles minus the robot radius (walls excluded)."""
-        return segment_obstacle_distance(ax, ay, bx, by, self.world) - self.world.robot_radius
+        return segment_obstacle_clearance(ax, ay, bx, by, self.world)
 
     # -- user-level calls on [..., 2] points ----------------------------------------------
     def potential(self, q, part: str = "total"):

@@ -351,15 +351,15 @@ def cmd_sweep(args):
         raise UsageError(f"potnav sweep: a {args.field} field has no parameter to sweep: "
                          "give --step-size only")
     s = pipeline.sweep(_world(args), step_sizes=_values(args.step_size_range, "step" in args.log),
-                       influences=None if infl is None else _values(infl, "influence" in args.log),
+                       values=None if infl is None else _values(infl, "influence" in args.log),
                        starts=args.starts, start_radius=args.start_radius, **_field(args),
                        config=config, seed=args.seed, out_dir=args.out_dir, svg=args.svg,
                        progress=_progress(args, "sweep"), checkpoint=args.checkpoint)
     best = s["best"]
     _say(args, f"{s['world']}: {s['runs']} descents over {len(s['step_sizes'])} step sizes x "
-         f"{len(s['influences'])} values of {s['parameter']}; best success "
+         f"{len(s['values'])} values of {s['parameter']}; best success "
          f"{best['success_rate']:.0%} at step {best['step_size']:.3g}, {s['parameter']} "
-         f"{best['influence']:.3g}"
+         f"{best['value']:.3g}"
          + (f"; {len(s['diverged_cells'])} cells with diverged runs" if s["diverged_cells"] else "")
          + _files(s))
     return s

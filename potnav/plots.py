@@ -189,7 +189,7 @@ def draw_sweep(ax, result, values, *, title: str, cmap: str = "viridis", vmin=No
     distance (columns), each cell annotated; NaN cells (nothing to measure) left blank."""
     v = np.asarray(values, float)
     im = ax.imshow(v, origin="lower", cmap=cmap, vmin=vmin, vmax=vmax, aspect="auto")
-    ax.set_xticks(range(len(result.influences)), [f"{r:.3g}" for r in result.influences],
+    ax.set_xticks(range(len(result.values)), [f"{r:.3g}" for r in result.values],
                   rotation=45, fontsize=7)
     ax.set_yticks(range(len(result.step_sizes)), [f"{s:.3g}" for s in result.step_sizes],
                   fontsize=7)

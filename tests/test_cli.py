@@ -138,7 +138,7 @@ def test_sweep_writes_cells_summary_and_heat_maps(tmp_path, capsys):
     s = _main_json(capsys, "sweep", "narrow_gap", "--out-dir", str(tmp_path), "--starts", "4",
                    "--step-size", "0.001:0.1:3", "--log", "step", "--influence", "0.2:1.0:2")
     np.testing.assert_allclose(s["step_sizes"], [0.001, 0.01, 0.1])  # log spacing
-    np.testing.assert_allclose(s["influences"], [0.2, 1.0])
+    np.testing.assert_allclose(s["values"], [0.2, 1.0])
     assert s["runs"] == 3 * 2 * 4 and sum(s["outcomes"].values()) == 24
     head, rows = _csv(tmp_path / "sweep.csv")
     assert head == ["step_size", "influence", "runs", "success_rate", "mean_steps",
@@ -161,7 +161,7 @@ def test_a_sweep_with_diverging_cells_completes_and_reports_them(tmp_path, capsy
     s = _main_json(capsys, "sweep", "--world-file", str(world), "--out-dir", str(tmp_path),
                    "--starts", "1", "--step-size", "0.5:3.0:2", "--influence", "1:1:1",
                    "--attractive", "quadratic")
-    assert s["diverged_cells"] == [{"step_size": 3.0, "influence": 1.0, "share": 1.0}]
+    assert s["diverged_cells"] == [{"step_size": 3.0, "value": 1.0, "share": 1.0}]
     assert s["success_rate"] == [[1.0], [0.0]] and s["mean_path_length"][1] == [None]
     _, rows = _csv(tmp_path / "sweep.csv")
     assert rows[1, 5] == "nan"  # no successful path to measure

@@ -121,7 +121,7 @@ def test_safeguarded_descent_never_touches_an_obstacle_on_random_worlds(method):
                         jnp.float32)
     cfg = DescentConfig(method=method, max_steps=300)
     spec = fields.FieldSpec()
-    from potnav.navigation.planning.descent import run_queue
+    from potnav.navigation.planning.descent_queue import run_queue
 
     def one(q0, world, step):
         return run_queue(q0, fields.Field(world, fields.FieldParams(), spec),

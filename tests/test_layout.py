@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -174,8 +175,15 @@ def test_no_module_uses_another_modules_private_names():
 def test_the_wheel_installs_potnav_alone(tmp_path):
     """The built wheel holds one top-level package, ``potnav`` (the layers under it, the
     world library's JSON too), and works from where it is unpacked, without the checkout."""
+    src = tmp_path / "src"  # a copy: setuptools builds in the source tree (build/)
+    src.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, src / name)
+    for layer in LAYERS:
+        shutil.copytree(ROOT / FOLDERS[layer], src / FOLDERS[layer],
+                        ignore=shutil.ignore_patterns("__pycache__"))
     done = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet",
-                           "-w", str(tmp_path), str(ROOT)], capture_output=True, text=True,
+                           "-w", str(tmp_path), str(src)], capture_output=True, text=True,
                           timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     (wheel,) = tmp_path.glob("potnav-*.whl")
@@ -217,3 +225,22 @@ def test_folders_named_like_a_layer_in_the_working_folder_do_not_shadow_it(tmp_p
                           timeout=300, cwd=tmp_path, env=dict(os.environ, PYTHONPATH=""))
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split() == ["(6,)", "REACHED", "True"]
+
+
+def test_no_parameter_shadows_a_name_of_its_module():
+    """A function's parameters never hide a function, class or import of its own module
+    (``starts`` the argument beside ``starts()`` the function read as one thing)."""
+    bad = []
+    for module, (path, tree) in SOURCES.items():
+        top = {n.name for n in tree.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
+        for n in tree.body:
+            if isinstance(n, (ast.Import, ast.ImportFrom)):
+                top |= {(a.asname or a.name).split(".")[0] for a in n.names}
+        for n in ast.walk(tree):
+            if isinstance(n, (ast.FunctionDef, ast.Lambda)):
+                a = n.args
+                for arg in a.posonlyargs + a.args + a.kwonlyargs:
+                    if arg.arg in top:
+                        bad.append(f"{path.relative_to(ROOT)}:{n.lineno}: "
+                                   f"{getattr(n, 'name', 'lambda')}({arg.arg})")
+    assert not bad, "\n".join(bad)

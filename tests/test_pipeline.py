@@ -31,7 +31,7 @@ def test_the_pipeline_runs_from_python_with_no_argparse(tmp_path, monkeypatch, c
         plan = pipeline.plan("open", params=params, spec=spec, config=config,
                              timing=pipeline.Timing(profile="quintic"), out_dir=tmp_path / "plan")
         field = pipeline.field("u_trap", resolution=30, out_dir=tmp_path / "field")
-        sweep = pipeline.sweep("narrow_gap", step_sizes=[0.01, 0.05], influences=[0.2, 1.0],
+        sweep = pipeline.sweep("narrow_gap", step_sizes=[0.01, 0.05], values=[0.2, 1.0],
                                starts=3, start_radius=0.5, out_dir=tmp_path / "sweep")
     assert plan["status"] == "REACHED" and plan["limits"]["within"]
     assert sorted(p.rsplit("/", 1)[1] for p in plan["files"]) == [

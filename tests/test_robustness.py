@@ -25,6 +25,7 @@ from potnav import fields
 from potnav import navigation as nav
 from potnav import worlds
 from potnav.envs.simulation import PointRobot, convex_pieces
+from potnav.navigation.planning import descent_queue
 from potnav import cli
 
 
@@ -274,7 +275,7 @@ def test_a_robot_is_built_in_a_2000_vertex_star_world():
 # -- 7. memory follows the steps taken; what cannot fit is refused by name ------------------
 def test_a_huge_max_steps_records_only_the_steps_taken(tmp_path, capsys):
     r = nav.descend(fields.Field("open"), [1.5, 8.5], config=nav.DescentConfig(max_steps=10**9))
-    assert r.outcome == nav.Status.REACHED and r.path.shape[0] <= nav.planning.descent.PATH_FIRST_ROWS
+    assert r.outcome == nav.Status.REACHED and r.path.shape[0] <= descent_queue.PATH_FIRST_ROWS
     assert cli.main(["plan", "open", "--max-steps", "1000000000", "--out-dir", str(tmp_path),
                      "--quiet"]) == 0
     rows = (tmp_path / "path.csv").read_text().splitlines()
@@ -287,7 +288,7 @@ def test_paths_longer_than_the_first_try_are_run_again_complete(monkeypatch):
     q = np.array([[1.5, 1.5], [2.0, 8.0], [8.0, 8.0]])
     slow, cfg = nav.DescentParams(step_size=0.002), nav.DescentConfig(max_steps=6000)
     full = nav.descend_batch(field, q, slow, cfg)
-    monkeypatch.setattr(nav.planning.descent, "PATH_FIRST_ROWS", 8)  # the first try: 1024 rows
+    monkeypatch.setattr(descent_queue, "PATH_FIRST_ROWS", 8)  # the first try: 1024 rows
     again = nav.descend_batch(field, q, slow, cfg)
     n = int(np.max(full.n_steps))
     assert 1024 < n < again.path.shape[1] == 1 << n.bit_length() < 6001

@@ -90,8 +90,8 @@ def test_the_queue_its_tail_and_the_gathered_segment_test_change_no_result():
     test are gathered and tested alone), 511 (every slot tested in place) and 1,200 (no
     queue); and with 64 slots (a long queue that finishes in a queue of 16) against 128
     (no tail queue): the same results, bit for bit."""
-    from potnav.navigation.planning import descent
-    assert 511 < descent.SEGMENT_GATHER_MIN <= 1024 and 1200 >= descent.TAIL_QUEUE * 64 > 1200 // 2
+    from potnav.navigation.planning import descent_queue, descent_step
+    assert 511 < descent_step.SEGMENT_GATHER_MIN <= 1024 and 1200 >= descent_queue.TAIL_QUEUE * 64 > 1200 // 2
     wide = _batch_runs((1024, 511, 1200))
     assert np.asarray(wide[0].min_clearance).min() > 0
     _assert_same_runs(wide)

@@ -70,11 +70,11 @@ def test_sweep_memory_is_bounded_by_chunks(gap):
 @pytest.mark.parametrize("kw,words", [
     (dict(step_sizes=[0.0, 0.1]), "sweep.step_sizes must be positive and finite"),
     (dict(step_sizes=[]), "sweep.step_sizes must be positive and finite, got []"),
-    (dict(influences=[np.nan]), "sweep.influences must be positive and finite"),
-    (dict(influences=[0.005]), "sweep.influences must be above rho_min = 0.01 m"),
+    (dict(values=[np.nan]), "sweep.values must be positive and finite"),
+    (dict(values=[0.005]), "sweep.values must be above rho_min = 0.01 m"),
 ])
 def test_bad_sweep_input_is_refused(gap, kw, words):
-    args = dict(starts=[[1.5, 5.0]], step_sizes=[0.01], influences=[1.0]) | kw
+    args = dict(starts=[[1.5, 5.0]], step_sizes=[0.01], values=[1.0]) | kw
     with pytest.raises(ValueError, match=re.escape(words)):
         nav.sweep(gap, **args)
 

@@ -10,7 +10,7 @@ import shapely
 from potnav import envs
 from potnav import fields
 from potnav import worlds
-from potnav.envs import twin as tw
+from potnav.envs import twin_build as tw
 from potnav.fields import distance as fd
 
 BUILT_IN = worlds.names()

@@ -12,7 +12,7 @@ import shapely
 from potnav.worlds.checks import ParameterError, finite, integer, positive
 from potnav.worlds.model import World
 
-__all__ = ["clearances", "sample_free"]
+__all__ = ["clearances", "clear_of_obstacles", "inside_walls", "sample_free"]
 
 
 def clearances(world: World, points) -> np.ndarray:
@@ -38,6 +38,29 @@ def clearances(world: World, points) -> np.ndarray:
                 do = shapely.distance(o.shape, geoms)
             d = np.minimum(d, do)
     return d - world.robot_radius
+
+
+def clear_of_obstacles(geoms, world: World, r: float) -> np.ndarray:
+    """``[m]``: whether each shapely geometry (a segment, a triangle, a box swept by the
+    robot) stays more than ``r`` from every obstacle: the clearance of a geometry, for the
+    layers that load no JAX (the timing's checks)."""
+    free = np.ones(len(geoms), bool)
+    for o in world.obstacles:
+        if o.is_circle:
+            free &= shapely.distance(shapely.Point(o.shape.center), geoms) - o.shape.radius > r
+        else:
+            free &= ~shapely.intersects(o.shape, geoms) & (shapely.distance(o.shape, geoms) > r)
+    return free
+
+
+def inside_walls(pts, world: World, r: float) -> np.ndarray:
+    """``[m]``: whether each point is more than ``r`` inside the walls (box or disk)."""
+    if world.workspace is not None:
+        (cx, cy), r0 = world.workspace.center, world.workspace.radius
+        return np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) < r0 - r
+    xmin, ymin, xmax, ymax = world.bounds
+    return np.min([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]],
+                  axis=0) > r
 
 
 def sample_free(world: World, n: int, rng: np.random.Generator, *, margin: float = 0.05,

@@ -72,7 +72,7 @@ def _tree_digest(tree) -> str:
     return digest(str(treedef), *leaves)
 
 
-def fingerprint(field, starts, step_sizes, influences, params, config, keys, dtype) -> dict:
+def fingerprint(field, starts, step_sizes, values, params, config, keys, dtype) -> dict:
     """The digest of every input of a sweep, by name."""
     flat, treedef = jax.tree_util.tree_flatten_with_path(field)
     world = [leaf for path, leaf in flat if jax.tree_util.keystr(path).startswith(".world")]
@@ -84,7 +84,7 @@ def fingerprint(field, starts, step_sizes, influences, params, config, keys, dty
         "config": digest(repr(config)),
         "starts": digest(starts),
         "step_sizes": digest(step_sizes),
-        "influences": digest(influences),
+        "values": digest(values),
         "key": digest("unused") if keys is None else digest(keys),
         "dtype": digest(np.dtype(dtype).name),
     }

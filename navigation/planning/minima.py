@@ -154,82 +154,17 @@ def find_minima(field, resolution: int = 41,
     check_memory(512 * resolution**2, f"find_minima: a grid of {resolution} x {resolution} starts "
                  "(resolution)")
     cw = field.world
-    xmin, ymin, xmax, ymax = (float(v) for v in np.asarray(cw.bounds))
-    inset = float(cw.robot_radius) + 1e-3 * max(xmax - xmin, ymax - ymin)
-    x = np.linspace(xmin + inset, xmax - inset, resolution)
-    y = np.linspace(ymin + inset, ymax - inset, resolution)
-    xx, yy = np.meshgrid(x, y)
-    starts = np.stack([xx.ravel(), yy.ravel()], -1)
+    x, y, starts = _grid_starts(cw, resolution)
     free = np.asarray(field.clearance(jnp.asarray(starts, cw.bounds.dtype))) > 0
-    # The field's scale: the typical gradient norm over the free starts.
-    g_free = np.asarray(field.gradient(jnp.asarray(starts[free], cw.bounds.dtype)), float)
-    g_norm = np.linalg.norm(g_free, axis=-1)
-    scale = float(np.median(g_norm[np.isfinite(g_norm)])) if np.isfinite(g_norm).any() else 0.0
-    vanishing = max(float(np.max(np.asarray(params.gradient_tolerance))), STALL_RELATIVE * scale)
-    pressed = float(np.max(np.asarray(params.stall_tolerance)))
+    scale = _gradient_scale(field, starts[free])
+    points_of = _Classifier(field, params, cluster_radius,
+                            vanishing=max(float(np.max(np.asarray(params.gradient_tolerance))),
+                                          STALL_RELATIVE * scale))
     run = descend_batch(field, starts, params, config, devices=devices, progress=progress)
     status = np.asarray(run.status)
-    ends = np.asarray(run.final_position, float)
-    reached = free & (status == Status.REACHED)
-    rested = free & (status == Status.LOCAL_MINIMUM)
     labels = np.full(len(starts), -1)
-    goal = np.asarray(cw.goal, float)
-    tol = float(np.max(np.asarray(params.goal_tolerance)))
-    potentials = np.asarray(run.final_potential, float)
-
-    def hessian_at(q):
-        _, eig, u, g = _newton_at(jnp.asarray(q, cw.bounds.dtype), field)
-        return np.sort(np.asarray(eig, float)), float(u), float(np.linalg.norm(np.asarray(g)))
-
-    def refine(seed):
-        """Newton's point from ``seed`` if its gradient vanishes (within the cluster), else
-        ``seed`` itself: ``(q, eigenvalues, U, |grad U|)``."""
-        q, eig, u, g = _newton(jnp.asarray(seed, cw.bounds.dtype), field)
-        q, gn = np.asarray(q, float), float(np.linalg.norm(np.asarray(g)))
-        if (np.all(np.isfinite(q)) and np.linalg.norm(q - seed) <= cluster_radius
-                and gn <= vanishing):
-            return q, np.sort(np.asarray(eig, float)), float(u), gn
-        # Newton left the cluster (a kink) or found no critical point: where descent stopped.
-        return (np.asarray(seed, float), *hessian_at(seed))
-
-    def against(q):
-        """What a stall at ``q`` is pressed against (see :class:`CriticalPoint`)."""
-        qd = jnp.asarray(q, cw.bounds.dtype)
-        c = float(field.clearance(qd))
-        if not c <= pressed:
-            return ""
-        wall = float(workspace_distance(qd[0], qd[1], cw) - cw.robot_radius)
-        if wall <= c + pressed:
-            return "joint_stop" if getattr(field, "kind", "") == "arm" else "wall"
-        return "obstacle"
-
-    # The goal's basin: the runs that reached it, and any minimum found within the goal
-    # tolerance of it. A minimum farther off is a local minimum, however near the goal: the
-    # runs that reached the goal stopped there and are never clustered with those that
-    # came to rest elsewhere.
-    goal_members = [np.flatnonzero(reached)]
-    found = []
-    if rested.any():
-        idx = np.flatnonzero(rested)
-        groups = (fcluster(linkage(ends[idx], "single"), t=cluster_radius, criterion="distance")
-                  if len(idx) > 1 else np.ones(1, int))
-        for gid in np.unique(groups):
-            members = idx[groups == gid]
-            q, eig, u, gn = refine(ends[members[np.argmin(potentials[members])]])
-            if np.linalg.norm(q - goal) <= tol:
-                goal_members.append(members)
-                continue
-            if gn > vanishing:  # no critical point: the descents stalled here
-                found.append((u, q, "stall", eig, members, gn, against(q)))
-                continue
-            kind = ("local_minimum" if eig[0] > 0 else "maximum" if eig[1] < 0 else "saddle")
-            found.append((u, q, kind, eig, members, gn, ""))
-    goal_members = np.concatenate(goal_members)
-    if len(goal_members):
-        q, eig, u, gn = refine(goal)
-        if np.linalg.norm(q - goal) > tol:  # the field's minimum is off the goal
-            q, (eig, u, gn) = goal, hessian_at(goal)
-        found.append((u, q, "goal", eig, goal_members, gn, ""))
+    found = points_of(free & (status == Status.REACHED), free & (status == Status.LOCAL_MINIMUM),
+                      np.asarray(run.final_position, float), np.asarray(run.final_potential, float))
     found.sort(key=lambda f: f[0])
     n_free = max(int(free.sum()), 1)
     points = []
@@ -242,3 +177,92 @@ def find_minima(field, resolution: int = 41,
     return MinimaAtlas(points=tuple(points), labels=labels.reshape(shape), grid=(x, y),
                        status=status.reshape(shape), free=free.reshape(shape),
                        gradient_scale=scale)
+
+
+def _grid_starts(cw, resolution):
+    """The atlas's grid of starts, inset from the bounds by the robot radius (and a hair):
+    ``x`` ``[n]``, ``y`` ``[n]`` and the starts ``[n * n, 2]``."""
+    xmin, ymin, xmax, ymax = (float(v) for v in np.asarray(cw.bounds))
+    inset = float(cw.robot_radius) + 1e-3 * max(xmax - xmin, ymax - ymin)
+    x = np.linspace(xmin + inset, xmax - inset, resolution)
+    y = np.linspace(ymin + inset, ymax - inset, resolution)
+    xx, yy = np.meshgrid(x, y)
+    return x, y, np.stack([xx.ravel(), yy.ravel()], -1)
+
+
+def _gradient_scale(field, free_starts) -> float:
+    """The field's scale: the median gradient norm over the free starts (0 if none)."""
+    g_free = np.asarray(field.gradient(jnp.asarray(free_starts, field.world.bounds.dtype)), float)
+    g_norm = np.linalg.norm(g_free, axis=-1)
+    return float(np.median(g_norm[np.isfinite(g_norm)])) if np.isfinite(g_norm).any() else 0.0
+
+
+class _Classifier:
+    """Where the descents ended, as critical points: clustered, refined by Newton's method
+    where the gradient vanishes, classified by the Hessian, or labelled stalls."""
+
+    def __init__(self, field, params, cluster_radius, vanishing):
+        self.field, self.cw = field, field.world
+        self.cluster_radius, self.vanishing = cluster_radius, vanishing
+        self.pressed = float(np.max(np.asarray(params.stall_tolerance)))
+        self.tol = float(np.max(np.asarray(params.goal_tolerance)))
+
+    def hessian_at(self, q):
+        _, eig, u, g = _newton_at(jnp.asarray(q, self.cw.bounds.dtype), self.field)
+        return np.sort(np.asarray(eig, float)), float(u), float(np.linalg.norm(np.asarray(g)))
+
+    def refine(self, seed):
+        """Newton's point from ``seed`` if its gradient vanishes (within the cluster), else
+        ``seed`` itself: ``(q, eigenvalues, U, |grad U|)``."""
+        q, eig, u, g = _newton(jnp.asarray(seed, self.cw.bounds.dtype), self.field)
+        q, gn = np.asarray(q, float), float(np.linalg.norm(np.asarray(g)))
+        if (np.all(np.isfinite(q)) and np.linalg.norm(q - seed) <= self.cluster_radius
+                and gn <= self.vanishing):
+            return q, np.sort(np.asarray(eig, float)), float(u), gn
+        # Newton left the cluster (a kink) or found no critical point: where descent stopped.
+        return (np.asarray(seed, float), *self.hessian_at(seed))
+
+    def against(self, q):
+        """What a stall at ``q`` is pressed against (see :class:`CriticalPoint`)."""
+        cw, pressed = self.cw, self.pressed
+        qd = jnp.asarray(q, cw.bounds.dtype)
+        c = float(self.field.clearance(qd))
+        if not c <= pressed:
+            return ""
+        wall = float(workspace_distance(qd[0], qd[1], cw) - cw.robot_radius)
+        if wall <= c + pressed:
+            return "joint_stop" if getattr(self.field, "kind", "") == "arm" else "wall"
+        return "obstacle"
+
+    def __call__(self, reached, rested, ends, potentials) -> list:
+        """``(U, q, kind, eigenvalues, members, |grad U|, against)`` of every point found."""
+        goal = np.asarray(self.cw.goal, float)
+        tol, vanishing = self.tol, self.vanishing
+        # The goal's basin: the runs that reached it, and any minimum found within the goal
+        # tolerance of it. A minimum farther off is a local minimum, however near the goal:
+        # the runs that reached the goal stopped there and are never clustered with those
+        # that came to rest elsewhere.
+        goal_members = [np.flatnonzero(reached)]
+        found = []
+        if rested.any():
+            idx = np.flatnonzero(rested)
+            groups = (fcluster(linkage(ends[idx], "single"), t=self.cluster_radius,
+                               criterion="distance") if len(idx) > 1 else np.ones(1, int))
+            for gid in np.unique(groups):
+                members = idx[groups == gid]
+                q, eig, u, gn = self.refine(ends[members[np.argmin(potentials[members])]])
+                if np.linalg.norm(q - goal) <= tol:
+                    goal_members.append(members)
+                    continue
+                if gn > vanishing:  # no critical point: the descents stalled here
+                    found.append((u, q, "stall", eig, members, gn, self.against(q)))
+                    continue
+                kind = ("local_minimum" if eig[0] > 0 else "maximum" if eig[1] < 0 else "saddle")
+                found.append((u, q, kind, eig, members, gn, ""))
+        goal_members = np.concatenate(goal_members)
+        if len(goal_members):
+            q, eig, u, gn = self.refine(goal)
+            if np.linalg.norm(q - goal) > tol:  # the field's minimum is off the goal
+                q, (eig, u, gn) = goal, self.hessian_at(goal)
+            found.append((u, q, "goal", eig, goal_members, gn, ""))
+        return found

@@ -29,7 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.optimize
 
-from potnav.fields.distance import segment_clearance, signed_distance
+from potnav.fields.distance import clearance, segment_clearance
 from potnav.navigation.planning.trajopt import OptStatus, compiled_world, resample
 from potnav.worlds.checks import ParameterError, integer, positive
 
@@ -70,7 +70,7 @@ class NotesResult(NamedTuple):
 def _clearances(world, full):
     """Waypoint clearances ``[N]`` then segment clearances ``[N + 1]`` of ``full``."""
     inner = full[1:-1]
-    wp = signed_distance(inner[:, 0], inner[:, 1], world, True) - world.robot_radius
+    wp = clearance(inner[:, 0], inner[:, 1], world)
     a, b = full[:-1], full[1:]
     seg = segment_clearance(a[:, 0], a[:, 1], b[:, 0], b[:, 1], world)
     return jnp.concatenate([wp, seg])
@@ -109,7 +109,7 @@ def notes_optimise(world, init, *, n_waypoints: int = 24, delta: float = 0.05,
             lambda a: jnp.asarray(a, jnp.float64) if jnp.issubdtype(a.dtype, jnp.floating) else a,
             compiled_world(world))
         ends = jnp.asarray(full0[[0, -1]], jnp.float64)
-        c_end = np.asarray(signed_distance(ends[:, 0], ends[:, 1], cw, True) - cw.robot_radius)
+        c_end = np.asarray(clearance(ends[:, 0], ends[:, 1], cw))
         for name, c, p in zip(("start", "goal"), c_end, full0[[0, -1]]):
             if c <= 0:
                 raise ParameterError(f"notes_optimise: the {name} {tuple(np.round(p, 6))} is in "

@@ -33,7 +33,7 @@ from typing import Any, NamedTuple, Optional
 import jax.numpy as jnp
 import numpy as np
 
-from potnav.fields.distance import clearance_at, segments_clearance
+from potnav.fields.distance import clearance_jit, segment_clearance_jit
 from potnav.navigation.planning.trajopt import compiled_world
 from potnav.worlds.checks import ParameterError, boolean, integer, one_of, positive
 
@@ -108,7 +108,7 @@ def _validator_class():
             self.world = world
 
         def checkMotion(self, s1, s2):  # noqa: N802 (OMPL's name)
-            return bool(segments_clearance(self.world, s1[0], s1[1], s2[0], s2[1]) > 0)
+            return bool(segment_clearance_jit(s1[0], s1[1], s2[0], s2[1], self.world) > 0)
 
     return ExactSegments
 
@@ -150,6 +150,35 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
         planner_range = positive("ompl plan", "planner_range", planner_range)
     base, geometric, util = _ompl()
     cw = compiled_world(world)
+    start, goal = _ends(cw, start, goal)
+    util.RNG.setSeed(seed)
+    si, setup, held = _problem(base, geometric, cw, start, goal, tol, planner, planner_range)
+    t0 = time.perf_counter()
+    status = _solve(base, setup, budget, iterations)
+    exact = status == base.PlannerStatus.EXACT_SOLUTION and setup.haveSolutionPath()
+    if exact and not setup.haveExactSolutionPath():  # PRM may call a reached goal approximate
+        exact = False
+    path = None
+    if exact:
+        sol = geometric.PathGeometric(setup.getSolutionPath())
+        if simplify:
+            geometric.PathSimplifier(si).simplifyMax(sol)
+        path = np.array([[s[0], s[1]] for s in sol.getStates()], float)  # copy now
+    elapsed = time.perf_counter() - t0
+    del held  # (OMPL is done with them)
+    if path is None:
+        return SamplingResult(planner, False, status.asString(), None, float("nan"),
+                              float("nan"), elapsed, seed)
+    seg = segment_clearance_jit(jnp.asarray(path[:-1, 0]), jnp.asarray(path[:-1, 1]),
+                                jnp.asarray(path[1:, 0]), jnp.asarray(path[1:, 1]), cw)
+    return SamplingResult(planner, True, status.asString(), path,
+                          float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
+                          float(np.min(np.asarray(seg))), elapsed, seed)
+
+
+def _ends(cw, start, goal):
+    """The start and goal (the world's by default), each two finite numbers in free space;
+    the motion check compiled on them (not inside OMPL's time budget)."""
     if start is None or goal is None:
         start = np.asarray(cw.start) if start is None else start
         goal = np.asarray(cw.goal) if goal is None else goal
@@ -157,18 +186,23 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
     for name, p in (("start", start), ("goal", goal)):
         if p.shape != (2,) or not np.all(np.isfinite(p)):
             raise ParameterError(f"ompl plan: {name} must be two finite numbers, got {p.tolist()}")
-        c = float(clearance_at(cw, p[0], p[1]))
+        c = float(clearance_jit(p[0], p[1], cw))
         if c <= 0:
             raise ParameterError(f"ompl plan: the {name} {tuple(np.round(p, 6))} is in collision "
                                  f"(clearance {c:.3g} m)")
     # Compile the motion check now, not inside OMPL's time budget.
-    segments_clearance(cw, float(start[0]), float(start[1]), float(goal[0]), float(goal[1]))
+    segment_clearance_jit(float(start[0]), float(start[1]), float(goal[0]), float(goal[1]), cw)
+    return start, goal
+
+
+def _problem(base, geometric, cw, start, goal, tol, planner, planner_range):
+    """OMPL's space (the bounds, or the disk's box), validity and motion checks, start and
+    goal, and the planner: ``(space information, simple setup, the Python objects OMPL
+    holds)``; the caller keeps the last alive while OMPL runs (OMPL's own pointers do not)."""
     xmin, ymin, xmax, ymax = (float(v) for v in np.asarray(cw.bounds))
     if bool(cw.is_disk):
         cx, cy, r = (float(v) for v in np.asarray(cw.disk))
         xmin, ymin, xmax, ymax = cx - r, cy - r, cx + r, cy + r
-
-    util.RNG.setSeed(seed)
     space = base.RealVectorStateSpace(2)
     bounds = base.RealVectorBounds(2)
     bounds.setLow(0, xmin)
@@ -177,7 +211,7 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
     bounds.setHigh(1, ymax)
     space.setBounds(bounds)
     si = base.SpaceInformation(space)
-    si.setStateValidityChecker(lambda s: bool(clearance_at(cw, s[0], s[1]) > 0))
+    si.setStateValidityChecker(lambda s: bool(clearance_jit(s[0], s[1], cw) > 0))
     validator = _validator_class()(si, cw)
     si.setMotionValidator(validator)
     si.setup()
@@ -191,7 +225,11 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
         p.setRange(planner_range)
     setup.setPlanner(p)
     setup.setup()
-    t0 = time.perf_counter()
+    return si, setup, (space, bounds, validator, p, a, b)
+
+
+def _solve(base, setup, budget, iterations):
+    """OMPL's solve within ``budget`` seconds (and ``iterations``, if given)."""
     if iterations is None:
         status = setup.solve(budget)
     else:
@@ -202,21 +240,4 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
             return asked[0] > iterations
         status = setup.solve(base.plannerOrTerminationCondition(
             base.PlannerTerminationCondition(spent), base.timedPlannerTerminationCondition(budget)))
-    exact = status == base.PlannerStatus.EXACT_SOLUTION and setup.haveSolutionPath()
-    if exact and not setup.haveExactSolutionPath():  # PRM may call a reached goal approximate
-        exact = False
-    path = None
-    if exact:
-        sol = geometric.PathGeometric(setup.getSolutionPath())
-        if simplify:
-            geometric.PathSimplifier(si).simplifyMax(sol)
-        path = np.array([[s[0], s[1]] for s in sol.getStates()], float)  # copy now
-    elapsed = time.perf_counter() - t0
-    if path is None:
-        return SamplingResult(planner, False, status.asString(), None, float("nan"),
-                              float("nan"), elapsed, seed)
-    seg = segments_clearance(cw, jnp.asarray(path[:-1, 0]), jnp.asarray(path[:-1, 1]),
-                             jnp.asarray(path[1:, 0]), jnp.asarray(path[1:, 1]))
-    return SamplingResult(planner, True, status.asString(), path,
-                          float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
-                          float(np.min(np.asarray(seg))), elapsed, seed)
+    return status

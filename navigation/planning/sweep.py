@@ -2,9 +2,9 @@
 
 The second axis varies the field's swept parameter (``field.swept``): the influence
 distance ``rho0`` of the additive field, ``kappa`` of a navigation function; a grid field
-(harmonic, wavefront) has none, and its sweep has one column (``influences = [nan]``).
+(harmonic, wavefront) has none, and its sweep has one column (``values = [nan]``).
 Member ``m`` of the flat batch is ``(s, i, n)`` in C order over ``[S, I, N]``; it runs with
-``step_size = step_sizes[s]`` and the parameter ``influences[i]`` from ``starts[n]``. The batch is
+``step_size = step_sizes[s]`` and the parameter ``values[i]`` from ``starts[n]``. The batch is
 cut into chunks of one fixed size (the last one padded), so one compiled function serves
 every chunk and memory stays bounded however large the grid.
 """
@@ -21,9 +21,9 @@ import numpy as np
 from potnav.fields.memory import check_memory
 from potnav.fields.potentials import check_representable
 from potnav.navigation.planning.checkpoint import RESULTS, Checkpoint, fingerprint
-from potnav.navigation.planning.descent import (
-    DEFAULT_SLOTS, DescentConfig, DescentParams, Status, member_keys, prepare, run_members,
-)
+from potnav.navigation.planning.descent import member_keys, prepare
+from potnav.navigation.planning.descent_queue import run_members
+from potnav.navigation.planning.descent_types import DEFAULT_SLOTS, DescentConfig, DescentParams, Status
 from potnav.navigation.planning.devices import allgather, local_devices
 from potnav.worlds.checks import fail, integer, positive
 
@@ -32,13 +32,13 @@ __all__ = ["SweepResult", "sweep", "chunk_members"]
 
 @dataclasses.dataclass(frozen=True)
 class SweepResult:
-    """The outcome of every run of a sweep, indexed ``[step_size, influence, start]``.
+    """The outcome of every run of a sweep, indexed ``[step_size, value, start]`` (``value``: of ``parameter``).
 
     Attributes:
       status, n_steps, path_length, min_clearance: ``[S, I, N]`` NumPy arrays.
-      step_sizes: ``[S]``; influences: ``[I]`` (the values of ``parameter``: rho0 in
+      step_sizes: ``[S]``; values: ``[I]`` (the values of ``parameter``: rho0 in
         metres, or kappa); starts: ``[N, 2]``; parameter: the swept field parameter's name,
-        or ``None`` for a field without one (then ``influences`` is ``[nan]``).
+        or ``None`` for a field without one (then ``values`` is ``[nan]``).
     """
 
     status: np.ndarray
@@ -46,7 +46,7 @@ class SweepResult:
     path_length: np.ndarray
     min_clearance: np.ndarray
     step_sizes: np.ndarray
-    influences: np.ndarray
+    values: np.ndarray
     starts: np.ndarray
     parameter: Optional[str] = "rho0"
 
@@ -127,7 +127,7 @@ def _run_chunks(field, swept, params, config, devices, dtype, size, total, store
     return out
 
 
-def sweep(field, starts, step_sizes, influences=None,
+def sweep(field, starts, step_sizes, values=None,
           config: DescentConfig = DescentConfig(record_path=False),
           params: DescentParams = DescentParams(), *, key=None,
           chunk_size: Optional[int] = None, budget_bytes: int = 1 << 30,
@@ -137,10 +137,10 @@ def sweep(field, starts, step_sizes, influences=None,
 
     Args:
       field: a field of any kind; its swept parameter (``field.swept``: ``rho0`` or
-        ``kappa``) is replaced by each of ``influences`` in turn.
+        ``kappa``) is replaced by each of ``values`` in turn.
       starts: ``[N, 2]`` start positions, metres.
       step_sizes: ``[S]`` step sizes (``DescentParams.step_size``).
-      influences: ``[I]`` values of the swept parameter: influence distances rho0, metres
+      values: ``[I]`` values of the swept parameter: influence distances rho0, metres
         (above ``field.params.rho_min``), or kappas; ``None`` for a field without one.
       config: the descent configuration; paths are not kept by default.
       params: the other descent parameters.
@@ -172,22 +172,22 @@ def sweep(field, starts, step_sizes, influences=None,
     steps = positive("sweep", "step_sizes", step_sizes, array=True).reshape(-1)
     swept = getattr(field, "swept", None)
     if swept is None:
-        if influences is not None:
-            fail("sweep", "influences", f"None: a {getattr(field, 'kind', 'grid')} field has no "
-                 "parameter to sweep", influences)
+        if values is not None:
+            fail("sweep", "values", f"None: a {getattr(field, 'kind', 'grid')} field has no "
+                 "parameter to sweep", values)
         rho0 = np.full(1, np.nan)
     else:
-        if influences is None:
-            fail("sweep", "influences", f"values of {swept}", influences)
-        rho0 = positive("sweep", "influences", influences, array=True).reshape(-1)
+        if values is None:
+            fail("sweep", "values", f"values of {swept}", values)
+        rho0 = positive("sweep", "values", values, array=True).reshape(-1)
         if swept == "rho0":
             rho_min = np.asarray(field.params.rho_min, float)
             if np.any(rho0 <= rho_min):
-                fail("sweep", "influences", f"above rho_min = {float(rho_min):g} m", influences)
+                fail("sweep", "values", f"above rho_min = {float(rho_min):g} m", values)
     starts, dtype = prepare(field, starts, params, config)
     check_representable("sweep", "step_sizes", steps, dtype)
     if swept is not None:
-        check_representable("sweep", "influences", rho0, dtype)
+        check_representable("sweep", "values", rho0, dtype)
     devices = local_devices(devices, "sweep")
     starts = np.asarray(starts)
     S, I, N = len(steps), len(rho0), len(starts)
@@ -235,4 +235,4 @@ def sweep(field, starts, step_sizes, influences=None,
     return SweepResult(status=out["status"].reshape(shape), n_steps=out["n_steps"].reshape(shape),
                        path_length=out["path_length"].reshape(shape),
                        min_clearance=out["min_clearance"].reshape(shape),
-                       step_sizes=steps, influences=rho0, starts=starts, parameter=swept)
+                       step_sizes=steps, values=rho0, starts=starts, parameter=swept)

@@ -60,7 +60,7 @@ import scipy.linalg
 
 from potnav import fields
 from potnav.fields.memory import check_memory
-from potnav.fields.distance import segment_clearance, signed_distance
+from potnav.fields.distance import clearance, segment_clearance
 from potnav.fields.protocol import forward_gradient, is_field
 from potnav.worlds.checks import ParameterError, integer, positive
 
@@ -263,7 +263,7 @@ def obstacle_cost(d, epsilon):
 
 def _clearance_and_gradient(world, q):
     def d(x, y):
-        return signed_distance(x, y, world, True) - world.robot_radius, None
+        return clearance(x, y, world), None
     v, gx, gy, _ = forward_gradient(d, q[:, 0], q[:, 1])
     return v, jnp.stack([gx, gy], axis=-1)
 

@@ -156,6 +156,27 @@ def blended(pts, v, a, shape_name, j=None, corners="blend", corner_angle=0.0,
     ``[n]`` and ``deviation`` (the largest cut of a corner, metres).
     """
     shape = _Shape(shape_name, a, j)
+    L, u, du, bent, c, ell, S = _corner_speeds(pts, v, shape, corners, corner_angle, blend_cap)
+    w = _peak_speeds(c, S, v, shape)
+    hs, cs = _pieces(pts, u, du, bent, c, ell, S, w, shape)
+    n = len(pts)
+    order = max(len(cc) for cc in cs)
+    coef = np.zeros((order, len(cs), pts.shape[1]))
+    for i, cc in enumerate(cs):  # low to high -> high to low, padded
+        coef[order - len(cc):, i] = cc[::-1]
+    knots = np.concatenate([[0.0], np.cumsum(hs)])
+    cut = [2 * ell[k] * du[k] * _sigma_half_integral(shape, c[k] * du[k])
+           for k in range(1, n - 1) if bent[k] and c[k] > 0]
+    info = {"corner_speed": c, "blend_length": ell, "deviation": float(max(cut, default=0.0))}
+    return Trajectory(PPoly(coef, knots), info=info)
+
+
+def _corner_speeds(pts, v, shape, corners, corner_angle, blend_cap):
+    """The speed ``c`` ``[n]`` at each vertex (0 at the ends and stopped corners; at a
+    blended corner the most whose blend fits its room and that the straight parts can reach
+    and leave), and the geometry it follows from: segment lengths ``L``, directions ``u``,
+    the turns' ``|Δu|``, which vertices bend, the blends' reach ``ell`` along each segment
+    and the straight parts' lengths ``S``."""
     seg = np.diff(pts, axis=0)
     L = np.linalg.norm(seg, axis=1)
     u = seg / L[:, None]
@@ -195,9 +216,20 @@ def blended(pts, v, a, shape_name, j=None, corners="blend", corner_angle=0.0,
         c[k + 1] = min(c[k + 1], float(shape.reach(c[k], max(S[k], 0.0))))
     ell = np.where(bent, half_length(c), 0.0)
     S = np.maximum(L - ell[:-1] - ell[1:], 0.0)
+    return L, u, du, bent, c, ell, S
+
+
+def _dist(shape, c0, c1):
+    """The distance covered while the speed changes from ``c0`` to ``c1``."""
+    return 0.5 * (c0 + c1) * shape.duration(c1 - c0)
+
+
+def _peak_speeds(c, S, v, shape):
+    """The peak speed ``[n - 1]`` of each straight part between vertex speeds ``c``."""
+    n = len(c)
 
     def dist(c0, c1):
-        return 0.5 * (c0 + c1) * shape.duration(c1 - c0)
+        return _dist(shape, c0, c1)
 
     # Peak speed per straight part: v if it fits, else bisection (the distance grows with it).
     c0, c1 = c[:-1], c[1:]
@@ -207,7 +239,16 @@ def blended(pts, v, a, shape_name, j=None, corners="blend", corner_angle=0.0,
         mid = 0.5 * (lo + hi)
         ok = dist(c0, mid) + dist(mid, c1) <= S
         lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
-    w = np.where(dist(c0, hi) + dist(hi, c1) <= S, hi, lo)
+    return np.where(dist(c0, hi) + dist(hi, c1) <= S, hi, lo)
+
+
+def _pieces(pts, u, du, bent, c, ell, S, w, shape):
+    """The polynomial pieces ``(durations, coefficients)``, low order first, of the blends
+    and of each straight part's speed-up, cruise and slow-down."""
+    n = len(pts)
+
+    def dist(c0, c1):
+        return _dist(shape, c0, c1)
 
     hs, cs = [], []
     for k in range(n - 1):
@@ -235,12 +276,4 @@ def blended(pts, v, a, shape_name, j=None, corners="blend", corner_angle=0.0,
             h, cc, q = _change(q, va * u[k], vb * u[k], T, shape, vb - va)
             hs.extend(h)
             cs.extend(cc)
-    order = max(len(cc) for cc in cs)
-    coef = np.zeros((order, len(cs), pts.shape[1]))
-    for i, cc in enumerate(cs):  # low to high -> high to low, padded
-        coef[order - len(cc):, i] = cc[::-1]
-    knots = np.concatenate([[0.0], np.cumsum(hs)])
-    cut = [2 * ell[k] * du[k] * _sigma_half_integral(shape, c[k] * du[k])
-           for k in range(1, n - 1) if bent[k] and c[k] > 0]
-    info = {"corner_speed": c, "blend_length": ell, "deviation": float(max(cut, default=0.0))}
-    return Trajectory(PPoly(coef, knots), info=info)
+    return hs, cs

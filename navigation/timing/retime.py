@@ -40,7 +40,7 @@ from potnav.navigation.timing.corners import CORNERS, blended
 from potnav.navigation.timing.topp import geometry, reversals, topp
 from potnav.navigation.timing.trajectory import POSITIVE_RANGE, Trajectory, check_finite, check_positive
 from potnav.worlds.checks import ParameterError, fail, one_of, positive
-from potnav.worlds.sample import clearances
+from potnav.worlds.sample import clear_of_obstacles, clearances, inside_walls
 
 __all__ = ["time_parameterise", "simplify_path", "shortcut_path", "trajectory_clearance",
            "PathNotClear", "PROFILES", "CORNERS", "CLEARANCE_RESOLUTION"]
@@ -76,34 +76,12 @@ def _segments_free(a, bs, world, margin: float = 0.0) -> np.ndarray:
     bs = np.atleast_2d(np.asarray(bs, float))
     r = world.robot_radius + margin
     pts = np.concatenate([np.asarray(a, float)[None], bs])
-    inside = _inside_walls(pts, world, r)  # the workspace is convex: both ends inside keeps
+    inside = inside_walls(pts, world, r)  # the workspace is convex: both ends inside keeps
     # the segment in
     free = inside[1:] & inside[0]
     lines = shapely.linestrings(np.stack([np.broadcast_to(pts[0], bs.shape), bs], axis=1))
-    free &= _clear_of_obstacles(lines, world, r)
+    free &= clear_of_obstacles(lines, world, r)
     return free
-
-
-def _clear_of_obstacles(geoms, world, r) -> np.ndarray:
-    """``[m]``: whether every shapely geometry stays more than ``r`` from every obstacle."""
-    import shapely
-    free = np.ones(len(geoms), bool)
-    for o in world.obstacles:
-        if o.is_circle:
-            free &= shapely.distance(shapely.Point(o.shape.center), geoms) - o.shape.radius > r
-        else:
-            free &= ~shapely.intersects(o.shape, geoms) & (shapely.distance(o.shape, geoms) > r)
-    return free
-
-
-def _inside_walls(pts, world, r) -> np.ndarray:
-    """``[m]``: whether each point is more than ``r`` inside the walls (box or disk)."""
-    if world.workspace is not None:
-        (cx, cy), r0 = world.workspace.center, world.workspace.radius
-        return np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) < r0 - r
-    xmin, ymin, xmax, ymax = world.bounds
-    return np.min([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]],
-                  axis=0) > r
 
 
 def _segment_is_free(a, b, world):
@@ -232,10 +210,10 @@ def _segments_free_pairs(pts, world) -> np.ndarray:
     """``[n - 1]``: whether each segment ``pts[k] -> pts[k + 1]`` is clear (shapely)."""
     import shapely
     r = world.robot_radius
-    free = _inside_walls(pts, world, r)
+    free = inside_walls(pts, world, r)
     free = free[:-1] & free[1:]
     lines = shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1))
-    free &= _clear_of_obstacles(lines, world, r)
+    free &= clear_of_obstacles(lines, world, r)
     return free
 
 
@@ -244,9 +222,9 @@ def _triangles_free(tri, world) -> np.ndarray:
     blend) by its radius (shapely)."""
     import shapely
     r = world.robot_radius
-    free = _inside_walls(tri.reshape(-1, 2), world, r).reshape(-1, 3).all(axis=1)
+    free = inside_walls(tri.reshape(-1, 2), world, r).reshape(-1, 3).all(axis=1)
     polys = shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1))
-    free &= _clear_of_obstacles(polys, world, r)
+    free &= clear_of_obstacles(polys, world, r)
     return free
 
 
@@ -308,8 +286,8 @@ def _pieces_free(pts, world) -> np.ndarray:
     boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
     r = world.robot_radius
     corners = np.stack([lo, np.c_[lo[:, 0], hi[:, 1]], hi, np.c_[hi[:, 0], lo[:, 1]]], axis=1)
-    box_free = _inside_walls(corners.reshape(-1, 2), world, r).reshape(-1, 4).all(axis=1)
-    box_free &= _clear_of_obstacles(boxes, world, r)
+    box_free = inside_walls(corners.reshape(-1, 2), world, r).reshape(-1, 4).all(axis=1)
+    box_free &= clear_of_obstacles(boxes, world, r)
     return np.where(straight, free, box_free)
 
 

@@ -232,17 +232,17 @@ def run(world, *, start=None, goal=None, params: fields.FieldParams = fields.Fie
     return summary
 
 
-def sweep_shares(world, f, step_sizes, influences, n_starts, start_radius, config, seed, progress,
+def sweep_shares(world, f, step_sizes, values, n_starts, start_radius, config, seed, progress,
            checkpoint=None):
     import jax
-    res = nav.sweep(f, random_starts(world, n_starts, seed, start_radius), step_sizes, influences,
+    res = nav.sweep(f, random_starts(world, n_starts, seed, start_radius), step_sizes, values,
                     config, key=jax.random.key(seed), progress=progress, checkpoint=checkpoint)
     shares = {name: res.share(getattr(nav.Status, name.upper())) for name in FAILURES}
     return res, shares
 
 
 def sweep(world, *, step_sizes=np.linspace(*SWEEP_STEP_SIZES[:2], SWEEP_STEP_SIZES[2]),
-          influences=None, kind: Optional[str] = None, kappa: Optional[float] = None,
+          values=None, kind: Optional[str] = None, kappa: Optional[float] = None,
           grid_resolution: Optional[float] = None,
           starts: int = 32, start_radius: Optional[float] = None,
           params: fields.FieldParams = fields.FieldParams(),
@@ -258,27 +258,27 @@ def sweep(world, *, step_sizes=np.linspace(*SWEEP_STEP_SIZES[:2], SWEEP_STEP_SIZ
 
     The second axis is the field's swept parameter: influence distances (default
     :data:`SWEEP_INFLUENCES`) of the additive field, kappas (default :data:`SWEEP_KAPPAS`)
-    of a navigation function; a grid field has none (``influences`` must be ``None``)."""
+    of a navigation function; a grid field has none (``values`` must be ``None``)."""
     world = load_world(world)
     f = build_field(world, **kind_args(kind, kappa, grid_resolution, params, spec))
-    if influences is None and f.swept is not None:
+    if values is None and f.swept is not None:
         lo, hi, n = SWEEP_KAPPAS if f.swept == "kappa" else SWEEP_INFLUENCES
-        influences = np.linspace(lo, hi, n)
+        values = np.linspace(lo, hi, n)
     with writing(out_dir) as out:
-        res, shares = sweep_shares(world, f, step_sizes, influences, starts, start_radius, config,
+        res, shares = sweep_shares(world, f, step_sizes, values, starts, start_radius, config,
                              seed, progress, checkpoint)
-        diverged = [{"step_size": float(res.step_sizes[i]), "influence": float(res.influences[j]),
+        diverged = [{"step_size": float(res.step_sizes[i]), "value": float(res.values[j]),
                      "share": float(shares["diverged"][i, j])}
                     for i, j in zip(*np.nonzero(shares["diverged"]))]
         best = np.unravel_index(np.argmax(res.success_rate), res.success_rate.shape)
         summary = {"world": world.name, "field": field_summary(f), "parameter": res.parameter,
-                   "step_sizes": res.step_sizes, "influences": res.influences,
+                   "step_sizes": res.step_sizes, "values": res.values,
                    "starts": int(res.status.shape[-1]), "method": config.method,
                    "safeguard": config.safeguard, "max_steps": config.max_steps,
                    "success_rate": res.success_rate, "mean_steps": res.mean_steps,
                    "mean_path_length": res.mean_path_length, "shares": shares,
                    "best": {"step_size": float(res.step_sizes[best[0]]),
-                            "influence": float(res.influences[best[1]]),
+                            "value": float(res.values[best[1]]),
                             "success_rate": float(res.success_rate[best])},
                    "diverged_cells": diverged, "runs": int(res.status.size),
                    "outcomes": {s.name.lower(): int(np.sum(res.status == s)) for s in nav.Status}}
@@ -287,7 +287,7 @@ def sweep(world, *, step_sizes=np.linspace(*SWEEP_STEP_SIZES[:2], SWEEP_STEP_SIZ
             return summary
         rows = []
         for i, s in enumerate(res.step_sizes):
-            for j, r in enumerate(res.influences):
+            for j, r in enumerate(res.values):
                 rows.append([float(s), float(r), res.status.shape[-1], res.success_rate[i, j],
                              res.mean_steps[i, j], res.mean_path_length[i, j]]
                             + [shares[k][i, j] for k in shares])

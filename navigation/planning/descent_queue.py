@@ -1,0 +1,239 @@
+"""The work queue: slots that step together and are refilled with the next members as theirs
+finish, on one device or sharded over many, and the runs that keep every member's path."""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+
+from potnav.fields.memory import check_memory
+from potnav.navigation.planning.devices import AXIS, mesh, pad_members
+from potnav.navigation.planning.descent_step import (
+    Batch, Out, State, broadcast_params, evaluate, planar_norm, step,
+)
+from potnav.navigation.planning.descent_types import (
+    EMPTY, REFILL_EVERY, RUNNING, BatchResult, Status,
+)
+
+__all__ = ["fresh", "record", "hand_in", "refill", "run_queue", "run_members", "run_paths",
+           "TAIL_QUEUE", "TAIL_SHRINK", "PATH_FIRST_BYTES", "PATH_FIRST_ROWS"]
+
+
+def fresh(ids, b: Batch, E: int) -> State:
+    """The initial state of members ``ids`` ([C], -1 for an empty slot)."""
+    N, C, dtype = b.q0.shape[1], ids.shape[0], b.q0.dtype
+    i = jnp.clip(ids, 0, N - 1)
+    q = b.q0[:, i]
+    zeros = jnp.zeros((C,), dtype)
+    izeros = jnp.zeros((C,), jnp.int32)
+    return State(
+        mid=ids, k=izeros, q=q, u=b.u0[i], g=b.g0[:, i], c=b.c0[i],
+        v=jnp.zeros((2, C), dtype), prev=jnp.zeros((2, C), dtype), bpos=izeros, anchor=q,
+        travel1=zeros, travel2=zeros, n_rev=izeros,
+        status=jnp.where(ids >= 0, b.status0[i], EMPTY), n_steps=izeros, length=zeros,
+        min_c=b.c0[i], period=izeros, walk=izeros, n_esc=izeros,
+        esc=jnp.zeros((E, 2, C), dtype),
+        fp=jax.tree_util.tree_map(lambda a: a[i], b.field.params),
+        dp=jax.tree_util.tree_map(lambda a: a[i], b.dp), d_ref=b.d_ref[i])
+
+
+def record(s: State, out: Out, before) -> Out:
+    """The position of every member that moved goes into its path, at its own step."""
+    N = out.q.shape[1]
+    col = jnp.where(s.n_steps > before, s.mid, N)  # N: out of range, dropped
+    return out._replace(path=out.path.at[s.n_steps, :, col].set(s.q.T, mode="drop"))
+
+
+def hand_in(s: State, out: Out):
+    """Finished members' results go into ``out``; returns it and the finished slots."""
+    N = out.q.shape[1]
+    done = (s.mid >= 0) & (s.status != RUNNING)
+    col = jnp.where(done, s.mid, N)
+    put = lambda a, v: a.at[..., col].set(v, mode="drop")  # noqa: E731
+    out = out._replace(
+        q=put(out.q, s.q), u=put(out.u, s.u), gnorm=put(out.gnorm, planar_norm(s.g[0], s.g[1])),
+        status=put(out.status, s.status), n_steps=put(out.n_steps, s.n_steps),
+        length=put(out.length, s.length), min_c=put(out.min_c, s.min_c),
+        period=put(out.period, s.period), n_esc=put(out.n_esc, s.n_esc),
+        esc=put(out.esc, s.esc))
+    return out, done
+
+
+def refill(s: State, free, nxt, b: Batch):
+    """The ``free`` slots take the next waiting members, in order: ``(state, next)``."""
+    N = b.q0.shape[1]
+    rank = jnp.cumsum(free, dtype=jnp.int32) - 1
+    ids = jnp.where(free, jnp.where(nxt + rank < N, nxt + rank, -1), s.mid).astype(jnp.int32)
+    nxt = jnp.minimum(nxt + jnp.sum(free, dtype=jnp.int32), N).astype(jnp.int32)
+    new = fresh(ids, b, s.esc.shape[0])
+    s = jax.tree_util.tree_map(
+        lambda a, c: jnp.where(free.reshape((1,) * (a.ndim - 1) + (-1,)), c, a), s, new)
+    return s, nxt
+
+
+#: A queue of at least TAIL_QUEUE times as many members as slots finishes its tail in a
+#: queue TAIL_SHRINK times narrower (a second compiled loop: worth it only for long queues).
+TAIL_QUEUE = 16
+TAIL_SHRINK = 4
+
+
+@functools.partial(jax.jit, static_argnames=("config", "slots", "rows"))
+def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
+    """The batched descent of ``N`` members, ``q0`` ``[2, N]``, on ``field`` (any kind of
+    the field protocol); its params and ``dparams`` broadcast to ``[N]``; ``keys``
+    ``[N, 2]``. Kept paths have ``rows`` rows (default ``max_steps + 1``): a
+    member's positions beyond them are dropped (see :func:`run_paths`).
+
+    A work queue: ``slots`` members (all of them by default) step together (:func:`step`);
+    a slot whose member finishes hands in its results (:func:`hand_in`) and takes the next
+    waiting start (:func:`refill`), so the work done is the steps the members actually
+    take, not N times the slowest. Every member runs on its own clock (step count, random
+    stream), so its result does not depend on the slot, the batch or its neighbours.
+
+    Everything a step does is O(slots): the window statistics are running sums over
+    consecutive windows of ``W`` descent steps (judged when a window closes), not rings of
+    the last W steps, which would cost W times as much memory traffic per step.
+    """
+    N = q0.shape[1]
+    C = N if slots is None else max(1, min(int(slots), N))
+    dtype = q0.dtype
+    T = config.max_steps
+    R = (T + 1 if rows is None else rows) if config.record_path else 1
+    field = field.with_params(broadcast_params(field.params, N, dtype))
+    world = field.world
+    dp_all = broadcast_params(dparams, N, dtype)
+    # Every start is evaluated once, up front, in one batch.
+    u_all, g_all, c_all = evaluate(q0, field)
+    dist0 = planar_norm(q0[0] - world.goal[0], q0[1] - world.goal[1])
+    status_all = jnp.where(c_all <= 0, Status.COLLISION,
+                           jnp.where(dist0 <= dp_all.goal_tolerance, Status.REACHED, RUNNING))
+    status_all = status_all.astype(jnp.int32)
+    b = Batch(field=field, config=config, dp=dp_all, keys=keys,
+              d_ref=jnp.maximum(dist0, dp_all.goal_tolerance), q0=q0, u0=u_all, g0=g_all,
+              c0=c_all, status0=status_all)
+    E = max(config.escapes, 1)
+    out = Out(q=q0, u=u_all, gnorm=planar_norm(g_all[0], g_all[1]), status=status_all,
+              n_steps=jnp.zeros((N,), jnp.int32), length=jnp.zeros((N,), dtype),
+              min_c=c_all, period=jnp.zeros((N,), jnp.int32), n_esc=jnp.zeros((N,), jnp.int32),
+              esc=jnp.zeros((E, 2, N), dtype),
+              path=jnp.broadcast_to(q0, (R, 2, N)))
+    state = fresh(jnp.arange(C, dtype=jnp.int32), b, E)
+
+    def inner(_, carry):
+        s, out = carry
+        before = s.n_steps
+        s = step(s, b)
+        if config.record_path:
+            out = record(s, out, before)
+        return s, out
+
+    def body(carry):
+        s, out, nxt = carry
+        # A few steps between refills: a member that finishes waits (frozen) for at most
+        # REFILL_EVERY - 1 steps, and the refill's cost is shared by them all.
+        s, out = jax.lax.fori_loop(0, REFILL_EVERY, inner, (s, out))
+        out, done = hand_in(s, out)
+        s, nxt = refill(s, done | (s.mid < 0), nxt, b)
+        return s, out, nxt
+
+    # The queue's tail: in a long queue, once every member has a slot and at most a
+    # quarter of the slots are busy, the busy ones move into a queue a quarter the size, so
+    # that the last stragglers do not cost the full width (its own loop: static shapes).
+    carry = (state, out, jnp.asarray(C, jnp.int32))
+    tail = C // TAIL_SHRINK if N >= TAIL_QUEUE * C and C // TAIL_SHRINK >= 1 else 0
+    if tail:
+        carry = jax.lax.while_loop(
+            lambda c: (c[2] < N) | (jnp.sum(c[0].mid >= 0, dtype=jnp.int32) > tail), body, carry)
+        order = jnp.argsort(carry[0].mid < 0, stable=True)[:tail]  # busy slots first
+        carry = (jax.tree_util.tree_map(lambda a: a[..., order], carry[0]),) + carry[1:]
+    _, out, _ = jax.lax.while_loop(lambda c: jnp.any(c[0].mid >= 0), body, carry)
+    path = out.path
+    if config.record_path:
+        row = jnp.arange(R)[:, None, None]
+        path = jnp.where(row > out.n_steps[None, None, :], out.q[None], path)
+    else:
+        path = out.q[None]
+    return BatchResult(
+        path=jnp.transpose(path, (2, 0, 1)), n_steps=out.n_steps, status=out.status,
+        path_length=out.length, min_clearance=out.min_c, final_gradient_norm=out.gnorm,
+        final_position=out.q.T, final_potential=out.u, oscillation_period=out.period,
+        n_escapes=out.n_esc, escape_points=jnp.transpose(out.esc, (2, 0, 1)))
+
+
+@functools.lru_cache(maxsize=64)
+def _sharded_queue(devices: tuple, config, slots, rows):
+    """:func:`run_queue` over ``devices``, each running its own block of members (one
+    compiled function per devices, config, slots and rows)."""
+    m = jax.sharding.PartitionSpec(AXIS)
+    whole = jax.sharding.PartitionSpec()
+
+    def local(starts, field, fparams, dparams, keys):
+        return run_queue(starts.T, field.with_params(fparams), dparams, keys, config, slots,
+                         rows)
+    return jax.jit(jax.shard_map(local, mesh=mesh(devices), in_specs=(m, whole, m, m, m),
+                                 out_specs=m, check_vma=False))
+
+
+def run_members(q0, field, dparams, keys, config, slots=None, rows=None, devices=None):
+    """:func:`run_queue` on ``devices`` (a tuple; default: the default device alone). On
+    more than one, the members ``q0`` ``[2, N]`` are padded to a multiple of their number
+    and split into equal blocks (:mod:`navigation.planning.devices`); each device runs its
+    block as its own queue, and the result is the same, bit for bit."""
+    if not devices or isinstance(q0, jax.core.Tracer):
+        return run_queue(q0, field, dparams, keys, config, slots, rows)
+    if len(devices) == 1:
+        with jax.default_device(devices[0]):
+            return run_queue(q0, field, dparams, keys, config, slots, rows)
+    N, D, dtype = q0.shape[1], len(devices), q0.dtype
+    n = -(-N // D) * D
+    pad = lambda a: pad_members(a, n)  # noqa: E731
+    fparams = jax.tree_util.tree_map(pad, broadcast_params(field.params, N, dtype))
+    dp = jax.tree_util.tree_map(pad, broadcast_params(dparams, N, dtype))
+    local_slots = min(int(slots), n // D) if slots is not None else None
+    r = _sharded_queue(tuple(devices), config, local_slots, rows)(
+        pad(q0.T), field, fparams, dp, pad(jnp.asarray(keys)))
+    return BatchResult(*(a[:N] for a in r))
+
+
+#: Bytes of kept paths allocated at the first try; longer paths are run again with room
+#: for them (see :func:`run_paths`), so memory follows the steps taken, not ``max_steps``.
+PATH_FIRST_BYTES = 256 << 20
+#: The most rows a kept path gets at the first try.
+PATH_FIRST_ROWS = 1 << 16
+
+
+def run_paths(q0, field, dparams, keys, config, slots=None, devices=None):
+    """:func:`run_members`, with kept paths only as long as the longest descent needs.
+
+    The first run keeps ``max_steps + 1`` positions per member when that is few (at most
+    ``PATH_FIRST_ROWS``, or ``PATH_FIRST_BYTES`` for the batch, but at least 1024);
+    otherwise, if a member took more steps than it kept, the batch runs once more with
+    room for exactly the longest (rounded up to a power of two, so that few sizes compile).
+    Every member runs on its own clock, so both runs give the same results, and the paths
+    are complete. Under a JAX transformation the full ``max_steps + 1`` rows are kept."""
+    if not config.record_path:
+        return run_members(q0, field, dparams, keys, config, slots, None, devices)
+    N, T = q0.shape[1], config.max_steps
+    row_bytes = 2 * N * q0.dtype.itemsize
+
+    def run(rows):
+        # The buffer, its padding with the final positions and the transposed result.
+        check_memory(3 * rows * row_bytes,
+                     f"descend: the kept paths of {N} descent(s) of up to {rows - 1} steps "
+                     f"(max_steps = {T}; record_path=False keeps none)")
+        return run_members(q0, field, dparams, keys, config, slots,
+                           None if rows == T + 1 else rows, devices)
+
+    if isinstance(q0, jax.core.Tracer):
+        return run(T + 1)
+    rows = min(T + 1, max(1024, min(PATH_FIRST_ROWS, PATH_FIRST_BYTES // row_bytes)))
+    r = run(rows)
+    longest = int(jnp.max(r.n_steps))
+    if rows == T + 1 or longest < rows:
+        return r
+    return run(min(T + 1, 1 << int(longest).bit_length()))
+
+
+#: The coarsest spacing of representable positions a descent accepts, metres: float32
