@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-all bench agent figures clean
+.PHONY: demo test test-all test-lowest lint typecheck bench agent figures clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -17,6 +17,19 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -m "not slow" -q -n 2 --dist loadfile
+
+# Lint and format (ruff; the rules are in pyproject.toml), then types (mypy).
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	PY=$(PY) .ci/typecheck
+
+typecheck: $(STAMP)
+	PY=$(PY) .ci/typecheck
+
+# The lowest dependency versions pyproject.toml declares, in .venv-lowest: a smoke subset.
+test-lowest:
+	PYTHON=$(PYTHON) .ci/lowest
 
 test-all: $(STAMP)
 	$(PY) -m pytest -q -n 2 --dist loadfile
@@ -33,4 +46,4 @@ agent: $(STAMP)
 	$(VENV)/bin/potnav evaluate figures/agent/policy.npz --episodes 200 --out-dir figures/agent
 
 clean:
-	rm -rf $(VENV) .pytest_cache .hypothesis build *.egg-info
+	rm -rf $(VENV) .venv-lowest .pytest_cache .hypothesis .mypy_cache .ruff_cache build *.egg-info

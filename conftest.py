@@ -56,5 +56,9 @@ def pytest_collect_file(file_path, parent):
         return found
     if file_path.relative_to(_ROOT).parts[0] not in _LAYERS:
         return found
-    return [_InstalledDoctestModule.from_parent(parent, path=file_path)
-            if type(c) is DoctestModule else c for c in found]
+    return [
+        _InstalledDoctestModule.from_parent(parent, path=file_path)
+        if type(c) is DoctestModule
+        else c
+        for c in found
+    ]

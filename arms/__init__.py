@@ -1,12 +1,34 @@
 """Serial arms: kinematics in JAX, joint- and task-space trajectories, C-space fields."""
 
 from potnav.arms.chain import (
-    MODELS, TASKS, Arm, Link, end_pose, forward_kinematics, jacobian, joint_origins, lab_arm, model,
-    planar_2r, puma560,
+    MODELS,
+    TASKS,
+    Arm,
+    Link,
+    end_pose,
+    forward_kinematics,
+    jacobian,
+    joint_origins,
+    lab_arm,
+    model,
+    planar_2r,
+    puma560,
 )
 
-__all__ = ["Arm", "Link", "TASKS", "MODELS", "model", "planar_2r", "lab_arm", "puma560",
-           "forward_kinematics", "end_pose", "joint_origins", "jacobian"]
+__all__ = [
+    "Arm",
+    "Link",
+    "TASKS",
+    "MODELS",
+    "model",
+    "planar_2r",
+    "lab_arm",
+    "puma560",
+    "forward_kinematics",
+    "end_pose",
+    "joint_origins",
+    "jacobian",
+]
 from potnav.arms.ik import SINGULAR_RTOL, IKResult, IKStatus, inverse_kinematics, target_pose  # noqa: E402
 
 __all__ += ["IKStatus", "IKResult", "inverse_kinematics", "target_pose", "SINGULAR_RTOL"]

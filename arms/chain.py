@@ -31,8 +31,21 @@ import numpy as np
 
 from potnav.worlds.checks import ParameterError, fail, finite, positive
 
-__all__ = ["Link", "Arm", "TASKS", "planar_2r", "lab_arm", "puma560", "MODELS", "model",
-           "forward_kinematics", "end_pose", "joint_origins", "jacobian", "check_q"]
+__all__ = [
+    "Link",
+    "Arm",
+    "TASKS",
+    "planar_2r",
+    "lab_arm",
+    "puma560",
+    "MODELS",
+    "model",
+    "forward_kinematics",
+    "end_pose",
+    "joint_origins",
+    "jacobian",
+    "check_q",
+]
 
 #: The task spaces: what inverse kinematics matches and what the Jacobian's rows are.
 TASKS = ("xy", "xyz", "pose")
@@ -94,25 +107,47 @@ class Arm:
                 fail(owner, "qlim", "(lo, hi) with lo < hi", ln.qlim)
         for name in ("base", "tool"):
             m = np.asarray(getattr(self, name), float)
-            if m.shape != (4, 4) or not np.all(np.isfinite(m)) or not np.allclose(m[3], [0, 0, 0, 1]) \
-                    or not np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-9):
-                fail(f"Arm {self.name!r}", name, "a finite 4x4 rigid transform", got=f"{m.tolist()}")
+            if (
+                m.shape != (4, 4)
+                or not np.all(np.isfinite(m))
+                or not np.allclose(m[3], [0, 0, 0, 1])
+                or not np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-9)
+            ):
+                fail(
+                    f"Arm {self.name!r}", name, "a finite 4x4 rigid transform", got=f"{m.tolist()}"
+                )
         if self.task == "xy":
             if any(ln.alpha != 0 or ln.d != 0 for ln in self.links):
-                raise ParameterError(f"Arm {self.name!r}: an xy arm is planar (alpha = d = 0 on every link)")
+                raise ParameterError(
+                    f"Arm {self.name!r}: an xy arm is planar (alpha = d = 0 on every link)"
+                )
             for name in ("base", "tool"):
                 m = np.asarray(getattr(self, name), float)
-                if not (np.allclose(m[:3, 2], [0, 0, 1], atol=1e-12) and abs(m[2, 3]) <= 1e-12 * max(1.0, np.abs(m).max())
-                        if name == "tool" else np.allclose(m[:3, 2], [0, 0, 1], atol=1e-12)):
-                    raise ParameterError(f"Arm {self.name!r}: an xy arm's {name} may only turn about z "
-                                         f"and move in the plane")
+                if not (
+                    np.allclose(m[:3, 2], [0, 0, 1], atol=1e-12)
+                    and abs(m[2, 3]) <= 1e-12 * max(1.0, np.abs(m).max())
+                    if name == "tool"
+                    else np.allclose(m[:3, 2], [0, 0, 1], atol=1e-12)
+                ):
+                    raise ParameterError(
+                        f"Arm {self.name!r}: an xy arm's {name} may only turn about z "
+                        f"and move in the plane"
+                    )
         for key, q in self.named.items():
             q = np.asarray(q, float)
             lim = np.array([ln.qlim for ln in self.links], float)
-            if q.shape != (len(self.links),) or not np.all(np.isfinite(q)) \
-                    or np.any(q < lim[:, 0]) or np.any(q > lim[:, 1]):
-                fail(f"Arm {self.name!r}", f"named[{key!r}]", f"{len(self.links)} joint angles within the limits",
-                     q.tolist())
+            if (
+                q.shape != (len(self.links),)
+                or not np.all(np.isfinite(q))
+                or np.any(q < lim[:, 0])
+                or np.any(q > lim[:, 1])
+            ):
+                fail(
+                    f"Arm {self.name!r}",
+                    f"named[{key!r}]",
+                    f"{len(self.links)} joint angles within the limits",
+                    q.tolist(),
+                )
 
     @property
     def n(self) -> int:
@@ -144,7 +179,11 @@ class Arm:
             lengths = [abs(x.a) for x in ln] + [float(np.hypot(*tool[:2, 3]))]
             r_max = sum(lengths)
             return centre, max(0.0, 2 * max(lengths) - r_max), r_max
-        r_max = abs(ln[0].a) + sum(math.hypot(x.a, x.d) for x in ln[1:]) + float(np.linalg.norm(tool[:3, 3]))
+        r_max = (
+            abs(ln[0].a)
+            + sum(math.hypot(x.a, x.d) for x in ln[1:])
+            + float(np.linalg.norm(tool[:3, 3]))
+        )
         return centre, 0.0, r_max
 
     @property
@@ -198,27 +237,51 @@ def _dh(theta, d, a, alpha, dt):
     ct, st = jnp.cos(theta), jnp.sin(theta)
     ca, sa = math.cos(alpha), math.sin(alpha)
     z, o = jnp.zeros_like(ct), jnp.ones_like(ct)
-    return jnp.stack([jnp.stack([ct, -st * ca, st * sa, a * ct]),
-                      jnp.stack([st, ct * ca, -ct * sa, a * st]),
-                      jnp.stack([z, z + sa, z + ca, z + d]),
-                      jnp.stack([z, z, z, o])]).astype(dt)
+    return jnp.stack(
+        [
+            jnp.stack([ct, -st * ca, st * sa, a * ct]),
+            jnp.stack([st, ct * ca, -ct * sa, a * st]),
+            jnp.stack([z, z + sa, z + ca, z + d]),
+            jnp.stack([z, z, z, o]),
+        ]
+    ).astype(dt)
 
 
 def check_q(arm: Arm, q, owner: str = "arms") -> np.ndarray:
     """``q`` as a float array ``[..., n]`` of finite joint angles, else a one-line error."""
     a = finite(owner, "q", q, array=True)
     if a.ndim == 0 or a.shape[-1] != arm.n:
-        fail(owner, "q", f"joint angles of shape [..., {arm.n}] for {arm.name}", got=f"shape {a.shape}")
+        fail(
+            owner,
+            "q",
+            f"joint angles of shape [..., {arm.n}] for {arm.name}",
+            got=f"shape {a.shape}",
+        )
     return a
 
 
 @functools.lru_cache(maxsize=64)
 def _vectorised(arm: Arm, what: str):
-    fn = {"frames": arm.frames, "pose": arm.pose, "jacobian": arm.task_jacobian,
-          "geometric": arm.geometric_jacobian, "point": arm.point}[what]
-    return jax.jit(lambda q: jnp.vectorize(fn, signature="(n)->" + {
-        "frames": "(k,a,b)", "pose": "(a,b)", "jacobian": "(m,n)", "geometric": "(m,n)",
-        "point": "(m)"}[what])(q))
+    fn = {
+        "frames": arm.frames,
+        "pose": arm.pose,
+        "jacobian": arm.task_jacobian,
+        "geometric": arm.geometric_jacobian,
+        "point": arm.point,
+    }[what]
+    return jax.jit(
+        lambda q: jnp.vectorize(
+            fn,
+            signature="(n)->"
+            + {
+                "frames": "(k,a,b)",
+                "pose": "(a,b)",
+                "jacobian": "(m,n)",
+                "geometric": "(m,n)",
+                "point": "(m)",
+            }[what],
+        )(q)
+    )
 
 
 def forward_kinematics(arm: Arm, q) -> np.ndarray:
@@ -231,7 +294,9 @@ def forward_kinematics(arm: Arm, q) -> np.ndarray:
       >>> F[-1, :2, 3].round(6).tolist()     # equal 1 m links: the elbow at (1, 0), the hand at (1, 1)
       [1.0, 1.0]
     """
-    return np.asarray(_vectorised(arm, "frames")(jnp.asarray(check_q(arm, q, "forward_kinematics"))))
+    return np.asarray(
+        _vectorised(arm, "frames")(jnp.asarray(check_q(arm, q, "forward_kinematics")))
+    )
 
 
 def end_pose(arm: Arm, q) -> np.ndarray:
@@ -246,14 +311,23 @@ def joint_origins(arm: Arm, q) -> np.ndarray:
 
 def jacobian(arm: Arm, q, geometric: bool = False) -> np.ndarray:
     """``[..., task_size, n]`` the task Jacobian (``geometric``: ``[..., 6, n]``)."""
-    return np.asarray(_vectorised(arm, "geometric" if geometric else "jacobian")(
-        jnp.asarray(check_q(arm, q, "jacobian"))))
+    return np.asarray(
+        _vectorised(arm, "geometric" if geometric else "jacobian")(
+            jnp.asarray(check_q(arm, q, "jacobian"))
+        )
+    )
 
 
 # -- the models ---------------------------------------------------------------------------
 
-def planar_2r(l1: float = 1.0, l2: float | None = None, *, qlim=((-math.pi, math.pi), (-math.pi, math.pi)),
-              base=(0.0, 0.0)) -> Arm:
+
+def planar_2r(
+    l1: float = 1.0,
+    l2: float | None = None,
+    *,
+    qlim=((-math.pi, math.pi), (-math.pi, math.pi)),
+    base=(0.0, 0.0),
+) -> Arm:
     """The planar two-link arm of the notes (Niku sec. 5.4): joint 1 (α) at ``base``, joint 2
     (β) relative to link 1, links ``l1`` and ``l2`` (equal by default), metres.
 
@@ -268,9 +342,14 @@ def planar_2r(l1: float = 1.0, l2: float | None = None, *, qlim=((-math.pi, math
     B = np.eye(4)
     B[:2, 3] = bx, by
     links = tuple(Link(a=a, qlim=tuple(map(float, lim))) for a, lim in zip((l1, l2), qlim))
-    return Arm("2R", links, task="xy", base=tuple(map(tuple, B)),
-               description=f"planar 2R arm, links {l1:g} m and {l2:g} m",
-               named={"zero": (0.0, 0.0)} if all(ln.qlim[0] <= 0.0 <= ln.qlim[1] for ln in links) else {})
+    return Arm(
+        "2R",
+        links,
+        task="xy",
+        base=tuple(map(tuple, B)),
+        description=f"planar 2R arm, links {l1:g} m and {l2:g} m",
+        named={"zero": (0.0, 0.0)} if all(ln.qlim[0] <= 0.0 <= ln.qlim[1] for ln in links) else {},
+    )
 
 
 def lab_arm(link: float = 9.0, height: float = 8.0) -> Arm:
@@ -282,12 +361,19 @@ def lab_arm(link: float = 9.0, height: float = 8.0) -> Arm:
     link = positive("lab_arm", "link", link)
     height = positive("lab_arm", "height", height)
     h = math.pi / 2
-    links = (Link(d=height, alpha=h, offset=h, flip=True, qlim=(-math.pi, math.pi)),
-             Link(a=link, offset=h, flip=True, qlim=(-h, h)),
-             Link(a=link, flip=True, qlim=(0.0, math.radians(170.0))))
-    return Arm("lab", links, task="xyz", units="inch",
-               description=f"the notes' 3-DOF lab arm: base {height:g} in, links {link:g} in",
-               named={"up": (0.0, 0.0, 0.0)})
+    links = (
+        Link(d=height, alpha=h, offset=h, flip=True, qlim=(-math.pi, math.pi)),
+        Link(a=link, offset=h, flip=True, qlim=(-h, h)),
+        Link(a=link, flip=True, qlim=(0.0, math.radians(170.0))),
+    )
+    return Arm(
+        "lab",
+        links,
+        task="xyz",
+        units="inch",
+        description=f"the notes' 3-DOF lab arm: base {height:g} in, links {link:g} in",
+        named={"up": (0.0, 0.0, 0.0)},
+    )
 
 
 def puma560() -> Arm:
@@ -298,11 +384,22 @@ def puma560() -> Arm:
     180°, 0, 45°, 0) is left out: its q3 lies outside the Toolbox's own limit of ±135°.
     Its task is the full pose."""
     deg, h = math.pi / 180, math.pi / 2
-    rows = ((0.67183, 0.0, h, 160), (0.0, 0.4318, 0.0, 110), (0.15005, 0.0203, -h, 135),
-            (0.4318, 0.0, h, 266), (0.0, 0.0, -h, 100), (0.0, 0.0, 0.0, 266))
+    rows = (
+        (0.67183, 0.0, h, 160),
+        (0.0, 0.4318, 0.0, 110),
+        (0.15005, 0.0203, -h, 135),
+        (0.4318, 0.0, h, 266),
+        (0.0, 0.0, -h, 100),
+        (0.0, 0.0, 0.0, 266),
+    )
     links = tuple(Link(a=a, alpha=al, d=d, qlim=(-lim * deg, lim * deg)) for d, a, al, lim in rows)
-    return Arm("puma560", links, task="pose", description="Puma 560 (Corke's toolbox, standard DH)",
-               named={"qz": (0.0,) * 6, "qr": (0, h, -h, 0, 0, 0), "qs": (0, 0, -h, 0, 0, 0)})
+    return Arm(
+        "puma560",
+        links,
+        task="pose",
+        description="Puma 560 (Corke's toolbox, standard DH)",
+        named={"qz": (0.0,) * 6, "qr": (0, h, -h, 0, 0, 0), "qs": (0, 0, -h, 0, 0, 0)},
+    )
 
 
 #: The shipped models by name (each call builds a new :class:`Arm`).

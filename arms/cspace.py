@@ -51,12 +51,20 @@ from potnav.arms.chain import Arm, check_q, planar_2r
 from potnav.arms.ik import IKStatus, inverse_kinematics
 from potnav.fields.compiled import compile_world
 from potnav.fields.distance import segment_obstacle_distance, signed_distance
-from potnav.fields.potentials import FieldParams, FieldSpec, value_xy as workspace_value
+from potnav.fields.potentials import FieldParams, FieldSpec
+from potnav.fields.potentials import value_xy as workspace_value
 from potnav.fields.protocol import FieldBase, forward_gradient
 from potnav.worlds.checks import ParameterError, fail, integer, positive
 
-__all__ = ["ArmSpec", "ArmField", "arm_field", "arm_world", "cspace_grid", "ARM_WORLDS",
-           "SEGMENT_SAMPLES"]
+__all__ = [
+    "ArmSpec",
+    "ArmField",
+    "arm_field",
+    "arm_world",
+    "cspace_grid",
+    "ARM_WORLDS",
+    "SEGMENT_SAMPLES",
+]
 
 #: Points at which a step's segment is tested when its end disks do not cover it.
 SEGMENT_SAMPLES = 17
@@ -89,16 +97,19 @@ def _planar(arm: Arm, q1, q2):
     return out
 
 
-@functools.partial(jax.tree_util.register_dataclass, data_fields=["world", "params", "workspace"],
-                   meta_fields=["spec"])
+@functools.partial(
+    jax.tree_util.register_dataclass,
+    data_fields=["world", "params", "workspace"],
+    meta_fields=["spec"],
+)
 @dataclasses.dataclass(frozen=True)
 class ArmField(FieldBase):
     """The C-space potential of a planar 2-joint arm (see the module docstring); build one
     with :func:`arm_field`. Points are ``(θ1, θ2)`` in radians."""
 
-    world: Any          # the C-space, compiled: bounds = joint limits, goal = goal configuration
-    params: Any         # fields.FieldParams of the workspace field (traced)
-    workspace: Any      # the polygon world, compiled: goal = the hand's target
+    world: Any  # the C-space, compiled: bounds = joint limits, goal = goal configuration
+    params: Any  # fields.FieldParams of the workspace field (traced)
+    workspace: Any  # the polygon world, compiled: goal = the hand's target
     spec: ArmSpec = None
 
     parts = ("total", "attractive", "repulsive")
@@ -117,7 +128,9 @@ class ArmField(FieldBase):
     def control_points(self, qx, qy):
         """``(x, y)``, each ``[2 * points, *B]``: every control point, link by link."""
         (x0, y0), (x1, y1), (x2, y2) = self.skeleton(qx, qy)
-        t = (jnp.arange(1, self.spec.points + 1, dtype=qx.dtype) / self.spec.points).reshape((-1,) + (1,) * qx.ndim)
+        t = (jnp.arange(1, self.spec.points + 1, dtype=qx.dtype) / self.spec.points).reshape(
+            (-1,) + (1,) * qx.ndim
+        )
         xs = jnp.concatenate([x0 + t * (x1 - x0), x1 + t * (x2 - x1)])
         ys = jnp.concatenate([y0 + t * (y1 - y0), y1 + t * (y2 - y1)])
         return xs, ys
@@ -141,7 +154,7 @@ class ArmField(FieldBase):
         ws = self.workspace
         ax, ay = jnp.stack([x0, x1]), jnp.stack([y0, y1])
         bx, by = jnp.stack([x1, x2]), jnp.stack([y1, y2])
-        d = segment_obstacle_distance(ax, ay, bx, by, ws)          # [2, *B]
+        d = segment_obstacle_distance(ax, ay, bx, by, ws)  # [2, *B]
         ends = signed_distance(jnp.stack([x0, x1, x2]), jnp.stack([y0, y1, y2]), ws, False)
         end = jnp.minimum(ends[:-1], ends[1:])
         return jnp.min(jnp.where(end < 0, end, d), axis=0) - self.spec.radius
@@ -184,17 +197,23 @@ class ArmField(FieldBase):
         goal configurations, no obstacles: they are in the clearance), for the plots that draw
         a field over its world (``potnav.figures``)."""
         b = [float(v) for v in np.asarray(self.world.bounds)]
-        return worlds.World(name=f"{self.spec.arm.name} C-space", bounds=tuple(b),
-                            start=tuple(float(v) for v in np.asarray(self.world.start)),
-                            goal=tuple(float(v) for v in np.asarray(self.world.goal)),
-                            description="configuration space (θ1, θ2), rad")
+        return worlds.World(
+            name=f"{self.spec.arm.name} C-space",
+            bounds=tuple(b),
+            start=tuple(float(v) for v in np.asarray(self.world.start)),
+            goal=tuple(float(v) for v in np.asarray(self.world.goal)),
+            description="configuration space (θ1, θ2), rad",
+        )
 
-    def with_goal(self, goal) -> "ArmField":
+    def with_goal(self, goal) -> ArmField:
         """The same field aiming at another goal configuration (the hand's target follows)."""
         g = jnp.asarray(self.checked_goal(goal), self.world.goal.dtype)
         hx, hy = self.skeleton(g[0], g[1])[-1]
-        return dataclasses.replace(self, world=self.world._replace(goal=g),
-                                   workspace=self.workspace._replace(goal=jnp.stack([hx, hy])))
+        return dataclasses.replace(
+            self,
+            world=self.world._replace(goal=g),
+            workspace=self.workspace._replace(goal=jnp.stack([hx, hy])),
+        )
 
     def validate_params(self, dtype=None):
         if isinstance(self.params, FieldParams):
@@ -215,13 +234,23 @@ def _arm_clearance(field, q):
 def _free(arm, w, radius, q) -> bool:
     """Whether the arm at ``q`` is clear of ``w``'s obstacles (shapely, on the link segments)."""
     from shapely.geometry import LineString
+
     pts = [(float(x), float(y)) for x, y in _planar(arm, jnp.asarray(q[0]), jnp.asarray(q[1]))]
     links = LineString(pts)
     return all(links.distance(o.geometry()) > radius for o in w.obstacles)
 
 
-def arm_field(world, arm: Arm | None = None, *, start, goal=None, params: FieldParams | None = None,
-              spec: FieldSpec = FieldSpec(walls=False), points: int = 8, radius: float | None = None) -> ArmField:
+def arm_field(
+    world,
+    arm: Arm | None = None,
+    *,
+    start,
+    goal=None,
+    params: FieldParams | None = None,
+    spec: FieldSpec = FieldSpec(walls=False),
+    points: int = 8,
+    radius: float | None = None,
+) -> ArmField:
     """The C-space field of a planar 2-joint ``arm`` in ``world``.
 
     The goal configuration (unless given) is the one within the joint limits, with the links
@@ -244,46 +273,77 @@ def arm_field(world, arm: Arm | None = None, *, start, goal=None, params: FieldP
     if not isinstance(arm, Arm) or arm.task != "xy" or arm.n != 2:
         raise ParameterError(f"arm_field: the arm must be a planar arm of two joints, got {arm!r}")
     if not np.allclose(np.asarray(arm.tool), np.eye(4)):
-        raise ParameterError("arm_field: the arm must have no tool offset (the hand is the last joint's frame)")
-    radius = w.robot_radius if radius is None else positive("arm_field", "radius", radius, zero=True)
+        raise ParameterError(
+            "arm_field: the arm must have no tool offset (the hand is the last joint's frame)"
+        )
+    radius = (
+        w.robot_radius if radius is None else positive("arm_field", "radius", radius, zero=True)
+    )
     points = integer("arm_field", "points", points, lo=1, hi=64)
     lo, hi = arm.qlim.T
     q0 = check_q(arm, start, "arm_field")
     if q0.shape != (2,) or np.any(q0 < lo) or np.any(q0 > hi):
-        fail("arm_field", "start", f"a configuration within the joint limits {arm.qlim.tolist()}", q0)
+        fail(
+            "arm_field", "start", f"a configuration within the joint limits {arm.qlim.tolist()}", q0
+        )
     if goal is None:
         target = np.asarray(w.goal, float)
         sols, blocked = [], []
-        for sd in ((lo + hi) / 2, lo + 0.25 * (hi - lo), lo + 0.75 * (hi - lo),
-                   [lo[0] + 0.25 * (hi[0] - lo[0]), lo[1] + 0.75 * (hi[1] - lo[1])],
-                   [lo[0] + 0.75 * (hi[0] - lo[0]), lo[1] + 0.25 * (hi[1] - lo[1])]):
+        for sd in (
+            (lo + hi) / 2,
+            lo + 0.25 * (hi - lo),
+            lo + 0.75 * (hi - lo),
+            [lo[0] + 0.25 * (hi[0] - lo[0]), lo[1] + 0.75 * (hi[1] - lo[1])],
+            [lo[0] + 0.75 * (hi[0] - lo[0]), lo[1] + 0.25 * (hi[1] - lo[1])],
+        ):
             r = inverse_kinematics(arm, target, sd, restarts=16, tol=1e-6)
-            if r.status == IKStatus.SOLVED and not any(np.allclose(r.q, s, atol=1e-4) for s in sols + blocked):
+            if r.status == IKStatus.SOLVED and not any(
+                np.allclose(r.q, s, atol=1e-4) for s in sols + blocked
+            ):
                 (sols if _free(arm, w, radius, r.q) else blocked).append(np.asarray(r.q))
         if not sols:
-            raise ParameterError(f"arm_field: no configuration within the joint limits puts the hand on "
-                                 f"the goal {target.tolist()} clear of the obstacles")
+            raise ParameterError(
+                f"arm_field: no configuration within the joint limits puts the hand on "
+                f"the goal {target.tolist()} clear of the obstacles"
+            )
         if len(sols) > 1:
-            raise ParameterError(f"arm_field: two configurations within the joint limits reach the goal "
-                                 "clear of the obstacles "
-                                 f"{target.tolist()} ({np.round(sols[0], 4).tolist()} and "
-                                 f"{np.round(sols[1], 4).tolist()}): narrow the elbow's limits or give goal=")
+            raise ParameterError(
+                f"arm_field: two configurations within the joint limits reach the goal "
+                "clear of the obstacles "
+                f"{target.tolist()} ({np.round(sols[0], 4).tolist()} and "
+                f"{np.round(sols[1], 4).tolist()}): narrow the elbow's limits or give goal="
+            )
         qg = sols[0]
     else:
         qg = check_q(arm, goal, "arm_field")
         if qg.shape != (2,) or np.any(qg < lo) or np.any(qg > hi):
-            fail("arm_field", "goal", f"a configuration within the joint limits {arm.qlim.tolist()}", qg)
+            fail(
+                "arm_field",
+                "goal",
+                f"a configuration within the joint limits {arm.qlim.tolist()}",
+                qg,
+            )
     hand = _planar(arm, jnp.asarray(qg[0]), jnp.asarray(qg[1]))[-1]
     w_hand = dataclasses.replace(w, goal=(float(hand[0]), float(hand[1])), robot_radius=radius)
-    cspace = worlds.World(name=f"{w.name} (C-space)", bounds=(lo[0], lo[1], hi[0], hi[1]),
-                          start=tuple(map(float, q0)), goal=tuple(map(float, qg)),
-                          description=f"configuration space of the {arm.name} arm in {w.name}")
+    cspace = worlds.World(
+        name=f"{w.name} (C-space)",
+        bounds=(lo[0], lo[1], hi[0], hi[1]),
+        start=tuple(map(float, q0)),
+        goal=tuple(map(float, qg)),
+        description=f"configuration space of the {arm.name} arm in {w.name}",
+    )
     params = FieldParams() if params is None else params
-    f = ArmField(compile_world(cspace), params, compile_world(w_hand),
-                 ArmSpec(arm=arm, field=spec, points=points, radius=float(radius)))
+    f = ArmField(
+        compile_world(cspace),
+        params,
+        compile_world(w_hand),
+        ArmSpec(arm=arm, field=spec, points=points, radius=float(radius)),
+    )
     f.validate_params(f.world.bounds.dtype)
     if float(f.arm_clearance(jnp.asarray(qg))) <= 0:
-        raise ParameterError(f"arm_field: the goal configuration {np.round(qg, 4).tolist()} puts the arm in an obstacle")
+        raise ParameterError(
+            f"arm_field: the goal configuration {np.round(qg, 4).tolist()} puts the arm in an obstacle"
+        )
     return f
 
 
@@ -319,10 +379,16 @@ def arm_world(name: str = "arm_post"):
     """
     if name not in ARM_WORLDS:
         fail("arm_world", "name", f"one of {', '.join(ARM_WORLDS)}", name)
-    w = worlds.World(name="arm_post", bounds=(-2.5, -2.5, 2.5, 2.5), start=(1.955, 0.296), goal=(-1.4, 0.2),
-                     obstacles=(worlds.Obstacle("post", worlds.Circle((-0.55, 0.85), 0.25)),),
-                     robot_radius=0.05, expect="local_minimum",
-                     description="a 2R arm, a post in the elbow-up way to the target")
+    w = worlds.World(
+        name="arm_post",
+        bounds=(-2.5, -2.5, 2.5, 2.5),
+        start=(1.955, 0.296),
+        goal=(-1.4, 0.2),
+        obstacles=(worlds.Obstacle("post", worlds.Circle((-0.55, 0.85), 0.25)),),
+        robot_radius=0.05,
+        expect="local_minimum",
+        description="a 2R arm, a post in the elbow-up way to the target",
+    )
     lim = math.radians(170.0)
     arm = planar_2r(1.0, 1.0, qlim=((math.radians(-225.0), math.radians(135.0)), (-lim, lim)))
     return w, arm, (0.0, 0.3), FieldParams(rho0=0.3)

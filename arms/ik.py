@@ -85,8 +85,15 @@ def target_pose(position, rotvec=None) -> np.ndarray:
     if rotvec is not None:
         r = finite("target_pose", "rotvec", rotvec, array=True)
         if r.shape != p.shape:
-            fail("target_pose", "rotvec", f"of the position's shape {p.shape}", got=f"shape {r.shape}")
-        T[..., :3, :3] = Rotation.from_rotvec(r.reshape(-1, 3)).as_matrix().reshape(p.shape[:-1] + (3, 3))
+            fail(
+                "target_pose",
+                "rotvec",
+                f"of the position's shape {p.shape}",
+                got=f"shape {r.shape}",
+            )
+        T[..., :3, :3] = (
+            Rotation.from_rotvec(r.reshape(-1, 3)).as_matrix().reshape(p.shape[:-1] + (3, 3))
+        )
     return T
 
 
@@ -95,18 +102,29 @@ def _targets(arm: Arm, target):
     t = finite("inverse_kinematics", "target", target, array=True)
     if arm.task == "pose":
         if t.shape[-2:] != (4, 4):
-            fail("inverse_kinematics", "target", "4x4 poses [..., 4, 4] for a pose arm "
-                 "(see arms.target_pose)", got=f"shape {t.shape}")
+            fail(
+                "inverse_kinematics",
+                "target",
+                "4x4 poses [..., 4, 4] for a pose arm (see arms.target_pose)",
+                got=f"shape {t.shape}",
+            )
         R = t[..., :3, :3]
         if not np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3), atol=1e-6):
             raise ParameterError("inverse_kinematics: target rotations must be orthonormal")
         if np.any(np.linalg.det(R) <= 0):
-            raise ParameterError("inverse_kinematics: target rotations must be proper "
-                                 "(determinant +1), got a reflection (determinant -1)")
+            raise ParameterError(
+                "inverse_kinematics: target rotations must be proper "
+                "(determinant +1), got a reflection (determinant -1)"
+            )
         return t.reshape(-1, 4, 4), t.shape[:-2]
     m = 2 if arm.task == "xy" else 3
     if t.ndim == 0 or t.shape[-1] != m:
-        fail("inverse_kinematics", "target", f"positions [..., {m}] for an {arm.task} arm", got=f"shape {t.shape}")
+        fail(
+            "inverse_kinematics",
+            "target",
+            f"positions [..., {m}] for an {arm.task} arm",
+            got=f"shape {t.shape}",
+        )
     T = np.broadcast_to(np.eye(4), t.shape[:-1] + (4, 4)).copy()
     T[..., :m, 3] = t
     return T.reshape(-1, 4, 4), t.shape[:-1]
@@ -131,14 +149,21 @@ def _solver(arm: Arm, iterations: int):
             e = residual(q, T)
             J = -jax.jacfwd(residual)(q, T)
             A = J.T @ J
-            dq = jnp.linalg.solve(A + lam * (jnp.diag(jnp.diag(A)) + 1e-12 * s * s * jnp.eye(arm.n)), J.T @ e)
-            dq = dq * jnp.minimum(1.0, 0.5 / jnp.maximum(jnp.max(jnp.abs(dq)), 1e-300))  # at most 0.5 rad
+            dq = jnp.linalg.solve(
+                A + lam * (jnp.diag(jnp.diag(A)) + 1e-12 * s * s * jnp.eye(arm.n)), J.T @ e
+            )
+            dq = dq * jnp.minimum(
+                1.0, 0.5 / jnp.maximum(jnp.max(jnp.abs(dq)), 1e-300)
+            )  # at most 0.5 rad
             qn = jnp.clip(q + dq, lo, hi)
             en = residual(qn, T)
             en2 = en @ en
             ok = en2 < e2
-            return (jnp.where(ok, qn, q), jnp.clip(jnp.where(ok, lam / 3, lam * 4), 1e-15, 1e8),
-                    jnp.where(ok, en2, e2))
+            return (
+                jnp.where(ok, qn, q),
+                jnp.clip(jnp.where(ok, lam / 3, lam * 4), 1e-15, 1e8),
+                jnp.where(ok, en2, e2),
+            )
 
         q = jnp.clip(q, lo, hi)
         e0 = residual(q, T)
@@ -152,8 +177,16 @@ def _solver(arm: Arm, iterations: int):
     return jax.jit(jax.vmap(solve))
 
 
-def inverse_kinematics(arm: Arm, target, seed=None, *, tol: float | None = None, iterations: int = 60,
-                       restarts: int = 8, key: int = 0) -> IKResult:
+def inverse_kinematics(
+    arm: Arm,
+    target,
+    seed=None,
+    *,
+    tol: float | None = None,
+    iterations: int = 60,
+    restarts: int = 8,
+    key: int = 0,
+) -> IKResult:
     """Joint angles that put the end effector at ``target``, honouring the joint limits.
 
     Args:
@@ -182,7 +215,11 @@ def inverse_kinematics(arm: Arm, target, seed=None, *, tol: float | None = None,
     T, shape = _targets(arm, target)
     N = len(T)
     x64 = jnp.result_type(float) == jnp.float64
-    tol = (1e-10 if x64 else 1e-5) if tol is None else positive("inverse_kinematics", "tol", tol, lo=1e-14, hi=0.5)
+    tol = (
+        (1e-10 if x64 else 1e-5)
+        if tol is None
+        else positive("inverse_kinematics", "tol", tol, lo=1e-14, hi=0.5)
+    )
     iterations = integer("inverse_kinematics", "iterations", iterations, lo=1, hi=10_000)
     restarts = integer("inverse_kinematics", "restarts", restarts, lo=0, hi=1000)
     lo, hi = arm.qlim[:, 0], arm.qlim[:, 1]
@@ -194,34 +231,64 @@ def inverse_kinematics(arm: Arm, target, seed=None, *, tol: float | None = None,
         out = (sd < lo - ANGLE_ROUNDING) | (sd > hi + ANGLE_ROUNDING)
         if np.any(out):
             j = int(np.nonzero(out.reshape(-1, arm.n).any(0))[0][0])
-            fail("inverse_kinematics", "seed", f"within the joint limits (joint {j}: "
-                 f"[{lo[j]:.6g}, {hi[j]:.6g}] rad)", got=f"{np.round(sd.reshape(-1, arm.n)[:, j], 6).tolist()[:4]}")
+            fail(
+                "inverse_kinematics",
+                "seed",
+                f"within the joint limits (joint {j}: [{lo[j]:.6g}, {hi[j]:.6g}] rad)",
+                got=f"{np.round(sd.reshape(-1, arm.n)[:, j], 6).tolist()[:4]}",
+            )
         if sd.ndim > 1 and sd.shape[:-1] != shape:
-            fail("inverse_kinematics", "seed", f"[{arm.n}] or of the targets' shape {shape + (arm.n,)}",
-                 got=f"shape {sd.shape}")
-        seeds = np.clip(np.broadcast_to(sd.reshape(-1, arm.n) if sd.ndim > 1 else sd, (N, arm.n)), lo, hi)
+            fail(
+                "inverse_kinematics",
+                "seed",
+                f"[{arm.n}] or of the targets' shape {shape + (arm.n,)}",
+                got=f"shape {sd.shape}",
+            )
+        seeds = np.clip(
+            np.broadcast_to(sd.reshape(-1, arm.n) if sd.ndim > 1 else sd, (N, arm.n)), lo, hi
+        )
     dt = jnp.result_type(float)
     solver = _solver(arm, iterations)
     m = 2 if arm.task == "xy" else 3
     # Each target's restarts come from its own generator, keyed by `key` and by the target
     # and seed themselves: a target's answer never depends on the other targets beside it.
-    rngs = [np.random.default_rng([int(key) & 0xFFFFFFFF, *np.frombuffer(hashlib.blake2b(
-        T[i].tobytes() + seeds[i].tobytes(), digest_size=16).digest(), np.uint32)]) for i in range(N)]
+    rngs = [
+        np.random.default_rng(
+            [
+                int(key) & 0xFFFFFFFF,
+                *np.frombuffer(
+                    hashlib.blake2b(T[i].tobytes() + seeds[i].tobytes(), digest_size=16).digest(),
+                    np.uint32,
+                ),
+            ]
+        )
+        for i in range(N)
+    ]
 
     def attempt(rows, k):
         """The seed and k random starts of each target in ``rows``, solved together."""
-        starts = np.stack([np.concatenate([seeds[i][None], lo + (hi - lo) * rngs[i].random((k, arm.n))])
-                           for i in rows])
+        starts = np.stack(
+            [
+                np.concatenate([seeds[i][None], lo + (hi - lo) * rngs[i].random((k, arm.n))])
+                for i in rows
+            ]
+        )
         K = k + 1
         Tk = np.repeat(T[rows], K, axis=0)
         q0 = starts.reshape(-1, arm.n)
         pad = (1 << max(len(q0) - 1, 0).bit_length()) - len(q0)  # a few compiled sizes
-        q, F, smin, smax, grad = (np.asarray(x, float)[:len(q0)] for x in solver(
-            jnp.asarray(np.concatenate([q0, q0[-1:].repeat(pad, 0)]), dt),
-            jnp.asarray(np.concatenate([Tk, Tk[-1:].repeat(pad, 0)]), dt)))
+        q, F, smin, smax, grad = (
+            np.asarray(x, float)[: len(q0)]
+            for x in solver(
+                jnp.asarray(np.concatenate([q0, q0[-1:].repeat(pad, 0)]), dt),
+                jnp.asarray(np.concatenate([Tk, Tk[-1:].repeat(pad, 0)]), dt),
+            )
+        )
         perr = np.linalg.norm(F[:, :m, 3] - Tk[:, :m, 3], axis=1)
         if arm.task == "pose":
-            aerr = Rotation.from_matrix(np.einsum("nji,njk->nik", Tk[:, :3, :3], F[:, :3, :3])).magnitude()
+            aerr = Rotation.from_matrix(
+                np.einsum("nji,njk->nik", Tk[:, :3, :3], F[:, :3, :3])
+            ).magnitude()
         else:
             aerr = np.zeros(len(q))
         solved = (perr <= tol * arm.scale) & (aerr <= max(tol, 1e-12))
@@ -255,5 +322,10 @@ def inverse_kinematics(arm: Arm, target, seed=None, *, tol: float | None = None,
     status = np.where(pushed, IKStatus.JOINT_LIMIT, status)
     status = np.where(outside, IKStatus.OUT_OF_REACH, status)
     status = np.where(solved, IKStatus.SOLVED, status)
-    return IKResult(q.reshape(shape + (arm.n,)), status.reshape(shape), perr.reshape(shape),
-                    aerr.reshape(shape), smin.reshape(shape))
+    return IKResult(
+        q.reshape(shape + (arm.n,)),
+        status.reshape(shape),
+        perr.reshape(shape),
+        aerr.reshape(shape),
+        smin.reshape(shape),
+    )

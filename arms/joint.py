@@ -23,7 +23,16 @@ import math
 import numpy as np
 from scipy.interpolate import PPoly
 
-from potnav.navigation.timing import Trajectory, cubic, linear, quintic, scurve, scurve_time, trapezoidal, trapezoidal_time
+from potnav.navigation.timing import (
+    Trajectory,
+    cubic,
+    linear,
+    quintic,
+    scurve,
+    scurve_time,
+    trapezoidal,
+    trapezoidal_time,
+)
 from potnav.navigation.timing.topp import stretch
 from potnav.navigation.timing.trajectory import check_finite, check_positive, merge_axes
 from potnav.worlds.checks import ParameterError, boolean, one_of
@@ -38,15 +47,23 @@ _PEAKS = {"cubic": (1.5, 6.0), "quintic": (1.875, 10.0 / math.sqrt(3.0))}
 
 
 def _limits(n, profile, v_max, a_max, j_max):
-    need = {"linear": ("v_max",), "cubic": ("v_max", "a_max"), "quintic": ("v_max", "a_max"),
-            "trapezoidal": ("v_max", "a_max"), "scurve": ("v_max", "a_max", "j_max")}[profile]
+    need = {
+        "linear": ("v_max",),
+        "cubic": ("v_max", "a_max"),
+        "quintic": ("v_max", "a_max"),
+        "trapezoidal": ("v_max", "a_max"),
+        "scurve": ("v_max", "a_max", "j_max"),
+    }[profile]
     given = {"v_max": v_max, "a_max": a_max, "j_max": j_max}
     out = {}
     for name in need:
         if given[name] is None:
-            raise ParameterError(f"joint_trajectory: the {profile} profile in minimum time needs "
-                                 f"{', '.join(need)}")
-        out[name] = np.broadcast_to(check_positive("joint_trajectory", name, given[name]), (n,)).astype(float)
+            raise ParameterError(
+                f"joint_trajectory: the {profile} profile in minimum time needs {', '.join(need)}"
+            )
+        out[name] = np.broadcast_to(
+            check_positive("joint_trajectory", name, given[name]), (n,)
+        ).astype(float)
     return out
 
 
@@ -63,7 +80,9 @@ def profile_time(profile: str, distance, *, v_max=None, a_max=None, j_max=None) 
         return np.maximum(kv * D / v, np.sqrt(ka * D / lim["a_max"]))
     if profile == "trapezoidal":
         return trapezoidal_time(D, v, lim["a_max"])
-    return np.array([scurve_time(d, vi, ai, ji)[0] for d, vi, ai, ji in zip(D, v, lim["a_max"], lim["j_max"])])
+    return np.array(
+        [scurve_time(d, vi, ai, ji)[0] for d, vi, ai, ji in zip(D, v, lim["a_max"], lim["j_max"])]
+    )
 
 
 def _one(profile, q0, qf, T, lim):
@@ -73,7 +92,11 @@ def _one(profile, q0, qf, T, lim):
     if profile in ("cubic", "quintic"):
         return (cubic if profile == "cubic" else quintic)(q0, qf, T)
     if profile == "trapezoidal":
-        return trapezoidal(q0, qf, T) if T is not None else trapezoidal(q0, qf, v_max=lim["v_max"], a_max=lim["a_max"])
+        return (
+            trapezoidal(q0, qf, T)
+            if T is not None
+            else trapezoidal(q0, qf, v_max=lim["v_max"], a_max=lim["a_max"])
+        )
     if T is None:
         return scurve(q0, qf, v_max=lim["v_max"], a_max=lim["a_max"], j_max=lim["j_max"])
     # By duration: the double S whose limits are proportional to each axis' distance (the
@@ -97,8 +120,17 @@ def _hold_to(pp: PPoly, T: float) -> PPoly:
     return PPoly(np.concatenate([pp.c, end], axis=1), np.concatenate([pp.x, [T]]))
 
 
-def joint_trajectory(q0, qf, *, profile: str = "trapezoidal", normalised: bool = True,
-                     duration=None, v_max=None, a_max=None, j_max=None) -> Trajectory:
+def joint_trajectory(
+    q0,
+    qf,
+    *,
+    profile: str = "trapezoidal",
+    normalised: bool = True,
+    duration=None,
+    v_max=None,
+    a_max=None,
+    j_max=None,
+) -> Trajectory:
     """A joint trajectory from ``q0`` to ``qf`` (``[n_joints]``; radians, or degrees with the
     limits in degrees: timing does not care).
 
@@ -124,16 +156,22 @@ def joint_trajectory(q0, qf, *, profile: str = "trapezoidal", normalised: bool =
     q0 = np.atleast_1d(check_finite("joint_trajectory", "q0", q0)).astype(float)
     qf = np.atleast_1d(check_finite("joint_trajectory", "qf", qf)).astype(float)
     if q0.ndim != 1 or q0.shape != qf.shape:
-        raise ParameterError(f"joint_trajectory: q0 and qf must be [n_joints] of one shape, got "
-                             f"{q0.shape} and {qf.shape}")
+        raise ParameterError(
+            f"joint_trajectory: q0 and qf must be [n_joints] of one shape, got "
+            f"{q0.shape} and {qf.shape}"
+        )
     n = len(q0)
     if duration is not None:
         if any(x is not None for x in (v_max, a_max, j_max)):
-            raise ParameterError("joint_trajectory: limits go with minimum time; with a duration "
-                                 "the limits are not checked: give one or the other")
+            raise ParameterError(
+                "joint_trajectory: limits go with minimum time; with a duration "
+                "the limits are not checked: give one or the other"
+            )
         if not normalised:
-            raise ParameterError("joint_trajectory: a duration makes every joint move together: "
-                                 "normalised=False runs each joint at its limits instead")
+            raise ParameterError(
+                "joint_trajectory: a duration makes every joint move together: "
+                "normalised=False runs each joint at its limits instead"
+            )
         T = float(check_positive("joint_trajectory", "duration", duration))
         tr = _one(profile, q0, qf, T, {})
         tr.info.update(arrival=np.full(n, T), normalised=True)
@@ -144,16 +182,22 @@ def joint_trajectory(q0, qf, *, profile: str = "trapezoidal", normalised: bool =
     if T == 0:
         return Trajectory(None, hold=q0, info={"arrival": t_axis, "normalised": normalised})
     if normalised:
-        tr = _one(profile, q0, qf, T, lim) if profile in _PEAKS else _one(profile, q0, qf, None, lim)
+        tr = (
+            _one(profile, q0, qf, T, lim) if profile in _PEAKS else _one(profile, q0, qf, None, lim)
+        )
     else:
         axes = []
         for i in range(n):
             if t_axis[i] == 0:
                 axes.append(PPoly(np.array([[0.0], [q0[i]]]), np.array([0.0, T])))
                 continue
-            one = _one(profile, q0[i:i + 1], qf[i:i + 1],
-                       float(t_axis[i]) if profile in _PEAKS else None,
-                       {k: v[i:i + 1] for k, v in lim.items()})
+            one = _one(
+                profile,
+                q0[i : i + 1],
+                qf[i : i + 1],
+                float(t_axis[i]) if profile in _PEAKS else None,
+                {k: v[i : i + 1] for k, v in lim.items()},
+            )
             axes.append(_hold_to(PPoly(one.pp.c[:, :, 0], one.pp.x), T))
         tr = merge_axes(axes)
     tr.info.update(arrival=t_axis if not normalised else np.full(n, T), normalised=normalised)

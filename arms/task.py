@@ -47,13 +47,24 @@ from potnav.worlds.checks import ParameterError, fail, integer, one_of, positive
 
 __all__ = ["PROBLEMS", "TaskProblem", "TaskTrajectory", "task_trajectory", "task_line"]
 
-PROBLEMS = ("out_of_reach", "joint_limit", "singular", "joint_rate", "branch_jump", "not_converged",
-            "deviation")
+PROBLEMS = (
+    "out_of_reach",
+    "joint_limit",
+    "singular",
+    "joint_rate",
+    "branch_jump",
+    "not_converged",
+    "deviation",
+)
 #: The default ``deviation_tol`` as a fraction of the arm's reach. The notes' figure 5.6 (the
 #: 2R's line in 5 segments) leaves the line by 5.0 cm between samples, 2.5% of the 2 m reach.
 DEVIATION_TOL = 0.05
-_IK_PROBLEM = {IKStatus.OUT_OF_REACH: "out_of_reach", IKStatus.JOINT_LIMIT: "joint_limit",
-               IKStatus.SINGULAR: "singular", IKStatus.NOT_CONVERGED: "not_converged"}
+_IK_PROBLEM = {
+    IKStatus.OUT_OF_REACH: "out_of_reach",
+    IKStatus.JOINT_LIMIT: "joint_limit",
+    IKStatus.SINGULAR: "singular",
+    IKStatus.NOT_CONVERGED: "not_converged",
+}
 
 
 class TaskProblem(NamedTuple):
@@ -113,17 +124,28 @@ def _wayframes(arm: Arm, waypoints, rotvecs, q_seed):
     W = check_finite("task_trajectory", "waypoints", waypoints).astype(float)
     m = 2 if arm.task == "xy" else 3
     if W.ndim != 2 or W.shape[1] != m or len(W) < 2:
-        fail("task_trajectory", "waypoints", f"[k >= 2, {m}] positions for the {arm.name} arm",
-             got=f"shape {W.shape}")
+        fail(
+            "task_trajectory",
+            "waypoints",
+            f"[k >= 2, {m}] positions for the {arm.name} arm",
+            got=f"shape {W.shape}",
+        )
     base_pose = end_pose(arm, q_seed)
     if rotvecs is None:
         R = Rotation.from_matrix(np.broadcast_to(base_pose[:3, :3], (len(W), 3, 3)))
     else:
         if arm.task != "pose":
-            raise ParameterError(f"task_trajectory: rotvecs need a pose arm; {arm.name} is {arm.task}")
+            raise ParameterError(
+                f"task_trajectory: rotvecs need a pose arm; {arm.name} is {arm.task}"
+            )
         rv = check_finite("task_trajectory", "rotvecs", rotvecs).astype(float)
         if rv.shape != (len(W), 3):
-            fail("task_trajectory", "rotvecs", f"[{len(W)}, 3] angle-axis vectors", got=f"shape {rv.shape}")
+            fail(
+                "task_trajectory",
+                "rotvecs",
+                f"[{len(W)}, 3] angle-axis vectors",
+                got=f"shape {rv.shape}",
+            )
         R = Rotation.from_rotvec(rv)
     P = np.zeros((len(W), 3))
     P[:, :m] = W
@@ -132,12 +154,26 @@ def _wayframes(arm: Arm, waypoints, rotvecs, q_seed):
     return P, R, m
 
 
-def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapezoidal",
-                    duration=None, v_max=None, a_max=None, j_max=None, samples: int | None = None,
-                    seed=None, rotation_scale: float | None = None, joint_method: str = "cubic-c2",
-                    joint_v_max=None, singular_rtol: float = 1e-2,
-                    max_joint_step: float = np.pi / 4, deviation_tol=None,
-                    progress=None) -> TaskTrajectory:
+def task_trajectory(
+    arm: Arm,
+    waypoints,
+    *,
+    rotvecs=None,
+    profile: str = "trapezoidal",
+    duration=None,
+    v_max=None,
+    a_max=None,
+    j_max=None,
+    samples: int | None = None,
+    seed=None,
+    rotation_scale: float | None = None,
+    joint_method: str = "cubic-c2",
+    joint_v_max=None,
+    singular_rtol: float = 1e-2,
+    max_joint_step: float = np.pi / 4,
+    deviation_tol=None,
+    progress=None,
+) -> TaskTrajectory:
     """A timed path through ``waypoints`` (a straight line for two), solved by IK at every
     sample (see the module docstring).
 
@@ -176,14 +212,25 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
     joint_method = one_of("task_trajectory", "joint_method", joint_method, VIA_METHODS)
     q_seed = _seed(arm, seed)
     P, R, m = _wayframes(arm, waypoints, rotvecs, q_seed)
-    rho = 0.1 * arm.scale if rotation_scale is None else positive("task_trajectory", "rotation_scale", rotation_scale)
-    samples = 101 if samples is None else integer("task_trajectory", "samples", samples, lo=2, hi=100_000)
+    rho = (
+        0.1 * arm.scale
+        if rotation_scale is None
+        else positive("task_trajectory", "rotation_scale", rotation_scale)
+    )
+    samples = (
+        101 if samples is None else integer("task_trajectory", "samples", samples, lo=2, hi=100_000)
+    )
     singular_rtol = positive("task_trajectory", "singular_rtol", singular_rtol, lo=1e-12, hi=1.0)
     max_joint_step = positive("task_trajectory", "max_joint_step", max_joint_step)
-    deviation_tol = DEVIATION_TOL * arm.scale if deviation_tol is None else \
-        positive("task_trajectory", "deviation_tol", deviation_tol)
+    deviation_tol = (
+        DEVIATION_TOL * arm.scale
+        if deviation_tol is None
+        else positive("task_trajectory", "deviation_tol", deviation_tol)
+    )
     if joint_v_max is not None:
-        joint_v_max = np.broadcast_to(check_positive("task_trajectory", "joint_v_max", joint_v_max), (arm.n,))
+        joint_v_max = np.broadcast_to(
+            check_positive("task_trajectory", "joint_v_max", joint_v_max), (arm.n,)
+        )
     path = _TimedPath(P, R, rho, profile, duration, v_max, a_max, j_max)
     times = np.linspace(0.0, path.ends[-1], samples)
     poses, vel, omega = path.along(times)
@@ -196,9 +243,12 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
     sigma_ratio = sv[:, -1] / np.maximum(sv[:, 0], 1e-300)
     xd = np.concatenate([vel, omega], 1) if arm.task == "pose" else vel[:, :m]
     rates = np.stack([np.linalg.lstsq(J[i], xd[i], rcond=None)[0] for i in range(samples)])
-    problems = _sample_problems(status, times, poses[:, :m, 3], sigma_ratio, rates, singular_rtol,
-                                joint_v_max)
-    problems += _branch_jumps(q, status, times, J, sigma_ratio, rates, singular_rtol, max_joint_step)
+    problems = _sample_problems(
+        status, times, poses[:, :m, 3], sigma_ratio, rates, singular_rtol, joint_v_max
+    )
+    problems += _branch_jumps(
+        q, status, times, J, sigma_ratio, rates, singular_rtol, max_joint_step
+    )
     problems += _through_the_hole(arm, m, path.legs, path.ends, path.S, P, times, poses[:, :m, 3])
     joint, between = None, float("nan")
     if np.all(status == IKStatus.SOLVED):
@@ -208,8 +258,20 @@ def task_trajectory(arm: Arm, waypoints, *, rotvecs=None, profile: str = "trapez
     legs = path.legs
     timed = concatenate(legs, velocity_jumps=profile == "linear") if len(legs) > 1 else legs[0]
     problems.sort(key=lambda p: (p.index, PROBLEMS.index(p.kind)))
-    return TaskTrajectory(times, poses[:, :m, 3], poses, q, status, deviation, between,
-                          sigma_ratio, rates, timed, joint, tuple(problems))
+    return TaskTrajectory(
+        times,
+        poses[:, :m, 3],
+        poses,
+        q,
+        status,
+        deviation,
+        between,
+        sigma_ratio,
+        rates,
+        timed,
+        joint,
+        tuple(problems),
+    )
 
 
 def _seed(arm: Arm, seed) -> np.ndarray:
@@ -219,7 +281,12 @@ def _seed(arm: Arm, seed) -> np.ndarray:
     if q_seed.ndim != 1:
         fail("task_trajectory", "seed", f"[{arm.n}] joint angles", got=f"shape {q_seed.shape}")
     if np.any(q_seed < lo - ANGLE_ROUNDING) or np.any(q_seed > hi + ANGLE_ROUNDING):
-        fail("task_trajectory", "seed", f"within the joint limits {np.round(arm.qlim, 6).tolist()}", q_seed.tolist())
+        fail(
+            "task_trajectory",
+            "seed",
+            f"within the joint limits {np.round(arm.qlim, 6).tolist()}",
+            q_seed.tolist(),
+        )
     return q_seed
 
 
@@ -232,19 +299,34 @@ class _TimedPath:
     def __init__(self, P, R, rho, profile, duration, v_max, a_max, j_max):
         self.P, self.R = P, R
         self.rel = rel = [R[i].inv() * R[i + 1] for i in range(len(P) - 1)]
-        L = np.array([np.hypot(np.linalg.norm(P[i + 1] - P[i]), rho * rel[i].magnitude()) for i in range(len(P) - 1)])
+        L = np.array(
+            [
+                np.hypot(np.linalg.norm(P[i + 1] - P[i]), rho * rel[i].magnitude())
+                for i in range(len(P) - 1)
+            ]
+        )
         if np.any(L <= 0):
-            raise ParameterError(f"task_trajectory: wayframes {int(np.argmin(L))} and {int(np.argmin(L)) + 1} are the same")
+            raise ParameterError(
+                f"task_trajectory: wayframes {int(np.argmin(L))} and {int(np.argmin(L)) + 1} are the same"
+            )
         S = np.concatenate([[0.0], np.cumsum(L)])  # arc length at the wayframes
         if duration is not None:
             if any(x is not None for x in (v_max, a_max, j_max)):
-                raise ParameterError("task_trajectory: give a duration or the path limits, not both")
+                raise ParameterError(
+                    "task_trajectory: give a duration or the path limits, not both"
+                )
             T = float(check_positive("task_trajectory", "duration", duration))
-            legs = [joint_trajectory([S[k]], [S[k + 1]], profile=profile, duration=T * L[k] / S[-1])
-                    for k in range(len(L))]
+            legs = [
+                joint_trajectory([S[k]], [S[k + 1]], profile=profile, duration=T * L[k] / S[-1])
+                for k in range(len(L))
+            ]
         else:
-            legs = [joint_trajectory([S[k]], [S[k + 1]], profile=profile, v_max=v_max, a_max=a_max, j_max=j_max)
-                    for k in range(len(L))]
+            legs = [
+                joint_trajectory(
+                    [S[k]], [S[k + 1]], profile=profile, v_max=v_max, a_max=a_max, j_max=j_max
+                )
+                for k in range(len(L))
+            ]
         self.L, self.S, self.legs = L, S, legs
         self.ends = np.concatenate([[0.0], np.cumsum([g.duration for g in legs])])
 
@@ -261,7 +343,9 @@ class _TimedPath:
             u = np.clip((smp.q[:, 0] - S[i]) / L[i], 0.0, 1.0)
             ud = smp.qd[:, 0] / L[i]
             poses[sel, :3, 3] = P[i] + u[:, None] * (P[i + 1] - P[i])
-            poses[sel, :3, :3] = Slerp([0.0, 1.0], Rotation.concatenate([R[i], R[i + 1]]))(u).as_matrix()
+            poses[sel, :3, :3] = Slerp([0.0, 1.0], Rotation.concatenate([R[i], R[i + 1]]))(
+                u
+            ).as_matrix()
             poses[sel, 3, 3] = 1.0
             vel[sel] = ud[:, None] * (P[i + 1] - P[i])
             omega[sel] = ud[:, None] * R[i].apply(rel[i].as_rotvec())
@@ -292,15 +376,37 @@ def _sample_problems(status, times, points, sigma_ratio, rates, singular_rtol, j
     problems = []
     for i in range(len(times)):
         if status[i] != IKStatus.SOLVED:
-            problems.append(TaskProblem(_IK_PROBLEM[IKStatus(status[i])], i, float(times[i]),
-                                        f"IK: {IKStatus(status[i]).name.lower()} at {np.round(points[i], 6).tolist()}"))
+            problems.append(
+                TaskProblem(
+                    _IK_PROBLEM[IKStatus(status[i])],
+                    i,
+                    float(times[i]),
+                    f"IK: {IKStatus(status[i]).name.lower()} at {np.round(points[i], 6).tolist()}",
+                )
+            )
         elif sigma_ratio[i] < singular_rtol:
-            problems.append(TaskProblem("singular", i, float(times[i]),
-                                        f"σ_min/σ_max = {sigma_ratio[i]:.3g}; joint rates up to {np.abs(rates[i]).max():.3g}"))
-        if joint_v_max is not None and status[i] == IKStatus.SOLVED and np.any(np.abs(rates[i]) > joint_v_max):
+            problems.append(
+                TaskProblem(
+                    "singular",
+                    i,
+                    float(times[i]),
+                    f"σ_min/σ_max = {sigma_ratio[i]:.3g}; joint rates up to {np.abs(rates[i]).max():.3g}",
+                )
+            )
+        if (
+            joint_v_max is not None
+            and status[i] == IKStatus.SOLVED
+            and np.any(np.abs(rates[i]) > joint_v_max)
+        ):
             j = int(np.argmax(np.abs(rates[i]) / joint_v_max))
-            problems.append(TaskProblem("joint_rate", i, float(times[i]),
-                                        f"joint {j} at {rates[i, j]:.3g} rad/s, limit {joint_v_max[j]:g}"))
+            problems.append(
+                TaskProblem(
+                    "joint_rate",
+                    i,
+                    float(times[i]),
+                    f"joint {j} at {rates[i, j]:.3g} rad/s, limit {joint_v_max[j]:g}",
+                )
+            )
     return problems
 
 
@@ -313,14 +419,31 @@ def _branch_jumps(q, status, times, J, sigma_ratio, rates, singular_rtol, max_jo
     for a, b in zip(ok[:-1], ok[1:]):
         step = np.abs(q[b] - q[a])
         # What the rates at both ends explain (with margin), never less than max_joint_step.
-        allowed = np.maximum(max_joint_step, 2.0 * (times[b] - times[a]) * np.maximum(np.abs(rates[a]), np.abs(rates[b])))
-        flipped = square and det[a] * det[b] < 0 and sigma_ratio[a] >= singular_rtol and sigma_ratio[b] >= singular_rtol
+        allowed = np.maximum(
+            max_joint_step,
+            2.0 * (times[b] - times[a]) * np.maximum(np.abs(rates[a]), np.abs(rates[b])),
+        )
+        flipped = (
+            square
+            and det[a] * det[b] < 0
+            and sigma_ratio[a] >= singular_rtol
+            and sigma_ratio[b] >= singular_rtol
+        )
         if np.any(step > allowed) or flipped:
             j = int(np.argmax(step / allowed))
-            why = "the Jacobian's determinant changes sign: another IK branch" if flipped else \
-                f"more than the joint rates explain ({allowed[j]:.3g} rad)"
-            problems.append(TaskProblem("branch_jump", int(b), float(times[b]),
-                                        f"joint {j} moves {step[j]:.3g} rad between samples {a} and {b}: {why}"))
+            why = (
+                "the Jacobian's determinant changes sign: another IK branch"
+                if flipped
+                else f"more than the joint rates explain ({allowed[j]:.3g} rad)"
+            )
+            problems.append(
+                TaskProblem(
+                    "branch_jump",
+                    int(b),
+                    float(times[b]),
+                    f"joint {j} moves {step[j]:.3g} rad between samples {a} and {b}: {why}",
+                )
+            )
     return problems
 
 
@@ -336,10 +459,16 @@ def _deviation_between(arm: Arm, m: int, path: _TimedPath, joint, times, deviati
         return between, []
     j = int(np.argmax(off > deviation_tol))
     i = j // 4
-    return between, [TaskProblem("deviation", i, float(tm[j]),
-                                 f"between samples {i} and {i + 1} the hand leaves the path by "
-                                 f"up to {between:.3g} (tolerance {deviation_tol:.3g}): more samples "
-                                 "keep it nearer")]
+    return between, [
+        TaskProblem(
+            "deviation",
+            i,
+            float(tm[j]),
+            f"between samples {i} and {i + 1} the hand leaves the path by "
+            f"up to {between:.3g} (tolerance {deviation_tol:.3g}): more samples "
+            "keep it nearer",
+        )
+    ]
 
 
 def _through_the_hole(arm: Arm, m: int, legs, ends, S, P, times, points) -> list:
@@ -370,14 +499,28 @@ def _through_the_hole(arm: Arm, m: int, legs, ends, S, P, times, points) -> list
             if nearest >= r_min - eps or np.linalg.norm(e) < r_min - eps:
                 continue  # clear of the hole, or already in it (the sample says so)
             # Where it enters: the smaller root of |e + u d| = r_min (both ends are outside).
-            B, C = 2 * float(np.dot(d, e)), float(np.dot(e, e)) - r_min ** 2
+            B, C = 2 * float(np.dot(d, e)), float(np.dot(e, e)) - r_min**2
             u0 = float(np.clip((-B - np.sqrt(max(B * B - 4 * A * C, 0.0))) / (2 * A), 0.0, 1.0))
-            t = _time_at(legs[k + j], ends[k + j], S[k + j], S[k + j + 1], P[k + j, :m],
-                         P[k + j + 1, :m], a + u0 * d, max(times[i], ends[k + j]),
-                         min(times[i + 1], ends[k + j + 1]))
-            found.append(TaskProblem("out_of_reach", i, t,
-                                     f"between samples {i} and {i + 1} the path passes {nearest:.3g} from "
-                                     f"the centre, inside the workspace's hole (r_min = {r_min:.3g})"))
+            t = _time_at(
+                legs[k + j],
+                ends[k + j],
+                S[k + j],
+                S[k + j + 1],
+                P[k + j, :m],
+                P[k + j + 1, :m],
+                a + u0 * d,
+                max(times[i], ends[k + j]),
+                min(times[i + 1], ends[k + j + 1]),
+            )
+            found.append(
+                TaskProblem(
+                    "out_of_reach",
+                    i,
+                    t,
+                    f"between samples {i} and {i + 1} the path passes {nearest:.3g} from "
+                    f"the centre, inside the workspace's hole (r_min = {r_min:.3g})",
+                )
+            )
             break
     return found
 
@@ -396,8 +539,17 @@ def _time_at(leg, start, s0, s1, p0, p1, point, lo, hi) -> float:
     return float(0.5 * (lo + hi))
 
 
-def task_line(arm: Arm, q0, q1, *, profile: str, duration: float, samples: int, dense: int = 201,
-              progress=None):
+def task_line(
+    arm: Arm,
+    q0,
+    q1,
+    *,
+    profile: str,
+    duration: float,
+    samples: int,
+    dense: int = 201,
+    progress=None,
+):
     """The hand on the straight line between its poses at the joint angles ``q0`` and ``q1``
     (radians), in ``duration`` seconds and ``samples`` samples of :func:`task_trajectory`
     (seeded at ``q0``), and the joints at ``dense`` equal times for drawing: the joint
@@ -409,12 +561,27 @@ def task_line(arm: Arm, q0, q1, *, profile: str, duration: float, samples: int, 
     P = end_pose(arm, np.stack([np.asarray(q0, float), np.asarray(q1, float)]))
     m = 2 if arm.task == "xy" else 3
     rot = Rotation.from_matrix(P[:, :3, :3]).as_rotvec() if arm.task == "pose" else None
-    tt = task_trajectory(arm, P[:, :m, 3], rotvecs=rot, profile=profile, duration=duration,
-                         samples=samples, progress=progress, seed=q0)
+    tt = task_trajectory(
+        arm,
+        P[:, :m, 3],
+        rotvecs=rot,
+        profile=profile,
+        duration=duration,
+        samples=samples,
+        progress=progress,
+        seed=q0,
+    )
     t_dense = np.linspace(0.0, duration, dense)
     if tt.joint is not None:  # the joints between the samples, as the arm would move
         dense_q = tt.joint.sample(t_dense).q
     else:  # a sample failed: the IK of a fine sampling of the line instead
-        dense_q = task_trajectory(arm, P[:, :m, 3], rotvecs=rot, profile=profile,
-                                  duration=duration, samples=dense, seed=q0).q
+        dense_q = task_trajectory(
+            arm,
+            P[:, :m, 3],
+            rotvecs=rot,
+            profile=profile,
+            duration=duration,
+            samples=dense,
+            seed=q0,
+        ).q
     return tt, P[:, :3, 3], t_dense, dense_q

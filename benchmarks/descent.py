@@ -34,14 +34,13 @@ import time
 
 sys.path[0] = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
+import jax
+import numpy as np
 
-from potnav import fields  # noqa: E402
-from potnav import navigation as nav  # noqa: E402
-from potnav import worlds  # noqa: E402
-from benchmarks.numpy_descent import numpy_descend  # noqa: E402
-from benchmarks.numpy_field import NumpyField  # noqa: E402
+from benchmarks.numpy_descent import numpy_descend
+from benchmarks.numpy_field import NumpyField
+from potnav import fields, worlds
+from potnav import navigation as nav
 
 N_STARTS, N_STEPS = 16_384, 1_000
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -52,23 +51,38 @@ SWEEP_AXES = (np.geomspace(1e-3, 0.5, 24), np.linspace(0.1, 2.0, 24), 64)
 
 def run_sweep(field, starts, **kw):
     step_sizes, influences, _ = SWEEP_AXES
-    return nav.sweep(field, starts, step_sizes, influences,
-                     nav.DescentConfig(max_steps=N_STEPS, record_path=False), **kw)
+    return nav.sweep(
+        field,
+        starts,
+        step_sizes,
+        influences,
+        nav.DescentConfig(max_steps=N_STEPS, record_path=False),
+        **kw,
+    )
 
 
 def sweep_starts():
     rng = np.random.default_rng(0)
-    return worlds.sample_free(worlds.load("cluttered"), N_STARTS, rng, margin=0.05)[:SWEEP_AXES[2]]
+    return worlds.sample_free(worlds.load("cluttered"), N_STARTS, rng, margin=0.05)[: SWEEP_AXES[2]]
 
 
 def sweep_only():
     """Times the sweep (compile included, then compiled) and prints one JSON line."""
     import json
+
     field = fields.Field("cluttered")
     t_first, sw = timed(lambda: run_sweep(field, sweep_starts()).status)
     t_again, sw2 = timed(lambda: run_sweep(field, sweep_starts()).status)
-    print(json.dumps({"devices": len(jax.devices()), "first": t_first, "again": t_again,
-                      "status": np.asarray(sw).ravel().tolist()}))
+    print(
+        json.dumps(
+            {
+                "devices": len(jax.devices()),
+                "first": t_first,
+                "again": t_again,
+                "status": np.asarray(sw).ravel().tolist(),
+            }
+        )
+    )
 
 
 def cores() -> int:
@@ -79,9 +93,12 @@ def per_core_only():
     """The batch (paths kept and not) and the sweep with one CPU device per core (set
     before JAX's first computation), timed compiled; one JSON line."""
     import json
+
     jax.config.update("jax_num_cpu_devices", cores())
     field = fields.Field("cluttered")
-    q = worlds.sample_free(worlds.load("cluttered"), N_STARTS, np.random.default_rng(0), margin=0.05)
+    q = worlds.sample_free(
+        worlds.load("cluttered"), N_STARTS, np.random.default_rng(0), margin=0.05
+    )
     out = {"devices": len(jax.devices())}
     for name, paths in (("paths", True), ("nopath", False)):
         cfg = nav.DescentConfig(max_steps=N_STEPS, record_path=paths)
@@ -103,8 +120,14 @@ def sweep_on_devices(n):
 
 def _subprocess(flag, env=None):
     import json
-    p = subprocess.run([sys.executable, os.path.abspath(__file__), flag], env=env or os.environ,
-                       capture_output=True, text=True, check=True)
+
+    p = subprocess.run(
+        [sys.executable, os.path.abspath(__file__), flag],
+        env=env or os.environ,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
@@ -169,16 +192,21 @@ def main():
         n_chunks = len([f for f in os.listdir(d) if f.startswith("chunk-")])
         t_resume, swr = timed(lambda: run_sweep(field, starts, checkpoint=d).status)
     # The same chunks without a checkpoint: what the files themselves cost.
-    t_chunked, _ = timed(lambda: run_sweep(field, starts, chunk_size=-(-runs_total // n_chunks)).status)
-    same_ck = np.array_equal(np.asarray(swc), np.asarray(sw)) and \
-        np.array_equal(np.asarray(swr), np.asarray(sw))
+    t_chunked, _ = timed(
+        lambda: run_sweep(field, starts, chunk_size=-(-runs_total // n_chunks)).status
+    )
+    same_ck = np.array_equal(np.asarray(swc), np.asarray(sw)) and np.array_equal(
+        np.asarray(swr), np.asarray(sw)
+    )
     runs = 24 * 24 * SWEEP_AXES[2]
     steps_sweep = int(np.asarray(run_sweep(field, starts).n_steps).sum())
     # 6. One CPU device per core (a fresh process: the count is fixed at JAX's start).
     per_core = _subprocess("--per-core-only")
-    same_core = per_core["paths_n_steps"] == np.asarray(batch.n_steps).tolist() and \
-        per_core["nopath_n_steps"] == np.asarray(nopath.n_steps).tolist() and \
-        per_core["sweep_status"] == np.asarray(sw).ravel().tolist()
+    same_core = (
+        per_core["paths_n_steps"] == np.asarray(batch.n_steps).tolist()
+        and per_core["nopath_n_steps"] == np.asarray(nopath.n_steps).tolist()
+        and per_core["sweep_status"] == np.asarray(sw).ravel().tolist()
+    )
     n_dev = per_core["devices"]
 
     rate = steps_batch / t_batch
@@ -195,31 +223,45 @@ def main():
         (f"  descend_batch, no paths, {n_dev} CPU devices", per_core["nopath"], steps_nopath),
         (f"  sweep 24 x 24 x 64, {n_dev} CPU devices", per_core["sweep"], steps_sweep),
     ]
-    print(f"cluttered, up to {N_STEPS} steps, fixed step 0.01, safeguard on, all checks; "
-          f"{jax.devices()[0].platform}, {os.cpu_count()} cores, float32")
+    print(
+        f"cluttered, up to {N_STEPS} steps, fixed step 0.01, safeguard on, all checks; "
+        f"{jax.devices()[0].platform}, {os.cpu_count()} cores, float32"
+    )
     print(f"{'descent':48s} {'seconds':>8s} {'steps':>11s} {'M steps/s':>10s} {'x numpy':>8s}")
     np_rate = steps_np / t_np
     for name, t, n in rows:
         print(f"{name:48s} {t:8.3f} {n:11,d} {n / t / 1e6:10.3f} {n / t / np_rate:8.1f}")
-    print(f"(the batch: {steps_batch / N_STARTS:.0f} steps per start on average; statuses "
-          f"{np.bincount(np.asarray(batch.status), minlength=6).tolist()} "
-          f"[REACHED, LOCAL_MINIMUM, OSCILLATION, COLLISION, MAX_STEPS, DIVERGED]; "
-          f"NumPy agrees on {agree:.1%} of statuses)")
+    print(
+        f"(the batch: {steps_batch / N_STARTS:.0f} steps per start on average; statuses "
+        f"{np.bincount(np.asarray(batch.status), minlength=6).tolist()} "
+        f"[REACHED, LOCAL_MINIMUM, OSCILLATION, COLLISION, MAX_STEPS, DIVERGED]; "
+        f"NumPy agrees on {agree:.1%} of statuses)"
+    )
     print(f"{'first descend call, compile included':48s} {t_first:8.3f} s")
     print(f"{'descend_batch compile + first run':48s} {t_compile:8.3f} s")
     print(f"{'sweep 24 x 24 x 64, compile included':48s} {t_sweep:8.3f} s  ({runs:,} runs)")
-    print(f"{'  the same on 4 host devices':48s} {four['first']:8.3f} s  (identical statuses: "
-          f"{same4})")
+    print(
+        f"{'  the same on 4 host devices':48s} {four['first']:8.3f} s  (identical statuses: "
+        f"{same4})"
+    )
     label = f"  checkpointed, {n_chunks} chunk(s) written"
-    print(f"{label:48s} {t_ck:8.3f} s  (compiled; the same {n_chunks} chunks without files "
-          f"{t_chunked:.3f} s: the files cost {t_ck - t_chunked:+.3f} s; one chunk for the "
-          f"whole sweep {t_sweep2:.3f} s)")
-    print(f"{'  resumed from the complete checkpoint':48s} {t_resume:8.3f} s  (identical: {same_ck})")
-    print(f"{'  one CPU device per core (' + str(n_dev) + ')':48s} identical steps and statuses: "
-          f"{same_core}")
-    print(f"JAX batch: {rate / 1e6:.2f} M useful steps/s with paths, "
-          f"{steps_nopath / t_nopath / 1e6:.2f} M without, "
-          f"{steps_full / t_full / 1e6:.2f} M steps/s when every start runs all {N_STEPS} steps")
+    print(
+        f"{label:48s} {t_ck:8.3f} s  (compiled; the same {n_chunks} chunks without files "
+        f"{t_chunked:.3f} s: the files cost {t_ck - t_chunked:+.3f} s; one chunk for the "
+        f"whole sweep {t_sweep2:.3f} s)"
+    )
+    print(
+        f"{'  resumed from the complete checkpoint':48s} {t_resume:8.3f} s  (identical: {same_ck})"
+    )
+    print(
+        f"{'  one CPU device per core (' + str(n_dev) + ')':48s} identical steps and statuses: "
+        f"{same_core}"
+    )
+    print(
+        f"JAX batch: {rate / 1e6:.2f} M useful steps/s with paths, "
+        f"{steps_nopath / t_nopath / 1e6:.2f} M without, "
+        f"{steps_full / t_full / 1e6:.2f} M steps/s when every start runs all {N_STEPS} steps"
+    )
 
 
 if __name__ == "__main__":

@@ -29,21 +29,25 @@ import sys
 
 sys.path[0] = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-import gymnasium  # noqa: E402
-import numpy as np  # noqa: E402
+import gymnasium
+import numpy as np
 
-from potnav import envs  # noqa: E402
-from benchmarks.fields import best_of as _best_of  # noqa: E402
+from benchmarks.fields import best_of as _best_of
+from potnav import envs
 
 
 def best_of(fn):
     return _best_of(fn, repeats=3)  # after one warm-up run
 
+
 N_STEPS = 20_000
 WORLDS = ("open", "u_trap", "cluttered", "sphere_world")
-VARIANTS = [("env", {}), ("env + gradient", dict(gradient_obs=True)),
-            ("env + 16 rays", dict(n_rays=16)),
-            ("env + gradient + 16 rays", dict(gradient_obs=True, n_rays=16))]
+VARIANTS = [
+    ("env", {}),
+    ("env + gradient", dict(gradient_obs=True)),
+    ("env + 16 rays", dict(n_rays=16)),
+    ("env + gradient + 16 rays", dict(gradient_obs=True, n_rays=16)),
+]
 
 
 def actions(n, seed=0):
@@ -67,6 +71,7 @@ def raw_pymunk(robot, acts):
                 if robot._begun or len(robot._open) > 1:  # the contact tolerance
                     robot._begun = False
                     resolve()
+
     return run
 
 
@@ -78,13 +83,16 @@ def env_loop(env, acts):
             _, _, term, trunc, _ = step(a)
             if term or trunc:
                 reset()
+
     return run
 
 
 def main():
     acts = actions(N_STEPS)
-    print(f"{N_STEPS} steps per run, dt = {envs.RobotParams().dt} s, "
-          f"{envs.RobotParams().substeps} Pymunk substeps per step; best of 3\n")
+    print(
+        f"{N_STEPS} steps per run, dt = {envs.RobotParams().dt} s, "
+        f"{envs.RobotParams().substeps} Pymunk substeps per step; best of 3\n"
+    )
     print(f"{'world':14s} {'what':28s} {'steps/s':>10s} {'us/step':>8s} {'x raw':>6s}")
     print("-" * 70)
     for world in WORLDS:
@@ -96,8 +104,10 @@ def main():
         made = gymnasium.make(envs.ENV_ID, world=world)
         rows.append(("gymnasium.make(...) wrapped", best_of(env_loop(made, acts))))
         for label, t in rows:
-            print(f"{world:14s} {label:28s} {N_STEPS / t:10,.0f} {t / N_STEPS * 1e6:8.1f} "
-                  f"{t / raw:6.2f}")
+            print(
+                f"{world:14s} {label:28s} {N_STEPS / t:10,.0f} {t / N_STEPS * 1e6:8.1f} "
+                f"{t / raw:6.2f}"
+            )
         print()
     twin_table(acts)
     if "--train" in sys.argv:
@@ -111,8 +121,9 @@ def twin_rate(n_envs, gradient_obs, n_steps):
     """Steps per second of ``n_envs`` twin envs on cluttered (best of 3, compiled)."""
     import jax
 
-    twin, params = envs.make_twin("cluttered", random_start=True, auto_reset=True,
-                                  gradient_obs=gradient_obs)
+    twin, params = envs.make_twin(
+        "cluttered", random_start=True, auto_reset=True, gradient_obs=gradient_obs
+    )
     _, state = jax.vmap(twin.reset, (0, None))(jax.random.split(jax.random.key(0), n_envs), params)
 
     @jax.jit
@@ -121,8 +132,10 @@ def twin_rate(n_envs, gradient_obs, n_steps):
             ka, ks = jax.random.split(k)
             a = jax.random.uniform(ka, (n_envs, 2), minval=-1, maxval=1)
             _, state, r, *_ = jax.vmap(twin.step, (0, 0, 0, None))(
-                jax.random.split(ks, n_envs), state, a, params)
+                jax.random.split(ks, n_envs), state, a, params
+            )
             return state, r.sum()
+
         return jax.lax.scan(one, state, jax.random.split(key, n_steps))
 
     jax.block_until_ready(run(state, params, jax.random.key(1)))
@@ -150,9 +163,11 @@ def train_row(steps=20_000_000):
     from potnav import pipeline
 
     s = pipeline.train("u_trap", steps=steps, max_episode_steps=400)
-    print(f"PPO on the twin of u_trap: {s['steps']:,} steps, {s['updates']} updates of "
-          f"{s['num_envs']} envs, {s['wall_time_s']:.0f} s wall ({s['steps_per_s']:,.0f} steps/s "
-          f"including the updates and compilation)")
+    print(
+        f"PPO on the twin of u_trap: {s['steps']:,} steps, {s['updates']} updates of "
+        f"{s['num_envs']} envs, {s['wall_time_s']:.0f} s wall ({s['steps_per_s']:,.0f} steps/s "
+        f"including the updates and compilation)"
+    )
 
 
 if __name__ == "__main__":

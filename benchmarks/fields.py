@@ -20,12 +20,12 @@ import time
 # this folder, first on the path.
 sys.path[0] = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
+import jax
+import jax.numpy as jnp
+import numpy as np
 
-from potnav import fields  # noqa: E402
-from benchmarks.numpy_field import NumpyField  # noqa: E402
+from benchmarks.numpy_field import NumpyField
+from potnav import fields
 
 N_POINTS = 16_384
 N_STEPS = 100
@@ -56,20 +56,24 @@ def main():
     def loop_xy(qxy, params):
         def body(_, qxy):
             return qxy - STEP * fields.gradient_xy(qxy, cw, params, spec)
+
         return jax.lax.fori_loop(0, N_STEPS, body, qxy)
 
     @jax.jit
     def loop_n2(q, params):
         def body(_, q):
             return q - STEP * fields.gradient(q, cw, params, spec)
+
         return jax.lax.fori_loop(0, N_STEPS, body, q)
 
     @jax.jit
     def loop_naive(q, params):
         # vmap(jax.grad(potential)) of one point, batch first: the naive formulation.
         g = jax.vmap(jax.grad(lambda p: fields.potential(p, cw, params, spec)))
+
         def body(_, q):
             return q - STEP * g(q)
+
         return jax.lax.fori_loop(0, N_STEPS, body, q)
 
     ref = NumpyField(cw, params)
@@ -84,22 +88,31 @@ def main():
     # The two implementations agree before anything is timed.
     _, (gx, gy) = ref.value_and_gradient(q[:, 0], q[:, 1])
     g = np.asarray(fields.gradient(q, cw, params, spec))
-    err = np.max(np.linalg.norm(g - np.stack([gx, gy], -1), axis=1)
-                 / (1 + np.linalg.norm(g, axis=1)))
+    err = np.max(
+        np.linalg.norm(g - np.stack([gx, gy], -1), axis=1) / (1 + np.linalg.norm(g, axis=1))
+    )
     assert err < 1e-3, f"NumPy and JAX gradients disagree: {err}"
 
     qxy = jnp.asarray(q.T)
     qj = jnp.asarray(q)
     evals = N_POINTS * N_STEPS
     rows = [
-        ("jax gradient_xy, points [2, N]", best_of(lambda: loop_xy(qxy, params).block_until_ready())),
+        (
+            "jax gradient_xy, points [2, N]",
+            best_of(lambda: loop_xy(qxy, params).block_until_ready()),
+        ),
         ("jax gradient, points [N, 2]", best_of(lambda: loop_n2(qj, params).block_until_ready())),
-        ("jax vmap(grad(potential)) (naive)", best_of(lambda: loop_naive(qj, params).block_until_ready(), 2)),
+        (
+            "jax vmap(grad(potential)) (naive)",
+            best_of(lambda: loop_naive(qj, params).block_until_ready(), 2),
+        ),
         ("numpy, vectorised [P, M, N]", best_of(numpy_loop, 2)),
     ]
     numpy_rate = evals / rows[-1][1]
-    print(f"cluttered: {n_edges} polygon edges + walls, {N_POINTS} points x {N_STEPS} steps, "
-          f"{jax.devices()[0].platform}, {os.cpu_count()} cores, float32")
+    print(
+        f"cluttered: {n_edges} polygon edges + walls, {N_POINTS} points x {N_STEPS} steps, "
+        f"{jax.devices()[0].platform}, {os.cpu_count()} cores, float32"
+    )
     print(f"{'implementation':40s} {'seconds':>9s} {'M grad/s':>9s} {'x numpy':>8s}")
     for name, t in rows:
         rate = evals / t
@@ -114,8 +127,10 @@ def kinds_table(q):
     qxy = jnp.asarray(q.T)
     evals = N_POINTS * N_STEPS
     print()
-    print(f"{'field kind':12s} {'seconds':>9s} {'M grad/s':>9s} {'build 0.05 m [s]':>17s} "
-          f"{'build 0.02 m [s]':>17s}")
+    print(
+        f"{'field kind':12s} {'seconds':>9s} {'M grad/s':>9s} {'build 0.05 m [s]':>17s} "
+        f"{'build 0.02 m [s]':>17s}"
+    )
     for kind in fields.KINDS:
         builds = []
         if kind in fields.GRID_KINDS:
@@ -135,6 +150,7 @@ def kinds_table(q):
         def loop(qxy, f):
             def body(_, qxy):
                 return qxy - STEP * f.gradient_xy(qxy)
+
             return jax.lax.fori_loop(0, N_STEPS, body, qxy)
 
         t = best_of(lambda: loop(qxy, f).block_until_ready(), 3)

@@ -13,9 +13,18 @@ from benchmarks.numpy_field import NumpyField
 REACHED, LOCAL_MINIMUM, OSCILLATION, COLLISION, MAX_STEPS = 0, 1, 2, 3, 4
 
 
-def numpy_descend(field: NumpyField, starts, *, step_size=0.01, goal_tolerance=0.05,
-                  gradient_tolerance=1e-3, stall_tolerance=1e-3, safety=0.5, window=32,
-                  max_steps=1000):
+def numpy_descend(
+    field: NumpyField,
+    starts,
+    *,
+    step_size=0.01,
+    goal_tolerance=0.05,
+    gradient_tolerance=1e-3,
+    stall_tolerance=1e-3,
+    safety=0.5,
+    window=32,
+    max_steps=1000,
+):
     """Returns ``status`` and ``n_steps`` ``[N]``."""
     n = len(starts)
     qx, qy = starts[:, 0].astype(field.dtype).copy(), starts[:, 1].astype(field.dtype).copy()
@@ -49,11 +58,18 @@ def numpy_descend(field: NumpyField, starts, *, step_size=0.01, goal_tolerance=0
         closes = bpos >= window
         travel = t1 + t2
         net = np.hypot(qx - anchor_x, qy - anchor_y)
-        osc = closes & (4 * nrev >= window) & (net <= 0.25 * travel) & (travel > stall_tolerance) \
+        osc = (
+            closes
+            & (4 * nrev >= window)
+            & (net <= 0.25 * travel)
+            & (travel > stall_tolerance)
             & (t2 >= 0.45 * t1)
+        )
         stuck = (np.hypot(gx, gy) <= gradient_tolerance) | (closes & (travel <= stall_tolerance))
         reached = np.hypot(qx - gxs, qy - gys) <= goal_tolerance
-        new = np.select([c <= 0, reached, stuck, osc], [COLLISION, REACHED, LOCAL_MINIMUM, OSCILLATION], -1)
+        new = np.select(
+            [c <= 0, reached, stuck, osc], [COLLISION, REACHED, LOCAL_MINIMUM, OSCILLATION], -1
+        )
         if k + 1 == max_steps:
             new = np.where(new < 0, MAX_STEPS, new)
         n_steps[ids] += 1
@@ -66,5 +82,7 @@ def numpy_descend(field: NumpyField, starts, *, step_size=0.01, goal_tolerance=0
             status[ids[fin]] = new[fin]
             keep = ~fin
             ids, qx, qy, gx, gy, c, px, py = (a[keep] for a in (ids, qx, qy, gx, gy, c, px, py))
-            anchor_x, anchor_y, t1, t2, nrev, bpos = (a[keep] for a in (anchor_x, anchor_y, t1, t2, nrev, bpos))
+            anchor_x, anchor_y, t1, t2, nrev, bpos = (
+                a[keep] for a in (anchor_x, anchor_y, t1, t2, nrev, bpos)
+            )
     return status, n_steps

@@ -18,7 +18,7 @@ class NumpyField:
         self.ax, self.ay = a[..., 0, None], a[..., 1, None]
         self.dx, self.dy = b[..., 0, None] - self.ax, b[..., 1, None] - self.ay
         self.by = b[..., 1, None]
-        len2 = self.dx ** 2 + self.dy ** 2
+        len2 = self.dx**2 + self.dy**2
         self.inv = np.where(len2 > 0, 1 / np.where(len2 > 0, len2, 1), 0).astype(dtype)
         self.pmask = np.asarray(compiled.poly_mask)[:, None]
         self.cc, self.cr = f(compiled.circle_center), f(compiled.circle_radius)[:, None]
@@ -48,8 +48,11 @@ class NumpyField:
         ex, ey = qx - self.goal[0], qy - self.goal[1]
         d = np.sqrt(ex * ex + ey * ey)
         inner = d <= p["d_star"]
-        u = np.where(inner, 0.5 * p["zeta"] * d * d, p["zeta"] * p["d_star"] * d
-                     - 0.5 * p["zeta"] * p["d_star"] ** 2)
+        u = np.where(
+            inner,
+            0.5 * p["zeta"] * d * d,
+            p["zeta"] * p["d_star"] * d - 0.5 * p["zeta"] * p["d_star"] ** 2,
+        )
         scale = np.where(inner, p["zeta"], p["zeta"] * p["d_star"] / np.where(d > 0, d, 1))
         gx, gy = scale * ex, scale * ey
         # Polygons: [P, M, N].
@@ -60,7 +63,9 @@ class NumpyField:
         k = np.argmin(d2, axis=1)[:, None]
         d2min = np.take_along_axis(d2, k, 1)[:, 0]
         ox, oy = np.take_along_axis(rx, k, 1)[:, 0], np.take_along_axis(ry, k, 1)[:, 0]
-        hits = ((self.ay > qy) != (self.by > qy)) & (((self.dx * py - self.dy * px) > 0) == (self.dy > 0))
+        hits = ((self.ay > qy) != (self.by > qy)) & (
+            ((self.dx * py - self.dy * px) > 0) == (self.dy > 0)
+        )
         sign = np.where(np.sum(hits, axis=1) % 2 == 1, -1, 1).astype(self.dtype)
         dist = np.sqrt(d2min)
         value, slope = self._kernel(sign * dist - self.r)
@@ -77,11 +82,12 @@ class NumpyField:
         coef = slope / np.where(cd > 0, cd, 1)
         u = u + value.sum(0)
         gx, gy = gx + (coef * cx).sum(0), gy + (coef * cy).sum(0)
-        clearance = np.minimum(clearance, np.min(np.where(self.cmask, cd - self.cr, np.inf), axis=0))
+        clearance = np.minimum(
+            clearance, np.min(np.where(self.cmask, cd - self.cr, np.inf), axis=0)
+        )
         # Walls (points inside the bounds): each side its own term.
         xmin, ymin, xmax, ymax = self.bounds
         sides = np.stack([qx - xmin, xmax - qx, qy - ymin, ymax - qy])
         value, slope = self._kernel(sides - self.r)
         clearance = np.minimum(clearance, np.min(sides, axis=0)) - self.r
-        return (u + value.sum(0), (gx + slope[0] - slope[1], gy + slope[2] - slope[3]),
-                clearance)
+        return (u + value.sum(0), (gx + slope[0] - slope[1], gy + slope[2] - slope[3]), clearance)

@@ -30,7 +30,9 @@ def walk(n, seed):
     rng = np.random.default_rng(seed)
     heading = np.cumsum(rng.normal(scale=0.6, size=n - 1))
     step = rng.uniform(0.02, 1.0, n - 1)[:, None]
-    return np.concatenate([[[0.0, 0.0]], np.cumsum(step * np.stack([np.cos(heading), np.sin(heading)], 1), 0)])
+    return np.concatenate(
+        [[[0.0, 0.0]], np.cumsum(step * np.stack([np.cos(heading), np.sin(heading)], 1), 0)]
+    )
 
 
 def toppra_stock(path):
@@ -52,11 +54,15 @@ def main():
             peak = float(np.max(tr.limits().a / A))
             t_ra, d_ra, d_exact = toppra_stock(path)
             rows.append((n, name, ours, tr.duration, peak, t_ra, d_ra, d_exact))
-    print(f"{'points':>6} {'path':>7} | {'topp s':>7} {'duration':>9} {'|a|/a_max':>9} | "
-          f"{'toppra s':>8} {'duration':>9} {'exact':>9} | {'ratio':>6}")
+    print(
+        f"{'points':>6} {'path':>7} | {'topp s':>7} {'duration':>9} {'|a|/a_max':>9} | "
+        f"{'toppra s':>8} {'duration':>9} {'exact':>9} | {'ratio':>6}"
+    )
     for n, name, ours, d, pk, t_ra, d_ra, d_exact in rows:
-        print(f"{n:>6} {name:>7} | {ours:7.2f} {d:9.2f} {pk:9.4f} | {t_ra:8.2f} {d_ra:9.2f} "
-              f"{d_exact:9.2f} | {d / d_ra:6.3f}")
+        print(
+            f"{n:>6} {name:>7} | {ours:7.2f} {d:9.2f} {pk:9.4f} | {t_ra:8.2f} {d_ra:9.2f} "
+            f"{d_exact:9.2f} | {d / d_ra:6.3f}"
+        )
 
 
 if __name__ == "__main__":

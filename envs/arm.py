@@ -53,7 +53,7 @@ class ArmParams:
     dt: float = 0.01
     substeps: int = 10
 
-    def validate(self) -> "ArmParams":
+    def validate(self) -> ArmParams:
         if len(self.masses) != 2:
             fail("ArmParams", "masses", "two link masses", self.masses)
         for m in self.masses:
@@ -72,13 +72,22 @@ class PymunkArm:
 
     def __init__(self, world, arm, q0, params: ArmParams = ArmParams()):
         self.world = world if isinstance(world, worlds.World) else worlds.load(world)
-        if arm.task != "xy" or arm.n != 2 or any(ln.offset or ln.flip for ln in arm.links) \
-                or not np.allclose(np.asarray(arm.base)[:3, :3], np.eye(3)) or not np.allclose(np.asarray(arm.tool), np.eye(4)):
-            raise ParameterError("PymunkArm: the arm must be a planar 2R arm (arms.planar_2r: no offsets, "
-                                 "flips, base rotation or tool)")
+        if (
+            arm.task != "xy"
+            or arm.n != 2
+            or any(ln.offset or ln.flip for ln in arm.links)
+            or not np.allclose(np.asarray(arm.base)[:3, :3], np.eye(3))
+            or not np.allclose(np.asarray(arm.tool), np.eye(4))
+        ):
+            raise ParameterError(
+                "PymunkArm: the arm must be a planar 2R arm (arms.planar_2r: no offsets, "
+                "flips, base rotation or tool)"
+            )
         if not self.world.robot_radius > 0:
-            raise ParameterError(f"PymunkArm: the links' radius is the world's robot_radius, which must be "
-                                 f"positive, got {self.world.robot_radius!r}")
+            raise ParameterError(
+                f"PymunkArm: the links' radius is the world's robot_radius, which must be "
+                f"positive, got {self.world.robot_radius!r}"
+            )
         self.arm, self.params = arm, params.validate()
         self.lengths = [float(ln.a) for ln in arm.links]
         self.base = (float(np.asarray(arm.base)[0, 3]), float(np.asarray(arm.base)[1, 3]))
@@ -89,7 +98,11 @@ class PymunkArm:
         self.obstacle_of = {}
         for o in self.world.obstacles:
             if o.is_circle:
-                shapes = [pymunk.Circle(space.static_body, o.shape.radius, offset=tuple(map(float, o.shape.center)))]
+                shapes = [
+                    pymunk.Circle(
+                        space.static_body, o.shape.radius, offset=tuple(map(float, o.shape.center))
+                    )
+                ]
             else:
                 shapes = [pymunk.Poly(space.static_body, v) for v in convex_pieces(o.shape)]
             for s in shapes:
@@ -107,8 +120,10 @@ class PymunkArm:
             self.bodies.append(b)
             self.shapes.append(s)
         b1, b2 = self.bodies
-        self.joints = [pymunk.PivotJoint(space.static_body, b1, self.base, (0.0, 0.0)),
-                       pymunk.PivotJoint(b1, b2, (self.lengths[0], 0.0), (0.0, 0.0))]
+        self.joints = [
+            pymunk.PivotJoint(space.static_body, b1, self.base, (0.0, 0.0)),
+            pymunk.PivotJoint(b1, b2, (self.lengths[0], 0.0), (0.0, 0.0)),
+        ]
         for j in self.joints:
             j.collide_bodies = False
         space.add(b1, self.shapes[0], b2, self.shapes[1], *self.joints)
@@ -122,7 +137,11 @@ class PymunkArm:
         p = pts[0].point_a if pts else (math.nan, math.nan)
         c = Contact(self.obstacle_of.get(other, "?"), self.time, (float(p[0]), float(p[1])))
         c.depth = max([0.0] + [-q.distance for q in pts])
-        self._open[id(arbiter.shapes[0]), id(arbiter.shapes[1])] = (c, arbiter.shapes[0], arbiter.shapes[1])
+        self._open[id(arbiter.shapes[0]), id(arbiter.shapes[1])] = (
+            c,
+            arbiter.shapes[0],
+            arbiter.shapes[1],
+        )
         self.contacts.append(c)
 
     def _separate(self, arbiter, space, data):
@@ -143,15 +162,20 @@ class PymunkArm:
         b1, b2 = self.bodies
         # The angle first: Pymunk turns a body about its centre of gravity, moving its origin.
         b1.angle, b1.position = q1, self.base
-        elbow = (self.base[0] + self.lengths[0] * math.cos(q1), self.base[1] + self.lengths[0] * math.sin(q1))
+        elbow = (
+            self.base[0] + self.lengths[0] * math.cos(q1),
+            self.base[1] + self.lengths[0] * math.sin(q1),
+        )
         b2.angle, b2.position = q1 + q2, elbow
         # Pymunk's body velocity is its centre of gravity's: v = v_origin + w x r_cog.
         l1 = self.lengths[0]
         c1, c2 = self.bodies[0].center_of_gravity.x, self.bodies[1].center_of_gravity.x
         w2a = w1 + w2
         b1.velocity = (-w1 * c1 * math.sin(q1), w1 * c1 * math.cos(q1))
-        b2.velocity = (-w1 * l1 * math.sin(q1) - w2a * c2 * math.sin(q1 + q2),
-                       w1 * l1 * math.cos(q1) + w2a * c2 * math.cos(q1 + q2))
+        b2.velocity = (
+            -w1 * l1 * math.sin(q1) - w2a * c2 * math.sin(q1 + q2),
+            w1 * l1 * math.cos(q1) + w2a * c2 * math.cos(q1 + q2),
+        )
         b1.angular_velocity, b2.angular_velocity = w1, w2a
         for b in self.bodies:
             self.space.reindex_shapes_for_body(b)
@@ -172,9 +196,15 @@ class PymunkArm:
         I1, I2 = (b.moment for b in self.bodies)  # Chipmunk's moment is about the centre of gravity
         c1, c2 = (b.center_of_gravity.x for b in self.bodies)
         cos2, sin2 = math.cos(q[1]), math.sin(q[1])
-        M = np.array([[I1 + I2 + m1 * c1 ** 2 + m2 * (l1 ** 2 + c2 ** 2 + 2 * l1 * c2 * cos2),
-                       I2 + m2 * (c2 ** 2 + l1 * c2 * cos2)],
-                      [I2 + m2 * (c2 ** 2 + l1 * c2 * cos2), I2 + m2 * c2 ** 2]])
+        M = np.array(
+            [
+                [
+                    I1 + I2 + m1 * c1**2 + m2 * (l1**2 + c2**2 + 2 * l1 * c2 * cos2),
+                    I2 + m2 * (c2**2 + l1 * c2 * cos2),
+                ],
+                [I2 + m2 * (c2**2 + l1 * c2 * cos2), I2 + m2 * c2**2],
+            ]
+        )
         h = m2 * l1 * c2 * sin2
         return M, np.array([-h * (2 * qd[0] * qd[1] + qd[1] ** 2), h * qd[0] ** 2])
 
@@ -221,8 +251,16 @@ class ArmExecution:
         return bool(self.contacts)
 
 
-def execute_arm(world, arm, trajectory, *, params: ArmParams = ArmParams(), kp: float = 400.0,
-                kd: float = 40.0, settle: float = 0.5) -> ArmExecution:
+def execute_arm(
+    world,
+    arm,
+    trajectory,
+    *,
+    params: ArmParams = ArmParams(),
+    kp: float = 400.0,
+    kd: float = 40.0,
+    settle: float = 0.5,
+) -> ArmExecution:
     """Tracks a joint ``trajectory`` (2 axes, rad) on the Pymunk arm in ``world`` with the
     computed-torque controller (gains ``kp`` 1/s², ``kd`` 1/s; critically damped at 20 rad/s
     by default), then holds its end for ``settle`` s.
@@ -236,7 +274,12 @@ def execute_arm(world, arm, trajectory, *, params: ArmParams = ArmParams(), kp: 
       (True, False)
     """
     if trajectory.n_axes != 2:
-        fail("execute_arm", "trajectory", "a joint trajectory of 2 axes", got=f"{trajectory.n_axes} axes")
+        fail(
+            "execute_arm",
+            "trajectory",
+            "a joint trajectory of 2 axes",
+            got=f"{trajectory.n_axes} axes",
+        )
     kp = positive("execute_arm", "kp", kp, zero=True, hi=1e9)
     kd = positive("execute_arm", "kd", kd, zero=True, hi=1e9)
     settle = positive("execute_arm", "settle", settle, zero=True, hi=1e4)
@@ -265,6 +308,19 @@ def execute_arm(world, arm, trajectory, *, params: ArmParams = ArmParams(), kp: 
     hand = end_pose(arm, q)[:, :2, 3]
     hand_want = end_pose(arm, want.q)[:, :2, 3]
     herr = np.linalg.norm(hand - hand_want, axis=1)
-    return ArmExecution(t, q, qd, want.q, want.qd, np.clip(tau, -params.max_torque, params.max_torque), err, herr,
-                        float(err.max()), float(np.sqrt(np.mean(err ** 2))), float(herr.max()),
-                        tuple(sim.contacts), saturated, float(err[-1]))
+    return ArmExecution(
+        t,
+        q,
+        qd,
+        want.q,
+        want.qd,
+        np.clip(tau, -params.max_torque, params.max_torque),
+        err,
+        herr,
+        float(err.max()),
+        float(np.sqrt(np.mean(err**2))),
+        float(herr.max()),
+        tuple(sim.contacts),
+        saturated,
+        float(err[-1]),
+    )

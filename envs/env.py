@@ -10,12 +10,11 @@ import jax
 import numpy as np
 from gymnasium import spaces
 
-from potnav import fields
-from potnav import worlds
+from potnav import fields, worlds
 from potnav.envs.simulation import PointRobot, RobotParams
 from potnav.worlds.checks import ParameterError, fail, finite, integer, one_of, positive
 
-__all__ = ["PotentialNavEnv", "resolve_world", "REWARD_TYPES", "goal_reward"]
+__all__ = ["PotentialNavEnv", "REWARD_TYPES", "goal_reward"]
 
 #: The rewards of the goal-conditioned env (``goal_conditioned=True``): ``"sparse"``,
 #: -1 until the goal is within ``goal_tolerance`` and 0 there (Gymnasium-Robotics' Fetch
@@ -36,12 +35,6 @@ def goal_reward(achieved_goal, desired_goal, goal_tolerance: float, reward_type:
     if reward_type == "dense":
         return -d
     return -(d > goal_tolerance).astype(d.dtype)
-
-
-def resolve_world(world) -> worlds.World:
-    """A :class:`worlds.World` from a ``World``, a built-in name, a world file path, or
-    ``"random:SEED"``: :func:`worlds.resolve`."""
-    return worlds.resolve(world)
 
 
 @jax.jit
@@ -157,25 +150,44 @@ class PotentialNavEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
-    def __init__(self, world="open", *, robot: RobotParams = RobotParams(),
-                 field_params: fields.FieldParams = fields.FieldParams(),
-                 field_spec: fields.FieldSpec = fields.FieldSpec(), field=None,
-                 gradient_obs: bool = False, gradient_cap: float = 10.0,
-                 n_rays: int = 0, scan_range: float = 2.0, goal_tolerance: float = 0.1,
-                 progress_weight: float = 1.0, success_bonus: float = 10.0,
-                 collision_penalty: float = 1.0, control_cost: float = 0.01,
-                 terminate_on_collision: bool = False, max_episode_steps: int | None = 1000,
-                 random_start: bool = False, random_goal: bool = False,
-                 render_mode: str | None = None, render_size: int = 400,
-                 render_field: bool = False, goal_conditioned: bool = False,
-                 reward_type: str = "sparse"):
-        self.world = resolve_world(world)
+    def __init__(
+        self,
+        world="open",
+        *,
+        robot: RobotParams = RobotParams(),
+        field_params: fields.FieldParams = fields.FieldParams(),
+        field_spec: fields.FieldSpec = fields.FieldSpec(),
+        field=None,
+        gradient_obs: bool = False,
+        gradient_cap: float = 10.0,
+        n_rays: int = 0,
+        scan_range: float = 2.0,
+        goal_tolerance: float = 0.1,
+        progress_weight: float = 1.0,
+        success_bonus: float = 10.0,
+        collision_penalty: float = 1.0,
+        control_cost: float = 0.01,
+        terminate_on_collision: bool = False,
+        max_episode_steps: int | None = 1000,
+        random_start: bool = False,
+        random_goal: bool = False,
+        render_mode: str | None = None,
+        render_size: int = 400,
+        render_field: bool = False,
+        goal_conditioned: bool = False,
+        reward_type: str = "sparse",
+    ):
+        self.world = worlds.resolve(world)
         if not isinstance(robot, RobotParams):
-            raise TypeError(f"PotentialNavEnv.robot must be an envs.RobotParams, got {type(robot).__name__}")
+            raise TypeError(
+                f"PotentialNavEnv.robot must be an envs.RobotParams, got {type(robot).__name__}"
+            )
         self.robot = PointRobot(self.world, robot)
         self.field_params = field_params.validate()
         try:
-            self._fp = fields.FieldParams(**{k: float(v) for k, v in field_params._asdict().items()})
+            self._fp = fields.FieldParams(
+                **{k: float(v) for k, v in field_params._asdict().items()}
+            )
         except TypeError:
             fail("PotentialNavEnv", "field_params", "scalars (one field per env)", field_params)
         self.field_spec = field_spec
@@ -190,13 +202,16 @@ class PotentialNavEnv(gym.Env):
         elif isinstance(field, fields.Field):
             self.field_params, self.field_spec = field.params, field.spec
             try:
-                self._fp = fields.FieldParams(**{k: float(v) for k, v in field.params._asdict().items()})
+                self._fp = fields.FieldParams(
+                    **{k: float(v) for k, v in field.params._asdict().items()}
+                )
             except TypeError:
                 fail("PotentialNavEnv", "field.params", "scalars (one field per env)", field.params)
         elif field is not None:
             if not fields.is_field(field):
-                fail("PotentialNavEnv", "field", f"a kind of {fields.KINDS} or a field object",
-                     field)
+                fail(
+                    "PotentialNavEnv", "field", f"a kind of {fields.KINDS} or a field object", field
+                )
             self.field = field
         if render_mode is not None:
             one_of("PotentialNavEnv", "render_mode", render_mode, self.metadata["render_modes"])
@@ -213,9 +228,11 @@ class PotentialNavEnv(gym.Env):
         self.collision_penalty = finite(me, "collision_penalty", collision_penalty)
         self.control_cost = finite(me, "control_cost", control_cost)
         self.terminate_on_collision = bool(terminate_on_collision)
-        self.max_episode_steps = (None if max_episode_steps is None
-                                  else integer(me, "max_episode_steps", max_episode_steps, 1,
-                                               MAX_EPISODE_STEPS))
+        self.max_episode_steps = (
+            None
+            if max_episode_steps is None
+            else integer(me, "max_episode_steps", max_episode_steps, 1, MAX_EPISODE_STEPS)
+        )
         self.random_start, self.random_goal = bool(random_start), bool(random_goal)
         self.render_size = integer(me, "render_size", render_size, 16, 4096)
         self.render_field = bool(render_field)
@@ -230,20 +247,30 @@ class PotentialNavEnv(gym.Env):
             high += [self.gradient_cap] * 2
         low += [0.0] * self.n_rays
         high += [self.scan_range] * self.n_rays
-        self.observation_space = spaces.Box(np.array(low, np.float32), np.array(high, np.float32),
-                                            dtype=np.float32)
+        self.observation_space = spaces.Box(
+            np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32
+        )
         self._low, self._high = self.observation_space.low, self.observation_space.high
         self.goal_conditioned = bool(goal_conditioned)
         self.reward_type = one_of(me, "reward_type", reward_type, REWARD_TYPES)
         if self.goal_conditioned:
-            box = spaces.Box(np.array([xmin, ymin], np.float32), np.array([xmax, ymax], np.float32),
-                             dtype=np.float32)
-            self.observation_space = spaces.Dict({"observation": self.observation_space,
-                                                  "achieved_goal": box, "desired_goal": box})
+            box = spaces.Box(
+                np.array([xmin, ymin], np.float32),
+                np.array([xmax, ymax], np.float32),
+                dtype=np.float32,
+            )
+            self.observation_space = spaces.Dict(
+                {"observation": self.observation_space, "achieved_goal": box, "desired_goal": box}
+            )
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         k = np.arange(self.n_rays)
-        self._rays = np.stack([np.cos(2 * np.pi * k / max(self.n_rays, 1)),
-                               np.sin(2 * np.pi * k / max(self.n_rays, 1))], axis=1)
+        self._rays = np.stack(
+            [
+                np.cos(2 * np.pi * k / max(self.n_rays, 1)),
+                np.sin(2 * np.pi * k / max(self.n_rays, 1)),
+            ],
+            axis=1,
+        )
         self.goal = tuple(map(float, self.world.goal))
         self._distance = 0.0
         self._steps = 0
@@ -281,8 +308,9 @@ class PotentialNavEnv(gym.Env):
         """
         x, y = float(position[0]), float(position[1])
         if self.field is not None:
-            return np.asarray(_point_gradient(self.kind_field(), np.array([x, y], np.float32)),
-                              float)
+            return np.asarray(
+                _point_gradient(self.kind_field(), np.array([x, y], np.float32)), float
+            )
         p, xp = self._fp, fields.SCALAR
         r = self.world.robot_radius
         nearest = {}
@@ -324,8 +352,12 @@ class PotentialNavEnv(gym.Env):
     # -- gymnasium API ---------------------------------------------------------------------
     def _sample_free(self, away_from=None):
         r = self.world.robot_radius
-        return tuple(float(v) for v in worlds.sample_free(
-            self.world, 1, self.np_random, margin=r, away_from=away_from, min_distance=1.0)[0])
+        return tuple(
+            float(v)
+            for v in worlds.sample_free(
+                self.world, 1, self.np_random, margin=r, away_from=away_from, min_distance=1.0
+            )[0]
+        )
 
     def _given(self, options, key):
         q = options[key]
@@ -334,15 +366,21 @@ class PotentialNavEnv(gym.Env):
         except (TypeError, ValueError):
             fail("PotentialNavEnv.reset", f"options[{key!r}]", "a point (x, y)", options[key])
         if q.shape != (2,) or not np.all(np.isfinite(q)):
-            fail("PotentialNavEnv.reset", f"options[{key!r}]", "a finite point (x, y)", options[key])
+            fail(
+                "PotentialNavEnv.reset", f"options[{key!r}]", "a finite point (x, y)", options[key]
+            )
         xmin, ymin, xmax, ymax = self.world.bounds
         if not (xmin < q[0] < xmax and ymin < q[1] < ymax):
-            raise ParameterError(f"reset: options[{key!r}] ({q[0]:g}, {q[1]:g}) is outside the bounds "
-                                 f"{tuple(self.world.bounds)}")
+            raise ParameterError(
+                f"reset: options[{key!r}] ({q[0]:g}, {q[1]:g}) is outside the bounds "
+                f"{tuple(self.world.bounds)}"
+            )
         c = self.robot.clearance(q)
         if c < 0:
-            raise ParameterError(f"reset: options[{key!r}] ({q[0]:g}, {q[1]:g}): the robot would overlap an "
-                                 f"obstacle or wall by {-c:.3g} m there")
+            raise ParameterError(
+                f"reset: options[{key!r}] ({q[0]:g}, {q[1]:g}): the robot would overlap an "
+                f"obstacle or wall by {-c:.3g} m there"
+            )
         return (float(q[0]), float(q[1]))
 
     def reset(self, *, seed=None, options=None):
@@ -350,13 +388,23 @@ class PotentialNavEnv(gym.Env):
         options = {} if options is None else dict(options)
         unknown = set(options) - {"start", "goal"}
         if unknown:
-            raise ParameterError(f"reset: unknown options {sorted(unknown)}; known: ['goal', 'start']")
-        start = (self._given(options, "start") if "start" in options
-                 else self._sample_free() if self.random_start
-                 else tuple(map(float, self.world.start)))
-        goal = (self._given(options, "goal") if "goal" in options
-                else self._sample_free(away_from=start) if self.random_goal
-                else tuple(map(float, self.world.goal)))
+            raise ParameterError(
+                f"reset: unknown options {sorted(unknown)}; known: ['goal', 'start']"
+            )
+        start = (
+            self._given(options, "start")
+            if "start" in options
+            else self._sample_free()
+            if self.random_start
+            else tuple(map(float, self.world.start))
+        )
+        goal = (
+            self._given(options, "goal")
+            if "goal" in options
+            else self._sample_free(away_from=start)
+            if self.random_goal
+            else tuple(map(float, self.world.goal))
+        )
         if goal != self.goal:
             self.goal = goal
             self._background = None  # a field picture shows the goal's potential
@@ -364,8 +412,9 @@ class PotentialNavEnv(gym.Env):
         self._steps = 0
         self._distance = math.dist(start, goal)
         x, y, vx, vy = self._state()
-        return self._observation(x, y, vx, vy), self._info(x, y, vx, vy,
-                                                          self._distance <= self.goal_tolerance)
+        return self._observation(x, y, vx, vy), self._info(
+            x, y, vx, vy, self._distance <= self.goal_tolerance
+        )
 
     def _observation(self, x, y, vx, vy):
         gx, gy = self.goal
@@ -377,12 +426,18 @@ class PotentialNavEnv(gym.Env):
             obs += [k * g[0], k * g[1]]
         out = np.array(obs, np.float32)
         if self.n_rays:
-            out = np.concatenate([out, self.robot.scan(self._rays, self.scan_range).astype(np.float32)])
+            out = np.concatenate(
+                [out, self.robot.scan(self._rays, self.scan_range).astype(np.float32)]
+            )
         out = np.minimum(np.maximum(out, self._low), self._high)  # (np.clip is slower)
         if self.goal_conditioned:
-            return {"observation": out, "achieved_goal": out[0:2].copy(),
-                    "desired_goal": np.minimum(np.maximum(np.array(self.goal, np.float32),
-                                                          self._low[0:2]), self._high[0:2])}
+            return {
+                "observation": out,
+                "achieved_goal": out[0:2].copy(),
+                "desired_goal": np.minimum(
+                    np.maximum(np.array(self.goal, np.float32), self._low[0:2]), self._high[0:2]
+                ),
+            }
         return out
 
     def compute_reward(self, achieved_goal, desired_goal, info=None):
@@ -395,8 +450,10 @@ class PotentialNavEnv(gym.Env):
         a = np.asarray(achieved_goal, np.float64)
         g = np.asarray(desired_goal, np.float64)
         if a.shape[-1:] != (2,) or g.shape[-1:] != (2,):
-            raise ParameterError(f"compute_reward: goals are points in the last axis ([..., 2]), got "
-                                 f"shapes {a.shape} and {g.shape}")
+            raise ParameterError(
+                f"compute_reward: goals are points in the last axis ([..., 2]), got "
+                f"shapes {a.shape} and {g.shape}"
+            )
         return goal_reward(a, g, self.goal_tolerance, self.reward_type)
 
     def _state(self):
@@ -404,9 +461,14 @@ class PotentialNavEnv(gym.Env):
         return p.x, p.y, v.x, v.y
 
     def _info(self, x, y, vx, vy, success):
-        return {"position": np.array((x, y)), "velocity": np.array((vx, vy)),
-                "distance_to_goal": self._distance, "clearance": self.robot.clearance(),
-                "contact": self.robot.touched, "is_success": success}
+        return {
+            "position": np.array((x, y)),
+            "velocity": np.array((vx, vy)),
+            "distance_to_goal": self._distance,
+            "clearance": self.robot.clearance(),
+            "contact": self.robot.touched,
+            "is_success": success,
+        }
 
     def step(self, action):
         try:
@@ -416,8 +478,10 @@ class PotentialNavEnv(gym.Env):
                 ax, ay = np.asarray(action, dtype=np.float64).reshape(2).tolist()
             ax, ay = float(ax), float(ay)
         except (TypeError, ValueError):
-            raise ParameterError(f"{action!r} ({type(action)}) invalid: the action is a pair "
-                                 f"(force x, force y) in [-1, 1]") from None
+            raise ParameterError(
+                f"{action!r} ({type(action)}) invalid: the action is a pair "
+                f"(force x, force y) in [-1, 1]"
+            ) from None
         if not (math.isfinite(ax) and math.isfinite(ay)):
             raise ParameterError(f"{action!r} ({type(action)}) invalid: not finite")
         ax = 1.0 if ax > 1.0 else (-1.0 if ax < -1.0 else ax)
@@ -432,12 +496,21 @@ class PotentialNavEnv(gym.Env):
         contact = self.robot.touched
         obs = self._observation(x, y, vx, vy)
         if self.goal_conditioned:  # of the observed goals, as relabelling recomputes it
-            reward = float(goal_reward(obs["achieved_goal"].astype(np.float64),
-                                       obs["desired_goal"].astype(np.float64),
-                                       self.goal_tolerance, self.reward_type))
+            reward = float(
+                goal_reward(
+                    obs["achieved_goal"].astype(np.float64),
+                    obs["desired_goal"].astype(np.float64),
+                    self.goal_tolerance,
+                    self.reward_type,
+                )
+            )
         else:
-            reward = (self.progress_weight * (self._distance - d) + self.success_bonus * success
-                      - self.collision_penalty * contact - self.control_cost * (ax * ax + ay * ay))
+            reward = (
+                self.progress_weight * (self._distance - d)
+                + self.success_bonus * success
+                - self.collision_penalty * contact
+                - self.control_cost * (ax * ax + ay * ay)
+            )
         self._distance = d
         terminated = success or (self.terminate_on_collision and contact)
         truncated = self.max_episode_steps is not None and self._steps >= self.max_episode_steps
@@ -465,8 +538,9 @@ class PotentialNavEnv(gym.Env):
             if self.field is not None:
                 u = np.asarray(self.kind_field().potential(q))
             else:
-                u = np.asarray(fields.potential(q, self.compiled_world(), self.field_params,
-                                                self.field_spec))
+                u = np.asarray(
+                    fields.potential(q, self.compiled_world(), self.field_params, self.field_spec)
+                )
             u = np.log1p(np.maximum(u, 0.0))
             hi = float(np.percentile(u, 98))  # the repulsion's spikes would flatten the rest
             u = np.clip((u - u.min()) / max(hi - float(u.min()), 1e-12), 0.0, 1.0)
@@ -498,8 +572,10 @@ class PotentialNavEnv(gym.Env):
         """An ``rgb_array`` picture (uint8 ``[H, W, 3]``, y up): obstacles grey, goal
         tolerance disk green, robot blue (and the potential behind, if ``render_field``)."""
         if self.render_mode is None:
-            gym.logger.warn("PotentialNavEnv.render() called without a render_mode; "
-                            "make the env with render_mode='rgb_array'")
+            gym.logger.warn(
+                "PotentialNavEnv.render() called without a render_mode; "
+                "make the env with render_mode='rgb_array'"
+            )
             return None
         if self._background is None:
             self._draw_background()

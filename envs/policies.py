@@ -23,7 +23,9 @@ __all__ = ["GradientPolicy", "evaluate_policy"]
 @functools.partial(jax.jit, static_argnames=("spec",))
 def _gradients(q, goals, world, params, spec):
     # One goal per observation (a vector env's episodes may differ): vmap over the goal.
-    return jax.vmap(lambda qi, gi: fields.gradient(qi, world._replace(goal=gi), params, spec))(q, goals)
+    return jax.vmap(lambda qi, gi: fields.gradient(qi, world._replace(goal=gi), params, spec))(
+        q, goals
+    )
 
 
 @jax.jit
@@ -96,8 +98,9 @@ class GradientPolicy:
         return a[0] if single else a
 
 
-def evaluate_policy(env, policy, episodes: int, *, seed: int = 0, max_steps: int = 1000,
-                    keep_paths: bool = False) -> dict:
+def evaluate_policy(
+    env, policy, episodes: int, *, seed: int = 0, max_steps: int = 1000, keep_paths: bool = False
+) -> dict:
     """Runs ``policy`` (``obs -> action``) for ``episodes`` seeded episodes (seeds ``seed``,
     ``seed + 1``, ...) in ``env`` (a :class:`envs.PotentialNavEnv`), each ending on success
     or after ``max_steps`` steps. Returns ``success_rate``, ``successes``, ``mean_steps``,
@@ -123,8 +126,13 @@ def evaluate_policy(env, policy, episodes: int, *, seed: int = 0, max_steps: int
         contacts += touched
         if keep_paths:
             paths.append(np.array(path))
-    out = {"episodes": episodes, "successes": successes, "success_rate": successes / episodes,
-           "mean_steps": float(np.mean(steps)), "contacts": contacts}
+    out = {
+        "episodes": episodes,
+        "successes": successes,
+        "success_rate": successes / episodes,
+        "mean_steps": float(np.mean(steps)),
+        "contacts": contacts,
+    }
     if keep_paths:
         out.update(paths=paths, success=flags)
     return out

@@ -41,8 +41,17 @@ from potnav.fields.memory import check_memory
 from potnav.navigation.planning.checkpoint import digest
 from potnav.worlds.checks import ParameterError, integer, positive
 
-__all__ = ["PPOConfig", "LearnedPolicy", "POLICY_LIMITS", "policy_digest", "train", "evaluate_twin", "mlp_init",
-           "mlp_apply", "init_weights"]
+__all__ = [
+    "PPOConfig",
+    "LearnedPolicy",
+    "POLICY_LIMITS",
+    "policy_digest",
+    "train",
+    "evaluate_twin",
+    "mlp_init",
+    "mlp_apply",
+    "init_weights",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,7 +78,7 @@ class PPOConfig:
     log_std_init: float = -0.5
     seed: int = 0
 
-    def validate(self) -> "PPOConfig":
+    def validate(self) -> PPOConfig:
         me = "PPOConfig"
         for name in ("total_steps", "num_envs", "num_steps", "epochs", "minibatches"):
             integer(me, name, getattr(self, name), 1)
@@ -78,8 +87,10 @@ class PPOConfig:
         positive(me, "entropy_coef", self.entropy_coef, zero=True)
         positive(me, "value_coef", self.value_coef, zero=True)
         if (self.num_envs * self.num_steps) % self.minibatches:
-            raise ParameterError(f"PPOConfig: num_envs * num_steps ({self.num_envs * self.num_steps}) "
-                                 f"is not a multiple of minibatches ({self.minibatches})")
+            raise ParameterError(
+                f"PPOConfig: num_envs * num_steps ({self.num_envs * self.num_steps}) "
+                f"is not a multiple of minibatches ({self.minibatches})"
+            )
         if not self.hidden or any(int(h) < 1 for h in self.hidden):
             raise ParameterError(f"PPOConfig: hidden {self.hidden!r} must be positive layer widths")
         return self
@@ -139,30 +150,37 @@ class LearnedPolicy:
         self.weights = jax.tree.map(jnp.asarray, weights)
         self.low, self.high = np.asarray(low, np.float32), np.asarray(high, np.float32)
         self.meta = dict(meta or {})
-        self._act = jax.jit(lambda w, o: jnp.clip(mlp_apply(w["actor"], _scale(o, self.low, self.high)),
-                                                  -1.0, 1.0))
+        self._act = jax.jit(
+            lambda w, o: jnp.clip(mlp_apply(w["actor"], _scale(o, self.low, self.high)), -1.0, 1.0)
+        )
 
     def __call__(self, obs, info=None):
         if isinstance(obs, dict):
             obs = obs["observation"]
         obs = np.asarray(obs, np.float32)
         if obs.shape[-1] != self.low.shape[0]:
-            raise ParameterError(f"LearnedPolicy: observations of size {obs.shape[-1]}, but it was "
-                                 f"trained on size {self.low.shape[0]} ({self.meta.get('options', {})})")
+            raise ParameterError(
+                f"LearnedPolicy: observations of size {obs.shape[-1]}, but it was "
+                f"trained on size {self.low.shape[0]} ({self.meta.get('options', {})})"
+            )
         return np.asarray(self._act(self.weights, obs))
 
     def save(self, path) -> str:
         path = os.fspath(path)
         flat, _ = jax.tree.flatten(self.weights)
-        arrays = dict(low=self.low, high=self.high, meta=np.asarray(json.dumps(self.meta)),
-                      hidden=np.array([w.shape[1] for w, _ in self.weights["actor"][:-1]]),
-                      log_std=np.asarray(self.weights["log_std"]),
-                      **{f"w{i}": np.asarray(x) for i, x in enumerate(flat)})
+        arrays = dict(
+            low=self.low,
+            high=self.high,
+            meta=np.asarray(json.dumps(self.meta)),
+            hidden=np.array([w.shape[1] for w, _ in self.weights["actor"][:-1]]),
+            log_std=np.asarray(self.weights["log_std"]),
+            **{f"w{i}": np.asarray(x) for i, x in enumerate(flat)},
+        )
         np.savez(path, digest=np.asarray(policy_digest(arrays)), **arrays)
         return path if path.endswith(".npz") else path + ".npz"
 
     @classmethod
-    def load(cls, path) -> "LearnedPolicy":
+    def load(cls, path) -> LearnedPolicy:
         """Reads a policy that :meth:`save` wrote. Anything else (a damaged or truncated
         file, arrays of other shapes or kinds, widths or sizes beyond :data:`POLICY_LIMITS`,
         meta that is not a JSON object of the known env options) is refused with a
@@ -184,10 +202,18 @@ class LearnedPolicy:
                 hidden = _checked_hidden(hidden_array, bad)
                 low = _read(z, "low", headers, np.floating, bad)
                 high = _read(z, "high", headers, np.floating, bad)
-                if low.ndim != 1 or low.shape != high.shape or not 1 <= len(low) <= POLICY_LIMITS["obs"]:
-                    raise bad(f"an observation box of shapes {low.shape} and {high.shape}: need two "
-                              f"equal [d], d from 1 to {POLICY_LIMITS['obs']}")
-                if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low <= high)):
+                if (
+                    low.ndim != 1
+                    or low.shape != high.shape
+                    or not 1 <= len(low) <= POLICY_LIMITS["obs"]
+                ):
+                    raise bad(
+                        f"an observation box of shapes {low.shape} and {high.shape}: need two "
+                        f"equal [d], d from 1 to {POLICY_LIMITS['obs']}"
+                    )
+                if not (
+                    np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low <= high)
+                ):
                     raise bad("an observation box that is not finite with low <= high")
                 meta_text = _read(z, "meta", headers, np.str_, bad)
                 meta = _checked_meta(meta_text, bad)
@@ -208,18 +234,31 @@ class LearnedPolicy:
                     raise bad(f"more weights than its widths {hidden} take")
                 if "digest" not in headers:
                     raise bad("no digest: written by an older potnav; train it again")
-                arrays = dict(low=low, high=high, meta=meta_text, hidden=hidden_array,
-                              log_std=_read(z, "log_std", headers, np.floating, bad),
-                              **{f"w{k}": w for k, w in enumerate(raw)})
+                arrays = dict(
+                    low=low,
+                    high=high,
+                    meta=meta_text,
+                    hidden=hidden_array,
+                    log_std=_read(z, "log_std", headers, np.floating, bad),
+                    **{f"w{k}": w for k, w in enumerate(raw)},
+                )
                 if str(_read(z, "digest", headers, np.str_, bad)) != policy_digest(arrays):
                     raise bad("its arrays do not match their digest: damaged or edited")
         except ParameterError:
             raise
-        except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error,
-                NotImplementedError) as e:
+        except (
+            OSError,
+            EOFError,
+            ValueError,
+            KeyError,
+            zipfile.BadZipFile,
+            zlib.error,
+            NotImplementedError,
+        ) as e:
             raise bad(f"{type(e).__name__}: {e}") from None
-        _, treedef = jax.tree.flatten(jax.eval_shape(
-            lambda: init_weights(jax.random.key(0), len(low), tuple(hidden), 0.0)))
+        _, treedef = jax.tree.flatten(
+            jax.eval_shape(lambda: init_weights(jax.random.key(0), len(low), tuple(hidden), 0.0))
+        )
         return cls(jax.tree.unflatten(treedef, flat), low, high, meta)
 
 
@@ -239,8 +278,10 @@ def _npy_header(z: zipfile.ZipFile, member: str):
     """``(shape, dtype)`` of an ``.npy`` member from its header alone (nothing allocated)."""
     with z.open(member) as f:
         version = np.lib.format.read_magic(f)
-        read = {(1, 0): np.lib.format.read_array_header_1_0,
-                (2, 0): np.lib.format.read_array_header_2_0}.get(version)
+        read = {
+            (1, 0): np.lib.format.read_array_header_1_0,
+            (2, 0): np.lib.format.read_array_header_2_0,
+        }.get(version)
         if read is None:
             raise ValueError(f"{member}: .npy format version {version} is not one numpy writes")
         shape, _, dtype = read(f)
@@ -254,8 +295,11 @@ def _read(z: zipfile.ZipFile, key: str, headers: dict, kind, bad):
     if not np.issubdtype(dtype, kind) or dtype.hasobject:
         words = {np.floating: "real numbers", np.integer: "integers", np.str_: "text"}[kind]
         raise bad(f"{key} has dtype {dtype}, not {words}")
-    limit = POLICY_LIMITS["width"] * (POLICY_LIMITS["width"] + 1) if key.startswith("w") \
+    limit = (
+        POLICY_LIMITS["width"] * (POLICY_LIMITS["width"] + 1)
+        if key.startswith("w")
         else POLICY_LIMITS["meta"]
+    )
     if math.prod(shape) > limit:
         raise bad(f"{key} of shape {shape} is larger than any policy's")
     with z.open(key + ".npy") as f:
@@ -264,9 +308,13 @@ def _read(z: zipfile.ZipFile, key: str, headers: dict, kind, bad):
 
 def _checked_hidden(hidden, bad) -> tuple:
     if hidden.ndim != 1 or not 1 <= len(hidden) <= POLICY_LIMITS["layers"]:
-        raise bad(f"hidden widths of shape {hidden.shape}: need 1 to {POLICY_LIMITS['layers']} layers")
+        raise bad(
+            f"hidden widths of shape {hidden.shape}: need 1 to {POLICY_LIMITS['layers']} layers"
+        )
     if np.any(hidden < 1) or np.any(hidden > POLICY_LIMITS["width"]):
-        raise bad(f"hidden widths {hidden.tolist()}: each must be from 1 to {POLICY_LIMITS['width']}")
+        raise bad(
+            f"hidden widths {hidden.tolist()}: each must be from 1 to {POLICY_LIMITS['width']}"
+        )
     return tuple(int(h) for h in hidden)
 
 
@@ -303,9 +351,11 @@ def _weight_shapes(n_obs: int, hidden: tuple) -> list:
 
 def init_weights(key, n_obs, hidden, log_std_init):
     ka, kc = jax.random.split(key)
-    return {"actor": mlp_init(ka, (n_obs, *hidden, 2), 0.01),
-            "critic": mlp_init(kc, (n_obs, *hidden, 1), 1.0),
-            "log_std": jnp.full(2, log_std_init, jnp.float32)}
+    return {
+        "actor": mlp_init(ka, (n_obs, *hidden, 2), 0.01),
+        "critic": mlp_init(kc, (n_obs, *hidden, 1), 1.0),
+        "log_std": jnp.full(2, log_std_init, jnp.float32),
+    }
 
 
 # -- training ------------------------------------------------------------------------------
@@ -328,28 +378,41 @@ def _rollout(runner: _Runner, step_env, params, config: PPOConfig, low, high):
         action = mean + jnp.exp(log_std) * jax.random.normal(k_act, mean.shape)
         logp = _log_prob(mean, log_std, action)
         obs2, env_state, reward, term, trunc, info = step_env(
-            jax.random.split(k_env, n), env_state, action, params)
+            jax.random.split(k_env, n), env_state, action, params
+        )
         # A truncated (not terminated) episode: bootstrap from its last observation.
-        v_final = mlp_apply(w["critic"], _scale(info["final_observation"].astype(jnp.float32),
-                                                low, high))[..., 0]
+        v_final = mlp_apply(
+            w["critic"], _scale(info["final_observation"].astype(jnp.float32), low, high)
+        )[..., 0]
         boot = jnp.where(trunc & ~term, config.gamma * v_final, 0.0)
         done = term | trunc
         ep_ret = ep_ret + reward
-        out = dict(obs=obs, action=action, logp=logp, value=value,
-                   reward=(reward + boot).astype(jnp.float32), done=done,
-                   ended=done, success=done & info["is_success"],
-                   episode_return=jnp.where(done, ep_ret, 0.0))
+        out = dict(
+            obs=obs,
+            action=action,
+            logp=logp,
+            value=value,
+            reward=(reward + boot).astype(jnp.float32),
+            done=done,
+            ended=done,
+            success=done & info["is_success"],
+            episode_return=jnp.where(done, ep_ret, 0.0),
+        )
         ep_ret = jnp.where(done, 0.0, ep_ret)
         return (w, env_state, obs2.astype(jnp.float32), key, ep_ret), out
 
     (w, env_state, obs, key, ep_ret), traj = jax.lax.scan(
-        one, (runner.weights, runner.env_state, runner.obs, runner.key,
-              runner.episode_return), None, length=config.num_steps)
+        one,
+        (runner.weights, runner.env_state, runner.obs, runner.key, runner.episode_return),
+        None,
+        length=config.num_steps,
+    )
     return runner._replace(env_state=env_state, obs=obs, key=key, episode_return=ep_ret), traj
 
 
 def _advantages(traj, last_value, config: PPOConfig):
     """Generalised advantage estimates and the returns they imply (GAE(λ))."""
+
     def back(carry, t):
         gae, next_value = carry
         nonterminal = 1.0 - t["done"].astype(jnp.float32)
@@ -357,8 +420,12 @@ def _advantages(traj, last_value, config: PPOConfig):
         gae = delta + config.gamma * config.gae_lambda * nonterminal * gae
         return (gae, t["value"]), gae
 
-    _, adv = jax.lax.scan(back, (jnp.zeros_like(last_value), last_value),
-                          {k: traj[k] for k in ("done", "reward", "value")}, reverse=True)
+    _, adv = jax.lax.scan(
+        back,
+        (jnp.zeros_like(last_value), last_value),
+        {k: traj[k] for k in ("done", "reward", "value")},
+        reverse=True,
+    )
     return adv, adv + traj["value"]
 
 
@@ -387,15 +454,22 @@ def _make_update(twin, params, config: PPOConfig, low, high, tx):
         runner, traj = _rollout(runner, step_env, params, config, low, high)
         last_value = _policy(runner.weights, runner.obs, low, high)[2]
         adv, ret = _advantages(traj, last_value, config)
-        data = dict(obs=traj["obs"], action=traj["action"], logp=traj["logp"],
-                    value=traj["value"], adv=adv, ret=ret)
+        data = dict(
+            obs=traj["obs"],
+            action=traj["action"],
+            logp=traj["logp"],
+            value=traj["value"],
+            adv=adv,
+            ret=ret,
+        )
         data = jax.tree.map(lambda x: x.reshape((batch,) + x.shape[2:]), data)
 
         def epoch(carry, key):
             w, opt_state = carry
             perm = jax.random.permutation(key, batch)
-            shuffled = jax.tree.map(lambda x: x[perm].reshape((config.minibatches, mb) + x.shape[1:]),
-                                    data)
+            shuffled = jax.tree.map(
+                lambda x: x[perm].reshape((config.minibatches, mb) + x.shape[1:]), data
+            )
 
             def minibatch(carry, b):
                 w, opt_state = carry
@@ -406,18 +480,27 @@ def _make_update(twin, params, config: PPOConfig, low, high, tx):
             return jax.lax.scan(minibatch, (w, opt_state), shuffled)[0], None
 
         key, k_epochs = jax.random.split(runner.key)
-        (w, opt_state), _ = jax.lax.scan(epoch, (runner.weights, runner.opt_state),
-                                         jax.random.split(k_epochs, config.epochs))
+        (w, opt_state), _ = jax.lax.scan(
+            epoch, (runner.weights, runner.opt_state), jax.random.split(k_epochs, config.epochs)
+        )
         ended = traj["ended"].sum()
-        metrics = dict(episodes=ended, successes=traj["success"].sum(),
-                       return_sum=traj["episode_return"].sum())
+        metrics = dict(
+            episodes=ended, successes=traj["success"].sum(), return_sum=traj["episode_return"].sum()
+        )
         return runner._replace(weights=w, opt_state=opt_state, key=key), metrics
 
     return jax.jit(update)
 
 
-def train(twin, params, config: PPOConfig = PPOConfig(), *, progress=None, meta=None,
-          init: "LearnedPolicy | None" = None):
+def train(
+    twin,
+    params,
+    config: PPOConfig = PPOConfig(),
+    *,
+    progress=None,
+    meta=None,
+    init: LearnedPolicy | None = None,
+):
     """Trains a policy on ``twin`` (an :class:`envs.AutoReset` twin) with ``params`` (one
     world's), from fresh weights or from those of ``init`` (a saved policy: training goes
     on from it, with a fresh optimiser state). Returns ``(policy, curve)``: the :class:`LearnedPolicy` and one row per update,
@@ -428,43 +511,71 @@ def train(twin, params, config: PPOConfig = PPOConfig(), *, progress=None, meta=
 
     config = config.validate()
     if not isinstance(twin, AutoReset):
-        raise ParameterError("ppo.train: the twin must reset its envs (make_twin(..., auto_reset=True))")
+        raise ParameterError(
+            "ppo.train: the twin must reset its envs (make_twin(..., auto_reset=True))"
+        )
     low, high = (jnp.asarray(v, jnp.float32) for v in twin.observation_bounds(params))
     if low.ndim != 1:
         raise ParameterError("ppo.train: params of one world (not a stack)")
-    check_memory(config.num_envs * config.num_steps * rollout_bytes(low.shape[0]),
-                 f"ppo.train: the rollout of num_envs = {config.num_envs:,} x num_steps = "
-                 f"{config.num_steps} env steps per update")
+    check_memory(
+        config.num_envs * config.num_steps * rollout_bytes(low.shape[0]),
+        f"ppo.train: the rollout of num_envs = {config.num_envs:,} x num_steps = "
+        f"{config.num_steps} env steps per update",
+    )
     key = jax.random.key(config.seed)
     k_w, k_env, k_run = jax.random.split(key, 3)
-    weights = init_weights(k_w, low.shape[0], tuple(int(h) for h in config.hidden),
-                       config.log_std_init)
+    weights = init_weights(
+        k_w, low.shape[0], tuple(int(h) for h in config.hidden), config.log_std_init
+    )
     if init is not None:
         shapes = [np.shape(x) for x in jax.tree.leaves(weights)]
         if [np.shape(x) for x in jax.tree.leaves(init.weights)] != shapes:
-            raise ParameterError(f"ppo.train: the policy to resume has other layers than "
-                                 f"{low.shape[0]} observations through hidden {tuple(config.hidden)}")
-        if not (np.array_equal(init.low, np.asarray(low)) and np.array_equal(init.high, np.asarray(high))):
-            raise ParameterError("ppo.train: the policy to resume was trained on another "
-                                 "observation box (another world or observation)")
+            raise ParameterError(
+                f"ppo.train: the policy to resume has other layers than "
+                f"{low.shape[0]} observations through hidden {tuple(config.hidden)}"
+            )
+        if not (
+            np.array_equal(init.low, np.asarray(low))
+            and np.array_equal(init.high, np.asarray(high))
+        ):
+            raise ParameterError(
+                "ppo.train: the policy to resume was trained on another "
+                "observation box (another world or observation)"
+            )
         weights = jax.tree.map(jnp.asarray, init.weights)
-    lr = (optax.linear_schedule(config.learning_rate, 0.0,
-                                config.updates * config.epochs * config.minibatches)
-          if config.anneal_lr else config.learning_rate)
+    lr = (
+        optax.linear_schedule(
+            config.learning_rate, 0.0, config.updates * config.epochs * config.minibatches
+        )
+        if config.anneal_lr
+        else config.learning_rate
+    )
     tx = optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(lr, eps=1e-5))
     obs, env_state = jax.vmap(twin.reset, in_axes=(0, None))(
-        jax.random.split(k_env, config.num_envs), params)
-    runner = _Runner(weights, tx.init(weights), env_state, obs.astype(jnp.float32), k_run,
-                     jnp.zeros(config.num_envs, jnp.float32))
+        jax.random.split(k_env, config.num_envs), params
+    )
+    runner = _Runner(
+        weights,
+        tx.init(weights),
+        env_state,
+        obs.astype(jnp.float32),
+        k_run,
+        jnp.zeros(config.num_envs, jnp.float32),
+    )
     update = _make_update(twin, params, config, low, high, tx)
     curve, per_update = [], config.num_envs * config.num_steps
     for i in range(config.updates):
         runner, m = update(runner)
         m = jax.device_get(m)
         episodes = int(m["episodes"])
-        curve.append({"steps": (i + 1) * per_update, "episodes": episodes,
-                      "success_rate": float(m["successes"]) / episodes if episodes else float("nan"),
-                      "return": float(m["return_sum"]) / episodes if episodes else float("nan")})
+        curve.append(
+            {
+                "steps": (i + 1) * per_update,
+                "episodes": episodes,
+                "success_rate": float(m["successes"]) / episodes if episodes else float("nan"),
+                "return": float(m["return_sum"]) / episodes if episodes else float("nan"),
+            }
+        )
         if progress is not None:
             progress(i + 1, config.updates)
     return LearnedPolicy(runner.weights, low, high, meta), curve
@@ -483,16 +594,26 @@ def evaluate_twin(policy: LearnedPolicy, twin, params, episodes: int = 512, *, s
 
     @jax.jit
     def run(weights, key):
-        obs, state = jax.vmap(base.reset, in_axes=(0, None))(jax.random.split(key, episodes), params)
+        obs, state = jax.vmap(base.reset, in_axes=(0, None))(
+            jax.random.split(key, episodes), params
+        )
 
         def one(carry, _):
             obs, state, done, success = carry
-            a = jnp.clip(mlp_apply(weights["actor"], _scale(obs.astype(jnp.float32), low, high)), -1, 1)
+            a = jnp.clip(
+                mlp_apply(weights["actor"], _scale(obs.astype(jnp.float32), low, high)), -1, 1
+            )
             obs, state2, _, term, trunc, info = jax.vmap(base.step, in_axes=(None, 0, 0, None))(
-                key, state, a, params)
+                key, state, a, params
+            )
             success = success | (~done & info["is_success"])
-            state = jax.tree.map(lambda old, new: jnp.where(
-                done.reshape(done.shape + (1,) * (old.ndim - 1)), old, new), state, state2)
+            state = jax.tree.map(
+                lambda old, new: jnp.where(
+                    done.reshape(done.shape + (1,) * (old.ndim - 1)), old, new
+                ),
+                state,
+                state2,
+            )
             return (obs, state, done | term | trunc, success), None
 
         init = (obs, state, jnp.zeros(episodes, bool), jnp.zeros(episodes, bool))

@@ -81,7 +81,7 @@ class RobotParams:
         """The per-substep velocity factor :math:`\\gamma`."""
         return 1.0 - self.max_force * self.h / (self.mass * self.max_speed)
 
-    def validate(self, robot_radius: float) -> "RobotParams":
+    def validate(self, robot_radius: float) -> RobotParams:
         """Refuse non-positive or non-finite numbers, and limits that could tunnel."""
         for name in ("mass", "max_force", "max_speed", "dt"):
             positive("RobotParams", name, getattr(self, name))
@@ -93,12 +93,14 @@ class RobotParams:
                 f"RobotParams: at max_speed {self.max_speed} m/s the robot moves up to "
                 f"{step:.4g} m per substep (sqrt(2) * max_speed * dt / substeps), not below its "
                 f"radius {robot_radius} m, so it could pass through a wall; lower max_speed or dt, "
-                f"or raise substeps")
+                f"or raise substeps"
+            )
         if self.drag <= 0:
             raise ParameterError(
                 f"RobotParams: max_force {self.max_force} N reaches max_speed {self.max_speed} m/s "
                 f"within one substep of {self.h:.4g} s (mass {self.mass} kg); raise substeps "
-                f"or mass, or lower max_force")
+                f"or mass, or lower max_force"
+            )
         return self
 
 
@@ -189,17 +191,28 @@ def wall_pieces(world) -> list:
     xmin, ymin, xmax, ymax = world.bounds
     t = max(xmax - xmin, ymax - ymin)  # walls as thick as the world is wide
     if world.workspace is None:
-        return [[(x0, y0), (x1, y0), (x1, y1), (x0, y1)] for x0, y0, x1, y1 in
-                [(xmin - t, ymin - t, xmax + t, ymin), (xmin - t, ymax, xmax + t, ymax + t),
-                 (xmin - t, ymin, xmin, ymax), (xmax, ymin, xmax + t, ymax)]]
+        return [
+            [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+            for x0, y0, x1, y1 in [
+                (xmin - t, ymin - t, xmax + t, ymin),
+                (xmin - t, ymax, xmax + t, ymax + t),
+                (xmin - t, ymin, xmin, ymax),
+                (xmax, ymin, xmax + t, ymax),
+            ]
+        ]
     (cx, cy), r = world.workspace.center, world.workspace.radius
     n = DISK_WALL_PIECES
     a = 2 * math.pi * np.arange(n + 1) / n
     inner, outer = r / math.cos(math.pi / n), (r + t) / math.cos(math.pi / n)
-    return [[(cx + inner * math.cos(a[k]), cy + inner * math.sin(a[k])),
-             (cx + outer * math.cos(a[k]), cy + outer * math.sin(a[k])),
-             (cx + outer * math.cos(a[k + 1]), cy + outer * math.sin(a[k + 1])),
-             (cx + inner * math.cos(a[k + 1]), cy + inner * math.sin(a[k + 1]))] for k in range(n)]
+    return [
+        [
+            (cx + inner * math.cos(a[k]), cy + inner * math.sin(a[k])),
+            (cx + outer * math.cos(a[k]), cy + outer * math.sin(a[k])),
+            (cx + outer * math.cos(a[k + 1]), cy + outer * math.sin(a[k + 1])),
+            (cx + inner * math.cos(a[k + 1]), cy + inner * math.sin(a[k + 1])),
+        ]
+        for k in range(n)
+    ]
 
 
 class PointRobot:
@@ -235,8 +248,11 @@ class PointRobot:
         self.wall_shapes = set()  # the four bounds walls (an obstacle may be named "wall")
         for o in self.world.obstacles:
             if o.is_circle:
-                shapes = [pymunk.Circle(space.static_body, o.shape.radius,
-                                        offset=tuple(map(float, o.shape.center)))]
+                shapes = [
+                    pymunk.Circle(
+                        space.static_body, o.shape.radius, offset=tuple(map(float, o.shape.center))
+                    )
+                ]
             else:
                 shapes = [pymunk.Poly(space.static_body, verts) for verts in convex_pieces(o.shape)]
             for s in shapes:
@@ -278,8 +294,9 @@ class PointRobot:
         self.touched = self._begun = True
 
     def _separate(self, arbiter, space, data):
-        c = self._open.pop(arbiter.shapes[1] if arbiter.shapes[0] is self.shape
-                           else arbiter.shapes[0], None)
+        c = self._open.pop(
+            arbiter.shapes[1] if arbiter.shapes[0] is self.shape else arbiter.shapes[0], None
+        )
         if c is not None:
             c.end_time = self.time + self.params.dt  # during a step: the period's end
 
@@ -351,8 +368,10 @@ class PointRobot:
             nearest = self.space.point_query_nearest((p.x, p.y), trigger, _QUERY_FILTER)
             if nearest is None or nearest.distance >= trigger:
                 return  # the usual case, and the cheap query: no overlap to speak of
-            hits = [(h.distance, h.gradient) for h in
-                    self.space.point_query((p.x, p.y), r, _QUERY_FILTER)]
+            hits = [
+                (h.distance, h.gradient)
+                for h in self.space.point_query((p.x, p.y), r, _QUERY_FILTER)
+            ]
             # Constraints n_i . delta >= r - d_i (the target: touching, no overlap).
             need = [(float(g.x), float(g.y), r - d) for d, g in hits]
             best = None
@@ -392,8 +411,10 @@ class PointRobot:
         nearest obstacle or wall, m; negative when they overlap."""
         if position is not None:
             p = (float(position[0]), float(position[1]))
-            return self.space.point_query_nearest(p, self._diagonal, _QUERY_FILTER).distance \
+            return (
+                self.space.point_query_nearest(p, self._diagonal, _QUERY_FILTER).distance
                 - self.world.robot_radius
+            )
         # The robot moves at most sqrt(2) max_speed dt per step, so the nearest shape is
         # within the last distance plus that: a tight query is cheaper than the world's.
         p = self.body.position

@@ -39,14 +39,18 @@ TICK_BYTES = 700
 PROGRESS_TICKS = 10_000
 
 
-def control_ticks(owner: str, duration: float, settle: float, dt: float,
-                  tick_bytes: int = TICK_BYTES) -> int:
+def control_ticks(
+    owner: str, duration: float, settle: float, dt: float, tick_bytes: int = TICK_BYTES
+) -> int:
     """The control ticks of executing a trajectory of ``duration`` s plus ``settle`` s at
     period ``dt``, refused (naming them) when their memory exceeds the budget
     (:func:`fields.memory.check_memory`), before anything is allocated."""
     n = int(math.ceil((duration + settle) / dt)) + 1
-    check_memory(n * tick_bytes, f"{owner}: the trajectory's {duration:.4g} s plus {settle:g} s of "
-                 f"settling at dt = {dt:g} s, {n:,} control ticks,")
+    check_memory(
+        n * tick_bytes,
+        f"{owner}: the trajectory's {duration:.4g} s plus {settle:g} s of "
+        f"settling at dt = {dt:g} s, {n:,} control ticks,",
+    )
     return n
 
 
@@ -87,9 +91,18 @@ class Execution:
         return bool(self.contacts)
 
 
-def execute(world, trajectory, *, robot: RobotParams = TRACKING_ROBOT, kp: float = 400.0,
-            kd: float = 40.0, settle: float = 1.0, goal=None,
-            goal_tolerance: float = 0.05, progress=None) -> Execution:
+def execute(
+    world,
+    trajectory,
+    *,
+    robot: RobotParams = TRACKING_ROBOT,
+    kp: float = 400.0,
+    kd: float = 40.0,
+    settle: float = 1.0,
+    goal=None,
+    goal_tolerance: float = 0.05,
+    progress=None,
+) -> Execution:
     """Follow ``trajectory`` (a 2-axis :class:`navigation.Trajectory`, metres) with the point
     robot in ``world`` (a :class:`worlds.World`, a name or a path), from the trajectory's
     first point at rest.
@@ -118,8 +131,12 @@ def execute(world, trajectory, *, robot: RobotParams = TRACKING_ROBOT, kp: float
     """
     world = world if isinstance(world, worlds.World) else worlds.load(world)
     if getattr(trajectory, "n_axes", None) != 2:
-        fail("execute", "trajectory", "a Trajectory of 2 axes (x, y)",
-             got=f"{getattr(trajectory, 'n_axes', type(trajectory).__name__)}")
+        fail(
+            "execute",
+            "trajectory",
+            "a Trajectory of 2 axes (x, y)",
+            got=f"{getattr(trajectory, 'n_axes', type(trajectory).__name__)}",
+        )
     kp, kd = positive("execute", "kp", kp, zero=True), positive("execute", "kd", kd, zero=True)
     settle = positive("execute", "settle", settle, zero=True)
     goal_tolerance = positive("execute", "goal_tolerance", goal_tolerance, zero=True)
@@ -129,8 +146,10 @@ def execute(world, trajectory, *, robot: RobotParams = TRACKING_ROBOT, kp: float
     start = np.asarray(trajectory.sample(0.0).q, float).reshape(2)
     sim = PointRobot(world, robot, position=start)
     if sim.clearance() < 0:
-        raise ParameterError(f"execute: the trajectory starts at ({start[0]:g}, {start[1]:g}), where the robot "
-                             f"overlaps an obstacle or wall by {-sim.clearance():.3g} m")
+        raise ParameterError(
+            f"execute: the trajectory starts at ({start[0]:g}, {start[1]:g}), where the robot "
+            f"overlaps an obstacle or wall by {-sim.clearance():.3g} m"
+        )
     p = sim.params
     dt, m, fmax = p.dt, p.mass, p.max_force
     c = m * (1.0 - p.drag) / p.h
@@ -161,8 +180,18 @@ def execute(world, trajectory, *, robot: RobotParams = TRACKING_ROBOT, kp: float
         sim.step((fx, fy))
     error = np.linalg.norm(pos - desired.q, axis=1)
     final = float(np.linalg.norm(pos[-1] - goal))
-    return Execution(t=t, position=pos, velocity=vel, desired_position=np.asarray(desired.q),
-                     desired_velocity=np.asarray(desired.qd), force=force, error=error,
-                     max_error=float(error.max()), rms_error=float(np.sqrt(np.mean(error ** 2))),
-                     contacts=tuple(sim.contacts), reached_goal=final <= goal_tolerance,
-                     final_distance=final, saturated=saturated)
+    return Execution(
+        t=t,
+        position=pos,
+        velocity=vel,
+        desired_position=np.asarray(desired.q),
+        desired_velocity=np.asarray(desired.qd),
+        force=force,
+        error=error,
+        max_error=float(error.max()),
+        rms_error=float(np.sqrt(np.mean(error**2))),
+        contacts=tuple(sim.contacts),
+        reached_goal=final <= goal_tolerance,
+        final_distance=final,
+        saturated=saturated,
+    )

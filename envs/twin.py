@@ -47,8 +47,8 @@ from gymnasium import spaces
 from potnav import fields
 from potnav.envs.env import MAX_RAYS, PotentialNavEnv
 from potnav.envs.simulation import RobotParams
-from potnav.envs.twin_contact import gather, near_set, overlap, resolve
 from potnav.envs.twin_build import NEVER, TwinParams, TwinState, twin_params
+from potnav.envs.twin_contact import gather, near_set, overlap, resolve
 from potnav.fields.distance import ray_cast
 from potnav.worlds.checks import ParameterError, fail, integer, positive
 
@@ -67,12 +67,21 @@ class PointNavTwin:
     the near capsules and walls, measured once more after the contact step).
     """
 
-    def __init__(self, *, substeps: int = 10, gradient_obs: bool = False,
-                 gradient_cap: float = 10.0, n_rays: int = 0, scan_range: float = 2.0,
-                 field_spec: fields.FieldSpec = fields.FieldSpec(),
-                 random_start: bool = False, random_goal: bool = False,
-                 terminate_on_collision: bool = False, min_goal_distance: float = 1.0,
-                 diagnostics: bool = False):
+    def __init__(
+        self,
+        *,
+        substeps: int = 10,
+        gradient_obs: bool = False,
+        gradient_cap: float = 10.0,
+        n_rays: int = 0,
+        scan_range: float = 2.0,
+        field_spec: fields.FieldSpec = fields.FieldSpec(),
+        random_start: bool = False,
+        random_goal: bool = False,
+        terminate_on_collision: bool = False,
+        min_goal_distance: float = 1.0,
+        diagnostics: bool = False,
+    ):
         me = "PointNavTwin"
         self.diagnostics = bool(diagnostics)
         self.substeps = integer(me, "substeps", substeps, 1)
@@ -87,8 +96,13 @@ class PointNavTwin:
         self.terminate_on_collision = bool(terminate_on_collision)
         self.min_goal_distance = positive(me, "min_goal_distance", min_goal_distance, zero=True)
         k = np.arange(self.n_rays)
-        self._rays = np.stack([np.cos(2 * np.pi * k / max(self.n_rays, 1)),
-                               np.sin(2 * np.pi * k / max(self.n_rays, 1))], axis=1)
+        self._rays = np.stack(
+            [
+                np.cos(2 * np.pi * k / max(self.n_rays, 1)),
+                np.sin(2 * np.pi * k / max(self.n_rays, 1)),
+            ],
+            axis=1,
+        )
 
     @classmethod
     def from_env(cls, env, *, seed: int = 0, dtype=None):
@@ -98,18 +112,35 @@ class PointNavTwin:
         if not isinstance(u, PotentialNavEnv):
             fail("PointNavTwin.from_env", "env", "a PotentialNavEnv", env)
         if u.field is not None:
-            raise ParameterError("PointNavTwin.from_env: the twin observes the additive field's "
-                                 f"gradient only, not the env's {type(u.field).__name__}")
-        twin = cls(substeps=u.robot.params.substeps, gradient_obs=u.gradient_obs,
-                   gradient_cap=u.gradient_cap, n_rays=u.n_rays, scan_range=u.scan_range,
-                   field_spec=u.field_spec, random_start=u.random_start,
-                   random_goal=u.random_goal, terminate_on_collision=u.terminate_on_collision)
+            raise ParameterError(
+                "PointNavTwin.from_env: the twin observes the additive field's "
+                f"gradient only, not the env's {type(u.field).__name__}"
+            )
+        twin = cls(
+            substeps=u.robot.params.substeps,
+            gradient_obs=u.gradient_obs,
+            gradient_cap=u.gradient_cap,
+            n_rays=u.n_rays,
+            scan_range=u.scan_range,
+            field_spec=u.field_spec,
+            random_start=u.random_start,
+            random_goal=u.random_goal,
+            terminate_on_collision=u.terminate_on_collision,
+        )
         steps = u.max_episode_steps if u.max_episode_steps is not None else NEVER
-        params = twin_params(u.world, robot=u.robot.params, field_params=u.field_params,
-                             goal_tolerance=u.goal_tolerance, progress_weight=u.progress_weight,
-                             success_bonus=u.success_bonus, collision_penalty=u.collision_penalty,
-                             control_cost=u.control_cost, max_episode_steps=steps, seed=seed,
-                             dtype=dtype)
+        params = twin_params(
+            u.world,
+            robot=u.robot.params,
+            field_params=u.field_params,
+            goal_tolerance=u.goal_tolerance,
+            progress_weight=u.progress_weight,
+            success_bonus=u.success_bonus,
+            collision_penalty=u.collision_penalty,
+            control_cost=u.control_cost,
+            max_episode_steps=steps,
+            seed=seed,
+            dtype=dtype,
+        )
         return twin, params
 
     # -- spaces ---------------------------------------------------------------------------
@@ -174,8 +205,11 @@ class PointNavTwin:
         # this in every env at every step.
         k1, k2 = jax.random.split(key) if self.random_start and self.random_goal else (key, key)
         w = params.world
-        start = (params.starts[jax.random.randint(k1, (), 0, params.starts.shape[0])]
-                 if self.random_start else w.start)
+        start = (
+            params.starts[jax.random.randint(k1, (), 0, params.starts.shape[0])]
+            if self.random_start
+            else w.start
+        )
         goal = self._pick(k2, params, start) if self.random_goal else w.goal
         zero = jnp.zeros_like(start)
         d = jnp.sqrt(jnp.sum((goal - start) ** 2))
@@ -204,23 +238,32 @@ class PointNavTwin:
             return (px, py, vx, vy, touched | t, deepest), None
 
         p0, v0 = state.position, state.velocity
-        init = (p0[0], p0[1], v0[0], v0[1], jnp.zeros((), bool),
-                jnp.asarray(-jnp.inf, p0.dtype))
-        (px, py, vx, vy, contact, deepest), _ = jax.lax.scan(substep, init, None,
-                                                             length=self.substeps)
+        init = (p0[0], p0[1], v0[0], v0[1], jnp.zeros((), bool), jnp.asarray(-jnp.inf, p0.dtype))
+        (px, py, vx, vy, contact, deepest), _ = jax.lax.scan(
+            substep, init, None, length=self.substeps
+        )
         p, v = jnp.stack([px, py]), jnp.stack([vx, vy])
         goal = state.goal
         d = jnp.sqrt(jnp.sum((goal - p) ** 2))
         success = d <= params.goal_tolerance
-        reward = (params.progress_weight * (state.distance - d) + params.success_bonus * success
-                  - params.collision_penalty * contact - params.control_cost * jnp.sum(a * a))
+        reward = (
+            params.progress_weight * (state.distance - d)
+            + params.success_bonus * success
+            - params.collision_penalty * contact
+            - params.control_cost * jnp.sum(a * a)
+        )
         t = state.time + 1
         terminated = success | (self.terminate_on_collision & contact)
         truncated = t >= params.max_episode_steps
         new = TwinState(p, v, goal, d, t)
-        info = {"position": p, "velocity": v, "distance_to_goal": d,
-                "clearance": fields.clearance(p, params.world), "contact": contact,
-                "is_success": success}
+        info = {
+            "position": p,
+            "velocity": v,
+            "distance_to_goal": d,
+            "clearance": fields.clearance(p, params.world),
+            "contact": contact,
+            "is_success": success,
+        }
         if self.diagnostics:
             info["penetration"] = jnp.maximum(deepest, 0.0)
         return self._observe(p, v, goal, params), new, reward, terminated, truncated, info
@@ -251,16 +294,30 @@ class AutoReset:
         return jnp.where(done, obs_r, obs), state, reward, terminated, truncated, info
 
 
-def make_twin(world="open", *, robot: RobotParams = RobotParams(),
-              field_params: fields.FieldParams = fields.FieldParams(), seed: int = 0,
-              dtype=None, auto_reset: bool = False, **options):
+def make_twin(
+    world="open",
+    *,
+    robot: RobotParams = RobotParams(),
+    field_params: fields.FieldParams = fields.FieldParams(),
+    seed: int = 0,
+    dtype=None,
+    auto_reset: bool = False,
+    **options,
+):
     """``(twin, params)`` for ``world`` (or a list of worlds, stacked): ``options`` are
     :class:`PointNavTwin`'s (observation, starts, episode end) and :func:`twin_params`'
     reward and episode keywords, named as the Pymunk env names them."""
-    reward_keys = {"goal_tolerance", "progress_weight", "success_bonus", "collision_penalty",
-                   "control_cost", "max_episode_steps"}
+    reward_keys = {
+        "goal_tolerance",
+        "progress_weight",
+        "success_bonus",
+        "collision_penalty",
+        "control_cost",
+        "max_episode_steps",
+    }
     rewards = {k: options.pop(k) for k in list(options) if k in reward_keys}
     twin = PointNavTwin(substeps=robot.substeps, **options)
-    params = twin_params(world, robot=robot, field_params=field_params, seed=seed, dtype=dtype,
-                         **rewards)
+    params = twin_params(
+        world, robot=robot, field_params=field_params, seed=seed, dtype=dtype, **rewards
+    )
     return (AutoReset(twin) if auto_reset else twin), params

@@ -11,15 +11,24 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from potnav import fields
-from potnav import worlds
-from potnav.envs.env import resolve_world
+from potnav import fields, worlds
 from potnav.envs.simulation import RobotParams
 from potnav.fields.distance import capsule_distances
 from potnav.worlds.checks import ParameterError, fail, finite, integer, positive
 
-__all__ = ["TwinParams", "TwinState", "twin_params", "capsules", "reach", "near_primitives",
-           "START_TABLE", "CELL", "TOUCH", "FAR", "NEVER"]
+__all__ = [
+    "TwinParams",
+    "TwinState",
+    "twin_params",
+    "capsules",
+    "reach",
+    "near_primitives",
+    "START_TABLE",
+    "CELL",
+    "TOUCH",
+    "FAR",
+    "NEVER",
+]
 
 #: Free points drawn when the params are built, from which random starts and goals are
 #: picked (uniform over the free space, as the Pymunk env samples them).
@@ -128,54 +137,75 @@ def near_primitives(world: worlds.World, robot: RobotParams = RobotParams()):
     table = np.full((nx * ny, k), pad, np.int32)
     for i, row in enumerate(near):
         idx = np.flatnonzero(row)
-        table[i, :len(idx)] = idx
+        table[i, : len(idx)] = idx
     return (xmin, ymin), cell, table.reshape(nx, ny, k)
 
 
-def _one_params(world: worlds.World, robot, field_params, rewards, max_steps, seed, dtype,
-                sizes=None, grid=None):
+def _one_params(
+    world: worlds.World, robot, field_params, rewards, max_steps, seed, dtype, sizes=None, grid=None
+):
     a, b, r = capsules(world)
     origin, cell, table = grid if grid is not None else near_primitives(world, robot)
     if sizes is not None:  # pad to the stack's sizes: capsules, grid, near set
         n_cap, gx, gy, gk = sizes
         pad_a = np.full((n_cap, 2), FAR)
-        pad_a[:len(a) - 1] = a[:-1]
+        pad_a[: len(a) - 1] = a[:-1]
         pad_b = np.full((n_cap, 2), FAR)
-        pad_b[:len(b) - 1] = b[:-1]
+        pad_b[: len(b) - 1] = b[:-1]
         pad_r = np.zeros(n_cap)
-        pad_r[:len(r) - 1] = r[:-1]
+        pad_r[: len(r) - 1] = r[:-1]
         t = np.full((gx, gy, gk), n_cap - 1, np.int32)
-        t[:table.shape[0], :table.shape[1], :table.shape[2]] = np.where(
-            table == len(a) - 1, n_cap - 1, table)
+        t[: table.shape[0], : table.shape[1], : table.shape[2]] = np.where(
+            table == len(a) - 1, n_cap - 1, table
+        )
         a, b, r, table_ = pad_a, pad_b, pad_r, t
         shape = table.shape[:2]
     else:
         table_, shape = table, table.shape[:2]
-    starts = worlds.sample_free(world, START_TABLE, np.random.default_rng(seed),
-                                margin=world.robot_radius)
+    starts = worlds.sample_free(
+        world, START_TABLE, np.random.default_rng(seed), margin=world.robot_radius
+    )
     f = lambda v: jnp.asarray(v, dtype)  # noqa: E731
-    return dict(field=fields.FieldParams(*(f(v) for v in field_params)),
-                cap_a=f(a), cap_b=f(b), cap_r=f(r), cells=jnp.asarray(table_, jnp.int32),
-                cell_origin=f(origin), cell_size=f(cell),
-                cell_shape=jnp.asarray(shape, jnp.int32), starts=f(starts),
-                mass=f(robot.mass), max_force=f(robot.max_force), max_speed=f(robot.max_speed),
-                dt=f(robot.dt), max_episode_steps=jnp.asarray(max_steps, jnp.int32),
-                **{k: f(v) for k, v in rewards.items()})
+    return dict(
+        field=fields.FieldParams(*(f(v) for v in field_params)),
+        cap_a=f(a),
+        cap_b=f(b),
+        cap_r=f(r),
+        cells=jnp.asarray(table_, jnp.int32),
+        cell_origin=f(origin),
+        cell_size=f(cell),
+        cell_shape=jnp.asarray(shape, jnp.int32),
+        starts=f(starts),
+        mass=f(robot.mass),
+        max_force=f(robot.max_force),
+        max_speed=f(robot.max_speed),
+        dt=f(robot.dt),
+        max_episode_steps=jnp.asarray(max_steps, jnp.int32),
+        **{k: f(v) for k, v in rewards.items()},
+    )
 
 
-def twin_params(world, *, robot: RobotParams = RobotParams(),
-                field_params: fields.FieldParams = fields.FieldParams(),
-                goal_tolerance: float = 0.1, progress_weight: float = 1.0,
-                success_bonus: float = 10.0, collision_penalty: float = 1.0,
-                control_cost: float = 0.01, max_episode_steps: int = 1000,
-                seed: int = 0, dtype=None) -> TwinParams:
+def twin_params(
+    world,
+    *,
+    robot: RobotParams = RobotParams(),
+    field_params: fields.FieldParams = fields.FieldParams(),
+    goal_tolerance: float = 0.1,
+    progress_weight: float = 1.0,
+    success_bonus: float = 10.0,
+    collision_penalty: float = 1.0,
+    control_cost: float = 0.01,
+    max_episode_steps: int = 1000,
+    seed: int = 0,
+    dtype=None,
+) -> TwinParams:
     """:class:`TwinParams` for one world (a name, a path, a :class:`worlds.World` or
     ``"random:SEED"``), or for a list of them stacked on a leading axis (padded to common
     sizes, as :func:`fields.compile_worlds`; vmap the twin over it). The keywords are the
     Pymunk env's; ``seed`` draws the table of free starts; ``dtype`` defaults to JAX's
     float (float64 under ``jax_enable_x64``)."""
     many = isinstance(world, (list, tuple))
-    loaded = [resolve_world(w) for w in (world if many else [world])]
+    loaded = [worlds.resolve(w) for w in (world if many else [world])]
     if not loaded:
         raise ParameterError("twin_params: no worlds given")
     if not isinstance(robot, RobotParams):
@@ -188,21 +218,29 @@ def twin_params(world, *, robot: RobotParams = RobotParams(),
     except TypeError:
         fail("twin_params", "field_params", "scalars (one field per world)", field_params)
     me = "twin_params"
-    rewards = dict(goal_tolerance=positive(me, "goal_tolerance", goal_tolerance),
-                   progress_weight=finite(me, "progress_weight", progress_weight),
-                   success_bonus=finite(me, "success_bonus", success_bonus),
-                   collision_penalty=finite(me, "collision_penalty", collision_penalty),
-                   control_cost=finite(me, "control_cost", control_cost))
+    rewards = dict(
+        goal_tolerance=positive(me, "goal_tolerance", goal_tolerance),
+        progress_weight=finite(me, "progress_weight", progress_weight),
+        success_bonus=finite(me, "success_bonus", success_bonus),
+        collision_penalty=finite(me, "collision_penalty", collision_penalty),
+        control_cost=finite(me, "control_cost", control_cost),
+    )
     max_steps = integer(me, "max_episode_steps", max_episode_steps, 1, NEVER)
     dtype = dtype or jnp.result_type(float)
     if not many:
         w = loaded[0]
-        return TwinParams(world=fields.compile_world(w, dtype=dtype),
-                          **_one_params(w, robot, field_params, rewards, max_steps, seed, dtype))
+        return TwinParams(
+            world=fields.compile_world(w, dtype=dtype),
+            **_one_params(w, robot, field_params, rewards, max_steps, seed, dtype),
+        )
     grids = [near_primitives(w, robot) for w in loaded]
-    sizes = (max(len(capsules(w)[0]) for w in loaded),
-             *(max(g[2].shape[i] for g in grids) for i in range(3)))
-    each = [_one_params(w, robot, field_params, rewards, max_steps, seed, dtype, sizes, g)
-            for w, g in zip(loaded, grids)]
+    sizes = (
+        max(len(capsules(w)[0]) for w in loaded),
+        *(max(g[2].shape[i] for g in grids) for i in range(3)),
+    )
+    each = [
+        _one_params(w, robot, field_params, rewards, max_steps, seed, dtype, sizes, g)
+        for w, g in zip(loaded, grids)
+    ]
     stacked = {k: jax.tree.map(lambda *v: jnp.stack(v), *[e[k] for e in each]) for k in each[0]}
     return TwinParams(world=fields.compile_worlds(loaded, dtype=dtype), **stacked)

@@ -14,8 +14,7 @@ baseline any learned agent is compared with.
 
 import argparse
 
-from potnav import envs
-from potnav import worlds
+from potnav import envs, worlds
 
 
 def run(world: str, episodes: int, random_start: bool, max_steps: int = 1000):
@@ -26,11 +25,18 @@ def run(world: str, episodes: int, random_start: bool, max_steps: int = 1000):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--worlds", default=",".join(worlds.names()),
-                    help="comma-separated world names (default: every built-in world)")
+    ap.add_argument(
+        "--worlds",
+        default=",".join(worlds.names()),
+        help="comma-separated world names (default: every built-in world)",
+    )
     ap.add_argument("--episodes", type=int, default=20, help="seeded episodes per world")
-    ap.add_argument("--start", choices=["random", "world"], default="random",
-                    help="random free starts, or the world's own start")
+    ap.add_argument(
+        "--start",
+        choices=["random", "world"],
+        default="random",
+        help="random free starts, or the world's own start",
+    )
     args = ap.parse_args(argv)
     if args.episodes < 1:
         ap.error("--episodes must be at least 1")

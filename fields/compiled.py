@@ -19,7 +19,8 @@ every reduction has something to reduce.
 
 from __future__ import annotations
 
-from typing import NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -81,31 +82,50 @@ def _as_numpy(world: worlds.World, n_polygons: int, n_edges: int, n_circles: int
             ends.append(c[1:])
         s, e = np.concatenate(starts), np.concatenate(ends)
         a[i, : len(s)], b[i, : len(s)] = s, e
-        a[i, len(s):] = s[0]
-        b[i, len(s):] = s[0]
+        a[i, len(s) :] = s[0]
+        b[i, len(s) :] = s[0]
     center = np.full((C, 2), PAD_DISTANCE)
     radius = np.ones(C)
     for i, c in enumerate(circles):
         center[i], radius[i] = c.center, c.radius
     return dict(
-        edge_a=a, edge_b=b, poly_mask=np.arange(P) < len(polys),
-        circle_center=center, circle_radius=radius, circle_mask=np.arange(C) < len(circles),
-        bounds=np.asarray(world.bounds, float), start=np.asarray(world.start, float),
-        goal=np.asarray(world.goal, float), robot_radius=np.asarray(world.robot_radius, float),
-        disk=(np.asarray([*world.workspace.center, world.workspace.radius], float)
-              if world.workspace is not None else np.zeros(3)),
+        edge_a=a,
+        edge_b=b,
+        poly_mask=np.arange(P) < len(polys),
+        circle_center=center,
+        circle_radius=radius,
+        circle_mask=np.arange(C) < len(circles),
+        bounds=np.asarray(world.bounds, float),
+        start=np.asarray(world.start, float),
+        goal=np.asarray(world.goal, float),
+        robot_radius=np.asarray(world.robot_radius, float),
+        disk=(
+            np.asarray([*world.workspace.center, world.workspace.radius], float)
+            if world.workspace is not None
+            else np.zeros(3)
+        ),
         is_disk=np.asarray(world.workspace is not None),
     )
 
 
 def _to_jax(arrays: dict, dtype) -> CompiledWorld:
     dtype = dtype or jnp.result_type(float)
-    return CompiledWorld(**{k: jnp.asarray(v) if v.dtype == bool else jnp.asarray(v, dtype)
-                            for k, v in arrays.items()})
+    return CompiledWorld(
+        **{
+            k: jnp.asarray(v) if v.dtype == bool else jnp.asarray(v, dtype)
+            for k, v in arrays.items()
+        }
+    )
 
 
-def compile_world(world, *, n_polygons: int | None = None, n_edges: int | None = None,
-                  n_circles: int | None = None, dtype=None) -> CompiledWorld:
+def compile_world(
+    world,
+    *,
+    n_polygons: int | None = None,
+    n_edges: int | None = None,
+    n_circles: int | None = None,
+    dtype=None,
+) -> CompiledWorld:
     """Compiles a world into padded arrays.
 
     Args:
@@ -128,10 +148,15 @@ def compile_world(world, *, n_polygons: int | None = None, n_edges: int | None =
     if not isinstance(world, worlds.World):
         world = worlds.load(world)
     P, M, C = _sizes(world)
-    for name, want, have in (("n_polygons", n_polygons, P), ("n_edges", n_edges, M),
-                             ("n_circles", n_circles, C)):
+    for name, want, have in (
+        ("n_polygons", n_polygons, P),
+        ("n_edges", n_edges, M),
+        ("n_circles", n_circles, C),
+    ):
         if want is not None and want < have:
-            raise ParameterError(f"compile_world: {name}={want} is smaller than the world needs ({have})")
+            raise ParameterError(
+                f"compile_world: {name}={want} is smaller than the world needs ({have})"
+            )
     arrays = _as_numpy(world, max(P, n_polygons or 0), max(M, n_edges or 0), max(C, n_circles or 0))
     return _to_jax(arrays, dtype)
 

@@ -28,13 +28,29 @@ import jax.numpy as jnp
 from potnav.fields.compiled import PAD_DISTANCE, CompiledWorld
 from potnav.fields.forms import safe_norm
 
-__all__ = ["obstacle_sum", "polygon_distance", "circle_distance", "wall_distance", "disk_distance",
-           "workspace_distance", "wall_clearances",
-           "obstacle_distances", "expand",
-           "signed_distance", "segment_polygon_distance", "segment_circle_distance",
-           "segment_obstacle_distance", "clearance", "segment_clearance",
-           "segment_obstacle_clearance", "clearance_jit", "segment_clearance_jit",
-           "capsule_offset", "capsule_distances", "ray_cast"]
+__all__ = [
+    "obstacle_sum",
+    "polygon_distance",
+    "circle_distance",
+    "wall_distance",
+    "disk_distance",
+    "workspace_distance",
+    "wall_clearances",
+    "obstacle_distances",
+    "expand",
+    "signed_distance",
+    "segment_polygon_distance",
+    "segment_circle_distance",
+    "segment_obstacle_distance",
+    "clearance",
+    "segment_clearance",
+    "segment_obstacle_clearance",
+    "clearance_jit",
+    "segment_clearance_jit",
+    "capsule_offset",
+    "capsule_distances",
+    "ray_cast",
+]
 
 
 def expand(x, batch_ndim):
@@ -100,8 +116,12 @@ def _nearest(qx, qy, edge_a, edge_b):
         best, ox, oy, inside = carry
         d2, rx, ry, hit = edge(m)
         closer = d2 < best  # ties keep the first: in a vertex region they share the offset
-        return (jnp.where(closer, d2, best), jnp.where(closer, rx, ox),
-                jnp.where(closer, ry, oy), inside != hit)
+        return (
+            jnp.where(closer, d2, best),
+            jnp.where(closer, rx, ox),
+            jnp.where(closer, ry, oy),
+            inside != hit,
+        )
 
     n_edges = edge_a.shape[-2]
     carry = edge(0)
@@ -162,8 +182,9 @@ def disk_distance(qx, qy, disk):
 def workspace_distance(qx, qy, world: CompiledWorld):
     """Signed distance to the world's wall (the bounds box, or the disk workspace's circle):
     positive in the free space."""
-    return jnp.where(world.is_disk, disk_distance(qx, qy, world.disk),
-                     wall_distance(qx, qy, world.bounds))
+    return jnp.where(
+        world.is_disk, disk_distance(qx, qy, world.disk), wall_distance(qx, qy, world.bounds)
+    )
 
 
 def wall_clearances(qx, qy, world: CompiledWorld):
@@ -180,8 +201,10 @@ def wall_clearances(qx, qy, world: CompiledWorld):
 def obstacle_distances(qx, qy, world: CompiledWorld):
     """Signed distances to every polygon and circle, ``([P, *B], [C, *B])``; padded
     obstacles are at +``PAD_DISTANCE``-scale distances."""
-    return (polygon_distance(qx, qy, world.edge_a, world.edge_b),
-            circle_distance(qx, qy, world.circle_center, world.circle_radius))
+    return (
+        polygon_distance(qx, qy, world.edge_a, world.edge_b),
+        circle_distance(qx, qy, world.circle_center, world.circle_radius),
+    )
 
 
 def signed_distance(qx, qy, world: CompiledWorld, walls: bool = True):
@@ -189,8 +212,10 @@ def signed_distance(qx, qy, world: CompiledWorld, walls: bool = True):
     rp, rc = obstacle_distances(qx, qy, world)
     nb = qx.ndim
     big = jnp.asarray(jnp.inf, rp.dtype)
-    d = jnp.minimum(jnp.min(jnp.where(expand(world.poly_mask, nb), rp, big), axis=0),
-                    jnp.min(jnp.where(expand(world.circle_mask, nb), rc, big), axis=0))
+    d = jnp.minimum(
+        jnp.min(jnp.where(expand(world.poly_mask, nb), rp, big), axis=0),
+        jnp.min(jnp.where(expand(world.circle_mask, nb), rc, big), axis=0),
+    )
     return jnp.minimum(d, workspace_distance(qx, qy, world)) if walls else d
 
 
@@ -209,11 +234,19 @@ def capsule_distances(q, a, b, r):
     of radius ``r`` (``[K, 2]``, ``[K, 2]``, ``[K]``; ``a = b`` a disk), NumPy, on the
     host: for tables built once (the twin's contact grid)."""
     import numpy as np
+
     d = b - a
     len2 = np.sum(d * d, axis=1)
     inv = np.where(len2 > 0, 1.0 / np.where(len2 > 0, len2, 1.0), 0.0)
-    ox, oy = capsule_offset(q[:, None, 0], q[:, None, 1], a[None, :, 0], a[None, :, 1],
-                            d[None, :, 0], d[None, :, 1], inv[None])
+    ox, oy = capsule_offset(
+        q[:, None, 0],
+        q[:, None, 1],
+        a[None, :, 0],
+        a[None, :, 1],
+        d[None, :, 0],
+        d[None, :, 1],
+        inv[None],
+    )
     return np.hypot(ox, oy) - r[None]
 
 
@@ -235,7 +268,7 @@ def ray_cast(p, directions, a, b, r, world: CompiledWorld):
     seg = jnp.where(ok & (s >= 0) & (t >= 0) & (t <= 1) & (r[None] == 0), s, big)
     # Circles (a = b, r > 0): |p + s u - a|^2 = r^2, the first root s >= 0.
     proj = jnp.sum(ap[None] * u[:, None], axis=-1)  # [R, N]
-    disc = proj ** 2 - (jnp.sum(ap * ap, axis=-1) - r * r)[None]
+    disc = proj**2 - (jnp.sum(ap * ap, axis=-1) - r * r)[None]
     root = proj - jnp.sqrt(jnp.maximum(disc, 0.0))
     circ = jnp.where((disc >= 0) & (r[None] > 0), jnp.where(root >= 0, root, big), big)
     hit = jnp.minimum(jnp.min(seg, axis=1), jnp.min(circ, axis=1))
@@ -275,17 +308,28 @@ def segment_polygon_distance(ax, ay, bx, by, edge_a, edge_b):
         e = lambda v: expand(v[..., m], nb)  # noqa: E731
         x0, y0, dx, dy, inv = e(e0x), e(e0y), e(edx), e(edy), e(einv)
         d2 = jnp.minimum(
-            jnp.minimum(_point_segment_d2(ax, ay, x0, y0, dx, dy, inv),
-                        _point_segment_d2(bx, by, x0, y0, dx, dy, inv)),
-            jnp.minimum(_point_segment_d2(x0, y0, ax, ay, sdx, sdy, sinv),
-                        _point_segment_d2(x0 + dx, y0 + dy, ax, ay, sdx, sdy, sinv)))
+            jnp.minimum(
+                _point_segment_d2(ax, ay, x0, y0, dx, dy, inv),
+                _point_segment_d2(bx, by, x0, y0, dx, dy, inv),
+            ),
+            jnp.minimum(
+                _point_segment_d2(x0, y0, ax, ay, sdx, sdy, sinv),
+                _point_segment_d2(x0 + dx, y0 + dy, ax, ay, sdx, sdy, sinv),
+            ),
+        )
         # Proper crossing: each segment's ends lie strictly on both sides of the other.
         o1 = sdx * (y0 - ay) - sdy * (x0 - ax)
         o2 = sdx * (y0 + dy - ay) - sdy * (x0 + dx - ax)
         o3 = dx * (ay - y0) - dy * (ax - x0)
         o4 = dx * (by - y0) - dy * (bx - x0)
-        cross = ((o1 > 0) != (o2 > 0)) & ((o3 > 0) != (o4 > 0)) & (o1 != 0) & (o2 != 0) \
-            & (o3 != 0) & (o4 != 0)
+        cross = (
+            ((o1 > 0) != (o2 > 0))
+            & ((o3 > 0) != (o4 > 0))
+            & (o1 != 0)
+            & (o2 != 0)
+            & (o3 != 0)
+            & (o4 != 0)
+        )
         return jnp.where(cross, 0.0, d2)
 
     n_edges = edge_a.shape[-2]
@@ -294,8 +338,7 @@ def segment_polygon_distance(ax, ay, bx, by, edge_a, edge_b):
         for m in range(1, n_edges):
             best = jnp.minimum(best, edge(m))
     else:
-        best = jax.lax.fori_loop(1, n_edges, lambda m, b: jnp.minimum(b, edge(m)), best,
-                                 unroll=8)
+        best = jax.lax.fori_loop(1, n_edges, lambda m, b: jnp.minimum(b, edge(m)), best, unroll=8)
     # Double where: 0 (a crossing, a touch) with a finite, zero derivative there.
     pos = best > 0
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, best, 1.0)), 0.0)
@@ -318,8 +361,10 @@ def segment_obstacle_distance(ax, ay, bx, by, world: CompiledWorld):
     big = jnp.asarray(jnp.inf, world.edge_a.dtype)
     dp = segment_polygon_distance(ax, ay, bx, by, world.edge_a, world.edge_b)
     dc = segment_circle_distance(ax, ay, bx, by, world.circle_center, world.circle_radius)
-    return jnp.minimum(jnp.min(jnp.where(expand(world.poly_mask, nb), dp, big), axis=0),
-                       jnp.min(jnp.where(expand(world.circle_mask, nb), dc, big), axis=0))
+    return jnp.minimum(
+        jnp.min(jnp.where(expand(world.poly_mask, nb), dp, big), axis=0),
+        jnp.min(jnp.where(expand(world.circle_mask, nb), dc, big), axis=0),
+    )
 
 
 def segment_clearance(ax, ay, bx, by, world: CompiledWorld):
@@ -335,8 +380,9 @@ def segment_clearance(ax, ay, bx, by, world: CompiledWorld):
     # stays inside.
     wall = jnp.minimum(workspace_distance(ax, ay, world), workspace_distance(bx, by, world))
     # A segment that starts or ends inside a polygon: its signed endpoint distance is < 0.
-    ends = jnp.minimum(signed_distance(ax, ay, world, walls=False),
-                       signed_distance(bx, by, world, walls=False))
+    ends = jnp.minimum(
+        signed_distance(ax, ay, world, walls=False), signed_distance(bx, by, world, walls=False)
+    )
     return jnp.minimum(jnp.minimum(d, wall), ends) - world.robot_radius
 
 

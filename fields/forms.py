@@ -29,10 +29,19 @@ CLI and of the env, with no second edit.
 from __future__ import annotations
 
 import math
-from typing import Callable, NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple
 
-__all__ = ["ATTRACTIVE_FORMS", "REPULSIVE_FORMS", "Repulsive", "SCALAR", "attractive_form",
-           "repulsive_form", "safe_norm", "khatib_kernel"]
+__all__ = [
+    "ATTRACTIVE_FORMS",
+    "REPULSIVE_FORMS",
+    "Repulsive",
+    "SCALAR",
+    "attractive_form",
+    "repulsive_form",
+    "safe_norm",
+    "khatib_kernel",
+]
 
 #: Attractive forms by name: ``form(dx, dy, p, xp) -> (value, (d/dx, d/dy))`` with
 #: ``(dx, dy) = q - q_goal``.
@@ -55,9 +64,11 @@ REPULSIVE_FORMS: dict[str, Repulsive] = {}
 def attractive_form(name: str):
     """Registers ``form(dx, dy, p, xp) -> (value, (gx, gy))`` as the attractive form
     ``name``."""
+
     def register(form):
         ATTRACTIVE_FORMS[name] = form
         return form
+
     return register
 
 

@@ -26,8 +26,13 @@ class PotentialGrid(NamedTuple):
     gradient: np.ndarray
 
 
-def potential_grid(world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec(),
-                   resolution: int = 200, part: str = "total") -> PotentialGrid:
+def potential_grid(
+    world,
+    params: FieldParams = FieldParams(),
+    spec: FieldSpec = FieldSpec(),
+    resolution: int = 200,
+    part: str = "total",
+) -> PotentialGrid:
     """Samples the potential (``part``: one of the field's ``parts``, e.g. ``"total"``,
     ``"attractive"`` or ``"repulsive"``) and its gradient on ``resolution`` points along the
     longer side of the bounds.
@@ -44,8 +49,13 @@ def potential_grid(world, params: FieldParams = FieldParams(), spec: FieldSpec =
       ((50, 50), (50, 50, 2))
     """
     resolution = integer("potential_grid", "resolution", resolution, 2)
-    field = world if is_field(world) else Field(
-        world if isinstance(world, CompiledWorld) else compile_world(world), params, spec)
+    field = (
+        world
+        if is_field(world)
+        else Field(
+            world if isinstance(world, CompiledWorld) else compile_world(world), params, spec
+        )
+    )
     one_of("potential_grid", "part", part, field.parts)
     cw = field.world
     xmin, ymin, xmax, ymax = (float(v) for v in np.asarray(cw.bounds))
@@ -54,8 +64,10 @@ def potential_grid(world, params: FieldParams = FieldParams(), spec: FieldSpec =
     y = np.linspace(ymin, ymax, max(2, int(round((ymax - ymin) / step)) + 1))
     # The points, the per-obstacle distances and the field's intermediates, value and
     # gradient passes: about 16 arrays of every point per obstacle slot.
-    check_memory(16 * len(x) * len(y) * (cw.n_polygons + cw.n_circles + 4) * cw.bounds.dtype.itemsize,
-                 f"potential_grid: a grid of {len(x)} x {len(y)} points (resolution = {resolution})")
+    check_memory(
+        16 * len(x) * len(y) * (cw.n_polygons + cw.n_circles + 4) * cw.bounds.dtype.itemsize,
+        f"potential_grid: a grid of {len(x)} x {len(y)} points (resolution = {resolution})",
+    )
     q = jnp.stack(jnp.meshgrid(jnp.asarray(x), jnp.asarray(y)), axis=-1).astype(cw.bounds.dtype)
     value, grad = field.value_and_gradient_xy(jnp.moveaxis(q, -1, 0), part)
     grad = jnp.moveaxis(grad, 0, -1)

@@ -63,8 +63,17 @@ from potnav.fields.memory import check_memory
 from potnav.fields.protocol import FieldBase
 from potnav.worlds.checks import fail, positive
 
-__all__ = ["Grid", "GridParams", "GridSpec", "GridField", "harmonic", "wavefront",
-           "GRID_KINDS", "DEFAULT_RESOLUTION", "wavefront_offsets"]
+__all__ = [
+    "Grid",
+    "GridParams",
+    "GridSpec",
+    "GridField",
+    "harmonic",
+    "wavefront",
+    "GRID_KINDS",
+    "DEFAULT_RESOLUTION",
+    "wavefront_offsets",
+]
 
 #: Grid spacing of a grid field by default, metres.
 DEFAULT_RESOLUTION = 0.05
@@ -99,7 +108,7 @@ class GridParams(NamedTuple):
 
     goal_slope: Any = 1.0
 
-    def validate(self, dtype=None) -> "GridParams":
+    def validate(self, dtype=None) -> GridParams:
         v = self.goal_slope
         if not isinstance(v, jax.core.Tracer):
             positive("GridParams", "goal_slope", v, array=True)
@@ -131,8 +140,9 @@ def bilinear(values, origin, spacing, qx, qy):
     return v + (jnp.abs(fx - cx) + jnp.abs(fy - cy)) * spacing
 
 
-@functools.partial(jax.tree_util.register_dataclass, data_fields=["world", "params", "grid"],
-                   meta_fields=["spec"])
+@functools.partial(
+    jax.tree_util.register_dataclass, data_fields=["world", "params", "grid"], meta_fields=["spec"]
+)
 @dataclasses.dataclass(frozen=True)
 class GridField(FieldBase):
     """A harmonic or wavefront field (see the module docstring); build one with
@@ -166,13 +176,12 @@ class GridField(FieldBase):
         d = jnp.where(ok, jnp.sqrt(jnp.where(ok, d2, 1.0)), 0.0)
         return v + self.params.goal_slope * jnp.minimum(d, 2.0 * g.spacing)
 
-    def with_goal(self, goal) -> "GridField":
+    def with_goal(self, goal) -> GridField:
         """The field for another goal: the grid is solved again (a new goal is a new field)."""
         w = self.world
         g = np.asarray(goal, float)
         build = harmonic if self.kind == "harmonic" else wavefront
-        return build(w, resolution=self.spec.resolution, goal=g,
-                     goal_slope=self.params.goal_slope)
+        return build(w, resolution=self.spec.resolution, goal=g, goal_slope=self.params.goal_slope)
 
     @property
     def build_seconds(self) -> float:
@@ -193,8 +202,6 @@ def _nodes(cw: CompiledWorld, resolution):
     return np.array([xmin, ymin]), nx, ny
 
 
-
-
 def _prepare(world, resolution, goal, who, per_node_bytes):
     cw = world if isinstance(world, CompiledWorld) else compile_world(world)
     resolution = positive(who, "resolution", resolution)
@@ -203,11 +210,18 @@ def _prepare(world, resolution, goal, who, per_node_bytes):
     r = float(cw.robot_radius)
     coarsest = min(span / 8.0, max(r, span / 64.0))
     if resolution > coarsest:
-        fail(who, "resolution", f"at most {coarsest:g} m to resolve the robot's passages (the "
-             f"robot radius {r:g} m, and 8 cells across the world)", resolution)
+        fail(
+            who,
+            "resolution",
+            f"at most {coarsest:g} m to resolve the robot's passages (the "
+            f"robot radius {r:g} m, and 8 cells across the world)",
+            resolution,
+        )
     origin, nx, ny = _nodes(cw, resolution)
-    check_memory(per_node_bytes * nx * ny, f"{who}: a grid of {nx} x {ny} nodes "
-                 f"(resolution = {resolution:g} m)")
+    check_memory(
+        per_node_bytes * nx * ny,
+        f"{who}: a grid of {nx} x {ny} nodes (resolution = {resolution:g} m)",
+    )
     goal = np.asarray(cw.goal if goal is None else goal, float)
     if goal.shape != (2,) or not np.all(np.isfinite(goal)):
         fail(who, "goal", "a finite point (x, y)", goal)
@@ -242,10 +256,15 @@ def _clear_segments(cw, xs, ys, a, b):
     dt = cw.bounds.dtype
     for lo in range(0, len(a), SEGMENT_CHUNK):
         sl = np.arange(lo, lo + SEGMENT_CHUNK) % len(a)
-        c = segment_clearance_jit(jnp.asarray(xs[a[sl]], dt), jnp.asarray(ys[a[sl]], dt),
-                                  jnp.asarray(xs[b[sl]], dt), jnp.asarray(ys[b[sl]], dt), cw)
+        c = segment_clearance_jit(
+            jnp.asarray(xs[a[sl]], dt),
+            jnp.asarray(ys[a[sl]], dt),
+            jnp.asarray(xs[b[sl]], dt),
+            jnp.asarray(ys[b[sl]], dt),
+            cw,
+        )
         n = min(SEGMENT_CHUNK, len(a) - lo)
-        out[lo:lo + n] = np.asarray(c)[:n] > 0
+        out[lo : lo + n] = np.asarray(c)[:n] > 0
     return out
 
 
@@ -294,23 +313,34 @@ def _check_connected(who, resolution, reach, X, Y, start, free):
     d = np.where(free, d, np.inf)
     k = np.unravel_index(np.argmin(d), d.shape)
     if not np.isfinite(d[k]) or not reach[k]:
-        fail(who, "resolution", "fine enough that the start's free grid node connects to the "
-             "goal's (no free grid path between them at this spacing: a passage narrower "
-             "than the grid resolves, or none)", resolution)
+        fail(
+            who,
+            "resolution",
+            "fine enough that the start's free grid node connects to the "
+            "goal's (no free grid path between them at this spacing: a passage narrower "
+            "than the grid resolves, or none)",
+            resolution,
+        )
 
 
 def _finish(cw, spec, params, values, origin, resolution, flat, free, t0):
     n_flat = int(np.sum(flat))
     dt = cw.bounds.dtype
-    grid = Grid(values=jnp.asarray(values, dt), origin=jnp.asarray(origin, dt),
-                spacing=jnp.asarray(resolution, dt), flat=jnp.asarray(flat),
-                free=jnp.asarray(free), build_seconds=jnp.asarray(time.perf_counter() - t0, dt),
-                n_flat=jnp.asarray(n_flat, jnp.int32))
+    grid = Grid(
+        values=jnp.asarray(values, dt),
+        origin=jnp.asarray(origin, dt),
+        spacing=jnp.asarray(resolution, dt),
+        flat=jnp.asarray(flat),
+        free=jnp.asarray(free),
+        build_seconds=jnp.asarray(time.perf_counter() - t0, dt),
+        n_flat=jnp.asarray(n_flat, jnp.int32),
+    )
     return GridField(cw, params, grid, spec)
 
 
-def harmonic(world, resolution: float = DEFAULT_RESOLUTION, *, goal=None,
-             goal_slope: float = 1.0) -> GridField:
+def harmonic(
+    world, resolution: float = DEFAULT_RESOLUTION, *, goal=None, goal_slope: float = 1.0
+) -> GridField:
     """The harmonic potential of ``world`` (see the module docstring), built once.
 
     Args:
@@ -339,8 +369,12 @@ def harmonic(world, resolution: float = DEFAULT_RESOLUTION, *, goal=None,
         if len(idx):
             break
     else:
-        fail("harmonic", "resolution", "fine enough that a free grid node within two "
-             "spacings of the goal sees it", h)
+        fail(
+            "harmonic",
+            "resolution",
+            "fine enough that a free grid node within two spacings of the goal sees it",
+            h,
+        )
     d_goal = np.hypot(X.ravel()[idx] - goal[0], Y.ravel()[idx] - goal[1])
     sink = idx[np.argmin(d_goal)]
     flat_free = free.ravel()
@@ -368,9 +402,13 @@ def harmonic(world, resolution: float = DEFAULT_RESOLUTION, *, goal=None,
     m = int(unknown.sum())
     rhs = np.bincount(number[a[src & (b == sink)]], minlength=m).astype(float)
     diag = np.full(m, 4.0)
-    A = scipy.sparse.csc_matrix((np.concatenate([diag, -np.ones(len(r))]),
-                                 (np.concatenate([np.arange(m), r]),
-                                  np.concatenate([np.arange(m), c]))), shape=(m, m))
+    A = scipy.sparse.csc_matrix(
+        (
+            np.concatenate([diag, -np.ones(len(r))]),
+            (np.concatenate([np.arange(m), r]), np.concatenate([np.arange(m), c])),
+        ),
+        shape=(m, m),
+    )
     w_unknown = scipy.sparse.linalg.spsolve(A, rhs) if m else np.zeros(0)
     w = np.zeros(n)
     w[unknown] = w_unknown
@@ -392,21 +430,27 @@ def harmonic(world, resolution: float = DEFAULT_RESOLUTION, *, goal=None,
 def wavefront_offsets(reach: int = 4) -> np.ndarray:
     """The neighbour offsets ``(di, dj)`` of the wavefront's grid: every one with
     ``max(|di|, |dj|) <= reach`` and coprime coordinates (48 for ``reach = 4``)."""
-    out = [(di, dj) for di in range(-reach, reach + 1) for dj in range(-reach, reach + 1)
-           if (di or dj) and math.gcd(di, dj) == 1]
+    out = [
+        (di, dj)
+        for di in range(-reach, reach + 1)
+        for dj in range(-reach, reach + 1)
+        if (di or dj) and math.gcd(di, dj) == 1
+    ]
     return np.asarray(out)
 
 
-def wavefront(world, resolution: float = DEFAULT_RESOLUTION, *, goal=None,
-              goal_slope: float = 1.0) -> GridField:
+def wavefront(
+    world, resolution: float = DEFAULT_RESOLUTION, *, goal=None, goal_slope: float = 1.0
+) -> GridField:
     """The wavefront (NF1) potential of ``world``: the geodesic distance to the goal, metres
     (see the module docstring), built once. Arguments and errors as :func:`harmonic`.
     """
     t0 = time.perf_counter()
     offsets = wavefront_offsets()
     # Per node: every edge's ends, length and test (both directions), the graph.
-    cw, h, origin, nx, ny, X, Y, clear, goal = _prepare(world, resolution, goal, "wavefront",
-                                                      len(offsets) * 80)
+    cw, h, origin, nx, ny, X, Y, clear, goal = _prepare(
+        world, resolution, goal, "wavefront", len(offsets) * 80
+    )
     params = GridParams(goal_slope).validate()
     # The wavefront's free space keeps one spacing from every obstacle: a geodesic hugs the
     # boundary, and descent along it would press the robot against the obstacle there.
@@ -435,15 +479,20 @@ def wavefront(world, resolution: float = DEFAULT_RESOLUTION, *, goal=None,
     seen = _visible(cw, X, Y, idx, goal)
     idx, d = idx[seen], d[seen]
     if len(idx) == 0:
-        fail("wavefront", "resolution", "fine enough that a free grid node within three "
-             "spacings of the goal sees it", h)
+        fail(
+            "wavefront",
+            "resolution",
+            "fine enough that a free grid node within three spacings of the goal sees it",
+            h,
+        )
     rows.append(np.full(len(idx), n))
     cols.append(idx)
     # csgraph drops explicit zeros: a node on the goal gets a tiny positive weight.
     weights.append(np.maximum(d, 1e-12))
     graph = scipy.sparse.csr_matrix(
         (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
-        shape=(n + 1, n + 1))
+        shape=(n + 1, n + 1),
+    )
     dist = scipy.sparse.csgraph.dijkstra(graph, directed=False, indices=n)[:n]
     dist = dist.reshape(ny, nx)
     reach = free & np.isfinite(dist)

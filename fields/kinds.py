@@ -22,15 +22,26 @@ __all__ = ["KINDS", "make_field"]
 KINDS = ("khatib", "gnron", "navigation", "harmonic", "wavefront")
 
 #: The options each kind takes (beyond the world).
-OPTIONS = {"khatib": ("params", "spec"), "gnron": ("params", "spec"),
-           "navigation": ("kappa", "rho_min"), "harmonic": ("resolution", "goal_slope"),
-           "wavefront": ("resolution", "goal_slope")}
+OPTIONS = {
+    "khatib": ("params", "spec"),
+    "gnron": ("params", "spec"),
+    "navigation": ("kappa", "rho_min"),
+    "harmonic": ("resolution", "goal_slope"),
+    "wavefront": ("resolution", "goal_slope"),
+}
 
 
-def make_field(kind: str, world, *, params: FieldParams | None = None,
-               spec: FieldSpec | None = None, kappa: float | None = None,
-               rho_min: float | None = None, resolution: float | None = None,
-               goal_slope: float | None = None):
+def make_field(
+    kind: str,
+    world,
+    *,
+    params: FieldParams | None = None,
+    spec: FieldSpec | None = None,
+    kappa: float | None = None,
+    rho_min: float | None = None,
+    resolution: float | None = None,
+    goal_slope: float | None = None,
+):
     """The field of ``kind`` (one of :data:`KINDS`) on ``world``, with that kind's options;
     an option of another kind is refused, not ignored.
 
@@ -40,13 +51,26 @@ def make_field(kind: str, world, *, params: FieldParams | None = None,
     ``wavefront`` a :class:`fields.GridField` (``resolution`` metres, ``goal_slope``).
     """
     one_of("make_field", "kind", kind, KINDS)
-    given = {k: v for k, v in dict(params=params, spec=spec, kappa=kappa, rho_min=rho_min,
-                                   resolution=resolution, goal_slope=goal_slope).items()
-             if v is not None}
+    given = {
+        k: v
+        for k, v in dict(
+            params=params,
+            spec=spec,
+            kappa=kappa,
+            rho_min=rho_min,
+            resolution=resolution,
+            goal_slope=goal_slope,
+        ).items()
+        if v is not None
+    }
     for name in given:
         if name not in OPTIONS[kind]:
-            fail("make_field", name, f"None for the {kind} field (its options: "
-                 f"{', '.join(OPTIONS[kind])})", given[name])
+            fail(
+                "make_field",
+                name,
+                f"None for the {kind} field (its options: {', '.join(OPTIONS[kind])})",
+                given[name],
+            )
     if kind in ("khatib", "gnron"):
         spec = spec or FieldSpec(repulsive=kind)
         if spec.repulsive != kind:
@@ -54,8 +78,12 @@ def make_field(kind: str, world, *, params: FieldParams | None = None,
         return Field(world, params or FieldParams(), spec)
     if kind == "navigation":
         d = NavigationParams()
-        return navigation_function(world, d.kappa if kappa is None else kappa,
-                                   d.rho_min if rho_min is None else rho_min)
+        return navigation_function(
+            world, d.kappa if kappa is None else kappa, d.rho_min if rho_min is None else rho_min
+        )
     build = harmonic if kind == "harmonic" else wavefront
-    return build(world, DEFAULT_RESOLUTION if resolution is None else resolution,
-                 goal_slope=1.0 if goal_slope is None else goal_slope)
+    return build(
+        world,
+        DEFAULT_RESOLUTION if resolution is None else resolution,
+        goal_slope=1.0 if goal_slope is None else goal_slope,
+    )

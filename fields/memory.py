@@ -8,6 +8,7 @@ refuses what cannot fit, naming the input, instead of failing inside XLA or the 
 from __future__ import annotations
 
 import os
+
 from potnav.worlds.checks import ParameterError
 
 __all__ = ["memory_budget", "check_memory", "format_bytes"]
@@ -21,7 +22,9 @@ def memory_budget() -> int:
         try:
             return max(1, int(float(env)))
         except (ValueError, OverflowError):
-            raise ParameterError(f"POTNAV_MEMORY_BUDGET must be a number of bytes, got {env!r}") from None
+            raise ParameterError(
+                f"POTNAV_MEMORY_BUDGET must be a number of bytes, got {env!r}"
+            ) from None
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
     except (ValueError, OSError, AttributeError):  # not a POSIX system: a modest default
@@ -41,7 +44,12 @@ def check_memory(nbytes: float, what: str) -> None:
     of 16 descents of up to max_steps = 10000000 steps"``)."""
     budget = memory_budget()
     if nbytes > budget:
-        why = ("POTNAV_MEMORY_BUDGET" if os.environ.get("POTNAV_MEMORY_BUDGET")
-               else "half of this machine's memory")
-        raise ParameterError(f"{what} need {format_bytes(nbytes)}, more than the "
-                             f"{format_bytes(budget)} one call may use ({why}); ask for less")
+        why = (
+            "POTNAV_MEMORY_BUDGET"
+            if os.environ.get("POTNAV_MEMORY_BUDGET")
+            else "half of this machine's memory"
+        )
+        raise ParameterError(
+            f"{what} need {format_bytes(nbytes)}, more than the "
+            f"{format_bytes(budget)} one call may use ({why}); ask for less"
+        )

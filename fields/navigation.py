@@ -77,7 +77,13 @@ import numpy as np
 
 from potnav import worlds
 from potnav.fields.compiled import compile_world
-from potnav.fields.distance import disk_distance, expand, obstacle_distances, obstacle_sum, wall_clearances
+from potnav.fields.distance import (
+    disk_distance,
+    expand,
+    obstacle_distances,
+    obstacle_sum,
+    wall_clearances,
+)
 from potnav.fields.protocol import FieldBase
 from potnav.worlds.checks import positive
 
@@ -99,13 +105,15 @@ class NavigationParams(NamedTuple):
     kappa: Any = 4.0
     rho_min: Any = 0.01
 
-    def validate(self, dtype=None) -> "NavigationParams":
+    def validate(self, dtype=None) -> NavigationParams:
         from potnav.fields.potentials import check_representable
+
         for name, v in self._asdict().items():
             if isinstance(v, jax.core.Tracer):
                 return self
-            check_representable("NavigationParams", name,
-                                positive("NavigationParams", name, v, array=True), dtype)
+            check_representable(
+                "NavigationParams", name, positive("NavigationParams", name, v, array=True), dtype
+            )
         return self
 
 
@@ -136,8 +144,9 @@ def log_beta(qx, qy, world, rho_min):
     one, zero = jnp.ones((), qx.dtype), jnp.zeros((), qx.dtype)
     polys = jnp.where(expand(world.poly_mask, nb), _log_obstacle(rp - r, one, zero, rho_min), 0.0)
     big_r = expand(world.circle_radius, nb) + r
-    circles = jnp.where(expand(world.circle_mask, nb),
-                        _log_obstacle(rc - r, 2.0 * big_r, one, rho_min), 0.0)
+    circles = jnp.where(
+        expand(world.circle_mask, nb), _log_obstacle(rc - r, 2.0 * big_r, one, rho_min), 0.0
+    )
     total = obstacle_sum(polys) + obstacle_sum(circles)
     r0 = world.disk[2] - r
     disk = _log_obstacle(disk_distance(qx, qy, world.disk) - r, 2.0 * r0, -one, rho_min)
@@ -155,14 +164,20 @@ def _log_softplus(x):
 def descent_form(x, kappa):
     """:math:`U = -\\log(1 - e^{-s})`, :math:`s = \\mathrm{softplus}(x)/\\kappa`, for
     :math:`x = \\log\\beta - \\kappa\\log\\gamma`: exact for every ``x`` in float32."""
-    ls = _log_softplus(x) - jnp.log(kappa)      # log s, never underflowing
+    ls = _log_softplus(x) - jnp.log(kappa)  # log s, never underflowing
     s = jnp.exp(ls)
     big, mid = s > np.log(2.0), s > 1e-4
     s_big = jnp.where(big, s, 1.0)
     s_mid = jnp.where(mid & ~big, s, 0.5)
-    log_1m = jnp.where(big, jnp.log1p(-jnp.exp(-s_big)),       # 1 - e^-s near 1
-                       jnp.where(mid, jnp.log(-jnp.expm1(-s_mid)),  # moderate s
-                                 ls - 0.5 * s))                # tiny s: log s - s/2
+    log_1m = jnp.where(
+        big,
+        jnp.log1p(-jnp.exp(-s_big)),  # 1 - e^-s near 1
+        jnp.where(
+            mid,
+            jnp.log(-jnp.expm1(-s_mid)),  # moderate s
+            ls - 0.5 * s,
+        ),
+    )  # tiny s: log s - s/2
     return -log_1m
 
 
@@ -185,8 +200,9 @@ def log_phi_terms(qx, qy, world, params):
     return log_beta(qx, qy, world, params.rho_min) - log_beta_goal - params.kappa * log_gamma
 
 
-@functools.partial(jax.tree_util.register_dataclass, data_fields=["world", "params"],
-                   meta_fields=["spec"])
+@functools.partial(
+    jax.tree_util.register_dataclass, data_fields=["world", "params"], meta_fields=["spec"]
+)
 @dataclasses.dataclass(frozen=True)
 class NavigationFunction(FieldBase):
     """A navigation function over a world (see the module docstring); its potential is the
@@ -224,13 +240,16 @@ class NavigationFunction(FieldBase):
             return jnp.exp(-jax.nn.softplus(x) / self.params.kappa)
         return descent_form(x, self.params.kappa)
 
-    def with_goal(self, goal) -> "NavigationFunction":
+    def with_goal(self, goal) -> NavigationFunction:
         """The same field aiming at ``goal`` (traced: no rebuild, no recompilation)."""
         return dataclasses.replace(self, world=self.world._replace(goal=self.checked_goal(goal)))
 
 
-def navigation_function(world, kappa=NavigationParams._field_defaults["kappa"],
-                        rho_min=NavigationParams._field_defaults["rho_min"]) -> NavigationFunction:
+def navigation_function(
+    world,
+    kappa=NavigationParams._field_defaults["kappa"],
+    rho_min=NavigationParams._field_defaults["rho_min"],
+) -> NavigationFunction:
     """The navigation function of ``world`` (a :class:`worlds.World`, a name or a path) with
     exponent ``kappa``: a :class:`NavigationFunction`.
 

@@ -45,14 +45,33 @@ import numpy as np
 from potnav import worlds
 from potnav.fields.compiled import CompiledWorld, compile_world
 from potnav.fields.distance import clearance as distance_clearance
-from potnav.fields.distance import expand, obstacle_distances, obstacle_sum, wall_clearances, workspace_distance
+from potnav.fields.distance import (
+    expand,
+    obstacle_distances,
+    obstacle_sum,
+    wall_clearances,
+    workspace_distance,
+)
 from potnav.fields.forms import ATTRACTIVE_FORMS, REPULSIVE_FORMS
 from potnav.fields.protocol import FieldBase, forward_gradient
 from potnav.worlds.checks import ParameterError, boolean, fail, one_of, positive, show
 
-__all__ = ["FieldParams", "FieldSpec", "Field", "attractive", "repulsive", "potential",
-           "gradient", "clearance", "evaluate_xy", "potential_xy", "gradient_xy", "value_and_gradient_xy", "value_xy", "check_representable"]
-
+__all__ = [
+    "FieldParams",
+    "FieldSpec",
+    "Field",
+    "attractive",
+    "repulsive",
+    "potential",
+    "gradient",
+    "clearance",
+    "evaluate_xy",
+    "potential_xy",
+    "gradient_xy",
+    "value_and_gradient_xy",
+    "value_xy",
+    "check_representable",
+]
 
 
 class FieldParams(NamedTuple):
@@ -75,7 +94,7 @@ class FieldParams(NamedTuple):
     goal_power: Any = 2.0
     rho_min: Any = 0.01
 
-    def validate(self, dtype=None) -> "FieldParams":
+    def validate(self, dtype=None) -> FieldParams:
         """Raises :class:`worlds.ParameterError` naming the first parameter that is not
         positive and finite, or that ``dtype`` (the compute dtype, default JAX's float)
         cannot hold as a normal number (or ``rho_min`` not below ``rho0``). Traced values
@@ -100,9 +119,13 @@ def check_representable(owner: str, name: str, values, dtype=None, zero: bool = 
     info = np.finfo(dtype)
     a = np.abs(np.asarray(values, dtype=float))
     if np.any(a > info.max) or np.any((a < info.tiny) & ~(zero & (a == 0))):
-        fail(owner, name, f"computable in {dtype.name}, whose magnitudes run from {info.tiny:.3g} "
-             f"to {info.max:.3g} (or use float64: jax.config.update('jax_enable_x64', True))",
-             values)
+        fail(
+            owner,
+            name,
+            f"computable in {dtype.name}, whose magnitudes run from {info.tiny:.3g} "
+            f"to {info.max:.3g} (or use float64: jax.config.update('jax_enable_x64', True))",
+            values,
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,8 +158,9 @@ def _repulsive_and_clearance_t(qx, qy, world, params, spec):
         return form.kernel(rho, params, jnp)[0]
 
     pmask, cmask = expand(world.poly_mask, nb), expand(world.circle_mask, nb)
-    total = (obstacle_sum(jnp.where(pmask, kern(rp - r), 0.0))
-             + obstacle_sum(jnp.where(cmask, kern(rc - r), 0.0)))
+    total = obstacle_sum(jnp.where(pmask, kern(rp - r), 0.0)) + obstacle_sum(
+        jnp.where(cmask, kern(rc - r), 0.0)
+    )
     if spec.walls:
         # Each wall is its own term, as each obstacle is: the box's distance (the least of
         # the four) has a gradient that jumps across a corner's diagonal.
@@ -145,8 +169,9 @@ def _repulsive_and_clearance_t(qx, qy, world, params, spec):
     if form.factor is not None:
         total = total * form.factor(qx - world.goal[0], qy - world.goal[1], params, jnp)[0]
     big = jnp.asarray(jnp.inf, rp.dtype)
-    nearest = jnp.minimum(jnp.min(jnp.where(pmask, rp, big), axis=0),
-                          jnp.min(jnp.where(cmask, rc, big), axis=0))
+    nearest = jnp.minimum(
+        jnp.min(jnp.where(pmask, rp, big), axis=0), jnp.min(jnp.where(cmask, rc, big), axis=0)
+    )
     clearance = jnp.minimum(nearest, wall) - r
     return total, clearance
 
@@ -162,6 +187,7 @@ def evaluate_xy(qx, qy, world, params, spec):
     Every entry of ``params`` may be a scalar or an array ``[B]`` (one setting per point),
     which is how a sweep runs as one flat batch. Not jitted: call it inside your own jit.
     """
+
     def total(qx, qy):
         rep, clr = _repulsive_and_clearance_t(qx, qy, world, params, spec)
         return _attractive_t(qx, qy, world, params, spec) + rep, clr
@@ -202,13 +228,12 @@ def value_xy(qx, qy, world, params, spec, part="total"):
     return _attractive_t(qx, qy, world, params, spec) + _repulsive_t(qx, qy, world, params, spec)
 
 
-def _field(world, params, spec) -> "Field":
+def _field(world, params, spec) -> Field:
     # The module's functions are the additive field's protocol calls (fields.protocol).
     return Field(_world(world), params, spec)
 
 
-def potential_xy(qxy, world, params: FieldParams = FieldParams(),
-                 spec: FieldSpec = FieldSpec()):
+def potential_xy(qxy, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec()):
     """:func:`potential` for points laid out coordinates first: ``[2, ...]`` → ``[...]``.
 
     The fast layout for large batches: the batch sits in the arrays' last axis, where XLA
@@ -217,14 +242,14 @@ def potential_xy(qxy, world, params: FieldParams = FieldParams(),
     return _field(world, params, spec).potential_xy(qxy)
 
 
-def gradient_xy(qxy, world, params: FieldParams = FieldParams(),
-                spec: FieldSpec = FieldSpec()):
+def gradient_xy(qxy, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec()):
     """:func:`gradient` for points laid out coordinates first: ``[2, ...]`` → ``[2, ...]``."""
     return _field(world, params, spec).gradient_xy(qxy)
 
 
-def value_and_gradient_xy(qxy, world, params: FieldParams = FieldParams(),
-                          spec: FieldSpec = FieldSpec()):
+def value_and_gradient_xy(
+    qxy, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec()
+):
     """The potential ``[...]`` and its gradient ``[2, ...]`` at ``qxy`` ``[2, ...]``, in one
     pass (what a descent step with a line search wants)."""
     return _field(world, params, spec).value_and_gradient_xy(qxy)
@@ -251,8 +276,13 @@ def repulsive(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = F
     return _field(world, params, spec).potential(q, "repulsive")
 
 
-def gradient(q, world, params: FieldParams = FieldParams(), spec: FieldSpec = FieldSpec(),
-             part: str = "total"):
+def gradient(
+    q,
+    world,
+    params: FieldParams = FieldParams(),
+    spec: FieldSpec = FieldSpec(),
+    part: str = "total",
+):
     """:math:`\\nabla U(q)` by forward-mode differentiation (``[..., 2]`` → ``[..., 2]``); ``part``:
     ``"total"``, ``"attractive"`` or ``"repulsive"``.
 
@@ -277,8 +307,9 @@ def clearance(q, world, walls: bool = True):
     return _clearance(q, _world(world), walls)
 
 
-@functools.partial(jax.tree_util.register_dataclass, data_fields=["world", "params"],
-                   meta_fields=["spec"])
+@functools.partial(
+    jax.tree_util.register_dataclass, data_fields=["world", "params"], meta_fields=["spec"]
+)
 @dataclasses.dataclass(frozen=True)
 class Field(FieldBase):
     """The additive field: attraction plus repulsion (Khatib's, or Ge and Cui's goal-aware
@@ -321,7 +352,7 @@ class Field(FieldBase):
     def value_xy(self, qx, qy, part="total"):
         return value_xy(qx, qy, self.world, self.params, self.spec, part)
 
-    def with_goal(self, goal) -> "Field":
+    def with_goal(self, goal) -> Field:
         """The same field aiming at ``goal`` (traced: no rebuild, no recompilation)."""
         return dataclasses.replace(self, world=self.world._replace(goal=self.checked_goal(goal)))
 

@@ -84,15 +84,17 @@ def _with_nothing(value):
 
 @functools.partial(jax.jit, static_argnames=("part",))
 def _gradient(field, q, part):
-    _, gx, gy, _ = forward_gradient(_with_nothing(lambda x, y: field.value_xy(x, y, part)),
-                                    q[..., 0], q[..., 1])
+    _, gx, gy, _ = forward_gradient(
+        _with_nothing(lambda x, y: field.value_xy(x, y, part)), q[..., 0], q[..., 1]
+    )
     return jnp.stack([gx, gy], -1)
 
 
 @functools.partial(jax.jit, static_argnames=("part",))
 def _value_and_gradient_xy(field, qxy, part):
-    u, gx, gy, _ = forward_gradient(_with_nothing(lambda x, y: field.value_xy(x, y, part)),
-                                    qxy[0], qxy[1])
+    u, gx, gy, _ = forward_gradient(
+        _with_nothing(lambda x, y: field.value_xy(x, y, part)), qxy[0], qxy[1]
+    )
     return u, jnp.stack([gx, gy])
 
 
@@ -134,16 +136,19 @@ class FieldBase:
         try:
             g = np.asarray(goal, dtype=float)
         except (TypeError, ValueError) as e:
-            raise ParameterError(f"{who}: goal must be a finite point (x, y), got "
-                                 f"{show(goal)}") from e
+            raise ParameterError(
+                f"{who}: goal must be a finite point (x, y), got {show(goal)}"
+            ) from e
         if g.shape != (2,) or not np.all(np.isfinite(g)):
             raise ParameterError(f"{who}: goal must be a finite point (x, y), got {show(goal)}")
         g = jnp.asarray(g, self.world.goal.dtype)
         clear = float(self.clearance(g))
         if not clear > 0:
-            raise ParameterError(f"{who}: goal {show(g.tolist())} is not in free space (its "
-                                 f"clearance is {clear:.3g}: outside the workspace, or the robot "
-                                 "would overlap an obstacle or wall there)")
+            raise ParameterError(
+                f"{who}: goal {show(g.tolist())} is not in free space (its "
+                f"clearance is {clear:.3g}: outside the workspace, or the robot "
+                "would overlap an obstacle or wall there)"
+            )
         return g
 
     def validate_params(self, dtype=None):
@@ -156,8 +161,9 @@ class FieldBase:
     def evaluate_xy(self, qx, qy):
         """Potential, gradient ``(gx, gy)`` and clearance at ``(qx, qy)`` (traced arrays
         of one shape): the planners' inner step. Not jitted: call it inside your own jit."""
-        u, gx, gy, _ = forward_gradient(_with_nothing(lambda x, y: self.value_xy(x, y, "total")),
-                                        qx, qy)
+        u, gx, gy, _ = forward_gradient(
+            _with_nothing(lambda x, y: self.value_xy(x, y, "total")), qx, qy
+        )
         clr = clearance(qx, qy, self.world)
         return u, gx, gy, jax.lax.stop_gradient(clr)
 

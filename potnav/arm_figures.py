@@ -10,8 +10,11 @@ from potnav.figures import new
 
 __all__ = ["arm_comparison_figure", "arm_cspace_figure", "arm_animation", "SCHEME_TITLES"]
 
-SCHEME_TITLES = {"non_normalised": "joint space, non-normalised", "normalised": "joint space, normalised",
-                 "task_space": "task space: a straight line"}
+SCHEME_TITLES = {
+    "non_normalised": "joint space, non-normalised",
+    "normalised": "joint space, normalised",
+    "task_space": "task space: a straight line",
+}
 
 
 def _draw_arm(ax, skel, color, alpha=1.0, lw=2.0, planar=True):
@@ -26,8 +29,10 @@ def arm_comparison_figure(arm, schemes):
     """Three panels: the arm at every sample of each scheme and its hand's path, with the
     joint angles of the samples in the legend (degrees), as the notes draw them."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     planar = arm.task == "xy"
     fig = plt.figure(figsize=(15, 5.2))
     colors = plt.get_cmap("viridis")
@@ -51,8 +56,10 @@ def arm_comparison_figure(arm, schemes):
             for lab, f in (("x", ax.set_xlabel), ("y", ax.set_ylabel), ("z", ax.set_zlabel)):
                 f(f"{lab} [{arm.units}]")
         rows = ", ".join("(" + ", ".join(f"{v:.0f}" for v in q) + ")" for q in sc["table"][:, 1:])
-        ax.set_title(f"{SCHEME_TITLES[name]}\n{sc['duration']:.2f} s; joints [deg] at the samples:\n{rows}",
-                     fontsize=7.5)
+        ax.set_title(
+            f"{SCHEME_TITLES[name]}\n{sc['duration']:.2f} s; joints [deg] at the samples:\n{rows}",
+            fontsize=7.5,
+        )
         ax.legend(fontsize=7, loc="lower left")
         if planar:
             ax.grid(alpha=0.3)
@@ -66,20 +73,32 @@ def arm_cspace_figure(world, arm, field, atlas, runs, grid):
     the atlas's critical points and the descents. Right: the arm in its world along each
     descent, and the hand's target."""
     from potnav import plots
+
     plt, fig, axes = new(2, 1, size=5.5)
     ax = axes[0, 0]
     t1, t2 = np.degrees(grid["theta1"]), np.degrees(grid["theta2"])
     u = np.log1p(np.maximum(grid["potential"], 0.0))
     ax.contourf(t1, t2, np.where(grid["free"], u, np.nan), levels=30, cmap="viridis")
     ax.contourf(t1, t2, (~grid["free"]).astype(float), levels=[0.5, 1.5], colors=["#888888"])
-    marks = {"goal": ("*", "gold", 14), "local_minimum": ("X", "red", 9), "saddle": ("^", "white", 6),
-             "maximum": ("v", "white", 6), "stall": ("s", "#8c564b", 7)}
+    marks = {
+        "goal": ("*", "gold", 14),
+        "local_minimum": ("X", "red", 9),
+        "saddle": ("^", "white", 6),
+        "maximum": ("v", "white", 6),
+        "stall": ("s", "#8c564b", 7),
+    }
     for p in atlas.points:
         m, c, s = marks.get(p.kind, ("o", "white", 5))
         ax.plot(*np.degrees(p.position), m, color=c, ms=s, mec="k", mew=0.6)
     for r in runs:
         path = np.degrees(r["path"])
-        ax.plot(path[:, 0], path[:, 1], color=r["color"], lw=2, label=f"{r['status'].lower().replace('_', ' ')}")
+        ax.plot(
+            path[:, 0],
+            path[:, 1],
+            color=r["color"],
+            lw=2,
+            label=f"{r['status'].lower().replace('_', ' ')}",
+        )
         ax.plot(*path[0], "o", color=r["color"], ms=5, mec="k")
     # Descents stopped at a joint stop or against a C-obstacle have no vanishing gradient:
     # the atlas counts them apart, as stalls (squares).
@@ -87,10 +106,13 @@ def arm_cspace_figure(world, arm, field, atlas, runs, grid):
     n_min = len(atlas.of_kind("local_minimum"))
     n_other = len(atlas.of_kind("stall")) - len(at_stop)
     goal = atlas.of_kind("goal")
-    ax.set_title(f"C-space, log(1 + U): {n_min} spurious minima (X), {len(at_stop)} stalls at a joint "
-                 f"stop" + (f", {n_other} other stalls" if n_other else "") + " (squares);\n"
-                 f"grey: a link touches an obstacle; the goal's (*) basin is "
-                 f"{100 * (goal[0].basin_fraction if goal else 0):.0f}% of the free starts", fontsize=9)
+    ax.set_title(
+        f"C-space, log(1 + U): {n_min} spurious minima (X), {len(at_stop)} stalls at a joint "
+        f"stop" + (f", {n_other} other stalls" if n_other else "") + " (squares);\n"
+        f"grey: a link touches an obstacle; the goal's (*) basin is "
+        f"{100 * (goal[0].basin_fraction if goal else 0):.0f}% of the free starts",
+        fontsize=9,
+    )
     ax.set_xlabel("θ1 [deg]")
     ax.set_ylabel("θ2 [deg]")
     ax.legend(fontsize=8, loc="upper right")
@@ -101,7 +123,9 @@ def arm_cspace_figure(world, arm, field, atlas, runs, grid):
     for r in runs:
         sk = r["skeletons"]
         for i in np.unique(np.linspace(0, len(sk) - 1, 12).astype(int)):
-            _draw_arm(ax, sk[i][:, :2], r["color"], alpha=0.25 + 0.75 * i / max(len(sk) - 1, 1), lw=2.5)
+            _draw_arm(
+                ax, sk[i][:, :2], r["color"], alpha=0.25 + 0.75 * i / max(len(sk) - 1, 1), lw=2.5
+            )
     ax.set_title(f"{world.name}: the arm along each descent (later is darker)", fontsize=9)
     fig.tight_layout()
     return fig
@@ -111,9 +135,13 @@ def arm_animation(path, arm, tracks, world=None, frames=60):
     """The motions side by side as an animated GIF at ``path`` (a ``Target``): ``tracks``
     maps a title to ``(t [n], skeletons [n, k, 3])``."""
     from matplotlib.animation import FuncAnimation, PillowWriter
+
     from potnav import plots
+
     planar = arm.task == "xy"
-    plt, fig, axes = new(len(tracks), 1, size=3.6, subplot_kw={} if planar else {"projection": "3d"})
+    plt, fig, axes = new(
+        len(tracks), 1, size=3.6, subplot_kw={} if planar else {"projection": "3d"}
+    )
     lines, data = [], list(tracks.items())
     reach = arm.reach[2]
     c = arm.reach[0]
@@ -124,13 +152,13 @@ def arm_animation(path, arm, tracks, world=None, frames=60):
             ax.set_xlim(c[0] - 1.1 * reach, c[0] + 1.1 * reach)
             ax.set_ylim(c[1] - 1.1 * reach, c[1] + 1.1 * reach)
             ax.set_aspect("equal")
-            ln, = ax.plot([], [], "-o", lw=3, ms=4, color="tab:blue")
-            tr, = ax.plot([], [], color="tab:red", lw=1)
+            (ln,) = ax.plot([], [], "-o", lw=3, ms=4, color="tab:blue")
+            (tr,) = ax.plot([], [], color="tab:red", lw=1)
         else:
             for f, k in ((ax.set_xlim, 0), (ax.set_ylim, 1), (ax.set_zlim, 2)):
                 f(c[k] - reach, c[k] + reach)
-            ln, = ax.plot([], [], [], "-o", lw=3, ms=4, color="tab:blue")
-            tr, = ax.plot([], [], [], color="tab:red", lw=1)
+            (ln,) = ax.plot([], [], [], "-o", lw=3, ms=4, color="tab:blue")
+            (tr,) = ax.plot([], [], [], color="tab:red", lw=1)
         ax.set_title(title, fontsize=8)
         lines.append((ln, tr))
     idx = np.linspace(0, 1, frames)
@@ -149,6 +177,8 @@ def arm_animation(path, arm, tracks, world=None, frames=60):
             out += [ln, tr]
         return out
 
-    FuncAnimation(fig, frame, frames=frames, blit=False).save(path.staged, writer=PillowWriter(fps=12), dpi=60)
+    FuncAnimation(fig, frame, frames=frames, blit=False).save(
+        path.staged, writer=PillowWriter(fps=12), dpi=60
+    )
     plt.close(fig)
     return str(path)

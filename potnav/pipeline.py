@@ -24,28 +24,78 @@ wavefront, metres); ``params`` and ``spec`` belong to the additive kinds only.
 
 from potnav.jobs.arm import ARM_CONFIG, ARM_DESCENT, ARM_EXAMPLES, arm, arm_cspace
 from potnav.jobs.common import (
-    MAX_SAMPLES, START_MARGIN, build_field, load_world, random_starts, worlds_table,
+    MAX_SAMPLES,
+    START_MARGIN,
+    build_field,
+    load_world,
+    random_starts,
+    worlds_table,
 )
 from potnav.jobs.compare import COMPARE_CONFIG, COMPARE_DESCENT, compare, kappa_sweep
 from potnav.jobs.demo import DEMO_FIGURES, demo
 from potnav.jobs.learn import POLICY_OPTIONS, evaluate, train
-from potnav.jobs.planners import (
-    JAX_PLANNERS, PLANNERS, RANDOM_WORLDS, TIME_BUDGET, compare_planners, compare_worlds,
-)
 from potnav.jobs.plan import (
-    FAILURES, STYLES, SWEEP_INFLUENCES, SWEEP_KAPPAS, SWEEP_STEP_SIZES, Timing, field, minima,
-    plan, run, sweep,
+    FAILURES,
+    STYLES,
+    SWEEP_INFLUENCES,
+    SWEEP_KAPPAS,
+    SWEEP_STEP_SIZES,
+    Timing,
+    field,
+    minima,
+    plan,
+    run,
+    sweep,
+)
+from potnav.jobs.planners import (
+    JAX_PLANNERS,
+    PLANNERS,
+    RANDOM_WORLDS,
+    TIME_BUDGET,
+    compare_planners,
+    compare_worlds,
 )
 
 __all__ = [
     # the jobs, in the order of the CLI's commands
-    "worlds_table", "field", "plan", "run", "sweep", "minima", "compare", "kappa_sweep",
-    "compare_planners", "compare_worlds", "train", "evaluate", "arm", "arm_cspace", "demo",
+    "worlds_table",
+    "field",
+    "plan",
+    "run",
+    "sweep",
+    "minima",
+    "compare",
+    "kappa_sweep",
+    "compare_planners",
+    "compare_worlds",
+    "train",
+    "evaluate",
+    "arm",
+    "arm_cspace",
+    "demo",
     # their settings and defaults
-    "JOBS", "Timing", "load_world", "random_starts", "build_field", "MAX_SAMPLES",
-    "START_MARGIN", "STYLES", "FAILURES", "SWEEP_STEP_SIZES", "SWEEP_INFLUENCES",
-    "SWEEP_KAPPAS", "COMPARE_DESCENT", "COMPARE_CONFIG", "DEMO_FIGURES", "POLICY_OPTIONS",
-    "PLANNERS", "JAX_PLANNERS", "TIME_BUDGET", "RANDOM_WORLDS", "ARM_EXAMPLES", "ARM_DESCENT",
+    "JOBS",
+    "Timing",
+    "load_world",
+    "random_starts",
+    "build_field",
+    "MAX_SAMPLES",
+    "START_MARGIN",
+    "STYLES",
+    "FAILURES",
+    "SWEEP_STEP_SIZES",
+    "SWEEP_INFLUENCES",
+    "SWEEP_KAPPAS",
+    "COMPARE_DESCENT",
+    "COMPARE_CONFIG",
+    "DEMO_FIGURES",
+    "POLICY_OPTIONS",
+    "PLANNERS",
+    "JAX_PLANNERS",
+    "TIME_BUDGET",
+    "RANDOM_WORLDS",
+    "ARM_EXAMPLES",
+    "ARM_DESCENT",
     "ARM_CONFIG",
 ]
 

@@ -7,13 +7,29 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["draw_world", "draw_field", "draw_heatmap", "draw_paths", "draw_basins",
-           "draw_critical_points", "draw_trajectory", "draw_sweep", "draw_execution", "COLORS",
-           "OUTCOME_COLORS", "CRITICAL_MARKERS"]
+__all__ = [
+    "draw_world",
+    "draw_field",
+    "draw_heatmap",
+    "draw_paths",
+    "draw_basins",
+    "draw_critical_points",
+    "draw_trajectory",
+    "draw_sweep",
+    "draw_execution",
+    "COLORS",
+    "OUTCOME_COLORS",
+    "CRITICAL_MARKERS",
+]
 
 #: One colour per thing, the same in every figure.
-COLORS = {"obstacle": "#4a4a4a", "influence": "#f2b880", "start": "#1f77b4", "goal": "#2ca02c",
-          "wall": "#222222"}
+COLORS = {
+    "obstacle": "#4a4a4a",
+    "influence": "#f2b880",
+    "start": "#1f77b4",
+    "goal": "#2ca02c",
+    "wall": "#222222",
+}
 
 
 def draw_world(ax, world, *, influence: float | None = None, label: bool = True):
@@ -37,33 +53,56 @@ def draw_world(ax, world, *, influence: float | None = None, label: bool = True)
     artists = []
     xmin, ymin, xmax, ymax = world.bounds
     if world.workspace is None:
-        artists += ax.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin],
-                           color=COLORS["wall"], lw=1.5)
+        artists += ax.plot(
+            [xmin, xmax, xmax, xmin, xmin],
+            [ymin, ymin, ymax, ymax, ymin],
+            color=COLORS["wall"],
+            lw=1.5,
+        )
     else:  # a disk workspace: its circle is the wall, the corners of the box are outside
         import shapely
+
         (cx, cy), r0 = world.workspace.center, world.workspace.radius
         pad = 0.02 * r0
         outside = shapely.box(xmin - pad, ymin - pad, xmax + pad, ymax + pad).difference(
-            Point(cx, cy).buffer(r0, quad_segs=64))
+            Point(cx, cy).buffer(r0, quad_segs=64)
+        )
         for g in getattr(outside, "geoms", [outside]):
             artists.append(patch(g, facecolor=COLORS["obstacle"], edgecolor="none", alpha=0.6))
-        artists.append(ax.add_patch(CirclePatch((cx, cy), r0, facecolor="none",
-                                                edgecolor=COLORS["wall"], lw=1.5)))
+        artists.append(
+            ax.add_patch(
+                CirclePatch((cx, cy), r0, facecolor="none", edgecolor=COLORS["wall"], lw=1.5)
+            )
+        )
 
     for o in world.obstacles:
         if influence:
-            band = (Point(o.shape.center).buffer(o.shape.radius + world.robot_radius + influence)
-                    if o.is_circle else o.shape.buffer(world.robot_radius + influence))
+            band = (
+                Point(o.shape.center).buffer(o.shape.radius + world.robot_radius + influence)
+                if o.is_circle
+                else o.shape.buffer(world.robot_radius + influence)
+            )
             for g in getattr(band, "geoms", [band]):
-                artists.append(patch(g, facecolor=COLORS["influence"], edgecolor="none", alpha=0.35))
+                artists.append(
+                    patch(g, facecolor=COLORS["influence"], edgecolor="none", alpha=0.35)
+                )
     for o in world.obstacles:
         if o.is_circle:
-            artists.append(ax.add_patch(CirclePatch(o.shape.center, o.shape.radius,
-                                                    facecolor=COLORS["obstacle"], edgecolor="k")))
+            artists.append(
+                ax.add_patch(
+                    CirclePatch(
+                        o.shape.center, o.shape.radius, facecolor=COLORS["obstacle"], edgecolor="k"
+                    )
+                )
+            )
         else:
             artists.append(patch(o.shape, facecolor=COLORS["obstacle"], edgecolor="k"))
-    artists += ax.plot(*world.start, "o", color=COLORS["start"], ms=8, label="start" if label else None)
-    artists += ax.plot(*world.goal, "*", color=COLORS["goal"], ms=14, label="goal" if label else None)
+    artists += ax.plot(
+        *world.start, "o", color=COLORS["start"], ms=8, label="start" if label else None
+    )
+    artists += ax.plot(
+        *world.goal, "*", color=COLORS["goal"], ms=14, label="goal" if label else None
+    )
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
     ax.set_aspect("equal")
@@ -86,27 +125,52 @@ def draw_field(ax, grid, *, levels: int = 30, quiver: int = 25, cap: float | Non
         sy = max(1, len(grid.y) // quiver)
         g = -np.asarray(grid.gradient)[::sy, ::sx]
         n = np.linalg.norm(g, axis=-1, keepdims=True)
-        g = np.where(n > 0, g / np.where(n > 0, n, 1), 0)  # directions only: magnitudes span decades
-        qv = ax.quiver(grid.x[::sx], grid.y[::sy], g[..., 0], g[..., 1], color="white",
-                       alpha=0.6, scale=quiver * 1.4, width=0.002)
+        g = np.where(
+            n > 0, g / np.where(n > 0, n, 1), 0
+        )  # directions only: magnitudes span decades
+        qv = ax.quiver(
+            grid.x[::sx],
+            grid.y[::sy],
+            g[..., 0],
+            g[..., 1],
+            color="white",
+            alpha=0.6,
+            scale=quiver * 1.4,
+            width=0.002,
+        )
     return cs, qv
 
 
 #: The outcome of a descent, the same colour in every figure (by ``navigation.Status`` name).
-OUTCOME_COLORS = {"REACHED": "#2ca02c", "LOCAL_MINIMUM": "#d62728", "OSCILLATION": "#ff7f0e",
-                  "COLLISION": "#9467bd", "MAX_STEPS": "#7f7f7f", "DIVERGED": "#8c564b"}
+OUTCOME_COLORS = {
+    "REACHED": "#2ca02c",
+    "LOCAL_MINIMUM": "#d62728",
+    "OSCILLATION": "#ff7f0e",
+    "COLLISION": "#9467bd",
+    "MAX_STEPS": "#7f7f7f",
+    "DIVERGED": "#8c564b",
+}
 #: Critical points of the minima atlas.
-CRITICAL_MARKERS = {"goal": ("*", COLORS["goal"]), "local_minimum": ("X", "#d62728"),
-                    "saddle": ("P", "#ff7f0e"), "maximum": ("^", "#9467bd"),
-                    "stall": ("s", "#8c564b")}
+CRITICAL_MARKERS = {
+    "goal": ("*", COLORS["goal"]),
+    "local_minimum": ("X", "#d62728"),
+    "saddle": ("P", "#ff7f0e"),
+    "maximum": ("^", "#9467bd"),
+    "stall": ("s", "#8c564b"),
+}
 
 
 def draw_heatmap(ax, grid, *, cap: float | None = None):
     """The potential as an image (log colours, capped like :func:`draw_field`)."""
     v = np.asarray(grid.value, float)
     cap = float(np.percentile(v, 95)) if cap is None else cap
-    return ax.imshow(np.log1p(np.minimum(v, cap)), origin="lower", cmap="viridis",
-                     extent=(grid.x[0], grid.x[-1], grid.y[0], grid.y[-1]), aspect="equal")
+    return ax.imshow(
+        np.log1p(np.minimum(v, cap)),
+        origin="lower",
+        cmap="viridis",
+        extent=(grid.x[0], grid.x[-1], grid.y[0], grid.y[-1]),
+        aspect="equal",
+    )
 
 
 def draw_paths(ax, paths, statuses, *, lw: float = 1.2, legend: bool = True):
@@ -133,16 +197,33 @@ def draw_basins(ax, atlas, *, alpha: float = 0.45):
     x, y = atlas.grid
     # Starts inside obstacles are masked (transparent); -1 (no basin) is grey.
     labels = np.ma.masked_where(~atlas.free, atlas.labels.astype(float))
-    palette = ["#a6cee3", "#fb9a99", "#fdbf6f", "#cab2d6", "#b2df8a", "#ffff99", "#1f78b4",
-               "#e31a1c"]
+    palette = [
+        "#a6cee3",
+        "#fb9a99",
+        "#fdbf6f",
+        "#cab2d6",
+        "#b2df8a",
+        "#ffff99",
+        "#1f78b4",
+        "#e31a1c",
+    ]
     n = max(len(atlas.points), 1)
-    cmap = ListedColormap(["#bbbbbb"] + [palette[i % len(palette)] for i in range(n)]
-                          ).with_extremes(bad=(0, 0, 0, 0))
+    cmap = ListedColormap(
+        ["#bbbbbb"] + [palette[i % len(palette)] for i in range(n)]
+    ).with_extremes(bad=(0, 0, 0, 0))
     dx, dy = (x[1] - x[0]) / 2, (y[1] - y[0]) / 2
     # Above the field's contours (zorder 1), below the obstacles and the paths.
-    im = ax.imshow(labels + 1, origin="lower", cmap=cmap, vmin=-0.5, vmax=n + 0.5, alpha=alpha,
-                   extent=(x[0] - dx, x[-1] + dx, y[0] - dy, y[-1] + dy), interpolation="nearest",
-                   zorder=1.05)
+    im = ax.imshow(
+        labels + 1,
+        origin="lower",
+        cmap=cmap,
+        vmin=-0.5,
+        vmax=n + 0.5,
+        alpha=alpha,
+        extent=(x[0] - dx, x[-1] + dx, y[0] - dy, y[-1] + dy),
+        interpolation="nearest",
+        zorder=1.05,
+    )
     draw_critical_points(ax, atlas.points)
     return im
 
@@ -171,9 +252,9 @@ def draw_trajectory(axes, trajectory, *, n: int = 1000, labels=("x", "y")):
     t = np.linspace(0.0, max(trajectory.duration, 1e-9), n)
     s = trajectory.sample(t)
     lines = []
-    for ax, values, what, unit in zip(axes, (s.q, s.qd, s.qdd),
-                                      ("position", "velocity", "acceleration"),
-                                      ("m", "m/s", "m/s²")):
+    for ax, values, what, unit in zip(
+        axes, (s.q, s.qd, s.qdd), ("position", "velocity", "acceleration"), ("m", "m/s", "m/s²")
+    ):
         for k in range(values.shape[1]):
             lines += ax.plot(t, values[:, k], lw=1.2, label=labels[k] if k < len(labels) else None)
         ax.set_ylabel(f"{what} [{unit}]")
@@ -183,18 +264,32 @@ def draw_trajectory(axes, trajectory, *, n: int = 1000, labels=("x", "y")):
     return lines
 
 
-def draw_sweep(ax, result, values, *, title: str, cmap: str = "viridis", vmin=None, vmax=None,
-               fmt: str = "{:.2f}"):
+def draw_sweep(
+    ax,
+    result,
+    values,
+    *,
+    title: str,
+    cmap: str = "viridis",
+    vmin=None,
+    vmax=None,
+    fmt: str = "{:.2f}",
+):
     """A heat map of ``values`` ``[S, I]`` over a sweep's step size (rows) and influence
     distance (columns), each cell annotated; NaN cells (nothing to measure) left blank."""
     v = np.asarray(values, float)
     im = ax.imshow(v, origin="lower", cmap=cmap, vmin=vmin, vmax=vmax, aspect="auto")
-    ax.set_xticks(range(len(result.values)), [f"{r:.3g}" for r in result.values],
-                  rotation=45, fontsize=7)
-    ax.set_yticks(range(len(result.step_sizes)), [f"{s:.3g}" for s in result.step_sizes],
-                  fontsize=7)
-    ax.set_xlabel({"rho0": "influence distance ρ0 [m]", "kappa": "κ"}.get(
-        getattr(result, "parameter", "rho0"), "(no field parameter)"))
+    ax.set_xticks(
+        range(len(result.values)), [f"{r:.3g}" for r in result.values], rotation=45, fontsize=7
+    )
+    ax.set_yticks(
+        range(len(result.step_sizes)), [f"{s:.3g}" for s in result.step_sizes], fontsize=7
+    )
+    ax.set_xlabel(
+        {"rho0": "influence distance ρ0 [m]", "kappa": "κ"}.get(
+            getattr(result, "parameter", "rho0"), "(no field parameter)"
+        )
+    )
     ax.set_ylabel("step size [m]")
     ax.set_title(title, fontsize=9)
     if v.size <= 144:
@@ -202,8 +297,15 @@ def draw_sweep(ax, result, values, *, title: str, cmap: str = "viridis", vmin=No
             if np.isfinite(x):
                 r, g, b, _ = im.cmap(im.norm(x))
                 dark = 0.299 * r + 0.587 * g + 0.114 * b < 0.5  # white text on dark cells
-                ax.text(j, i, fmt.format(x), ha="center", va="center", fontsize=6,
-                        color="white" if dark else "black")
+                ax.text(
+                    j,
+                    i,
+                    fmt.format(x),
+                    ha="center",
+                    va="center",
+                    fontsize=6,
+                    color="white" if dark else "black",
+                )
     return im
 
 

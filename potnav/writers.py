@@ -49,7 +49,9 @@ class Output:
                     break
                 p = p.parent
             if p.exists() and not p.is_dir():
-                raise ParameterError(f"cannot use output folder {path!r}: {str(p)!r} is not a folder")
+                raise ParameterError(
+                    f"cannot use output folder {path!r}: {str(p)!r} is not a folder"
+                )
             for d in reversed(missing):
                 d.mkdir()
                 self._made.append(d)
@@ -97,7 +99,7 @@ class Output:
             except OSError:
                 break
 
-    def __enter__(self) -> "Output":
+    def __enter__(self) -> Output:
         return self
 
     def __exit__(self, kind, value, tb) -> None:
@@ -145,6 +147,7 @@ def write_json(path: Target, summary) -> str:
 def save_figure(fig, out: Output, stem: str, svg: bool = False, dpi: int = 100) -> list[str]:
     """``stem.png`` (and ``stem.svg``) in ``out``; closes the figure."""
     import matplotlib.pyplot as plt
+
     files = []
     for ext in ["png"] + (["svg"] if svg else []):
         path = out / f"{stem}.{ext}"

@@ -39,5 +39,7 @@ def reference_distances(world: worlds.World, q: np.ndarray):
 def random_worlds():
     """100 seeded random worlds of every obstacle kind (0 to 12 obstacles each)."""
     rng = np.random.default_rng(12345)
-    return [worlds.random_world(int(s), int(rng.integers(0, 13)), kinds=RANDOM_KINDS, gap=0.15)
-            for s in rng.integers(0, 2**31 - 1, size=100)]
+    return [
+        worlds.random_world(int(s), int(rng.integers(0, 13)), kinds=RANDOM_KINDS, gap=0.15)
+        for s in rng.integers(0, 2**31 - 1, size=100)
+    ]

@@ -8,9 +8,7 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString
 
-from potnav import arms
-from potnav import fields
-from potnav import navigation
+from potnav import arms, fields, navigation
 from potnav.navigation import Status
 from potnav.worlds.checks import ParameterError
 
@@ -27,8 +25,13 @@ def scene():
 def _link_clearance(w, arm, q, radius):
     pts = arms.joint_origins(arm, q)[:3, :2]
     line = LineString(pts)
-    return min(line.distance(o.shape.to_shapely(quad_segs=256) if o.is_circle else o.shape)
-               for o in w.obstacles) - radius
+    return (
+        min(
+            line.distance(o.shape.to_shapely(quad_segs=256) if o.is_circle else o.shape)
+            for o in w.obstacles
+        )
+        - radius
+    )
 
 
 def test_gradient_is_the_sum_of_control_point_jacobians():
@@ -85,7 +88,10 @@ def test_safeguarded_descent_keeps_every_link_clear(scene):
     lo, hi = arm.qlim.T
     qs = lo + (hi - lo) * rng.random((400, 2))
     qs = qs[np.asarray(f.clearance(qs)) > 0][:96]
-    for cfg, dp in ((ARMIJO, DESCENT), (navigation.DescentConfig(max_steps=1500), DESCENT._replace(step_size=2.0))):
+    for cfg, dp in (
+        (ARMIJO, DESCENT),
+        (navigation.DescentConfig(max_steps=1500), DESCENT._replace(step_size=2.0)),
+    ):
         run = navigation.descend_batch(f, qs, dp, cfg)
         assert not np.any(np.asarray(run.status) == Status.COLLISION)
         for b in range(0, len(qs), 8):
@@ -100,29 +106,41 @@ def test_the_arm_world_has_a_spurious_minimum_and_a_descent_that_reaches(scene):
     stuck = navigation.descend(f, start, DESCENT, ARMIJO)
     assert stuck.outcome == Status.LOCAL_MINIMUM
     q = stuck.path[int(stuck.n_steps)]
-    assert np.linalg.norm(np.asarray(f.gradient(q[None]))) < 0.05   # a critical point, near the post
+    assert np.linalg.norm(np.asarray(f.gradient(q[None]))) < 0.05  # a critical point, near the post
     assert _link_clearance(w, arm, q, f.spec.radius) < 0.3
     reach = navigation.descend(f, (0.0, -0.3), DESCENT, ARMIJO)
     assert reach.outcome == Status.REACHED
     hand = arms.end_pose(arm, reach.path[int(reach.n_steps)])[:2, 3]
     assert np.linalg.norm(hand - np.asarray(w.goal)) < 0.05
-    atlas = navigation.find_minima(f, resolution=21, params=DESCENT,
-                                   config=navigation.DescentConfig(max_steps=3000, method="armijo", record_path=False))
+    atlas = navigation.find_minima(
+        f,
+        resolution=21,
+        params=DESCENT,
+        config=navigation.DescentConfig(max_steps=3000, method="armijo", record_path=False),
+    )
     kinds = [p.kind for p in atlas.points]
     assert "goal" in kinds and "local_minimum" in kinds
     # Descents stopped at the elbow's stop have a gradient there: stalls at a joint stop,
     # not saddles (issue 28); the two spurious minima have a vanishing one.
     assert "saddle" not in kinds and {p.against for p in atlas.of_kind("stall")} == {"joint_stop"}
-    assert all(p.gradient_norm <= 1e-3 * atlas.gradient_scale for p in atlas.of_kind("local_minimum"))
+    assert all(
+        p.gradient_norm <= 1e-3 * atlas.gradient_scale for p in atlas.of_kind("local_minimum")
+    )
     assert 0.2 < atlas.of_kind("goal")[0].basin_fraction < 0.8
-    assert not atlas.free.all()   # the post's C-obstacle
+    assert not atlas.free.all()  # the post's C-obstacle
 
 
 def test_a_sweep_runs_on_the_arm_field(scene):
     _, arm, start, f = scene
     starts = np.array([start, (0.0, -0.3), (-1.0, -1.0)])
-    res = navigation.sweep(f, starts, [0.2, 0.5], [0.2, 0.4], navigation.DescentConfig(max_steps=1500, method="armijo"),
-                           params=DESCENT)
+    res = navigation.sweep(
+        f,
+        starts,
+        [0.2, 0.5],
+        [0.2, 0.4],
+        navigation.DescentConfig(max_steps=1500, method="armijo"),
+        params=DESCENT,
+    )
     assert res.status.shape == (2, 2, 3)
     assert np.all(res.status[:, :, 1] == Status.REACHED)
 
@@ -131,7 +149,9 @@ def test_bad_input(scene):
     w, arm, start, f = scene
     with pytest.raises(ParameterError, match="two joints"):
         arms.arm_field(w, arms.lab_arm(), start=(0, 0, 0))
-    with pytest.raises(ParameterError, match="start must be a configuration within the joint limits"):
+    with pytest.raises(
+        ParameterError, match="start must be a configuration within the joint limits"
+    ):
         arms.arm_field(w, arm, start=(4.0, 0.0))
     with pytest.raises(ParameterError, match="two configurations"):
         arms.arm_field("open", arms.planar_2r(4.0, 3.0, base=(5.0, 5.0)), start=(0.0, 0.5))
@@ -145,11 +165,16 @@ def test_the_existing_plots_draw_the_arm_field(scene, tmp_path):
     """The field protocol carries the C-space field into potnav's own figures unchanged."""
     from potnav import figures
     from potnav.writers import Output, save_figure
+
     _, arm, start, f = scene
-    atlas = navigation.find_minima(f, resolution=9, params=DESCENT,
-                                   config=navigation.DescentConfig(max_steps=3000, method="armijo", record_path=False))
+    atlas = navigation.find_minima(
+        f,
+        resolution=9,
+        params=DESCENT,
+        config=navigation.DescentConfig(max_steps=3000, method="armijo", record_path=False),
+    )
     cw = f.cspace_world
-    np.testing.assert_allclose(cw.bounds, arm.qlim.T.ravel(), atol=1e-6)    # float32 rounding
+    np.testing.assert_allclose(cw.bounds, arm.qlim.T.ravel(), atol=1e-6)  # float32 rounding
     np.testing.assert_allclose(cw.goal, np.asarray(f.goal, float))
     grid = fields.potential_grid(f, resolution=40)
     assert np.all(np.isfinite(grid.value)) and np.all(np.isfinite(grid.gradient))

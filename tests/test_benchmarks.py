@@ -5,9 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from potnav import fields
-from potnav import worlds
 from benchmarks.numpy_field import NumpyField
+from potnav import fields, worlds
 
 
 def test_numpy_baseline_equals_the_jax_field_on_cluttered():
@@ -27,8 +26,8 @@ def test_the_env_benchmarks_raw_pymunk_loop_is_the_envs_physics():
     # benchmarks/env.py compares the env with a bare loop over the same space: both must
     # drive the robot along the same path, bit for bit, or the ratio would mean nothing.
     from benchmarks.env import actions, raw_pymunk
-
     from potnav import envs
+
     acts = actions(600, seed=3)
     robot = envs.PointRobot("maze")
     raw_pymunk(robot, acts)()

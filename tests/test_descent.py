@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 import shapely
 
-from potnav import fields
+from potnav import fields, worlds
 from potnav import navigation as nav
-from potnav import worlds
 from potnav.navigation import DescentConfig, DescentParams, Status
 from tests.conftest import RANDOM_KINDS
 
@@ -22,16 +21,21 @@ def bowl():
     """The textbook quadratic bowl: no obstacles, bounds far away, walls that do not repel."""
     w = worlds.World("bowl", (-1e5, -1e5, 1e5, 1e5), (3.0, -2.0), (0.5, 0.25))
     with jax.enable_x64(True):
-        return fields.Field(w, fields.FieldParams(zeta=2.0),
-                            fields.FieldSpec(attractive="quadratic", walls=False))
+        return fields.Field(
+            w, fields.FieldParams(zeta=2.0), fields.FieldSpec(attractive="quadratic", walls=False)
+        )
 
 
 @pytest.mark.parametrize("gamma", [0.05, 0.3, 0.45, 0.7])
 def test_fixed_step_on_the_bowl_is_the_closed_form(bowl, gamma):
     """q_k = g + (1 - gamma zeta)^k (q_0 - g), float64, to 1e-12 relative."""
     with jax.enable_x64(True):
-        r = nav.descend(bowl, [3.0, -2.0], DescentParams(step_size=gamma, **STRICT),
-                        DescentConfig(max_steps=60, safeguard=False))
+        r = nav.descend(
+            bowl,
+            [3.0, -2.0],
+            DescentParams(step_size=gamma, **STRICT),
+            DescentConfig(max_steps=60, safeguard=False),
+        )
     k = np.arange(61)[:, None]
     g, q0 = np.array([0.5, 0.25]), np.array([3.0, -2.0])
     expect = g + (1 - gamma * 2.0) ** k * (q0 - g)
@@ -41,8 +45,12 @@ def test_fixed_step_on_the_bowl_is_the_closed_form(bowl, gamma):
 
 def test_bowl_diverges_for_gamma_zeta_above_2_and_says_so(bowl):
     with jax.enable_x64(True):
-        r = nav.descend(bowl, [3.0, -2.0], DescentParams(step_size=1.25, **STRICT),
-                        DescentConfig(max_steps=500, safeguard=False))
+        r = nav.descend(
+            bowl,
+            [3.0, -2.0],
+            DescentParams(step_size=1.25, **STRICT),
+            DescentConfig(max_steps=500, safeguard=False),
+        )
     assert r.outcome == Status.DIVERGED
     path = np.asarray(r.path)
     assert np.isfinite(path).all() and np.isfinite(float(r.final_potential))
@@ -57,16 +65,27 @@ def test_bowl_diverges_for_gamma_zeta_above_2_and_says_so(bowl):
 
 def test_bowl_at_gamma_zeta_exactly_2_oscillates_with_period_2(bowl):
     with jax.enable_x64(True):
-        r = nav.descend(bowl, [3.0, -2.0], DescentParams(step_size=1.0, **STRICT),
-                        DescentConfig(max_steps=500, safeguard=False))
+        r = nav.descend(
+            bowl,
+            [3.0, -2.0],
+            DescentParams(step_size=1.0, **STRICT),
+            DescentConfig(max_steps=500, safeguard=False),
+        )
     assert r.outcome == Status.OSCILLATION and int(r.oscillation_period) == 2
 
 
 @pytest.fixture(scope="module")
 def thin_wall():
-    w = worlds.from_dict({"name": "thin", "bounds": [0, 0, 10, 10], "robot_radius": 0.05,
-                          "start": [3.0, 5.0], "goal": [8.0, 5.0],
-                          "obstacles": [{"id": "wall", "polygon": [[5, 2], [5.05, 2], [5.05, 8], [5, 8]]}]})
+    w = worlds.from_dict(
+        {
+            "name": "thin",
+            "bounds": [0, 0, 10, 10],
+            "robot_radius": 0.05,
+            "start": [3.0, 5.0],
+            "goal": [8.0, 5.0],
+            "obstacles": [{"id": "wall", "polygon": [[5, 2], [5.05, 2], [5.05, 8], [5, 8]]}],
+        }
+    )
     return fields.Field(w)
 
 
@@ -80,8 +99,12 @@ def test_a_step_that_jumps_a_thin_wall_is_a_collision(thin_wall):
     end = np.asarray(r.final_position)
     assert float(thin_wall.clearance(end)) > 0 and float(r.min_clearance) <= 0
     # With the safeguard on, the same steps never cross.
-    safe = nav.descend(thin_wall, [3.0, 5.0], DescentParams(step_size=2.5),
-                       DescentConfig(method="normalised", max_steps=50))
+    safe = nav.descend(
+        thin_wall,
+        [3.0, 5.0],
+        DescentParams(step_size=2.5),
+        DescentConfig(method="normalised", max_steps=50),
+    )
     assert safe.outcome != Status.COLLISION and float(safe.min_clearance) > 0
 
 
@@ -103,29 +126,38 @@ def _independent_min_clearance(w: worlds.World, path: np.ndarray) -> float:
         if o.is_circle:
             d = min(d, shapely.distance(shapely.Point(o.shape.center), line) - o.shape.radius)
         else:
-            d = min(d, -1.0 if shapely.intersects(o.shape, line) else shapely.distance(o.shape, line))
+            d = min(
+                d, -1.0 if shapely.intersects(o.shape, line) else shapely.distance(o.shape, line)
+            )
     xmin, ymin, xmax, ymax = w.bounds
     d = min(d, np.min([path[:, 0] - xmin, xmax - path[:, 0], path[:, 1] - ymin, ymax - path[:, 1]]))
     return d - w.robot_radius
 
 
-@pytest.mark.parametrize("method", [m if m == "fixed" else
-                                    pytest.param(m, marks=pytest.mark.slow) for m in nav.METHODS])
+@pytest.mark.parametrize(
+    "method", [m if m == "fixed" else pytest.param(m, marks=pytest.mark.slow) for m in nav.METHODS]
+)
 def test_safeguarded_descent_never_touches_an_obstacle_on_random_worlds(method):
     """500 seeded random worlds and starts (125 per method), large and small steps: every
     point and every segment keeps clearance > 0 (shapely), and every run ends with a status."""
     cases = _random_cases(125, seed=nav.METHODS.index(method))
     cw = fields.compile_worlds([w for w, _ in cases])
     starts = jnp.asarray(np.stack([q for _, q in cases]), jnp.float32)[:, :, None]  # [n, 2, 1]
-    steps = jnp.asarray(np.random.default_rng(9).choice([0.005, 0.05, 0.3, 2.0], len(cases)),
-                        jnp.float32)
+    steps = jnp.asarray(
+        np.random.default_rng(9).choice([0.005, 0.05, 0.3, 2.0], len(cases)), jnp.float32
+    )
     cfg = DescentConfig(method=method, max_steps=300)
     spec = fields.FieldSpec()
     from potnav.navigation.planning.descent_queue import run_queue
 
     def one(q0, world, step):
-        return run_queue(q0, fields.Field(world, fields.FieldParams(), spec),
-                         DescentParams(step_size=step), jnp.zeros((1, 2), jnp.uint32), cfg)
+        return run_queue(
+            q0,
+            fields.Field(world, fields.FieldParams(), spec),
+            DescentParams(step_size=step),
+            jnp.zeros((1, 2), jnp.uint32),
+            cfg,
+        )
 
     out = jax.jit(jax.vmap(one))(starts, cw, steps)
     status = np.asarray(out.status)[:, 0]
@@ -147,9 +179,15 @@ def u_trap():
 
 # Two methods by default (the fixed step and the line search with its batch-wide loop); every
 # method under `make test-all`.
-@pytest.mark.parametrize("method", ["fixed", pytest.param("armijo", marks=pytest.mark.slow),
-                                    pytest.param("normalised", marks=pytest.mark.slow),
-                                    pytest.param("momentum", marks=pytest.mark.slow)])
+@pytest.mark.parametrize(
+    "method",
+    [
+        "fixed",
+        pytest.param("armijo", marks=pytest.mark.slow),
+        pytest.param("normalised", marks=pytest.mark.slow),
+        pytest.param("momentum", marks=pytest.mark.slow),
+    ],
+)
 def test_descend_batch_equals_single_descents_exactly(u_trap, method):
     rng = np.random.default_rng(4)
     starts = rng.uniform(1.0, 9.0, size=(6, 2))
@@ -160,8 +198,9 @@ def test_descend_batch_equals_single_descents_exactly(u_trap, method):
     batch = nav.descend_batch(u_trap, starts, DescentParams(step_size=jnp.asarray(steps)), cfg, key)
     # Two slots for four members: the work queue refills slots as members finish; results
     # are the same as with a slot each.
-    queued = nav.descend_batch(u_trap, starts, DescentParams(step_size=jnp.asarray(steps)), cfg,
-                               key, slots=2)
+    queued = nav.descend_batch(
+        u_trap, starts, DescentParams(step_size=jnp.asarray(steps)), cfg, key, slots=2
+    )
     for name, a, b in zip(nav.DescentResult._fields, batch, queued):
         assert np.array_equal(np.asarray(a), np.asarray(b)), (method, name)
     keys = jax.random.split(key, len(starts))
@@ -181,15 +220,25 @@ def test_same_key_same_result_bit_for_bit(u_trap):
     assert not np.array_equal(np.asarray(a.path), np.asarray(c.path))
 
 
-@pytest.mark.parametrize("method", ["fixed", pytest.param("momentum", marks=pytest.mark.slow),
-                                    pytest.param("normalised", marks=pytest.mark.slow),
-                                    pytest.param("armijo", marks=pytest.mark.slow)])
+@pytest.mark.parametrize(
+    "method",
+    [
+        "fixed",
+        pytest.param("momentum", marks=pytest.mark.slow),
+        pytest.param("normalised", marks=pytest.mark.slow),
+        pytest.param("armijo", marks=pytest.mark.slow),
+    ],
+)
 def test_no_nan_for_huge_tiny_and_boundary_step_sizes(u_trap, method):
     steps = jnp.asarray([1e-12, 1e-6, 1.0, 2.0, 1e3, 1e12], jnp.float32)
     starts = np.tile([1.5, 5.0], (len(steps), 1))
     for safeguard in (True, False):
-        r = nav.descend_batch(u_trap, starts, DescentParams(step_size=steps),
-                              DescentConfig(method=method, max_steps=200, safeguard=safeguard))
+        r = nav.descend_batch(
+            u_trap,
+            starts,
+            DescentParams(step_size=steps),
+            DescentConfig(method=method, max_steps=200, safeguard=safeguard),
+        )
         for name, v in zip(r._fields, r):
             assert np.isfinite(np.asarray(v, float)).all(), (method, safeguard, name)
         assert (np.asarray(r.status) >= 0).all()
@@ -197,27 +246,42 @@ def test_no_nan_for_huge_tiny_and_boundary_step_sizes(u_trap, method):
             assert not np.any(np.asarray(r.status) == Status.COLLISION)
 
 
-@pytest.mark.parametrize("name,value,words", [
-    ("step_size", 0.0, "DescentParams.step_size must be positive and finite"),
-    ("step_size", -0.1, "DescentParams.step_size must be positive and finite"),
-    ("goal_tolerance", float("nan"), "DescentParams.goal_tolerance must be positive and finite"),
-    ("stall_tolerance", float("inf"), "DescentParams.stall_tolerance must be positive and finite"),
-    ("momentum", 1.0, "DescentParams.momentum must be in [0, 1)"),
-    ("safety", 0.0, "DescentParams.safety must be in (0, 1)"),
-    ("armijo_shrink", 1.5, "DescentParams.armijo_shrink must be in (0, 1)"),
-])
+@pytest.mark.parametrize(
+    "name,value,words",
+    [
+        ("step_size", 0.0, "DescentParams.step_size must be positive and finite"),
+        ("step_size", -0.1, "DescentParams.step_size must be positive and finite"),
+        (
+            "goal_tolerance",
+            float("nan"),
+            "DescentParams.goal_tolerance must be positive and finite",
+        ),
+        (
+            "stall_tolerance",
+            float("inf"),
+            "DescentParams.stall_tolerance must be positive and finite",
+        ),
+        ("momentum", 1.0, "DescentParams.momentum must be in [0, 1)"),
+        ("safety", 0.0, "DescentParams.safety must be in (0, 1)"),
+        ("armijo_shrink", 1.5, "DescentParams.armijo_shrink must be in (0, 1)"),
+    ],
+)
 def test_bad_descent_params_are_refused_naming_the_parameter(u_trap, name, value, words):
-    with pytest.raises(ValueError, match=words.replace("(", r"\(").replace(")", r"\)")
-                       .replace("[", r"\[")):
+    with pytest.raises(
+        ValueError, match=words.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")
+    ):
         nav.descend(u_trap, [1.5, 5.0], DescentParams(**{name: value}))
 
 
-@pytest.mark.parametrize("kwargs,words", [
-    (dict(method="newton"), "DescentConfig.method must be one of"),
-    (dict(max_steps=0), "DescentConfig.max_steps must be an integer from 1 to"),
-    (dict(window=2), "DescentConfig.window must be an integer from 4 to"),
-    (dict(escapes=-1), "DescentConfig.escapes must be an integer from 0 to"),
-])
+@pytest.mark.parametrize(
+    "kwargs,words",
+    [
+        (dict(method="newton"), "DescentConfig.method must be one of"),
+        (dict(max_steps=0), "DescentConfig.max_steps must be an integer from 1 to"),
+        (dict(window=2), "DescentConfig.window must be an integer from 4 to"),
+        (dict(escapes=-1), "DescentConfig.escapes must be an integer from 0 to"),
+    ],
+)
 def test_bad_descent_config_is_refused(kwargs, words):
     with pytest.raises(ValueError, match=words):
         DescentConfig(**kwargs)
@@ -237,20 +301,29 @@ def test_a_start_inside_an_obstacle_is_a_collision_at_step_0(u_trap):
 
 def test_normalised_steps_have_the_step_length_and_armijo_always_descends():
     f = fields.Field("open")
-    r = nav.descend(f, [1.5, 1.5], DescentParams(step_size=0.1),
-                    DescentConfig(method="normalised", safeguard=False))
+    r = nav.descend(
+        f,
+        [1.5, 1.5],
+        DescentParams(step_size=0.1),
+        DescentConfig(method="normalised", safeguard=False),
+    )
     path = np.asarray(r.path)[: int(r.n_steps) + 1]
     np.testing.assert_allclose(np.linalg.norm(np.diff(path, axis=0), axis=1), 0.1, rtol=1e-5)
-    r = nav.descend(fields.Field("u_trap"), [1.5, 5.0], DescentParams(step_size=0.5),
-                    DescentConfig(method="armijo"))
+    r = nav.descend(
+        fields.Field("u_trap"),
+        [1.5, 5.0],
+        DescentParams(step_size=0.5),
+        DescentConfig(method="armijo"),
+    )
     path = np.asarray(r.path)[: int(r.n_steps) + 1]
     u = np.asarray(fields.potential(path, fields.compile_world("u_trap")))
     assert np.all(np.diff(u) <= 1e-5 * (1 + np.abs(u[:-1])))
 
 
 def test_escape_leaves_the_u_trap_and_reports_where(u_trap):
-    r = nav.descend(u_trap, [1.5, 5.0], config=DescentConfig(escapes=8, max_steps=20000),
-                    key=jax.random.key(0))
+    r = nav.descend(
+        u_trap, [1.5, 5.0], config=DescentConfig(escapes=8, max_steps=20000), key=jax.random.key(0)
+    )
     assert r.outcome == Status.REACHED
     n = int(r.n_escapes)
     assert 1 <= n <= 8
@@ -262,7 +335,10 @@ def test_escape_leaves_the_u_trap_and_reports_where(u_trap):
 def test_escape_success_rate_over_seeds(u_trap):
     """The randomised planner gets out of the trap for nearly every seed (32 seeds)."""
     starts = np.tile([1.5, 5.0], (32, 1))
-    r = nav.descend_batch(u_trap, starts, config=DescentConfig(escapes=8, max_steps=20000,
-                                                               record_path=False),
-                          key=jax.random.key(1))
+    r = nav.descend_batch(
+        u_trap,
+        starts,
+        config=DescentConfig(escapes=8, max_steps=20000, record_path=False),
+        key=jax.random.key(1),
+    )
     assert np.mean(np.asarray(r.status) == Status.REACHED) >= 0.9

@@ -15,9 +15,7 @@ import pytest
 import shapely
 from gymnasium.utils.env_checker import check_env
 
-from potnav import envs
-from potnav import fields
-from potnav import worlds
+from potnav import envs, fields, worlds
 from potnav.envs import PointRobot, PotentialNavEnv, RobotParams, convex_pieces
 
 BUILT_IN = worlds.names()
@@ -27,7 +25,7 @@ RANDOM = ["random:1", "random:2", "random:3"]
 # -- the simulation ---------------------------------------------------------------------
 @pytest.mark.parametrize("name", BUILT_IN + RANDOM)
 def test_convex_pieces_tile_every_polygon_exactly(name):
-    w = envs.resolve_world(name)
+    w = worlds.resolve(name)
     for o in w.obstacles:
         if o.is_circle:
             continue
@@ -40,16 +38,19 @@ def test_convex_pieces_tile_every_polygon_exactly(name):
         assert sum(p.area for p in pieces) == pytest.approx(o.shape.area, rel=1e-9)  # no overlap
 
 
-@pytest.mark.parametrize("kw, message", [
-    (dict(max_speed=15.0), "could pass through a wall"),
-    (dict(dt=0.2, substeps=2), "could pass through a wall"),
-    (dict(max_force=50.0, mass=0.1), "within one substep"),
-    (dict(mass=0.0), "RobotParams.mass must be positive and finite"),
-    (dict(max_force=float("nan")), "RobotParams.max_force must be positive and finite"),
-    (dict(dt=float("inf")), "RobotParams.dt must be positive and finite"),
-    (dict(substeps=0), "RobotParams.substeps must be an integer >= 1"),
-    (dict(substeps=2.5), "RobotParams.substeps must be an integer >= 1"),
-])
+@pytest.mark.parametrize(
+    "kw, message",
+    [
+        (dict(max_speed=15.0), "could pass through a wall"),
+        (dict(dt=0.2, substeps=2), "could pass through a wall"),
+        (dict(max_force=50.0, mass=0.1), "within one substep"),
+        (dict(mass=0.0), "RobotParams.mass must be positive and finite"),
+        (dict(max_force=float("nan")), "RobotParams.max_force must be positive and finite"),
+        (dict(dt=float("inf")), "RobotParams.dt must be positive and finite"),
+        (dict(substeps=0), "RobotParams.substeps must be an integer >= 1"),
+        (dict(substeps=2.5), "RobotParams.substeps must be an integer >= 1"),
+    ],
+)
 def test_robot_params_that_could_tunnel_or_are_not_numbers_are_refused(kw, message):
     with pytest.raises(ValueError, match=message):
         PointRobot("open", RobotParams(**kw))
@@ -65,7 +66,7 @@ def test_terminal_speed_is_max_speed_and_never_exceeded():
         robot.step([p.max_force, p.max_force])
         n = k * p.substeps
         vx, vy = robot.velocity
-        assert vx == pytest.approx((1 - g ** n) * p.max_speed, rel=1e-12)
+        assert vx == pytest.approx((1 - g**n) * p.max_speed, rel=1e-12)
         assert vx == vy and vx <= p.max_speed
     assert robot.velocity[0] == pytest.approx(p.max_speed, rel=1e-3)
     # Forces are clipped per axis to max_force: a huge command does not go faster.
@@ -96,7 +97,7 @@ def test_driving_into_a_wall_records_a_contact_and_stays_out():
 def test_clearance_is_shapely_signed_distance_minus_the_radius():
     rng = np.random.default_rng(3)
     for name in ["cluttered", "sphere_world", "goal_near_obstacle", "random:2"]:
-        w = envs.resolve_world(name)
+        w = worlds.resolve(name)
         robot = PointRobot(w)
         pts = rng.uniform(w.bounds[:2], w.bounds[2:], (200, 2))
         for q in pts:
@@ -108,15 +109,33 @@ def test_clearance_is_shapely_signed_distance_minus_the_radius():
 
 
 # -- the env: Gymnasium's contract ----------------------------------------------------------
-@pytest.mark.parametrize("kw", [dict(), dict(gradient_obs=True, n_rays=8),
-                                dict(render_mode="rgb_array", render_field=True),
-                                dict(world="random:5", random_start=True, random_goal=True)])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(),
+        dict(gradient_obs=True, n_rays=8),
+        dict(render_mode="rgb_array", render_field=True),
+        dict(world="random:5", random_start=True, random_goal=True),
+    ],
+)
 def test_check_env_passes_without_a_warning(kw):
     kw = dict(dict(world="u_trap"), **kw)
     env = gymnasium.make(envs.ENV_ID, **kw)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
+    # Gymnasium's checker's warnings and potnav's own count; a library's notice of its own
+    # dependency's deprecation does not (matplotlib 3.9, the lowest we support, warns of
+    # pyparsing 3.3's renames when it draws text).
+    caught = [
+        w
+        for w in caught
+        if not (
+            issubclass(w.category, DeprecationWarning)
+            and "site-packages" in w.filename
+            and "gymnasium" not in w.filename
+        )
+    ]
     assert not caught, [str(w.message) for w in caught]
 
 
@@ -128,8 +147,9 @@ def test_make_works_for_every_built_in_world(name):
     assert env.observation_space.contains(obs)
     np.testing.assert_array_equal(info["position"], w.start)
     assert info["distance_to_goal"] == pytest.approx(math.dist(w.start, w.goal))
-    assert info["clearance"] == pytest.approx(w.signed_distance(w.start) - w.robot_radius,
-                                              abs=1e-9 if w.workspace is None else 4e-4)
+    assert info["clearance"] == pytest.approx(
+        w.signed_distance(w.start) - w.robot_radius, abs=1e-9 if w.workspace is None else 4e-4
+    )
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     assert env.observation_space.contains(obs) and isinstance(reward, float)
     assert env.spec.max_episode_steps == 1000
@@ -150,8 +170,10 @@ def test_world_from_a_file_a_world_object_and_a_random_seed(tmp_path):
 
 
 def test_the_module_entry_point_resolves_without_an_import():
-    code = ("import gymnasium; env = gymnasium.make('potnav.envs:potnav/PointNav-v0', world='open'); "
-            "print(env.reset(seed=0)[0].shape)")
+    code = (
+        "import gymnasium; env = gymnasium.make('potnav.envs:potnav/PointNav-v0', world='open'); "
+        "print(env.reset(seed=0)[0].shape)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "(6,)"
 
@@ -174,22 +196,31 @@ def test_field_gradient_is_the_fields_gradient():
     # float32 reference: |difference| <= 2e-4 (1 + |gradient|), including overlapping points
     # and the goal itself (d = 0). All worlds stacked: one compilation per spec.
     import jax
+
     rng = np.random.default_rng(0)
     params = fields.FieldParams(rho0=1.0, goal_power=1.5)
     names = BUILT_IN + ["random:3"]
-    stacked = fields.compile_worlds([envs.resolve_world(n) for n in names])
-    for spec in [fields.FieldSpec(), fields.FieldSpec("quadratic", "gnron"),
-                 fields.FieldSpec("conic", "khatib", walls=False)]:
+    stacked = fields.compile_worlds([worlds.resolve(n) for n in names])
+    for spec in [
+        fields.FieldSpec(),
+        fields.FieldSpec("quadratic", "gnron"),
+        fields.FieldSpec("conic", "khatib", walls=False),
+    ]:
         envs_ = [PotentialNavEnv(n, field_params=params, field_spec=spec) for n in names]
         qs = []
         for env in envs_:
             w = env.world
             q = rng.uniform(w.bounds[:2], w.bounds[2:], (400, 2))
-            qs.append(np.concatenate([q[[env.robot.clearance(p) > -0.05 for p in q]][:150],
-                                      [w.goal]]))
+            qs.append(
+                np.concatenate([q[[env.robot.clearance(p) > -0.05 for p in q]][:150], [w.goal]])
+            )
         q = np.stack([x[-151:] for x in qs])
-        ref = np.asarray(jax.vmap(fields.gradient, in_axes=(0, 0, None, None))(
-            q.astype(np.float32), stacked, params, spec), float)
+        ref = np.asarray(
+            jax.vmap(fields.gradient, in_axes=(0, 0, None, None))(
+                q.astype(np.float32), stacked, params, spec
+            ),
+            float,
+        )
         for env, qi, ri in zip(envs_, q, ref):
             mine = np.array([env.field_gradient(p) for p in qi])
             err = np.linalg.norm(mine - ri, axis=1) / (1 + np.linalg.norm(ri, axis=1))
@@ -223,18 +254,41 @@ def test_a_new_form_reaches_the_env_and_the_cli_with_no_second_edit(toy_forms, t
     field's potential (float32 reference, 2e-4 relative), goal-aware factor included; the
     CLI offers them."""
     from potnav import cli
-    assert cli.main(["field", "open", "--attractive", "quartic", "--repulsive", "cubic",
-                     "--resolution", "12", "--out-dir", str(tmp_path), "--quiet"]) == 0
+
+    assert (
+        cli.main(
+            [
+                "field",
+                "open",
+                "--attractive",
+                "quartic",
+                "--repulsive",
+                "cubic",
+                "--resolution",
+                "12",
+                "--out-dir",
+                str(tmp_path),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     import dataclasses
+
     rng = np.random.default_rng(2)
     params = fields.FieldParams(zeta=0.2, rho0=1.2, eta=2.0)
-    for spec in (toy_forms, dataclasses.replace(toy_forms, repulsive="gnron"),
-                 dataclasses.replace(toy_forms, attractive="combined", repulsive="cubic")):
+    for spec in (
+        toy_forms,
+        dataclasses.replace(toy_forms, repulsive="gnron"),
+        dataclasses.replace(toy_forms, attractive="combined", repulsive="cubic"),
+    ):
         env = PotentialNavEnv("cluttered", field_params=params, field_spec=spec)
         q = rng.uniform(0.2, 9.8, (300, 2))
         q = np.concatenate([q[[env.robot.clearance(p) > -0.05 for p in q]][:100], [env.world.goal]])
-        ref = np.asarray(fields.gradient(
-            q.astype(np.float32), fields.compile_world(env.world), params, spec), float)
+        ref = np.asarray(
+            fields.gradient(q.astype(np.float32), fields.compile_world(env.world), params, spec),
+            float,
+        )
         mine = np.array([env.field_gradient(p) for p in q])
         err = np.linalg.norm(mine - ref, axis=1) / (1 + np.linalg.norm(ref, axis=1))
         assert err.max() <= 2e-4, (spec, q[np.argmax(err)])
@@ -244,8 +298,9 @@ def test_a_new_form_reaches_the_env_and_the_cli_with_no_second_edit(toy_forms, t
 def test_range_scan_matches_shapely_rays():
     env = PotentialNavEnv("cluttered", n_rays=16, scan_range=3.0)
     w = env.world
-    obstacles = shapely.union_all([o.geometry() for o in w.obstacles] + [
-        shapely.box(*w.bounds).exterior])
+    obstacles = shapely.union_all(
+        [o.geometry() for o in w.obstacles] + [shapely.box(*w.bounds).exterior]
+    )
     circles = [o for o in w.obstacles if o.is_circle]
     assert not circles  # cluttered is all boxes: shapely's geometry is exact here
     rng = np.random.default_rng(1)
@@ -265,8 +320,14 @@ def test_range_scan_matches_shapely_rays():
 
 
 def test_rewards_follow_the_documented_formula():
-    env = PotentialNavEnv("goal_near_obstacle", progress_weight=2.0, success_bonus=7.0,
-                          collision_penalty=3.0, control_cost=0.5, goal_tolerance=0.3)
+    env = PotentialNavEnv(
+        "goal_near_obstacle",
+        progress_weight=2.0,
+        success_bonus=7.0,
+        collision_penalty=3.0,
+        control_cost=0.5,
+        goal_tolerance=0.3,
+    )
     rng = np.random.default_rng(2)
     obs, info = env.reset(seed=0)
     d_prev, seen = info["distance_to_goal"], set()
@@ -276,8 +337,12 @@ def test_rewards_follow_the_documented_formula():
         a = np.clip(a, -1, 1)
         d = info["distance_to_goal"]
         assert d == pytest.approx(math.dist(info["position"], env.goal), abs=1e-12)
-        expect = (2.0 * (d_prev - d) + 7.0 * info["is_success"] - 3.0 * info["contact"]
-                  - 0.5 * float(a @ a))
+        expect = (
+            2.0 * (d_prev - d)
+            + 7.0 * info["is_success"]
+            - 3.0 * info["contact"]
+            - 0.5 * float(a @ a)
+        )
         assert r == pytest.approx(expect, abs=1e-12)
         seen.add((info["contact"], info["is_success"]))
         d_prev = d
@@ -358,17 +423,26 @@ def test_random_starts_and_goals_come_from_np_random():
     np.testing.assert_array_equal(again.reset(seed=7)[1]["position"], starts[7])
 
 
-@pytest.mark.parametrize("kw, message", [
-    (dict(n_rays=-1), "PotentialNavEnv.n_rays must be an integer from 0 to 1024"),
-    (dict(scan_range=0.0), "PotentialNavEnv.scan_range must be positive and finite"),
-    (dict(goal_tolerance=float("nan")), "PotentialNavEnv.goal_tolerance must be positive and finite"),
-    (dict(control_cost=float("inf")), "PotentialNavEnv.control_cost must be finite"),
-    (dict(max_episode_steps=0), "PotentialNavEnv.max_episode_steps must be an integer from 1 to 1000000"),
-    (dict(render_mode="human"), "PotentialNavEnv.render_mode must be one of"),
-    (dict(render_size=8), "PotentialNavEnv.render_size must be an integer from 16 to 4096"),
-    (dict(field_params=fields.FieldParams(rho0=-1.0)), "FieldParams.rho0 must be positive"),
-    (dict(robot=RobotParams(max_speed=20.0)), "could pass through a wall"),
-])
+@pytest.mark.parametrize(
+    "kw, message",
+    [
+        (dict(n_rays=-1), "PotentialNavEnv.n_rays must be an integer from 0 to 1024"),
+        (dict(scan_range=0.0), "PotentialNavEnv.scan_range must be positive and finite"),
+        (
+            dict(goal_tolerance=float("nan")),
+            "PotentialNavEnv.goal_tolerance must be positive and finite",
+        ),
+        (dict(control_cost=float("inf")), "PotentialNavEnv.control_cost must be finite"),
+        (
+            dict(max_episode_steps=0),
+            "PotentialNavEnv.max_episode_steps must be an integer from 1 to 1000000",
+        ),
+        (dict(render_mode="human"), "PotentialNavEnv.render_mode must be one of"),
+        (dict(render_size=8), "PotentialNavEnv.render_size must be an integer from 16 to 4096"),
+        (dict(field_params=fields.FieldParams(rho0=-1.0)), "FieldParams.rho0 must be positive"),
+        (dict(robot=RobotParams(max_speed=20.0)), "could pass through a wall"),
+    ],
+)
 def test_bad_arguments_are_refused_with_a_message(kw, message):
     with pytest.raises(ValueError, match=message):
         PotentialNavEnv("open", **kw)
@@ -417,8 +491,14 @@ def _assert_identical(a, b):
                 np.testing.assert_array_equal(u, v)
 
 
-KW = dict(world="maze", gradient_obs=True, n_rays=8, random_start=True, random_goal=True,
-          max_episode_steps=400)
+KW = dict(
+    world="maze",
+    gradient_obs=True,
+    n_rays=8,
+    random_start=True,
+    random_goal=True,
+    max_episode_steps=400,
+)
 
 
 def _actions(seed, n):
@@ -429,8 +509,9 @@ def _actions(seed, n):
 
 def test_same_seed_gives_bit_identical_episodes():
     acts = _actions(0, 1000)
-    _assert_identical(_rollout(PotentialNavEnv(**KW), acts, 11),
-                      _rollout(PotentialNavEnv(**KW), acts, 11))
+    _assert_identical(
+        _rollout(PotentialNavEnv(**KW), acts, 11), _rollout(PotentialNavEnv(**KW), acts, 11)
+    )
 
 
 def test_a_pickled_copy_continues_bit_identically():
@@ -442,16 +523,20 @@ def test_a_pickled_copy_continues_bit_identically():
     for clone in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):
         twin = pickle.loads(pickle.dumps(env))
         _assert_identical(_rollout(twin, acts[100:]), _rollout(clone, acts[100:]))
-    _assert_identical(_rollout(pickle.loads(pickle.dumps(env)), acts[100:]),
-                      _rollout(env, acts[100:]))
+    _assert_identical(
+        _rollout(pickle.loads(pickle.dumps(env)), acts[100:]), _rollout(env, acts[100:])
+    )
     fresh = pickle.loads(pickle.dumps(PotentialNavEnv(**KW)))
-    _assert_identical(_rollout(fresh, acts[:1000], 5), _rollout(PotentialNavEnv(**KW), acts[:1000], 5))
+    _assert_identical(
+        _rollout(fresh, acts[:1000], 5), _rollout(PotentialNavEnv(**KW), acts[:1000], 5)
+    )
 
 
 # -- vector envs and wrappers ---------------------------------------------------------------
 def test_vector_env_and_standard_wrappers():
-    vec = gymnasium.make_vec(envs.ENV_ID, num_envs=3, vectorization_mode="sync", world="u_trap",
-                             random_start=True)
+    vec = gymnasium.make_vec(
+        envs.ENV_ID, num_envs=3, vectorization_mode="sync", world="u_trap", random_start=True
+    )
     obs, info = vec.reset(seed=0)
     assert obs.shape == (3, 6) and len(set(map(tuple, obs[:, :2]))) == 3
     policy = envs.GradientPolicy(vec)
@@ -459,9 +544,14 @@ def test_vector_env_and_standard_wrappers():
         obs, r, term, trunc, info = vec.step(policy(obs))
     assert obs.shape == (3, 6) and r.shape == (3,) and info["position"].shape == (3, 2)
     # Async workers, spawned (this process runs JAX, which must not be forked).
-    avec = gymnasium.make_vec(envs.ENV_ID, num_envs=3, vectorization_mode="async",
-                              vector_kwargs={"context": "spawn"}, world="u_trap",
-                              random_start=True)
+    avec = gymnasium.make_vec(
+        envs.ENV_ID,
+        num_envs=3,
+        vectorization_mode="async",
+        vector_kwargs={"context": "spawn"},
+        world="u_trap",
+        random_start=True,
+    )
     try:
         aobs, _ = avec.reset(seed=0)
         np.testing.assert_array_equal(aobs, vec.reset(seed=0)[0])
@@ -473,8 +563,10 @@ def test_vector_env_and_standard_wrappers():
     finally:
         avec.close()
     env = gymnasium.wrappers.RecordEpisodeStatistics(
-        gymnasium.wrappers.NormalizeObservation(gymnasium.make(envs.ENV_ID, world="open",
-                                                               max_episode_steps=20)))
+        gymnasium.wrappers.NormalizeObservation(
+            gymnasium.make(envs.ENV_ID, world="open", max_episode_steps=20)
+        )
+    )
     env.reset(seed=0)
     for _ in range(20):
         *_, term, trunc, info = env.step(env.action_space.sample())
@@ -525,8 +617,12 @@ def _soak(name, n_steps, seed, **kw):
             seg = np.array(segments)
             # the nearest point of each segment to the centre
             ab = seg[:, 1] - seg[:, 0]
-            t = np.clip(np.einsum("ij,ij->i", c - seg[:, 0], ab) / np.maximum(
-                np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
+            t = np.clip(
+                np.einsum("ij,ij->i", c - seg[:, 0], ab)
+                / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300),
+                0,
+                1,
+            )
             crossing = np.linalg.norm(seg[:, 0] + t[:, None] * ab - c, axis=1) < o.shape.radius
         else:
             shapely.prepare(o.shape)

@@ -14,14 +14,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from jax.test_util import check_grads
 
-from potnav import fields
-from potnav import worlds
-from potnav.fields.distance import obstacle_distances, workspace_distance
+from potnav import fields, worlds
 from potnav.fields import value_xy
+from potnav.fields.distance import obstacle_distances, workspace_distance
 from tests.conftest import reference_distances
 
-SPECS = [fields.FieldSpec(a, r) for a, r in itertools.product(fields.ATTRACTIVE_FORMS,
-                                                             fields.REPULSIVE_FORMS)]
+SPECS = [
+    fields.FieldSpec(a, r)
+    for a, r in itertools.product(fields.ATTRACTIVE_FORMS, fields.REPULSIVE_FORMS)
+]
 
 
 @jax.jit
@@ -33,8 +34,13 @@ def _distances(cw, q):
 def _random_points(world, n, seed, margin=0.0):
     xmin, ymin, xmax, ymax = world.bounds
     rng = np.random.default_rng(seed)
-    return np.stack([rng.uniform(xmin - margin, xmax + margin, n),
-                     rng.uniform(ymin - margin, ymax + margin, n)], -1)
+    return np.stack(
+        [
+            rng.uniform(xmin - margin, xmax + margin, n),
+            rng.uniform(ymin - margin, ymax + margin, n),
+        ],
+        -1,
+    )
 
 
 @pytest.mark.parametrize("x64,tol", [(False, 1e-5), (True, 1e-9)], ids=["float32", "float64"])
@@ -71,8 +77,8 @@ def test_distance_to_random_worlds_of_every_kind_equals_shapely(random_worlds):
             q = _random_points(w, 2_000, seed=1, margin=0.5)
             rp, rc, wall = (np.asarray(a) for a in _distances(cw, jnp.asarray(q)))
             ref_p, ref_c, ref_w = reference_distances(w, q)
-            np.testing.assert_allclose(rp[:len(ref_p)], ref_p, atol=1e-9, err_msg=w.name)
-            np.testing.assert_allclose(rc[:len(ref_c)], ref_c, atol=1e-9, err_msg=w.name)
+            np.testing.assert_allclose(rp[: len(ref_p)], ref_p, atol=1e-9, err_msg=w.name)
+            np.testing.assert_allclose(rc[: len(ref_c)], ref_c, atol=1e-9, err_msg=w.name)
             np.testing.assert_allclose(wall, ref_w, atol=1e-9, err_msg=w.name)
 
 
@@ -98,17 +104,19 @@ def _away_from_kinks(w, q, params, margin=0.05):
         if o.is_circle:
             continue
         rings = [o.shape.exterior, *o.shape.interiors]
-        segs = [shapely.LineString([a, b]) for r in rings
-                for a, b in zip(r.coords[:-1], r.coords[1:])]
+        segs = [
+            shapely.LineString([a, b]) for r in rings for a, b in zip(r.coords[:-1], r.coords[1:])
+        ]
         pts = shapely.points(q)
         d = np.array([shapely.distance(s, pts) for s in segs])
-        near = np.array([shapely.get_coordinates(shapely.shortest_line(s, pts))[1::2]
-                         for s in segs])  # nearest point on each segment
+        near = np.array(
+            [shapely.get_coordinates(shapely.shortest_line(s, pts))[1::2] for s in segs]
+        )  # nearest point on each segment
         order = np.argsort(d, axis=0)
         first = np.take_along_axis(d, order[:1], 0)[0]
         p_first = near[order[0], np.arange(len(q))]
         for k in range(1, len(segs)):
-            dk = np.take_along_axis(d, order[k:k + 1], 0)[0]
+            dk = np.take_along_axis(d, order[k : k + 1], 0)[0]
             pk = near[order[k], np.arange(len(q))]
             distinct = np.linalg.norm(pk - p_first, axis=1) > 1e-6
             ok &= ~(distinct & (dk - first < margin))
@@ -124,15 +132,31 @@ def _ring_world():
     t = np.linspace(0, 2 * np.pi, 13)[:-1]
     shell = np.stack([5 + 2.5 * np.cos(t), 5 + 2.0 * np.sin(t)], -1).round(6).tolist()
     hole = np.stack([5 + 1.2 * np.cos(t), 5 + 0.9 * np.sin(t)], -1).round(6).tolist()[::-1]
-    return worlds.from_dict({"name": "ring", "bounds": [0, 0, 10, 10], "robot_radius": 0.1,
-                             "start": [5.0, 5.0], "goal": [9.0, 9.0], "obstacles": [
-                                 {"id": "ring", "polygon": shell, "holes": [hole]},
-                                 {"id": "post", "circle": {"center": [1.5, 8.0], "radius": 0.6}}]})
+    return worlds.from_dict(
+        {
+            "name": "ring",
+            "bounds": [0, 0, 10, 10],
+            "robot_radius": 0.1,
+            "start": [5.0, 5.0],
+            "goal": [9.0, 9.0],
+            "obstacles": [
+                {"id": "ring", "polygon": shell, "holes": [hole]},
+                {"id": "post", "circle": {"center": [1.5, 8.0], "radius": 0.6}},
+            ],
+        }
+    )
 
 
-@pytest.mark.parametrize("name", [pytest.param("u_trap", marks=pytest.mark.slow), "ring",
-                                  pytest.param("maze", marks=pytest.mark.slow), "saddle",
-                                  pytest.param("sphere_world", marks=pytest.mark.slow)])
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param("u_trap", marks=pytest.mark.slow),
+        "ring",
+        pytest.param("maze", marks=pytest.mark.slow),
+        "saddle",
+        pytest.param("sphere_world", marks=pytest.mark.slow),
+    ],
+)
 def test_gradients_match_finite_differences_to_order_2(name):
     """check_grads, forward and reverse, order 2, float64, every form, where smooth."""
     w = _ring_world() if name == "ring" else worlds.load(name)
@@ -152,6 +176,7 @@ def test_gradients_match_finite_differences_to_order_2(name):
             # compiling each costs far more than running it once.
             def f(q, spec=spec):
                 return value_xy(q[:, 0], q[:, 1], cw, params, spec, "total")
+
             # Finite differences of second order carry ~1e-5 relative error here.
             with jax.disable_jit():
                 check_grads(f, (batch,), order=2, modes=("fwd", "rev"), atol=1e-5, rtol=1e-4)
@@ -175,9 +200,12 @@ def test_attractive_gradients_are_the_closed_forms():
 
         np.testing.assert_allclose(grad("quadratic"), zeta * diff, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(grad("conic"), zeta * diff / dist, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(grad("combined"),
-                                   np.where(dist <= d_star, zeta * diff, zeta * d_star * diff / dist),
-                                   rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            grad("combined"),
+            np.where(dist <= d_star, zeta * diff, zeta * d_star * diff / dist),
+            rtol=1e-12,
+            atol=1e-12,
+        )
         # The attraction's gradient at the goal itself is 0, not NaN, for every form.
         for form in fields.ATTRACTIVE_FORMS:
             f = lambda q: fields.attractive(q, cw, p, fields.FieldSpec(attractive=form))
@@ -196,17 +224,26 @@ def test_repulsion_is_exactly_zero_beyond_rho0_and_pushes_away_inside():
         near = (rho.min(0) > 0.02) & (rho.min(0) < params.rho0 - 0.02)
         assert far.sum() > 100 and near.sum() > 100
         u = np.asarray(fields.repulsive(jnp.asarray(q), cw, params))
-        grad = np.asarray(jax.grad(lambda q: jnp.sum(fields.repulsive(q, cw, params)))(jnp.asarray(q)))
+        grad = np.asarray(
+            jax.grad(lambda q: jnp.sum(fields.repulsive(q, cw, params)))(jnp.asarray(q))
+        )
         assert np.all(u[far] == 0.0) and np.all(grad[far] == 0.0)
         assert np.all(u[near] > 0)
         # Away from the obstacles: -grad U_rep points along grad of the summed clearances,
         # here checked against the direction away from the nearest obstacle's nearest point.
         single = near & (np.sum(rho < params.rho0, axis=0) == 1)
         i = np.argmin(rho, axis=0)
-        obstacles = [o.shape for o in w.obstacles if not o.is_circle] + \
-                    [o.shape.to_shapely(256) for o in w.obstacles if o.is_circle] + \
-                    [shapely.box(*w.bounds).boundary if w.workspace is None else
-                     shapely.Point(w.workspace.center).buffer(w.workspace.radius, quad_segs=1024).exterior]
+        obstacles = (
+            [o.shape for o in w.obstacles if not o.is_circle]
+            + [o.shape.to_shapely(256) for o in w.obstacles if o.is_circle]
+            + [
+                shapely.box(*w.bounds).boundary
+                if w.workspace is None
+                else shapely.Point(w.workspace.center)
+                .buffer(w.workspace.radius, quad_segs=1024)
+                .exterior
+            ]
+        )
         for k in np.flatnonzero(single)[:200]:
             geom = obstacles[i[k]]
             target = geom.boundary if geom.geom_type == "Polygon" else geom
@@ -247,8 +284,10 @@ def test_no_nan_or_inf_on_100_random_worlds(random_worlds, x64, use_jit):
         cw = fields.compile_worlds(random_worlds)
         qj = jnp.asarray(q, cw.bounds.dtype)
         for spec in specs:
+
             def both(cw, q, spec=spec):
                 return (fields.potential(q, cw, params, spec), fields.gradient(q, cw, params, spec))
+
             f = jax.vmap(both)
             u, g = jax.jit(f)(cw, qj) if use_jit else f(cw, qj)
             assert np.isfinite(np.asarray(u)).all(), spec
@@ -294,9 +333,14 @@ def test_vmap_over_field_params_equals_a_loop_and_does_not_recompile():
 
     def sweep(rho0, eta):
         n = len(rho0)
-        return fields.FieldParams(zeta=jnp.full(n, 1.0), d_star=jnp.full(n, 2.0), eta=eta,
-                                  rho0=rho0, goal_power=jnp.full(n, 2.0),
-                                  rho_min=jnp.full(n, 0.01))
+        return fields.FieldParams(
+            zeta=jnp.full(n, 1.0),
+            d_star=jnp.full(n, 2.0),
+            eta=eta,
+            rho0=rho0,
+            goal_power=jnp.full(n, 2.0),
+            rho_min=jnp.full(n, 0.01),
+        )
 
     rho0 = jnp.linspace(0.2, 2.0, 8)
     eta = jnp.linspace(0.5, 4.0, 8)
@@ -324,10 +368,14 @@ def test_field_is_a_pytree_that_jits_and_vmaps_over_rho0():
     axes = jax.tree_util.tree_map(lambda _: None, axes)
     axes = fields.Field(axes.world, axes.params._replace(rho0=0), field.spec)
     out = jax.vmap(lambda f: f.potential(q), in_axes=(axes,))(
-        fields.Field(field.world, many, field.spec))
+        fields.Field(field.world, many, field.spec)
+    )
     for i, r in enumerate([0.2, 0.5, 1.0]):
-        np.testing.assert_allclose(np.asarray(out[i]), np.asarray(
-            fields.potential(q, field.world, fields.FieldParams(rho0=r))), rtol=1e-6)
+        np.testing.assert_allclose(
+            np.asarray(out[i]),
+            np.asarray(fields.potential(q, field.world, fields.FieldParams(rho0=r))),
+            rtol=1e-6,
+        )
 
 
 def test_xy_layout_equals_points_last_layout():
@@ -338,8 +386,9 @@ def test_xy_layout_equals_points_last_layout():
     np.testing.assert_allclose(np.asarray(fields.potential_xy(q.T, cw)), np.asarray(u), rtol=1e-6)
     with pytest.raises(ValueError, match=r"qxy must have shape \[2, ...\]"):
         fields.potential_xy(q, cw)
-    np.testing.assert_allclose(np.asarray(g).T, np.asarray(fields.gradient(q, cw)),
-                               rtol=1e-5, atol=1e-4)
+    np.testing.assert_allclose(
+        np.asarray(g).T, np.asarray(fields.gradient(q, cw)), rtol=1e-5, atol=1e-4
+    )
 
 
 @pytest.mark.parametrize("kind", ["khatib", "gnron", "navigation"])
@@ -351,12 +400,13 @@ def test_a_points_value_and_gradient_do_not_depend_on_the_points_beside_it(kind)
     whose extent can depend on the shape: seen within ``rho_min`` of contact, where the
     kernels continue along their tangents, and in the grid kinds' interpolation.)"""
     f = fields.make_field(kind, "cluttered")
-    q = worlds.sample_free(worlds.load("cluttered"), 512, np.random.default_rng(3),
-                           margin=0.05).astype(np.float32)
+    q = worlds.sample_free(
+        worlds.load("cluttered"), 512, np.random.default_rng(3), margin=0.05
+    ).astype(np.float32)
     ev = jax.jit(lambda qx, qy: f.evaluate_xy(qx, qy))
     wide = [np.asarray(a) for a in ev(q[:, 0], q[:, 1])]
     for width, n in ((64, 512), (1, 8)):
-        parts = [ev(q[i:i + width, 0], q[i:i + width, 1]) for i in range(0, n, width)]
+        parts = [ev(q[i : i + width, 0], q[i : i + width, 1]) for i in range(0, n, width)]
         for a, narrow in zip(wide, zip(*parts)):
             np.testing.assert_array_equal(a[:n], np.concatenate([np.asarray(p) for p in narrow]))
 
@@ -375,8 +425,9 @@ def test_padding_contributes_exactly_nothing():
     w = worlds.load("u_trap")
     plain = fields.compile_world(w)
     padded = fields.compile_world(w, n_polygons=5, n_edges=40, n_circles=3)
-    np.testing.assert_allclose(np.asarray(fields.potential(q, padded)),
-                               np.asarray(fields.potential(q, plain)), rtol=1e-6)
+    np.testing.assert_allclose(
+        np.asarray(fields.potential(q, padded)), np.asarray(fields.potential(q, plain)), rtol=1e-6
+    )
     assert_gradients_close(fields.gradient(q, padded), fields.gradient(q, plain), 1e-6)
     with pytest.raises(ValueError, match="n_edges=4 is smaller"):
         fields.compile_world(w, n_edges=4)
@@ -393,8 +444,9 @@ def test_potential_grid_samples_the_potential():
             fields.potential_grid("u_trap", resolution=bad)
 
 
-@pytest.mark.parametrize("name,value", [("zeta", 0.0), ("eta", -1.0), ("rho0", float("nan")),
-                                        ("d_star", float("inf"))])
+@pytest.mark.parametrize(
+    "name,value", [("zeta", 0.0), ("eta", -1.0), ("rho0", float("nan")), ("d_star", float("inf"))]
+)
 def test_bad_field_params_are_refused_naming_the_parameter(name, value):
     with pytest.raises(ValueError, match=f"FieldParams.{name} must be positive and finite"):
         fields.Field("open", fields.FieldParams(**{name: value}))
@@ -407,14 +459,25 @@ def test_bad_field_params_are_refused_naming_the_parameter(name, value):
 # --- Hypothesis: laws of the potential ------------------------------------------------
 
 _HWORLDS = ["u_trap", "sphere_world", "goal_near_obstacle", "maze"]
-_params = st.builds(fields.FieldParams, zeta=st.floats(0.1, 10), d_star=st.floats(0.1, 5),
-                    eta=st.floats(0.1, 10), rho0=st.floats(0.05, 3), goal_power=st.floats(1, 3),
-                    rho_min=st.just(0.01))
+_params = st.builds(
+    fields.FieldParams,
+    zeta=st.floats(0.1, 10),
+    d_star=st.floats(0.1, 5),
+    eta=st.floats(0.1, 10),
+    rho0=st.floats(0.05, 3),
+    goal_power=st.floats(1, 3),
+    rho_min=st.just(0.01),
+)
 
 
 @settings(max_examples=60, deadline=None)
-@given(name=st.sampled_from(_HWORLDS), spec=st.sampled_from(SPECS), params=_params,
-       x=st.floats(-0.5, 10.5), y=st.floats(-0.5, 10.5))
+@given(
+    name=st.sampled_from(_HWORLDS),
+    spec=st.sampled_from(SPECS),
+    params=_params,
+    x=st.floats(-0.5, 10.5),
+    y=st.floats(-0.5, 10.5),
+)
 def test_potential_is_nonnegative_and_finite(name, spec, params, x, y):
     with jax.enable_x64(True):
         u = float(fields.potential(jnp.asarray([x, y]), _compiled64(name), params, spec))
@@ -433,22 +496,38 @@ def _compiled64(name):
 
 def _translate(w: worlds.World, tx, ty) -> worlds.World:
     obstacles = tuple(
-        worlds.Obstacle(o.id, worlds.Circle((o.shape.center[0] + tx, o.shape.center[1] + ty),
-                                            o.shape.radius)) if o.is_circle
+        worlds.Obstacle(
+            o.id, worlds.Circle((o.shape.center[0] + tx, o.shape.center[1] + ty), o.shape.radius)
+        )
+        if o.is_circle
         else worlds.Obstacle(o.id, shapely.affinity.translate(o.shape, tx, ty))
-        for o in w.obstacles)
+        for o in w.obstacles
+    )
     xmin, ymin, xmax, ymax = w.bounds
-    disk = w.workspace and worlds.Circle((w.workspace.center[0] + tx, w.workspace.center[1] + ty),
-                                         w.workspace.radius)
-    return w.replace(bounds=(xmin + tx, ymin + ty, xmax + tx, ymax + ty), obstacles=obstacles,
-                     workspace=disk,
-                     start=(w.start[0] + tx, w.start[1] + ty), goal=(w.goal[0] + tx, w.goal[1] + ty))
+    disk = w.workspace and worlds.Circle(
+        (w.workspace.center[0] + tx, w.workspace.center[1] + ty), w.workspace.radius
+    )
+    return w.replace(
+        bounds=(xmin + tx, ymin + ty, xmax + tx, ymax + ty),
+        obstacles=obstacles,
+        workspace=disk,
+        start=(w.start[0] + tx, w.start[1] + ty),
+        goal=(w.goal[0] + tx, w.goal[1] + ty),
+    )
 
 
 @settings(max_examples=40, deadline=None)
-@given(name=st.sampled_from(_HWORLDS), spec=st.sampled_from(SPECS),
-       tx=st.floats(-50, 50), ty=st.floats(-50, 50), x=st.floats(0, 10), y=st.floats(0, 10))
-def test_translating_world_and_point_together_leaves_the_potential_unchanged(name, spec, tx, ty, x, y):
+@given(
+    name=st.sampled_from(_HWORLDS),
+    spec=st.sampled_from(SPECS),
+    tx=st.floats(-50, 50),
+    ty=st.floats(-50, 50),
+    x=st.floats(0, 10),
+    y=st.floats(0, 10),
+)
+def test_translating_world_and_point_together_leaves_the_potential_unchanged(
+    name, spec, tx, ty, x, y
+):
     w = worlds.load(name)
     with jax.enable_x64(True):
         moved = fields.compile_world(_translate(w, tx, ty))
@@ -472,16 +551,25 @@ def test_every_form_is_one_formula_in_every_namespace():
                 v, g = form(dx, dy, p, fields.SCALAR)
                 vn, gn = form(np.float64(dx), np.float64(dy), p, np)
                 ref = [float(a) for a in grad(dx, dy)]
-                np.testing.assert_allclose([v, *g], [float(form(dx, dy, p, jnp)[0]), *ref],
-                                           rtol=1e-12, atol=1e-12, err_msg=f"{name} at {dx, dy}")
+                np.testing.assert_allclose(
+                    [v, *g],
+                    [float(form(dx, dy, p, jnp)[0]), *ref],
+                    rtol=1e-12,
+                    atol=1e-12,
+                    err_msg=f"{name} at {dx, dy}",
+                )
                 np.testing.assert_allclose([vn, *gn], [v, *g], rtol=1e-15, atol=0, err_msg=name)
         for name, form in fields.REPULSIVE_FORMS.items():
             dk = jax.grad(lambda rho: form.kernel(rho, p, jnp)[0])
             for rho in rhos:
                 k, slope = form.kernel(float(rho), p, fields.SCALAR)
-                np.testing.assert_allclose([k, slope], [float(form.kernel(rho, p, jnp)[0]),
-                                                        float(dk(rho))],
-                                           rtol=1e-12, atol=1e-12, err_msg=f"{name} at {rho}")
+                np.testing.assert_allclose(
+                    [k, slope],
+                    [float(form.kernel(rho, p, jnp)[0]), float(dk(rho))],
+                    rtol=1e-12,
+                    atol=1e-12,
+                    err_msg=f"{name} at {rho}",
+                )
                 if rho > p.rho0:  # the env queries obstacles within rho0 only
                     assert k == 0.0 and slope == 0.0, name
             if form.factor is None:
@@ -489,6 +577,10 @@ def test_every_form_is_one_formula_in_every_namespace():
             dF = jax.grad(lambda dx, dy: form.factor(dx, dy, p, jnp)[0], argnums=(0, 1))
             for dx, dy in offsets:
                 f, g = form.factor(dx, dy, p, fields.SCALAR)
-                np.testing.assert_allclose([f, *g], [float(form.factor(dx, dy, p, jnp)[0]),
-                                                     *(float(a) for a in dF(dx, dy))],
-                                           rtol=1e-12, atol=1e-12, err_msg=f"{name} at {dx, dy}")
+                np.testing.assert_allclose(
+                    [f, *g],
+                    [float(form.factor(dx, dy, p, jnp)[0]), *(float(a) for a in dF(dx, dy))],
+                    rtol=1e-12,
+                    atol=1e-12,
+                    err_msg=f"{name} at {dx, dy}",
+                )

@@ -13,11 +13,8 @@ import numpy as np
 import pytest
 import shapely
 
-from potnav import envs
-from potnav import fields
+from potnav import cli, envs, fields, pipeline, worlds
 from potnav import navigation as nav
-from potnav import worlds
-from potnav import cli, pipeline
 from potnav.worlds.checks import ParameterError
 
 #: kappa above the threshold the atlas reports on sphere_world (6 at 31 x 31 starts).
@@ -49,9 +46,19 @@ def test_disk_workspace_clearance_matches_shapely_in_fields_worlds_and_pymunk():
     rng = np.random.default_rng(0)
     q = rng.uniform(0.2, 9.8, (400, 2))
     ring = shapely.Point(5, 5).buffer(4.8, quad_segs=4096).exterior
-    ref = np.array([min(shapely.distance(ring, shapely.Point(p)) *
-                        (1 if np.hypot(*(p - 5)) < 4.8 else -1),
-                        *(o.distance(p) for o in w.obstacles)) for p in q]) - w.robot_radius
+    ref = (
+        np.array(
+            [
+                min(
+                    shapely.distance(ring, shapely.Point(p))
+                    * (1 if np.hypot(*(p - 5)) < 4.8 else -1),
+                    *(o.distance(p) for o in w.obstacles),
+                )
+                for p in q
+            ]
+        )
+        - w.robot_radius
+    )
     got = np.asarray(fields.clearance(jnp.asarray(q, jnp.float32), fields.compile_world(w)))
     np.testing.assert_allclose(got, ref, atol=2e-5)
     free = ref > 0
@@ -62,17 +69,27 @@ def test_disk_workspace_clearance_matches_shapely_in_fields_worlds_and_pymunk():
     assert np.all(pym >= ref[free] - 1e-9)  # the chords are outside the circle
 
 
-@pytest.mark.parametrize("change, message", [
-    (dict(start=[9.9, 5.0]), "start (9.9, 5) is outside the disk workspace"),
-    (dict(goal=[5.0, 9.75]), "goal (5, 9.75) is outside the disk workspace"),
-    (dict(obstacles=[{"id": "far", "circle": {"center": [9.0, 5.0], "radius": 0.9}}]),
-     "obstacle 'far': lies outside the disk workspace"),
-    (dict(obstacles=[{"id": "sq", "polygon": [[9, 4], [10, 4], [10, 5], [9, 5]]}]),
-     "obstacle 'sq': lies outside the disk workspace"),
-    (dict(workspace={"circle": {"center": [5, 5], "radius": -1}}), "workspace circle radius must be positive"),
-    (dict(workspace={"disk": {}}), "workspace must be an object"),
-    (dict(bounds=[0, 0, 10, 10]), "give the free space once"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (dict(start=[9.9, 5.0]), "start (9.9, 5) is outside the disk workspace"),
+        (dict(goal=[5.0, 9.75]), "goal (5, 9.75) is outside the disk workspace"),
+        (
+            dict(obstacles=[{"id": "far", "circle": {"center": [9.0, 5.0], "radius": 0.9}}]),
+            "obstacle 'far': lies outside the disk workspace",
+        ),
+        (
+            dict(obstacles=[{"id": "sq", "polygon": [[9, 4], [10, 4], [10, 5], [9, 5]]}]),
+            "obstacle 'sq': lies outside the disk workspace",
+        ),
+        (
+            dict(workspace={"circle": {"center": [5, 5], "radius": -1}}),
+            "workspace circle radius must be positive",
+        ),
+        (dict(workspace={"disk": {}}), "workspace must be an object"),
+        (dict(bounds=[0, 0, 10, 10]), "give the free space once"),
+    ],
+)
 def test_disk_workspace_validation_names_the_problem(change, message):
     d = worlds.to_dict(worlds.load("sphere_world"))
     d.update(change)
@@ -98,8 +115,9 @@ def test_sphere_world_atlas_has_spurious_minima_at_kappa_1_and_none_above_the_th
     free start of the grid reaches the goal."""
     low = nav.find_minima(fields.navigation_function("sphere_world", kappa=1.0), resolution=21)
     assert len(low.of_kind("local_minimum")) >= 1
-    high = nav.find_minima(fields.navigation_function("sphere_world", kappa=KAPPA_CLEAN),
-                           resolution=21)
+    high = nav.find_minima(
+        fields.navigation_function("sphere_world", kappa=KAPPA_CLEAN), resolution=21
+    )
     assert [p.kind for p in high.points] == ["goal"]
     assert np.all(high.status[high.free] == nav.Status.REACHED)
 
@@ -113,8 +131,23 @@ def test_descents_pressed_against_an_obstacle_are_stalls_not_saddles(tmp_path, c
     below = nav.find_minima(fields.navigation_function("sphere_world", kappa=150.0), resolution=21)
     assert [p.kind for p in below.points] == ["goal"]
     assert np.all(below.status[below.free] == nav.Status.REACHED)
-    assert cli.main(["minima", "sphere_world", "--field", "navigation", "--kappa", "1e6",
-                     "--resolution", "21", "--out-dir", str(tmp_path)]) == 0
+    assert (
+        cli.main(
+            [
+                "minima",
+                "sphere_world",
+                "--field",
+                "navigation",
+                "--kappa",
+                "1e6",
+                "--resolution",
+                "21",
+                "--out-dir",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "against obstacle" in out and out.splitlines()[0].split()[-2:] == ["U|", "against"]
     s = json.loads((tmp_path / "minima.json").read_text())
@@ -142,8 +175,12 @@ def test_navigation_descent_works_in_float32_for_every_kappa(kappa):
         assert np.mean(phi[free] == 1.0) > 0.5  # phi is flat in float32 ...
     # (At kappa = 1 the world's start lies in a spurious minimum's basin: start nearer.)
     start = (1.6, 4.0) if kappa >= 3 else (7.5, 6.5)
-    r = nav.descend(nf, start, nav.DescentParams(step_size=0.02),
-                    nav.DescentConfig(method="normalised", max_steps=3000))
+    r = nav.descend(
+        nf,
+        start,
+        nav.DescentParams(step_size=0.02),
+        nav.DescentConfig(method="normalised", max_steps=3000),
+    )
     assert r.outcome == nav.Status.REACHED  # ... the descent form is not
 
 
@@ -160,9 +197,12 @@ def test_navigation_phi_is_the_formula_on_circles():
         for o in w.obstacles:
             b *= np.sum((p - np.asarray(o.shape.center)) ** 2) - (o.shape.radius + r) ** 2
         return b
+
     g = np.asarray(w.goal)
-    ref = [np.sum((p - g) ** 2) / (np.sum((p - g) ** 2) ** 2.5 + beta(p) / beta(g)) ** (1 / 2.5)
-           for p in q]
+    ref = [
+        np.sum((p - g) ** 2) / (np.sum((p - g) ** 2) ** 2.5 + beta(p) / beta(g)) ** (1 / 2.5)
+        for p in q
+    ]
     np.testing.assert_allclose(np.asarray(nf.potential(q, "phi")), ref, rtol=2e-5)
     u = np.asarray(nf.potential(q))
     np.testing.assert_allclose(u, -np.log1p(-np.asarray(ref)), rtol=1e-4)
@@ -181,9 +221,14 @@ def test_wavefront_is_euclidean_in_open_and_tangent_arc_tangent_round_a_disk():
     got = np.asarray(wf.potential(q)) - np.minimum(d, 2 * wf.spec.resolution)
     assert np.max(np.abs(got[far] - d[far]) / d[far]) < 0.01
 
-    disk = worlds.World(name="disk", bounds=(0, 0, 10, 10), start=(1.0, 5.0), goal=(9.0, 5.0),
-                        obstacles=(worlds.Obstacle("c", worlds.Circle((5.0, 5.0), 1.0)),),
-                        robot_radius=0.1)
+    disk = worlds.World(
+        name="disk",
+        bounds=(0, 0, 10, 10),
+        start=(1.0, 5.0),
+        goal=(9.0, 5.0),
+        obstacles=(worlds.Obstacle("c", worlds.Circle((5.0, 5.0), 1.0)),),
+        robot_radius=0.1,
+    )
     wf = fields.wavefront(disk)
     R = 1.0 + 0.1 + wf.spec.resolution
 
@@ -192,15 +237,23 @@ def test_wavefront_is_euclidean_in_open_and_tangent_arc_tangent_round_a_disk():
         ta, tb = math.sqrt(a * a - R * R), math.sqrt(b * b - R * R)
         arc = math.pi - math.acos(R / a) - math.acos(R / b)
         return ta + tb + R * arc
+
     for x in (1.0, 2.0, 3.0):
         p = np.array([x, 5.0])
         d = float(wf.potential(p)) - 2 * wf.spec.resolution  # minus the goal's cone
         assert abs(d - around(p)) / around(p) < 0.01, x
 
 
-@pytest.mark.parametrize("kind, name", [
-    (k, n) if (k, n) in (("harmonic", "u_trap"), ("wavefront", "maze")) else
-    pytest.param(k, n, marks=pytest.mark.slow) for k in fields.GRID_KINDS for n in worlds.names()])
+@pytest.mark.parametrize(
+    "kind, name",
+    [
+        (k, n)
+        if (k, n) in (("harmonic", "u_trap"), ("wavefront", "maze"))
+        else pytest.param(k, n, marks=pytest.mark.slow)
+        for k in fields.GRID_KINDS
+        for n in worlds.names()
+    ],
+)
 def test_grid_fields_have_no_spurious_minimum_and_every_free_start_reaches(kind, name):
     """On every built-in world (harmonic on u_trap and wavefront on maze in make test): the
     atlas finds only the goal, and 64 seeded free starts all reach it (normalised steps and
@@ -208,15 +261,21 @@ def test_grid_fields_have_no_spurious_minimum_and_every_free_start_reaches(kind,
     w = worlds.load(name)
     f = fields.make_field(kind, w)
     assert f.n_flat == 0
-    atlas = nav.find_minima(f, resolution=21, params=nav.DescentParams(step_size=0.02),
-                            config=nav.DescentConfig(method="normalised", max_steps=3000,
-                                                     record_path=False))
+    atlas = nav.find_minima(
+        f,
+        resolution=21,
+        params=nav.DescentParams(step_size=0.02),
+        config=nav.DescentConfig(method="normalised", max_steps=3000, record_path=False),
+    )
     assert [p.kind for p in atlas.points] == ["goal"]
     starts = worlds.sample_free(w, 64, np.random.default_rng(3))
-    for params, config in ((nav.DescentParams(step_size=0.02), nav.DescentConfig(
-            method="normalised", max_steps=3000, record_path=False)),
-                           (nav.DescentParams(step_size=0.01), nav.DescentConfig(
-                               max_steps=4000, record_path=False))):
+    for params, config in (
+        (
+            nav.DescentParams(step_size=0.02),
+            nav.DescentConfig(method="normalised", max_steps=3000, record_path=False),
+        ),
+        (nav.DescentParams(step_size=0.01), nav.DescentConfig(max_steps=4000, record_path=False)),
+    ):
         r = nav.descend_batch(f, starts, params, config)
         assert np.all(np.asarray(r.status) == nav.Status.REACHED), np.bincount(np.asarray(r.status))
 
@@ -224,8 +283,9 @@ def test_grid_fields_have_no_spurious_minimum_and_every_free_start_reaches(kind,
 def test_harmonic_decays_exponentially_in_a_corridor_and_is_stored_unflattened():
     """In a corridor of width w the harmonic 1 - u decays as exp(-pi x / w): its log, which
     the field stores, falls linearly at slope pi / w (to 5%), where u itself is 1 in float32."""
-    w = worlds.World(name="strip", bounds=(0, 0, 12, 1.2), start=(11.0, 0.6), goal=(0.6, 0.6),
-                     robot_radius=0.1)
+    w = worlds.World(
+        name="strip", bounds=(0, 0, 12, 1.2), start=(11.0, 0.6), goal=(0.6, 0.6), robot_radius=0.1
+    )
     h = fields.harmonic(w, resolution=0.02)
     x = np.linspace(4.0, 10.0, 7)
     u = np.asarray(h.potential(np.stack([x, np.full_like(x, 0.6)], -1)))
@@ -278,8 +338,13 @@ def test_navigation_function_has_no_nan_at_awkward_points_up_to_kappa_50(kappa):
 
 
 # -- every consumer on every kind ----------------------------------------------------------
-@pytest.mark.parametrize("kind", [k if k in fields.GRID_KINDS else
-                                  pytest.param(k, marks=pytest.mark.slow) for k in fields.KINDS])
+@pytest.mark.parametrize(
+    "kind",
+    [
+        k if k in fields.GRID_KINDS else pytest.param(k, marks=pytest.mark.slow)
+        for k in fields.KINDS
+    ],
+)
 def test_every_consumer_works_on_every_kind(kinds, kind):
     """descend, descend_batch, sweep, find_minima, potential_grid, the env's gradient
     observation and GradientPolicy, on one field of each kind (the grid kinds in make test;
@@ -293,17 +358,25 @@ def test_every_consumer_works_on_every_kind(kinds, kind):
     one = nav.descend(f, starts[0], p, c)
     batch = nav.descend_batch(f, starts, p, c)
     assert int(one.status) == int(batch.status[0]) == nav.Status.REACHED
-    np.testing.assert_allclose(np.asarray(batch.final_position[0]), np.asarray(one.final_position), atol=1e-5)
+    np.testing.assert_allclose(
+        np.asarray(batch.final_position[0]), np.asarray(one.final_position), atol=1e-5
+    )
     values = {"rho0": [0.5, 1.0], "kappa": [2.0, 8.0], None: None}[f.swept]
-    s = nav.sweep(f, starts, [0.01, 0.02], values, nav.DescentConfig(method="normalised",
-                                                                      max_steps=600, record_path=False))
+    s = nav.sweep(
+        f,
+        starts,
+        [0.01, 0.02],
+        values,
+        nav.DescentConfig(method="normalised", max_steps=600, record_path=False),
+    )
     assert s.status.shape == (2, 1 if values is None else 2, 3) and s.parameter == f.swept
     atlas = nav.find_minima(f, resolution=7)
     assert atlas.labels.shape == (7, 7) and any(pt.kind == "goal" for pt in atlas.points)
     grid = fields.potential_grid(f, resolution=12)
     assert np.all(np.isfinite(grid.value)) and grid.gradient.shape == (12, 12, 2)
-    np.testing.assert_allclose(grid.gradient[3, 4], np.asarray(f.gradient([grid.x[4], grid.y[3]])),
-                               rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(
+        grid.gradient[3, 4], np.asarray(f.gradient([grid.x[4], grid.y[3]])), rtol=1e-5, atol=1e-6
+    )
     env = envs.PotentialNavEnv(w, field=f, gradient_obs=True, gradient_cap=1e6)
     obs, _ = env.reset(seed=0)
     g = np.asarray(f.gradient(np.asarray(w.start, np.float32)))
@@ -328,18 +401,33 @@ def test_the_env_takes_a_kind_by_name_and_a_grid_field_follows_a_new_goal():
 
 
 # -- the CLI and the pipeline --------------------------------------------------------------
-@pytest.mark.parametrize("command, extra, kind", [
-    ("field", ["--resolution", "30"], "wavefront"),
-    ("plan", ["--method", "normalised", "--step-size", "0.02"], "navigation"),
-    ("minima", ["--resolution", "5"], "wavefront"),
-    ("sweep", ["--starts", "2", "--step-size", "0.01:0.02:2", "--max-steps", "100"], "navigation"),
-    pytest.param("field", ["--resolution", "30"], "navigation", marks=pytest.mark.slow),
-    pytest.param("plan", ["--method", "normalised", "--step-size", "0.02"], "wavefront",
-                 marks=pytest.mark.slow),
-    pytest.param("minima", ["--resolution", "5"], "navigation", marks=pytest.mark.slow),
-    pytest.param("sweep", ["--starts", "2", "--step-size", "0.01:0.02:2", "--max-steps", "100"],
-                 "wavefront", marks=pytest.mark.slow),
-])
+@pytest.mark.parametrize(
+    "command, extra, kind",
+    [
+        ("field", ["--resolution", "30"], "wavefront"),
+        ("plan", ["--method", "normalised", "--step-size", "0.02"], "navigation"),
+        ("minima", ["--resolution", "5"], "wavefront"),
+        (
+            "sweep",
+            ["--starts", "2", "--step-size", "0.01:0.02:2", "--max-steps", "100"],
+            "navigation",
+        ),
+        pytest.param("field", ["--resolution", "30"], "navigation", marks=pytest.mark.slow),
+        pytest.param(
+            "plan",
+            ["--method", "normalised", "--step-size", "0.02"],
+            "wavefront",
+            marks=pytest.mark.slow,
+        ),
+        pytest.param("minima", ["--resolution", "5"], "navigation", marks=pytest.mark.slow),
+        pytest.param(
+            "sweep",
+            ["--starts", "2", "--step-size", "0.01:0.02:2", "--max-steps", "100"],
+            "wavefront",
+            marks=pytest.mark.slow,
+        ),
+    ],
+)
 def test_cli_field_option_on_every_command(tmp_path, capsys, command, extra, kind):
     out = tmp_path / command
     argv = [command, "open", "--field", kind, *extra, "--out-dir", str(out), "--json"]
@@ -353,9 +441,28 @@ def test_cli_field_option_on_every_command(tmp_path, capsys, command, extra, kin
 
 
 def test_cli_run_with_a_grid_field_executes(tmp_path, capsys):
-    assert cli.main(["run", "open", "--field", "harmonic", "--grid-resolution", "0.1",
-                     "--method", "normalised", "--step-size", "0.02", "--max-steps", "2000",
-                     "--out-dir", str(tmp_path), "--json"]) == 0
+    assert (
+        cli.main(
+            [
+                "run",
+                "open",
+                "--field",
+                "harmonic",
+                "--grid-resolution",
+                "0.1",
+                "--method",
+                "normalised",
+                "--step-size",
+                "0.02",
+                "--max-steps",
+                "2000",
+                "--out-dir",
+                str(tmp_path),
+                "--json",
+            ]
+        )
+        == 0
+    )
     s = json.loads(capsys.readouterr().out)
     assert s["status"] == "REACHED" and s["reached_goal"]
 
@@ -363,24 +470,61 @@ def test_cli_run_with_a_grid_field_executes(tmp_path, capsys):
 @pytest.mark.slow  # make test's budget: the longest, covered in part by cheaper tests
 def test_compare_on_the_cli_as_the_readme_gives_it(tmp_path, capsys):
     """The README's line: Khatib's field has u_trap's minimum, the wavefront none."""
-    assert cli.main(["compare", "u_trap", "--kinds", "khatib", "wavefront", "--starts", "16",
-                     "--atlas-resolution", "9", "--out-dir", str(tmp_path), "--json"]) == 0
+    assert (
+        cli.main(
+            [
+                "compare",
+                "u_trap",
+                "--kinds",
+                "khatib",
+                "wavefront",
+                "--starts",
+                "16",
+                "--atlas-resolution",
+                "9",
+                "--out-dir",
+                str(tmp_path),
+                "--json",
+            ]
+        )
+        == 0
+    )
     c = json.loads(capsys.readouterr().out)
     rows = {r["field"]: r for r in c["fields"]}
     assert rows["wavefront"]["local_minima"] == 0 and rows["wavefront"]["success_rate"] == 1.0
     assert rows["khatib"]["local_minima"] == 1
     # (The reference is a wavefront too: about 1% long; a descent may beat it by as much.)
     assert 0.98 <= rows["wavefront"]["mean_path_ratio"] < 1.05
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["compare.csv", "compare.json",
-                                                          "compare_u_trap.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "compare.csv",
+        "compare.json",
+        "compare_u_trap.png",
+    ]
 
 
 @pytest.mark.slow
 def test_compare_from_python_equals_the_cli_table(tmp_path, capsys):
     kw = dict(kinds=("khatib", "wavefront"), starts=16, atlas_resolution=9)
     s = pipeline.compare("u_trap", **kw)
-    assert cli.main(["compare", "u_trap", "--kinds", "khatib", "wavefront", "--starts", "16",
-                     "--atlas-resolution", "9", "--out-dir", str(tmp_path), "--json"]) == 0
+    assert (
+        cli.main(
+            [
+                "compare",
+                "u_trap",
+                "--kinds",
+                "khatib",
+                "wavefront",
+                "--starts",
+                "16",
+                "--atlas-resolution",
+                "9",
+                "--out-dir",
+                str(tmp_path),
+                "--json",
+            ]
+        )
+        == 0
+    )
     c = json.loads(capsys.readouterr().out)
     for a, b in zip(s["fields"], c["fields"]):
         assert a["local_minima"] == b["local_minima"] and a["success_rate"] == b["success_rate"]
@@ -395,18 +539,46 @@ def test_kappa_sweep_reports_the_threshold():
 
 
 # -- bad input -----------------------------------------------------------------------------
-@pytest.mark.parametrize("make, message", [
-    (lambda: fields.navigation_function("u_trap", kappa=0.0), r"navigation_function.kappa must be positive"),
-    (lambda: fields.navigation_function("u_trap", kappa=float("nan")), r"navigation_function.kappa must be positive"),
-    (lambda: fields.harmonic("u_trap", resolution=1.0), r"harmonic.resolution must be at most"),
-    (lambda: fields.wavefront("u_trap", resolution=-0.1), r"wavefront.resolution must be positive"),
-    (lambda: fields.wavefront("u_trap", goal=(20.0, 5.0)), r"wavefront.goal must be on the grid"),
-    (lambda: fields.harmonic("u_trap", goal=(5.0, 3.3)), r"harmonic.goal must be in free space"),
-    (lambda: fields.make_field("khatib", "u_trap", kappa=2.0), r"make_field.kappa must be None"),
-    (lambda: fields.make_field("navigation", "u_trap", resolution=0.1), r"make_field.resolution must be None"),
-    (lambda: pipeline.build_field("open", kind="harmonic", params=fields.FieldParams(eta=2.0)),
-     r"build_field.params must be the default"),
-])
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (
+            lambda: fields.navigation_function("u_trap", kappa=0.0),
+            r"navigation_function.kappa must be positive",
+        ),
+        (
+            lambda: fields.navigation_function("u_trap", kappa=float("nan")),
+            r"navigation_function.kappa must be positive",
+        ),
+        (lambda: fields.harmonic("u_trap", resolution=1.0), r"harmonic.resolution must be at most"),
+        (
+            lambda: fields.wavefront("u_trap", resolution=-0.1),
+            r"wavefront.resolution must be positive",
+        ),
+        (
+            lambda: fields.wavefront("u_trap", goal=(20.0, 5.0)),
+            r"wavefront.goal must be on the grid",
+        ),
+        (
+            lambda: fields.harmonic("u_trap", goal=(5.0, 3.3)),
+            r"harmonic.goal must be in free space",
+        ),
+        (
+            lambda: fields.make_field("khatib", "u_trap", kappa=2.0),
+            r"make_field.kappa must be None",
+        ),
+        (
+            lambda: fields.make_field("navigation", "u_trap", resolution=0.1),
+            r"make_field.resolution must be None",
+        ),
+        (
+            lambda: pipeline.build_field(
+                "open", kind="harmonic", params=fields.FieldParams(eta=2.0)
+            ),
+            r"build_field.params must be the default",
+        ),
+    ],
+)
 def test_bad_input_is_one_line_naming_the_parameter(make, message):
     with pytest.raises(ParameterError, match=message) as e:
         make()
@@ -421,10 +593,18 @@ def test_a_grid_too_fine_for_memory_is_refused(monkeypatch):
 
 def test_a_passage_the_grid_cannot_resolve_is_refused():
     """A 0.3 m gap for a 0.1 m robot: open at 0.02 m, closed to a grid of 0.15 m."""
-    wall = [worlds.Obstacle("a", shapely.box(4.9, 0.0, 5.1, 4.85)),
-            worlds.Obstacle("b", shapely.box(4.9, 5.15, 5.1, 10.0))]
-    w = worlds.World(name="slit", bounds=(0, 0, 10, 10), start=(2.0, 5.0), goal=(8.0, 5.0),
-                     obstacles=tuple(wall), robot_radius=0.1)
+    wall = [
+        worlds.Obstacle("a", shapely.box(4.9, 0.0, 5.1, 4.85)),
+        worlds.Obstacle("b", shapely.box(4.9, 5.15, 5.1, 10.0)),
+    ]
+    w = worlds.World(
+        name="slit",
+        bounds=(0, 0, 10, 10),
+        start=(2.0, 5.0),
+        goal=(8.0, 5.0),
+        obstacles=tuple(wall),
+        robot_radius=0.1,
+    )
     assert fields.harmonic(w, resolution=0.02).n_flat == 0
     with pytest.raises(ParameterError, match="harmonic.resolution must be fine enough"):
         fields.harmonic(w, resolution=0.15)
@@ -435,8 +615,14 @@ def _sealed_ring(start):
     nodes lie on both sides of the wall one spacing apart (issue 28)."""
     c = shapely.Point(2.0, 2.0)
     ring = c.buffer(0.5, quad_segs=8).difference(c.buffer(0.495, quad_segs=8))
-    return worlds.World(name="ring", bounds=(0, 0, 4, 4), start=start, goal=(2.0, 2.0),
-                        obstacles=(worlds.Obstacle("ring", ring),), robot_radius=0.01)
+    return worlds.World(
+        name="ring",
+        bounds=(0, 0, 4, 4),
+        start=start,
+        goal=(2.0, 2.0),
+        obstacles=(worlds.Obstacle("ring", ring),),
+        robot_radius=0.01,
+    )
 
 
 def test_the_harmonic_stencil_does_not_connect_across_a_thin_wall(tmp_path, capsys):
@@ -457,8 +643,22 @@ def test_the_harmonic_stencil_does_not_connect_across_a_thin_wall(tmp_path, caps
         with pytest.raises(ParameterError, match=f"{kind}.{refusal}"):
             fields.make_field(kind, w, resolution=0.05)
     worlds.save(w, tmp_path / "ring.json")
-    assert cli.main(["plan", "--world-file", str(tmp_path / "ring.json"), "--field", "harmonic",
-                     "--grid-resolution", "0.05", "--out-dir", str(tmp_path / "out")]) == 2
+    assert (
+        cli.main(
+            [
+                "plan",
+                "--world-file",
+                str(tmp_path / "ring.json"),
+                "--field",
+                "harmonic",
+                "--grid-resolution",
+                "0.05",
+                "--out-dir",
+                str(tmp_path / "out"),
+            ]
+        )
+        == 2
+    )
     assert f"harmonic.{refusal}" in capsys.readouterr().err
 
 
@@ -467,17 +667,23 @@ def test_the_grid_field_is_a_pytree_reused_by_descents_and_rebuilt_for_a_new_goa
     leaves = jax.tree_util.tree_leaves(wf)
     assert any(getattr(x, "shape", ()) == wf.grid.values.shape for x in leaves)
     moved = wf.with_goal((3.0, 3.0))
-    assert moved.build_seconds > 0 and not np.allclose(np.asarray(moved.grid.values),
-                                                       np.asarray(wf.grid.values))
+    assert moved.build_seconds > 0 and not np.allclose(
+        np.asarray(moved.grid.values), np.asarray(wf.grid.values)
+    )
     assert float(moved.potential([3.0, 3.0])) < 1e-6
 
 
 # -- goals are checked as the world checks its own (issue 28, item 6) -----------------------
-@pytest.mark.parametrize("goal, why", [([math.nan, 1.0], "finite point"),
-                                       ([1.0, math.inf], "finite point"),
-                                       ([1.0, 2.0, 3.0], "finite point"),
-                                       ([5.7, 5.0], "free space"),    # inside the cup's wall
-                                       ([20.0, 5.0], "free space|on the grid")])
+@pytest.mark.parametrize(
+    "goal, why",
+    [
+        ([math.nan, 1.0], "finite point"),
+        ([1.0, math.inf], "finite point"),
+        ([1.0, 2.0, 3.0], "finite point"),
+        ([5.7, 5.0], "free space"),  # inside the cup's wall
+        ([20.0, 5.0], "free space|on the grid"),
+    ],
+)
 def test_every_kind_refuses_a_goal_that_is_not_free(kinds, goal, why):
     """Before, ``with_goal([nan, 1])`` then ``descend`` was REACHED after 0 steps with U =
     NaN, and a goal inside an obstacle gave U = 0 everywhere near it."""

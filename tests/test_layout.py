@@ -11,12 +11,17 @@ import sys
 import zipfile
 from pathlib import Path
 
-
 ROOT = Path(__file__).resolve().parents[1]
 #: The layers from the bottom up; each may import only those before it (and itself).
 LAYERS = ("worlds", "fields", "navigation", "arms", "envs", "potnav")
-FOLDERS = {"worlds": "worlds", "fields": "fields", "navigation": "navigation", "arms": "arms",
-           "envs": "envs", "potnav": "potnav"}
+FOLDERS = {
+    "worlds": "worlds",
+    "fields": "fields",
+    "navigation": "navigation",
+    "arms": "arms",
+    "envs": "envs",
+    "potnav": "potnav",
+}
 OTHER_TREES = ("tests", "benchmarks", "examples")
 
 
@@ -86,8 +91,11 @@ def test_only_potnav_is_imported_by_its_top_level_name():
             if code.startswith((">>> ", "... ")):
                 code = code[4:]
                 head = code.split()
-                if len(head) > 1 and head[0] in ("import", "from") and \
-                        head[1].split(".")[0].rstrip(",") in LAYERS[:-1]:
+                if (
+                    len(head) > 1
+                    and head[0] in ("import", "from")
+                    and head[1].split(".")[0].rstrip(",") in LAYERS[:-1]
+                ):
                     bad.append(f"{path.relative_to(ROOT)}:{lineno}: {code}")
     assert not bad, "\n".join(bad)
 
@@ -102,7 +110,9 @@ def test_layers_import_only_downwards():
             if name.split(".")[0] == "potnav" and name != "potnav":
                 theirs = LAYERS.index(_layer(name))
                 if theirs > mine:
-                    bad.append(f"{path.relative_to(ROOT)}:{lineno}: {_layer(module)} imports {name}")
+                    bad.append(
+                        f"{path.relative_to(ROOT)}:{lineno}: {_layer(module)} imports {name}"
+                    )
             if module.startswith(("potnav.navigation.timing", "potnav.worlds")):
                 if name.split(".")[0] == "jax" or name.startswith("potnav.fields"):
                     bad.append(f"{path.relative_to(ROOT)}:{lineno}: {module} loads {name}")
@@ -118,7 +128,9 @@ def test_no_import_circles():
         deps = set()
         for _, name, names in _imports(module, tree, path.name == "__init__.py"):
             for dep in _ours(name, names):
-                if dep != module and not (path.name == "__init__.py" and dep.startswith(module + ".")):
+                if dep != module and not (
+                    path.name == "__init__.py" and dep.startswith(module + ".")
+                ):
                     deps.add(dep)
         graph[module] = deps
     circles, state = [], {}
@@ -127,7 +139,7 @@ def test_no_import_circles():
         state[m] = 1
         for d in sorted(graph.get(m, ())):
             if state.get(d) == 1:
-                circles.append(" -> ".join(stack[stack.index(d):] + [d]))
+                circles.append(" -> ".join(stack[stack.index(d) :] + [d]))
             elif d not in state:
                 visit(d, stack + [d])
         state[m] = 2
@@ -144,7 +156,9 @@ def _private_uses(path: Path, tree: ast.AST, module: str):
         if isinstance(node, ast.Import):
             for a in node.names:
                 if a.name.startswith("potnav"):
-                    bound[a.asname or a.name.split(".")[0]] = a.asname and a.name or a.name.split(".")[0]
+                    bound[a.asname or a.name.split(".")[0]] = (
+                        a.asname and a.name or a.name.split(".")[0]
+                    )
         elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("potnav"):
             for a in node.names:
                 full = f"{node.module}.{a.name}"
@@ -153,9 +167,13 @@ def _private_uses(path: Path, tree: ast.AST, module: str):
                 elif a.name.startswith("_") and node.module != module:
                     yield node.lineno, f"from {node.module} import {a.name}"
     for node in ast.walk(tree):
-        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) \
-                and node.value.id in bound and node.attr.startswith("_") \
-                and not node.attr.startswith("__"):
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in bound
+            and node.attr.startswith("_")
+            and not node.attr.startswith("__")
+        ):
             yield node.lineno, f"{node.value.id}.{node.attr}"
 
 
@@ -180,11 +198,27 @@ def test_the_wheel_installs_potnav_alone(tmp_path):
     for name in ("pyproject.toml", "README.md"):
         shutil.copy(ROOT / name, src / name)
     for layer in LAYERS:
-        shutil.copytree(ROOT / FOLDERS[layer], src / FOLDERS[layer],
-                        ignore=shutil.ignore_patterns("__pycache__"))
-    done = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet",
-                           "-w", str(tmp_path), str(src)], capture_output=True, text=True,
-                          timeout=600)
+        shutil.copytree(
+            ROOT / FOLDERS[layer],
+            src / FOLDERS[layer],
+            ignore=shutil.ignore_patterns("__pycache__"),
+        )
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--quiet",
+            "-w",
+            str(tmp_path),
+            str(src),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     (wheel,) = tmp_path.glob("potnav-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
@@ -196,15 +230,18 @@ def test_the_wheel_installs_potnav_alone(tmp_path):
     assert not any(n.startswith(("potnav/tests", "tests/")) for n in names)
     unpacked = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(unpacked)
-    code = ("import sys\n"
-            f"sys.path.insert(0, {str(unpacked)!r})\n"
-            "sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]\n"
-            "from potnav import worlds, navigation\n"
-            "assert worlds.__file__.startswith(sys.path[0]), worlds.__file__\n"
-            "assert navigation.__file__.startswith(sys.path[0]), navigation.__file__\n"
-            "print(len(worlds.names()), navigation.cubic(0.0, 1.0, 1.0).duration)\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=300, cwd=tmp_path)
+    code = (
+        "import sys\n"
+        f"sys.path.insert(0, {str(unpacked)!r})\n"
+        "sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]\n"
+        "from potnav import worlds, navigation\n"
+        "assert worlds.__file__.startswith(sys.path[0]), worlds.__file__\n"
+        "assert navigation.__file__.startswith(sys.path[0]), navigation.__file__\n"
+        "print(len(worlds.names()), navigation.cubic(0.0, 1.0, 1.0).duration)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split()[1] == "1.0"
 
@@ -215,14 +252,22 @@ def test_folders_named_like_a_layer_in_the_working_folder_do_not_shadow_it(tmp_p
     for name in ("envs", "fields", "worlds", "arms"):
         (tmp_path / name).mkdir()
         (tmp_path / name / "__init__.py").write_text(f"raise ImportError('the user\\'s {name}')\n")
-    (tmp_path / "navigation.py").write_text("raise ImportError(\"the user's navigation\")\n")
-    code = ("import gymnasium\n"
-            "from potnav import envs, fields, worlds, navigation as nav\n"
-            "env = gymnasium.make('potnav/PointNav-v0', world='open')\n"
-            "obs, info = env.reset(seed=0)\n"
-            "print(obs.shape, nav.Status.REACHED.name, len(worlds.names()) > 0)\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=300, cwd=tmp_path, env=dict(os.environ, PYTHONPATH=""))
+    (tmp_path / "navigation.py").write_text('raise ImportError("the user\'s navigation")\n')
+    code = (
+        "import gymnasium\n"
+        "from potnav import envs, fields, worlds, navigation as nav\n"
+        "env = gymnasium.make('potnav/PointNav-v0', world='open')\n"
+        "obs, info = env.reset(seed=0)\n"
+        "print(obs.shape, nav.Status.REACHED.name, len(worlds.names()) > 0)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+        env=dict(os.environ, PYTHONPATH=""),
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split() == ["(6,)", "REACHED", "True"]
 
@@ -241,6 +286,8 @@ def test_no_parameter_shadows_a_name_of_its_module():
                 a = n.args
                 for arg in a.posonlyargs + a.args + a.kwonlyargs:
                     if arg.arg in top:
-                        bad.append(f"{path.relative_to(ROOT)}:{n.lineno}: "
-                                   f"{getattr(n, 'name', 'lambda')}({arg.arg})")
+                        bad.append(
+                            f"{path.relative_to(ROOT)}:{n.lineno}: "
+                            f"{getattr(n, 'name', 'lambda')}({arg.arg})"
+                        )
     assert not bad, "\n".join(bad)

@@ -13,16 +13,21 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from potnav import envs
+from potnav import cli, envs
 from potnav.envs import ppo
-from potnav import cli
 
 
 # -- goal-conditioned ----------------------------------------------------------------------
 @pytest.mark.parametrize("reward_type", ["sparse", "dense"])
 def test_goal_conditioned_env_passes_check_env_with_no_warning(reward_type):
-    env = gymnasium.make("potnav/PointNav-v0", world="u_trap", goal_conditioned=True,
-                         reward_type=reward_type, random_start=True, random_goal=True)
+    env = gymnasium.make(
+        "potnav/PointNav-v0",
+        world="u_trap",
+        goal_conditioned=True,
+        reward_type=reward_type,
+        random_start=True,
+        random_goal=True,
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(env.unwrapped)
@@ -34,8 +39,9 @@ def test_goal_conditioned_env_passes_check_env_with_no_warning(reward_type):
 
 @pytest.mark.parametrize("reward_type", ["sparse", "dense"])
 def test_compute_reward_is_vectorised_and_is_the_step_reward(reward_type):
-    env = envs.PotentialNavEnv("open", goal_conditioned=True, reward_type=reward_type,
-                               random_goal=True)
+    env = envs.PotentialNavEnv(
+        "open", goal_conditioned=True, reward_type=reward_type, random_goal=True
+    )
     obs, info = env.reset(seed=1)
     rng = np.random.default_rng(0)
     achieved = rng.uniform(0, 10, (256, 2)).astype(np.float32)
@@ -64,11 +70,11 @@ def test_goal_conditioned_input_is_checked():
 # -- PPO on the twin -----------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def trained_open():
-    twin, params = envs.make_twin("open", random_start=True, auto_reset=True,
-                                  max_episode_steps=400)
+    twin, params = envs.make_twin("open", random_start=True, auto_reset=True, max_episode_steps=400)
     cfg = ppo.PPOConfig(total_steps=600_000, num_envs=256, num_steps=32, learning_rate=1e-3)
-    policy, curve = ppo.train(twin, params, cfg, meta={"world": "open",
-                                                       "options": {"max_episode_steps": 400}})
+    policy, curve = ppo.train(
+        twin, params, cfg, meta={"world": "open", "options": {"max_episode_steps": 400}}
+    )
     return twin, params, policy, curve
 
 
@@ -80,8 +86,9 @@ def test_a_short_ppo_run_learns_to_reach_the_goal_on_open(trained_open):
     env = envs.PotentialNavEnv("open", random_start=True, max_episode_steps=400)
     learned = envs.evaluate_policy(env, policy, 30, seed=100, max_steps=400)
     rng = np.random.default_rng(0)
-    random = envs.evaluate_policy(env, lambda obs: rng.uniform(-1, 1, 2).astype(np.float32), 30,
-                                  seed=100, max_steps=400)
+    random = envs.evaluate_policy(
+        env, lambda obs: rng.uniform(-1, 1, 2).astype(np.float32), 30, seed=100, max_steps=400
+    )
     assert random["success_rate"] < 0.3
     assert learned["success_rate"] > 0.9
     assert ppo.evaluate_twin(policy, twin, params, 256) > 0.9
@@ -120,46 +127,99 @@ def test_ppo_refuses_bad_settings():
 # -- the CLI -------------------------------------------------------------------------------
 def test_potnav_train_then_evaluate(tmp_path, capsys):
     out = tmp_path / "run"
-    assert cli.main(["train", "open", "--steps", "8192", "--envs", "64", "--max-episode-steps",
-                     "300", "--out-dir", str(out), "--json"]) == 0
+    assert (
+        cli.main(
+            [
+                "train",
+                "open",
+                "--steps",
+                "8192",
+                "--envs",
+                "64",
+                "--max-episode-steps",
+                "300",
+                "--out-dir",
+                str(out),
+                "--json",
+            ]
+        )
+        == 0
+    )
     s = json.loads(capsys.readouterr().out)
     for name in ("policy.npz", "curve.csv", "learning_curve.png", "train.json"):
         assert (out / name).exists()
     assert s["steps"] == 8192 and s["options"]["max_episode_steps"] == 300
     rows = (out / "curve.csv").read_text().splitlines()
     assert rows[0] == "steps,episodes,success_rate,return" and len(rows) == 1 + s["updates"]
-    assert cli.main(["evaluate", str(out / "policy.npz"), "--episodes", "3", "--out-dir",
-                     str(out), "--json"]) == 0
+    assert (
+        cli.main(
+            [
+                "evaluate",
+                str(out / "policy.npz"),
+                "--episodes",
+                "3",
+                "--out-dir",
+                str(out),
+                "--json",
+            ]
+        )
+        == 0
+    )
     e = json.loads(capsys.readouterr().out)
     assert [p["policy"] for p in e["policies"]] == ["learned (PPO on the twin)", "GradientPolicy"]
     assert e["policies"][1]["success_rate"] == 1.0  # open: the field reaches from anywhere
     assert (out / "policies.png").exists() and (out / "evaluate.json").exists()
     # A checkpoint goes on training: from the saved weights, not fresh ones.
     more = tmp_path / "more"
-    assert cli.main(["train", "open", "--steps", "2048", "--envs", "64", "--max-episode-steps",
-                     "300", "--resume", str(out / "policy.npz"), "--out-dir", str(more),
-                     "--json"]) == 0
+    assert (
+        cli.main(
+            [
+                "train",
+                "open",
+                "--steps",
+                "2048",
+                "--envs",
+                "64",
+                "--max-episode-steps",
+                "300",
+                "--resume",
+                str(out / "policy.npz"),
+                "--out-dir",
+                str(more),
+                "--json",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     first = ppo.LearnedPolicy.load(out / "policy.npz")
     fresh = ppo.init_weights(jax.random.key(0), 6, (64, 64), -0.5)
     again = ppo.LearnedPolicy.load(more / "policy.npz")
     assert again.meta["resumed"]
-    w0, w1, wf = (np.asarray(p.weights["log_std"] if hasattr(p, "weights") else p["log_std"])
-                  for p in (first, again, fresh))
+    w0, w1, wf = (
+        np.asarray(p.weights["log_std"] if hasattr(p, "weights") else p["log_std"])
+        for p in (first, again, fresh)
+    )
     assert not np.array_equal(w0, wf) and np.abs(w1 - w0).max() < np.abs(w1 - wf).max()
 
 
-@pytest.mark.parametrize("argv, match", [
-    (["evaluate", "/nonexistent/policy.npz"], "no such policy file"),
-    (["evaluate"], "give the policy file"),
-    (["train", "open", "--steps", "0"], "--steps"),
-    (["train"], "give a WORLD"),
-    (["train", "open", "--resume", "/nonexistent/p.npz"], "no such policy file"),
-    # Trained on u_trap's 10 m box; sphere_world's box is 0.2-9.8 m: positions would be
-    # scaled by the wrong box.
-    (["evaluate", "figures/agent/policy.npz", "--world", "sphere_world"], "observation box differs"),
-    (["train", "open", "--max-episode-steps", str(10**6 + 1)], "--max-episode-steps"),
-])
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["evaluate", "/nonexistent/policy.npz"], "no such policy file"),
+        (["evaluate"], "give the policy file"),
+        (["train", "open", "--steps", "0"], "--steps"),
+        (["train"], "give a WORLD"),
+        (["train", "open", "--resume", "/nonexistent/p.npz"], "no such policy file"),
+        # Trained on u_trap's 10 m box; sphere_world's box is 0.2-9.8 m: positions would be
+        # scaled by the wrong box.
+        (
+            ["evaluate", "figures/agent/policy.npz", "--world", "sphere_world"],
+            "observation box differs",
+        ),
+        (["train", "open", "--max-episode-steps", str(10**6 + 1)], "--max-episode-steps"),
+    ],
+)
 def test_potnav_train_and_evaluate_refuse_bad_input(argv, match, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(Path(__file__).resolve().parents[1])
     assert cli.main(argv + ["--out-dir", str(tmp_path / "out")]) == 2
@@ -198,19 +258,19 @@ def _semantic_corruptions(a):
     """Files whose digest is right but whose contents no policy has."""
     w0 = a["w0"]
     return [
-        _resaved(a, hidden=np.array([30000, 30000])),                  # 13 GB of template before
+        _resaved(a, hidden=np.array([30000, 30000])),  # 13 GB of template before
         _resaved(a, hidden=np.array([-64, 64])),
-        _resaved(a, hidden=np.array([64])),                            # widths and weights disagree
-        _resaved(a, low=np.float32(0.0)),                              # a 0-d low
-        _resaved(a, low=a["high"] + 1),                                # low above high
-        _resaved(a, w0=w0.astype(str)),                                # string weights
+        _resaved(a, hidden=np.array([64])),  # widths and weights disagree
+        _resaved(a, low=np.float32(0.0)),  # a 0-d low
+        _resaved(a, low=a["high"] + 1),  # low above high
+        _resaved(a, w0=w0.astype(str)),  # string weights
         _resaved(a, w0=w0.astype(complex)),
         _resaved(a, w0=np.full_like(w0, np.nan)),
         _resaved(a, w0=None),
         _resaved(a, meta=np.asarray("{not json")),
-        _resaved(a, meta=np.asarray("[1, 2]")),                        # not a dict
-        _resaved(a, meta=_meta(a, world=7)),                           # a non-string world
-        _resaved(a, meta=_meta(a, world="../../etc/passwd")),          # a path from a file
+        _resaved(a, meta=np.asarray("[1, 2]")),  # not a dict
+        _resaved(a, meta=_meta(a, world=7)),  # a non-string world
+        _resaved(a, meta=_meta(a, world="../../etc/passwd")),  # a path from a file
         _resaved(a, meta=_meta(a, options={"max_episode_steps": 10**12})),
         _resaved(a, meta=_meta(a, options={"n_rays": 10**9})),
         _resaved(a, meta=_meta(a, options={"unknown": 1})),
@@ -259,13 +319,19 @@ def test_policy_file_fuzz_every_corruption_is_refused_in_one_line(tmp_path, caps
             p = None
         if p is not None and i >= 16 and data is not original:
             # Nothing it holds was changed: it must be the original policy, bit for bit.
-            same = all(np.array_equal(x, y) for x, y in zip(jax.tree.leaves(p.weights),
-                                                             jax.tree.leaves(reference.weights)))
+            same = all(
+                np.array_equal(x, y)
+                for x, y in zip(jax.tree.leaves(p.weights), jax.tree.leaves(reference.weights))
+            )
             if same and p.meta == reference.meta and np.array_equal(p.low, reference.low):
                 loaded += 1
                 continue
-        assert cli.main(["evaluate", str(path), "--episodes", "1", "--no-baseline",
-                         "--out-dir", str(out)]) == 2, i
+        assert (
+            cli.main(
+                ["evaluate", str(path), "--episodes", "1", "--no-baseline", "--out-dir", str(out)]
+            )
+            == 2
+        ), i
         err = capsys.readouterr().err
         assert len(err.strip().splitlines()) == 1 and err.startswith("potnav:"), (i, err)
         assert not out.exists(), i

@@ -7,12 +7,10 @@ import numpy as np
 import pytest
 import shapely
 
-from potnav import fields
+from potnav import fields, pipeline, worlds
 from potnav import navigation as nav
-from potnav import worlds
-from potnav.navigation.planning import trajopt as chomp_mod
 from potnav.navigation.planning import sampling
-from potnav import pipeline
+from potnav.navigation.planning import trajopt as chomp_mod
 from potnav.worlds import ParameterError
 
 
@@ -26,8 +24,12 @@ def _clear_by_shapely(world, path, tol=1e-6):
     xmin, ymin, xmax, ymax = world.bounds
     p = np.asarray(path)
     r = world.robot_radius
-    return bool(np.all(p[:, 0] >= xmin + r - tol) and np.all(p[:, 0] <= xmax - r + tol)
-                and np.all(p[:, 1] >= ymin + r - tol) and np.all(p[:, 1] <= ymax - r + tol))
+    return bool(
+        np.all(p[:, 0] >= xmin + r - tol)
+        and np.all(p[:, 0] <= xmax - r + tol)
+        and np.all(p[:, 1] >= ymin + r - tol)
+        and np.all(p[:, 1] <= ymax - r + tol)
+    )
 
 
 # -- CHOMP --------------------------------------------------------------------------------------
@@ -62,12 +64,13 @@ def test_chomp_smoothness_decreases_monotonically_for_a_small_step(chomp_runs):
     assert np.all(np.diff(s) <= 1e-6 * s[0]), "the smoothness never rises"
     assert s[-1] < 0.05 * s[0]
     assert np.all(r.obstacle_cost[1][: k + 1] == 0), "the path stays beyond epsilon"
-    assert np.all(np.isnan(r.cost[1][k + 1:]))
+    assert np.all(np.isnan(r.cost[1][k + 1 :]))
 
 
 def test_chomp_covariant_update_is_the_gradient_preconditioned_by_a_inverse():
     """In float64: the update is -(1/eta) A^-1 grad U, to a dense solve's precision."""
     import jax
+
     w = worlds.load("u_trap")
     config = nav.ChompConfig(n_waypoints=20, velocity_weight=0.5)
     rng = np.random.default_rng(3)
@@ -87,7 +90,7 @@ def test_chomp_covariant_update_is_the_gradient_preconditioned_by_a_inverse():
     # A is the finite-difference metric: ½ξᵀAξ + ξᵀb + c is the smoothness of the path.
     dt = 1 / 21
     d1, d2 = np.diff(full, axis=0), np.diff(full, n=2, axis=0)
-    want = 0.5 * (0.5 * np.sum(d1 ** 2) / dt + np.sum(d2 ** 2) / dt ** 3)
+    want = 0.5 * (0.5 * np.sum(d1**2) / dt + np.sum(d2**2) / dt**3)
     assert got == pytest.approx(want, rel=1e-10)
     np.testing.assert_allclose(a, a.T)
     assert np.all(np.linalg.eigvalsh(a) > 0)
@@ -97,8 +100,9 @@ def test_chomp_obstacle_cost_is_the_papers():
     eps = 0.3
     d = np.array([-0.5, -1e-9, 0.0, 0.1, 0.3, 0.31, 2.0])
     want = np.where(d < 0, -d + eps / 2, np.where(d <= eps, (d - eps) ** 2 / (2 * eps), 0.0))
-    np.testing.assert_allclose(np.asarray(chomp_mod.obstacle_cost(d, eps)), want, rtol=1e-6,
-                               atol=1e-7)
+    np.testing.assert_allclose(
+        np.asarray(chomp_mod.obstacle_cost(d, eps)), want, rtol=1e-6, atol=1e-7
+    )
 
 
 def test_resample_keeps_the_ends_and_spaces_the_points_equally():
@@ -111,22 +115,35 @@ def test_resample_keeps_the_ends_and_spaces_the_points_equally():
     np.testing.assert_allclose(bent[3], [3.0, 0.0], atol=1e-12)
 
 
-@pytest.mark.parametrize("call, match", [
-    (lambda: nav.ChompConfig(n_waypoints=0), "n_waypoints"),
-    (lambda: nav.ChompConfig(velocity_weight=0, acceleration_weight=0), "both 0"),
-    (lambda: nav.chomp("u_trap", nav.straight_line((5.7, 5.0), (8.5, 5.0), 8)), "start .* in collision"),
-    (lambda: nav.chomp("u_trap", nav.straight_line((1.5, 5.0), (8.5, 5.0), 8),
-                       nav.ChompParams(eta=-1.0)), "eta"),
-    (lambda: nav.resample([[0.0, 0.0]], 4), r"M >= 2"),
-    (lambda: nav.notes_optimise("u_trap", [[1.5, 5.0], [8.5, 5.0]], n_waypoints=0), "n_waypoints"),
-    (lambda: nav.notes_optimise("u_trap", [[5.7, 5.0], [8.5, 5.0]]), "start .* in collision"),
-    (lambda: sampling.plan("u_trap", planner="rrt", time_budget=0.0), "time_budget"),
-    (lambda: sampling.plan("u_trap", planner="rrt", time_budget=-1.0), "time_budget"),
-    (lambda: sampling.plan("u_trap", (5.7, 5.0), (8.5, 5.0)), "start .* in collision"),
-    (lambda: sampling.plan("u_trap", planner="est"), "planner"),
-    (lambda: pipeline.compare_planners("u_trap", time_budget=0), "time_budget"),
-    (lambda: pipeline.compare_planners("u_trap", planners=()), "at least one"),
-])
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: nav.ChompConfig(n_waypoints=0), "n_waypoints"),
+        (lambda: nav.ChompConfig(velocity_weight=0, acceleration_weight=0), "both 0"),
+        (
+            lambda: nav.chomp("u_trap", nav.straight_line((5.7, 5.0), (8.5, 5.0), 8)),
+            "start .* in collision",
+        ),
+        (
+            lambda: nav.chomp(
+                "u_trap", nav.straight_line((1.5, 5.0), (8.5, 5.0), 8), nav.ChompParams(eta=-1.0)
+            ),
+            "eta",
+        ),
+        (lambda: nav.resample([[0.0, 0.0]], 4), r"M >= 2"),
+        (
+            lambda: nav.notes_optimise("u_trap", [[1.5, 5.0], [8.5, 5.0]], n_waypoints=0),
+            "n_waypoints",
+        ),
+        (lambda: nav.notes_optimise("u_trap", [[5.7, 5.0], [8.5, 5.0]]), "start .* in collision"),
+        (lambda: sampling.plan("u_trap", planner="rrt", time_budget=0.0), "time_budget"),
+        (lambda: sampling.plan("u_trap", planner="rrt", time_budget=-1.0), "time_budget"),
+        (lambda: sampling.plan("u_trap", (5.7, 5.0), (8.5, 5.0)), "start .* in collision"),
+        (lambda: sampling.plan("u_trap", planner="est"), "planner"),
+        (lambda: pipeline.compare_planners("u_trap", time_budget=0), "time_budget"),
+        (lambda: pipeline.compare_planners("u_trap", planners=()), "at least one"),
+    ],
+)
 def test_bad_input_gets_a_one_line_error(call, match):
     with pytest.raises(ParameterError, match=match) as e:
         call()
@@ -141,8 +158,12 @@ def test_notes_optimisation_satisfies_its_constraints_on_cluttered_from_16_pairs
     for i in range(16):
         s, g = pts[2 * i], pts[2 * i + 1]
         wf = fields.wavefront(w.replace(start=tuple(s), goal=tuple(g)), 0.05)
-        d = nav.descend(wf, s, nav.DescentParams(step_size=0.05),
-                        nav.DescentConfig(method="normalised", max_steps=2000))
+        d = nav.descend(
+            wf,
+            s,
+            nav.DescentParams(step_size=0.05),
+            nav.DescentConfig(method="normalised", max_steps=2000),
+        )
         assert d.outcome == nav.Status.REACHED
         init = np.vstack([np.asarray(d.path)[: int(d.n_steps) + 1], g])
         r = nav.notes_optimise(w, init, delta=delta, tol=tol)
@@ -189,8 +210,11 @@ def test_ompl_planners_return_collision_free_paths_on_every_builtin_world(name):
 
 def test_ompl_reports_failure_not_a_path_when_the_goal_is_walled_off():
     wall = worlds.Obstacle("wall", shapely.Polygon([(5, 0), (5.3, 0), (5.3, 10), (5, 10)]))
-    w = worlds.validate(worlds.load("open").replace(
-        name="walled", obstacles=(wall,), start=(2.0, 5.0), goal=(8.0, 5.0)))
+    w = worlds.validate(
+        worlds.load("open").replace(
+            name="walled", obstacles=(wall,), start=(2.0, 5.0), goal=(8.0, 5.0)
+        )
+    )
     for p in sampling.PLANNERS:
         r = sampling.plan(w, planner=p, time_budget=0.2, seed=0)
         assert not r.solved and r.path is None, p
@@ -201,8 +225,10 @@ def test_ompl_reports_failure_not_a_path_when_the_goal_is_walled_off():
 def test_ompl_tree_planners_repeat_a_seeded_plan_under_an_iteration_budget(planner):
     """An iteration budget (and a time budget that never binds: a hang guard) makes the work
     the machine's speed cannot change: RRT*, which spends its whole budget, repeats too."""
-    a, b = (sampling.plan("cluttered", planner=planner, time_budget=120.0, iterations=400, seed=7)
-            for _ in range(2))
+    a, b = (
+        sampling.plan("cluttered", planner=planner, time_budget=120.0, iterations=400, seed=7)
+        for _ in range(2)
+    )
     assert a.solved and np.array_equal(a.path, b.path)
 
 
@@ -216,8 +242,13 @@ def test_prm_takes_no_iteration_budget():
 def compared():
     # A budget that never binds (a JAX planner slower than it counts no success): these
     # tests check the columns, not the machine's speed.
-    kw = dict(planners=("descent", "chomp_line", "rrt_connect"), pairs=3, seed=2,
-              reference_resolution=0.05, time_budget=60.0)
+    kw = dict(
+        planners=("descent", "chomp_line", "rrt_connect"),
+        pairs=3,
+        seed=2,
+        reference_resolution=0.05,
+        time_budget=60.0,
+    )
     return pipeline.compare_planners("u_trap", **kw), pipeline.compare_planners("u_trap", **kw)
 
 
@@ -235,8 +266,12 @@ def test_compare_columns_by_hand_for_descent(compared):
     row = next(r for r in s["planners"] if r["planner"] == "descent")
     w = worlds.load("u_trap")
     starts = s["starts"]
-    r = nav.descend_batch(fields.make_field("khatib", w), starts, nav.DescentParams(),
-                          nav.DescentConfig(max_steps=20000))
+    r = nav.descend_batch(
+        fields.make_field("khatib", w),
+        starts,
+        nav.DescentParams(),
+        nav.DescentConfig(max_steps=20000),
+    )
     ok = np.asarray(r.status) == nav.Status.REACHED
     assert row["succeeded"] == ok.tolist()
     assert row["success_rate"] == pytest.approx(ok.mean())
@@ -246,18 +281,19 @@ def test_compare_columns_by_hand_for_descent(compared):
         line = shapely.LineString(np.asarray(r.path[i])[: int(r.n_steps[i]) + 1])
         lengths.append(line.length)
         walls = min(line.distance(shapely.box(*w.bounds).exterior), np.inf)
-        clear.append(min([line.distance(o.shape) for o in w.obstacles] + [walls])
-                     - w.robot_radius)
+        clear.append(min([line.distance(o.shape) for o in w.obstacles] + [walls]) - w.robot_radius)
     shortest = np.asarray(ref.potential(starts[ok]), float) - np.minimum(
-        np.linalg.norm(starts[ok] - np.asarray(w.goal), axis=1), 2 * 0.05)
+        np.linalg.norm(starts[ok] - np.asarray(w.goal), axis=1), 2 * 0.05
+    )
     assert row["path_ratio"] == pytest.approx(np.mean(np.array(lengths) / shortest), rel=1e-5)
     assert row["min_clearance"] == pytest.approx(min(clear), abs=1e-5)
     assert row["plan_seconds"] > 0 and row["smoothness"] > 0
 
 
 def test_compare_worlds_summarises_every_world_in_one_table(tmp_path):
-    s = pipeline.compare_worlds(["open", "bugtrap"], planners=("rrt_connect",), pairs=1,
-                                  out_dir=tmp_path)
+    s = pipeline.compare_worlds(
+        ["open", "bugtrap"], planners=("rrt_connect",), pairs=1, out_dir=tmp_path
+    )
     assert s["worlds"] == ["open", "bugtrap"]
     row = s["planners"][0]
     per = [pw["planners"][0]["success_rate"] for pw in s["per_world"]]

@@ -19,15 +19,10 @@ import numpy as np
 import pytest
 import shapely
 
-from potnav import arms
-from potnav import envs
-from potnav import fields
+from potnav import arms, cli, envs, fields, worlds
 from potnav import navigation as nav
-from potnav import worlds
 from potnav.envs.simulation import PointRobot, convex_pieces
 from potnav.navigation.planning import descent_queue
-from potnav import cli
-
 
 #: Seconds after which one call counts as hung (SIGALRM ends the test with a traceback): a
 #: hang guard, never a time budget.
@@ -65,11 +60,14 @@ def test_commands_write_into_out_by_default_and_demo_into_figures(tmp_path, monk
 def _path_clearance(world: worlds.World, path: np.ndarray) -> float:
     """Exact (shapely, float64) least clearance of the polyline: obstacles by segment
     distance, the walls at the points (the box is convex)."""
-    segs = [shapely.LineString([a, b]) if np.any(a != b) else shapely.Point(a)
-            for a, b in zip(path[:-1], path[1:])] or [shapely.Point(path[0])]
+    segs = [
+        shapely.LineString([a, b]) if np.any(a != b) else shapely.Point(a)
+        for a, b in zip(path[:-1], path[1:])
+    ] or [shapely.Point(path[0])]
     xmin, ymin, xmax, ymax = world.bounds
-    best = float(np.min([path[:, 0] - xmin, xmax - path[:, 0], path[:, 1] - ymin,
-                         ymax - path[:, 1]]))
+    best = float(
+        np.min([path[:, 0] - xmin, xmax - path[:, 0], path[:, 1] - ymin, ymax - path[:, 1]])
+    )
     for o in world.obstacles:
         if o.is_circle:
             d = shapely.distance(shapely.Point(o.shape.center), segs) - o.shape.radius
@@ -82,12 +80,23 @@ def _path_clearance(world: worlds.World, path: np.ndarray) -> float:
 def test_min_clearance_of_a_long_step_past_a_pin_is_the_segments():
     # Steps of 1 m along y = 5 (the pin barely repels) pass 0.2 m from a 1 cm pin at
     # x = 4.5, between two points 0.54 m from it.
-    pin = worlds.from_dict({"name": "pin", "bounds": [0, 0, 10, 10], "robot_radius": 0.1,
-                            "start": [1.0, 5.0], "goal": [9.0, 5.0], "obstacles": [
-                                {"id": "pin", "circle": {"center": [4.5, 5.2], "radius": 0.01}}]})
+    pin = worlds.from_dict(
+        {
+            "name": "pin",
+            "bounds": [0, 0, 10, 10],
+            "robot_radius": 0.1,
+            "start": [1.0, 5.0],
+            "goal": [9.0, 5.0],
+            "obstacles": [{"id": "pin", "circle": {"center": [4.5, 5.2], "radius": 0.01}}],
+        }
+    )
     field = fields.Field(pin, fields.FieldParams(eta=1e-6))
-    r = nav.descend(field, pin.start, nav.DescentParams(step_size=1.0),
-                    nav.DescentConfig(method="normalised", safeguard=False, max_steps=50))
+    r = nav.descend(
+        field,
+        pin.start,
+        nav.DescentParams(step_size=1.0),
+        nav.DescentConfig(method="normalised", safeguard=False, max_steps=50),
+    )
     path = np.asarray(r.path, float)[: int(r.n_steps) + 1]
     exact = _path_clearance(pin, path)
     point_only = float(np.min(np.asarray(field.clearance(path))))
@@ -96,33 +105,42 @@ def test_min_clearance_of_a_long_step_past_a_pin_is_the_segments():
     assert float(r.min_clearance) == pytest.approx(exact, abs=2e-5)
 
 
-@pytest.mark.parametrize("name, method, step", [("u_trap", "fixed", 0.05),
-                                                ("cluttered", "normalised", 0.2)])
+@pytest.mark.parametrize(
+    "name, method, step", [("u_trap", "fixed", 0.05), ("cluttered", "normalised", 0.2)]
+)
 def test_min_clearance_is_exact_on_random_descents(name, method, step):
     w = worlds.load(name)
     field = fields.Field(w)
     rng = np.random.default_rng(3)
     q = worlds.sample_free(w, 24, rng, margin=0.1)
-    r = nav.descend_batch(field, q, nav.DescentParams(step_size=step),
-                          nav.DescentConfig(method=method, max_steps=300))
+    r = nav.descend_batch(
+        field, q, nav.DescentParams(step_size=step), nav.DescentConfig(method=method, max_steps=300)
+    )
     for i in range(len(q)):
         path = np.asarray(r.path[i], float)[: int(r.n_steps[i]) + 1]
         assert float(r.min_clearance[i]) == pytest.approx(_path_clearance(w, path), abs=5e-5), i
 
 
 # -- 3. a goal near a corner: a smooth field, and its minimum labelled as what it is --------
-CORNER = worlds.World(name="corner", bounds=(0.0, 0.0, 10.0, 10.0), start=(1.0, 1.0),
-                      goal=(9.0, 9.0), robot_radius=0.1)
+CORNER = worlds.World(
+    name="corner",
+    bounds=(0.0, 0.0, 10.0, 10.0),
+    start=(1.0, 1.0),
+    goal=(9.0, 9.0),
+    robot_radius=0.1,
+)
 
 
 def test_walls_repel_each_on_its_own_so_the_field_is_smooth_at_a_corner():
     field = fields.Field(CORNER)
+
     # Across the corner's diagonal the gradient is continuous: its change over a distance
     # 2e shrinks with e (with one wall term it jumped by 13, the repulsion's slope, x sqrt 2).
     def jump(e):
         a, b = np.asarray(field.gradient([[9.5 + e, 9.5 - e], [9.5 - e, 9.5 + e]]))
         assert np.allclose(a, b[::-1], rtol=1e-6)  # mirror images
         return np.linalg.norm(a - b)
+
     assert jump(1e-4) < 0.05 and jump(1e-4) < 0.2 * jump(1e-3)
     # Each wall is one Khatib term: at (9.5, 9.5) both walls are 0.4 m from the robot.
     p = field.params
@@ -147,14 +165,24 @@ def test_descents_to_a_goal_near_a_corner_settle_and_the_atlas_names_the_minimum
 
 
 def test_an_obstacle_named_wall_is_one_obstacle_to_the_env():
-    w = worlds.from_dict({"name": "l", "bounds": [0, 0, 10, 10], "robot_radius": 0.1,
-                          "start": [1, 1], "goal": [9, 9], "obstacles": [{"id": "wall", "polygon": [
-                              [4, 4], [6, 4], [6, 5], [5, 5], [5, 6], [4, 6]]}]})
+    w = worlds.from_dict(
+        {
+            "name": "l",
+            "bounds": [0, 0, 10, 10],
+            "robot_radius": 0.1,
+            "start": [1, 1],
+            "goal": [9, 9],
+            "obstacles": [
+                {"id": "wall", "polygon": [[4, 4], [6, 4], [6, 5], [5, 5], [5, 6], [4, 6]]}
+            ],
+        }
+    )
     env = envs.PotentialNavEnv(w)
     env.reset(seed=0)
     q = [5.4, 5.4]  # near both pieces of the L
-    np.testing.assert_allclose(env.field_gradient(q), np.asarray(fields.Field(w).gradient([q]))[0],
-                               rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(
+        env.field_gradient(q), np.asarray(fields.Field(w).gradient([q]))[0], rtol=1e-4, atol=1e-4
+    )
 
 
 def test_memory_budget_from_the_environment_is_checked(monkeypatch):
@@ -164,9 +192,18 @@ def test_memory_budget_from_the_environment_is_checked(monkeypatch):
 
 
 def test_a_geojson_file_whose_stem_is_no_name_gets_a_default(tmp_path):
-    data = {"type": "FeatureCollection", "bbox": [0, 0, 10, 10], "features": [
-        {"type": "Feature", "properties": {"role": r}, "geometry": {"type": "Point", "coordinates": c}}
-        for r, c in (("start", [1, 1]), ("goal", [9, 9]))]}
+    data = {
+        "type": "FeatureCollection",
+        "bbox": [0, 0, 10, 10],
+        "features": [
+            {
+                "type": "Feature",
+                "properties": {"role": r},
+                "geometry": {"type": "Point", "coordinates": c},
+            }
+            for r, c in (("start", [1, 1]), ("goal", [9, 9]))
+        ],
+    }
     path = tmp_path / ("x" * 120 + ".geojson")
     path.write_text(json.dumps(data))
     assert worlds.load(path).name == "world"
@@ -177,33 +214,58 @@ def test_the_env_gradient_sees_each_wall_as_fields_does():
     env.reset(seed=0)
     field = fields.Field(CORNER)
     for q in ([9.5, 9.5], [9.7, 9.2], [0.4, 0.6], [9.6, 0.5], [5.0, 9.8]):
-        np.testing.assert_allclose(env.field_gradient(q), np.asarray(field.gradient([q]))[0],
-                                   rtol=1e-4, atol=1e-4)
+        np.testing.assert_allclose(
+            env.field_gradient(q), np.asarray(field.gradient([q]))[0], rtol=1e-4, atol=1e-4
+        )
 
 
 # -- 4. motion that float32 cannot represent is not counted --------------------------------
 def test_a_world_too_large_for_float32_is_refused_with_the_reason():
-    w = worlds.World(name="huge", bounds=(-1e6, -1e6, 1e6, 1e6), start=(0.0, 0.0),
-                     goal=(5.0, 5.0), robot_radius=0.1)
-    with pytest.raises(ValueError, match=r"1e\+06 m, where float32 numbers are 0\.0625 m apart.*float64"):
+    w = worlds.World(
+        name="huge",
+        bounds=(-1e6, -1e6, 1e6, 1e6),
+        start=(0.0, 0.0),
+        goal=(5.0, 5.0),
+        robot_radius=0.1,
+    )
+    with pytest.raises(
+        ValueError, match=r"1e\+06 m, where float32 numbers are 0\.0625 m apart.*float64"
+    ):
         nav.descend(fields.Field(w), w.start, nav.DescentParams(step_size=0.01))
 
 
 def test_steps_lost_to_rounding_are_a_stall_not_motion():
     # Near x = 500 m float32 numbers are 6.1e-5 m apart (accepted); a step of ~1e-8 m is lost.
-    w = worlds.World(name="far", bounds=(500.0, 500.0, 510.0, 510.0), start=(501.0, 501.0),
-                     goal=(509.0, 509.0), robot_radius=0.1)
+    w = worlds.World(
+        name="far",
+        bounds=(500.0, 500.0, 510.0, 510.0),
+        start=(501.0, 501.0),
+        goal=(509.0, 509.0),
+        robot_radius=0.1,
+    )
     r = nav.descend(fields.Field(w), w.start, nav.DescentParams(step_size=1e-9))
     path = np.asarray(r.path)[: int(r.n_steps) + 1]
     assert r.outcome == nav.Status.LOCAL_MINIMUM
     assert float(r.path_length) == 0.0 and len(np.unique(path, axis=0)) == 1
 
 
-@pytest.mark.parametrize("make, words", [
-    (lambda: nav.DescentParams(step_size=1e-300).validate(np.float32), "DescentParams.step_size must be computable in float32"),
-    (lambda: fields.FieldParams(zeta=1e300).validate(np.float32), "FieldParams.zeta must be computable in float32"),
-    (lambda: nav.descend(fields.Field("open"), [1, 1], nav.DescentParams(step_size=1e-300)), "float32"),
-])
+@pytest.mark.parametrize(
+    "make, words",
+    [
+        (
+            lambda: nav.DescentParams(step_size=1e-300).validate(np.float32),
+            "DescentParams.step_size must be computable in float32",
+        ),
+        (
+            lambda: fields.FieldParams(zeta=1e300).validate(np.float32),
+            "FieldParams.zeta must be computable in float32",
+        ),
+        (
+            lambda: nav.descend(fields.Field("open"), [1, 1], nav.DescentParams(step_size=1e-300)),
+            "float32",
+        ),
+    ],
+)
 def test_numbers_float32_cannot_hold_are_refused(make, words):
     with pytest.raises(ValueError, match=words.replace("+", r"\+")):
         make()
@@ -216,18 +278,28 @@ def test_fifo_device_and_oversized_files_are_refused_at_once(tmp_path):
     big = tmp_path / "big.json"
     with open(big, "wb") as f:
         f.truncate(worlds.MAX_FILE_BYTES + 1)  # sparse: no disk is spent
-    code = ("import sys\nfrom potnav import worlds\n"
-            "for p in sys.argv[1:]:\n"
-            "    try: worlds.load(p)\n"
-            "    except worlds.WorldError as e: print(e)\n")
-    p = subprocess.run([sys.executable, "-c", code, str(fifo), "/dev/zero", str(big),
-                        str(tmp_path)], capture_output=True, text=True, timeout=60)
+    code = (
+        "import sys\nfrom potnav import worlds\n"
+        "for p in sys.argv[1:]:\n"
+        "    try: worlds.load(p)\n"
+        "    except worlds.WorldError as e: print(e)\n"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", code, str(fifo), "/dev/zero", str(big), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     lines = p.stdout.splitlines()
     assert p.returncode == 0 and len(lines) == 4, (p.stdout, p.stderr)
     assert "a FIFO, not a regular file" in lines[0] and "a device" in lines[1]
     assert "larger than 64 MiB" in lines[2] and "a folder" in lines[3]
-    p = subprocess.run([sys.executable, "-m", "potnav.cli", "field", str(fifo), "--out-dir",
-                        str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [sys.executable, "-m", "potnav.cli", "field", str(fifo), "--out-dir", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "FIFO" in p.stderr
     assert not (tmp_path / "o").exists()
 
@@ -264,20 +336,30 @@ def test_a_5000_vertex_star_splits_into_convex_pieces_that_tile_it():
 
 def test_a_robot_is_built_in_a_2000_vertex_star_world():
     star = _star(2000, seed=1)
-    w = worlds.World(name="star", bounds=(0.0, 0.0, 10.0, 10.0), start=(0.3, 0.3),
-                     goal=(9.7, 9.7), robot_radius=0.1,
-                     obstacles=(worlds.Obstacle("star", star),))
+    w = worlds.World(
+        name="star",
+        bounds=(0.0, 0.0, 10.0, 10.0),
+        start=(0.3, 0.3),
+        goal=(9.7, 9.7),
+        robot_radius=0.1,
+        obstacles=(worlds.Obstacle("star", star),),
+    )
     robot = PointRobot(worlds.validate(w))
-    assert robot.clearance() == pytest.approx(worlds.validate(w).signed_distance(w.start) - 0.1,
-                                              abs=1e-9)
+    assert robot.clearance() == pytest.approx(
+        worlds.validate(w).signed_distance(w.start) - 0.1, abs=1e-9
+    )
 
 
 # -- 7. memory follows the steps taken; what cannot fit is refused by name ------------------
 def test_a_huge_max_steps_records_only_the_steps_taken(tmp_path, capsys):
     r = nav.descend(fields.Field("open"), [1.5, 8.5], config=nav.DescentConfig(max_steps=10**9))
     assert r.outcome == nav.Status.REACHED and r.path.shape[0] <= descent_queue.PATH_FIRST_ROWS
-    assert cli.main(["plan", "open", "--max-steps", "1000000000", "--out-dir", str(tmp_path),
-                     "--quiet"]) == 0
+    assert (
+        cli.main(
+            ["plan", "open", "--max-steps", "1000000000", "--out-dir", str(tmp_path), "--quiet"]
+        )
+        == 0
+    )
     rows = (tmp_path / "path.csv").read_text().splitlines()
     assert len(rows) == 1 + 1 + json.loads((tmp_path / "plan.json").read_text())["n_steps"]
 
@@ -292,38 +374,80 @@ def test_paths_longer_than_the_first_try_are_run_again_complete(monkeypatch):
     again = nav.descend_batch(field, q, slow, cfg)
     n = int(np.max(full.n_steps))
     assert 1024 < n < again.path.shape[1] == 1 << n.bit_length() < 6001
-    np.testing.assert_array_equal(np.asarray(again.path)[:, : n + 1], np.asarray(full.path)[:, : n + 1])
+    np.testing.assert_array_equal(
+        np.asarray(again.path)[:, : n + 1], np.asarray(full.path)[:, : n + 1]
+    )
     np.testing.assert_array_equal(np.asarray(again.status), np.asarray(full.status))
 
 
 def test_what_does_not_fit_in_memory_is_refused_naming_the_input(monkeypatch, tmp_path, capsys):
     monkeypatch.setenv("POTNAV_MEMORY_BUDGET", str(50 << 20))
-    with pytest.raises(ValueError, match=r"descend: the kept paths of 4096 descent\(s\).*max_steps = 100000"):
-        nav.descend_batch(fields.Field("open"), np.full((4096, 2), 5.0),
-                          config=nav.DescentConfig(max_steps=100_000))
+    with pytest.raises(
+        ValueError, match=r"descend: the kept paths of 4096 descent\(s\).*max_steps = 100000"
+    ):
+        nav.descend_batch(
+            fields.Field("open"),
+            np.full((4096, 2), 5.0),
+            config=nav.DescentConfig(max_steps=100_000),
+        )
     with pytest.raises(ValueError, match=r"sweep: 1000 step sizes x 1000 influence distances"):
-        nav.sweep(fields.Field("open"), [[1.0, 1.0]], np.linspace(0.01, 0.1, 1000),
-                  np.linspace(0.1, 1, 1000))
-    with pytest.raises(ValueError, match=r"potential_grid: a grid of 2000 x 2000 points \(resolution = 2000\)"):
+        nav.sweep(
+            fields.Field("open"),
+            [[1.0, 1.0]],
+            np.linspace(0.01, 0.1, 1000),
+            np.linspace(0.1, 1, 1000),
+        )
+    with pytest.raises(
+        ValueError, match=r"potential_grid: a grid of 2000 x 2000 points \(resolution = 2000\)"
+    ):
         fields.potential_grid("open", resolution=2000)
     with pytest.raises(ValueError, match=r"find_minima: a grid of 1001 x 1001"):
         nav.find_minima(fields.Field("open"), resolution=1001)
-    _fails(capsys, ["field", "open", "--resolution", "2000", "--out-dir", str(tmp_path / "o")],
-           "resolution = 2000", "one call may use")
+    _fails(
+        capsys,
+        ["field", "open", "--resolution", "2000", "--out-dir", str(tmp_path / "o")],
+        "resolution = 2000",
+        "one call may use",
+    )
     assert not (tmp_path / "o").exists()
 
 
 # -- 8. bad input of every kind: one line, exit 2 / ValueError, nothing half-written ---------
 _BASE = {"name": "w", "bounds": [0, 0, 10, 10], "start": [1, 1], "goal": [9, 9]}
 BAD_FILES = [
-    ("huge_int.json", json.dumps(_BASE).replace('"goal"', '"robot_radius": 1%s, "goal"' % ("0" * 400)), "integer of 401 digits"),
-    ("long_int.json", json.dumps(_BASE).replace('"goal"', '"robot_radius": %s, "goal"' % ("7" * 5000)), "integer of 5000 digits"),
+    (
+        "huge_int.json",
+        json.dumps(_BASE).replace('"goal"', '"robot_radius": 1%s, "goal"' % ("0" * 400)),
+        "integer of 401 digits",
+    ),
+    (
+        "long_int.json",
+        json.dumps(_BASE).replace('"goal"', '"robot_radius": %s, "goal"' % ("7" * 5000)),
+        "integer of 5000 digits",
+    ),
     ("nested.json", "[" * 100_000 + "]" * 100_000, "nested too deeply"),
-    ("props.geojson", json.dumps({"type": "FeatureCollection", "bbox": [0, 0, 10, 10], "features": [
-        {"type": "Feature", "properties": [["radius", 1]],
-         "geometry": {"type": "Point", "coordinates": [5, 5]}}]}), "'properties' must be an object"),
-    ("dup.json", '{"name": "a", "name": "b", "bounds": [0, 0, 10, 10], "start": [1, 1], "goal": [9, 9]}',
-     "duplicate key 'name'"),
+    (
+        "props.geojson",
+        json.dumps(
+            {
+                "type": "FeatureCollection",
+                "bbox": [0, 0, 10, 10],
+                "features": [
+                    {
+                        "type": "Feature",
+                        "properties": [["radius", 1]],
+                        "geometry": {"type": "Point", "coordinates": [5, 5]},
+                    }
+                ],
+            }
+        ),
+        "'properties' must be an object",
+    ),
+    (
+        "dup.json",
+        '{"name": "a", "name": "b", "bounds": [0, 0, 10, 10], "start": [1, 1], "goal": [9, 9]}',
+        "duplicate key 'name'",
+    ),
     ("big_coord.json", json.dumps(dict(_BASE, robot_radius=10**300)), "out of range"),
 ]
 
@@ -343,20 +467,25 @@ BAD_OPTIONS = [
     (["plan", "open", "--seed", str(2**64)], "--seed must be an integer from 0 to 4294967295"),
     (["sweep", "open", "--starts", str(10**12)], "--starts must be an integer from 1 to 100000"),
     (["sweep", "open", "--step-size", "0.01:0.1:100000000"], "N must be at most 1000"),
-    (["field", "open", "--resolution", str(10**6)], "--resolution must be an integer from 2 to 2000"),
+    (
+        ["field", "open", "--resolution", str(10**6)],
+        "--resolution must be an integer from 2 to 2000",
+    ),
     (["plan", "open", "--sample-dt", "1e-300"], "--sample-dt must be from 1e-06 to 1e+06"),
     (["plan", "open", "--sample-dt", "1e-6"], "rows of trajectory.csv"),
     (["plan", "open", "--v-max", "1e-300"], "--v-max must be from 1e-06"),
     (["plan", "open", "--profile", "scurve", "--j-max", "1e-300"], "--j-max must be from 1e-06"),
-    (["plan", "open", "--v-max", "1e300", "--a-max", "1e300"], "--v-max must be from 1e-06 to 1e+06"),
+    (
+        ["plan", "open", "--v-max", "1e300", "--a-max", "1e300"],
+        "--v-max must be from 1e-06 to 1e+06",
+    ),
     (["plan", "open", "--step-size", "1e300"], "--step-size must be from 1e-09 to 1e+06"),
     (["plan", "open", "--step-size", "1e-300"], "--step-size must be from 1e-09"),
     (["plan", "open", "--max-steps", str(2**40)], "--max-steps must be an integer from 1 to"),
     (["plan", "open", "--escapes", "64"], "--escapes must be an integer from 0 to 20"),
     (["plan", "open", "--start", "1e300,1"], "--start must be finite"),
     # Issue 28: 69.7 M control ticks (hours, or a MemoryError), refused naming the limits.
-    (["run", "open", "--max-steps", "200", "--v-max", "1e-5", "--a-max", "1e-5"],
-     "control ticks"),
+    (["run", "open", "--max-steps", "200", "--v-max", "1e-5", "--a-max", "1e-5"], "control ticks"),
     (["train", "open", "--envs", "1000000", "--steps", "64"], "ppo.train: the rollout"),
     (["sweep", "open", "--checkpoint", ""], "--checkpoint must name a folder"),
 ]
@@ -368,36 +497,87 @@ def test_bad_options_exit_2_with_one_line_and_write_nothing(argv, words, tmp_pat
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("call, words", [
-    (lambda: nav.cubic(0.0, 1.0, 1e300), "cubic.duration must be positive and finite, from 1e-06 to 1e+06, got 1e+300"),
-    (lambda: nav.cubic(0.0, 1.0, 1e-300), "cubic.duration must be positive and finite, from 1e-06 to 1e+06, got 1e-300"),
-    (lambda: nav.quintic(0.0, 1.0, 1e-300), "quintic.duration must be positive and finite, from"),
-    (lambda: nav.trapezoidal(0.0, 1.0, 1e-300), "trapezoidal.duration must be positive and finite, from"),
-    (lambda: nav.trapezoidal(0.0, 1.0, v_max=1e-300, a_max=1.0), "trapezoidal.v_max must be positive and finite, from"),
-    (lambda: nav.scurve(0.0, 1.0, v_max=1.0, a_max=1.0, j_max=1e-300), "scurve.j_max must be positive and finite, from"),
-    (lambda: nav.cubic(0.0, 1e300, 1.0), "cubic.qf must be of magnitude at most 1e+09"),
-    (lambda: nav.time_parameterise([[0.0, 0.0], [1.0, 0.0]], v_max=1e-300, a_max=1.0), "time_parameterise.v_max must be positive and finite, from"),
-    (lambda: nav.time_parameterise([[0.0, 0.0], [1e6, 0.0]], v_max=1e-6, a_max=1e-6, profile="quintic"),
-     "would take"),
-    (lambda: envs.PotentialNavEnv("random:-5"), "random_world.seed must be an integer >= 0, got -5"),
-    (lambda: nav.sweep(fields.Field("open"), [[1.0, 1.0]], [1e-50], [1.0]),
-     "sweep.step_sizes must be computable in float32"),
-    (lambda: nav.DescentConfig(escapes=2**40), "DescentConfig.escapes must be an integer from 0 to 2147483646"),
-    (lambda: nav.DescentConfig(escapes=10**9), "the last random walk"),
-    (lambda: nav.DescentConfig(escapes=25), "the last random walk"),
-    (lambda: nav.time_parameterise(np.full((1000, 2), np.nan), v_max=1.0, a_max=1.0),
-     "time_parameterise.path must be finite, got 2000 non-finite value(s), the first at index (0, 0)"),
-    # Issue 28: sizes that would take hours or tens of GB, refused before anything is built.
-    (lambda: nav.chomp("open", [[1.5, 1.5], [8.5, 8.5]], config=nav.ChompConfig(n_waypoints=100_000)),
-     "smoothness metric"),
-    (lambda: envs.execute_arm("open", arms.planar_2r(1.0, base=(5.0, 5.0)),
-                              arms.joint_trajectory([0.0, 0.3], [1.0, 1.2], profile="quintic",
-                                                    duration=1e6)), "control ticks"),
-    (lambda: envs.make_twin("open", max_episode_steps=2**31),
-     "max_episode_steps must be an integer from 1 to 2147483647"),
-    (lambda: envs.PotentialNavEnv("open", max_episode_steps=10**12),
-     "max_episode_steps must be an integer from 1 to 1000000"),
-])
+@pytest.mark.parametrize(
+    "call, words",
+    [
+        (
+            lambda: nav.cubic(0.0, 1.0, 1e300),
+            "cubic.duration must be positive and finite, from 1e-06 to 1e+06, got 1e+300",
+        ),
+        (
+            lambda: nav.cubic(0.0, 1.0, 1e-300),
+            "cubic.duration must be positive and finite, from 1e-06 to 1e+06, got 1e-300",
+        ),
+        (
+            lambda: nav.quintic(0.0, 1.0, 1e-300),
+            "quintic.duration must be positive and finite, from",
+        ),
+        (
+            lambda: nav.trapezoidal(0.0, 1.0, 1e-300),
+            "trapezoidal.duration must be positive and finite, from",
+        ),
+        (
+            lambda: nav.trapezoidal(0.0, 1.0, v_max=1e-300, a_max=1.0),
+            "trapezoidal.v_max must be positive and finite, from",
+        ),
+        (
+            lambda: nav.scurve(0.0, 1.0, v_max=1.0, a_max=1.0, j_max=1e-300),
+            "scurve.j_max must be positive and finite, from",
+        ),
+        (lambda: nav.cubic(0.0, 1e300, 1.0), "cubic.qf must be of magnitude at most 1e+09"),
+        (
+            lambda: nav.time_parameterise([[0.0, 0.0], [1.0, 0.0]], v_max=1e-300, a_max=1.0),
+            "time_parameterise.v_max must be positive and finite, from",
+        ),
+        (
+            lambda: nav.time_parameterise(
+                [[0.0, 0.0], [1e6, 0.0]], v_max=1e-6, a_max=1e-6, profile="quintic"
+            ),
+            "would take",
+        ),
+        (
+            lambda: envs.PotentialNavEnv("random:-5"),
+            "random_world.seed must be an integer >= 0, got -5",
+        ),
+        (
+            lambda: nav.sweep(fields.Field("open"), [[1.0, 1.0]], [1e-50], [1.0]),
+            "sweep.step_sizes must be computable in float32",
+        ),
+        (
+            lambda: nav.DescentConfig(escapes=2**40),
+            "DescentConfig.escapes must be an integer from 0 to 2147483646",
+        ),
+        (lambda: nav.DescentConfig(escapes=10**9), "the last random walk"),
+        (lambda: nav.DescentConfig(escapes=25), "the last random walk"),
+        (
+            lambda: nav.time_parameterise(np.full((1000, 2), np.nan), v_max=1.0, a_max=1.0),
+            "time_parameterise.path must be finite, got 2000 non-finite value(s), the first at index (0, 0)",
+        ),
+        # Issue 28: sizes that would take hours or tens of GB, refused before anything is built.
+        (
+            lambda: nav.chomp(
+                "open", [[1.5, 1.5], [8.5, 8.5]], config=nav.ChompConfig(n_waypoints=100_000)
+            ),
+            "smoothness metric",
+        ),
+        (
+            lambda: envs.execute_arm(
+                "open",
+                arms.planar_2r(1.0, base=(5.0, 5.0)),
+                arms.joint_trajectory([0.0, 0.3], [1.0, 1.2], profile="quintic", duration=1e6),
+            ),
+            "control ticks",
+        ),
+        (
+            lambda: envs.make_twin("open", max_episode_steps=2**31),
+            "max_episode_steps must be an integer from 1 to 2147483647",
+        ),
+        (
+            lambda: envs.PotentialNavEnv("open", max_episode_steps=10**12),
+            "max_episode_steps must be an integer from 1 to 1000000",
+        ),
+    ],
+)
 def test_library_calls_refuse_out_of_range_numbers_by_name(call, words):
     with pytest.raises(ValueError) as e:
         call()
@@ -407,8 +587,9 @@ def test_library_calls_refuse_out_of_range_numbers_by_name(call, words):
 def test_a_path_shorter_than_timing_resolves_holds_still():
     tr = nav.time_parameterise([[0.0, 0.0], [1e-300, 0.0]], v_max=1.0, a_max=1.0)
     assert tr.duration == 0.0 and np.asarray(tr.info["path"]).tolist() == [[0.0, 0.0]]
-    tr = nav.time_parameterise([[0.0, 0.0], [1e-12, 0.0], [1.0, 0.0]], v_max=1.0, a_max=1.0,
-                               profile="trapezoidal")
+    tr = nav.time_parameterise(
+        [[0.0, 0.0], [1e-12, 0.0], [1.0, 0.0]], v_max=1.0, a_max=1.0, profile="trapezoidal"
+    )
     assert tr.duration == pytest.approx(2.0) and len(tr.info["path"]) == 2
 
 
@@ -416,8 +597,11 @@ def test_output_folder_problems_exit_2_and_leave_nothing(tmp_path, monkeypatch, 
     monkeypatch.chdir(tmp_path)
     _fails(capsys, ["plan", "open", "--out-dir", "x" * 300], "cannot create output folder")
     # A failure after the folders were made removes them, '..' or not.
-    _fails(capsys, ["plan", "open", "--sample-dt", "1e-6", "--out-dir", "new/../made/deeper"],
-           "rows of trajectory.csv")
+    _fails(
+        capsys,
+        ["plan", "open", "--sample-dt", "1e-6", "--out-dir", "new/../made/deeper"],
+        "rows of trajectory.csv",
+    )
     (tmp_path / "o" / "plan.png").mkdir(parents=True)  # a folder where a file goes
     _fails(capsys, ["plan", "open", "--out-dir", "o"], "exists and is not a file")
     assert _files(tmp_path) == set() and sorted(os.listdir(tmp_path)) == ["o"]
@@ -431,13 +615,15 @@ def test_no_command_writes_outside_out_dir(tmp_path, monkeypatch, capsys):
     worlds.save(w, tmp_path / "w.json")
     before = _files(tmp_path)
     out = tmp_path / "deep" / "out"
-    for argv in (["field", "w.json", "--resolution", "20"],
-                 ["plan", "w.json"],
-                 ["minima", "w.json", "--resolution", "5"]):  # (sweep: fixed file names)
+    for argv in (
+        ["field", "w.json", "--resolution", "20"],
+        ["plan", "w.json"],
+        ["minima", "w.json", "--resolution", "5"],
+    ):  # (sweep: fixed file names)
         assert cli.main(argv + ["--out-dir", str(out), "--quiet"]) == 0, capsys.readouterr().err
     written = _files(tmp_path) - before
     assert written and all(p.startswith(os.path.join("deep", "out") + os.sep) for p in written)
-    assert all(os.sep not in p[len("deep/out/"):] for p in written)  # no staging left behind
+    assert all(os.sep not in p[len("deep/out/") :] for p in written)  # no staging left behind
     assert "field_my_world_total.png" in {Path(p).name for p in written}
 
 
@@ -453,11 +639,21 @@ def _wedge(angle_deg):
     """A pocket opening to the left whose inside corner is ``angle_deg`` degrees."""
     a = np.radians(angle_deg) / 2
     tip, L = (3.0, 2.0), 2.0
-    up, dn = (tip[0] - L * np.cos(a), tip[1] + L * np.sin(a)), (tip[0] - L * np.cos(a), tip[1] - L * np.sin(a))
+    up, dn = (
+        (tip[0] - L * np.cos(a), tip[1] + L * np.sin(a)),
+        (tip[0] - L * np.cos(a), tip[1] - L * np.sin(a)),
+    )
     poly = [list(dn), [dn[0], 0.2], [3.5, 0.2], [3.5, 3.8], [up[0], 3.8], list(up), list(tip)]
-    return worlds.from_dict({"name": "wedge", "bounds": [0, 0, 4, 4], "robot_radius": 0.1,
-                             "start": [0.5, 2.0], "goal": [0.3, 3.7],
-                             "obstacles": [{"id": "v", "polygon": poly}]})
+    return worlds.from_dict(
+        {
+            "name": "wedge",
+            "bounds": [0, 0, 4, 4],
+            "robot_radius": 0.1,
+            "start": [0.5, 2.0],
+            "goal": [0.3, 3.7],
+            "obstacles": [{"id": "v", "polygon": poly}],
+        }
+    )
 
 
 def _pushed(world, start, force, steps):
@@ -477,17 +673,27 @@ def test_full_force_into_an_acute_corner_overlaps_under_1_percent(angle):
 
 
 def test_full_force_into_the_world_corners_overlaps_under_1_percent():
-    w = worlds.World(name="box", bounds=(0.0, 0.0, 2.0, 2.0), start=(1.0, 1.0),
-                     goal=(1.5, 1.5), robot_radius=0.1)
+    w = worlds.World(
+        name="box", bounds=(0.0, 0.0, 2.0, 2.0), start=(1.0, 1.0), goal=(1.5, 1.5), robot_radius=0.1
+    )
     for force, start in [((5, 5), (1.5, 1.5)), ((-5, -5), (0.5, 0.5)), ((5, -5), (1.5, 0.5))]:
         assert _pushed(w, start, force, 2000)[0] < 0.01
 
 
 def test_a_gap_narrower_than_the_robot_holds_it():
-    gap = worlds.from_dict({"name": "gap", "bounds": [0, 0, 4, 4], "robot_radius": 0.1,
-                            "start": [1, 2], "goal": [3, 2], "obstacles": [
-                                {"id": "lo", "polygon": [[1.9, 0], [2.1, 0], [2.1, 1.9005], [1.9, 1.9005]]},
-                                {"id": "hi", "polygon": [[1.9, 2.0995], [2.1, 2.0995], [2.1, 4], [1.9, 4]]}]})
+    gap = worlds.from_dict(
+        {
+            "name": "gap",
+            "bounds": [0, 0, 4, 4],
+            "robot_radius": 0.1,
+            "start": [1, 2],
+            "goal": [3, 2],
+            "obstacles": [
+                {"id": "lo", "polygon": [[1.9, 0], [2.1, 0], [2.1, 1.9005], [1.9, 1.9005]]},
+                {"id": "hi", "polygon": [[1.9, 2.0995], [2.1, 2.0995], [2.1, 4], [1.9, 4]]},
+            ],
+        }
+    )
     _, robot = _pushed(gap, (1.5, 2.0), (5.0, 0.0), 3000)  # the gap is 0.199 m, the robot 0.2 m
     assert robot.position[0] < 1.9
 
@@ -504,10 +710,30 @@ def _mutations(n, seed):
     """``n`` seeded random mutations of the built-in worlds' files: deleted keys, wrong
     types, huge and tiny numbers, nested structures, random bytes."""
     rng = np.random.default_rng(seed)
-    texts = [(Path(worlds.__file__).parent / "library" / f"{n}.json").read_text()
-             for n in worlds.names()]
-    odd = [None, True, "x", "", [], {}, [[[]]], {"a": {"b": [1]}}, 0, -1, 1e300, -1e300, 1e-300,
-           10**30, float("nan"), "NaN", [1, 2, 3], [[0, 0]], "POLYGON ((0 0, 1 0, 1 1, 0 0))"]
+    texts = [
+        (Path(worlds.__file__).parent / "library" / f"{n}.json").read_text() for n in worlds.names()
+    ]
+    odd = [
+        None,
+        True,
+        "x",
+        "",
+        [],
+        {},
+        [[[]]],
+        {"a": {"b": [1]}},
+        0,
+        -1,
+        1e300,
+        -1e300,
+        1e-300,
+        10**30,
+        float("nan"),
+        "NaN",
+        [1, 2, 3],
+        [[0, 0]],
+        "POLYGON ((0 0, 1 0, 1 1, 0 0))",
+    ]
 
     def mutate(node, depth=0):
         if isinstance(node, dict) and node:
@@ -533,7 +759,9 @@ def _mutations(n, seed):
                 node.insert(i, odd[rng.integers(len(odd))])
             return node
         if isinstance(node, (int, float)) and not isinstance(node, bool):
-            return [node * 10.0 ** rng.integers(-300, 300), -node, node + 1e-9, [node], str(node)][rng.integers(5)]
+            return [node * 10.0 ** rng.integers(-300, 300), -node, node + 1e-9, [node], str(node)][
+                rng.integers(5)
+            ]
         return odd[rng.integers(len(odd))]
 
     for _ in range(n):
@@ -553,8 +781,13 @@ def _mutations(n, seed):
         elif kind == 8:  # truncated
             yield text.encode()[: int(rng.integers(len(text)))]
         else:  # random bytes, or a deep structure
-            yield (rng.bytes(int(rng.integers(1, 200))) if rng.integers(2) else
-                   (b"[" * int(rng.integers(100, 200_000))) + b"1" + b"]" * int(rng.integers(0, 3)))
+            yield (
+                rng.bytes(int(rng.integers(1, 200)))
+                if rng.integers(2)
+                else (b"[" * int(rng.integers(100, 200_000)))
+                + b"1"
+                + b"]" * int(rng.integers(0, 3))
+            )
 
 
 def test_500_mutated_world_files_load_or_raise_world_error_and_never_hang(tmp_path):
@@ -579,15 +812,39 @@ def test_500_mutated_world_files_load_or_raise_world_error_and_never_hang(tmp_pa
 # -- must hold: every numeric option, at every odd value, exits 0 or 2 -----------------------
 ODD_VALUES = ["0", "-1", "nan", "inf", "1e-300", "1e300", str(2**64)]
 #: Cheap settings for the runs an odd value does not stop (0 is valid for some options).
-CHEAP = {"field": ["open", "--resolution", "20"],
-         "plan": ["open", "--max-steps", "200"], "run": ["open", "--max-steps", "200"],
-         "sweep": ["open", "--starts", "2", "--step-size", "0.01:0.02:2", "--influence",
-                   "0.5:1:2", "--max-steps", "50"],
-         "minima": ["open", "--resolution", "5"], "demo": [], "worlds": [],
-         "train": ["open", "--steps", "64", "--envs", "2", "--max-episode-steps", "5"],
-         "evaluate": ["/nonexistent/policy.npz"], "arm": ["--segments", "2"],
-         "compare": ["open", "--starts", "2", "--atlas-resolution", "3", "--kinds", "khatib",
-                     "navigation", "wavefront"]}
+CHEAP = {
+    "field": ["open", "--resolution", "20"],
+    "plan": ["open", "--max-steps", "200"],
+    "run": ["open", "--max-steps", "200"],
+    "sweep": [
+        "open",
+        "--starts",
+        "2",
+        "--step-size",
+        "0.01:0.02:2",
+        "--influence",
+        "0.5:1:2",
+        "--max-steps",
+        "50",
+    ],
+    "minima": ["open", "--resolution", "5"],
+    "demo": [],
+    "worlds": [],
+    "train": ["open", "--steps", "64", "--envs", "2", "--max-episode-steps", "5"],
+    "evaluate": ["/nonexistent/policy.npz"],
+    "arm": ["--segments", "2"],
+    "compare": [
+        "open",
+        "--starts",
+        "2",
+        "--atlas-resolution",
+        "3",
+        "--kinds",
+        "khatib",
+        "navigation",
+        "wavefront",
+    ],
+}
 
 
 def _numeric_options():
@@ -603,7 +860,7 @@ def _with(base, option, value):
     argv = list(base)
     if option in argv:
         i = argv.index(option)
-        del argv[i: i + 2]
+        del argv[i : i + 2]
     return argv + [option, value]
 
 
@@ -615,7 +872,11 @@ def test_every_numeric_option_at_every_odd_value_exits_0_or_2(tmp_path, capsys):
         for value in ODD_VALUES:
             if command == "demo" and value == "0" and option == "--seed":
                 continue  # the whole gallery at its default seed: test_cli runs it
-            argv = [command] + _with(CHEAP[command], option, value) + ["--out-dir", str(tmp_path / "o")]
+            argv = (
+                [command]
+                + _with(CHEAP[command], option, value)
+                + ["--out-dir", str(tmp_path / "o")]
+            )
             code = cli.main(argv)
             err = capsys.readouterr().err
             assert code in (0, 2), (argv, code, err)

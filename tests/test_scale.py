@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
 import sys
-import shutil
 import textwrap
 import warnings
 from pathlib import Path
@@ -22,9 +22,8 @@ import jax
 import numpy as np
 import pytest
 
-from potnav import fields
+from potnav import fields, worlds
 from potnav import navigation as nav
-from potnav import worlds
 from potnav.navigation.planning.checkpoint import Checkpoint, CheckpointWarning
 from potnav.navigation.planning.devices import local_devices
 
@@ -42,8 +41,9 @@ def _starts():
 
 
 def _sweep(**kw):
-    return nav.sweep(fields.Field("cluttered"), _starts(), STEPS, RHO0, CONFIG,
-                     chunk_size=CHUNK, **kw)
+    return nav.sweep(
+        fields.Field("cluttered"), _starts(), STEPS, RHO0, CONFIG, chunk_size=CHUNK, **kw
+    )
 
 
 def _arrays(r):
@@ -91,7 +91,11 @@ def test_the_queue_its_tail_and_the_gathered_segment_test_change_no_result():
     queue); and with 64 slots (a long queue that finishes in a queue of 16) against 128
     (no tail queue): the same results, bit for bit."""
     from potnav.navigation.planning import descent_queue, descent_step
-    assert 511 < descent_step.SEGMENT_GATHER_MIN <= 1024 and 1200 >= descent_queue.TAIL_QUEUE * 64 > 1200 // 2
+
+    assert (
+        511 < descent_step.SEGMENT_GATHER_MIN <= 1024
+        and 1200 >= descent_queue.TAIL_QUEUE * 64 > 1200 // 2
+    )
     wide = _batch_runs((1024, 511, 1200))
     assert np.asarray(wide[0].min_clearance).min() > 0
     _assert_same_runs(wide)
@@ -134,11 +138,18 @@ DEVICE_SCRIPT = """
 def test_a_batch_split_across_4_devices_is_bit_identical_to_one_device(reference, tmp_path):
     """descend_batch, sweep and find_minima on 4 host devices (a subprocess with
     ``--xla_force_host_platform_device_count=4``) against one device, here and there."""
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4",
-               JAX_PLATFORMS="cpu")
+    env = dict(
+        os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4", JAX_PLATFORMS="cpu"
+    )
     out = tmp_path / "four.npz"
-    p = subprocess.run([sys.executable, "-c", _script(DEVICE_SCRIPT), str(out)], cwd=ROOT,
-                       env=env, capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        [sys.executable, "-c", _script(DEVICE_SCRIPT), str(out)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
     z = np.load(out)
     assert_same(reference, {k: z["sweep/" + k] for k in reference})
@@ -155,9 +166,17 @@ def test_a_batch_split_across_4_devices_is_bit_identical_to_one_device(reference
         assert np.array_equal(np.asarray(v), z[f"batch_one/{k}"]), k
 
 
-@pytest.mark.parametrize("devices, words", [
-    (0, "count from 1"), (5, "count from 1"), ("cpu", "a count"), ([], "not be empty"),
-    (["cpu:0"], "jax devices"), (True, "a count")])
+@pytest.mark.parametrize(
+    "devices, words",
+    [
+        (0, "count from 1"),
+        (5, "count from 1"),
+        ("cpu", "a count"),
+        ([], "not be empty"),
+        (["cpu:0"], "jax devices"),
+        (True, "a count"),
+    ],
+)
 def test_bad_devices_are_refused_naming_them(devices, words):
     with pytest.raises(worlds.ParameterError, match=words):
         local_devices(devices)
@@ -194,10 +213,24 @@ def test_a_sweep_on_two_processes_gives_every_process_the_whole_result(reference
     CPU): each runs half the chunks, and each returns the one-process sweep, bit for bit."""
     port = _free_port()
     env = dict(os.environ, JAX_PLATFORMS="cpu")
-    procs = [subprocess.Popen([sys.executable, "-c", _script(HOST_SCRIPT), str(i), str(port),
-                               str(tmp_path / f"p{i}.npz")], cwd=ROOT, env=env,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for i in range(2)]
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-c",
+                _script(HOST_SCRIPT),
+                str(i),
+                str(port),
+                str(tmp_path / f"p{i}.npz"),
+            ],
+            cwd=ROOT,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(2)
+    ]
     outs = [p.communicate(timeout=600) for p in procs]
     for p, (so, se) in zip(procs, outs):
         assert p.returncode == 0, se[-3000:]
@@ -207,8 +240,11 @@ def test_a_sweep_on_two_processes_gives_every_process_the_whole_result(reference
         info = json.loads(so.strip().splitlines()[-1])
         assert info["process"] == i
         mine = [c for c in range(n_chunks) if c % 2 == i]  # round-robin deal
-        assert info["progress"][-1][0] == info["progress"][-1][1] == \
-            sum(min(CHUNK, total - c * CHUNK) for c in mine)
+        assert (
+            info["progress"][-1][0]
+            == info["progress"][-1][1]
+            == sum(min(CHUNK, total - c * CHUNK) for c in mine)
+        )
         z = np.load(tmp_path / f"p{i}.npz")
         assert_same(reference, {k: z[k] for k in reference})
 
@@ -237,8 +273,13 @@ def test_a_sweep_killed_halfway_resumes_to_the_uninterrupted_result(reference, t
     ck = tmp_path / "ck"
     total_chunks = -(-STEPS.size * RHO0.size * 8 // CHUNK)
     half = total_chunks // 2
-    p = subprocess.run([sys.executable, "-c", _script(KILL_SCRIPT), str(ck), str(half * CHUNK)],
-                       cwd=ROOT, capture_output=True, text=True, timeout=900)
+    p = subprocess.run(
+        [sys.executable, "-c", _script(KILL_SCRIPT), str(ck), str(half * CHUNK)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert p.returncode == -signal.SIGKILL, p.stderr[-3000:]
     done = {f.name: f.stat().st_mtime_ns for f in _chunks(ck)}
     assert len(done) == half
@@ -284,14 +325,29 @@ def test_a_checkpoint_of_other_inputs_is_refused_naming_what_differs(tmp_path):
     with pytest.raises(worlds.ParameterError, match=r"starts, members differ"):
         nav.sweep(f, q[:4], STEPS[:2], RHO0[:2], CONFIG, chunk_size=CHUNK, checkpoint=ck)
     with pytest.raises(worlds.ParameterError, match=r": world differs"):
-        nav.sweep(fields.Field("maze"), q, STEPS[:2], RHO0[:2], CONFIG, chunk_size=CHUNK,
-                  checkpoint=ck)
+        nav.sweep(
+            fields.Field("maze"), q, STEPS[:2], RHO0[:2], CONFIG, chunk_size=CHUNK, checkpoint=ck
+        )
     with pytest.raises(worlds.ParameterError, match=r": field differs"):
-        nav.sweep(fields.Field("cluttered", fields.FieldParams(eta=2.0)), q, STEPS[:2],
-                  RHO0[:2], CONFIG, chunk_size=CHUNK, checkpoint=ck)
+        nav.sweep(
+            fields.Field("cluttered", fields.FieldParams(eta=2.0)),
+            q,
+            STEPS[:2],
+            RHO0[:2],
+            CONFIG,
+            chunk_size=CHUNK,
+            checkpoint=ck,
+        )
     with pytest.raises(worlds.ParameterError, match=r"config differs"):
-        nav.sweep(f, q, STEPS[:2], RHO0[:2], nav.DescentConfig(max_steps=301, safeguard=False),
-                  chunk_size=CHUNK, checkpoint=ck)
+        nav.sweep(
+            f,
+            q,
+            STEPS[:2],
+            RHO0[:2],
+            nav.DescentConfig(max_steps=301, safeguard=False),
+            chunk_size=CHUNK,
+            checkpoint=ck,
+        )
     (tmp_path / "file").write_text("x")
     with pytest.raises(worlds.ParameterError, match="not a directory"):
         nav.sweep(f, q, STEPS[:2], RHO0[:2], CONFIG, checkpoint=tmp_path / "file")
@@ -308,8 +364,15 @@ def test_chunks_of_another_sweep_or_index_are_recomputed_never_used(reference, t
     [[1,1],[0,0]])."""
     ck, other = tmp_path / "ck", tmp_path / "other"
     _sweep(checkpoint=ck)
-    nav.sweep(fields.Field("cluttered"), _starts(), STEPS[::-1], RHO0, CONFIG,
-              chunk_size=CHUNK, checkpoint=other)
+    nav.sweep(
+        fields.Field("cluttered"),
+        _starts(),
+        STEPS[::-1],
+        RHO0,
+        CONFIG,
+        chunk_size=CHUNK,
+        checkpoint=other,
+    )
     mine, theirs = _chunks(ck), _chunks(other)
     mine[0].write_bytes(theirs[0].read_bytes())
     a, b = mine[1].read_bytes(), mine[2].read_bytes()
@@ -340,8 +403,15 @@ def test_a_checkpoint_where_none_can_be_written_is_refused_in_one_line(tmp_path,
     (tmp_path / "file").write_text("x")
     path = {"under_a_file": str(tmp_path / "file" / "ck"), "empty": ""}[where]
     with pytest.raises(worlds.ParameterError, match="checkpoint") as e:
-        nav.sweep(fields.Field("cluttered"), _starts(), STEPS[:1], RHO0[:1], CONFIG,
-                  chunk_size=CHUNK, checkpoint=path)
+        nav.sweep(
+            fields.Field("cluttered"),
+            _starts(),
+            STEPS[:1],
+            RHO0[:1],
+            CONFIG,
+            chunk_size=CHUNK,
+            checkpoint=path,
+        )
     assert "\n" not in str(e.value)
     assert not Path("manifest.json").exists()
 
@@ -351,8 +421,15 @@ def test_checkpoint_fuzz_resumes_to_the_uninterrupted_result_bit_for_bit(referen
     truncated, duplicated over others, deleted. Every resumed result equals the
     uninterrupted run's."""
     other = tmp_path / "other"
-    nav.sweep(fields.Field("cluttered"), _starts(), STEPS[::-1], RHO0, CONFIG,
-              chunk_size=CHUNK, checkpoint=other)
+    nav.sweep(
+        fields.Field("cluttered"),
+        _starts(),
+        STEPS[::-1],
+        RHO0,
+        CONFIG,
+        chunk_size=CHUNK,
+        checkpoint=other,
+    )
     pristine = tmp_path / "pristine"
     _sweep(checkpoint=pristine)
     rng = np.random.default_rng(28)

@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 import shapely
 
-from potnav import fields
+from potnav import fields, worlds
 from potnav import navigation as nav
-from potnav import worlds
 from potnav.navigation import DescentConfig, DescentParams, Status
 
 
@@ -37,8 +36,9 @@ def check_local_minimum(name):
         cup = w.obstacles[0].shape
         assert cup.convex_hull.contains(shapely.Point(end)) and not cup.contains(shapely.Point(end))
         # ... and the random-walk escape then reaches the goal.
-        _, esc = _descend(name, config=DescentConfig(escapes=8, max_steps=20000),
-                          key=jax.random.key(0))
+        _, esc = _descend(
+            name, config=DescentConfig(escapes=8, max_steps=20000), key=jax.random.key(0)
+        )
         assert esc.outcome == Status.REACHED and int(esc.n_escapes) >= 1
 
 
@@ -92,10 +92,15 @@ def check_benchmark(name):
     assert r.outcome in set(Status) and float(r.min_clearance) > 0
 
 
-CHECKS = {"reach": check_reach, "local_minimum": check_local_minimum,
-          "blocked_passage": check_blocked_passage, "oscillation": check_oscillation,
-          "goal_unreachable": check_goal_unreachable, "saddle": check_saddle,
-          "benchmark": check_benchmark}
+CHECKS = {
+    "reach": check_reach,
+    "local_minimum": check_local_minimum,
+    "blocked_passage": check_blocked_passage,
+    "oscillation": check_oscillation,
+    "goal_unreachable": check_goal_unreachable,
+    "saddle": check_saddle,
+    "benchmark": check_benchmark,
+}
 
 
 @pytest.mark.parametrize("name", worlds.names())

@@ -21,7 +21,9 @@ def test_sweep_equals_the_flat_batch_and_is_independent_of_chunking(gap):
     starts = np.array([[1.5, 5.0], [2.0, 3.0], [1.0, 7.0]])
     steps, rho0 = [0.005, 0.02, 0.1], [0.2, 0.5, 1.0, 1.5]
     calls = []
-    a = nav.sweep(gap, starts, steps, rho0, chunk_size=8, progress=lambda d, t: calls.append((d, t)))
+    a = nav.sweep(
+        gap, starts, steps, rho0, chunk_size=8, progress=lambda d, t: calls.append((d, t))
+    )
     b = nav.sweep(gap, starts, steps, rho0, chunk_size=1000)
     assert a.status.shape == (3, 4, 3) and a.success_rate.shape == (3, 4)
     for k in ("status", "n_steps", "path_length", "min_clearance"):
@@ -32,8 +34,9 @@ def test_sweep_equals_the_flat_batch_and_is_independent_of_chunking(gap):
     # Cell (s, i), start n is exactly the descent with those parameters.
     for s, i, n in [(0, 0, 0), (1, 3, 2), (2, 1, 1)]:
         f = fields.Field(gap.world, gap.params._replace(rho0=rho0[i]), gap.spec)
-        r = nav.descend(f, starts[n], DescentParams(step_size=steps[s]),
-                        DescentConfig(record_path=False))
+        r = nav.descend(
+            f, starts[n], DescentParams(step_size=steps[s]), DescentConfig(record_path=False)
+        )
         assert int(r.status) == a.status[s, i, n] and int(r.n_steps) == a.n_steps[s, i, n]
         assert float(r.path_length) == a.path_length[s, i, n]
 
@@ -56,8 +59,9 @@ def test_sweep_memory_is_bounded_by_chunks(gap):
     one big call."""
     starts = np.tile([[1.5, 5.0]], (100, 1)) + np.linspace(0, 0.5, 100)[:, None] * [0, 1]
     calls = []
-    small = nav.sweep(gap, starts, [0.01, 0.05], [0.3, 1.0], budget_bytes=1,
-                      progress=lambda d, t: calls.append(d))
+    small = nav.sweep(
+        gap, starts, [0.01, 0.05], [0.3, 1.0], budget_bytes=1, progress=lambda d, t: calls.append(d)
+    )
     assert calls == [200, 400]
     big = nav.sweep(gap, starts, [0.01, 0.05], [0.3, 1.0])
     assert np.array_equal(small.status, big.status)
@@ -67,12 +71,15 @@ def test_sweep_memory_is_bounded_by_chunks(gap):
         assert 256 <= n <= 65536
 
 
-@pytest.mark.parametrize("kw,words", [
-    (dict(step_sizes=[0.0, 0.1]), "sweep.step_sizes must be positive and finite"),
-    (dict(step_sizes=[]), "sweep.step_sizes must be positive and finite, got []"),
-    (dict(values=[np.nan]), "sweep.values must be positive and finite"),
-    (dict(values=[0.005]), "sweep.values must be above rho_min = 0.01 m"),
-])
+@pytest.mark.parametrize(
+    "kw,words",
+    [
+        (dict(step_sizes=[0.0, 0.1]), "sweep.step_sizes must be positive and finite"),
+        (dict(step_sizes=[]), "sweep.step_sizes must be positive and finite, got []"),
+        (dict(values=[np.nan]), "sweep.values must be positive and finite"),
+        (dict(values=[0.005]), "sweep.values must be above rho_min = 0.01 m"),
+    ],
+)
 def test_bad_sweep_input_is_refused(gap, kw, words):
     args = dict(starts=[[1.5, 5.0]], step_sizes=[0.01], values=[1.0]) | kw
     with pytest.raises(ValueError, match=re.escape(words)):

@@ -5,23 +5,35 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from potnav import fields
+from potnav import fields, worlds
 from potnav import navigation as nav
-from potnav import worlds
 from potnav.navigation.timing import (
-    BSPLINE, CATMULL_ROM, PROFILES, VIA_METHODS, Trajectory, concatenate, cubic, quintic,
-    scurve, scurve_time, simplify_path, time_parameterise, trapezoidal, trapezoidal_time,
+    BSPLINE,
+    CATMULL_ROM,
+    PROFILES,
+    VIA_METHODS,
+    Trajectory,
+    concatenate,
+    cubic,
+    quintic,
+    scurve,
+    scurve_time,
+    simplify_path,
+    time_parameterise,
+    trapezoidal,
+    trapezoidal_time,
     via_points,
 )
 
-
 # --- The notes' worked examples -------------------------------------------------------
+
 
 def test_cubic_30_to_75_in_5_s():
     """Niku example 5.1: theta(1..4) = 34.68, 45.84, 59.16, 70.32 deg; 10.8 deg/s² at t = 0."""
     tr = cubic(30.0, 75.0, 5.0)
-    np.testing.assert_allclose(tr.sample([1, 2, 3, 4]).q[:, 0], [34.68, 45.84, 59.16, 70.32],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        tr.sample([1, 2, 3, 4]).q[:, 0], [34.68, 45.84, 59.16, 70.32], atol=1e-12
+    )
     assert tr.sample([0.0]).qdd[0, 0] == pytest.approx(10.8, abs=1e-12)
     np.testing.assert_allclose(tr.coefficients[::-1, 0, 0], [30, 0, 5.4, -0.72], atol=1e-12)
 
@@ -36,8 +48,9 @@ def test_quintic_with_5_deg_s2_end_accelerations():
     """Example 5.3: 30 -> 75 deg in 5 s, a0 = 5, af = -5: 30, 0, 2.5, 1.6, -0.58, 0.0464;
     the largest acceleration is 8.7 deg/s²."""
     tr = quintic(30.0, 75.0, 5.0, a0=5.0, af=-5.0)
-    np.testing.assert_allclose(tr.coefficients[::-1, 0, 0], [30, 0, 2.5, 1.6, -0.58, 0.0464],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        tr.coefficients[::-1, 0, 0], [30, 0, 2.5, 1.6, -0.58, 0.0464], atol=1e-12
+    )
     assert tr.limits().a[0] == pytest.approx(8.70, abs=0.005)
 
 
@@ -55,18 +68,19 @@ def test_catmull_rom_and_bspline_are_the_matrix_forms_of_the_notes():
     U = np.stack([np.ones_like(u), u, u**2, u**3], -1)
     cr = via_points(t, p, "catmull-rom")
     for i in range(1, 5):  # interior segments, between p[i] and p[i+1]
-        expect = U @ CATMULL_ROM @ p[i - 1:i + 3]
+        expect = U @ CATMULL_ROM @ p[i - 1 : i + 3]
         np.testing.assert_allclose(cr.sample(i + u).q, expect, atol=1e-12)
     bs = via_points(t, p, "bspline")
     ctrl = np.concatenate([p[:1], p[:1], p, p[-1:], p[-1:]])
     dt = t[-1] / (len(ctrl) - 3)
     for i in range(len(ctrl) - 3):
-        expect = U @ BSPLINE @ ctrl[i:i + 4]
+        expect = U @ BSPLINE @ ctrl[i : i + 4]
         np.testing.assert_allclose(bs.sample(dt * (i + u)).q, expect, atol=1e-12)
     assert not np.allclose(bs.sample([3.0]).q[0], p[3])  # does not pass through its points
 
 
 # --- Randomised laws ------------------------------------------------------------------
+
 
 def _random_states(rng, n, axes):
     q0 = rng.normal(scale=2.0, size=(n, axes))
@@ -118,7 +132,9 @@ def _check_limits(tr, v, a, j=None, n=4001):
     rep = tr.limits()
     assert rep.within(v, a, j, rtol=1e-9)
     # The analytic report is never below what sampling sees.
-    assert np.all(rep.v >= np.abs(s.qd).max(0) - 1e-12) and np.all(rep.a >= np.abs(s.qdd).max(0) - 1e-12)
+    assert np.all(rep.v >= np.abs(s.qd).max(0) - 1e-12) and np.all(
+        rep.a >= np.abs(s.qdd).max(0) - 1e-12
+    )
 
 
 def test_minimum_time_trapezoidal_and_scurve_durations_equal_their_closed_forms():
@@ -127,7 +143,7 @@ def test_minimum_time_trapezoidal_and_scurve_durations_equal_their_closed_forms(
     moving = 0
     for case in range(400):
         axes = int(rng.integers(1, 4))
-        q0, qf = Q0[case:case + 1, :axes], QF[case:case + 1, :axes]
+        q0, qf = Q0[case : case + 1, :axes], QF[case : case + 1, :axes]
         v = rng.uniform(0.1, 3.0, axes)
         a = rng.uniform(0.1, 3.0, axes)
         j = rng.uniform(0.1, 5.0, axes)
@@ -152,11 +168,14 @@ def test_minimum_time_trapezoidal_and_scurve_durations_equal_their_closed_forms(
     assert 300 < moving < 400  # most cases move; some stand still (equal start and end)
 
 
-@pytest.mark.parametrize("D,v,a,j,T", [
-    (10.0, 2.0, 1.0, 1.0, 8.0),   # all limits reached: Tj = 1, Ta = 3, Tv = 2
-    (2.0, 2.0, 1.0, 1.0, 4.0),    # no cruise, a reached exactly: vp = 1
-    (0.25, 2.0, 1.0, 1.0, 4 * 0.125 ** (1 / 3)),  # pure jerk: Tj = (D / 2j)^(1/3)
-])
+@pytest.mark.parametrize(
+    "D,v,a,j,T",
+    [
+        (10.0, 2.0, 1.0, 1.0, 8.0),  # all limits reached: Tj = 1, Ta = 3, Tv = 2
+        (2.0, 2.0, 1.0, 1.0, 4.0),  # no cruise, a reached exactly: vp = 1
+        (0.25, 2.0, 1.0, 1.0, 4 * 0.125 ** (1 / 3)),  # pure jerk: Tj = (D / 2j)^(1/3)
+    ],
+)
 def test_scurve_closed_forms(D, v, a, j, T):
     assert scurve_time(D, v, a, j)[0] == pytest.approx(T, rel=1e-12)
 
@@ -233,11 +252,13 @@ def test_scaling_distances_and_limits_leaves_durations_unchanged():
     rng = np.random.default_rng(8)
     Q0, QF = _random_states(rng, 200, 2)
     for case in range(200):
-        q0, qf = Q0[case:case + 1], QF[case:case + 1]
+        q0, qf = Q0[case : case + 1], QF[case : case + 1]
         v, a, j = rng.uniform(0.2, 2, 3)
         k = rng.uniform(1e-3, 1e3)
-        for f in (lambda s: trapezoidal(s * q0[0], s * qf[0], v_max=s * v, a_max=s * a),
-                  lambda s: scurve(s * q0[0], s * qf[0], v_max=s * v, a_max=s * a, j_max=s * j)):
+        for f in (
+            lambda s: trapezoidal(s * q0[0], s * qf[0], v_max=s * v, a_max=s * a),
+            lambda s: scurve(s * q0[0], s * qf[0], v_max=s * v, a_max=s * a, j_max=s * j),
+        ):
             assert f(k).duration == pytest.approx(f(1.0).duration, rel=1e-9, abs=1e-12)
     path = np.cumsum(rng.normal(size=(40, 2)), axis=0)
     for prof in PROFILES:
@@ -245,8 +266,9 @@ def test_scaling_distances_and_limits_leaves_durations_unchanged():
         base = time_parameterise(path, v_max=1.0, a_max=1.0, profile=prof, **kw).duration
         for k in (0.01, 100.0):
             kw = dict(j_max=k) if prof == "scurve" else {}
-            assert time_parameterise(k * path, v_max=k, a_max=k, profile=prof,
-                                     **kw).duration == pytest.approx(base, rel=1e-9)
+            assert time_parameterise(
+                k * path, v_max=k, a_max=k, profile=prof, **kw
+            ).duration == pytest.approx(base, rel=1e-9)
 
 
 def test_time_parameterise_a_descent_path_respects_the_limits():
@@ -254,8 +276,13 @@ def test_time_parameterise_a_descent_path_respects_the_limits():
     r = nav.descend(fields.Field(w), w.start, nav.DescentParams(step_size=0.05))
     path = np.asarray(r.path, float)[: int(r.n_steps) + 1]
     for prof in PROFILES:
-        tr = time_parameterise(path, v_max=[0.5, 0.3], a_max=[0.4, 0.2], profile=prof,
-                               j_max=0.5 if prof == "scurve" else None)
+        tr = time_parameterise(
+            path,
+            v_max=[0.5, 0.3],
+            a_max=[0.4, 0.2],
+            profile=prof,
+            j_max=0.5 if prof == "scurve" else None,
+        )
         ends = tr.sample([0.0, tr.duration])
         np.testing.assert_allclose(ends.q, [path[0], path[-1]], atol=1e-9)
         np.testing.assert_allclose(ends.qd, 0.0, atol=1e-9)
@@ -274,11 +301,14 @@ def test_time_parameterise_a_descent_path_respects_the_limits():
 
 def test_simplification_never_cuts_a_corner_into_an_obstacle():
     import shapely
+
     w = worlds.load("u_trap")
     # A path round the cup: a plain Douglas-Peucker with a large tolerance would cut straight
     # through it.
     path = np.array([[1.5, 5.0], [3.0, 7.8], [5.0, 7.6], [7.0, 7.8], [8.5, 5.0]])
-    path = np.concatenate([np.linspace(a, b, 20, endpoint=False) for a, b in zip(path[:-1], path[1:])] + [path[-1:]])
+    path = np.concatenate(
+        [np.linspace(a, b, 20, endpoint=False) for a, b in zip(path[:-1], path[1:])] + [path[-1:]]
+    )
     plain = simplify_path(path, 5.0)
     assert len(plain) == 2 and shapely.LineString(plain).intersects(w.obstacles[0].shape)
     safe = simplify_path(path, 5.0, world=w)
@@ -308,23 +338,32 @@ def test_concatenation_and_holding_outside_the_time_span():
     assert isinstance(a.then(b), Trajectory)
 
 
-@pytest.mark.parametrize("call,words", [
-    (lambda: cubic(0, 1, 0.0), "duration must be positive and finite"),
-    (lambda: cubic(0, 1, -1.0), "duration must be positive and finite"),
-    (lambda: quintic(0, np.nan, 1.0), "qf must be finite"),
-    (lambda: trapezoidal(0, 1, v_max=0.0, a_max=1.0), "v_max must be positive and finite"),
-    (lambda: trapezoidal(0, 1, v_max=1.0, a_max=np.inf), "a_max must be positive and finite"),
-    (lambda: trapezoidal(0, 1, 1.0, v_cruise=5.0), "v_cruise must lie between"),
-    (lambda: trapezoidal(0, 1, 1.0, a_max=1.0), "a_max must be at least"),
-    (lambda: scurve(0, 1, v_max=1.0, a_max=1.0, j_max=-1.0), "j_max must be positive and finite"),
-    (lambda: via_points([0, 1, 1], [0, 1, 2], "cubic-c2"), "times must be strictly increasing"),
-    (lambda: via_points([0], [0], "cubic-c2"), "needs at least 2 points"),
-    (lambda: via_points([0, 1, 3], [0, 1, 2], "bspline"), "uniformly spaced"),
-    (lambda: via_points([0, 1, 2], [0, 5, 0], "lspb", a_max=0.1), "a_max = 0.1 is too small"),
-    (lambda: via_points([0, 1], [0, 1], "hermite"), "method must be one of"),
-    (lambda: time_parameterise([[0, 0], [1, np.nan]], v_max=1, a_max=1), "path must be finite"),
-    (lambda: time_parameterise([[0, 0], [1, 1]], v_max=1, a_max=1, profile="scurve"), "needs j_max"),
-])
+@pytest.mark.parametrize(
+    "call,words",
+    [
+        (lambda: cubic(0, 1, 0.0), "duration must be positive and finite"),
+        (lambda: cubic(0, 1, -1.0), "duration must be positive and finite"),
+        (lambda: quintic(0, np.nan, 1.0), "qf must be finite"),
+        (lambda: trapezoidal(0, 1, v_max=0.0, a_max=1.0), "v_max must be positive and finite"),
+        (lambda: trapezoidal(0, 1, v_max=1.0, a_max=np.inf), "a_max must be positive and finite"),
+        (lambda: trapezoidal(0, 1, 1.0, v_cruise=5.0), "v_cruise must lie between"),
+        (lambda: trapezoidal(0, 1, 1.0, a_max=1.0), "a_max must be at least"),
+        (
+            lambda: scurve(0, 1, v_max=1.0, a_max=1.0, j_max=-1.0),
+            "j_max must be positive and finite",
+        ),
+        (lambda: via_points([0, 1, 1], [0, 1, 2], "cubic-c2"), "times must be strictly increasing"),
+        (lambda: via_points([0], [0], "cubic-c2"), "needs at least 2 points"),
+        (lambda: via_points([0, 1, 3], [0, 1, 2], "bspline"), "uniformly spaced"),
+        (lambda: via_points([0, 1, 2], [0, 5, 0], "lspb", a_max=0.1), "a_max = 0.1 is too small"),
+        (lambda: via_points([0, 1], [0, 1], "hermite"), "method must be one of"),
+        (lambda: time_parameterise([[0, 0], [1, np.nan]], v_max=1, a_max=1), "path must be finite"),
+        (
+            lambda: time_parameterise([[0, 0], [1, 1]], v_max=1, a_max=1, profile="scurve"),
+            "needs j_max",
+        ),
+    ],
+)
 def test_bad_input_is_refused_naming_the_parameter(call, words):
     with pytest.raises(ValueError, match=words):
         call()
@@ -336,9 +375,11 @@ def test_normalised_joint_motion_of_the_notes():
     tr = trapezoidal([20.0, 30.0], [40.0, 80.0], v_max=10.0, a_max=1e6)
     assert tr.duration == pytest.approx(5.0, abs=1e-4)
     np.testing.assert_allclose(tr.limits().v, [4.0, 10.0], rtol=1e-5)  # blends of 1e-5 s
-    np.testing.assert_allclose(tr.sample(np.arange(6.0)).q,
-                               [[20, 30], [24, 40], [28, 50], [32, 60], [36, 70], [40, 80]],
-                               atol=1e-3)
+    np.testing.assert_allclose(
+        tr.sample(np.arange(6.0)).q,
+        [[20, 30], [24, 40], [28, 50], [32, 60], [36, 70], [40, 80]],
+        atol=1e-3,
+    )
     sc = scurve([20.0, 30.0], [40.0, 80.0], v_max=10.0, a_max=20.0, j_max=100.0)
     ends = sc.sample([0.0, sc.duration])
     np.testing.assert_allclose(ends.q, [[20, 30], [40, 80]], atol=1e-9)
@@ -350,11 +391,14 @@ def test_timing_loads_no_jax():
     interpreter loads neither JAX nor fields; a planning name then loads them."""
     import subprocess
     import sys
-    code = ("import sys\nfrom potnav.navigation import timing\nfrom potnav import navigation\n"
-            "from potnav.navigation import time_parameterise, cubic, PROFILES\n"
-            "assert 'jax' not in sys.modules and 'potnav.fields' not in sys.modules, 'jax loaded'\n"
-            "navigation.Status\n"
-            "assert 'jax' in sys.modules, 'planning did not load'\n")
+
+    code = (
+        "import sys\nfrom potnav.navigation import timing\nfrom potnav import navigation\n"
+        "from potnav.navigation import time_parameterise, cubic, PROFILES\n"
+        "assert 'jax' not in sys.modules and 'potnav.fields' not in sys.modules, 'jax loaded'\n"
+        "navigation.Status\n"
+        "assert 'jax' in sys.modules, 'planning did not load'\n"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
 
@@ -381,11 +425,14 @@ def test_minimum_time_lspb_with_moving_ends():
     assert tr.duration == pytest.approx((v - u0) / a + (v - uf) / a + cruise, rel=1e-12)
 
 
-@pytest.mark.parametrize("kw,words", [
-    (dict(vf=3.0), r"\|vf\| = 3 exceeds v_max"),
-    (dict(v0=-0.5), "v0 points against the motion"),
-    (dict(v0=2.0, vf=0.0, q1=0.1), "cannot change speed from v0 to vf"),
-])
+@pytest.mark.parametrize(
+    "kw,words",
+    [
+        (dict(vf=3.0), r"\|vf\| = 3 exceeds v_max"),
+        (dict(v0=-0.5), "v0 points against the motion"),
+        (dict(v0=2.0, vf=0.0, q1=0.1), "cannot change speed from v0 to vf"),
+    ],
+)
 def test_lspb_end_velocities_that_cannot_be_met_are_refused(kw, words):
     q1 = kw.pop("q1", 4.0)
     with pytest.raises(ValueError, match=words):
@@ -397,6 +444,7 @@ def test_topp_never_leaves_the_boxes_of_the_path_segments():
     # them swings far outside the polyline; TOPP's shape-preserving interpolation stays in
     # the union of the segments' bounding boxes (to 1e-9 m).
     from scipy.interpolate import CubicSpline
+
     rng = np.random.default_rng(4)
     path = np.cumsum(rng.normal(size=(30, 2)) * rng.uniform(0.05, 2.0, (30, 1)), axis=0)
     lo = np.minimum(path[:-1], path[1:]) - 1e-9
@@ -416,22 +464,31 @@ def _independently_clear(world, polyline, margin):
     """shapely, not the module's own test: the robot plus margin clears every obstacle and
     wall along every segment of the polyline."""
     import shapely
+
     line = shapely.LineString(polyline)
     r = world.robot_radius + margin
     xmin, ymin, xmax, ymax = world.bounds
     p = np.asarray(polyline)
     if np.min([p[:, 0] - xmin, xmax - p[:, 0], p[:, 1] - ymin, ymax - p[:, 1]]) <= r:
         return False
-    return all(line.distance(o.geometry()) > r if not o.is_circle else
-               line.distance(shapely.Point(o.shape.center)) - o.shape.radius > r
-               for o in world.obstacles)
+    return all(
+        line.distance(o.geometry()) > r
+        if not o.is_circle
+        else line.distance(shapely.Point(o.shape.center)) - o.shape.radius > r
+        for o in world.obstacles
+    )
 
 
 def test_shortcuts_cut_an_escape_path_and_keep_the_margin():
     import jax
+
     w = worlds.load("u_trap")
-    r = nav.descend(fields.Field(w), w.start,
-                    config=nav.DescentConfig(escapes=8, max_steps=20000), key=jax.random.key(0))
+    r = nav.descend(
+        fields.Field(w),
+        w.start,
+        config=nav.DescentConfig(escapes=8, max_steps=20000),
+        key=jax.random.key(0),
+    )
     path = np.asarray(r.path, float)[: int(r.n_steps) + 1]
     short = nav.shortcut_path(path, w, margin=0.05)
     # A subsequence of the points, from the first to the last ...

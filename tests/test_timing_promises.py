@@ -31,7 +31,9 @@ def _random_polyline(seed):
     n = int(rng.integers(50, 501))
     heading = np.cumsum(rng.normal(scale=0.6, size=n - 1))
     step = rng.uniform(0.02, 1.0, n - 1)[:, None]
-    return np.concatenate([[[0.0, 0.0]], np.cumsum(step * np.stack([np.cos(heading), np.sin(heading)], 1), 0)])
+    return np.concatenate(
+        [[[0.0, 0.0]], np.cumsum(step * np.stack([np.cos(heading), np.sin(heading)], 1), 0)]
+    )
 
 
 def _check_samples(tr, v, a, n=100_001):
@@ -51,10 +53,12 @@ def _check_samples(tr, v, a, n=100_001):
 
 # --- 1. Honest limit reports ------------------------------------------------------------
 
+
 def test_a_velocity_jump_built_by_hand_is_within_no_acceleration_limit():
     # Along x at 1 m/s for 1 s, then along y at 1 m/s: the velocity turns at once.
-    tr = from_pieces([0.0, 1.0, 2.0], np.array([[[1.0, 0.0], [0.0, 1.0]],
-                                                 [[0.0, 0.0], [1.0, 0.0]]]))
+    tr = from_pieces(
+        [0.0, 1.0, 2.0], np.array([[[1.0, 0.0], [0.0, 1.0]], [[0.0, 0.0], [1.0, 0.0]]])
+    )
     rep = tr.limits()
     assert np.all(np.isinf(rep.a)) and np.all(rep.t_a == 1.0)
     assert not rep.within(1.0, 1e12) and rep.within(1.0)
@@ -86,7 +90,9 @@ def test_the_old_zigzag_report_no_longer_lies():
     hand-made exact follower, and every profile now returns a trajectory without one."""
     path = _zigzag()
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    exact = from_pieces(s / V, np.stack([np.diff(path, axis=0) / np.diff(s / V)[:, None], path[:-1]]))
+    exact = from_pieces(
+        s / V, np.stack([np.diff(path, axis=0) / np.diff(s / V)[:, None], path[:-1]])
+    )
     assert not exact.limits().within(V, A)
     for profile in nav.PROFILES:
         tr = time_parameterise(path, v_max=V, a_max=A, profile=profile, **_kw(profile))
@@ -95,12 +101,14 @@ def test_the_old_zigzag_report_no_longer_lies():
 
 # --- 2. Feasible corners -----------------------------------------------------------------
 
+
 @pytest.mark.parametrize("profile", ["trapezoidal", "quintic", "scurve"])
 def test_corners_blend_within_the_limits_or_stop(profile):
     path = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [2.1, 4.0]])
     blend = time_parameterise(path, v_max=V, a_max=A, profile=profile, **_kw(profile))
-    stop = time_parameterise(path, v_max=V, a_max=A, profile=profile, corners="stop",
-                             corner_angle=0.2, **_kw(profile))
+    stop = time_parameterise(
+        path, v_max=V, a_max=A, profile=profile, corners="stop", corner_angle=0.2, **_kw(profile)
+    )
     for tr in (blend, stop):
         _check_samples(tr, V, A, n=20_001)
         speed = np.linalg.norm(tr.sample(np.linspace(0, tr.duration, 20_001)).qd, axis=1)
@@ -130,8 +138,9 @@ def test_a_limit_that_would_not_be_enforced_is_refused():
         time_parameterise(path, v_max=V, a_max=A, profile="trapezoidal", corners="round")
 
 
-@pytest.mark.parametrize("seeds", [range(5), pytest.param(range(5, 200), marks=pytest.mark.slow)],
-                         ids=["5", "195"])
+@pytest.mark.parametrize(
+    "seeds", [range(5), pytest.param(range(5, 200), marks=pytest.mark.slow)], ids=["5", "195"]
+)
 def test_every_profile_on_random_polylines_keeps_its_limits(seeds):
     for seed in seeds:
         path = _random_polyline(seed)
@@ -143,8 +152,10 @@ def test_every_profile_on_random_polylines_keeps_its_limits(seeds):
 
 # --- 3. Time-optimal TOPP ------------------------------------------------------------------
 
-@pytest.mark.parametrize("seeds", [range(4), pytest.param(range(4, 20), marks=pytest.mark.slow)],
-                         ids=["4", "16"])
+
+@pytest.mark.parametrize(
+    "seeds", [range(4), pytest.param(range(4, 20), marks=pytest.mark.slow)], ids=["4", "16"]
+)
 def test_topp_is_near_toppra(seeds):
     """The zig-zag (TOPP-RA's 26.4 s on its own grid in the issue, against 65.3 s of the old
     split-budget passes) and seeded random polylines of 50-500 points: within 3% of the
@@ -165,18 +176,31 @@ def test_topp_is_near_toppra(seeds):
 
 # --- 4. Clearance of the timed curve -------------------------------------------------------
 
+
 def _post_world():
     w = worlds.load("open")
-    return worlds.validate(w.replace(obstacles=(worlds.Obstacle("post", worlds.Circle((7.0, 4.0), 0.5)),),
-                                     start=(1.0, 1.0), goal=(9.0, 1.0)))
+    return worlds.validate(
+        w.replace(
+            obstacles=(worlds.Obstacle("post", worlds.Circle((7.0, 4.0), 0.5)),),
+            start=(1.0, 1.0),
+            goal=(9.0, 1.0),
+        )
+    )
 
 
 def _shapely_clearance(world, tr, n=100_001):
     q = tr.sample(np.linspace(0, tr.duration, n)).q
     pts = shapely.points(q)
     # Polygons by shapely, circles in closed form (shapely's would be a polygon).
-    d = np.min([np.hypot(*(q - o.shape.center).T) - o.shape.radius if o.is_circle
-                else shapely.distance(o.geometry(), pts) for o in world.obstacles], axis=0)
+    d = np.min(
+        [
+            np.hypot(*(q - o.shape.center).T) - o.shape.radius
+            if o.is_circle
+            else shapely.distance(o.geometry(), pts)
+            for o in world.obstacles
+        ],
+        axis=0,
+    )
     xmin, ymin, xmax, ymax = world.bounds
     walls = np.min([q[:, 0] - xmin, xmax - q[:, 0], q[:, 1] - ymin, ymax - q[:, 1]], axis=0)
     return float(np.minimum(d, walls).min() - world.robot_radius)
@@ -184,14 +208,16 @@ def _shapely_clearance(world, tr, n=100_001):
 
 def test_the_post_beside_a_corner_is_cleared_by_every_profile():
     from potnav.envs import execute
+
     w = _post_world()
     path = np.array([[1.0, 1.0], [5.0, 5.0], [9.0, 1.0]])
     bare = time_parameterise(path, v_max=V, a_max=A, profile="topp")
     assert _shapely_clearance(w, bare) < 0  # without the world: through the post
     for profile in nav.PROFILES:
         for simplify in (None, 0.02):
-            tr = time_parameterise(path, v_max=V, a_max=A, profile=profile, world=w,
-                                   simplify=simplify, **_kw(profile))
+            tr = time_parameterise(
+                path, v_max=V, a_max=A, profile=profile, world=w, simplify=simplify, **_kw(profile)
+            )
             assert tr.info["clear"] and _shapely_clearance(w, tr) > 0, profile
             assert tr.limits().within(V, A, rtol=1e-9)
         ex = execute(w, tr)
@@ -206,26 +232,40 @@ def test_a_path_that_is_not_clear_is_refused():
 
 def _descent_paths(seeds):
     from potnav import fields
+
     out = []
     for seed in seeds:
         w = worlds.random_world(seed, 12, kinds=("box", "circle"))
-        r = nav.descend(fields.Field(w), w.start, nav.DescentParams(step_size=0.05),
-                        nav.DescentConfig(max_steps=3000))
+        r = nav.descend(
+            fields.Field(w),
+            w.start,
+            nav.DescentParams(step_size=0.05),
+            nav.DescentConfig(max_steps=3000),
+        )
         if r.outcome == nav.Status.COLLISION:
             continue
         out.append((w, np.asarray(r.path, float)[: int(r.n_steps) + 1]))
     return out
 
 
-@pytest.mark.parametrize("seeds", [range(1), pytest.param(range(1, 100), marks=pytest.mark.slow)],
-                         ids=["1", "99"])
+@pytest.mark.parametrize(
+    "seeds", [range(1), pytest.param(range(1, 100), marks=pytest.mark.slow)], ids=["1", "99"]
+)
 def test_timed_curves_keep_the_robot_clear_in_random_worlds(seeds):
     from potnav.envs import execute
+
     for w, path in _descent_paths(seeds):
         for simplify in (0.3, 1.0):
             for profile in nav.PROFILES:
-                tr = time_parameterise(path, v_max=0.5, a_max=0.5, profile=profile, world=w,
-                                       simplify=simplify, **_kw(profile))
+                tr = time_parameterise(
+                    path,
+                    v_max=0.5,
+                    a_max=0.5,
+                    profile=profile,
+                    world=w,
+                    simplify=simplify,
+                    **_kw(profile),
+                )
                 assert _shapely_clearance(w, tr) > 0, (w.name, simplify, profile)
                 assert tr.limits().within(0.5, 0.5, rtol=1e-9)
                 if profile == "topp" and simplify == 1.0:

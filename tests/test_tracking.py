@@ -8,10 +8,8 @@ import jax
 import numpy as np
 import pytest
 
-from potnav import envs
-from potnav import fields
+from potnav import envs, fields, worlds
 from potnav import navigation as nav
-from potnav import worlds
 from potnav.envs import GradientPolicy, PotentialNavEnv, execute
 from potnav.navigation import DescentConfig, Status
 
@@ -21,8 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.parametrize("profile", ["quintic", "trapezoidal"])
 def test_execute_tracks_within_5_percent_of_the_radius_on_open(profile):
     w = worlds.load("open")
-    tr = nav.time_parameterise(np.array([w.start, w.goal]), v_max=0.8, a_max=1.0,
-                               profile=profile)
+    tr = nav.time_parameterise(np.array([w.start, w.goal]), v_max=0.8, a_max=1.0, profile=profile)
     ex = execute(w, tr)
     assert ex.max_error < 0.05 * w.robot_radius, ex.max_error
     assert ex.rms_error <= ex.max_error and ex.reached_goal and not ex.collided
@@ -38,8 +35,9 @@ def test_without_feedback_the_feed_forward_alone_drifts_and_pd_corrects_it():
     # The gains matter: with kp = kd = 0 only the feed-forward drives, and the robot's
     # zero-order hold lets it drift far more than with the default gains.
     w = worlds.load("open")
-    tr = nav.time_parameterise(np.array([w.start, w.goal]), v_max=0.8, a_max=1.0,
-                               profile="trapezoidal")
+    tr = nav.time_parameterise(
+        np.array([w.start, w.goal]), v_max=0.8, a_max=1.0, profile="trapezoidal"
+    )
     open_loop = execute(w, tr, kp=0.0, kd=0.0)
     closed = execute(w, tr)
     assert open_loop.max_error > 10 * closed.max_error
@@ -51,8 +49,9 @@ def test_every_profile_executes_a_descent_plan_on_open():
     assert r.outcome == Status.REACHED
     path = np.asarray(r.path[: int(r.n_steps) + 1], float)
     for profile in nav.PROFILES:
-        tr = nav.time_parameterise(path, v_max=0.5, a_max=0.5, profile=profile,
-                                   j_max=2.0 if profile == "scurve" else None)
+        tr = nav.time_parameterise(
+            path, v_max=0.5, a_max=0.5, profile=profile, j_max=2.0 if profile == "scurve" else None
+        )
         ex = execute(w, tr, goal_tolerance=0.06)  # descent stops within 0.05 m of the goal
         assert ex.max_error < 0.05 * w.robot_radius and ex.reached_goal and not ex.collided, profile
 
@@ -61,8 +60,12 @@ def test_the_escaped_u_trap_plan_reaches_the_goal_without_a_contact():
     w = worlds.load("u_trap")
     plain = nav.descend(fields.Field(w), w.start)
     assert plain.outcome == Status.LOCAL_MINIMUM
-    r = nav.descend(fields.Field(w), w.start, config=DescentConfig(escapes=8, max_steps=20000),
-                    key=jax.random.key(0))
+    r = nav.descend(
+        fields.Field(w),
+        w.start,
+        config=DescentConfig(escapes=8, max_steps=20000),
+        key=jax.random.key(0),
+    )
     assert r.outcome == Status.REACHED and int(r.n_escapes) >= 1
     path = np.asarray(r.path[: int(r.n_steps) + 1], float)
     # TOPP's shape-preserving interpolation stays inside each segment's box, and the
@@ -72,18 +75,22 @@ def test_the_escaped_u_trap_plan_reaches_the_goal_without_a_contact():
     assert ex.reached_goal and not ex.contacts
     assert ex.max_error < 0.05 * w.robot_radius
     # Shortcuts cut the random walks out: the same goal, no contact, a fraction of the time.
-    short = nav.time_parameterise(path, v_max=0.5, a_max=0.5, profile="topp", shortcut=0.05,
-                                  world=w)
+    short = nav.time_parameterise(
+        path, v_max=0.5, a_max=0.5, profile="topp", shortcut=0.05, world=w
+    )
     ex2 = execute(w, short)
     assert ex2.reached_goal and not ex2.contacts and ex2.max_error < 0.05 * w.robot_radius
     assert short.duration < 0.05 * tr.duration
 
 
-@pytest.mark.parametrize("kw, message", [
-    (dict(kp=-1.0), "execute.kp must be non-negative and finite"),
-    (dict(settle=float("nan")), "execute.settle must be non-negative and finite"),
-    (dict(goal=(1.0,)), "execute.goal must be a finite point"),
-])
+@pytest.mark.parametrize(
+    "kw, message",
+    [
+        (dict(kp=-1.0), "execute.kp must be non-negative and finite"),
+        (dict(settle=float("nan")), "execute.settle must be non-negative and finite"),
+        (dict(goal=(1.0,)), "execute.goal must be a finite point"),
+    ],
+)
 def test_execute_refuses_bad_arguments(kw, message):
     tr = nav.time_parameterise(np.array([[1.5, 1.5], [2.5, 1.5]]), v_max=1.0, a_max=1.0)
     with pytest.raises(ValueError, match=message):
@@ -146,9 +153,22 @@ def test_gradient_policy_batches_like_it_acts_one_by_one(open_env):
 
 
 def test_the_example_reports_success_rates():
-    out = subprocess.run([sys.executable, str(ROOT / "examples" / "gradient_policy.py"),
-                          "--episodes", "2", "--worlds", "open,u_trap", "--start", "world"],
-                         capture_output=True, text=True, check=True, cwd=ROOT)
+    out = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "examples" / "gradient_policy.py"),
+            "--episodes",
+            "2",
+            "--worlds",
+            "open,u_trap",
+            "--start",
+            "world",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=ROOT,
+    )
     lines = out.stdout.strip().splitlines()
     assert lines[0].split() == ["world", "episodes", "success", "mean_steps", "contacts"]
     rows = {ln.split()[0]: ln.split() for ln in lines[2:]}

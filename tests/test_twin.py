@@ -7,35 +7,39 @@ import numpy as np
 import pytest
 import shapely
 
-from potnav import envs
-from potnav import fields
-from potnav import worlds
+from potnav import envs, fields, worlds
 from potnav.envs import twin_build as tw
 from potnav.fields import distance as fd
 
 BUILT_IN = worlds.names()
-CORNERS = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1], [1, 0], [0, 1], [-1, 0], [0, -1]],
-                   np.float32)
+CORNERS = np.array(
+    [[1, 1], [1, -1], [-1, 1], [-1, -1], [1, 0], [0, 1], [-1, 0], [0, -1]], np.float32
+)
 
 
 def wide_open():
     """200 m of empty space: 1,000 steps at full speed never reach a wall."""
-    return worlds.load("open").replace(name="wide", bounds=(0.0, 0.0, 200.0, 200.0),
-                                       start=(100.0, 100.0), goal=(150.0, 150.0))
+    return worlds.load("open").replace(
+        name="wide", bounds=(0.0, 0.0, 200.0, 200.0), start=(100.0, 100.0), goal=(150.0, 150.0)
+    )
 
 
 def thin_walls():
     """Walls 2 cm thick across the world (the robot's diameter is 20 cm), and one at 45°."""
     w = worlds.load("open")
-    walls = [worlds.Obstacle("v", shapely.box(4.99, 0.5, 5.01, 9.5)),
-             worlds.Obstacle("h", shapely.box(0.5, 2.99, 4.5, 3.01)),
-             worlds.Obstacle("d", shapely.LineString([(6, 1), (9, 4)]).buffer(0.01, cap_style=2))]
+    walls = [
+        worlds.Obstacle("v", shapely.box(4.99, 0.5, 5.01, 9.5)),
+        worlds.Obstacle("h", shapely.box(0.5, 2.99, 4.5, 3.01)),
+        worlds.Obstacle("d", shapely.LineString([(6, 1), (9, 4)]).buffer(0.01, cap_style=2)),
+    ]
     return w.replace(name="thin_walls", obstacles=tuple(walls), start=(2.0, 8.0), goal=(8.0, 8.0))
 
 
 def held_actions(n, seed, hold=20, scale=1.0):
     rng = np.random.default_rng(seed)
-    return (scale * np.repeat(rng.uniform(-1, 1, (n // hold + 1, 2)), hold, axis=0)[:n]).astype(np.float64)
+    return (scale * np.repeat(rng.uniform(-1, 1, (n // hold + 1, 2)), hold, axis=0)[:n]).astype(
+        np.float64
+    )
 
 
 # -- the robot: the same physics as Pymunk -------------------------------------------------
@@ -88,8 +92,10 @@ def test_contact_reward_and_flags_follow_the_env(cluttered_pair):
     # Pushed into the left wall from beside it: a contact in both, and the same penalty.
     env.reset(options={"start": (0.15, 5.0)})
     _, state = twin.reset(jax.random.key(0), params)
-    state = state._replace(position=jnp.array([0.15, 5.0]), distance=jnp.float32(
-        np.hypot(*(np.array(env.goal) - (0.15, 5.0)))))
+    state = state._replace(
+        position=jnp.array([0.15, 5.0]),
+        distance=jnp.float32(np.hypot(*(np.array(env.goal) - (0.15, 5.0)))),
+    )
     a = np.array([-1.0, 0.0], np.float32)
     for _ in range(5):
         _, r, *_, info = env.step(a)
@@ -102,12 +108,14 @@ def test_contact_reward_and_flags_follow_the_env(cluttered_pair):
 # -- contacts: exact near sets, no sinking in, no tunnelling -------------------------------
 @pytest.mark.parametrize("name", ["cluttered", "bugtrap", "maze", "sphere_world", "random:2"])
 def test_near_sets_hold_every_capsule_within_reach_shapely(name):
-    world = envs.resolve_world(name)
+    world = worlds.resolve(name)
     robot = envs.RobotParams()
     (x0, y0), cell, table = tw.near_primitives(world, robot)
     a, b, r = tw.capsules(world)
-    shapes = [shapely.Point(p) if np.all(p == q) else shapely.LineString([p, q])
-              for p, q in zip(a[:-1], b[:-1])]
+    shapes = [
+        shapely.Point(p) if np.all(p == q) else shapely.LineString([p, q])
+        for p, q in zip(a[:-1], b[:-1])
+    ]
     reach = tw.reach(robot, world.robot_radius)
     rng = np.random.default_rng(0)
     pts = worlds.sample_free(world, 400, rng, margin=0.0)
@@ -125,9 +133,8 @@ def _soak(names, n_envs, n_steps, extra=()):
     directions held for 20 steps: the deepest overlap at any substep's end, the least
     clearance at any step's end (fields, the whole world) and the least distance from a
     step's straight move to an obstacle's boundary (a crossing is 0)."""
-    ws = [envs.resolve_world(n) for n in names] + list(extra)
-    twin, params = envs.make_twin(ws, random_start=True, diagnostics=True,
-                                  max_episode_steps=10**6)
+    ws = [worlds.resolve(n) for n in names] + list(extra)
+    twin, params = envs.make_twin(ws, random_start=True, diagnostics=True, max_episode_steps=10**6)
     n_w = len(ws)
 
     @jax.jit
@@ -141,15 +148,27 @@ def _soak(names, n_envs, n_steps, extra=()):
                     a = jnp.asarray(CORNERS)[jax.random.randint(k, (n_envs,), 0, 8)]
                     _, st2, _, _, _, info = jax.vmap(twin.step, (None, 0, 0, None))(k, st, a, p)
                     clr = jnp.minimum(clr, jnp.min(fields.clearance(st2.position, p.world)))
-                    d = fd.segment_obstacle_distance(st.position[:, 0], st.position[:, 1],
-                                                     st2.position[:, 0], st2.position[:, 1], p.world)
-                    return (st2, jnp.maximum(pen, info["penetration"].max()), clr,
-                            jnp.minimum(seg, d.min())), None
+                    d = fd.segment_obstacle_distance(
+                        st.position[:, 0],
+                        st.position[:, 1],
+                        st2.position[:, 0],
+                        st2.position[:, 1],
+                        p.world,
+                    )
+                    return (
+                        st2,
+                        jnp.maximum(pen, info["penetration"].max()),
+                        clr,
+                        jnp.minimum(seg, d.min()),
+                    ), None
+
                 return jax.lax.scan(one, carry, None, length=20)[0], None
 
             init = (st, jnp.float32(0), jnp.float32(jnp.inf), jnp.float32(jnp.inf))
             (st, pen, clr, seg), _ = jax.lax.scan(block, init, jax.random.split(key, n_steps // 20))
-            inside = jnp.all((st.position > p.world.bounds[:2]) & (st.position < p.world.bounds[2:]))
+            inside = jnp.all(
+                (st.position > p.world.bounds[:2]) & (st.position < p.world.bounds[2:])
+            )
             return pen, clr, seg, inside
 
         return jax.vmap(per_world)(params, jax.random.split(key, n_w))
@@ -173,8 +192,9 @@ def test_contacts_never_sink_in_nor_tunnel_on_every_world_and_2cm_walls():
 
 @pytest.mark.slow
 def test_soak_1024_envs_2000_steps_corner_actions_every_world():
-    _check_soak(*_soak(BUILT_IN + ["random:1", "random:2"], n_envs=1024, n_steps=2000,
-                       extra=[thin_walls()]))
+    _check_soak(
+        *_soak(BUILT_IN + ["random:1", "random:2"], n_envs=1024, n_steps=2000, extra=[thin_walls()])
+    )
 
 
 POCKETS = (2, 5, 10, 45, 90)
@@ -189,11 +209,25 @@ def pocket(angle_deg):
     r, tip = 0.1, (9.0, 2.0)
     depth = r / np.sin(a) + 1.0
     x0, h = tip[0] - depth * np.cos(a), depth * np.sin(a)
-    poly = [[x0, tip[1] - h], [x0, 0.2], [9.5, 0.2], [9.5, 3.8], [x0, 3.8], [x0, tip[1] + h],
-            list(tip)]
-    return worlds.from_dict({"name": f"pocket_{angle_deg}", "bounds": [0, 0, 10, 4],
-                             "robot_radius": r, "start": [x0 - 0.5, 2.0], "goal": [0.3, 3.7],
-                             "obstacles": [{"id": "v", "polygon": poly}]})
+    poly = [
+        [x0, tip[1] - h],
+        [x0, 0.2],
+        [9.5, 0.2],
+        [9.5, 3.8],
+        [x0, 3.8],
+        [x0, tip[1] + h],
+        list(tip),
+    ]
+    return worlds.from_dict(
+        {
+            "name": f"pocket_{angle_deg}",
+            "bounds": [0, 0, 10, 4],
+            "robot_radius": r,
+            "start": [x0 - 0.5, 2.0],
+            "goal": [0.3, 3.7],
+            "obstacles": [{"id": "v", "polygon": poly}],
+        }
+    )
 
 
 def test_full_force_into_pockets_of_2_to_90_degrees_overlaps_under_1_percent_as_pymunk():
@@ -204,8 +238,9 @@ def test_full_force_into_pockets_of_2_to_90_degrees_overlaps_under_1_percent_as_
     k = np.arange(300)
     acts = np.stack([np.ones(300), 0.06 * np.sin(0.07 * k)], axis=1)  # into the apex, swaying
     with jax.enable_x64(True):
-        twin, params = envs.make_twin(ws, dtype=jnp.float64, diagnostics=True,
-                                      max_episode_steps=10**6)
+        twin, params = envs.make_twin(
+            ws, dtype=jnp.float64, diagnostics=True, max_episode_steps=10**6
+        )
 
         @jax.jit
         def run(params):  # every pocket in one program
@@ -255,7 +290,8 @@ def _rollout(twin, params, key, n_envs=32, n_steps=60):
         obs, st = carry
         a = jax.random.uniform(k, (n_envs, 2), minval=-1, maxval=1)
         obs, st, r, te, tr, info = jax.vmap(auto.step, (0, 0, 0, None))(
-            jax.random.split(k, n_envs), st, a, params)
+            jax.random.split(k, n_envs), st, a, params
+        )
         return (obs, st), (obs, r, te | tr)
 
     return jax.lax.scan(one, (obs, st), jax.random.split(key, n_steps))[1]
@@ -320,14 +356,23 @@ def test_gradient_of_a_200_step_return_matches_central_differences():
 
 
 # -- bad input -----------------------------------------------------------------------------
-@pytest.mark.parametrize("call, match", [
-    (lambda: envs.twin_params("open", goal_tolerance=0), "goal_tolerance"),
-    (lambda: envs.twin_params("open", max_episode_steps=0), "max_episode_steps"),
-    (lambda: envs.twin_params([]), "no worlds"),
-    (lambda: envs.twin_params("open", robot=envs.RobotParams(max_speed=100.0)), "tunnel|pass through"),
-    (lambda: envs.PointNavTwin(n_rays=-1), "n_rays"),
-    (lambda: envs.PointNavTwin.from_env(envs.PotentialNavEnv("open", field="harmonic")), "additive"),
-])
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: envs.twin_params("open", goal_tolerance=0), "goal_tolerance"),
+        (lambda: envs.twin_params("open", max_episode_steps=0), "max_episode_steps"),
+        (lambda: envs.twin_params([]), "no worlds"),
+        (
+            lambda: envs.twin_params("open", robot=envs.RobotParams(max_speed=100.0)),
+            "tunnel|pass through",
+        ),
+        (lambda: envs.PointNavTwin(n_rays=-1), "n_rays"),
+        (
+            lambda: envs.PointNavTwin.from_env(envs.PotentialNavEnv("open", field="harmonic")),
+            "additive",
+        ),
+    ],
+)
 def test_bad_input_is_refused_with_its_name(call, match):
     with pytest.raises(ValueError, match=match):
         call()

@@ -15,8 +15,18 @@ from potnav.worlds import Circle, Obstacle, World, WorldError
 
 BAD = Path(__file__).parent / "bad_worlds"
 
-DESIGN_WORLDS = {"open", "u_trap", "narrow_gap", "corridor", "goal_near_obstacle", "saddle",
-                 "cluttered", "maze", "sphere_world", "bugtrap"}
+DESIGN_WORLDS = {
+    "open",
+    "u_trap",
+    "narrow_gap",
+    "corridor",
+    "goal_near_obstacle",
+    "saddle",
+    "cluttered",
+    "maze",
+    "sphere_world",
+    "bugtrap",
+}
 
 
 def test_builtin_names_include_every_world_of_the_design():
@@ -47,14 +57,35 @@ def test_random_world_is_a_function_of_its_seed():
 
 
 def test_non_convex_polygon_with_hole_and_wkt_and_circle_load(tmp_path):
-    data = {"name": "mix", "bounds": [0, 0, 10, 10], "robot_radius": 0.1, "start": [1, 1],
-            "goal": [9, 9], "obstacles": [
-                {"id": "u", "polygon": [[4, 3], [6, 3], [6, 7], [4, 7], [4, 6.4], [5.4, 6.4],
-                                        [5.4, 3.6], [4, 3.6]]},
-                {"id": "ring", "polygon": [[1, 6], [3, 6], [3, 8], [1, 8]],
-                 "holes": [[[1.5, 6.5], [2.5, 6.5], [2.5, 7.5], [1.5, 7.5]]]},
-                {"id": "post", "circle": {"center": [2, 3], "radius": 0.5}},
-                {"id": "slab", "wkt": "POLYGON ((7 1, 8 1, 8 2, 7 2, 7 1))"}]}
+    data = {
+        "name": "mix",
+        "bounds": [0, 0, 10, 10],
+        "robot_radius": 0.1,
+        "start": [1, 1],
+        "goal": [9, 9],
+        "obstacles": [
+            {
+                "id": "u",
+                "polygon": [
+                    [4, 3],
+                    [6, 3],
+                    [6, 7],
+                    [4, 7],
+                    [4, 6.4],
+                    [5.4, 6.4],
+                    [5.4, 3.6],
+                    [4, 3.6],
+                ],
+            },
+            {
+                "id": "ring",
+                "polygon": [[1, 6], [3, 6], [3, 8], [1, 8]],
+                "holes": [[[1.5, 6.5], [2.5, 6.5], [2.5, 7.5], [1.5, 7.5]]],
+            },
+            {"id": "post", "circle": {"center": [2, 3], "radius": 0.5}},
+            {"id": "slab", "wkt": "POLYGON ((7 1, 8 1, 8 2, 7 2, 7 1))"},
+        ],
+    }
     path = tmp_path / "mix.json"
     path.write_text(json.dumps(data))
     w = worlds.load(path)
@@ -71,29 +102,62 @@ def test_non_convex_polygon_with_hole_and_wkt_and_circle_load(tmp_path):
 def test_geojson_feature_collection_reads_as_the_same_world(tmp_path):
     ref = worlds.load("u_trap")
     shell = [list(c) for c in ref.obstacles[0].shape.exterior.coords]
-    data = {"type": "FeatureCollection", "bbox": list(ref.bounds),
-            "properties": {"name": "u_trap", "description": ref.description,
-                           "expect": ref.expect, "robot_radius": ref.robot_radius},
-            "features": [
-                {"type": "Feature", "id": "u", "properties": {},
-                 "geometry": {"type": "Polygon", "coordinates": [shell]}},
-                {"type": "Feature", "properties": {"role": "start"},
-                 "geometry": {"type": "Point", "coordinates": list(ref.start)}},
-                {"type": "Feature", "properties": {"role": "goal"},
-                 "geometry": {"type": "Point", "coordinates": list(ref.goal)}}]}
+    data = {
+        "type": "FeatureCollection",
+        "bbox": list(ref.bounds),
+        "properties": {
+            "name": "u_trap",
+            "description": ref.description,
+            "expect": ref.expect,
+            "robot_radius": ref.robot_radius,
+        },
+        "features": [
+            {
+                "type": "Feature",
+                "id": "u",
+                "properties": {},
+                "geometry": {"type": "Polygon", "coordinates": [shell]},
+            },
+            {
+                "type": "Feature",
+                "properties": {"role": "start"},
+                "geometry": {"type": "Point", "coordinates": list(ref.start)},
+            },
+            {
+                "type": "Feature",
+                "properties": {"role": "goal"},
+                "geometry": {"type": "Point", "coordinates": list(ref.goal)},
+            },
+        ],
+    }
     path = tmp_path / "u.geojson"
     path.write_text(json.dumps(data))
     assert worlds.load(path) == ref
 
 
 def test_geojson_point_with_radius_is_a_circle(tmp_path):
-    data = {"type": "FeatureCollection", "bbox": [0, 0, 10, 10], "features": [
-        {"type": "Feature", "id": "post", "properties": {"radius": 1.5},
-         "geometry": {"type": "Point", "coordinates": [5, 5]}},
-        {"type": "Feature", "properties": {"role": "start"},
-         "geometry": {"type": "Point", "coordinates": [1, 1]}},
-        {"type": "Feature", "properties": {"role": "goal"},
-         "geometry": {"type": "Point", "coordinates": [9, 9]}}]}
+    data = {
+        "type": "FeatureCollection",
+        "bbox": [0, 0, 10, 10],
+        "features": [
+            {
+                "type": "Feature",
+                "id": "post",
+                "properties": {"radius": 1.5},
+                "geometry": {"type": "Point", "coordinates": [5, 5]},
+            },
+            {
+                "type": "Feature",
+                "properties": {"role": "start"},
+                "geometry": {"type": "Point", "coordinates": [1, 1]},
+            },
+            {
+                "type": "Feature",
+                "properties": {"role": "goal"},
+                "geometry": {"type": "Point", "coordinates": [9, 9]},
+            },
+        ],
+    }
     path = tmp_path / "c.geojson"
     path.write_text(json.dumps(data))
     w = worlds.load(path)
@@ -107,9 +171,11 @@ def test_json_round_trip_of_builtin_world_is_identity(name, tmp_path):
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), n=st.integers(0, 10),
-       kinds=st.sets(st.sampled_from(["box", "rotated", "circle", "polygon", "l_shape"]),
-                     min_size=1))
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(0, 10),
+    kinds=st.sets(st.sampled_from(["box", "rotated", "circle", "polygon", "l_shape"]), min_size=1),
+)
 def test_json_round_trip_of_random_world_is_identity(seed, n, kinds):
     w = worlds.random_world(seed, n, kinds=tuple(sorted(kinds)), gap=0.2)
     text = json.dumps(worlds.to_dict(w))
@@ -181,8 +247,14 @@ def test_unknown_name_lists_the_builtins():
 
 
 def test_world_built_in_code_is_validated_as_strictly():
-    w = World("w", (0, 0, 10, 10), (5.0, 5.0), (9.0, 9.0),
-              (Obstacle("o", Circle((5.0, 5.0), 1.0)),), robot_radius=0.1)
+    w = World(
+        "w",
+        (0, 0, 10, 10),
+        (5.0, 5.0),
+        (9.0, 9.0),
+        (Obstacle("o", Circle((5.0, 5.0), 1.0)),),
+        robot_radius=0.1,
+    )
     with pytest.raises(WorldError, match=r"w: obstacle 'o': start \(5, 5\) is inside"):
         worlds.validate(w)
     bad = shapely.Polygon([(4, 4), (5, 5), (5, 4), (4, 5)])

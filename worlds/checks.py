@@ -26,8 +26,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ParameterError", "fail", "show", "positive", "finite", "interval", "integer",
-           "one_of", "boolean"]
+__all__ = [
+    "ParameterError",
+    "fail",
+    "show",
+    "positive",
+    "finite",
+    "interval",
+    "integer",
+    "one_of",
+    "boolean",
+]
 
 
 class ParameterError(ValueError):
@@ -49,7 +58,9 @@ def show(value: Any) -> str:
 def fail(owner: str, name: str, must: str, value: Any = None, *, got: str | None = None):
     """Raises ``ParameterError('{owner}.{name} must be {must}, got {value!r}')`` (or ``got``
     as it is, e.g. ``"shape (3,)"``)."""
-    raise ParameterError(f"{owner}.{name} must be {must}, got {show(value) if got is None else got}")
+    raise ParameterError(
+        f"{owner}.{name} must be {must}, got {show(value) if got is None else got}"
+    )
 
 
 def _floats(owner, name, value, must, array):
@@ -64,14 +75,32 @@ def _floats(owner, name, value, must, array):
     return a
 
 
-def positive(owner: str, name: str, value, *, zero: bool = False, lo: float | None = None,
-             hi: float | None = None, array: bool = False):
+def positive(
+    owner: str,
+    name: str,
+    value,
+    *,
+    zero: bool = False,
+    lo: float | None = None,
+    hi: float | None = None,
+    array: bool = False,
+):
     """``value`` as a float that is finite and > 0 (>= 0 with ``zero``), and within ``[lo,
     hi]`` when given; with ``array``, every entry of an array of any shape (returned as a
     float array)."""
-    must = ("non-negative" if zero else "positive") + " and finite" + (
-        f", from {lo:g} to {hi:g}" if lo is not None and hi is not None
-        else f", at least {lo:g}" if lo is not None else f", at most {hi:g}" if hi is not None else "")
+    must = (
+        ("non-negative" if zero else "positive")
+        + " and finite"
+        + (
+            f", from {lo:g} to {hi:g}"
+            if lo is not None and hi is not None
+            else f", at least {lo:g}"
+            if lo is not None
+            else f", at most {hi:g}"
+            if hi is not None
+            else ""
+        )
+    )
     a = _floats(owner, name, value, must, array)
     ok = np.isfinite(a) & ((a >= 0) if zero else (a > 0))
     if lo is not None:
@@ -91,21 +120,30 @@ def finite(owner: str, name: str, value, *, array: bool = False):
     if np.any(bad):
         if a.ndim:
             first = tuple(int(i) for i in np.argwhere(bad)[0])
-            fail(owner, name, must, got=f"{int(bad.sum())} non-finite value(s), the first at "
-                 f"index {first[0] if len(first) == 1 else first}")
+            fail(
+                owner,
+                name,
+                must,
+                got=f"{int(bad.sum())} non-finite value(s), the first at "
+                f"index {first[0] if len(first) == 1 else first}",
+            )
         fail(owner, name, must, value)
     return a if array else float(a)
 
 
-def interval(owner: str, name: str, value, lo: float, hi: float, *, closed: str = "[]",
-             array: bool = False):
+def interval(
+    owner: str, name: str, value, lo: float, hi: float, *, closed: str = "[]", array: bool = False
+):
     """``value`` as a float in the interval from ``lo`` to ``hi``, closed at the ends that
     ``closed`` names by bracket (``"[]"``, ``"[)"``, ``"(]"``, ``"()"``); with ``array``,
     every entry of an array."""
     must = f"in {closed[0]}{lo:g}, {hi:g}{closed[1]}"
     a = _floats(owner, name, value, must, array)
-    ok = np.isfinite(a) & ((a >= lo) if closed[0] == "[" else (a > lo)) & (
-        (a <= hi) if closed[1] == "]" else (a < hi))
+    ok = (
+        np.isfinite(a)
+        & ((a >= lo) if closed[0] == "[" else (a > lo))
+        & ((a <= hi) if closed[1] == "]" else (a < hi))
+    )
     if not np.all(ok) or a.size == 0:
         fail(owner, name, must, value)
     return a if array else float(a)
@@ -113,9 +151,12 @@ def interval(owner: str, name: str, value, lo: float, hi: float, *, closed: str 
 
 def integer(owner: str, name: str, value, lo: int | None = None, hi: int | None = None) -> int:
     """``value`` as an int (a Python or NumPy integer, not a bool or a float) in ``[lo, hi]``."""
-    must = "an integer" + (f" >= {lo}" if lo is not None and hi is None else "") + (
-        f" from {lo} to {hi}" if lo is not None and hi is not None else "") + (
-        f" <= {hi}" if hi is not None and lo is None else "")
+    must = (
+        "an integer"
+        + (f" >= {lo}" if lo is not None and hi is None else "")
+        + (f" from {lo} to {hi}" if lo is not None and hi is not None else "")
+        + (f" <= {hi}" if hi is not None and lo is None else "")
+    )
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Integral, np.integer)):
         fail(owner, name, must, value)
     if (lo is not None and value < lo) or (hi is not None and value > hi):

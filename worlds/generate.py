@@ -10,9 +10,9 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
+from potnav.worlds.checks import ParameterError, integer, one_of
 from potnav.worlds.io import validate
 from potnav.worlds.model import Circle, Obstacle, World
-from potnav.worlds.checks import ParameterError, integer, one_of
 
 __all__ = ["random_world", "cluttered", "CLUTTERED_SEED"]
 
@@ -71,34 +71,57 @@ def random_world(
     while len(placed) < n_obstacles:
         tries += 1
         if tries > max_tries:
-            raise ParameterError(f"random_world: could not place {n_obstacles} obstacles "
-                                 f"(placed {len(placed)}); use fewer, smaller or a smaller gap")
+            raise ParameterError(
+                f"random_world: could not place {n_obstacles} obstacles "
+                f"(placed {len(placed)}); use fewer, smaller or a smaller gap"
+            )
         kind = kinds[int(rng.integers(len(kinds)))]
         lo, hi = size
         cx = float(rng.uniform(xmin + hi / 2, xmax - hi / 2))
         cy = float(rng.uniform(ymin + hi / 2, ymax - hi / 2))
         w, h = (float(v) for v in rng.uniform(lo, hi, size=2))
         if kind == "box":
-            shape = Polygon(_rounded([(cx - w / 2, cy - h / 2), (cx + w / 2, cy - h / 2),
-                                      (cx + w / 2, cy + h / 2), (cx - w / 2, cy + h / 2)]))
+            shape = Polygon(
+                _rounded(
+                    [
+                        (cx - w / 2, cy - h / 2),
+                        (cx + w / 2, cy - h / 2),
+                        (cx + w / 2, cy + h / 2),
+                        (cx - w / 2, cy + h / 2),
+                    ]
+                )
+            )
         elif kind == "rotated":
             a = float(rng.uniform(0, np.pi))
             c, s = np.cos(a), np.sin(a)
             corners = [(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)]
-            shape = Polygon(_rounded([(cx + c * x - s * y, cy + s * x + c * y) for x, y in corners]))
+            shape = Polygon(
+                _rounded([(cx + c * x - s * y, cy + s * x + c * y) for x, y in corners])
+            )
         elif kind == "circle":
             shape = Circle((round(cx, 6), round(cy, 6)), round(min(w, h) / 2, 6))
         elif kind == "polygon":
             n = int(rng.integers(5, 10))
             angles = np.sort(rng.uniform(0, 2 * np.pi, size=n))
             radii = rng.uniform(0.4, 1.0, size=n) * max(w, h) / 2
-            shape = Polygon(_rounded([(cx + r * np.cos(t), cy + r * np.sin(t))
-                                      for r, t in zip(radii, angles)]))
+            shape = Polygon(
+                _rounded([(cx + r * np.cos(t), cy + r * np.sin(t)) for r, t in zip(radii, angles)])
+            )
         elif kind == "l_shape":
             t = min(w, h) / 3
             x0, y0 = cx - w / 2, cy - h / 2
-            shape = Polygon(_rounded([(x0, y0), (x0 + w, y0), (x0 + w, y0 + t), (x0 + t, y0 + t),
-                                      (x0 + t, y0 + h), (x0, y0 + h)]))
+            shape = Polygon(
+                _rounded(
+                    [
+                        (x0, y0),
+                        (x0 + w, y0),
+                        (x0 + w, y0 + t),
+                        (x0 + t, y0 + t),
+                        (x0 + t, y0 + h),
+                        (x0, y0 + h),
+                    ]
+                )
+            )
         else:
             raise AssertionError(kind)  # (checked above)
         geom = shape.to_shapely() if isinstance(shape, Circle) else shape
@@ -129,7 +152,9 @@ def cluttered(seed: int = CLUTTERED_SEED) -> World:
     """The ``cluttered`` benchmark world: 20 seeded boxes (80 edges) in a 10 m square."""
     w = random_world(seed, 20, kinds=("box",), name="cluttered")
     return w.replace(
-        description=("Twenty seeded random boxes (80 edges) between opposite corners: the "
-                     f"fixed benchmark world (worlds.generate.cluttered(seed={seed}))."),
+        description=(
+            "Twenty seeded random boxes (80 edges) between opposite corners: the "
+            f"fixed benchmark world (worlds.generate.cluttered(seed={seed}))."
+        ),
         expect="benchmark",
     )

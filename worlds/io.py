@@ -30,7 +30,7 @@ import re
 import stat
 from importlib import resources
 from pathlib import Path
-from typing import Any, Union
+from typing import Any
 
 import shapely
 from shapely.geometry import Polygon
@@ -38,8 +38,18 @@ from shapely.geometry import Polygon
 from potnav.worlds.checks import show
 from potnav.worlds.model import EXPECTATIONS, Circle, Obstacle, World
 
-__all__ = ["WorldError", "load", "save", "names", "from_dict", "to_dict", "validate", "MAX_COORD",
-           "MAX_FILE_BYTES", "MAX_NAME_LENGTH"]
+__all__ = [
+    "WorldError",
+    "load",
+    "save",
+    "names",
+    "from_dict",
+    "to_dict",
+    "validate",
+    "MAX_COORD",
+    "MAX_FILE_BYTES",
+    "MAX_NAME_LENGTH",
+]
 
 #: Largest coordinate magnitude accepted, metres: far beyond any sensible world, and small
 #: enough that float32 arithmetic on it stays finite (descent itself needs float64 for
@@ -52,8 +62,17 @@ MAX_NAME_LENGTH = 100
 #: The most digits of an integer in a world file (beyond float64's range anyway).
 _MAX_DIGITS = 400
 
-_WORLD_KEYS = {"name", "description", "expect", "bounds", "workspace", "robot_radius", "start",
-               "goal", "obstacles"}
+_WORLD_KEYS = {
+    "name",
+    "description",
+    "expect",
+    "bounds",
+    "workspace",
+    "robot_radius",
+    "start",
+    "goal",
+    "obstacles",
+}
 _OBSTACLE_KEYS = {"id", "polygon", "holes", "circle", "wkt"}
 _CIRCLE_KEYS = {"center", "radius"}
 _GEOJSON_KEYS = {"type", "features", "bbox", "properties"}
@@ -74,7 +93,7 @@ class _Where:
     def __init__(self, source: str, obstacle: str | None = None):
         self.source, self.obstacle = source, obstacle
 
-    def at(self, obstacle: str) -> "_Where":
+    def at(self, obstacle: str) -> _Where:
         return _Where(self.source, obstacle)
 
     def error(self, problem: str) -> WorldError:
@@ -133,8 +152,10 @@ def _circle(c: Any, what: str, where: _Where) -> Circle:
         raise where.error(f"{what} must be an object {{center, radius}}, got {show(c)}")
     unknown = sorted(set(c) - _CIRCLE_KEYS)
     if unknown or set(c) != _CIRCLE_KEYS:
-        raise where.error(f"{what} needs exactly the keys 'center' and 'radius', got "
-                          f"{', '.join(map(show, sorted(c)[:5])) or 'none'}")
+        raise where.error(
+            f"{what} needs exactly the keys 'center' and 'radius', got "
+            f"{', '.join(map(show, sorted(c)[:5])) or 'none'}"
+        )
     center = _point(c["center"], f"{what} center", where)
     radius = _number(c["radius"], f"{what} radius", where)
     if radius <= 0:
@@ -145,8 +166,10 @@ def _circle(c: Any, what: str, where: _Where) -> Circle:
 def _workspace(w: Any, where: _Where) -> Circle:
     """``{"circle": {"center": [x, y], "radius": R}}``: a disk workspace."""
     if not isinstance(w, dict) or set(w) != {"circle"}:
-        raise where.error("workspace must be an object {\"circle\": {\"center\": [x, y], "
-                          f"\"radius\": R}}, got {show(w)}")
+        raise where.error(
+            'workspace must be an object {"circle": {"center": [x, y], '
+            f'"radius": R}}, got {show(w)}'
+        )
     return _circle(w["circle"], "workspace circle", where)
 
 
@@ -165,12 +188,16 @@ def _obstacle(spec: Any, index: int, where: _Where) -> Obstacle:
     where = where.at(oid)
     unknown = sorted(set(spec) - _OBSTACLE_KEYS)
     if unknown:
-        raise where.error(f"unknown key(s) {', '.join(map(show, unknown[:5]))} "
-                          f"(allowed: {', '.join(sorted(_OBSTACLE_KEYS))})")
+        raise where.error(
+            f"unknown key(s) {', '.join(map(show, unknown[:5]))} "
+            f"(allowed: {', '.join(sorted(_OBSTACLE_KEYS))})"
+        )
     kinds = [k for k in ("polygon", "circle", "wkt") if k in spec]
     if len(kinds) != 1:
-        raise where.error("needs exactly one of 'polygon', 'circle', 'wkt', got "
-                          + (", ".join(kinds) if kinds else "none"))
+        raise where.error(
+            "needs exactly one of 'polygon', 'circle', 'wkt', got "
+            + (", ".join(kinds) if kinds else "none")
+        )
     kind = kinds[0]
     if "holes" in spec and kind != "polygon":
         raise where.error("'holes' goes with 'polygon' only")
@@ -221,15 +248,19 @@ def from_dict(data: Any, source: str = "<dict>") -> World:
         raise where.error(f"a world must be a JSON object, got {type(data).__name__}")
     unknown = sorted(set(data) - _WORLD_KEYS)
     if unknown:
-        raise where.error(f"unknown key(s) {', '.join(map(show, unknown[:5]))} "
-                          f"(allowed: {', '.join(sorted(_WORLD_KEYS))})")
+        raise where.error(
+            f"unknown key(s) {', '.join(map(show, unknown[:5]))} "
+            f"(allowed: {', '.join(sorted(_WORLD_KEYS))})"
+        )
     for key in ("name", "start", "goal"):
         if key not in data:
             raise where.error(f"missing key {key!r}")
     if ("bounds" in data) == ("workspace" in data):
-        raise where.error("give the free space once: 'bounds' (a rectangle) or 'workspace' "
-                          "(a disk), not both" if "bounds" in data else
-                          "missing key 'bounds' (or 'workspace', a disk)")
+        raise where.error(
+            "give the free space once: 'bounds' (a rectangle) or 'workspace' (a disk), not both"
+            if "bounds" in data
+            else "missing key 'bounds' (or 'workspace', a disk)"
+        )
     name = _check_name(data["name"], where)
     description = data.get("description", "")
     if not isinstance(description, str):
@@ -273,8 +304,10 @@ def _check_name(name: Any, where: _Where) -> str:
         raise where.error(f"name is {len(name)} characters long, at most {MAX_NAME_LENGTH}")
     bad = sorted({c for c in name if c in "/\\" or ord(c) < 32 or ord(c) == 127})
     if bad or name.strip() in (".", ".."):
-        raise where.error(f"name {show(name)} may not contain a path separator or a control "
-                          "character, nor be '.' or '..' (names become file names)")
+        raise where.error(
+            f"name {show(name)} may not contain a path separator or a control "
+            "character, nor be '.' or '..' (names become file names)"
+        )
     return name
 
 
@@ -306,8 +339,10 @@ def validate(world: World, source: str | None = None) -> World:
         if not _number(disk.radius, "workspace radius", where) > 0:
             raise where.error(f"workspace radius must be positive, got {disk.radius!r}")
         if tuple(map(float, world.bounds)) != disk_bounds(disk):
-            raise where.error(f"bounds {list(world.bounds)} must be the disk workspace's "
-                              f"bounding box {list(disk_bounds(disk))}")
+            raise where.error(
+                f"bounds {list(world.bounds)} must be the disk workspace's "
+                f"bounding box {list(disk_bounds(disk))}"
+            )
     if world.expect and world.expect not in EXPECTATIONS:
         raise where.error(f"unknown expect {show(world.expect)} (known: {', '.join(EXPECTATIONS)})")
     seen = set()
@@ -320,14 +355,18 @@ def validate(world: World, source: str | None = None) -> World:
         if o.is_circle:
             _point(o.shape.center, "circle center", where.at(o.id))
             if not _number(o.shape.radius, "circle radius", where.at(o.id)) > 0:
-                raise where.at(o.id).error(f"circle radius must be positive, got {o.shape.radius!r}")
+                raise where.at(o.id).error(
+                    f"circle radius must be positive, got {o.shape.radius!r}"
+                )
         elif isinstance(o.shape, Polygon):
             _check_polygon(o.shape, where.at(o.id))
             for ring in [o.shape.exterior, *o.shape.interiors]:
                 for c in ring.coords:
                     _point(c, "polygon vertex", where.at(o.id))
         else:
-            raise where.at(o.id).error(f"shape must be a Polygon or Circle, got {type(o.shape).__name__}")
+            raise where.at(o.id).error(
+                f"shape must be a Polygon or Circle, got {type(o.shape).__name__}"
+            )
         if disk is not None:
             _check_inside(o, disk, where.at(o.id))
     for label, q in (("start", world.start), ("goal", world.goal)):
@@ -335,16 +374,22 @@ def validate(world: World, source: str | None = None) -> World:
         if disk is not None:
             if world.wall_distance((x, y)) <= r:
                 (cx, cy), r0 = disk.center, disk.radius
-                raise where.error(f"{label} ({x:g}, {y:g}) is outside the disk workspace "
-                                  f"(centre ({cx:g}, {cy:g}), radius {r0:g}) shrunk by the "
-                                  f"robot radius {r:g}")
+                raise where.error(
+                    f"{label} ({x:g}, {y:g}) is outside the disk workspace "
+                    f"(centre ({cx:g}, {cy:g}), radius {r0:g}) shrunk by the "
+                    f"robot radius {r:g}"
+                )
         elif min(x - xmin, xmax - x, y - ymin, ymax - y) <= r:
-            raise where.error(f"{label} ({x:g}, {y:g}) is outside the bounds "
-                              f"{list(world.bounds)} shrunk by the robot radius {r:g}")
+            raise where.error(
+                f"{label} ({x:g}, {y:g}) is outside the bounds "
+                f"{list(world.bounds)} shrunk by the robot radius {r:g}"
+            )
         for o in world.obstacles:
             if o.distance((x, y)) <= r:
-                raise where.at(o.id).error(f"{label} ({x:g}, {y:g}) is inside the obstacle "
-                                           f"inflated by the robot radius {r:g}")
+                raise where.at(o.id).error(
+                    f"{label} ({x:g}, {y:g}) is inside the obstacle "
+                    f"inflated by the robot radius {r:g}"
+                )
     return world
 
 
@@ -358,8 +403,10 @@ def _check_inside(o: Obstacle, disk: Circle, where: _Where) -> None:
     else:
         reach = max(math.hypot(x - cx, y - cy) for x, y, *_ in o.shape.exterior.coords)
     if reach > r0:
-        raise where.error(f"lies outside the disk workspace (centre ({cx:g}, {cy:g}), "
-                          f"radius {r0:g}): it reaches {reach:g} m from the centre")
+        raise where.error(
+            f"lies outside the disk workspace (centre ({cx:g}, {cy:g}), "
+            f"radius {r0:g}): it reaches {reach:g} m from the centre"
+        )
 
 
 def to_dict(world: World) -> dict:
@@ -367,28 +414,41 @@ def to_dict(world: World) -> dict:
     obstacles = []
     for o in world.obstacles:
         if o.is_circle:
-            obstacles.append({"id": o.id, "circle": {"center": list(o.shape.center),
-                                                     "radius": o.shape.radius}})
+            obstacles.append(
+                {"id": o.id, "circle": {"center": list(o.shape.center), "radius": o.shape.radius}}
+            )
         else:
             entry = {"id": o.id, "polygon": [list(c) for c in o.shape.exterior.coords[:-1]]}
             if o.shape.interiors:
                 entry["holes"] = [[list(c) for c in r.coords[:-1]] for r in o.shape.interiors]
             obstacles.append(entry)
     if world.workspace is not None:
-        space = {"workspace": {"circle": {"center": list(world.workspace.center),
-                                          "radius": world.workspace.radius}}}
+        space = {
+            "workspace": {
+                "circle": {"center": list(world.workspace.center), "radius": world.workspace.radius}
+            }
+        }
     else:
         space = {"bounds": list(world.bounds)}
-    return {"name": world.name, "description": world.description, "expect": world.expect,
-            **space, "robot_radius": world.robot_radius,
-            "start": list(world.start), "goal": list(world.goal), "obstacles": obstacles}
+    return {
+        "name": world.name,
+        "description": world.description,
+        "expect": world.expect,
+        **space,
+        "robot_radius": world.robot_radius,
+        "start": list(world.start),
+        "goal": list(world.goal),
+        "obstacles": obstacles,
+    }
 
 
 def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
     unknown = sorted(set(data) - _GEOJSON_KEYS)
     if unknown:
-        raise where.error(f"unknown FeatureCollection key(s) {', '.join(map(show, unknown[:5]))} "
-                          f"(allowed: {', '.join(sorted(_GEOJSON_KEYS))})")
+        raise where.error(
+            f"unknown FeatureCollection key(s) {', '.join(map(show, unknown[:5]))} "
+            f"(allowed: {', '.join(sorted(_GEOJSON_KEYS))})"
+        )
     props = data.get("properties", {})
     if props is None:
         props = {}
@@ -396,8 +456,10 @@ def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
         raise where.error("FeatureCollection 'properties' must be an object")
     unknown = sorted(set(props) - _GEOJSON_PROPERTIES)
     if unknown:
-        raise where.error(f"unknown world propert(y/ies) {', '.join(map(show, unknown[:5]))} "
-                          f"(allowed: {', '.join(sorted(_GEOJSON_PROPERTIES))})")
+        raise where.error(
+            f"unknown world propert(y/ies) {', '.join(map(show, unknown[:5]))} "
+            f"(allowed: {', '.join(sorted(_GEOJSON_PROPERTIES))})"
+        )
     out: dict[str, Any] = {"name": props.get("name", default_name), "obstacles": []}
     for key in ("description", "expect", "robot_radius"):
         if key in props:
@@ -417,7 +479,9 @@ def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
         if fprops is None:
             fprops = {}
         if not isinstance(fprops, dict):
-            raise where.error(f"{label}: 'properties' must be an object, got {type(fprops).__name__}")
+            raise where.error(
+                f"{label}: 'properties' must be an object, got {type(fprops).__name__}"
+            )
         fprops = dict(fprops)
         geom = f.get("geometry")
         if not isinstance(geom, dict):
@@ -441,23 +505,30 @@ def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
         fid = str(fid)
         if gtype == "Polygon":
             if fprops:
-                raise where.at(fid).error(f"unknown propert(y/ies) {', '.join(map(show, sorted(fprops)[:5]))}")
+                raise where.at(fid).error(
+                    f"unknown propert(y/ies) {', '.join(map(show, sorted(fprops)[:5]))}"
+                )
             if not isinstance(coords, list) or not coords:
                 raise where.at(fid).error("Polygon needs at least one ring")
             for j, ring in enumerate(coords):
                 if not isinstance(ring, list) or len(ring) < 1 or ring[0] != ring[-1]:
-                    raise where.at(fid).error(f"ring {j} is not closed (GeoJSON rings repeat "
-                                              "their first position last)")
+                    raise where.at(fid).error(
+                        f"ring {j} is not closed (GeoJSON rings repeat their first position last)"
+                    )
             out["obstacles"].append({"id": fid, "polygon": coords[0], "holes": coords[1:]})
         elif gtype == "Point":
             if set(fprops) != {"radius"}:
-                raise where.at(fid).error("a Point obstacle needs exactly the property 'radius'"
-                                          " (or a 'role' of start or goal)")
-            out["obstacles"].append({"id": fid, "circle": {"center": coords,
-                                                           "radius": fprops["radius"]}})
+                raise where.at(fid).error(
+                    "a Point obstacle needs exactly the property 'radius'"
+                    " (or a 'role' of start or goal)"
+                )
+            out["obstacles"].append(
+                {"id": fid, "circle": {"center": coords, "radius": fprops["radius"]}}
+            )
         else:
-            raise where.at(fid).error(f"unsupported geometry type {show(gtype)} "
-                                      "(Polygon, or Point with a radius)")
+            raise where.at(fid).error(
+                f"unsupported geometry type {show(gtype)} (Polygon, or Point with a radius)"
+            )
     return from_dict(out, where.source)
 
 
@@ -491,8 +562,12 @@ def _integer(text: str):
 
 def _read_json(text: str, where: _Where) -> Any:
     try:
-        return json.loads(text, parse_constant=lambda c: float(c), parse_int=_integer,
-                          object_pairs_hook=_unique_keys)
+        return json.loads(
+            text,
+            parse_constant=lambda c: float(c),
+            parse_int=_integer,
+            object_pairs_hook=_unique_keys,
+        )
     except json.JSONDecodeError as e:
         raise where.error(f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from e
     except _Refused as e:
@@ -507,24 +582,33 @@ def _read_file(path: Path, where: _Where) -> str:
     try:
         mode = os.stat(path).st_mode
         if not stat.S_ISREG(mode):
-            kind = ("a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
-                    else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
-                    else "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
+            kind = (
+                "a folder"
+                if stat.S_ISDIR(mode)
+                else "a FIFO"
+                if stat.S_ISFIFO(mode)
+                else "a device"
+                if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+                else "a socket"
+                if stat.S_ISSOCK(mode)
+                else "not a regular file"
+            )
             raise where.error(f"cannot read: {kind}, not a regular file")
         with open(path, "rb") as f:
             raw = f.read(MAX_FILE_BYTES + 1)
     except OSError as e:
         raise where.error(f"cannot read: {e.strerror or e}") from e
     if len(raw) > MAX_FILE_BYTES:
-        raise where.error(f"cannot read: larger than {MAX_FILE_BYTES >> 20} MiB, the most a "
-                          "world file may be")
+        raise where.error(
+            f"cannot read: larger than {MAX_FILE_BYTES >> 20} MiB, the most a world file may be"
+        )
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as e:
         raise where.error(f"cannot read: not UTF-8 text ({e.reason} at byte {e.start})") from e
 
 
-def load(source: Union[str, Path, World]) -> World:
+def load(source: str | Path | World) -> World:
     """Loads a world: a built-in name, a ``.json`` world file or a GeoJSON file.
 
     Args:
@@ -556,8 +640,9 @@ def load(source: Union[str, Path, World]) -> World:
     except OSError as e:  # e.g. a name too long for the file system
         raise where.error(f"cannot read: {e.strerror or e}") from e
     if not exists:
-        raise WorldError(f"{text_source}: no such built-in world or file "
-                         f"(built-in: {', '.join(names())})")
+        raise WorldError(
+            f"{text_source}: no such built-in world or file (built-in: {', '.join(names())})"
+        )
     data = _read_json(_read_file(path, where), where)
     if isinstance(data, dict) and data.get("type") == "FeatureCollection":
         stem = path.stem  # the default name: the file's, when it is a valid name
@@ -569,7 +654,7 @@ def load(source: Union[str, Path, World]) -> World:
     return from_dict(data, text_source)
 
 
-def save(world: World, path: Union[str, Path]) -> Path:
+def save(world: World, path: str | Path) -> Path:
     """Writes ``world`` as a JSON world file; ``load(path) == world``."""
     path = Path(path)
     validate(world, str(path))

@@ -8,7 +8,6 @@ holes; circles are exact (centre and radius), not polygons. Nothing here knows J
 from __future__ import annotations
 
 import dataclasses
-from typing import Union
 
 import shapely
 from shapely.geometry import Point, Polygon
@@ -46,7 +45,7 @@ class Circle:
         return Point(self.center).distance(Point(q)) - self.radius
 
 
-Shape = Union[Polygon, Circle]
+Shape = Polygon | Circle
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,6 +134,6 @@ class World:
         d = shapely.distance(wall.boundary, Point(x, y))
         return d if wall.contains(Point(x, y)) or wall.boundary.contains(Point(x, y)) else -d
 
-    def replace(self, **changes) -> "World":
+    def replace(self, **changes) -> World:
         """A copy with some fields changed (not re-validated; use ``worlds.validate``)."""
         return dataclasses.replace(self, **changes)

@@ -26,8 +26,9 @@ def clearances(world: World, points) -> np.ndarray:
         d = np.maximum(r0 - np.hypot(q[:, 0] - cx, q[:, 1] - cy), 0.0)
     else:
         xmin, ymin, xmax, ymax = world.bounds
-        d = np.maximum(np.minimum.reduce([q[:, 0] - xmin, xmax - q[:, 0], q[:, 1] - ymin,
-                                          ymax - q[:, 1]]), 0.0)
+        d = np.maximum(
+            np.minimum.reduce([q[:, 0] - xmin, xmax - q[:, 0], q[:, 1] - ymin, ymax - q[:, 1]]), 0.0
+        )
     if world.obstacles:
         geoms = shapely.points(q)
         for o in world.obstacles:
@@ -59,13 +60,23 @@ def inside_walls(pts, world: World, r: float) -> np.ndarray:
         (cx, cy), r0 = world.workspace.center, world.workspace.radius
         return np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) < r0 - r
     xmin, ymin, xmax, ymax = world.bounds
-    return np.min([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]],
-                  axis=0) > r
+    return (
+        np.min([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]], axis=0) > r
+    )
 
 
-def sample_free(world: World, n: int, rng: np.random.Generator, *, margin: float = 0.05,
-                include_start: bool = False, radius: float | None = None,
-                away_from=None, min_distance: float = 0.0, rounds: int = 1000) -> np.ndarray:
+def sample_free(
+    world: World,
+    n: int,
+    rng: np.random.Generator,
+    *,
+    margin: float = 0.05,
+    include_start: bool = False,
+    radius: float | None = None,
+    away_from=None,
+    min_distance: float = 0.0,
+    rounds: int = 1000,
+) -> np.ndarray:
     """``n`` points ``[n, 2]`` where the robot is clear of everything by more than
     ``margin`` metres, drawn uniformly from ``rng``.
 
@@ -100,8 +111,9 @@ def sample_free(world: World, n: int, rng: np.random.Generator, *, margin: float
         q = rng.uniform((xmin, ymin), (xmax, ymax), (max(64, 4 * n), 2))
         if radius is not None:
             a = rng.uniform(0, 2 * np.pi, len(q))
-            q = np.asarray(world.start) + radius * np.sqrt(rng.uniform(0, 1, len(q)))[:, None] \
-                * np.stack([np.cos(a), np.sin(a)], axis=1)
+            q = np.asarray(world.start) + radius * np.sqrt(rng.uniform(0, 1, len(q)))[
+                :, None
+            ] * np.stack([np.cos(a), np.sin(a)], axis=1)
         inside = np.all((q > (xmin, ymin)) & (q < (xmax, ymax)), axis=1)
         ok = inside & (clearances(world, q) > margin)
         if away_from is not None:
@@ -109,6 +121,8 @@ def sample_free(world: World, n: int, rng: np.random.Generator, *, margin: float
         out += list(q[ok][: n - len(out)])
     if len(out) < n:
         within = f" within {radius:g} m of the start" if radius is not None else ""
-        raise ParameterError(f"sample_free: found only {len(out)} of {n} free points{within} in "
-                             f"world {world.name!r} (clearance over {margin:g} m)")
+        raise ParameterError(
+            f"sample_free: found only {len(out)} of {n} free points{within} in "
+            f"world {world.name!r} (clearance over {margin:g} m)"
+        )
     return np.array(out[:n]).reshape(n, 2)

@@ -30,10 +30,13 @@ def resolve(source) -> World:
         try:
             seed = int(source.split(":", 1)[1])
         except ValueError:
-            raise ParameterError(f"world {source!r}: a random world is 'random:SEED' with an "
-                                 "integer SEED") from None
+            raise ParameterError(
+                f"world {source!r}: a random world is 'random:SEED' with an integer SEED"
+            ) from None
         return random_world(seed, n_obstacles=RANDOM_OBSTACLES, kinds=KINDS)
     if isinstance(source, (str, os.PathLike)):
         return load(source)
-    raise ParameterError(f"world must be a worlds.World, a name, a path or 'random:SEED', "
-                         f"got {type(source).__name__}")
+    raise ParameterError(
+        f"world must be a worlds.World, a name, a path or 'random:SEED', "
+        f"got {type(source).__name__}"
+    )

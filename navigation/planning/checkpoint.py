@@ -46,8 +46,12 @@ __all__ = ["Checkpoint", "CheckpointWarning", "fingerprint", "digest", "RESULTS"
 
 FORMAT = 2
 #: The arrays a chunk file holds, and their dtypes.
-RESULTS = (("status", np.int32), ("n_steps", np.int32), ("path_length", np.float64),
-           ("min_clearance", np.float64))
+RESULTS = (
+    ("status", np.int32),
+    ("n_steps", np.int32),
+    ("path_length", np.float64),
+    ("min_clearance", np.float64),
+)
 
 
 class CheckpointWarning(UserWarning):
@@ -124,14 +128,18 @@ class Checkpoint:
         ``[k * chunk_size, min((k + 1) * chunk_size, members))``.
     """
 
-    def __init__(self, directory, inputs: dict, chunk_size: int, members: int,
-                 process: int = 0):
+    def __init__(self, directory, inputs: dict, chunk_size: int, members: int, process: int = 0):
         self.directory = Path(directory)
         if str(directory) == "":
             raise ParameterError("sweep: checkpoint '' is not a directory; name one")
         self.chunk_size, self.members = int(chunk_size), int(members)
-        manifest = {"format": FORMAT, "what": "potnav sweep", "inputs": inputs,
-                    "chunk_size": self.chunk_size, "members": self.members}
+        manifest = {
+            "format": FORMAT,
+            "what": "potnav sweep",
+            "inputs": inputs,
+            "chunk_size": self.chunk_size,
+            "members": self.members,
+        }
         path = self.directory / "manifest.json"
         self._lock = None
         try:
@@ -140,14 +148,19 @@ class Checkpoint:
             self.directory.mkdir(parents=True, exist_ok=True)
             self._lock = self._acquire(self.directory / f"lock-{int(process)}")
             if not path.exists():  # never replaces a manifest another sweep wrote
-                _write_atomic(path, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode(),
-                              replace=False)
+                _write_atomic(
+                    path,
+                    (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode(),
+                    replace=False,
+                )
         except OSError as e:
             self.close()
             why = e.strerror or str(e)
-            raise ParameterError(f"sweep: checkpoint {str(self.directory)!r} cannot be used "
-                                 f"({why.lower() if why else e}); choose a directory that "
-                                 "can be written") from None
+            raise ParameterError(
+                f"sweep: checkpoint {str(self.directory)!r} cannot be used "
+                f"({why.lower() if why else e}); choose a directory that "
+                "can be written"
+            ) from None
         try:
             self._check(path, manifest)
         except BaseException:
@@ -162,9 +175,11 @@ class Checkpoint:
             fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             f.close()
-            raise ParameterError(f"sweep: checkpoint {str(self.directory)!r} is in use by "
-                                 "another sweep (it holds its lock); wait for it to end, or "
-                                 "choose another directory") from None
+            raise ParameterError(
+                f"sweep: checkpoint {str(self.directory)!r} is in use by "
+                "another sweep (it holds its lock); wait for it to end, or "
+                "choose another directory"
+            ) from None
         return f
 
     def close(self):
@@ -185,12 +200,16 @@ class Checkpoint:
             if not isinstance(old, dict):
                 raise ValueError("not a JSON object")
         except (OSError, ValueError) as e:
-            raise ParameterError(f"sweep: checkpoint {str(path)!r} is not a manifest a sweep "
-                                 f"wrote ({e}); choose another directory") from e
+            raise ParameterError(
+                f"sweep: checkpoint {str(path)!r} is not a manifest a sweep "
+                f"wrote ({e}); choose another directory"
+            ) from e
         if old.get("format") != FORMAT or old.get("what") != manifest["what"]:
-            raise ParameterError(f"sweep: checkpoint {str(path)!r} is not a manifest of this "
-                                 f"version's sweeps (format {old.get('format')!r}); choose "
-                                 "another directory")
+            raise ParameterError(
+                f"sweep: checkpoint {str(path)!r} is not a manifest of this "
+                f"version's sweeps (format {old.get('format')!r}); choose "
+                "another directory"
+            )
         inputs = old.get("inputs") if isinstance(old.get("inputs"), dict) else {}
         differ = [k for k in manifest["inputs"] if inputs.get(k) != manifest["inputs"][k]]
         differ += [k for k in ("chunk_size", "members") if old.get(k) != manifest[k]]
@@ -198,7 +217,8 @@ class Checkpoint:
             raise ParameterError(
                 f"sweep: checkpoint {str(self.directory)!r} holds a sweep of other inputs: "
                 f"{', '.join(differ)} differ{'s' if len(differ) == 1 else ''}; rerun with the "
-                "same inputs to resume, or choose another directory")
+                "same inputs to resume, or choose another directory"
+            )
 
     def _chunk_digest(self, k: int, arrays: dict) -> str:
         return digest(self.identity, f"chunk {int(k)}", *(arrays[name] for name, _ in RESULTS))
@@ -222,14 +242,21 @@ class Checkpoint:
             n = self._size(k)
             for name, dtype in RESULTS:
                 if arrays[name].shape != (n,) or arrays[name].dtype != dtype:
-                    raise ValueError(f"{name} has shape {arrays[name].shape} and dtype "
-                                     f"{arrays[name].dtype}, not ({n},) {np.dtype(dtype).name}")
+                    raise ValueError(
+                        f"{name} has shape {arrays[name].shape} and dtype "
+                        f"{arrays[name].dtype}, not ({n},) {np.dtype(dtype).name}"
+                    )
             if stored != self._chunk_digest(k, arrays):
-                raise ValueError("its contents do not match their digest: damaged, or a "
-                                 "chunk of another sweep or of another index")
+                raise ValueError(
+                    "its contents do not match their digest: damaged, or a "
+                    "chunk of another sweep or of another index"
+                )
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
-            warnings.warn(f"sweep: checkpoint chunk {str(path)!r} is unusable ({e}); computing "
-                          "it again", CheckpointWarning, stacklevel=3)
+            warnings.warn(
+                f"sweep: checkpoint chunk {str(path)!r} is unusable ({e}); computing it again",
+                CheckpointWarning,
+                stacklevel=3,
+            )
             return None
         return arrays
 

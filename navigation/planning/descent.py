@@ -39,23 +39,42 @@ escape, then descends again. Random numbers come from the JAX key only.
 
 from __future__ import annotations
 
-from typing import Callable, Optional
+from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from potnav.fields.protocol import is_field
-from potnav.navigation.planning.devices import local_devices
-from potnav.worlds.checks import ParameterError, fail, integer
 from potnav.navigation.planning.descent_queue import run_paths
 from potnav.navigation.planning.descent_types import (
-    DEFAULT_SLOTS, METHODS, BatchResult, DescentConfig, DescentParams, DescentResult, Status,
+    DEFAULT_SLOTS,
+    METHODS,
+    BatchResult,
+    DescentConfig,
+    DescentParams,
+    DescentResult,
+    Status,
 )
+from potnav.navigation.planning.devices import local_devices
+from potnav.worlds.checks import ParameterError, fail, integer
 
-__all__ = ["Status", "DescentParams", "DescentConfig", "DescentResult", "BatchResult",
-           "descend", "descend_batch", "prepare", "member_keys", "METHODS", "DEFAULT_SLOTS",
-           "POSITION_RESOLUTION", "PROGRESS_PIECES", "PROGRESS_PIECE_MIN"]
+__all__ = [
+    "Status",
+    "DescentParams",
+    "DescentConfig",
+    "DescentResult",
+    "BatchResult",
+    "descend",
+    "descend_batch",
+    "prepare",
+    "member_keys",
+    "METHODS",
+    "DEFAULT_SLOTS",
+    "POSITION_RESOLUTION",
+    "PROGRESS_PIECES",
+    "PROGRESS_PIECE_MIN",
+]
 
 
 POSITION_RESOLUTION = 1.0e-4
@@ -68,24 +87,31 @@ def _check_precision(world, starts, dtype):
     it is then labelled a stall, but a world this coarse is refused up front)."""
     if any(isinstance(a, jax.core.Tracer) for a in (world.bounds, world.goal, starts)):
         return
-    scale = float(max(np.max(np.abs(np.asarray(world.bounds, float))),
-                      np.max(np.abs(np.asarray(world.goal, float))),
-                      np.max(np.abs(np.asarray(starts, float)))))
+    scale = float(
+        max(
+            np.max(np.abs(np.asarray(world.bounds, float))),
+            np.max(np.abs(np.asarray(world.goal, float))),
+            np.max(np.abs(np.asarray(starts, float))),
+        )
+    )
     spacing = float(np.spacing(np.asarray(scale, dtype)))
     if spacing > POSITION_RESOLUTION:
         raise ParameterError(
             f"descend: the coordinates reach {scale:g} m, where {np.dtype(dtype).name} numbers "
             f"are {spacing:.3g} m apart, coarser than the {POSITION_RESOLUTION:g} m a descent "
             "needs (small steps would be lost to rounding); move the world nearer the origin "
-            "or use float64 (jax.config.update('jax_enable_x64', True))")
+            "or use float64 (jax.config.update('jax_enable_x64', True))"
+        )
 
 
 def prepare(field, starts, params, config):
     """Checks a descent's inputs; returns the starts as a ``[B, 2]`` array of the field's
     dtype, and the dtype."""
     if not is_field(field):
-        raise TypeError("field must be a field of fields.KINDS (fields.Field, "
-                        f"fields.navigation_function, fields.harmonic, ...), got {type(field).__name__}")
+        raise TypeError(
+            "field must be a field of fields.KINDS (fields.Field, "
+            f"fields.navigation_function, fields.harmonic, ...), got {type(field).__name__}"
+        )
     if not isinstance(params, DescentParams):
         raise TypeError(f"params must be DescentParams, got {type(params).__name__}")
     if not isinstance(config, DescentConfig):
@@ -130,24 +156,42 @@ def _members_of(tree, idx, n):
     """The entries ``idx`` of every leaf of ``tree`` that has one per member (a leading
     axis of ``n``); scalars stay."""
     return jax.tree_util.tree_map(
-        lambda a: a[idx] if jnp.ndim(a) and jnp.shape(a)[0] == n else a, tree)
+        lambda a: a[idx] if jnp.ndim(a) and jnp.shape(a)[0] == n else a, tree
+    )
 
 
 def _concat_results(parts, n):
     """One :class:`BatchResult` of the pieces ``parts`` (their first ``n`` members); kept
     paths are padded to the longest with each member's final position."""
     rows = max(p.path.shape[1] for p in parts)
-    paths = [np.concatenate([np.asarray(p.path), np.repeat(np.asarray(p.path[:, -1:]),
-                             rows - p.path.shape[1], axis=1)], axis=1) for p in parts]
-    fields_ = [np.concatenate([np.asarray(getattr(p, f)) for p in parts])[:n]
-               for f in BatchResult._fields[1:]]
+    paths = [
+        np.concatenate(
+            [
+                np.asarray(p.path),
+                np.repeat(np.asarray(p.path[:, -1:]), rows - p.path.shape[1], axis=1),
+            ],
+            axis=1,
+        )
+        for p in parts
+    ]
+    fields_ = [
+        np.concatenate([np.asarray(getattr(p, f)) for p in parts])[:n]
+        for f in BatchResult._fields[1:]
+    ]
     return BatchResult(np.concatenate(paths)[:n], *fields_)
 
 
-def descend_batch(field, starts, params: DescentParams = DescentParams(),
-                  config: DescentConfig = DescentConfig(), key=None, *,
-                  slots: int = DEFAULT_SLOTS, devices=None,
-                  progress: Optional[Callable[[int, int], None]] = None) -> BatchResult:
+def descend_batch(
+    field,
+    starts,
+    params: DescentParams = DescentParams(),
+    config: DescentConfig = DescentConfig(),
+    key=None,
+    *,
+    slots: int = DEFAULT_SLOTS,
+    devices=None,
+    progress: Callable[[int, int], None] | None = None,
+) -> BatchResult:
     """Descends from every start at once, in one compiled call.
 
     Args:
@@ -183,15 +227,28 @@ def descend_batch(field, starts, params: DescentParams = DescentParams(),
     parts = []
     for lo in range(0, N, size):
         idx = np.arange(lo, lo + size) % N  # the last piece wraps round: same shape
-        parts.append(run_paths(starts[idx].T, field.with_params(
-            _members_of(field.params, idx, N)), _members_of(params, idx, N), keys[idx],
-            config, min(int(slots), size), devices))
+        parts.append(
+            run_paths(
+                starts[idx].T,
+                field.with_params(_members_of(field.params, idx, N)),
+                _members_of(params, idx, N),
+                keys[idx],
+                config,
+                min(int(slots), size),
+                devices,
+            )
+        )
         progress(min(lo + size, N), N)
     return parts[0] if len(parts) == 1 else _concat_results(parts, N)
 
 
-def descend(field, start, params: DescentParams = DescentParams(),
-            config: DescentConfig = DescentConfig(), key=None) -> DescentResult:
+def descend(
+    field,
+    start,
+    params: DescentParams = DescentParams(),
+    config: DescentConfig = DescentConfig(),
+    key=None,
+) -> DescentResult:
     """Descends the potential of ``field`` from ``start`` (``[2]``, metres).
 
     Examples:

@@ -9,16 +9,37 @@ import jax
 import jax.numpy as jnp
 
 from potnav.fields.memory import check_memory
-from potnav.navigation.planning.devices import AXIS, mesh, pad_members
 from potnav.navigation.planning.descent_step import (
-    Batch, Out, State, broadcast_params, evaluate, planar_norm, step,
+    Batch,
+    Out,
+    State,
+    broadcast_params,
+    evaluate,
+    planar_norm,
+    step,
 )
 from potnav.navigation.planning.descent_types import (
-    EMPTY, REFILL_EVERY, RUNNING, BatchResult, Status,
+    EMPTY,
+    REFILL_EVERY,
+    RUNNING,
+    BatchResult,
+    Status,
 )
+from potnav.navigation.planning.devices import AXIS, mesh, pad_members
 
-__all__ = ["fresh", "record", "hand_in", "refill", "run_queue", "run_members", "run_paths",
-           "TAIL_QUEUE", "TAIL_SHRINK", "PATH_FIRST_BYTES", "PATH_FIRST_ROWS"]
+__all__ = [
+    "fresh",
+    "record",
+    "hand_in",
+    "refill",
+    "run_queue",
+    "run_members",
+    "run_paths",
+    "TAIL_QUEUE",
+    "TAIL_SHRINK",
+    "PATH_FIRST_BYTES",
+    "PATH_FIRST_ROWS",
+]
 
 
 def fresh(ids, b: Batch, E: int) -> State:
@@ -29,14 +50,31 @@ def fresh(ids, b: Batch, E: int) -> State:
     zeros = jnp.zeros((C,), dtype)
     izeros = jnp.zeros((C,), jnp.int32)
     return State(
-        mid=ids, k=izeros, q=q, u=b.u0[i], g=b.g0[:, i], c=b.c0[i],
-        v=jnp.zeros((2, C), dtype), prev=jnp.zeros((2, C), dtype), bpos=izeros, anchor=q,
-        travel1=zeros, travel2=zeros, n_rev=izeros,
-        status=jnp.where(ids >= 0, b.status0[i], EMPTY), n_steps=izeros, length=zeros,
-        min_c=b.c0[i], period=izeros, walk=izeros, n_esc=izeros,
+        mid=ids,
+        k=izeros,
+        q=q,
+        u=b.u0[i],
+        g=b.g0[:, i],
+        c=b.c0[i],
+        v=jnp.zeros((2, C), dtype),
+        prev=jnp.zeros((2, C), dtype),
+        bpos=izeros,
+        anchor=q,
+        travel1=zeros,
+        travel2=zeros,
+        n_rev=izeros,
+        status=jnp.where(ids >= 0, b.status0[i], EMPTY),
+        n_steps=izeros,
+        length=zeros,
+        min_c=b.c0[i],
+        period=izeros,
+        walk=izeros,
+        n_esc=izeros,
         esc=jnp.zeros((E, 2, C), dtype),
         fp=jax.tree_util.tree_map(lambda a: a[i], b.field.params),
-        dp=jax.tree_util.tree_map(lambda a: a[i], b.dp), d_ref=b.d_ref[i])
+        dp=jax.tree_util.tree_map(lambda a: a[i], b.dp),
+        d_ref=b.d_ref[i],
+    )
 
 
 def record(s: State, out: Out, before) -> Out:
@@ -53,11 +91,17 @@ def hand_in(s: State, out: Out):
     col = jnp.where(done, s.mid, N)
     put = lambda a, v: a.at[..., col].set(v, mode="drop")  # noqa: E731
     out = out._replace(
-        q=put(out.q, s.q), u=put(out.u, s.u), gnorm=put(out.gnorm, planar_norm(s.g[0], s.g[1])),
-        status=put(out.status, s.status), n_steps=put(out.n_steps, s.n_steps),
-        length=put(out.length, s.length), min_c=put(out.min_c, s.min_c),
-        period=put(out.period, s.period), n_esc=put(out.n_esc, s.n_esc),
-        esc=put(out.esc, s.esc))
+        q=put(out.q, s.q),
+        u=put(out.u, s.u),
+        gnorm=put(out.gnorm, planar_norm(s.g[0], s.g[1])),
+        status=put(out.status, s.status),
+        n_steps=put(out.n_steps, s.n_steps),
+        length=put(out.length, s.length),
+        min_c=put(out.min_c, s.min_c),
+        period=put(out.period, s.period),
+        n_esc=put(out.n_esc, s.n_esc),
+        esc=put(out.esc, s.esc),
+    )
     return out, done
 
 
@@ -69,7 +113,8 @@ def refill(s: State, free, nxt, b: Batch):
     nxt = jnp.minimum(nxt + jnp.sum(free, dtype=jnp.int32), N).astype(jnp.int32)
     new = fresh(ids, b, s.esc.shape[0])
     s = jax.tree_util.tree_map(
-        lambda a, c: jnp.where(free.reshape((1,) * (a.ndim - 1) + (-1,)), c, a), s, new)
+        lambda a, c: jnp.where(free.reshape((1,) * (a.ndim - 1) + (-1,)), c, a), s, new
+    )
     return s, nxt
 
 
@@ -107,18 +152,38 @@ def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
     # Every start is evaluated once, up front, in one batch.
     u_all, g_all, c_all = evaluate(q0, field)
     dist0 = planar_norm(q0[0] - world.goal[0], q0[1] - world.goal[1])
-    status_all = jnp.where(c_all <= 0, Status.COLLISION,
-                           jnp.where(dist0 <= dp_all.goal_tolerance, Status.REACHED, RUNNING))
+    status_all = jnp.where(
+        c_all <= 0,
+        Status.COLLISION,
+        jnp.where(dist0 <= dp_all.goal_tolerance, Status.REACHED, RUNNING),
+    )
     status_all = status_all.astype(jnp.int32)
-    b = Batch(field=field, config=config, dp=dp_all, keys=keys,
-              d_ref=jnp.maximum(dist0, dp_all.goal_tolerance), q0=q0, u0=u_all, g0=g_all,
-              c0=c_all, status0=status_all)
+    b = Batch(
+        field=field,
+        config=config,
+        dp=dp_all,
+        keys=keys,
+        d_ref=jnp.maximum(dist0, dp_all.goal_tolerance),
+        q0=q0,
+        u0=u_all,
+        g0=g_all,
+        c0=c_all,
+        status0=status_all,
+    )
     E = max(config.escapes, 1)
-    out = Out(q=q0, u=u_all, gnorm=planar_norm(g_all[0], g_all[1]), status=status_all,
-              n_steps=jnp.zeros((N,), jnp.int32), length=jnp.zeros((N,), dtype),
-              min_c=c_all, period=jnp.zeros((N,), jnp.int32), n_esc=jnp.zeros((N,), jnp.int32),
-              esc=jnp.zeros((E, 2, N), dtype),
-              path=jnp.broadcast_to(q0, (R, 2, N)))
+    out = Out(
+        q=q0,
+        u=u_all,
+        gnorm=planar_norm(g_all[0], g_all[1]),
+        status=status_all,
+        n_steps=jnp.zeros((N,), jnp.int32),
+        length=jnp.zeros((N,), dtype),
+        min_c=c_all,
+        period=jnp.zeros((N,), jnp.int32),
+        n_esc=jnp.zeros((N,), jnp.int32),
+        esc=jnp.zeros((E, 2, N), dtype),
+        path=jnp.broadcast_to(q0, (R, 2, N)),
+    )
     state = fresh(jnp.arange(C, dtype=jnp.int32), b, E)
 
     def inner(_, carry):
@@ -145,7 +210,8 @@ def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
     tail = C // TAIL_SHRINK if N >= TAIL_QUEUE * C and C // TAIL_SHRINK >= 1 else 0
     if tail:
         carry = jax.lax.while_loop(
-            lambda c: (c[2] < N) | (jnp.sum(c[0].mid >= 0, dtype=jnp.int32) > tail), body, carry)
+            lambda c: (c[2] < N) | (jnp.sum(c[0].mid >= 0, dtype=jnp.int32) > tail), body, carry
+        )
         order = jnp.argsort(carry[0].mid < 0, stable=True)[:tail]  # busy slots first
         carry = (jax.tree_util.tree_map(lambda a: a[..., order], carry[0]),) + carry[1:]
     _, out, _ = jax.lax.while_loop(lambda c: jnp.any(c[0].mid >= 0), body, carry)
@@ -156,10 +222,18 @@ def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
     else:
         path = out.q[None]
     return BatchResult(
-        path=jnp.transpose(path, (2, 0, 1)), n_steps=out.n_steps, status=out.status,
-        path_length=out.length, min_clearance=out.min_c, final_gradient_norm=out.gnorm,
-        final_position=out.q.T, final_potential=out.u, oscillation_period=out.period,
-        n_escapes=out.n_esc, escape_points=jnp.transpose(out.esc, (2, 0, 1)))
+        path=jnp.transpose(path, (2, 0, 1)),
+        n_steps=out.n_steps,
+        status=out.status,
+        path_length=out.length,
+        min_clearance=out.min_c,
+        final_gradient_norm=out.gnorm,
+        final_position=out.q.T,
+        final_potential=out.u,
+        oscillation_period=out.period,
+        n_escapes=out.n_esc,
+        escape_points=jnp.transpose(out.esc, (2, 0, 1)),
+    )
 
 
 @functools.lru_cache(maxsize=64)
@@ -170,10 +244,13 @@ def _sharded_queue(devices: tuple, config, slots, rows):
     whole = jax.sharding.PartitionSpec()
 
     def local(starts, field, fparams, dparams, keys):
-        return run_queue(starts.T, field.with_params(fparams), dparams, keys, config, slots,
-                         rows)
-    return jax.jit(jax.shard_map(local, mesh=mesh(devices), in_specs=(m, whole, m, m, m),
-                                 out_specs=m, check_vma=False))
+        return run_queue(starts.T, field.with_params(fparams), dparams, keys, config, slots, rows)
+
+    return jax.jit(
+        jax.shard_map(
+            local, mesh=mesh(devices), in_specs=(m, whole, m, m, m), out_specs=m, check_vma=False
+        )
+    )
 
 
 def run_members(q0, field, dparams, keys, config, slots=None, rows=None, devices=None):
@@ -193,7 +270,8 @@ def run_members(q0, field, dparams, keys, config, slots=None, rows=None, devices
     dp = jax.tree_util.tree_map(pad, broadcast_params(dparams, N, dtype))
     local_slots = min(int(slots), n // D) if slots is not None else None
     r = _sharded_queue(tuple(devices), config, local_slots, rows)(
-        pad(q0.T), field, fparams, dp, pad(jnp.asarray(keys)))
+        pad(q0.T), field, fparams, dp, pad(jnp.asarray(keys))
+    )
     return BatchResult(*(a[:N] for a in r))
 
 
@@ -220,11 +298,14 @@ def run_paths(q0, field, dparams, keys, config, slots=None, devices=None):
 
     def run(rows):
         # The buffer, its padding with the final positions and the transposed result.
-        check_memory(3 * rows * row_bytes,
-                     f"descend: the kept paths of {N} descent(s) of up to {rows - 1} steps "
-                     f"(max_steps = {T}; record_path=False keeps none)")
-        return run_members(q0, field, dparams, keys, config, slots,
-                           None if rows == T + 1 else rows, devices)
+        check_memory(
+            3 * rows * row_bytes,
+            f"descend: the kept paths of {N} descent(s) of up to {rows - 1} steps "
+            f"(max_steps = {T}; record_path=False keeps none)",
+        )
+        return run_members(
+            q0, field, dparams, keys, config, slots, None if rows == T + 1 else rows, devices
+        )
 
     if isinstance(q0, jax.core.Tracer):
         return run(T + 1)

@@ -10,12 +10,29 @@ import jax.numpy as jnp
 
 from potnav.fields.forms import safe_norm
 from potnav.navigation.planning.descent_types import (
-    DIVERGENCE_FACTOR, RUNNING, Status,
+    DIVERGENCE_FACTOR,
+    RUNNING,
+    Status,
 )
 
-__all__ = ["State", "Out", "Batch", "planar_norm", "broadcast_params", "evaluate", "propose",
-           "walk_noise", "safeguard", "segment_clearances", "Window", "window", "judge", "step",
-           "SEGMENT_SHARE", "SEGMENT_GATHER_MIN"]
+__all__ = [
+    "State",
+    "Out",
+    "Batch",
+    "planar_norm",
+    "broadcast_params",
+    "evaluate",
+    "propose",
+    "walk_noise",
+    "safeguard",
+    "segment_clearances",
+    "Window",
+    "window",
+    "judge",
+    "step",
+    "SEGMENT_SHARE",
+    "SEGMENT_GATHER_MIN",
+]
 
 
 def planar_norm(x, y):
@@ -27,30 +44,30 @@ class State(NamedTuple):
     """The work queue's slots ``[C]`` (positions ``[2, C]``): each slot's member and
     everything its next step reads."""
 
-    mid: Any        # [C] the member each slot runs (-1: empty)
-    k: Any          # [C] steps the slot's member has taken (its own clock)
-    q: Any          # [2, B]
-    u: Any          # [B]
-    g: Any          # [2, B]
-    c: Any          # [B]
-    v: Any          # [2, B] momentum velocity
-    prev: Any       # [2, B] last step
-    bpos: Any       # [B] descent steps in the current window
-    anchor: Any     # [2, B] where the current window began
-    travel1: Any    # [B] distance travelled in the window's first half
-    travel2: Any    # [B] ... and in its second half
-    n_rev: Any      # [B] steps in the window that reversed their predecessor
-    status: Any     # [B]
-    n_steps: Any    # [B]
-    length: Any     # [B]
-    min_c: Any      # [B]
-    period: Any     # [B]
-    walk: Any       # [B] random-walk steps left
-    n_esc: Any      # [B]
-    esc: Any        # [E, 2, B]
-    fp: Any         # the field's params of each slot's member, each [B]
-    dp: Any         # DescentParams of each slot's member, each [B]
-    d_ref: Any      # [B] the member's divergence reference distance
+    mid: Any  # [C] the member each slot runs (-1: empty)
+    k: Any  # [C] steps the slot's member has taken (its own clock)
+    q: Any  # [2, B]
+    u: Any  # [B]
+    g: Any  # [2, B]
+    c: Any  # [B]
+    v: Any  # [2, B] momentum velocity
+    prev: Any  # [2, B] last step
+    bpos: Any  # [B] descent steps in the current window
+    anchor: Any  # [2, B] where the current window began
+    travel1: Any  # [B] distance travelled in the window's first half
+    travel2: Any  # [B] ... and in its second half
+    n_rev: Any  # [B] steps in the window that reversed their predecessor
+    status: Any  # [B]
+    n_steps: Any  # [B]
+    length: Any  # [B]
+    min_c: Any  # [B]
+    period: Any  # [B]
+    walk: Any  # [B] random-walk steps left
+    n_esc: Any  # [B]
+    esc: Any  # [E, 2, B]
+    fp: Any  # the field's params of each slot's member, each [B]
+    dp: Any  # DescentParams of each slot's member, each [B]
+    d_ref: Any  # [B] the member's divergence reference distance
 
 
 class Out(NamedTuple):
@@ -73,16 +90,16 @@ class Batch(NamedTuple):
     """What every step of a batch reads and none changes: the field, the members'
     parameters ``[N]``, keys ``[N, 2]``, reference distances ``[N]`` and first evaluation."""
 
-    field: Any      # the field (any kind of the protocol), its params each [N]
+    field: Any  # the field (any kind of the protocol), its params each [N]
     config: Any
-    dp: Any         # DescentParams, each [N]
-    keys: Any       # [N, 2]
-    d_ref: Any      # [N] the distance beyond DIVERGENCE_FACTOR times which a member diverged
-    q0: Any         # [2, N]
-    u0: Any         # [N]
-    g0: Any         # [2, N]
-    c0: Any         # [N]
-    status0: Any    # [N]
+    dp: Any  # DescentParams, each [N]
+    keys: Any  # [N, 2]
+    d_ref: Any  # [N] the distance beyond DIVERGENCE_FACTOR times which a member diverged
+    q0: Any  # [2, N]
+    u0: Any  # [N]
+    g0: Any  # [2, N]
+    c0: Any  # [N]
+    status0: Any  # [N]
 
 
 def broadcast_params(p, n, dtype):
@@ -109,8 +126,9 @@ def propose(s: State, field, dp, config):
     # armijo: backtracking line search, batch-wide, each member frozen once accepted.
     alpha = dp.step_size
     if config.safeguard:
-        alpha = jnp.minimum(alpha, dp.safety * jnp.maximum(s.c, 0.0)
-                            / jnp.where(gnorm > 0, gnorm, 1.0))
+        alpha = jnp.minimum(
+            alpha, dp.safety * jnp.maximum(s.c, 0.0) / jnp.where(gnorm > 0, gnorm, 1.0)
+        )
     g2 = gnorm * gnorm
 
     def trial(carry):
@@ -122,8 +140,10 @@ def propose(s: State, field, dp, config):
         return j + 1, jnp.where(pending, alpha * dp.armijo_shrink, alpha), pending
 
     _, alpha, _ = jax.lax.while_loop(
-        lambda c: (c[0] < config.max_backtracks) & jnp.any(c[2]), trial,
-        (jnp.asarray(0), alpha, s.status == RUNNING))
+        lambda c: (c[0] < config.max_backtracks) & jnp.any(c[2]),
+        trial,
+        (jnp.asarray(0), alpha, s.status == RUNNING),
+    )
     return -alpha * s.g, s.v
 
 
@@ -131,7 +151,8 @@ def walk_noise(keys, k, dtype):
     """A random-walk step's direction ``[2, C]``: each member's own stream at its step
     ``k``, so that it does not depend on the slot or the batch."""
     return jax.vmap(lambda key, k: jax.random.normal(jax.random.fold_in(key, k), (2,), dtype))(
-        keys, k).T
+        keys, k
+    ).T
 
 
 def safeguard(dq, v, s: State, dp, walking, config):
@@ -194,8 +215,9 @@ def segment_clearances(s: State, q1, c1, length, check, field):
         return inf.at[idx].set(d, mode="drop")
 
     n = jnp.sum(uncertain, dtype=jnp.int32)
-    return jax.lax.switch(jnp.where(n == 0, 0, jnp.where(n <= K, 1, 2)),
-                          (lambda: inf, gathered, every))
+    return jax.lax.switch(
+        jnp.where(n == 0, 0, jnp.where(n <= K, 1, 2)), (lambda: inf, gathered, every)
+    )
 
 
 class Window(NamedTuple):
@@ -226,8 +248,13 @@ def window(s: State, dq, length, q1, dp, walking, W):
     closes = (bpos >= W) & ~walking
     travel = travel1 + travel2
     net = planar_norm(q1[0] - s.anchor[0], q1[1] - s.anchor[1])
-    oscillating = closes & (4 * n_rev >= W) & (net <= 0.25 * travel) & \
-        (travel > dp.stall_tolerance) & (travel2 >= 0.45 * travel1)
+    oscillating = (
+        closes
+        & (4 * n_rev >= W)
+        & (net <= 0.25 * travel)
+        & (travel > dp.stall_tolerance)
+        & (travel2 >= 0.45 * travel1)
+    )
     period = jnp.round(2.0 * W / jnp.maximum(n_rev, 1)).astype(jnp.int32)
     return Window(bpos, travel1, travel2, n_rev, closes, travel, oscillating, period)
 
@@ -237,8 +264,15 @@ def judge(diverged, collided, reached, stuck, oscillating, last_step):
     local minimum), oscillating, else still running; at the last step, ``MAX_STEPS``."""
     new_status = jnp.select(
         [diverged, collided, reached, stuck, oscillating],
-        [Status.DIVERGED, Status.COLLISION, Status.REACHED, Status.LOCAL_MINIMUM,
-         Status.OSCILLATION], RUNNING)
+        [
+            Status.DIVERGED,
+            Status.COLLISION,
+            Status.REACHED,
+            Status.LOCAL_MINIMUM,
+            Status.OSCILLATION,
+        ],
+        RUNNING,
+    )
     return jnp.where(last_step & (new_status == RUNNING), Status.MAX_STEPS, new_status)
 
 
@@ -274,13 +308,13 @@ def step(s: State, b: Batch) -> State:
     reached = dist1 <= dp.goal_tolerance
     w = window(s, dq, step_, q1, dp, walking, W)
     gnorm1 = planar_norm(g1[0], g1[1])
-    stuck = ((gnorm1 <= dp.gradient_tolerance) | (w.closes & (w.travel <= dp.stall_tolerance))) \
-        & ~walking
+    stuck = (
+        (gnorm1 <= dp.gradient_tolerance) | (w.closes & (w.travel <= dp.stall_tolerance))
+    ) & ~walking
     last_step = s.k + 1 >= T
     new_status = judge(diverged, collided, reached, stuck, w.oscillating, last_step)
     # An escape replaces a local minimum while escapes remain.
-    escape = active & (new_status == Status.LOCAL_MINIMUM) & (s.n_esc < config.escapes) & \
-        ~last_step
+    escape = active & (new_status == Status.LOCAL_MINIMUM) & (s.n_esc < config.escapes) & ~last_step
     new_status = jnp.where(escape, RUNNING, new_status)
     moved = active & ~diverged
     if config.escapes:
@@ -298,18 +332,37 @@ def step(s: State, b: Batch) -> State:
     restart = w.closes | walking | escape
     esc = s.esc
     if config.escapes:
-        esc = jax.vmap(lambda e, n, qq, do: jnp.where(do, e.at[n % E].set(qq), e),
-                       in_axes=(2, 0, 1, 0), out_axes=2)(s.esc, s.n_esc, q1, escape)
-    walk = jnp.where(escape, config.walk_steps * (2 ** s.n_esc),
-                     jnp.maximum(s.walk - (active & walking), 0))
+        esc = jax.vmap(
+            lambda e, n, qq, do: jnp.where(do, e.at[n % E].set(qq), e),
+            in_axes=(2, 0, 1, 0),
+            out_axes=2,
+        )(s.esc, s.n_esc, q1, escape)
+    walk = jnp.where(
+        escape, config.walk_steps * (2**s.n_esc), jnp.maximum(s.walk - (active & walking), 0)
+    )
     return State(
-        mid=s.mid, k=s.k + active, q=q, u=keep(u1, s.u), g=keep(g1, s.g), c=keep(c1, s.c),
-        v=keep(v, s.v), prev=keep(dq, s.prev),
-        bpos=jnp.where(restart, 0, w.bpos), anchor=jnp.where(restart, q, s.anchor),
-        travel1=jnp.where(restart, 0.0, w.travel1), travel2=jnp.where(restart, 0.0, w.travel2),
+        mid=s.mid,
+        k=s.k + active,
+        q=q,
+        u=keep(u1, s.u),
+        g=keep(g1, s.g),
+        c=keep(c1, s.c),
+        v=keep(v, s.v),
+        prev=keep(dq, s.prev),
+        bpos=jnp.where(restart, 0, w.bpos),
+        anchor=jnp.where(restart, q, s.anchor),
+        travel1=jnp.where(restart, 0.0, w.travel1),
+        travel2=jnp.where(restart, 0.0, w.travel2),
         n_rev=jnp.where(restart, 0, w.n_rev),
         status=jnp.where(active, new_status, s.status).astype(jnp.int32),
-        n_steps=s.n_steps + moved, length=s.length + jnp.where(moved, step_, 0.0),
+        n_steps=s.n_steps + moved,
+        length=s.length + jnp.where(moved, step_, 0.0),
         min_c=jnp.where(moved, jnp.minimum(s.min_c, jnp.minimum(c1, seg_c)), s.min_c),
         period=jnp.where(active & (new_status == Status.OSCILLATION), w.period, s.period),
-        walk=walk, n_esc=s.n_esc + escape, esc=esc, fp=s.fp, dp=s.dp, d_ref=s.d_ref)
+        walk=walk,
+        n_esc=s.n_esc + escape,
+        esc=esc,
+        fp=s.fp,
+        dp=s.dp,
+        d_ref=s.d_ref,
+    )

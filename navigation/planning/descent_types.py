@@ -13,9 +13,19 @@ import numpy as np
 from potnav.fields.potentials import check_representable
 from potnav.worlds.checks import boolean, fail, integer, interval, one_of, positive
 
-
-__all__ = ["Status", "DescentParams", "DescentConfig", "DescentResult", "BatchResult", "METHODS",
-           "RUNNING", "EMPTY", "DEFAULT_SLOTS", "REFILL_EVERY", "DIVERGENCE_FACTOR"]
+__all__ = [
+    "Status",
+    "DescentParams",
+    "DescentConfig",
+    "DescentResult",
+    "BatchResult",
+    "METHODS",
+    "RUNNING",
+    "EMPTY",
+    "DEFAULT_SLOTS",
+    "REFILL_EVERY",
+    "DIVERGENCE_FACTOR",
+]
 
 METHODS = ("fixed", "normalised", "armijo", "momentum")
 RUNNING = -1
@@ -66,7 +76,7 @@ class DescentParams(NamedTuple):
     safety: Any = 0.5
     walk_step: Any = 0.3
 
-    def validate(self, dtype=None) -> "DescentParams":
+    def validate(self, dtype=None) -> DescentParams:
         """Raises ``ValueError`` naming the first parameter out of its range, or that
         ``dtype`` (the compute dtype, default JAX's float) cannot hold."""
         unit = {"momentum": "[)", "armijo_c": "()", "armijo_shrink": "()", "safety": "()"}
@@ -107,15 +117,24 @@ class DescentConfig:
 
     def __post_init__(self):
         one_of("DescentConfig", "method", self.method, METHODS)
-        for name, low in (("max_steps", 1), ("window", 4), ("escapes", 0), ("walk_steps", 1),
-                          ("max_backtracks", 1)):  # (the counters are int32)
+        for name, low in (
+            ("max_steps", 1),
+            ("window", 4),
+            ("escapes", 0),
+            ("walk_steps", 1),
+            ("max_backtracks", 1),
+        ):  # (the counters are int32)
             integer("DescentConfig", name, getattr(self, name), low, 2**31 - 2)
         for name in ("safeguard", "record_path"):
             boolean("DescentConfig", name, getattr(self, name))
-        if self.escapes >= 31 or self.walk_steps * 2 ** self.escapes >= 2**31 - 1:
-            fail("DescentConfig", "escapes", f"such that the last random walk, walk_steps * "
-                 f"2**escapes = {self.walk_steps} * 2**escapes steps, stays below 2**31 - 1",
-                 self.escapes)
+        if self.escapes >= 31 or self.walk_steps * 2**self.escapes >= 2**31 - 1:
+            fail(
+                "DescentConfig",
+                "escapes",
+                f"such that the last random walk, walk_steps * "
+                f"2**escapes = {self.walk_steps} * 2**escapes steps, stays below 2**31 - 1",
+                self.escapes,
+            )
 
 
 class DescentResult(NamedTuple):

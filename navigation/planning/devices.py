@@ -19,7 +19,7 @@ results are all-gathered so that every process returns the whole sweep.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
@@ -47,26 +47,31 @@ def local_devices(devices=None, owner: str = "descend_batch") -> tuple:
     if isinstance(devices, jax.sharding.Mesh):
         devices = list(np.asarray(devices.devices).ravel())
     if isinstance(devices, (bool, np.bool_)):
-        raise ParameterError(f"{owner}: devices must be None, a count, a list of devices or "
-                             f"a Mesh, got {devices!r}")
+        raise ParameterError(
+            f"{owner}: devices must be None, a count, a list of devices or a Mesh, got {devices!r}"
+        )
     if isinstance(devices, (int, np.integer)):
         if not 1 <= devices <= len(here):
-            raise ParameterError(f"{owner}: devices must be a count from 1 to the {len(here)} "
-                                 f"device(s) of this process, got {devices}")
-        return tuple(here[:int(devices)])
+            raise ParameterError(
+                f"{owner}: devices must be a count from 1 to the {len(here)} "
+                f"device(s) of this process, got {devices}"
+            )
+        return tuple(here[: int(devices)])
     if not isinstance(devices, Sequence) or isinstance(devices, str):
-        raise ParameterError(f"{owner}: devices must be None, a count, a list of devices or "
-                             f"a Mesh, got {type(devices).__name__}")
+        raise ParameterError(
+            f"{owner}: devices must be None, a count, a list of devices or "
+            f"a Mesh, got {type(devices).__name__}"
+        )
     devices = tuple(devices)
     if not devices:
         raise ParameterError(f"{owner}: devices must not be empty")
     for d in devices:
         if not isinstance(d, jax.Device):
-            raise ParameterError(f"{owner}: devices must be jax devices, got "
-                                 f"{type(d).__name__} {d!r}")
+            raise ParameterError(
+                f"{owner}: devices must be jax devices, got {type(d).__name__} {d!r}"
+            )
         if d not in here:
-            raise ParameterError(f"{owner}: device {d} is not one of this process's "
-                                 f"devices {here}")
+            raise ParameterError(f"{owner}: device {d} is not one of this process's devices {here}")
     if len(set(devices)) != len(devices):
         raise ParameterError(f"{owner}: devices lists a device twice: {list(devices)}")
     return devices
@@ -92,4 +97,5 @@ def allgather(tree):
     if jax.process_count() == 1:
         return jax.tree_util.tree_map(lambda a: np.asarray(a)[None], tree)
     from jax.experimental import multihost_utils
+
     return jax.tree_util.tree_map(np.asarray, multihost_utils.process_allgather(tree))

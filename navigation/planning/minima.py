@@ -25,7 +25,8 @@ non-smooth field (``against`` is ``""``). Its Hessian's signature means nothing 
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, NamedTuple, Optional
+from collections.abc import Callable
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -77,13 +78,13 @@ class CriticalPoint(NamedTuple):
 @dataclasses.dataclass(frozen=True)
 class MinimaAtlas:
     """Attributes:
-      points: tuple of :class:`CriticalPoint`, by potential (lowest first).
-      labels: ``[ny, nx]`` index into ``points`` of each start's end, -1 for no basin.
-      grid: ``(x [nx], y [ny])`` the starts, metres.
-      status: ``[ny, nx]`` each start's :class:`Status`.
-      free: ``[ny, nx]`` whether the start was in free space.
-      gradient_scale: the median gradient norm over the free starts: the field's
-        scale, against which a gradient vanishes (see the module docstring).
+    points: tuple of :class:`CriticalPoint`, by potential (lowest first).
+    labels: ``[ny, nx]`` index into ``points`` of each start's end, -1 for no basin.
+    grid: ``(x [nx], y [ny])`` the starts, metres.
+    status: ``[ny, nx]`` each start's :class:`Status`.
+    free: ``[ny, nx]`` whether the start was in free space.
+    gradient_scale: the median gradient norm over the free starts: the field's
+      scale, against which a gradient vanishes (see the module docstring).
     """
 
     points: tuple
@@ -123,11 +124,16 @@ def _newton_at(q, field):
     return q, jnp.linalg.eigvalsh(jax.hessian(u)(q)), u(q), jax.grad(u)(q)
 
 
-def find_minima(field, resolution: int = 41,
-                params: DescentParams = DescentParams(),
-                config: DescentConfig = DescentConfig(max_steps=2000, record_path=False),
-                cluster_radius: float = 0.15, *, devices=None,
-                progress: Optional[Callable[[int, int], None]] = None) -> MinimaAtlas:
+def find_minima(
+    field,
+    resolution: int = 41,
+    params: DescentParams = DescentParams(),
+    config: DescentConfig = DescentConfig(max_steps=2000, record_path=False),
+    cluster_radius: float = 0.15,
+    *,
+    devices=None,
+    progress: Callable[[int, int], None] | None = None,
+) -> MinimaAtlas:
     """Maps the critical points that descent reaches, and their basins.
 
     Args:
@@ -150,33 +156,61 @@ def find_minima(field, resolution: int = 41,
     resolution = integer("find_minima", "resolution", resolution, 3)
     cluster_radius = positive("find_minima", "cluster_radius", cluster_radius)
     if config.escapes:
-        fail("find_minima", "config.escapes", "0 (a basin is where plain descent goes)", config.escapes)
-    check_memory(512 * resolution**2, f"find_minima: a grid of {resolution} x {resolution} starts "
-                 "(resolution)")
+        fail(
+            "find_minima",
+            "config.escapes",
+            "0 (a basin is where plain descent goes)",
+            config.escapes,
+        )
+    check_memory(
+        512 * resolution**2,
+        f"find_minima: a grid of {resolution} x {resolution} starts (resolution)",
+    )
     cw = field.world
     x, y, starts = _grid_starts(cw, resolution)
     free = np.asarray(field.clearance(jnp.asarray(starts, cw.bounds.dtype))) > 0
     scale = _gradient_scale(field, starts[free])
-    points_of = _Classifier(field, params, cluster_radius,
-                            vanishing=max(float(np.max(np.asarray(params.gradient_tolerance))),
-                                          STALL_RELATIVE * scale))
+    points_of = _Classifier(
+        field,
+        params,
+        cluster_radius,
+        vanishing=max(float(np.max(np.asarray(params.gradient_tolerance))), STALL_RELATIVE * scale),
+    )
     run = descend_batch(field, starts, params, config, devices=devices, progress=progress)
     status = np.asarray(run.status)
     labels = np.full(len(starts), -1)
-    found = points_of(free & (status == Status.REACHED), free & (status == Status.LOCAL_MINIMUM),
-                      np.asarray(run.final_position, float), np.asarray(run.final_potential, float))
+    found = points_of(
+        free & (status == Status.REACHED),
+        free & (status == Status.LOCAL_MINIMUM),
+        np.asarray(run.final_position, float),
+        np.asarray(run.final_potential, float),
+    )
     found.sort(key=lambda f: f[0])
     n_free = max(int(free.sum()), 1)
     points = []
     for k, (u, q, kind, eig, members, gn, by) in enumerate(found):
         labels[members] = k
-        points.append(CriticalPoint(position=q, kind=kind, potential=u,
-                                    basin_fraction=len(members) / n_free, eigenvalues=eig,
-                                    n_starts=len(members), gradient_norm=gn, against=by))
+        points.append(
+            CriticalPoint(
+                position=q,
+                kind=kind,
+                potential=u,
+                basin_fraction=len(members) / n_free,
+                eigenvalues=eig,
+                n_starts=len(members),
+                gradient_norm=gn,
+                against=by,
+            )
+        )
     shape = (resolution, resolution)
-    return MinimaAtlas(points=tuple(points), labels=labels.reshape(shape), grid=(x, y),
-                       status=status.reshape(shape), free=free.reshape(shape),
-                       gradient_scale=scale)
+    return MinimaAtlas(
+        points=tuple(points),
+        labels=labels.reshape(shape),
+        grid=(x, y),
+        status=status.reshape(shape),
+        free=free.reshape(shape),
+        gradient_scale=scale,
+    )
 
 
 def _grid_starts(cw, resolution):
@@ -216,8 +250,11 @@ class _Classifier:
         ``seed`` itself: ``(q, eigenvalues, U, |grad U|)``."""
         q, eig, u, g = _newton(jnp.asarray(seed, self.cw.bounds.dtype), self.field)
         q, gn = np.asarray(q, float), float(np.linalg.norm(np.asarray(g)))
-        if (np.all(np.isfinite(q)) and np.linalg.norm(q - seed) <= self.cluster_radius
-                and gn <= self.vanishing):
+        if (
+            np.all(np.isfinite(q))
+            and np.linalg.norm(q - seed) <= self.cluster_radius
+            and gn <= self.vanishing
+        ):
             return q, np.sort(np.asarray(eig, float)), float(u), gn
         # Newton left the cluster (a kink) or found no critical point: where descent stopped.
         return (np.asarray(seed, float), *self.hessian_at(seed))
@@ -246,8 +283,11 @@ class _Classifier:
         found = []
         if rested.any():
             idx = np.flatnonzero(rested)
-            groups = (fcluster(linkage(ends[idx], "single"), t=self.cluster_radius,
-                               criterion="distance") if len(idx) > 1 else np.ones(1, int))
+            groups = (
+                fcluster(linkage(ends[idx], "single"), t=self.cluster_radius, criterion="distance")
+                if len(idx) > 1
+                else np.ones(1, int)
+            )
             for gid in np.unique(groups):
                 members = idx[groups == gid]
                 q, eig, u, gn = self.refine(ends[members[np.argmin(potentials[members])]])
@@ -257,7 +297,7 @@ class _Classifier:
                 if gn > vanishing:  # no critical point: the descents stalled here
                     found.append((u, q, "stall", eig, members, gn, self.against(q)))
                     continue
-                kind = ("local_minimum" if eig[0] > 0 else "maximum" if eig[1] < 0 else "saddle")
+                kind = "local_minimum" if eig[0] > 0 else "maximum" if eig[1] < 0 else "saddle"
                 found.append((u, q, kind, eig, members, gn, ""))
         goal_members = np.concatenate(goal_members)
         if len(goal_members):

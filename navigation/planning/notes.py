@@ -87,8 +87,15 @@ def _functions(n: int):
     return jax.jit(cons), jax.jit(jax.jacfwd(cons))
 
 
-def notes_optimise(world, init, *, n_waypoints: int = 24, delta: float = 0.05,
-                   tol: float = 1e-4, max_iter: int = 200) -> NotesResult:
+def notes_optimise(
+    world,
+    init,
+    *,
+    n_waypoints: int = 24,
+    delta: float = 0.05,
+    tol: float = 1e-4,
+    max_iter: int = 200,
+) -> NotesResult:
     """The notes' formulation from the polyline ``init`` ``[M, 2]`` (a straight line, a
     descent path, user waypoints; resampled to ``n_waypoints + 2`` points by arc length,
     its ends the fixed start and goal).
@@ -107,13 +114,16 @@ def notes_optimise(world, init, *, n_waypoints: int = 24, delta: float = 0.05,
     with jax.enable_x64(True):
         cw = jax.tree_util.tree_map(  # a field's compiled world is float32: cast it
             lambda a: jnp.asarray(a, jnp.float64) if jnp.issubdtype(a.dtype, jnp.floating) else a,
-            compiled_world(world))
+            compiled_world(world),
+        )
         ends = jnp.asarray(full0[[0, -1]], jnp.float64)
         c_end = np.asarray(clearance(ends[:, 0], ends[:, 1], cw))
         for name, c, p in zip(("start", "goal"), c_end, full0[[0, -1]]):
             if c <= 0:
-                raise ParameterError(f"notes_optimise: the {name} {tuple(np.round(p, 6))} is in "
-                                     f"collision (clearance {c:.3g} m)")
+                raise ParameterError(
+                    f"notes_optimise: the {name} {tuple(np.round(p, 6))} is in "
+                    f"collision (clearance {c:.3g} m)"
+                )
         cons, jac = _functions(n)
         d = jnp.float64(delta)
 
@@ -126,18 +136,39 @@ def notes_optimise(world, init, *, n_waypoints: int = 24, delta: float = 0.05,
             return float(np.sum(diff * diff)), g[1:-1].ravel()
 
         res = scipy.optimize.minimize(
-            objective, full0[1:-1].ravel(), jac=True, method="SLSQP",
-            constraints=[{"type": "ineq", "fun": lambda x: np.asarray(cons(x, ends, cw, d)),
-                          "jac": lambda x: np.asarray(jac(x, ends, cw, d))}],
-            options={"maxiter": max_iter, "ftol": 1e-10})
+            objective,
+            full0[1:-1].ravel(),
+            jac=True,
+            method="SLSQP",
+            constraints=[
+                {
+                    "type": "ineq",
+                    "fun": lambda x: np.asarray(cons(x, ends, cw, d)),
+                    "jac": lambda x: np.asarray(jac(x, ends, cw, d)),
+                }
+            ],
+            options={"maxiter": max_iter, "ftol": 1e-10},
+        )
         path = np.concatenate([full0[:1], res.x.reshape(n, 2), full0[-1:]])
         c = np.asarray(cons(jnp.asarray(res.x), ends, cw, d)) + delta
     violation = float(max(0.0, delta - c.min()))
     seg = float(c[n:].min())
-    status = (OptStatus.COLLISION if seg <= 0 else OptStatus.CONVERGED
-              if res.success and violation <= tol else OptStatus.NOT_CONVERGED)
+    status = (
+        OptStatus.COLLISION
+        if seg <= 0
+        else OptStatus.CONVERGED
+        if res.success and violation <= tol
+        else OptStatus.NOT_CONVERGED
+    )
     if not np.all(np.isfinite(path)):
         status = OptStatus.DIVERGED
-    return NotesResult(path, int(status), violation, seg, float(res.fun),
-                       float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
-                       int(res.nit), str(res.message))
+    return NotesResult(
+        path,
+        int(status),
+        violation,
+        seg,
+        float(res.fun),
+        float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
+        int(res.nit),
+        str(res.message),
+    )

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import functools
 import time
-from typing import Any, NamedTuple, Optional
+from typing import Any, NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
@@ -55,8 +55,10 @@ def _ompl():
     try:
         from ompl import base, geometric, util
     except ImportError as e:  # pragma: no cover - ompl is a dependency here
-        raise OmplMissing(f"the sampling baselines need the 'ompl' package (pip install ompl), "
-                          f"which cannot be imported: {e}") from None
+        raise OmplMissing(
+            f"the sampling baselines need the 'ompl' package (pip install ompl), "
+            f"which cannot be imported: {e}"
+        ) from None
     util.setLogLevel(util.LOG_NONE)
     return base, geometric, util
 
@@ -113,10 +115,19 @@ def _validator_class():
     return ExactSegments
 
 
-def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
-         time_budget: float = 1.0, iterations: Optional[int] = None, seed: int = 0,
-         simplify: bool = True,
-         goal_tolerance: float = 0.05, planner_range: Optional[float] = None) -> SamplingResult:
+def plan(
+    world,
+    start=None,
+    goal=None,
+    *,
+    planner: str = "rrt_connect",
+    time_budget: float = 1.0,
+    iterations: int | None = None,
+    seed: int = 0,
+    simplify: bool = True,
+    goal_tolerance: float = 0.05,
+    planner_range: float | None = None,
+) -> SamplingResult:
     """A plan by OMPL's ``planner`` from ``start`` to ``goal`` (default: the world's).
 
     Args:
@@ -141,8 +152,10 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
     if iterations is not None:
         iterations = integer("ompl plan", "iterations", iterations, 1, MAX_ITERATIONS)
         if planner == "prm":
-            raise ParameterError("ompl plan: prm takes no iteration budget (it grows its roadmap "
-                                 "on a thread of its own); give it a time_budget alone")
+            raise ParameterError(
+                "ompl plan: prm takes no iteration budget (it grows its roadmap "
+                "on a thread of its own); give it a time_budget alone"
+            )
     seed = integer("ompl plan", "seed", seed, 0, 2**31 - 1)
     simplify = boolean("ompl plan", "simplify", simplify)
     tol = positive("ompl plan", "goal_tolerance", goal_tolerance)
@@ -167,13 +180,26 @@ def plan(world, start=None, goal=None, *, planner: str = "rrt_connect",
     elapsed = time.perf_counter() - t0
     del held  # (OMPL is done with them)
     if path is None:
-        return SamplingResult(planner, False, status.asString(), None, float("nan"),
-                              float("nan"), elapsed, seed)
-    seg = segment_clearance_jit(jnp.asarray(path[:-1, 0]), jnp.asarray(path[:-1, 1]),
-                                jnp.asarray(path[1:, 0]), jnp.asarray(path[1:, 1]), cw)
-    return SamplingResult(planner, True, status.asString(), path,
-                          float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
-                          float(np.min(np.asarray(seg))), elapsed, seed)
+        return SamplingResult(
+            planner, False, status.asString(), None, float("nan"), float("nan"), elapsed, seed
+        )
+    seg = segment_clearance_jit(
+        jnp.asarray(path[:-1, 0]),
+        jnp.asarray(path[:-1, 1]),
+        jnp.asarray(path[1:, 0]),
+        jnp.asarray(path[1:, 1]),
+        cw,
+    )
+    return SamplingResult(
+        planner,
+        True,
+        status.asString(),
+        path,
+        float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
+        float(np.min(np.asarray(seg))),
+        elapsed,
+        seed,
+    )
 
 
 def _ends(cw, start, goal):
@@ -188,8 +214,10 @@ def _ends(cw, start, goal):
             raise ParameterError(f"ompl plan: {name} must be two finite numbers, got {p.tolist()}")
         c = float(clearance_jit(p[0], p[1], cw))
         if c <= 0:
-            raise ParameterError(f"ompl plan: the {name} {tuple(np.round(p, 6))} is in collision "
-                                 f"(clearance {c:.3g} m)")
+            raise ParameterError(
+                f"ompl plan: the {name} {tuple(np.round(p, 6))} is in collision "
+                f"(clearance {c:.3g} m)"
+            )
     # Compile the motion check now, not inside OMPL's time budget.
     segment_clearance_jit(float(start[0]), float(start[1]), float(goal[0]), float(goal[1]), cw)
     return start, goal
@@ -238,6 +266,11 @@ def _solve(base, setup, budget, iterations):
         def spent():  # OMPL asks once per planner iteration
             asked[0] += 1
             return asked[0] > iterations
-        status = setup.solve(base.plannerOrTerminationCondition(
-            base.PlannerTerminationCondition(spent), base.timedPlannerTerminationCondition(budget)))
+
+        status = setup.solve(
+            base.plannerOrTerminationCondition(
+                base.PlannerTerminationCondition(spent),
+                base.timedPlannerTerminationCondition(budget),
+            )
+        )
     return status

@@ -12,7 +12,7 @@ every chunk and memory stays bounded however large the grid.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Optional
+from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
@@ -23,7 +23,12 @@ from potnav.fields.potentials import check_representable
 from potnav.navigation.planning.checkpoint import RESULTS, Checkpoint, fingerprint
 from potnav.navigation.planning.descent import member_keys, prepare
 from potnav.navigation.planning.descent_queue import run_members
-from potnav.navigation.planning.descent_types import DEFAULT_SLOTS, DescentConfig, DescentParams, Status
+from potnav.navigation.planning.descent_types import (
+    DEFAULT_SLOTS,
+    DescentConfig,
+    DescentParams,
+    Status,
+)
 from potnav.navigation.planning.devices import allgather, local_devices
 from potnav.worlds.checks import fail, integer, positive
 
@@ -48,7 +53,7 @@ class SweepResult:
     step_sizes: np.ndarray
     values: np.ndarray
     starts: np.ndarray
-    parameter: Optional[str] = "rho0"
+    parameter: str | None = "rho0"
 
     def counts(self, status) -> np.ndarray:
         """``[S, I]``: how many runs of each cell ended with ``status``."""
@@ -97,8 +102,22 @@ def chunk_members(config: DescentConfig, budget_bytes: int = 1 << 30) -> int:
     return int(max(256, min(65536, budget_bytes // per_member)))
 
 
-def _run_chunks(field, swept, params, config, devices, dtype, size, total, store, progress,
-                member_start, member_step, member_rho0, keys) -> dict:
+def _run_chunks(
+    field,
+    swept,
+    params,
+    config,
+    devices,
+    dtype,
+    size,
+    total,
+    store,
+    progress,
+    member_start,
+    member_step,
+    member_rho0,
+    keys,
+) -> dict:
     """This process's chunks of a sweep (from the checkpoint where done), as flat arrays."""
     out = {k: np.zeros(total, t) for k, t in RESULTS}
     chunks = range(-(-total // size))
@@ -110,29 +129,49 @@ def _run_chunks(field, swept, params, config, devices, dtype, size, total, store
         got = store.load(c) if store is not None else None
         if got is None:
             idx = np.arange(lo, lo + size) % total  # the last chunk wraps round: same shape
-            f = field if swept is None else field.with_params(
-                field.params._replace(**{swept: jnp.asarray(member_rho0[idx], dtype)}))
+            f = (
+                field
+                if swept is None
+                else field.with_params(
+                    field.params._replace(**{swept: jnp.asarray(member_rho0[idx], dtype)})
+                )
+            )
             dp = params._replace(step_size=jnp.asarray(member_step[idx], dtype))
-            r = run_members(jnp.asarray(member_start[idx].T, dtype), f, dp,
-                            jnp.asarray(keys[idx]), config, min(DEFAULT_SLOTS, size),
-                            devices=devices)
+            r = run_members(
+                jnp.asarray(member_start[idx].T, dtype),
+                f,
+                dp,
+                jnp.asarray(keys[idx]),
+                config,
+                min(DEFAULT_SLOTS, size),
+                devices=devices,
+            )
             got = {k: np.asarray(getattr(r, k))[:n] for k, _ in RESULTS}
             if store is not None:
                 store.save(c, got)
         for k in out:
-            out[k][lo:lo + n] = got[k]
+            out[k][lo : lo + n] = got[k]
         done += n
         if progress is not None:
             progress(done, my_total)
     return out
 
 
-def sweep(field, starts, step_sizes, values=None,
-          config: DescentConfig = DescentConfig(record_path=False),
-          params: DescentParams = DescentParams(), *, key=None,
-          chunk_size: Optional[int] = None, budget_bytes: int = 1 << 30,
-          progress: Optional[Callable[[int, int], None]] = None, devices=None,
-          checkpoint=None) -> SweepResult:
+def sweep(
+    field,
+    starts,
+    step_sizes,
+    values=None,
+    config: DescentConfig = DescentConfig(record_path=False),
+    params: DescentParams = DescentParams(),
+    *,
+    key=None,
+    chunk_size: int | None = None,
+    budget_bytes: int = 1 << 30,
+    progress: Callable[[int, int], None] | None = None,
+    devices=None,
+    checkpoint=None,
+) -> SweepResult:
     """Runs a descent for every (step size, influence distance, start).
 
     Args:
@@ -173,8 +212,12 @@ def sweep(field, starts, step_sizes, values=None,
     swept = getattr(field, "swept", None)
     if swept is None:
         if values is not None:
-            fail("sweep", "values", f"None: a {getattr(field, 'kind', 'grid')} field has no "
-                 "parameter to sweep", values)
+            fail(
+                "sweep",
+                "values",
+                f"None: a {getattr(field, 'kind', 'grid')} field has no parameter to sweep",
+                values,
+            )
         rho0 = np.full(1, np.nan)
     else:
         if values is None:
@@ -214,15 +257,37 @@ def sweep(field, starts, step_sizes, values=None,
     member_step = steps[m // (I * N)]
     member_rho0 = rho0[(m // N) % I]
     member_start = starts[m % N]
-    keys = np.asarray(member_keys(key, total)) if config.escapes else np.zeros((total, 2), np.uint32)
+    keys = (
+        np.asarray(member_keys(key, total)) if config.escapes else np.zeros((total, 2), np.uint32)
+    )
     store = None
     if checkpoint is not None:
-        store = Checkpoint(checkpoint, fingerprint(
-            field, starts, steps, rho0, params, config, keys if config.escapes else None,
-            dtype), size, total, process=jax.process_index())
+        store = Checkpoint(
+            checkpoint,
+            fingerprint(
+                field, starts, steps, rho0, params, config, keys if config.escapes else None, dtype
+            ),
+            size,
+            total,
+            process=jax.process_index(),
+        )
     try:
-        out = _run_chunks(field, swept, params, config, devices, dtype, size, total, store,
-                          progress, member_start, member_step, member_rho0, keys)
+        out = _run_chunks(
+            field,
+            swept,
+            params,
+            config,
+            devices,
+            dtype,
+            size,
+            total,
+            store,
+            progress,
+            member_start,
+            member_step,
+            member_rho0,
+            keys,
+        )
     finally:
         if store is not None:
             store.close()
@@ -232,7 +297,13 @@ def sweep(field, starts, step_sizes, values=None,
         owner = (m // size) % jax.process_count()
         out = {k: np.take_along_axis(every[k], owner[None], 0)[0].astype(t) for k, t in RESULTS}
     shape = (S, I, N)
-    return SweepResult(status=out["status"].reshape(shape), n_steps=out["n_steps"].reshape(shape),
-                       path_length=out["path_length"].reshape(shape),
-                       min_clearance=out["min_clearance"].reshape(shape),
-                       step_sizes=steps, values=rho0, starts=starts, parameter=swept)
+    return SweepResult(
+        status=out["status"].reshape(shape),
+        n_steps=out["n_steps"].reshape(shape),
+        path_length=out["path_length"].reshape(shape),
+        min_clearance=out["min_clearance"].reshape(shape),
+        step_sizes=steps,
+        values=rho0,
+        starts=starts,
+        parameter=swept,
+    )

@@ -59,14 +59,30 @@ import numpy as np
 import scipy.linalg
 
 from potnav import fields
-from potnav.fields.memory import check_memory
 from potnav.fields.distance import clearance, segment_clearance
+from potnav.fields.memory import check_memory
 from potnav.fields.protocol import forward_gradient, is_field
 from potnav.worlds.checks import ParameterError, integer, positive
 
-__all__ = ["OptStatus", "ChompParams", "ChompConfig", "ChompResult", "chomp", "straight_line",
-           "resample", "smoothness_metric", "obstacle_cost", "chomp_costs", "chomp_gradient",
-           "chomp_step", "path_clearance", "compiled_world", "initial_paths", "metric_factors", "smoothness_terms"]
+__all__ = [
+    "OptStatus",
+    "ChompParams",
+    "ChompConfig",
+    "ChompResult",
+    "chomp",
+    "straight_line",
+    "resample",
+    "smoothness_metric",
+    "obstacle_cost",
+    "chomp_costs",
+    "chomp_gradient",
+    "chomp_step",
+    "path_clearance",
+    "compiled_world",
+    "initial_paths",
+    "metric_factors",
+    "smoothness_terms",
+]
 
 
 class OptStatus(enum.IntEnum):
@@ -100,7 +116,7 @@ class ChompParams(NamedTuple):
     rtol: Any = 0.02
     perturbation: Any = 1.0
 
-    def validate(self) -> "ChompParams":
+    def validate(self) -> ChompParams:
         for name, v in self._asdict().items():
             if not isinstance(v, jax.core.Tracer):
                 positive("ChompParams", name, v, array=True)
@@ -135,8 +151,10 @@ class ChompConfig:
         positive("ChompConfig", "velocity_weight", self.velocity_weight, zero=True)
         positive("ChompConfig", "acceleration_weight", self.acceleration_weight, zero=True)
         if self.velocity_weight == 0 and self.acceleration_weight == 0:
-            raise ParameterError("ChompConfig: velocity_weight and acceleration_weight are both "
-                                 "0; at least one must be positive (the metric A)")
+            raise ParameterError(
+                "ChompConfig: velocity_weight and acceleration_weight are both "
+                "0; at least one must be positive (the metric A)"
+            )
 
 
 class ChompResult(NamedTuple):
@@ -187,8 +205,9 @@ def resample(path, n_waypoints: int) -> np.ndarray:
     CHOMP initialisation."""
     p = np.asarray(path, float)
     if p.ndim != 2 or p.shape[1] != 2 or len(p) < 2:
-        raise ParameterError(f"resample: path must be [M, 2] points with M >= 2, got shape "
-                             f"{p.shape}")
+        raise ParameterError(
+            f"resample: path must be [M, 2] points with M >= 2, got shape {p.shape}"
+        )
     if not np.all(np.isfinite(p)):
         raise ParameterError("resample: path has a non-finite coordinate")
     n = integer("resample", "n_waypoints", n_waypoints, 1)
@@ -230,11 +249,14 @@ METRIC_MATRICES = 8
 @functools.lru_cache(maxsize=32)
 def metric_factors(n: int, w_v: float, w_a: float):
     """``A`` ``[n, n]``, its inverse and the Cholesky factor of the inverse (float64)."""
-    check_memory(METRIC_MATRICES * 8 * n * n, f"chomp: the dense {n:,} x {n:,} smoothness metric "
-                 f"(its inverse and factors, float64) of n_waypoints = {n:,}")
+    check_memory(
+        METRIC_MATRICES * 8 * n * n,
+        f"chomp: the dense {n:,} x {n:,} smoothness metric "
+        f"(its inverse and factors, float64) of n_waypoints = {n:,}",
+    )
     dt = 1.0 / (n + 1)
     k1, k2 = _differences(n, 1), _differences(n, 2)
-    a = (w_v * k1.T @ k1 / dt + w_a * k2.T @ k2 / dt ** 3)[1:-1, 1:-1]
+    a = (w_v * k1.T @ k1 / dt + w_a * k2.T @ k2 / dt**3)[1:-1, 1:-1]
     inv = scipy.linalg.cho_solve(scipy.linalg.cho_factor(a), np.eye(n))
     inv = (inv + inv.T) / 2
     return a, inv, np.linalg.cholesky(inv)
@@ -242,8 +264,9 @@ def metric_factors(n: int, w_v: float, w_a: float):
 
 def smoothness_metric(config: ChompConfig = ChompConfig()) -> np.ndarray:
     """The metric ``A`` ``[N, N]`` (float64) of the smoothness ``½ ξᵀAξ + ξᵀb + c``."""
-    return metric_factors(config.n_waypoints, float(config.velocity_weight),
-                   float(config.acceleration_weight))[0].copy()
+    return metric_factors(
+        config.n_waypoints, float(config.velocity_weight), float(config.acceleration_weight)
+    )[0].copy()
 
 
 def compiled_world(world, dtype=None) -> fields.CompiledWorld:
@@ -264,6 +287,7 @@ def obstacle_cost(d, epsilon):
 def _clearance_and_gradient(world, q):
     def d(x, y):
         return clearance(x, y, world), None
+
     v, gx, gy, _ = forward_gradient(d, q[:, 0], q[:, 1])
     return v, jnp.stack([gx, gy], axis=-1)
 
@@ -274,7 +298,7 @@ def _kinematics(full):
     n = full.shape[0] - 2
     dt = 1.0 / (n + 1)
     vel = (full[2:] - full[:-2]) / (2 * dt)
-    acc = (full[2:] - 2 * full[1:-1] + full[:-2]) / dt ** 2
+    acc = (full[2:] - 2 * full[1:-1] + full[:-2]) / dt**2
     return vel, acc, dt
 
 
@@ -285,10 +309,11 @@ def smoothness_terms(full, config: ChompConfig):
     w_v, w_a = config.velocity_weight, config.acceleration_weight
     d1 = jnp.diff(full, axis=0)
     d2 = jnp.diff(full, n=2, axis=0)
-    value = 0.5 * (w_v * jnp.sum(d1 * d1) / dt + w_a * jnp.sum(d2 * d2) / dt ** 3)
+    value = 0.5 * (w_v * jnp.sum(d1 * d1) / dt + w_a * jnp.sum(d2 * d2) / dt**3)
     pad = lambda y, k: jnp.pad(y, ((k, k), (0, 0)))  # noqa: E731
-    grad = (-w_v * jnp.diff(pad(d1, 1), axis=0) / dt
-            + w_a * jnp.diff(pad(d2, 2), n=2, axis=0) / dt ** 3)  # Kᵀ K Q
+    grad = (
+        -w_v * jnp.diff(pad(d1, 1), axis=0) / dt + w_a * jnp.diff(pad(d2, 2), n=2, axis=0) / dt**3
+    )  # Kᵀ K Q
     return value, grad[1:-1]
 
 
@@ -312,8 +337,10 @@ def _evaluate(world, full, params: ChompParams, config: ChompConfig):
         return v - jnp.sum(v * unit, axis=-1, keepdims=True) * unit
 
     kappa = across(acc) / jnp.where(moving, speed2, 1.0)[:, None]
-    g_obs = jnp.where(moving[:, None], speed[:, None] * (across(grad_c) - cost[:, None] * kappa),
-                      0.0) * dt
+    g_obs = (
+        jnp.where(moving[:, None], speed[:, None] * (across(grad_c) - cost[:, None] * kappa), 0.0)
+        * dt
+    )
     return (f_obs + params.lam * f_smooth, f_obs, f_smooth), g_obs + params.lam * g_smooth
 
 
@@ -381,39 +408,74 @@ def _run_one(world, full0, params: ChompParams, key, metric_inv, chol_inv, confi
         # restart's number). Never on the last step, so that the final path's clearance is
         # the one taken here.
         made = config.restarts - left
-        stuck = (small_next | ((k + 1) % config.window == 0)) & (left > 0) & (clear_next <= 0) \
+        stuck = (
+            (small_next | ((k + 1) % config.window == 0))
+            & (left > 0)
+            & (clear_next <= 0)
             & (k + 1 < iterations)
+        )
         key, sub = jax.random.split(key)
         profile = chol_inv @ jax.random.normal(sub, (full.shape[0] - 2,), full.dtype)
         profile = profile * (params.perturbation * (1 + made % 3)) / jnp.max(jnp.abs(profile))
         nxt = jnp.where(stuck, full0.at[1:-1].add(profile[:, None] * normal0), nxt)
         keep = lambda old, new: jnp.where(finished, old, new)  # noqa: E731
-        return (keep(k, k + 1), keep(full, nxt), finished, converged, hist,
-                keep(left, left - stuck.astype(left.dtype)), key, mark,
-                keep(clear, clear_next), keep(small, small_next), keep(kicked, stuck))
+        return (
+            keep(k, k + 1),
+            keep(full, nxt),
+            finished,
+            converged,
+            hist,
+            keep(left, left - stuck.astype(left.dtype)),
+            key,
+            mark,
+            keep(clear, clear_next),
+            keep(small, small_next),
+            keep(kicked, stuck),
+        )
 
     k, full, _, converged, hist, left, _, _, clear, _, _ = jax.lax.while_loop(
-        cond, body, (jnp.asarray(0, jnp.int32), full0, false, false, (nan, nan, nan),
-                     jnp.asarray(config.restarts, jnp.int32), key, nan[0],
-                     jnp.asarray(-jnp.inf, full0.dtype), false, false))
+        cond,
+        body,
+        (
+            jnp.asarray(0, jnp.int32),
+            full0,
+            false,
+            false,
+            (nan, nan, nan),
+            jnp.asarray(config.restarts, jnp.int32),
+            key,
+            nan[0],
+            jnp.asarray(-jnp.inf, full0.dtype),
+            false,
+            false,
+        ),
+    )
     finite = jnp.all(jnp.isfinite(full)) & jnp.isfinite(hist[0][k])
-    status = jnp.where(~finite, OptStatus.DIVERGED,
-                       jnp.where(clear <= 0, OptStatus.COLLISION,
-                                 jnp.where(converged, OptStatus.CONVERGED,
-                                           OptStatus.NOT_CONVERGED)))
+    status = jnp.where(
+        ~finite,
+        OptStatus.DIVERGED,
+        jnp.where(
+            clear <= 0,
+            OptStatus.COLLISION,
+            jnp.where(converged, OptStatus.CONVERGED, OptStatus.NOT_CONVERGED),
+        ),
+    )
     length = jnp.sum(jnp.sqrt(jnp.sum(jnp.diff(full, axis=0) ** 2, axis=-1)))
-    return ChompResult(full, status.astype(jnp.int32), k, config.restarts - left, *hist, clear,
-                       length)
+    return ChompResult(
+        full, status.astype(jnp.int32), k, config.restarts - left, *hist, clear, length
+    )
 
 
 @functools.partial(jax.jit, static_argnames=("config",))
 def _run_batch(world, full0, params, keys, metric_inv, chol_inv, config):
     return jax.vmap(_run_one, in_axes=(None, 0, 0, 0, None, None, None))(
-        world, full0, params, keys, metric_inv, chol_inv, config)
+        world, full0, params, keys, metric_inv, chol_inv, config
+    )
 
 
-def chomp(world, init, params: ChompParams = ChompParams(),
-          config: ChompConfig = ChompConfig(), key=None) -> ChompResult:
+def chomp(
+    world, init, params: ChompParams = ChompParams(), config: ChompConfig = ChompConfig(), key=None
+) -> ChompResult:
     """CHOMP from the initialisation(s) ``init`` on ``world`` (a field, a world, a name).
 
     Args:
@@ -442,14 +504,24 @@ def chomp(world, init, params: ChompParams = ChompParams(),
     try:
         p = ChompParams(*(jnp.broadcast_to(jnp.asarray(v, dtype), (B,)) for v in params))
     except ValueError:
-        raise ParameterError(f"chomp: every ChompParams entry must be a scalar or have one "
-                             f"value per initialisation ({B})") from None
+        raise ParameterError(
+            f"chomp: every ChompParams entry must be a scalar or have one "
+            f"value per initialisation ({B})"
+        ) from None
     key = jax.random.key(0) if key is None else key
     keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(B))
-    _, inv, chol = metric_factors(config.n_waypoints, float(config.velocity_weight),
-                           float(config.acceleration_weight))
-    r = _run_batch(cw, jnp.asarray(full0, dtype), p, keys, jnp.asarray(inv, dtype),
-                   jnp.asarray(chol, dtype), config)
+    _, inv, chol = metric_factors(
+        config.n_waypoints, float(config.velocity_weight), float(config.acceleration_weight)
+    )
+    r = _run_batch(
+        cw,
+        jnp.asarray(full0, dtype),
+        p,
+        keys,
+        jnp.asarray(inv, dtype),
+        jnp.asarray(chol, dtype),
+        config,
+    )
     r = ChompResult(*(np.asarray(f) for f in r))
     return ChompResult(*(f[0] for f in r)) if single else r
 
@@ -462,6 +534,8 @@ def _check_ends(cw, full0):
     if len(bad):
         i = bad[0]
         which = "start" if i < len(full0) else "goal"
-        raise ParameterError(f"chomp: the {which} {tuple(np.round(ends[i], 6))} of "
-                             f"initialisation {i % len(full0)} is in collision (clearance "
-                             f"{c[i]:.3g} m); no trajectory from it can be collision-free")
+        raise ParameterError(
+            f"chomp: the {which} {tuple(np.round(ends[i], 6))} of "
+            f"initialisation {i % len(full0)} is in collision (clearance "
+            f"{c[i]:.3g} m); no trajectory from it can be collision-free"
+        )

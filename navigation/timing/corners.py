@@ -65,8 +65,11 @@ class _Shape:
             return 1.5 * delta / self.a
         da, dj = delta / self.a, delta / self.j
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(dj <= da * da, da + np.where(da > 0, dj / np.where(da > 0, da, 1), 0),
-                            2 * np.sqrt(dj))
+            return np.where(
+                dj <= da * da,
+                da + np.where(da > 0, dj / np.where(da > 0, da, 1), 0),
+                2 * np.sqrt(dj),
+            )
 
     def reach(self, c_end, S):
         """The largest start speed ``c >= c_end`` whose change to ``c_end`` fits in ``S``
@@ -84,7 +87,7 @@ class _Shape:
         # Delta < a²/j: (2c' + D) sqrt(D/j) = S; with y = sqrt(D): y³ + 2c'y - S sqrt(j) = 0,
         # one real root (Cardano).
         p, q = 2 * c_end, -S * np.sqrt(j)
-        r = np.sqrt(q * q / 4 + p ** 3 / 27)
+        r = np.sqrt(q * q / 4 + p**3 / 27)
         y = np.cbrt(-q / 2 + r) + np.cbrt(-q / 2 - r)
         return c_end + y * y
 
@@ -144,8 +147,9 @@ def _sigma_half_integral(shape, delta):
     return total
 
 
-def blended(pts, v, a, shape_name, j=None, corners="blend", corner_angle=0.0,
-            blend_cap=None) -> Trajectory:
+def blended(
+    pts, v, a, shape_name, j=None, corners="blend", corner_angle=0.0, blend_cap=None
+) -> Trajectory:
     """The trajectory along the polyline ``pts`` ``[n, d]`` (distinct consecutive points),
     rest to rest, within speed ``v``, acceleration ``a`` (and jerk ``j`` for ``scurve``).
 
@@ -163,10 +167,13 @@ def blended(pts, v, a, shape_name, j=None, corners="blend", corner_angle=0.0,
     order = max(len(cc) for cc in cs)
     coef = np.zeros((order, len(cs), pts.shape[1]))
     for i, cc in enumerate(cs):  # low to high -> high to low, padded
-        coef[order - len(cc):, i] = cc[::-1]
+        coef[order - len(cc) :, i] = cc[::-1]
     knots = np.concatenate([[0.0], np.cumsum(hs)])
-    cut = [2 * ell[k] * du[k] * _sigma_half_integral(shape, c[k] * du[k])
-           for k in range(1, n - 1) if bent[k] and c[k] > 0]
+    cut = [
+        2 * ell[k] * du[k] * _sigma_half_integral(shape, c[k] * du[k])
+        for k in range(1, n - 1)
+        if bent[k] and c[k] > 0
+    ]
     info = {"corner_speed": c, "blend_length": ell, "deviation": float(max(cut, default=0.0))}
     return Trajectory(PPoly(coef, knots), info=info)
 
@@ -255,15 +262,19 @@ def _pieces(pts, u, du, bent, c, ell, S, w, shape):
         if k > 0 and bent[k] and c[k] > 0:  # the blend round corner k
             T = float(shape.duration(c[k] * du[k]))
             if T > _TINY:
-                h, cc, _ = _change(pts[k] - ell[k] * u[k - 1], c[k] * u[k - 1], c[k] * u[k], T,
-                                   shape, c[k] * du[k])
+                h, cc, _ = _change(
+                    pts[k] - ell[k] * u[k - 1], c[k] * u[k - 1], c[k] * u[k], T, shape, c[k] * du[k]
+                )
                 hs.extend(h)
                 cs.extend(cc)
         q = pts[k] + ell[k] * u[k]
         T1, T2 = float(shape.duration(w[k] - c[k])), float(shape.duration(w[k] - c[k + 1]))
         cruise = S[k] - dist(c[k], w[k]) - dist(w[k], c[k + 1])
-        for va, vb, T in ((c[k], w[k], T1), (None, None, cruise / w[k] if w[k] > 0 else 0.0),
-                          (w[k], c[k + 1], T2)):
+        for va, vb, T in (
+            (c[k], w[k], T1),
+            (None, None, cruise / w[k] if w[k] > 0 else 0.0),
+            (w[k], c[k + 1], T2),
+        ):
             if T <= _TINY:
                 continue
             if va is None:  # the cruise

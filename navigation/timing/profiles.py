@@ -25,11 +25,24 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from potnav.navigation.timing.trajectory import (
-    Trajectory, check_finite, check_positive, from_pieces, merge_axes,
+    Trajectory,
+    check_finite,
+    check_positive,
+    from_pieces,
+    merge_axes,
 )
 from potnav.worlds.checks import ParameterError, fail
 
-__all__ = ["linear", "cubic", "quintic", "trapezoidal", "scurve", "trapezoidal_time", "scurve_time", "lspb_axis"]
+__all__ = [
+    "linear",
+    "cubic",
+    "quintic",
+    "trapezoidal",
+    "scurve",
+    "trapezoidal_time",
+    "scurve_time",
+    "lspb_axis",
+]
 
 
 def _axes(owner, *values, names):
@@ -99,8 +112,9 @@ def linear(q0, qf, duration=None, *, v_max=None) -> Trajectory:
 def quintic(q0, qf, duration, v0=0.0, vf=0.0, a0=0.0, af=0.0) -> Trajectory:
     """The quintic from ``(q0, v0, a0)`` to ``(qf, vf, af)`` in ``duration`` seconds."""
     T = _duration("quintic", duration)
-    q0, qf, v0, vf, a0, af = _axes("quintic", q0, qf, v0, vf, a0, af,
-                                   names=("q0", "qf", "v0", "vf", "a0", "af"))
+    q0, qf, v0, vf, a0, af = _axes(
+        "quintic", q0, qf, v0, vf, a0, af, names=("q0", "qf", "v0", "vf", "a0", "af")
+    )
     # With c0..c2 fixed by the start, the end conditions give c3..c5 (closed form).
     d = qf - q0 - v0 * T - 0.5 * a0 * T**2
     dv = vf - v0 - a0 * T
@@ -143,12 +157,17 @@ def lspb_axis(q0, d, v, a, T):
 def trapezoidal_time(distance, v_max, a_max):
     """The minimum duration of a rest-to-rest LSPB over ``distance`` (closed form):
     ``d/v + v/a`` if the cruise speed is reached (``d a >= v²``), else ``2 sqrt(d/a)``."""
-    d, v, a = np.abs(np.asarray(distance, float)), np.asarray(v_max, float), np.asarray(a_max, float)
+    d, v, a = (
+        np.abs(np.asarray(distance, float)),
+        np.asarray(v_max, float),
+        np.asarray(a_max, float),
+    )
     return np.where(d * a >= v * v, d / v + v / a, 2 * np.sqrt(d / a))
 
 
-def trapezoidal(q0, qf, duration=None, *, v_max=None, a_max=None, v_cruise=None,
-                blend_time=None, v0=0.0, vf=0.0) -> Trajectory:
+def trapezoidal(
+    q0, qf, duration=None, *, v_max=None, a_max=None, v_cruise=None, blend_time=None, v0=0.0, vf=0.0
+) -> Trajectory:
     """Linear segment with parabolic blends (LSPB).
 
     By duration: give ``duration`` and at most one of ``v_cruise`` (the cruise velocity, per
@@ -172,12 +191,15 @@ def trapezoidal(q0, qf, duration=None, *, v_max=None, a_max=None, v_cruise=None,
     D = np.abs(d)
     if np.any(v0 != 0) or np.any(vf != 0):
         if duration is not None:
-            raise ParameterError("trapezoidal: v0 and vf go with minimum time (v_max, a_max), "
-                                 "not with a duration")
+            raise ParameterError(
+                "trapezoidal: v0 and vf go with minimum time (v_max, a_max), not with a duration"
+            )
         return _lspb_moving(q0, d, v0, vf, v_max, a_max)
     if duration is None:
         if v_max is None or a_max is None:
-            raise ParameterError("trapezoidal: give a duration, or both v_max and a_max for minimum time")
+            raise ParameterError(
+                "trapezoidal: give a duration, or both v_max and a_max for minimum time"
+            )
         if v_cruise is not None or blend_time is not None:
             raise ParameterError("trapezoidal: v_cruise and blend_time go with a duration")
         v = np.broadcast_to(check_positive("trapezoidal", "v_max", v_max), (n,)).astype(float)
@@ -195,27 +217,41 @@ def trapezoidal(q0, qf, duration=None, *, v_max=None, a_max=None, v_cruise=None,
         T = _duration("trapezoidal", duration)
         given = [x is not None for x in (v_cruise, blend_time, a_max)]
         if sum(given) > 1:
-            raise ParameterError("trapezoidal: give at most one of v_cruise, blend_time, a_max with a duration")
+            raise ParameterError(
+                "trapezoidal: give at most one of v_cruise, blend_time, a_max with a duration"
+            )
         if v_max is not None:
-            raise ParameterError("trapezoidal: v_max is for minimum time; with a duration give v_cruise")
+            raise ParameterError(
+                "trapezoidal: v_max is for minimum time; with a duration give v_cruise"
+            )
         if v_cruise is not None:
-            peak = np.broadcast_to(check_positive("trapezoidal", "v_cruise", v_cruise), (n,)).astype(float)
+            peak = np.broadcast_to(
+                check_positive("trapezoidal", "v_cruise", v_cruise), (n,)
+            ).astype(float)
             bad = (D > 0) & ((peak * T < D * (1 - 1e-12)) | (peak * T > 2 * D * (1 + 1e-12)))
             if np.any(bad):
-                raise ParameterError(f"trapezoidal: v_cruise must lie between |qf - q0|/T and "
-                                     f"2|qf - q0|/T, got {peak.tolist()} for T = {T:g}")
+                raise ParameterError(
+                    f"trapezoidal: v_cruise must lie between |qf - q0|/T and "
+                    f"2|qf - q0|/T, got {peak.tolist()} for T = {T:g}"
+                )
             tb = np.where(D > 0, T - D / np.where(peak > 0, peak, 1), 0)
         elif blend_time is not None:
-            tb = np.broadcast_to(check_positive("trapezoidal", "blend_time", blend_time), (n,)).astype(float)
+            tb = np.broadcast_to(
+                check_positive("trapezoidal", "blend_time", blend_time), (n,)
+            ).astype(float)
             if np.any(tb > T / 2 * (1 + 1e-12)):
-                raise ParameterError(f"trapezoidal: blend_time must be at most duration/2 = {T / 2:g}")
+                raise ParameterError(
+                    f"trapezoidal: blend_time must be at most duration/2 = {T / 2:g}"
+                )
             peak = D / (T - tb)
         elif a_max is not None:
             acc = np.broadcast_to(check_positive("trapezoidal", "a_max", a_max), (n,)).astype(float)
             need = 4 * D / T**2
             if np.any(acc < need * (1 - 1e-12)):
-                raise ParameterError(f"trapezoidal: a_max must be at least 4|qf - q0|/T² = "
-                                     f"{need.max():g} to finish in {T:g} s")
+                raise ParameterError(
+                    f"trapezoidal: a_max must be at least 4|qf - q0|/T² = "
+                    f"{need.max():g} to finish in {T:g} s"
+                )
             disc = np.maximum(acc * acc * T * T - 4 * acc * D, 0.0)
             tb = T / 2 - np.sqrt(disc) / (2 * acc)
             peak = acc * tb
@@ -224,12 +260,19 @@ def trapezoidal(q0, qf, duration=None, *, v_max=None, a_max=None, v_cruise=None,
             tb = T - D / np.where(peak > 0, peak, 1)
         tb = np.minimum(tb, T / 2)
         acc = np.where(tb > 0, peak / np.where(tb > 0, tb, 1), 0.0)
-    axes = [lspb_axis(q0[i], d[i], peak[i], acc[i], T) if D[i] > 0 and acc[i] > 0
-            else PPoly(np.array([[0.0], [q0[i]]]), np.array([0.0, T])) for i in range(n)]
+    axes = [
+        lspb_axis(q0[i], d[i], peak[i], acc[i], T)
+        if D[i] > 0 and acc[i] > 0
+        else PPoly(np.array([[0.0], [q0[i]]]), np.array([0.0, T]))
+        for i in range(n)
+    ]
     tr = merge_axes(axes)
-    tr.info["profile"] = ["rest" if D[i] == 0 else
-                          ("triangle" if acc[i] > 0 and peak[i] / acc[i] >= T / 2 * (1 - 1e-9)
-                           else "trapezoid") for i in range(n)]
+    tr.info["profile"] = [
+        "rest"
+        if D[i] == 0
+        else ("triangle" if acc[i] > 0 and peak[i] / acc[i] >= T / 2 * (1 - 1e-9) else "trapezoid")
+        for i in range(n)
+    ]
     return tr
 
 
@@ -254,14 +297,17 @@ def _lspb_moving(q0, d, v0, vf, v_max, a_max):
         if np.any(np.abs(raw) > v * (1 + 1e-12)):
             raise ParameterError(f"trapezoidal: |{name}| = {np.abs(raw).max():g} exceeds v_max")
         if np.any((u < 0) | ((D == 0) & (raw != 0))):
-            raise ParameterError(f"trapezoidal: {name} points against the motion (this profile "
-                                 "never reverses)")
+            raise ParameterError(
+                f"trapezoidal: {name} points against the motion (this profile never reverses)"
+            )
     if np.any(np.abs(uf**2 - u0**2) / (2 * a) > D * (1 + 1e-12)):
-        raise ParameterError("trapezoidal: cannot change speed from v0 to vf within |qf - q0| "
-                             "under a_max")
+        raise ParameterError(
+            "trapezoidal: cannot change speed from v0 to vf within |qf - q0| under a_max"
+        )
     vp = np.minimum(v, np.sqrt(a * D + 0.5 * (u0**2 + uf**2)))
-    t_axis = np.array([sum(_lspb_phases(D[i], u0[i], uf[i], vp[i], a[i])) if D[i] else 0.0
-                       for i in range(n)])
+    t_axis = np.array(
+        [sum(_lspb_phases(D[i], u0[i], uf[i], vp[i], a[i])) if D[i] else 0.0 for i in range(n)]
+    )
     T = float(t_axis.max())
     axes = []
     for i in range(n):
@@ -272,8 +318,10 @@ def _lspb_moving(q0, d, v0, vf, v_max, a_max):
         if t_axis[i] < T:  # slow this axis down to the common duration: bisect the speed
             total = lambda x: sum(_lspb_phases(D[i], u0[i], uf[i], x, a[i]))  # noqa: E731
             if total(lo) < T:
-                raise ParameterError(f"trapezoidal: axis {i} cannot be slowed to the common "
-                                     f"duration {T:g} s with v0/vf as given")
+                raise ParameterError(
+                    f"trapezoidal: axis {i} cannot be slowed to the common "
+                    f"duration {T:g} s with v0/vf as given"
+                )
             for _ in range(200):
                 mid = 0.5 * (lo + hi)
                 lo, hi = (mid, hi) if total(mid) >= T else (lo, mid)
@@ -281,9 +329,11 @@ def _lspb_moving(q0, d, v0, vf, v_max, a_max):
         else:
             peak = vp[i]
         t1, tc, t3 = _lspb_phases(D[i], u0[i], uf[i], peak, a[i])
-        segs = [(t1, 0.0, s[i] * u0[i], s[i] * np.sign(peak - u0[i]) * a[i]),
-                (max(tc, 0.0), 0.0, s[i] * peak, 0.0),
-                (t3, 0.0, s[i] * peak, s[i] * np.sign(uf[i] - peak) * a[i])]
+        segs = [
+            (t1, 0.0, s[i] * u0[i], s[i] * np.sign(peak - u0[i]) * a[i]),
+            (max(tc, 0.0), 0.0, s[i] * peak, 0.0),
+            (t3, 0.0, s[i] * peak, s[i] * np.sign(uf[i] - peak) * a[i]),
+        ]
         segs = [g for g in segs if g[0] > 0]
         x, c = _piece_chain(q0[i], segs)
         x[-1] = T
@@ -299,12 +349,14 @@ def scurve_time(distance, v_max, a_max, j_max):
     D, v, a, j = (float(x) for x in (abs(distance), v_max, a_max, j_max))
     if D == 0:
         return 0.0, 0.0, 0.0, 0.0
+
     # Acceleration phase that reaches the speed vp (a reached if vp j >= a²).
     def accel(vp):
         if vp * j >= a * a:
             return a / j, vp / a + a / j
         tj = np.sqrt(vp / j)
         return tj, 2 * tj
+
     tj, ta = accel(v)
     if D >= v * ta:  # cruise at v_max
         return 2 * ta + (D - v * ta) / v, tj, ta, (D - v * ta) / v
@@ -362,8 +414,10 @@ def scurve(q0, qf, *, v_max, a_max, j_max) -> Trajectory:
     if T == 0:
         return Trajectory(None, hold=q0, info={"profile": ["rest"] * n})
     k = t_axis / T
-    axes = [_scurve_axis(q0[i], d[i], v[i] * k[i], a[i] * k[i] ** 2, j[i] * k[i] ** 3, T)
-            for i in range(n)]
+    axes = [
+        _scurve_axis(q0[i], d[i], v[i] * k[i], a[i] * k[i] ** 2, j[i] * k[i] ** 3, T)
+        for i in range(n)
+    ]
     tr = merge_axes(axes)
     tr.info["profile"] = ["scurve" if d[i] else "rest" for i in range(n)]
     return tr

@@ -38,12 +38,25 @@ import numpy as np
 
 from potnav.navigation.timing.corners import CORNERS, blended
 from potnav.navigation.timing.topp import geometry, reversals, topp
-from potnav.navigation.timing.trajectory import POSITIVE_RANGE, Trajectory, check_finite, check_positive
+from potnav.navigation.timing.trajectory import (
+    POSITIVE_RANGE,
+    Trajectory,
+    check_finite,
+    check_positive,
+)
 from potnav.worlds.checks import ParameterError, fail, one_of, positive
 from potnav.worlds.sample import clear_of_obstacles, clearances, inside_walls
 
-__all__ = ["time_parameterise", "simplify_path", "shortcut_path", "trajectory_clearance",
-           "PathNotClear", "PROFILES", "CORNERS", "CLEARANCE_RESOLUTION"]
+__all__ = [
+    "time_parameterise",
+    "simplify_path",
+    "shortcut_path",
+    "trajectory_clearance",
+    "PathNotClear",
+    "PROFILES",
+    "CORNERS",
+    "CLEARANCE_RESOLUTION",
+]
 
 PROFILES = ("trapezoidal", "scurve", "quintic", "topp")
 
@@ -73,6 +86,7 @@ def _segments_free(a, bs, world, margin: float = 0.0) -> np.ndarray:
     """``[m]``: whether the robot (its radius plus ``margin``) stays clear of every obstacle
     and wall along each straight segment from ``a`` to ``bs[k]`` (shapely, vectorised)."""
     import shapely
+
     bs = np.atleast_2d(np.asarray(bs, float))
     r = world.robot_radius + margin
     pts = np.concatenate([np.asarray(a, float)[None], bs])
@@ -118,7 +132,7 @@ def shortcut_path(path, world, margin: float = 0.05) -> np.ndarray:
     margin = positive("shortcut_path", "margin", margin, zero=True)
     keep, i = [0], 0
     while i < len(path) - 1:
-        free = _segments_free(path[i], path[i + 1:], world, margin)
+        free = _segments_free(path[i], path[i + 1 :], world, margin)
         later = np.nonzero(free)[0]
         i = i + 1 + (int(later[-1]) if len(later) else 0)
         keep.append(i)
@@ -144,7 +158,7 @@ def simplify_path(path, tolerance: float, world=None) -> np.ndarray:
         a, b = path[i], path[j]
         ab = b - a
         L2 = ab @ ab
-        mid = path[i + 1:j]
+        mid = path[i + 1 : j]
         tpar = np.clip(((mid - a) @ ab) / L2, 0, 1) if L2 > 0 else np.zeros(len(mid))
         dist = np.linalg.norm(mid - (a + tpar[:, None] * ab), axis=1)
         k = int(np.argmax(dist))
@@ -200,15 +214,18 @@ def _check_polyline(pts, world):
     free = _segments_free_pairs(pts, world)
     if not free.all():
         i = int(np.nonzero(~free)[0][0])
-        raise PathNotClear(f"time_parameterise: the path itself comes within the robot's radius "
-                           f"of an obstacle or wall between points {i} {pts[i].round(3).tolist()} "
-                           f"and {i + 1} {pts[i + 1].round(3).tolist()}: no timing along it keeps "
-                           "the robot clear")
+        raise PathNotClear(
+            f"time_parameterise: the path itself comes within the robot's radius "
+            f"of an obstacle or wall between points {i} {pts[i].round(3).tolist()} "
+            f"and {i + 1} {pts[i + 1].round(3).tolist()}: no timing along it keeps "
+            "the robot clear"
+        )
 
 
 def _segments_free_pairs(pts, world) -> np.ndarray:
     """``[n - 1]``: whether each segment ``pts[k] -> pts[k + 1]`` is clear (shapely)."""
     import shapely
+
     r = world.robot_radius
     free = inside_walls(pts, world, r)
     free = free[:-1] & free[1:]
@@ -221,6 +238,7 @@ def _triangles_free(tri, world) -> np.ndarray:
     """``[m]``: whether the robot clears every triangle ``tri`` ``[m, 3, 2]`` (the hull of a
     blend) by its radius (shapely)."""
     import shapely
+
     r = world.robot_radius
     free = inside_walls(tri.reshape(-1, 2), world, r).reshape(-1, 3).all(axis=1)
     polys = shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1))
@@ -262,8 +280,10 @@ def _topp_clear(pts, v, a, world):
         corners = np.unique(np.clip(np.concatenate([k, k + 1]), 1, len(pts) - 2))
         pts = _pull_corners(pts, corners)
     i = int(np.nonzero(~free)[0][0])
-    raise ParameterError(f"time_parameterise: the TOPP curve could not be kept clear near "
-                         f"{pts[i].round(3).tolist()} after {CLEARANCE_ROUNDS} refinements")
+    raise ParameterError(
+        f"time_parameterise: the TOPP curve could not be kept clear near "
+        f"{pts[i].round(3).tolist()} after {CLEARANCE_ROUNDS} refinements"
+    )
 
 
 def _pieces_free(pts, world) -> np.ndarray:
@@ -272,15 +292,17 @@ def _pieces_free(pts, world) -> np.ndarray:
     segment, tested as such; any other stays in its segment's bounding box (PCHIP is
     monotone on every interval), which is tested instead (shapely)."""
     import shapely
+
     straight = np.zeros(len(pts) - 1, bool)
     cuts = reversals(pts)
     for i, k in zip(np.r_[0, cuts], np.r_[cuts, len(pts) - 1]):  # the parts topp() times
-        curve = geometry(pts[i:k + 1])
+        curve = geometry(pts[i : k + 1])
         d = curve(curve.x, 1)
-        sec = np.diff(pts[i:k + 1], axis=0) / np.diff(curve.x)[:, None]
+        sec = np.diff(pts[i : k + 1], axis=0) / np.diff(curve.x)[:, None]
         tol = 1e-9
-        straight[i:k] = (np.max(np.abs(d[:-1] - sec), axis=1) <= tol) & \
-                        (np.max(np.abs(d[1:] - sec), axis=1) <= tol)
+        straight[i:k] = (np.max(np.abs(d[:-1] - sec), axis=1) <= tol) & (
+            np.max(np.abs(d[1:] - sec), axis=1) <= tol
+        )
     free = _segments_free_pairs(pts, world)
     lo, hi = np.minimum(pts[:-1], pts[1:]), np.maximum(pts[:-1], pts[1:])
     boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
@@ -300,15 +322,25 @@ def _pull_corners(pts, corners):
         u0 = (pts[k] - pts[k - 1]) / np.linalg.norm(pts[k] - pts[k - 1])
         u1 = (pts[k + 1] - pts[k]) / np.linalg.norm(pts[k + 1] - pts[k])
         add += [(k - 0.5, pts[k] - d * u0), (k + 0.5, pts[k] + d * u1)]
-    order = np.argsort(np.concatenate([np.arange(len(pts), dtype=float), [i for i, _ in add]]),
-                       kind="stable")
+    order = np.argsort(
+        np.concatenate([np.arange(len(pts), dtype=float), [i for i, _ in add]]), kind="stable"
+    )
     return np.concatenate([pts, np.array([p for _, p in add]).reshape(-1, pts.shape[1])])[order]
 
 
-def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
-                      corners: str | None = None, corner_angle: float = 0.1,
-                      simplify: float | None = None, shortcut: float | None = None,
-                      world=None) -> Trajectory:
+def time_parameterise(
+    path,
+    *,
+    v_max,
+    a_max,
+    j_max=None,
+    profile: str = "topp",
+    corners: str | None = None,
+    corner_angle: float = 0.1,
+    simplify: float | None = None,
+    shortcut: float | None = None,
+    world=None,
+) -> Trajectory:
     """A timed, limit-respecting trajectory along ``path`` (``[n, n_axes]``), rest to rest.
 
     Args:
@@ -349,23 +381,36 @@ def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
     if path.ndim == 1:
         path = path[:, None]
     if path.ndim != 2 or len(path) < 1:
-        fail("time_parameterise", "path", "of shape [n, n_axes] with n >= 1", got=f"shape {path.shape}")
+        fail(
+            "time_parameterise",
+            "path",
+            "of shape [n, n_axes] with n >= 1",
+            got=f"shape {path.shape}",
+        )
     n_axes = path.shape[1]
-    v = np.broadcast_to(check_positive("time_parameterise", "v_max", v_max), (n_axes,)).astype(float)
-    a = np.broadcast_to(check_positive("time_parameterise", "a_max", a_max), (n_axes,)).astype(float)
+    v = np.broadcast_to(check_positive("time_parameterise", "v_max", v_max), (n_axes,)).astype(
+        float
+    )
+    a = np.broadcast_to(check_positive("time_parameterise", "a_max", a_max), (n_axes,)).astype(
+        float
+    )
     j = None
     if profile == "scurve":
         if j_max is None:
             raise ParameterError("time_parameterise: the scurve profile needs j_max")
         j = float(np.min(check_positive("time_parameterise", "j_max", j_max)))
     elif j_max is not None:
-        raise ParameterError(f"time_parameterise: j_max is enforced by the scurve profile only; "
-                             f"profile {profile!r} does not limit the jerk, so the limit would "
-                             "not hold: leave j_max out or use scurve")
+        raise ParameterError(
+            f"time_parameterise: j_max is enforced by the scurve profile only; "
+            f"profile {profile!r} does not limit the jerk, so the limit would "
+            "not hold: leave j_max out or use scurve"
+        )
     if profile == "topp":
         if corners is not None:
-            raise ParameterError("time_parameterise: corners is for the arc-length profiles; topp "
-                                 "shapes its corners itself (the PCHIP curve)")
+            raise ParameterError(
+                "time_parameterise: corners is for the arc-length profiles; topp "
+                "shapes its corners itself (the PCHIP curve)"
+            )
     else:
         corners = "blend" if corners is None else corners
         one_of("time_parameterise", "corners", corners, CORNERS)
@@ -408,8 +453,10 @@ def time_parameterise(path, *, v_max, a_max, j_max=None, profile: str = "topp",
         # with a bound); measured once more on the timed curve, never returned if it fails.
         clearance, where, _ = trajectory_clearance(tr, world)
         if clearance <= 0:
-            raise ParameterError(f"time_parameterise: the timed curve touches at "
-                                 f"{where.round(3).tolist()} (clearance {clearance:.3g} m)")
+            raise ParameterError(
+                f"time_parameterise: the timed curve touches at "
+                f"{where.round(3).tolist()} (clearance {clearance:.3g} m)"
+            )
         tr.info.update(clearance=clearance, clear=True)
     return tr
 
@@ -419,7 +466,9 @@ def _within_range(tr, length):
     range: the limits are too small for the path."""
     T = tr if isinstance(tr, float) else tr.duration
     if T > POSITIVE_RANGE[1]:
-        raise ParameterError(f"time_parameterise: the path of {length:g} m would take {T:.3g} s "
-                             f"under these limits, more than {POSITIVE_RANGE[1]:g} s; raise v_max "
-                             "and a_max")
+        raise ParameterError(
+            f"time_parameterise: the path of {length:g} m would take {T:.3g} s "
+            f"under these limits, more than {POSITIVE_RANGE[1]:g} s; raise v_max "
+            "and a_max"
+        )
     return tr

@@ -114,23 +114,39 @@ def _toppra(curve, v, a, gridpoints, stock=False):
             F = np.concatenate([np.eye(2 * d), -np.eye(2 * d)])
             g = np.tile(a, 4)
             return toppra.constraint.linear_constraint.canlinear_colloc_to_interpolate(
-                np.concatenate([ps, ps], axis=1), pss, np.zeros_like(pss), F, g, None, None,
-                gridpoints, identical=True)
+                np.concatenate([ps, ps], axis=1),
+                pss,
+                np.zeros_like(pss),
+                F,
+                g,
+                None,
+                None,
+                gridpoints,
+                identical=True,
+            )
 
     toppra.setup_logging("WARNING")
     vlim = np.stack([-v, v], axis=1)
     inst = toppra.algorithm.TOPPRA(
-        [toppra.constraint.JointVelocityConstraint(vlim),
-         toppra.constraint.JointAccelerationConstraint(np.stack([-a, a], axis=1)) if stock
-         else _Acceleration()],
-        _Path(), gridpoints=gridpoints, parametrizer="ParametrizeConstAccel")
+        [
+            toppra.constraint.JointVelocityConstraint(vlim),
+            toppra.constraint.JointAccelerationConstraint(np.stack([-a, a], axis=1))
+            if stock
+            else _Acceleration(),
+        ],
+        _Path(),
+        gridpoints=gridpoints,
+        parametrizer="ParametrizeConstAccel",
+    )
     out = inst.compute_parameterization(0.0, 0.0)
     sd = out[1]
     if gridpoints is None:
         gridpoints = np.asarray(inst.problem_data.gridpoints, float)
     if sd is None or not np.all(np.isfinite(sd)):
-        raise ParameterError("time_parameterise: TOPP-RA found no feasible timing along the path "
-                             "(a point where the limits allow no motion)")
+        raise ParameterError(
+            "time_parameterise: TOPP-RA found no feasible timing along the path "
+            "(a point where the limits allow no motion)"
+        )
     x = np.maximum(np.asarray(sd, float), 0.0) ** 2
     rt = np.sqrt(x)
     ds = np.diff(gridpoints)
@@ -158,7 +174,7 @@ def toppra_duration(points, v, a, exact: bool = False) -> float:
     stops = reversals(p)
     total = 0.0
     for i, j in zip(np.r_[0, stops], np.r_[stops, len(p) - 1]):
-        curve = geometry(p[i:j + 1])
+        curve = geometry(p[i : j + 1])
         x, duration, g = _toppra(curve, vu, au, grid(curve.x, 1.0 / GRID_INTERVALS), stock=True)
         if exact:
             rep = _compose(curve, g, x).limits()
@@ -183,7 +199,7 @@ def _compose(curve, fine, x) -> Trajectory:
     def mul(p, q):  # row-wise polynomial products, low to high
         out = np.zeros((K, p.shape[1] + q.shape[1] - 1))
         for i in range(p.shape[1]):
-            out[:, i:i + q.shape[1]] += p[:, i:i + 1] * q
+            out[:, i : i + q.shape[1]] += p[:, i : i + 1] * q
         return out
 
     u2 = mul(u, u)
@@ -191,7 +207,7 @@ def _compose(curve, fine, x) -> Trajectory:
     c = np.zeros((7, K, curve.c.shape[2]))
     for m, pw in enumerate(powers):  # curve.c is high to low: c_m is row 3 - m
         cm = curve.c[3 - m][j]  # [K, n_axes]
-        c[7 - pw.shape[1]:] += (pw[:, ::-1].T)[:, :, None] * cm[None]
+        c[7 - pw.shape[1] :] += (pw[:, ::-1].T)[:, :, None] * cm[None]
     return Trajectory(PPoly(c, knots))
 
 
@@ -238,13 +254,18 @@ def _topp_unit(points, v, a) -> Trajectory:
     stops = reversals(points)
     if len(stops):
         length = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
-        parts = [_topp_run(points[i:j + 1], v, a, length / GRID_INTERVALS)
-                 for i, j in zip(np.r_[0, stops], np.r_[stops, len(points) - 1])]
+        parts = [
+            _topp_run(points[i : j + 1], v, a, length / GRID_INTERVALS)
+            for i, j in zip(np.r_[0, stops], np.r_[stops, len(points) - 1])
+        ]
         tr = concatenate(parts)
-        tr.info.update(stretched=max(p.info["stretched"] for p in parts),
-                       toppra_duration=sum(p.info["toppra_duration"] for p in parts),
-                       grid_points=sum(p.info["grid_points"] for p in parts),
-                       refinements=max(p.info["refinements"] for p in parts), stops=stops)
+        tr.info.update(
+            stretched=max(p.info["stretched"] for p in parts),
+            toppra_duration=sum(p.info["toppra_duration"] for p in parts),
+            grid_points=sum(p.info["grid_points"] for p in parts),
+            refinements=max(p.info["refinements"] for p in parts),
+            stops=stops,
+        )
         return tr
     tr = _topp_run(points, v, a)
     tr.info["stops"] = stops
@@ -272,8 +293,10 @@ def _topp_run(points, v, a, h=None) -> Trajectory:
         except ParameterError:
             fine = grid(curve.x, (h or curve.x[-1] / GRID_INTERVALS) * h_try / 2)
     if x is None:
-        raise ParameterError("time_parameterise: TOPP-RA found no feasible timing along the path "
-                             "(its reachability sets could not be computed on any grid)")
+        raise ParameterError(
+            "time_parameterise: TOPP-RA found no feasible timing along the path "
+            "(its reachability sets could not be computed on any grid)"
+        )
     best = None
     for rounds in range(REFINE_ROUNDS + 1):
         tr = _compose(curve, fine, x)

@@ -9,16 +9,29 @@ duration``; on each piece every axis is one polynomial. NumPy/SciPy only: no JAX
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from math import factorial
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 from scipy.interpolate import PPoly
 
 from potnav.worlds.checks import ParameterError, fail, finite, positive
 
-__all__ = ["Trajectory", "TrajectorySample", "LimitReport", "Jump", "CONTINUITY_RTOL", "concatenate", "from_pieces",
-           "merge_axes", "check_positive", "check_finite", "POSITIVE_RANGE", "MAGNITUDE_MAX"]
+__all__ = [
+    "Trajectory",
+    "TrajectorySample",
+    "LimitReport",
+    "Jump",
+    "CONTINUITY_RTOL",
+    "concatenate",
+    "from_pieces",
+    "merge_axes",
+    "check_positive",
+    "check_finite",
+    "POSITIVE_RANGE",
+    "MAGNITUDE_MAX",
+]
 
 
 #: The range of every positive number timing takes (durations in s, limits in their units
@@ -33,8 +46,12 @@ def check_finite(owner: str, name: str, value) -> np.ndarray:
     """``value`` as floats, refusing NaN, inf and magnitudes over :data:`MAGNITUDE_MAX`."""
     a = finite(owner, name, value, array=True)
     if np.any(np.abs(a) > MAGNITUDE_MAX):
-        fail(owner, name, f"of magnitude at most {MAGNITUDE_MAX:g}",
-             got=f"{float(np.max(np.abs(a))):g}")
+        fail(
+            owner,
+            name,
+            f"of magnitude at most {MAGNITUDE_MAX:g}",
+            got=f"{float(np.max(np.abs(a))):g}",
+        )
     return a
 
 
@@ -207,8 +224,9 @@ class Trajectory:
         if self.pp is None:
             return np.zeros((0, self.n_axes))
         h = np.diff(self.pp.x)
-        return np.stack([_peak(_deriv(self.pp.c[:, :, ax], order), h)[0]
-                         for ax in range(self.n_axes)], axis=-1)
+        return np.stack(
+            [_peak(_deriv(self.pp.c[:, :, ax], order), h)[0] for ax in range(self.n_axes)], axis=-1
+        )
 
     def _jumps(self, scale) -> list:
         """Every jump of position, velocity and acceleration across an interior knot, larger
@@ -237,7 +255,11 @@ class Trajectory:
             return []
         out = []
         for t in (0.0, self.duration):
-            v = np.asarray(self._d[0](t), float) if self._d[0] is not None else np.zeros(self.n_axes)
+            v = (
+                np.asarray(self._d[0](t), float)
+                if self._d[0] is not None
+                else np.zeros(self.n_axes)
+            )
             for ax in np.nonzero(np.abs(v) > CONTINUITY_RTOL * v_peak + 1e-300)[0]:
                 # left minus right, as at an interior knot: rest before t = 0, rest after the end.
                 out.append(Jump(1, int(ax), t, float(-v[ax] if t == 0.0 else v[ax])))
@@ -251,7 +273,7 @@ class Trajectory:
         a = self.sample(t).qdd
         return float(np.trapezoid(np.sum(a * a, axis=1), t))
 
-    def then(self, other: "Trajectory", velocity_jumps: bool = False) -> "Trajectory":
+    def then(self, other: Trajectory, velocity_jumps: bool = False) -> Trajectory:
         """This trajectory followed by ``other`` (shifted to start where this one ends); see
         :func:`concatenate`."""
         return concatenate([self, other], velocity_jumps=velocity_jumps)
@@ -327,16 +349,20 @@ def concatenate(trajectories: Sequence[Trajectory], velocity_jumps: bool = False
     for a, b in zip(trs[:-1], trs[1:]):
         end, start = a.sample([a.duration]).q[0], b.sample([0.0]).q[0]
         if not np.allclose(end, start, rtol=1e-9, atol=1e-9):
-            raise ParameterError(f"concatenate: a trajectory ends at {end.tolist()} but the next "
-                                 f"starts at {start.tolist()}")
+            raise ParameterError(
+                f"concatenate: a trajectory ends at {end.tolist()} but the next "
+                f"starts at {start.tolist()}"
+            )
         if velocity_jumps:
             continue
         v_end, v_start = _end_velocity(a, a.duration), _end_velocity(b, 0.0)
         scale = max(1.0, float(np.max(np.abs(np.concatenate([v_end, v_start])))))
         if not np.allclose(v_end, v_start, rtol=0.0, atol=CONTINUITY_RTOL * scale):
-            raise ParameterError(f"concatenate: a trajectory ends at velocity {v_end.tolist()} but "
-                                 f"the next starts at {v_start.tolist()} (a velocity jump: "
-                                 "unbounded acceleration); pass velocity_jumps=True to allow it")
+            raise ParameterError(
+                f"concatenate: a trajectory ends at velocity {v_end.tolist()} but "
+                f"the next starts at {v_start.tolist()} (a velocity jump: "
+                "unbounded acceleration); pass velocity_jumps=True to allow it"
+            )
     timed = [t for t in trs if t.pp is not None]
     if not timed:
         return trs[-1]
@@ -347,8 +373,13 @@ def concatenate(trajectories: Sequence[Trajectory], velocity_jumps: bool = False
         cs.append(np.concatenate([np.zeros((order - c.shape[0],) + c.shape[1:]), c]))
         xs.extend((t.pp.x[1:] + offset).tolist())
         offset += t.duration
-    rest = any(t.info.get("rest_ends") for t in timed)  # a linear piece: the ends start and stop moving
-    return Trajectory(PPoly(np.concatenate(cs, axis=1), np.asarray(xs)), info={"rest_ends": True} if rest else None)
+    rest = any(
+        t.info.get("rest_ends") for t in timed
+    )  # a linear piece: the ends start and stop moving
+    return Trajectory(
+        PPoly(np.concatenate(cs, axis=1), np.asarray(xs)),
+        info={"rest_ends": True} if rest else None,
+    )
 
 
 def _end_velocity(tr: Trajectory, t: float) -> np.ndarray:
@@ -385,5 +416,7 @@ def merge_axes(axes: Sequence[PPoly]) -> Trajectory:
             # Re-centre the piece's polynomial at knots[i]: Taylor coefficients.
             dt = knots[i] - a.x[piece]
             for k in range(order):
-                c[order - 1 - k, i, j] = poly.deriv(k)(dt) / factorial(k) if k <= poly.order else 0.0
+                c[order - 1 - k, i, j] = (
+                    poly.deriv(k)(dt) / factorial(k) if k <= poly.order else 0.0
+                )
     return Trajectory(PPoly(c, knots))

@@ -28,23 +28,41 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline, PPoly
 
-from potnav.navigation.timing.profiles import lspb_axis
-from potnav.navigation.timing.profiles import cubic, quintic
+from potnav.navigation.timing.profiles import cubic, lspb_axis, quintic
 from potnav.navigation.timing.trajectory import (
-    Trajectory, check_finite, check_positive, concatenate, from_pieces, merge_axes,
+    Trajectory,
+    check_finite,
+    check_positive,
+    concatenate,
+    from_pieces,
+    merge_axes,
 )
 from potnav.worlds.checks import ParameterError, fail, one_of
 
 __all__ = ["via_points", "VIA_METHODS", "CATMULL_ROM", "BSPLINE"]
 
-VIA_METHODS = ("cubic-zero", "cubic-heuristic", "cubic-c2", "quintic", "lspb", "catmull-rom",
-               "bspline")
+VIA_METHODS = (
+    "cubic-zero",
+    "cubic-heuristic",
+    "cubic-c2",
+    "quintic",
+    "lspb",
+    "catmull-rom",
+    "bspline",
+)
 #: The matrix forms of the notes (000_28f5d16402af9ffd.txt): rows are powers of u.
 CATMULL_ROM = 0.5 * np.array([[0, 2, 0, 0], [-1, 0, 1, 0], [2, -5, 4, -1], [-1, 3, -3, 1]], float)
 BSPLINE = np.array([[1, 4, 1, 0], [-3, 0, 3, 0], [3, -6, 3, 0], [-1, 3, -3, 1]], float) / 6.0
 
-_MIN_POINTS = {"cubic-zero": 2, "cubic-heuristic": 2, "cubic-c2": 2, "quintic": 2, "lspb": 2,
-               "catmull-rom": 2, "bspline": 2}
+_MIN_POINTS = {
+    "cubic-zero": 2,
+    "cubic-heuristic": 2,
+    "cubic-c2": 2,
+    "quintic": 2,
+    "lspb": 2,
+    "catmull-rom": 2,
+    "bspline": 2,
+}
 
 
 def _inputs(times, points, method):
@@ -54,10 +72,16 @@ def _inputs(times, points, method):
     if p.ndim == 1:
         p = p[:, None]
     if p.ndim != 2 or len(p) != len(t):
-        fail("via_points", "points", f"of shape [n] or [n, n_axes] with n = len(times) = {len(t)}",
-             got=f"shape {np.shape(points)}")
+        fail(
+            "via_points",
+            "points",
+            f"of shape [n] or [n, n_axes] with n = len(times) = {len(t)}",
+            got=f"shape {np.shape(points)}",
+        )
     if len(t) < _MIN_POINTS[method]:
-        raise ParameterError(f"via_points: {method} needs at least {_MIN_POINTS[method]} points, got {len(t)}")
+        raise ParameterError(
+            f"via_points: {method} needs at least {_MIN_POINTS[method]} points, got {len(t)}"
+        )
     if np.any(np.diff(t) <= 0):
         raise ParameterError("via_points: times must be strictly increasing")
     return t - t[0], p
@@ -65,8 +89,9 @@ def _inputs(times, points, method):
 
 def _segments_hermite(t, p, v):
     """Cubic per segment through positions ``p`` with velocities ``v`` ([n, n_axes])."""
-    return concatenate([cubic(p[i], p[i + 1], t[i + 1] - t[i], v[i], v[i + 1])
-                        for i in range(len(t) - 1)])
+    return concatenate(
+        [cubic(p[i], p[i + 1], t[i + 1] - t[i], v[i], v[i + 1]) for i in range(len(t) - 1)]
+    )
 
 
 def _heuristic_velocities(t, p):
@@ -118,10 +143,14 @@ def _lspb_through(t, p, a):
         tb[k] = abs(dv) / a
     # Linear durations must not be negative: the blends must fit.
     for i in range(n - 1):
-        lin = td[i] - (tb[i] if i == 0 else tb[i] / 2) - (tb[i + 1] if i == n - 2 else tb[i + 1] / 2)
+        lin = (
+            td[i] - (tb[i] if i == 0 else tb[i] / 2) - (tb[i + 1] if i == n - 2 else tb[i + 1] / 2)
+        )
         if lin < -1e-12:
-            raise ParameterError(f"via_points(lspb): a_max = {a:g} is too small: the blends of "
-                                 f"segment {i} overlap; raise a_max or lengthen the segment")
+            raise ParameterError(
+                f"via_points(lspb): a_max = {a:g} is too small: the blends of "
+                f"segment {i} overlap; raise a_max or lengthen the segment"
+            )
     # Pieces: blend 0 on [0, tb0], blend k centred on t_k, blend n-1 on [T - tb, T].
     starts = [0.0] + [t[k] - tb[k] / 2 for k in range(1, n - 1)] + [t[-1] - tb[-1]]
     ends = [tb[0]] + [t[k] + tb[k] / 2 for k in range(1, n - 1)] + [t[-1]]
@@ -172,8 +201,12 @@ def via_points(times, points, method: str = "cubic-c2", *, a_max=None) -> Trajec
             return Trajectory(PPoly(spline.c, spline.x))
         v, a = spline(t, 1), spline(t, 2)
         a[0] = a[-1] = 0.0
-        return concatenate([quintic(p[i], p[i + 1], t[i + 1] - t[i], v[i], v[i + 1], a[i], a[i + 1])
-                            for i in range(n - 1)])
+        return concatenate(
+            [
+                quintic(p[i], p[i + 1], t[i + 1] - t[i], v[i], v[i + 1], a[i], a[i + 1])
+                for i in range(n - 1)
+            ]
+        )
     if method == "lspb":
         if a_max is None:
             raise ParameterError("via_points(lspb): give a_max, the blend acceleration")
@@ -190,14 +223,16 @@ def via_points(times, points, method: str = "cubic-c2", *, a_max=None) -> Trajec
     # bspline
     h = np.diff(t)
     if not np.allclose(h, h[0], rtol=1e-9):
-        raise ParameterError("via_points(bspline): times must be uniformly spaced (a uniform "
-                             "B-spline shares the time span equally between its segments)")
+        raise ParameterError(
+            "via_points(bspline): times must be uniformly spaced (a uniform "
+            "B-spline shares the time span equally between its segments)"
+        )
     ctrl = np.concatenate([p[:1], p[:1], p, p[-1:], p[-1:]])
     segs = len(ctrl) - 3
     dt = t[-1] / segs
     coeffs = np.empty((4, segs, m))
     powers = dt ** -np.arange(4)  # u = tau / dt: the u^k coefficient becomes tau^k / dt^k
     for i in range(segs):
-        c_u = BSPLINE @ ctrl[i:i + 4]  # [4 (powers of u), m]
+        c_u = BSPLINE @ ctrl[i : i + 4]  # [4 (powers of u), m]
         coeffs[:, i, :] = (c_u * powers[:, None])[::-1]
     return from_pieces(np.linspace(0.0, t[-1], segs + 1), coeffs)

@@ -4,19 +4,28 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-from typing import Optional
 
 import numpy as np
 
-from potnav import fields
+from potnav import fields, worlds
 from potnav import navigation as nav
-from potnav import worlds
-from potnav.writers import Output
 from potnav.worlds.checks import ParameterError, one_of
+from potnav.writers import Output
 
-__all__ = ["MAX_SAMPLES", "START_MARGIN", "load_world", "random_starts", "writing", "worlds_table",
-           "descent_paths", "minima_rows", "build_field", "field_summary", "kind_args",
-           "shortest_lengths"]
+__all__ = [
+    "MAX_SAMPLES",
+    "START_MARGIN",
+    "load_world",
+    "random_starts",
+    "writing",
+    "worlds_table",
+    "descent_paths",
+    "minima_rows",
+    "build_field",
+    "field_summary",
+    "kind_args",
+    "shortest_lengths",
+]
 
 #: The most rows ``trajectory.csv`` may get (duration / ``sample_dt``).
 MAX_SAMPLES = 10_000_000
@@ -33,11 +42,19 @@ def load_world(world, start=None, goal=None) -> worlds.World:
     return worlds.validate(w.replace(**changes), f"{w.name} (start/goal)") if changes else w
 
 
-def random_starts(world: worlds.World, n: int, seed: int, radius: Optional[float] = None) -> np.ndarray:
+def random_starts(
+    world: worlds.World, n: int, seed: int, radius: float | None = None
+) -> np.ndarray:
     """The world's start and ``n - 1`` seeded random free starts (within ``radius`` metres
     of it, or anywhere), each with the robot at least :data:`START_MARGIN` clear."""
-    return worlds.sample_free(world, n, np.random.default_rng(seed), margin=START_MARGIN,
-                              include_start=True, radius=radius)
+    return worlds.sample_free(
+        world,
+        n,
+        np.random.default_rng(seed),
+        margin=START_MARGIN,
+        include_start=True,
+        radius=radius,
+    )
 
 
 def writing(out_dir):
@@ -51,8 +68,14 @@ def worlds_table() -> dict:
     rows = []
     for name in worlds.names():
         w = worlds.load(name)
-        rows.append({"name": name, "obstacles": len(w.obstacles), "expect": w.expect,
-                     "description": w.description})
+        rows.append(
+            {
+                "name": name,
+                "obstacles": len(w.obstacles),
+                "expect": w.expect,
+                "description": w.description,
+            }
+        )
     return {"worlds": rows}
 
 
@@ -64,17 +87,31 @@ def descent_paths(field_, starts_, descent, config, key=None):
 
 
 def minima_rows(atlas):
-    return [{"kind": p.kind, "x": float(p.position[0]), "y": float(p.position[1]),
-             "potential": float(p.potential), "basin_fraction": float(p.basin_fraction),
-             "eigenvalues": [float(e) for e in p.eigenvalues], "n_starts": int(p.n_starts),
-             "gradient_norm": float(p.gradient_norm), "against": p.against}
-            for p in atlas.points]
+    return [
+        {
+            "kind": p.kind,
+            "x": float(p.position[0]),
+            "y": float(p.position[1]),
+            "potential": float(p.potential),
+            "basin_fraction": float(p.basin_fraction),
+            "eigenvalues": [float(e) for e in p.eigenvalues],
+            "n_starts": int(p.n_starts),
+            "gradient_norm": float(p.gradient_norm),
+            "against": p.against,
+        }
+        for p in atlas.points
+    ]
 
 
-def build_field(world, *, kind: Optional[str] = None,
-                params: fields.FieldParams = fields.FieldParams(),
-                spec: fields.FieldSpec = fields.FieldSpec(), kappa: Optional[float] = None,
-                grid_resolution: Optional[float] = None):
+def build_field(
+    world,
+    *,
+    kind: str | None = None,
+    params: fields.FieldParams = fields.FieldParams(),
+    spec: fields.FieldSpec = fields.FieldSpec(),
+    kappa: float | None = None,
+    grid_resolution: float | None = None,
+):
     """The field of ``kind`` on ``world`` (see the module docstring): ``None`` is the
     additive field of ``params`` and ``spec``; ``"khatib"`` and ``"gnron"`` the same with
     that repulsion; the others take their own options and refuse ``params`` and ``spec``
@@ -87,14 +124,23 @@ def build_field(world, *, kind: Optional[str] = None,
             return fields.Field(world, params, spec)
     one_of("build_field", "kind", kind, fields.KINDS)
     if kind in ("khatib", "gnron"):
-        return fields.make_field(kind, world, params=params,
-                                 spec=dataclasses.replace(spec, repulsive=kind), kappa=kappa,
-                                 resolution=grid_resolution)
-    for name, value, default in (("params", params, fields.FieldParams()),
-                                 ("spec", spec, fields.FieldSpec())):
+        return fields.make_field(
+            kind,
+            world,
+            params=params,
+            spec=dataclasses.replace(spec, repulsive=kind),
+            kappa=kappa,
+            resolution=grid_resolution,
+        )
+    for name, value, default in (
+        ("params", params, fields.FieldParams()),
+        ("spec", spec, fields.FieldSpec()),
+    ):
         if value != default:
-            raise ParameterError(f"build_field.{name} must be the default for the {kind} "
-                                 f"field (it has its own options), got {value}")
+            raise ParameterError(
+                f"build_field.{name} must be the default for the {kind} "
+                f"field (it has its own options), got {value}"
+            )
     return fields.make_field(kind, world, kappa=kappa, resolution=grid_resolution)
 
 
@@ -104,8 +150,7 @@ def field_summary(f) -> dict:
     if isinstance(f, fields.NavigationFunction):
         out["kappa"] = float(np.max(np.asarray(f.params.kappa)))
     elif isinstance(f, fields.GridField):
-        out.update(resolution=f.spec.resolution, build_seconds=f.build_seconds,
-                   flat_nodes=f.n_flat)
+        out.update(resolution=f.spec.resolution, build_seconds=f.build_seconds, flat_nodes=f.n_flat)
     return out
 
 
@@ -118,4 +163,5 @@ def shortest_lengths(reference, world, pts) -> np.ndarray:
     ``reference``: its potential, less its last cell's overestimate (at most two cells,
     never more than the straight line)."""
     return np.asarray(reference.potential(pts), float) - np.minimum(
-        np.linalg.norm(pts - np.asarray(world.goal), axis=1), 2 * reference.spec.resolution)
+        np.linalg.norm(pts - np.asarray(world.goal), axis=1), 2 * reference.spec.resolution
+    )

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Callable, Optional
+from collections.abc import Callable
 
 import numpy as np
 
-from potnav import fields
+from potnav import fields, figures, worlds
 from potnav import navigation as nav
-from potnav import worlds
-from potnav import figures
 from potnav.jobs.arm import ARM_EXAMPLES, arm_cspace_run, arm_schemes
 from potnav.jobs.common import START_MARGIN, descent_paths, random_starts
 from potnav.jobs.compare import COMPARE_CONFIG, COMPARE_DESCENT, compare_kind, kappa_sweep
@@ -22,15 +20,21 @@ __all__ = ["demo", "DEMO_FIGURES"]
 DEMO_FIGURES = 11
 
 
-def demo(*, params: fields.FieldParams = fields.FieldParams(),
-         spec: fields.FieldSpec = fields.FieldSpec(), seed: int = 0, out_dir="figures",
-         say: Optional[Callable[[str], None]] = None) -> dict:
+def demo(
+    *,
+    params: fields.FieldParams = fields.FieldParams(),
+    spec: fields.FieldSpec = fields.FieldSpec(),
+    seed: int = 0,
+    out_dir="figures",
+    say: Callable[[str], None] | None = None,
+) -> dict:
     """The gallery: every world's field; u_trap's minimum and basins; corridor's
     oscillation; a sweep of narrow_gap; a timed plan; an executed escape from u_trap; the
     four field kinds side by side on u_trap and maze; the notes' 2-DOF arm in joint and task
     space; the C-space of a 2R arm with its spurious minimum; the kappa sweep on sphere_world.
     ``say(message)`` hears of each figure as it is done."""
     from potnav import envs
+
     say = say or (lambda message: None)
     with Output(out_dir) as out:
         files = []
@@ -41,22 +45,37 @@ def demo(*, params: fields.FieldParams = fields.FieldParams(),
         w = worlds.load("u_trap")
         f = fields.Field(w, params, spec)
         atlas = nav.find_minima(f, resolution=31)
-        paths = descent_paths(f, random_starts(w, 12, seed), nav.DescentParams(), nav.DescentConfig())
-        files += save_figure(figures.minima_figure(w, f, atlas, paths), out, "u_trap_minima", dpi=80)
+        paths = descent_paths(
+            f, random_starts(w, 12, seed), nav.DescentParams(), nav.DescentConfig()
+        )
+        files += save_figure(
+            figures.minima_figure(w, f, atlas, paths), out, "u_trap_minima", dpi=80
+        )
         say("u_trap's local minimum and basins")
 
         w = worlds.load("corridor")
         f = fields.Field(w, params, spec)
-        runs = [(step, nav.descend(f, (1.0, 5.3), nav.DescentParams(step_size=step)))
-                for step in (0.2, 0.01)]
-        files += save_figure(figures.oscillation_figure(w, f, runs), out, "corridor_oscillation",
-                             dpi=80)
+        runs = [
+            (step, nav.descend(f, (1.0, 5.3), nav.DescentParams(step_size=step)))
+            for step in (0.2, 0.01)
+        ]
+        files += save_figure(
+            figures.oscillation_figure(w, f, runs), out, "corridor_oscillation", dpi=80
+        )
         say("corridor's oscillation")
 
         w = worlds.load("narrow_gap")
-        res, shares = sweep_shares(w, fields.Field(w, params, spec), np.geomspace(0.005, 0.3, 8),
-                             np.linspace(0.1, 1.5, 8), 16, 1.0,
-                             nav.DescentConfig(safeguard=False, record_path=False), seed, None)
+        res, shares = sweep_shares(
+            w,
+            fields.Field(w, params, spec),
+            np.geomspace(0.005, 0.3, 8),
+            np.linspace(0.1, 1.5, 8),
+            16,
+            1.0,
+            nav.DescentConfig(safeguard=False, record_path=False),
+            seed,
+            None,
+        )
         files += save_figure(figures.sweep_figure(w, res, shares), out, "sweep_narrow_gap", dpi=80)
         say("a sweep of narrow_gap")
 
@@ -69,13 +88,19 @@ def demo(*, params: fields.FieldParams = fields.FieldParams(),
 
         w = worlds.load("u_trap")
         f = fields.Field(w, params, spec)
-        _, path, tr, summary = plan_and_time(w, f, nav.DescentParams(),
-                                     nav.DescentConfig(max_steps=20000, escapes=8), seed,
-                                     Timing(shortcut=0.05))
+        _, path, tr, summary = plan_and_time(
+            w,
+            f,
+            nav.DescentParams(),
+            nav.DescentConfig(max_steps=20000, escapes=8),
+            seed,
+            Timing(shortcut=0.05),
+        )
         ex = envs.execute(w, tr)
         trapped = np.asarray(nav.descend(f, w.start).final_position)  # plain descent's minimum
-        files += save_figure(figures.escape_figure(w, f, path, tr, ex, trapped, summary), out,
-                             "run_u_trap", dpi=80)
+        files += save_figure(
+            figures.escape_figure(w, f, path, tr, ex, trapped, summary), out, "run_u_trap", dpi=80
+        )
         say("an executed escape from u_trap")
 
         for name in ("u_trap", "maze"):
@@ -84,32 +109,46 @@ def demo(*, params: fields.FieldParams = fields.FieldParams(),
             reference = fields.wavefront(w, 0.05)
             drawn, rows = [], []
             for kind in ("khatib", "navigation", "harmonic", "wavefront"):
-                row, f, r = compare_kind(w, kind, None, None, pts, COMPARE_DESCENT,
-                                          COMPARE_CONFIG, 21, reference)
+                row, f, r = compare_kind(
+                    w, kind, None, None, pts, COMPARE_DESCENT, COMPARE_CONFIG, 21, reference
+                )
                 rows.append(row)
                 drawn.append((kind, f, r))
-            files += save_figure(figures.compare_figure(w, drawn, rows, 12), out,
-                                 f"compare_{name}", dpi=70)
+            files += save_figure(
+                figures.compare_figure(w, drawn, rows, 12), out, f"compare_{name}", dpi=70
+            )
             say(f"the four fields side by side on {name}")
 
-        from potnav import arms
-        from potnav import arm_figures
+        from potnav import arm_figures, arms
+
         a = arms.model("2r")
         lim = {"v_max": 10.0}
-        _, schemes, _, _ = arm_schemes(a, np.array(ARM_EXAMPLES["2r"][0]), np.array(ARM_EXAMPLES["2r"][1]),
-                                        "linear", lim, 5)
+        _, schemes, _, _ = arm_schemes(
+            a, np.array(ARM_EXAMPLES["2r"][0]), np.array(ARM_EXAMPLES["2r"][1]), "linear", lim, 5
+        )
         files += save_figure(arm_figures.arm_comparison_figure(a, schemes), out, "arm_2R", dpi=70)
         say("the notes' 2-DOF arm: joint space against task space")
 
         w, a, s0, fp = arms.arm_world("arm_post")
-        f, atlas, runs, _ = arm_cspace_run(w, a, [np.asarray(s0, float), np.array([0.0, -0.3])], fp, 31,
-                                            1.0, 2.0, None)
-        files += save_figure(arm_figures.arm_cspace_figure(w, a, f, atlas, runs, arms.cspace_grid(f, 121)), out,
-                             "cspace_arm_post", dpi=80)
+        f, atlas, runs, _ = arm_cspace_run(
+            w, a, [np.asarray(s0, float), np.array([0.0, -0.3])], fp, 31, 1.0, 2.0, None
+        )
+        files += save_figure(
+            arm_figures.arm_cspace_figure(w, a, f, atlas, runs, arms.cspace_grid(f, 121)),
+            out,
+            "cspace_arm_post",
+            dpi=80,
+        )
         say("the C-space of a 2R arm: a spurious minimum, and a descent that reaches")
 
         ks = kappa_sweep("sphere_world", resolution=21)
-        files += save_figure(figures.kappa_figure(ks, fields.navigation_function(
-            "sphere_world", kappa=ks["threshold"] or 8.0)), out, "kappa_sphere_world", dpi=80)
+        files += save_figure(
+            figures.kappa_figure(
+                ks, fields.navigation_function("sphere_world", kappa=ks["threshold"] or 8.0)
+            ),
+            out,
+            "kappa_sphere_world",
+            dpi=80,
+        )
         say(f"the kappa sweep on sphere_world (no spurious minimum from kappa = {ks['threshold']})")
     return {"files": files}

@@ -29,29 +29,50 @@ plan exceeds it counts no success.
 from __future__ import annotations
 
 import time
-from typing import Callable, Optional
+from collections.abc import Callable
 
 import numpy as np
 
-from potnav import fields
+from potnav import fields, figures, worlds
 from potnav import navigation as nav
-from potnav import worlds
-from potnav import figures
 from potnav.jobs.common import load_world, shortest_lengths, writing
 from potnav.jobs.compare import COMPARE_CONFIG, COMPARE_DESCENT
 from potnav.navigation.planning.trajopt import path_clearance
-from potnav.writers import save_figure, slug, write_csv, write_json
 from potnav.worlds.checks import ParameterError, integer, one_of, positive
+from potnav.writers import save_figure, slug, write_csv, write_json
 
-__all__ = ["PLANNERS", "JAX_PLANNERS", "COLUMNS", "compare_planners", "compare_worlds",
-           "RANDOM_WORLDS", "TIME_BUDGET", "smoothness"]
+__all__ = [
+    "PLANNERS",
+    "JAX_PLANNERS",
+    "COLUMNS",
+    "compare_planners",
+    "compare_worlds",
+    "RANDOM_WORLDS",
+    "TIME_BUDGET",
+    "smoothness",
+]
 
-JAX_PLANNERS = ("descent", "descent_escapes", "descent_navigation", "descent_harmonic",
-                "descent_wavefront", "chomp_line", "chomp_descent", "notes")
+JAX_PLANNERS = (
+    "descent",
+    "descent_escapes",
+    "descent_navigation",
+    "descent_harmonic",
+    "descent_wavefront",
+    "chomp_line",
+    "chomp_descent",
+    "notes",
+)
 PLANNERS = JAX_PLANNERS + tuple(nav.sampling.PLANNERS)
 #: The table's columns.
-COLUMNS = ["planner", "success_rate", "path_ratio", "min_clearance", "smoothness",
-           "plan_seconds", "compile_seconds"]
+COLUMNS = [
+    "planner",
+    "success_rate",
+    "path_ratio",
+    "min_clearance",
+    "smoothness",
+    "plan_seconds",
+    "compile_seconds",
+]
 #: The range of the time budget per plan, s.
 TIME_BUDGET = (1e-3, 3600.0)
 #: How many seeded random worlds ``--worlds all`` adds to the built-ins.
@@ -65,20 +86,33 @@ _ESCAPES = nav.DescentConfig(max_steps=20000, escapes=8)
 #: The other kinds' are :func:`potnav.jobs.compare.compare`'s: steps of 2 cm (their
 #: gradients differ in scale by orders of magnitude).
 _DESCENT, _PLAIN = COMPARE_DESCENT, COMPARE_CONFIG
-_FIELDS = {"descent": "khatib", "descent_escapes": "khatib", "descent_navigation": "navigation",
-           "descent_harmonic": "harmonic", "descent_wavefront": "wavefront"}
+_FIELDS = {
+    "descent": "khatib",
+    "descent_escapes": "khatib",
+    "descent_navigation": "navigation",
+    "descent_harmonic": "harmonic",
+    "descent_wavefront": "wavefront",
+}
 
 
 def smoothness(path, v_max: float = 0.5, a_max: float = 0.5) -> float:
     """The integral of squared acceleration (m²/s³) of ``path`` timed by the trapezoidal
     profile with blended corners."""
-    return nav.time_parameterise(np.asarray(path, float), v_max=v_max, a_max=a_max,
-                                 profile="trapezoidal", corners="blend").acceleration_integral()
+    return nav.time_parameterise(
+        np.asarray(path, float), v_max=v_max, a_max=a_max, profile="trapezoidal", corners="blend"
+    ).acceleration_integral()
 
 
 def _pairs(world, n, seed):
-    starts = worlds.sample_free(world, n, np.random.default_rng(seed), margin=0.05,
-                                include_start=True, away_from=world.goal, min_distance=1.0)
+    starts = worlds.sample_free(
+        world,
+        n,
+        np.random.default_rng(seed),
+        margin=0.05,
+        include_start=True,
+        away_from=world.goal,
+        min_distance=1.0,
+    )
     return starts
 
 
@@ -96,11 +130,16 @@ def _timed(fn):
 
 def _descent(world, planner, starts):
     f = fields.make_field(_FIELDS[planner], world)
-    params, config = ((_KHATIB, _ESCAPES) if planner == "descent_escapes" else
-                      (_KHATIB, _KHATIB_PLAIN) if planner == "descent" else (_DESCENT, _PLAIN))
+    params, config = (
+        (_KHATIB, _ESCAPES)
+        if planner == "descent_escapes"
+        else (_KHATIB, _KHATIB_PLAIN)
+        if planner == "descent"
+        else (_DESCENT, _PLAIN)
+    )
     import jax
-    r, secs, comp = _timed(lambda: nav.descend_batch(f, starts, params, config,
-                                                     jax.random.key(0)))
+
+    r, secs, comp = _timed(lambda: nav.descend_batch(f, starts, params, config, jax.random.key(0)))
     ok = np.asarray(r.status) == nav.Status.REACHED
     paths = [np.asarray(r.path[i])[: int(r.n_steps[i]) + 1] for i in range(len(starts))]
     return paths, ok, secs, comp
@@ -149,8 +188,9 @@ def _ompl(world, planner, starts, budget, seed):
         return None
     paths, ok, total = [], [], 0.0
     for i, s in enumerate(starts):
-        r = nav.sampling.plan(world, s, world.goal, planner=planner, time_budget=budget,
-                              seed=seed + i)
+        r = nav.sampling.plan(
+            world, s, world.goal, planner=planner, time_budget=budget, seed=seed + i
+        )
         total += r.planning_time
         paths.append(r.path)
         ok.append(r.solved and r.min_clearance > 0)
@@ -167,8 +207,12 @@ def _row(world, planner, starts, budget, seed, n_waypoints, reference):
     else:
         out = _ompl(world, planner, starts, budget, seed)
         if out is None:
-            return {"planner": planner, "missing": "ompl cannot be imported here",
-                    **{c: float("nan") for c in COLUMNS[1:]}, "succeeded": []}, []
+            return {
+                "planner": planner,
+                "missing": "ompl cannot be imported here",
+                **{c: float("nan") for c in COLUMNS[1:]},
+                "succeeded": [],
+            }, []
     paths, ok, secs, comp = out
     per_plan = secs / len(starts)
     if planner in JAX_PLANNERS and per_plan > budget:
@@ -188,40 +232,66 @@ def _row(world, planner, starts, budget, seed, n_waypoints, reference):
         shortest = shortest_lengths(reference, world, starts)
         ratio = np.asarray(lengths) / np.maximum(shortest[ok], 1e-9)
     nan = float("nan")
-    row = {"planner": planner, "success_rate": float(np.mean(ok)),
-           "path_ratio": float(ratio.mean()) if len(ratio) else nan,
-           "min_clearance": float(min(clear)) if clear else nan,
-           "smoothness": float(np.mean(smooth)) if smooth else nan,
-           "plan_seconds": per_plan, "compile_seconds": comp,
-           "succeeded": [bool(g) for g in ok]}
+    row = {
+        "planner": planner,
+        "success_rate": float(np.mean(ok)),
+        "path_ratio": float(ratio.mean()) if len(ratio) else nan,
+        "min_clearance": float(min(clear)) if clear else nan,
+        "smoothness": float(np.mean(smooth)) if smooth else nan,
+        "plan_seconds": per_plan,
+        "compile_seconds": comp,
+        "succeeded": [bool(g) for g in ok],
+    }
     return row, [(p, bool(g)) for p, g in zip(paths, ok)]
 
 
 def _failed_row(planner, n, why):
     """The row of a planner that could not run on the world: no success, and the reason."""
     nan = float("nan")
-    return {"planner": planner, "success_rate": 0.0, "path_ratio": nan, "min_clearance": nan,
-            "smoothness": nan, "plan_seconds": nan, "compile_seconds": nan,
-            "succeeded": [False] * n, "failed": why}
+    return {
+        "planner": planner,
+        "success_rate": 0.0,
+        "path_ratio": nan,
+        "min_clearance": nan,
+        "smoothness": nan,
+        "plan_seconds": nan,
+        "compile_seconds": nan,
+        "succeeded": [False] * n,
+        "failed": why,
+    }
 
 
 def _check(planners, pairs, time_budget, n_waypoints):
     planners = tuple(planners)
     if not planners:
-        raise ParameterError("compare_planners.planners must name at least one of "
-                             f"{PLANNERS}, got ()")
+        raise ParameterError(
+            f"compare_planners.planners must name at least one of {PLANNERS}, got ()"
+        )
     for p in planners:
         one_of("compare_planners", "planners", p, PLANNERS)
-    return (planners, integer("compare_planners", "pairs", pairs, 1, 10_000),
-            positive("compare_planners", "time_budget", time_budget, lo=TIME_BUDGET[0],
-                     hi=TIME_BUDGET[1]),
-            integer("compare_planners", "n_waypoints", n_waypoints, 1, 1000))
+    return (
+        planners,
+        integer("compare_planners", "pairs", pairs, 1, 10_000),
+        positive(
+            "compare_planners", "time_budget", time_budget, lo=TIME_BUDGET[0], hi=TIME_BUDGET[1]
+        ),
+        integer("compare_planners", "n_waypoints", n_waypoints, 1, 1000),
+    )
 
 
-def compare_planners(world, *, planners=PLANNERS, pairs: int = 16, seed: int = 0,
-                     time_budget: float = 1.0, n_waypoints: int = 48,
-                     reference_resolution: float = 0.02, out_dir=None, svg: bool = False,
-                     progress: Optional[Callable[[int, int], None]] = None) -> dict:
+def compare_planners(
+    world,
+    *,
+    planners=PLANNERS,
+    pairs: int = 16,
+    seed: int = 0,
+    time_budget: float = 1.0,
+    n_waypoints: int = 48,
+    reference_resolution: float = 0.02,
+    out_dir=None,
+    svg: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict:
     """Every planner of ``planners`` on ``world`` over ``pairs`` seeded start-goal pairs (see
     the module docstring); writes ``planners.csv``, ``planners.json`` and
     ``planners_<world>.png`` (every planner's paths: green collision-free to the goal, red
@@ -245,17 +315,26 @@ def compare_planners(world, *, planners=PLANNERS, pairs: int = 16, seed: int = 0
             drawn.append(paths)
             if progress is not None:
                 progress(i + 1, len(planners))
-        summary = {"world": world.name, "pairs": n, "seed": seed, "time_budget": budget,
-                   "n_waypoints": n_waypoints, "reference_resolution": reference_resolution,
-                   "starts": starts, "goal": world.goal, "planners": rows}
+        summary = {
+            "world": world.name,
+            "pairs": n,
+            "seed": seed,
+            "time_budget": budget,
+            "n_waypoints": n_waypoints,
+            "reference_resolution": reference_resolution,
+            "starts": starts,
+            "goal": world.goal,
+            "planners": rows,
+        }
         if unmeasured is not None:
             summary["no_shortest_path"] = unmeasured
         if not out:
             summary["files"] = []
             return summary
         files = [write_csv(out / "planners.csv", COLUMNS, [[r[c] for c in COLUMNS] for r in rows])]
-        files += save_figure(figures.planners_figure(world, rows, drawn), out,
-                             f"planners_{slug(world.name)}", svg)
+        files += save_figure(
+            figures.planners_figure(world, rows, drawn), out, f"planners_{slug(world.name)}", svg
+        )
         summary["files"] = files + [write_json(out / "planners.json", dict(summary, files=files))]
     return summary
 
@@ -267,10 +346,19 @@ def _all_worlds(n_random, seed):
     return out
 
 
-def compare_worlds(world_list=None, *, planners=PLANNERS, pairs: int = 4, seed: int = 0,
-                   time_budget: float = 1.0, n_waypoints: int = 48,
-                   reference_resolution: float = 0.05, n_random: int = RANDOM_WORLDS,
-                   out_dir=None, progress: Optional[Callable[[int, int], None]] = None) -> dict:
+def compare_worlds(
+    world_list=None,
+    *,
+    planners=PLANNERS,
+    pairs: int = 4,
+    seed: int = 0,
+    time_budget: float = 1.0,
+    n_waypoints: int = 48,
+    reference_resolution: float = 0.05,
+    n_random: int = RANDOM_WORLDS,
+    out_dir=None,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict:
     """:func:`compare_planners` on many worlds (default: every built-in and ``n_random``
     seeded random worlds of 12 boxes), summarised in one table: per planner its success
     rate over all pairs, and the means of the other columns over the worlds it succeeded
@@ -283,14 +371,23 @@ def compare_worlds(world_list=None, *, planners=PLANNERS, pairs: int = 4, seed: 
     seen = set()
     for w in world_list:
         if w.name in seen:
-            raise ParameterError(f"compare_worlds: world {w.name!r} is listed twice; each world "
-                                 "counts once in the table")
+            raise ParameterError(
+                f"compare_worlds: world {w.name!r} is listed twice; each world "
+                "counts once in the table"
+            )
         seen.add(w.name)
     planners, n, budget, n_waypoints = _check(planners, pairs, time_budget, n_waypoints)
     per_world = []
     for i, w in enumerate(world_list):
-        s = compare_planners(w, planners=planners, pairs=n, seed=seed, time_budget=budget,
-                             n_waypoints=n_waypoints, reference_resolution=reference_resolution)
+        s = compare_planners(
+            w,
+            planners=planners,
+            pairs=n,
+            seed=seed,
+            time_budget=budget,
+            n_waypoints=n_waypoints,
+            reference_resolution=reference_resolution,
+        )
         per_world.append({"world": w.name, "planners": s["planners"]})
         if progress is not None:
             progress(i + 1, len(world_list))
@@ -302,22 +399,36 @@ def compare_worlds(world_list=None, *, planners=PLANNERS, pairs: int = 4, seed: 
             v = np.array([r[c] for r in col], float)
             v = v[np.isfinite(v)]
             return float(v.mean()) if len(v) else float("nan")
-        rows.append({"planner": p, "success_rate": mean("success_rate"),
-                     "path_ratio": mean("path_ratio"),
-                     "min_clearance": float(np.nanmin([r["min_clearance"] for r in col]))
-                     if any(np.isfinite(r["min_clearance"]) for r in col) else float("nan"),
-                     "smoothness": mean("smoothness"), "plan_seconds": mean("plan_seconds"),
-                     "compile_seconds": mean("compile_seconds"),
-                     "worlds_solved": int(sum(r["success_rate"] > 0 for r in col))})
-    summary = {"worlds": [w.name for w in world_list], "pairs": n, "seed": seed,
-               "time_budget": budget, "planners": rows, "per_world": per_world}
+
+        rows.append(
+            {
+                "planner": p,
+                "success_rate": mean("success_rate"),
+                "path_ratio": mean("path_ratio"),
+                "min_clearance": float(np.nanmin([r["min_clearance"] for r in col]))
+                if any(np.isfinite(r["min_clearance"]) for r in col)
+                else float("nan"),
+                "smoothness": mean("smoothness"),
+                "plan_seconds": mean("plan_seconds"),
+                "compile_seconds": mean("compile_seconds"),
+                "worlds_solved": int(sum(r["success_rate"] > 0 for r in col)),
+            }
+        )
+    summary = {
+        "worlds": [w.name for w in world_list],
+        "pairs": n,
+        "seed": seed,
+        "time_budget": budget,
+        "planners": rows,
+        "per_world": per_world,
+    }
     with writing(out_dir) as out:
         if not out:
             summary["files"] = []
             return summary
         cols = COLUMNS + ["worlds_solved"]
         files = [write_csv(out / "planners_all.csv", cols, [[r[c] for c in cols] for r in rows])]
-        summary["files"] = files + [write_json(out / "planners_all.json",
-                                               dict(summary, files=files))]
+        summary["files"] = files + [
+            write_json(out / "planners_all.json", dict(summary, files=files))
+        ]
     return summary
-
