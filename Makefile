@@ -20,8 +20,8 @@ test: $(STAMP)
 
 # Lint and format (ruff; the rules are in pyproject.toml), then types (mypy).
 lint: $(STAMP)
-	$(VENV)/bin/ruff check .
-	$(VENV)/bin/ruff format --check .
+	$(PY) -m ruff check .
+	$(PY) -m ruff format --check .
 	PY=$(PY) .ci/typecheck
 
 typecheck: $(STAMP)
