@@ -102,6 +102,48 @@ def chunk_members(config: DescentConfig, budget_bytes: int = 1 << 30) -> int:
     return int(max(256, min(65536, budget_bytes // per_member)))
 
 
+def _swept_values(field, values):
+    """The field's swept parameter (``None`` for a field without one) and its values
+    ``[I]``, checked (``[nan]`` without a parameter)."""
+    swept = getattr(field, "swept", None)
+    if swept is None:
+        if values is not None:
+            fail(
+                "sweep",
+                "values",
+                f"None: a {getattr(field, 'kind', 'grid')} field has no parameter to sweep",
+                values,
+            )
+        rho0 = np.full(1, np.nan)
+    else:
+        if values is None:
+            fail("sweep", "values", f"values of {swept}", values)
+        rho0 = positive("sweep", "values", values, array=True).reshape(-1)
+        if swept == "rho0":
+            rho_min = np.asarray(field.params.rho_min, float)
+            if np.any(rho0 <= rho_min):
+                fail("sweep", "values", f"above rho_min = {float(rho_min):g} m", values)
+    return swept, rho0
+
+
+def _chunk_size(config, budget_bytes, chunk_size, total, checkpoint) -> int:
+    """Members per compiled call: ``chunk_size``, or what ``budget_bytes`` holds, smaller
+    with a checkpoint or several processes, then evened out over the chunks."""
+    if chunk_size is not None:
+        integer("sweep", "chunk_size", chunk_size, 1)
+    size = min(chunk_size or chunk_members(config, budget_bytes), total)
+    if chunk_size is None:
+        if checkpoint is not None:
+            # Chunks small enough that a kill loses little; not by the process count, so
+            # that the sweep resumes on any number of processes.
+            size = min(size, max(CHUNK_MIN, -(-total // CHECKPOINT_CHUNKS)))
+        elif jax.process_count() > 1:
+            per = CHUNKS_PER_PROCESS * jax.process_count()
+            size = min(size, max(CHUNK_MIN, -(-total // per)))
+        size = -(-total // -(-total // size))  # equal chunks: the last one wastes least
+    return size
+
+
 def _run_chunks(
     field,
     swept,
@@ -209,24 +251,7 @@ def sweep(
       [[1.0, 0.0]]
     """
     steps = positive("sweep", "step_sizes", step_sizes, array=True).reshape(-1)
-    swept = getattr(field, "swept", None)
-    if swept is None:
-        if values is not None:
-            fail(
-                "sweep",
-                "values",
-                f"None: a {getattr(field, 'kind', 'grid')} field has no parameter to sweep",
-                values,
-            )
-        rho0 = np.full(1, np.nan)
-    else:
-        if values is None:
-            fail("sweep", "values", f"values of {swept}", values)
-        rho0 = positive("sweep", "values", values, array=True).reshape(-1)
-        if swept == "rho0":
-            rho_min = np.asarray(field.params.rho_min, float)
-            if np.any(rho0 <= rho_min):
-                fail("sweep", "values", f"above rho_min = {float(rho_min):g} m", values)
+    swept, rho0 = _swept_values(field, values)
     starts, dtype = prepare(field, starts, params, config)
     check_representable("sweep", "step_sizes", steps, dtype)
     if swept is not None:
@@ -241,18 +266,7 @@ def sweep(
     check_memory(64 * total, f"sweep: {S} step sizes x {I} {axis} x {N} starts = {total} runs")
     if config.record_path:  # a sweep returns no paths: keeping them would only cost memory
         config = dataclasses.replace(config, record_path=False)
-    if chunk_size is not None:
-        integer("sweep", "chunk_size", chunk_size, 1)
-    size = min(chunk_size or chunk_members(config, budget_bytes), total)
-    if chunk_size is None:
-        if checkpoint is not None:
-            # Chunks small enough that a kill loses little; not by the process count, so
-            # that the sweep resumes on any number of processes.
-            size = min(size, max(CHUNK_MIN, -(-total // CHECKPOINT_CHUNKS)))
-        elif jax.process_count() > 1:
-            per = CHUNKS_PER_PROCESS * jax.process_count()
-            size = min(size, max(CHUNK_MIN, -(-total // per)))
-        size = -(-total // -(-total // size))  # equal chunks: the last one wastes least
+    size = _chunk_size(config, budget_bytes, chunk_size, total, checkpoint)
     m = np.arange(total)
     member_step = steps[m // (I * N)]
     member_rho0 = rho0[(m // N) % I]

@@ -394,39 +394,10 @@ def time_parameterise(
     a = np.broadcast_to(check_positive("time_parameterise", "a_max", a_max), (n_axes,)).astype(
         float
     )
-    j = None
-    if profile == "scurve":
-        if j_max is None:
-            raise ParameterError("time_parameterise: the scurve profile needs j_max")
-        j = float(np.min(check_positive("time_parameterise", "j_max", j_max)))
-    elif j_max is not None:
-        raise ParameterError(
-            f"time_parameterise: j_max is enforced by the scurve profile only; "
-            f"profile {profile!r} does not limit the jerk, so the limit would "
-            "not hold: leave j_max out or use scurve"
-        )
-    if profile == "topp":
-        if corners is not None:
-            raise ParameterError(
-                "time_parameterise: corners is for the arc-length profiles; topp "
-                "shapes its corners itself (the PCHIP curve)"
-            )
-    else:
-        corners = "blend" if corners is None else corners
-        one_of("time_parameterise", "corners", corners, CORNERS)
-        corner_angle = float(positive("time_parameterise", "corner_angle", corner_angle, zero=True))
+    j, corners, corner_angle = _profile_options(profile, j_max, corners, corner_angle)
     if world is not None and n_axes != 2:
         raise ParameterError("time_parameterise: a world goes with 2-D paths")
-    pts = _dedupe(path)
-    if simplify is not None:
-        pts = simplify_path(pts, simplify, world)
-    if shortcut is not None:
-        if world is None:
-            raise ParameterError("time_parameterise: shortcut needs the world")
-        margin = float(check_finite("time_parameterise", "shortcut", shortcut))
-        pts = shortcut_path(pts, world, margin)
-        if profile == "topp" and margin > 0:
-            pts = _resample(pts, min(margin, 0.25))
+    pts = _path_to_time(path, simplify, shortcut, world, profile)
     info = {"path": pts, "profile": profile}
     if profile != "topp":
         info.update(corners=corners)
@@ -459,6 +430,49 @@ def time_parameterise(
             )
         tr.info.update(clearance=clearance, clear=True)
     return tr
+
+
+def _profile_options(profile, j_max, corners, corner_angle):
+    """The jerk limit (scurve's only), the corner mode and angle (the arc-length
+    profiles' only) of ``profile``, checked: ``(j, corners, corner_angle)``."""
+    j = None
+    if profile == "scurve":
+        if j_max is None:
+            raise ParameterError("time_parameterise: the scurve profile needs j_max")
+        j = float(np.min(check_positive("time_parameterise", "j_max", j_max)))
+    elif j_max is not None:
+        raise ParameterError(
+            f"time_parameterise: j_max is enforced by the scurve profile only; "
+            f"profile {profile!r} does not limit the jerk, so the limit would "
+            "not hold: leave j_max out or use scurve"
+        )
+    if profile == "topp":
+        if corners is not None:
+            raise ParameterError(
+                "time_parameterise: corners is for the arc-length profiles; topp "
+                "shapes its corners itself (the PCHIP curve)"
+            )
+    else:
+        corners = "blend" if corners is None else corners
+        one_of("time_parameterise", "corners", corners, CORNERS)
+        corner_angle = float(positive("time_parameterise", "corner_angle", corner_angle, zero=True))
+    return j, corners, corner_angle
+
+
+def _path_to_time(path, simplify, shortcut, world, profile):
+    """The polyline that gets timed: ``path`` without repeated points, simplified and
+    shortcut as asked (keeping clear of ``world``)."""
+    pts = _dedupe(path)
+    if simplify is not None:
+        pts = simplify_path(pts, simplify, world)
+    if shortcut is not None:
+        if world is None:
+            raise ParameterError("time_parameterise: shortcut needs the world")
+        margin = float(check_finite("time_parameterise", "shortcut", shortcut))
+        pts = shortcut_path(pts, world, margin)
+        if profile == "topp" and margin > 0:
+            pts = _resample(pts, min(margin, 0.25))
+    return pts
 
 
 def _within_range(tr, length):
