@@ -14,14 +14,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 #: The layers from the bottom up; each may import only those before it (and itself).
 LAYERS = ("worlds", "fields", "navigation", "arms", "envs", "potnav")
-FOLDERS = {
-    "worlds": "worlds",
-    "fields": "fields",
-    "navigation": "navigation",
-    "arms": "arms",
-    "envs": "envs",
-    "potnav": "potnav",
-}
 OTHER_TREES = ("tests", "benchmarks", "examples")
 
 
@@ -36,7 +28,7 @@ def _sources():
     """``{module name: (path, tree)}`` of every module of the library."""
     out = {}
     for layer in LAYERS:
-        for path in sorted((ROOT / FOLDERS[layer]).rglob("*.py")):
+        for path in sorted((ROOT / layer).rglob("*.py")):
             out[_module_name(path)] = (path, ast.parse(path.read_text(), str(path)))
     return out
 
@@ -151,19 +143,17 @@ def test_no_import_circles():
 
 
 def _private_uses(path: Path, tree: ast.AST, module: str):
-    bound = {}  # local name -> library module it stands for
+    bound = set()  # the local names that stand for a library module
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             for a in node.names:
                 if a.name.startswith("potnav"):
-                    bound[a.asname or a.name.split(".")[0]] = (
-                        a.asname and a.name or a.name.split(".")[0]
-                    )
+                    bound.add(a.asname or a.name.split(".")[0])
         elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("potnav"):
             for a in node.names:
                 full = f"{node.module}.{a.name}"
                 if full in SOURCES:
-                    bound[a.asname or a.name] = full
+                    bound.add(a.asname or a.name)
                 elif a.name.startswith("_") and node.module != module:
                     yield node.lineno, f"from {node.module} import {a.name}"
     for node in ast.walk(tree):
@@ -199,8 +189,8 @@ def test_the_wheel_installs_potnav_alone(tmp_path):
         shutil.copy(ROOT / name, src / name)
     for layer in LAYERS:
         shutil.copytree(
-            ROOT / FOLDERS[layer],
-            src / FOLDERS[layer],
+            ROOT / layer,
+            src / layer,
             ignore=shutil.ignore_patterns("__pycache__"),
         )
     done = subprocess.run(

@@ -83,9 +83,8 @@ RANDOM_WORLDS = 20
 _KHATIB = nav.DescentParams()
 _KHATIB_PLAIN = nav.DescentConfig(max_steps=20000)
 _ESCAPES = nav.DescentConfig(max_steps=20000, escapes=8)
-#: The other kinds' are :func:`potnav.jobs.compare.compare`'s: steps of 2 cm (their
-#: gradients differ in scale by orders of magnitude).
-_DESCENT, _PLAIN = COMPARE_DESCENT, COMPARE_CONFIG
+#: The other kinds' are :func:`potnav.jobs.compare.compare`'s (COMPARE_DESCENT and
+#: COMPARE_CONFIG): steps of 2 cm (their gradients differ in scale by orders of magnitude).
 _FIELDS = {
     "descent": "khatib",
     "descent_escapes": "khatib",
@@ -135,7 +134,7 @@ def _descent(world, planner, starts):
         if planner == "descent_escapes"
         else (_KHATIB, _KHATIB_PLAIN)
         if planner == "descent"
-        else (_DESCENT, _PLAIN)
+        else (COMPARE_DESCENT, COMPARE_CONFIG)
     )
     import jax
 
@@ -164,7 +163,7 @@ def _chomp(world, planner, starts, n_waypoints):
 
 def _notes(world, starts, n_waypoints):
     wf = fields.make_field("wavefront", world)
-    r = nav.descend_batch(wf, starts, _DESCENT, _PLAIN)
+    r = nav.descend_batch(wf, starts, COMPARE_DESCENT, COMPARE_CONFIG)
     paths, ok, total, first = [], [], 0.0, None
     for i in range(len(starts)):
         p = np.asarray(r.path[i])[: int(r.n_steps[i]) + 1]
