@@ -1,11 +1,14 @@
 """Settings of a test run, shared by every process it starts.
 
-Most of the suite's time is XLA compiling descents, and the same programs are compiled by
-both xdist workers and again by the CLI subprocesses the tests start. One persistent JAX
-compilation cache per run, in a temporary directory that the run removes at its end, lets
-each program compile once per run. A cache hit loads the same executable, so no result
-depends on it; a fresh clone starts cold, as CI does. ``JAX_COMPILATION_CACHE_DIR`` set by
-the caller is left alone (and kept).
+Most of the suite's time is XLA compiling, and the same programs are compiled by both xdist
+workers, by the CLI subprocesses the tests start and by the next run. JAX's persistent
+compilation cache, kept between runs in the project's ignored ``.pytest_cache/jax``, lets
+each program compile once: every program is kept (no minimum compile time), up to
+:data:`CACHE_BYTES` (least recently used first out). A cache hit loads the very executable
+that was compiled, so no result depends on it; its key is JAX's hash of the program, the
+compile options, the JAX and jaxlib versions, the XLA flags and the device, so a new JAX or
+new flags miss. A fresh clone starts cold, as CI does; ``make clean`` (or deleting the
+folder) empties it. ``JAX_COMPILATION_CACHE_DIR`` set by the caller is used instead.
 
 The layers' folders sit at the repository's top level but install as ``potnav.fields``,
 ``potnav.envs`` and so on; their doctests are imported under those names, so that a
@@ -16,8 +19,6 @@ from __future__ import annotations
 
 import importlib
 import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -26,16 +27,16 @@ from _pytest.doctest import DoctestModule
 _ROOT = Path(__file__).parent
 _LAYERS = ("worlds", "fields", "navigation", "arms", "envs")
 
-_OWNED = None
+#: The most the suite's compilation cache keeps, bytes.
+CACHE_BYTES = 2 << 30
+
 if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
     # Set before anything imports JAX; the workers and subprocesses inherit it.
-    _OWNED = tempfile.mkdtemp(prefix="potnav-jax-cache-")
-    os.environ["JAX_COMPILATION_CACHE_DIR"] = _OWNED
-
-
-def pytest_unconfigure(config):
-    if _OWNED is not None and os.environ.get("JAX_COMPILATION_CACHE_DIR") == _OWNED:
-        shutil.rmtree(_OWNED, ignore_errors=True)
+    _cache = _ROOT / ".pytest_cache" / "jax"
+    _cache.mkdir(parents=True, exist_ok=True)
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = str(_cache)
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
+os.environ.setdefault("JAX_COMPILATION_CACHE_MAX_SIZE", str(CACHE_BYTES))
 
 
 class _InstalledDoctestModule(DoctestModule):

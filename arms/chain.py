@@ -29,12 +29,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from potnav.arms.names import MODEL_NAMES, TASKS
 from potnav.worlds.checks import ParameterError, fail, finite, positive
 
 __all__ = [
     "Link",
     "Arm",
-    "TASKS",
     "planar_2r",
     "lab_arm",
     "puma560",
@@ -46,9 +46,6 @@ __all__ = [
     "jacobian",
     "check_q",
 ]
-
-#: The task spaces: what inverse kinematics matches and what the Jacobian's rows are.
-TASKS = ("xy", "xyz", "pose")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -403,7 +400,7 @@ def puma560() -> Arm:
 
 
 #: The shipped models by name (each call builds a new :class:`Arm`).
-MODELS = {"2r": planar_2r, "lab": lab_arm, "puma560": puma560}
+MODELS = dict(zip(MODEL_NAMES, (planar_2r, lab_arm, puma560)))
 
 
 def model(name: str) -> Arm:

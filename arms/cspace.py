@@ -49,9 +49,10 @@ import numpy as np
 from potnav import worlds
 from potnav.arms.chain import Arm, check_q, planar_2r
 from potnav.arms.ik import IKStatus, inverse_kinematics
+from potnav.arms.names import ARM_WORLDS
 from potnav.fields.compiled import compile_world
 from potnav.fields.distance import segment_obstacle_distance, signed_distance
-from potnav.fields.potentials import FieldParams, FieldSpec
+from potnav.fields.params import FieldParams, FieldSpec
 from potnav.fields.potentials import value_xy as workspace_value
 from potnav.fields.protocol import FieldBase, forward_gradient
 from potnav.worlds.checks import ParameterError, fail, integer, positive
@@ -62,7 +63,6 @@ __all__ = [
     "arm_field",
     "arm_world",
     "cspace_grid",
-    "ARM_WORLDS",
     "SEGMENT_SAMPLES",
 ]
 
@@ -361,10 +361,6 @@ def cspace_grid(field: ArmField, resolution: int) -> dict:
     u = np.asarray(field.potential(q)).reshape(qq.shape[:2])
     free = np.asarray(field.arm_clearance(q)).reshape(qq.shape[:2]) > 0
     return {"theta1": t1, "theta2": t2, "potential": u, "free": free}
-
-
-#: Arm worlds by name: a polygon world and the arm, start and settings that go with it.
-ARM_WORLDS = ("arm_post",)
 
 
 def arm_world(name: str = "arm_post"):

@@ -23,6 +23,7 @@ import math
 import numpy as np
 from scipy.interpolate import PPoly
 
+from potnav.arms.names import JOINT_PROFILES
 from potnav.navigation.timing import (
     Trajectory,
     cubic,
@@ -37,9 +38,7 @@ from potnav.navigation.timing.topp import stretch
 from potnav.navigation.timing.trajectory import check_finite, check_positive, merge_axes
 from potnav.worlds.checks import ParameterError, boolean, one_of
 
-__all__ = ["JOINT_PROFILES", "joint_trajectory", "profile_time"]
-
-JOINT_PROFILES = ("linear", "cubic", "quintic", "trapezoidal", "scurve")
+__all__ = ["joint_trajectory", "profile_time"]
 
 #: Peak |velocity| and |acceleration| of a rest-to-rest polynomial over Δ in T, as
 #: (k_v, k_a) with v = k_v Δ / T and a = k_a Δ / T².

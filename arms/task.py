@@ -40,7 +40,8 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from potnav.arms.chain import Arm, check_q, end_pose, jacobian
 from potnav.arms.ik import ANGLE_ROUNDING, IKStatus, inverse_kinematics
-from potnav.arms.joint import JOINT_PROFILES, joint_trajectory
+from potnav.arms.joint import joint_trajectory
+from potnav.arms.names import JOINT_PROFILES
 from potnav.navigation.timing import VIA_METHODS, Trajectory, concatenate, via_points
 from potnav.navigation.timing.trajectory import check_finite, check_positive
 from potnav.worlds.checks import ParameterError, fail, integer, one_of, positive

@@ -175,7 +175,7 @@ def main():
 
     # 4. A Python loop over single jitted descents.
     single = q[:64]
-    nav.descend(field, single[0]).status.block_until_ready()
+    nav.descend(field, single[0])  # (compiles; results are NumPy, already computed)
     t_loop, outs = timed(lambda: [nav.descend(field, s).n_steps for s in single])
     steps_loop = int(sum(int(n) for n in outs))
 

@@ -7,101 +7,56 @@ wavefront grid fields.
 >>> g = field.gradient([[2.0, 5.0], [3.0, 5.0]])
 >>> g.shape
 (2, 2)
+
+Names load from their modules on first use: ``from potnav import fields`` loads no JAX
+until a name that needs it is used (:mod:`fields.params` and :mod:`fields.forms` need none).
 """
 
-from potnav.fields.compiled import PAD_DISTANCE, CompiledWorld, compile_world, compile_worlds
-from potnav.fields.forms import (
-    ATTRACTIVE_FORMS,
-    REPULSIVE_FORMS,
-    SCALAR,
-    Repulsive,
-    attractive_form,
-    khatib_kernel,
-    repulsive_form,
-    safe_norm,
-)
-from potnav.fields.grid import PotentialGrid, potential_grid
-from potnav.fields.grid_fields import (
-    DEFAULT_RESOLUTION,
-    GRID_KINDS,
-    Grid,
-    GridField,
-    GridParams,
-    GridSpec,
-    harmonic,
-    wavefront,
-)
-from potnav.fields.kinds import KINDS, make_field
-from potnav.fields.memory import check_memory, memory_budget
-from potnav.fields.navigation import (
-    NavigationFunction,
-    NavigationParams,
-    NavigationSpec,
-    navigation_function,
-)
-from potnav.fields.potentials import (
-    PARTS,
-    Field,
-    FieldParams,
-    FieldSpec,
-    attractive,
-    clearance,
-    evaluate_xy,
-    gradient,
-    gradient_xy,
-    potential,
-    potential_xy,
-    repulsive,
-    value_and_gradient_xy,
-    value_xy,
-)
-from potnav.fields.protocol import FieldBase, is_field
+from potnav.worlds.lazy import lazy_names
 
-__all__ = [
-    "CompiledWorld",
-    "compile_world",
-    "compile_worlds",
-    "PAD_DISTANCE",
-    "FieldParams",
-    "FieldSpec",
-    "Field",
-    "PARTS",
-    "ATTRACTIVE_FORMS",
-    "REPULSIVE_FORMS",
-    "potential",
-    "gradient",
-    "evaluate_xy",
-    "potential_xy",
-    "gradient_xy",
-    "value_and_gradient_xy",
-    "value_xy",
-    "attractive",
-    "repulsive",
-    "clearance",
-    "attractive_form",
-    "repulsive_form",
-    "Repulsive",
-    "khatib_kernel",
-    "safe_norm",
-    "SCALAR",
-    "potential_grid",
-    "PotentialGrid",
-    "memory_budget",
-    "check_memory",
-    "FieldBase",
-    "is_field",
-    "KINDS",
-    "make_field",
-    "NavigationFunction",
-    "NavigationParams",
-    "NavigationSpec",
-    "navigation_function",
-    "Grid",
-    "GridField",
-    "GridParams",
-    "GridSpec",
-    "harmonic",
-    "wavefront",
-    "GRID_KINDS",
-    "DEFAULT_RESOLUTION",
-]
+__getattr__, __dir__, __all__ = lazy_names(
+    __name__,
+    {
+        "compiled": ("CompiledWorld", "compile_world", "compile_worlds", "PAD_DISTANCE"),
+        "params": (
+            "FieldParams",
+            "FieldSpec",
+            "PARTS",
+            "NavigationParams",
+            "KINDS",
+            "GRID_KINDS",
+            "DEFAULT_RESOLUTION",
+        ),
+        "potentials": (
+            "Field",
+            "potential",
+            "gradient",
+            "evaluate_xy",
+            "potential_xy",
+            "gradient_xy",
+            "value_and_gradient_xy",
+            "value_xy",
+            "attractive",
+            "repulsive",
+            "clearance",
+        ),
+        "forms": (
+            "ATTRACTIVE_FORMS",
+            "REPULSIVE_FORMS",
+            "attractive_form",
+            "repulsive_form",
+            "Repulsive",
+            "khatib_kernel",
+            "safe_norm",
+            "SCALAR",
+        ),
+        "grid": ("potential_grid", "PotentialGrid"),
+        "memory": ("memory_budget", "check_memory"),
+        "protocol": ("FieldBase", "is_field"),
+        "kinds": ("make_field",),
+        "navigation": ("NavigationFunction", "NavigationSpec", "navigation_function"),
+        "grid_fields": ("Grid", "GridField", "GridParams", "GridSpec", "harmonic", "wavefront"),
+        "buckets": ("bucket",),
+    },
+    globals(),
+)

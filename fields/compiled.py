@@ -6,6 +6,8 @@ Notation and shapes (P polygons, M edges per polygon after padding, C circles):
   holes) of each polygon. Shorter polygons are padded with degenerate edges that repeat one
   of their own vertices: such an edge is never nearer than the real boundary and never
   crosses a ray, so padding contributes exactly nothing, with no mask in the inner loop.
+  P, M and C are rounded up to buckets (:func:`fields.buckets.bucket`; M at least
+  :data:`EDGES_MIN`), so that worlds of nearby sizes share one compiled program.
 * ``poly_mask``: ``[P]``, False for padded polygons (whose edges sit far away).
 * ``circle_center`` ``[C, 2]``, ``circle_radius`` ``[C]``, ``circle_mask`` ``[C]``.
 * ``bounds`` ``[4]`` (xmin, ymin, xmax, ymax), ``start``, ``goal`` ``[2]``, ``robot_radius``
@@ -27,9 +29,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from potnav import worlds
+from potnav.fields.buckets import bucket
 from potnav.worlds.checks import ParameterError
 
-__all__ = ["CompiledWorld", "compile_world", "compile_worlds", "PAD_DISTANCE"]
+__all__ = ["CompiledWorld", "compile_world", "compile_worlds", "PAD_DISTANCE", "EDGES_MIN"]
+
+#: The fewest edge slots per polygon: a box's four.
+EDGES_MIN = 4
 
 #: Where padded polygons and circles sit, metres from the origin: far beyond any influence
 #: distance, yet small enough that squares of it stay finite in float32.
@@ -70,7 +76,7 @@ def _sizes(world: worlds.World) -> tuple[int, int, int]:
 def _as_numpy(world: worlds.World, n_polygons: int, n_edges: int, n_circles: int):
     polys = [o.shape for o in world.obstacles if not o.is_circle]
     circles = [o.shape for o in world.obstacles if o.is_circle]
-    P, M, C = max(n_polygons, 1), max(n_edges, 1), max(n_circles, 1)
+    P, M, C = bucket(n_polygons), bucket(n_edges, EDGES_MIN), bucket(n_circles)
     # Padded polygons: one degenerate edge far away, repeated.
     a = np.full((P, M, 2), PAD_DISTANCE)
     b = np.full((P, M, 2), PAD_DISTANCE)
@@ -112,7 +118,7 @@ def _to_jax(arrays: dict, dtype) -> CompiledWorld:
     dtype = dtype or jnp.result_type(float)
     return CompiledWorld(
         **{
-            k: jnp.asarray(v) if v.dtype == bool else jnp.asarray(v, dtype)
+            k: jax.device_put(v if v.dtype == bool else np.asarray(v, dtype))  # (no compile)
             for k, v in arrays.items()
         }
     )
@@ -131,7 +137,8 @@ def compile_world(
     Args:
       world: a :class:`worlds.World`, or anything :func:`worlds.load` takes (a name, a path).
         A :class:`CompiledWorld` is returned as it is.
-      n_polygons, n_edges, n_circles: pad to at least these sizes (to stack worlds).
+      n_polygons, n_edges, n_circles: pad to at least these sizes (to stack worlds); the
+        sizes are then rounded up to their buckets.
       dtype: float dtype of the arrays; default float32, or float64 under ``jax_enable_x64``.
 
     Returns:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import jax.numpy as jnp
 import numpy as np
 
 from potnav.fields.compiled import CompiledWorld, compile_world
@@ -68,7 +67,6 @@ def potential_grid(
         16 * len(x) * len(y) * (cw.n_polygons + cw.n_circles + 4) * cw.bounds.dtype.itemsize,
         f"potential_grid: a grid of {len(x)} x {len(y)} points (resolution = {resolution})",
     )
-    q = jnp.stack(jnp.meshgrid(jnp.asarray(x), jnp.asarray(y)), axis=-1).astype(cw.bounds.dtype)
-    value, grad = field.value_and_gradient_xy(jnp.moveaxis(q, -1, 0), part)
-    grad = jnp.moveaxis(grad, 0, -1)
-    return PotentialGrid(x, y, np.asarray(value), np.asarray(grad))
+    qxy = np.stack(np.meshgrid(x, y)).astype(cw.bounds.dtype)  # (on the host: no compile)
+    value, grad = field.value_and_gradient_xy(qxy, part)
+    return PotentialGrid(x, y, np.asarray(value), np.moveaxis(np.asarray(grad), 0, -1))

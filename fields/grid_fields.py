@@ -60,6 +60,7 @@ import scipy.sparse.linalg
 from potnav.fields.compiled import CompiledWorld, compile_world
 from potnav.fields.distance import clearance_jit, segment_clearance_jit
 from potnav.fields.memory import check_memory
+from potnav.fields.params import DEFAULT_RESOLUTION
 from potnav.fields.protocol import FieldBase
 from potnav.worlds.checks import fail, positive
 
@@ -70,15 +71,9 @@ __all__ = [
     "GridField",
     "harmonic",
     "wavefront",
-    "GRID_KINDS",
-    "DEFAULT_RESOLUTION",
     "wavefront_offsets",
 ]
 
-#: Grid spacing of a grid field by default, metres.
-DEFAULT_RESOLUTION = 0.05
-#: The grid kinds.
-GRID_KINDS = ("harmonic", "wavefront")
 #: Relative residual of the harmonic solve above which a node counts as unresolved (flat).
 FLAT_RESIDUAL = 1e-6
 

@@ -10,16 +10,20 @@
 
 from __future__ import annotations
 
-from potnav.fields.grid_fields import DEFAULT_RESOLUTION, harmonic, wavefront
-from potnav.fields.navigation import NavigationParams, navigation_function
-from potnav.fields.potentials import Field, FieldParams, FieldSpec
+from potnav.fields.grid_fields import harmonic, wavefront
+from potnav.fields.navigation import navigation_function
+from potnav.fields.params import (
+    DEFAULT_RESOLUTION,
+    KINDS,
+    FieldParams,
+    FieldSpec,
+    NavigationParams,
+)
+from potnav.fields.potentials import Field
 from potnav.worlds.checks import fail, one_of
 
-__all__ = ["KINDS", "make_field"]
+__all__ = ["make_field"]
 
-#: The field kinds: the additive field with Khatib's or Ge and Cui's repulsion, the
-#: navigation function, and the two grid fields.
-KINDS = ("khatib", "gnron", "navigation", "harmonic", "wavefront")
 
 #: The options each kind takes (beyond the world).
 OPTIONS = {

@@ -69,7 +69,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import os
-from typing import Any, NamedTuple
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -84,37 +84,11 @@ from potnav.fields.distance import (
     obstacle_sum,
     wall_clearances,
 )
+from potnav.fields.params import NavigationParams
 from potnav.fields.protocol import FieldBase
 from potnav.worlds.checks import positive
 
-__all__ = ["NavigationParams", "NavigationSpec", "NavigationFunction", "navigation_function"]
-
-
-class NavigationParams(NamedTuple):
-    """The numbers of a navigation function, traced (a sweep runs over ``kappa``).
-
-    Attributes:
-      kappa: the exponent :math:`\\kappa` (> 0): larger removes spurious minima of a sphere
-        world, at the price of a flatter :math:`\\varphi`; above about
-        :math:`d / (2\\rho_{min})` (``d`` the distance from the goal to an obstacle's far
-        side) descents stall against that obstacle (see the module docstring).
-      rho_min: clearance below which each obstacle function continues along its tangent,
-        metres.
-    """
-
-    kappa: Any = 4.0
-    rho_min: Any = 0.01
-
-    def validate(self, dtype=None) -> NavigationParams:
-        from potnav.fields.potentials import check_representable
-
-        for name, v in self._asdict().items():
-            if isinstance(v, jax.core.Tracer):
-                return self
-            check_representable(
-                "NavigationParams", name, positive("NavigationParams", name, v, array=True), dtype
-            )
-        return self
+__all__ = ["NavigationSpec", "NavigationFunction", "navigation_function"]
 
 
 @dataclasses.dataclass(frozen=True)

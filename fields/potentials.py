@@ -36,11 +36,10 @@ from __future__ import annotations
 import dataclasses
 import functools
 import os
-from typing import Any, NamedTuple
+from typing import Any
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from potnav import worlds
 from potnav.fields.compiled import CompiledWorld, compile_world
@@ -53,12 +52,11 @@ from potnav.fields.distance import (
     workspace_distance,
 )
 from potnav.fields.forms import ATTRACTIVE_FORMS, REPULSIVE_FORMS
+from potnav.fields.params import PARTS, FieldParams, FieldSpec
 from potnav.fields.protocol import FieldBase, forward_gradient
-from potnav.worlds.checks import ParameterError, boolean, fail, one_of, positive, show
+from potnav.worlds.checks import ParameterError, one_of
 
 __all__ = [
-    "FieldParams",
-    "FieldSpec",
     "Field",
     "attractive",
     "repulsive",
@@ -70,76 +68,7 @@ __all__ = [
     "gradient_xy",
     "value_and_gradient_xy",
     "value_xy",
-    "check_representable",
 ]
-
-
-class FieldParams(NamedTuple):
-    """The numbers of a field, all traced (a sweep vmaps over any of them).
-
-    Attributes:
-      zeta: attractive gain (1/s² for the quadratic form).
-      d_star: distance where the combined attraction turns from quadratic to conic, metres.
-      eta: repulsive gain.
-      rho0: influence distance (Q*), metres: obstacles farther than this do not repel.
-      goal_power: the exponent n of the goal-aware repulsion (``"gnron"``).
-      rho_min: clearance below which the repulsion continues linearly, metres (0 < rho_min
-        < rho0).
-    """
-
-    zeta: Any = 1.0
-    d_star: Any = 2.0
-    eta: Any = 1.0
-    rho0: Any = 1.0
-    goal_power: Any = 2.0
-    rho_min: Any = 0.01
-
-    def validate(self, dtype=None) -> FieldParams:
-        """Raises :class:`worlds.ParameterError` naming the first parameter that is not
-        positive and finite, or that ``dtype`` (the compute dtype, default JAX's float)
-        cannot hold as a normal number (or ``rho_min`` not below ``rho0``). Traced values
-        are not checked."""
-        values = {}
-        for name, v in self._asdict().items():
-            if isinstance(v, jax.core.Tracer):
-                return self
-            values[name] = positive("FieldParams", name, v, array=True)
-            check_representable("FieldParams", name, values[name], dtype)
-        if not np.all(values["rho_min"] < values["rho0"]):
-            fail("FieldParams", "rho_min", f"smaller than rho0 = {show(self.rho0)}", self.rho_min)
-        return self
-
-
-def check_representable(owner: str, name: str, values, dtype=None, zero: bool = False) -> None:
-    """Raises :class:`worlds.ParameterError` when a positive ``values`` (or 0, with
-    ``zero``) would not survive the cast to ``dtype`` (default JAX's float): beyond its
-    largest number it becomes inf, below its smallest normal one it flushes to 0 (``1e-300``
-    in float32)."""
-    dtype = np.dtype(dtype or jnp.result_type(float))
-    info = np.finfo(dtype)
-    a = np.abs(np.asarray(values, dtype=float))
-    if np.any(a > info.max) or np.any((a < info.tiny) & ~(zero & (a == 0))):
-        fail(
-            owner,
-            name,
-            f"computable in {dtype.name}, whose magnitudes run from {info.tiny:.3g} "
-            f"to {info.max:.3g} (or use float64: jax.config.update('jax_enable_x64', True))",
-            values,
-        )
-
-
-@dataclasses.dataclass(frozen=True)
-class FieldSpec:
-    """The shape of a field (static, hashable): which forms, and whether walls repel."""
-
-    attractive: str = "combined"
-    repulsive: str = "khatib"
-    walls: bool = True
-
-    def __post_init__(self):
-        one_of("FieldSpec", "attractive", self.attractive, ATTRACTIVE_FORMS)
-        one_of("FieldSpec", "repulsive", self.repulsive, REPULSIVE_FORMS)
-        boolean("FieldSpec", "walls", self.walls)
 
 
 def _attractive_t(qx, qy, world, params, spec):
@@ -212,10 +141,6 @@ def _points(q):
 
 def _world(world) -> CompiledWorld:
     return world if isinstance(world, CompiledWorld) else compile_world(world)
-
-
-#: The parts of the field that can be evaluated alone.
-PARTS = ("total", "attractive", "repulsive")
 
 
 def value_xy(qx, qy, world, params, spec, part="total"):

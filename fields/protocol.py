@@ -33,6 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from potnav.fields.buckets import MEMBERS_MIN, bucket
 from potnav.fields.distance import clearance, segment_obstacle_clearance
 from potnav.worlds.checks import ParameterError, one_of, show
 
@@ -56,6 +57,34 @@ def _points_xy(qxy):
     if qxy.shape[:1] != (2,):
         raise ParameterError(f"qxy must have shape [2, ...], got {qxy.shape}")
     return qxy
+
+
+def _bucketed(call, q, axis: int):
+    """``call(points)`` at a canonical size: the points of ``q`` (coordinates on ``axis``,
+    0 or -1) flattened and padded to a bucket (:func:`fields.buckets.bucket`), so that
+    nearby sizes share one program; the results, NumPy arrays, are cut back and reshaped
+    (each point's result does not depend on the points evaluated beside it). Traced points
+    are passed through."""
+    if isinstance(q, jax.core.Tracer):
+        return call(q)
+    a = np.asarray(q)
+    a = np.moveaxis(a, axis, -1)
+    shape = a.shape[:-1]
+    flat = a.reshape(-1, 2)
+    n = len(flat)
+    nb = bucket(n, MEMBERS_MIN)
+    padded = np.concatenate([flat, np.zeros((nb - n, 2), flat.dtype)]) if nb > n else flat
+    if axis == 0:
+        padded = padded.T
+    out = call(padded)
+
+    def cut(o):
+        o = np.asarray(o)
+        if axis == 0:  # points last: [nb] or [2, nb]
+            return o[..., :n].reshape(o.shape[:-1] + shape)
+        return o[:n].reshape(shape + o.shape[1:])
+
+    return jax.tree_util.tree_map(cut, out)
 
 
 @functools.partial(jax.jit, static_argnames=("part",))
@@ -178,18 +207,20 @@ class FieldBase:
     def potential(self, q, part: str = "total"):
         """The potential at ``q`` (``[..., 2]`` → ``[...]``)."""
         q, _, _ = _split(q)
-        return _value(self, q, self._part(part))
+        part = self._part(part)
+        return _bucketed(lambda p: _value(self, p, part), q, -1)
 
     def gradient(self, q, part: str = "total"):
         """:math:`\\nabla U(q)` by forward-mode differentiation (``[..., 2]`` → ``[..., 2]``)."""
         q, _, _ = _split(q)
-        return _gradient(self, q, self._part(part))
+        part = self._part(part)
+        return _bucketed(lambda p: _gradient(self, p, part), q, -1)
 
     def clearance(self, q):
         """Signed distance from ``q`` to the nearest obstacle or wall minus the robot radius,
         metres (``[..., 2]`` → ``[...]``): exact, from the world, for every kind."""
         q, _, _ = _split(q)
-        return _clearance(self.world, q)
+        return _bucketed(lambda p: _clearance(self.world, p), q, -1)
 
     def potential_xy(self, qxy, part: str = "total"):
         """:meth:`potential` for points laid out coordinates first: ``[2, ...]`` → ``[...]``
@@ -202,7 +233,8 @@ class FieldBase:
 
     def value_and_gradient_xy(self, qxy, part: str = "total"):
         """The potential ``[...]`` and its gradient ``[2, ...]`` at ``qxy`` ``[2, ...]``."""
-        return _value_and_gradient_xy(self, _points_xy(qxy), self._part(part))
+        part = self._part(part)
+        return _bucketed(lambda p: _value_and_gradient_xy(self, p, part), _points_xy(qxy), 0)
 
     @property
     def goal(self):

@@ -13,33 +13,7 @@ no JAX; the planning names load :mod:`navigation.planning`, and JAX, on first us
 True
 """
 
-import importlib
-
-from potnav.navigation.timing import (
-    BSPLINE,
-    CATMULL_ROM,
-    CORNERS,
-    PROFILES,
-    VIA_METHODS,
-    Jump,
-    LimitReport,
-    PathNotClear,
-    Trajectory,
-    TrajectorySample,
-    concatenate,
-    cubic,
-    linear,
-    quintic,
-    scurve,
-    scurve_time,
-    shortcut_path,
-    simplify_path,
-    time_parameterise,
-    trajectory_clearance,
-    trapezoidal,
-    trapezoidal_time,
-    via_points,
-)
+from potnav.worlds.lazy import lazy_names
 
 _PLANNING = (
     "METHODS",
@@ -71,8 +45,7 @@ _PLANNING = (
     "notes_optimise",
     "sampling",
 )
-
-__all__ = list(_PLANNING) + [
+_TIMING = (
     "Trajectory",
     "TrajectorySample",
     "LimitReport",
@@ -96,18 +69,8 @@ __all__ = list(_PLANNING) + [
     "Jump",
     "PathNotClear",
     "trajectory_clearance",
-]
+)
 
-
-def __getattr__(name):
-    if name in _PLANNING:
-        value = getattr(importlib.import_module("potnav.navigation.planning"), name)
-        globals()[name] = value  # once loaded, a plain attribute
-        return value
-    if name == "planning":
-        return importlib.import_module("potnav.navigation.planning")
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__) | {"planning"})
+__getattr__, __dir__, __all__ = lazy_names(
+    __name__, {"planning": _PLANNING, "timing": _TIMING}, globals()
+)

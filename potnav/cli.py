@@ -23,6 +23,7 @@ import sys
 
 import numpy as np
 
+from potnav import cache as potnav_cache
 from potnav import fields, pipeline, worlds
 from potnav import navigation as nav
 from potnav.writers import jsonable
@@ -213,6 +214,44 @@ def _files(summary) -> str:
 
 
 # -- commands: parse, call the pipeline, say what it did ---------------------------------------
+def _cache_parser(sub):
+    s = sub.add_parser(
+        "cache",
+        help="show or clear the compilation cache",
+        description="JAX's persistent compilation cache, which every command that computes "
+        "uses: compiled programs kept on disk, so that the next run loads them instead of "
+        "compiling. It lives in $XDG_CACHE_HOME/potnav/jax (~/.cache/potnav/jax); "
+        f"{potnav_cache.ENV}=FOLDER moves it, {potnav_cache.ENV}=off turns it off, and "
+        "JAX_COMPILATION_CACHE_DIR, JAX's own setting, wins over both.",
+        epilog="examples:\n  potnav cache\n  potnav cache --clear",
+        formatter_class=_RAW,
+    )
+    s.add_argument("--clear", action="store_true", help="delete every entry")
+    s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    s.add_argument("--quiet", action="store_true", help="print nothing on success")
+    s.set_defaults(run=cmd_cache)
+
+
+def cmd_cache(args):
+    folder = potnav_cache.cache_dir()
+    entries, size = potnav_cache.cache_size(folder)
+    freed = potnav_cache.clear_cache(folder) if args.clear else 0
+    summary = {
+        "folder": None if folder is None else str(folder),
+        "entries": entries,
+        "bytes": size,
+        "cleared": bool(args.clear),
+        "files": [],
+    }
+    if folder is None:
+        _say(args, f"the compilation cache is off ({potnav_cache.ENV}=off)")
+    elif args.clear:
+        _say(args, f"cleared {folder}: {entries} entries, {freed / 2**20:.1f} MiB")
+    else:
+        _say(args, f"{folder}: {entries} entries, {size / 2**20:.1f} MiB")
+    return summary
+
+
 def _worlds_parser(sub):
     s = sub.add_parser(
         "worlds",
@@ -904,7 +943,7 @@ def _arm_parser(sub):
         "arm",
         nargs="?",
         default=None,
-        choices=list(_arms.MODELS),
+        choices=list(_arms.MODEL_NAMES),
         help="the arm (default 2r: the notes' 2-DOF arm)",
     )
     s.add_argument(
@@ -1305,6 +1344,7 @@ def _common(out_dir="out"):
 #: The commands' parsers, in the order of ``potnav --help``; each sits beside its command.
 _PARSERS = (
     _worlds_parser,
+    _cache_parser,
     _field_parser,
     _plan_run_parsers,
     _sweep_parser,

@@ -5,7 +5,9 @@ Each function runs one job of the ``potnav`` CLI (``field``, ``plan``, ``run``, 
 is :func:`compare_planners`, ``compare --worlds`` :func:`compare_worlds`, ``arm --cspace``
 :func:`arm_cspace`) and returns its summary, a dict of plain values and NumPy arrays (what
 ``--json`` prints). The jobs live in :mod:`potnav.jobs`, one module per job; this module
-is their one public face. With ``out_dir`` it also writes the job's files there, all of them
+is their one public face. Every job runs with JAX's persistent compilation cache on
+(:func:`potnav.cache.enable_cache`: ``~/.cache/potnav/jax``, ``POTNAV_CACHE=off`` to turn it
+off). With ``out_dir`` it also writes the job's files there, all of them
 or none (see :class:`potnav.writers.Output`); without it, it only computes. Bad input raises
 :class:`worlds.ParameterError` or :class:`worlds.WorldError` with a one-line message.
 
@@ -22,7 +24,16 @@ wavefront, metres); ``params`` and ``spec`` belong to the additive kinds only.
 ('REACHED', True)
 """
 
-from potnav.jobs.arm import ARM_CONFIG, ARM_DESCENT, ARM_EXAMPLES, arm, arm_cspace
+import functools
+
+from potnav.cache import enable_cache
+from potnav.jobs import arm as _arm
+from potnav.jobs import compare as _compare
+from potnav.jobs import demo as _demo
+from potnav.jobs import learn as _learn
+from potnav.jobs import plan as _plan
+from potnav.jobs import planners as _planners
+from potnav.jobs.arm import ARM_CONFIG, ARM_DESCENT, ARM_EXAMPLES
 from potnav.jobs.common import (
     MAX_SAMPLES,
     START_MARGIN,
@@ -31,9 +42,9 @@ from potnav.jobs.common import (
     random_starts,
     worlds_table,
 )
-from potnav.jobs.compare import COMPARE_CONFIG, COMPARE_DESCENT, compare, kappa_sweep
-from potnav.jobs.demo import DEMO_FIGURES, demo
-from potnav.jobs.learn import POLICY_OPTIONS, evaluate, train
+from potnav.jobs.compare import COMPARE_CONFIG, COMPARE_DESCENT
+from potnav.jobs.demo import DEMO_FIGURES
+from potnav.jobs.learn import POLICY_OPTIONS
 from potnav.jobs.plan import (
     FAILURES,
     STYLES,
@@ -41,20 +52,35 @@ from potnav.jobs.plan import (
     SWEEP_KAPPAS,
     SWEEP_STEP_SIZES,
     Timing,
-    field,
-    minima,
-    plan,
-    run,
-    sweep,
 )
-from potnav.jobs.planners import (
-    JAX_PLANNERS,
-    PLANNERS,
-    RANDOM_WORLDS,
-    TIME_BUDGET,
-    compare_planners,
-    compare_worlds,
-)
+from potnav.jobs.planners import JAX_PLANNERS, PLANNERS, RANDOM_WORLDS, TIME_BUDGET
+
+
+def _cached(job):
+    """``job``, run with the persistent compilation cache on (:mod:`potnav.cache`)."""
+
+    @functools.wraps(job)
+    def run(*args, **kwargs):
+        enable_cache()
+        return job(*args, **kwargs)
+
+    return run
+
+
+field = _cached(_plan.field)
+plan = _cached(_plan.plan)
+run = _cached(_plan.run)
+sweep = _cached(_plan.sweep)
+minima = _cached(_plan.minima)
+compare = _cached(_compare.compare)
+kappa_sweep = _cached(_compare.kappa_sweep)
+compare_planners = _cached(_planners.compare_planners)
+compare_worlds = _cached(_planners.compare_worlds)
+train = _cached(_learn.train)
+evaluate = _cached(_learn.evaluate)
+arm = _cached(_arm.arm)
+arm_cspace = _cached(_arm.arm_cspace)
+demo = _cached(_demo.demo)
 
 __all__ = [
     # the jobs, in the order of the CLI's commands

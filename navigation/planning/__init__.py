@@ -1,66 +1,46 @@
 """Planners (JAX): gradient descent, diagnostics, sweeps, the minima atlas (batches sharded
 across devices and processes, sweeps checkpointed); beside them CHOMP and the notes'
-constrained optimisation, and OMPL's sampling planners (:mod:`navigation.planning.sampling`)."""
+constrained optimisation, and OMPL's sampling planners (:mod:`navigation.planning.sampling`).
 
-from potnav.navigation.planning import sampling
-from potnav.navigation.planning.checkpoint import CheckpointWarning
-from potnav.navigation.planning.descent import (
-    METHODS,
-    BatchResult,
-    DescentConfig,
-    DescentParams,
-    DescentResult,
-    Status,
-    descend,
-    descend_batch,
-)
-from potnav.navigation.planning.devices import local_devices
-from potnav.navigation.planning.minima import (
-    CRITICAL_KINDS,
-    STALL_RELATIVE,
-    CriticalPoint,
-    MinimaAtlas,
-    find_minima,
-)
-from potnav.navigation.planning.notes import NotesResult, notes_optimise
-from potnav.navigation.planning.sweep import SweepResult, chunk_members, sweep
-from potnav.navigation.planning.trajopt import (
-    ChompConfig,
-    ChompParams,
-    ChompResult,
-    OptStatus,
-    chomp,
-    resample,
-    straight_line,
-)
+Names load from their modules on first use; the descent's types
+(:mod:`navigation.planning.descent_types`) load no JAX."""
 
-__all__ = [
-    "METHODS",
-    "BatchResult",
-    "DescentConfig",
-    "DescentParams",
-    "DescentResult",
-    "Status",
-    "descend",
-    "descend_batch",
-    "CriticalPoint",
-    "MinimaAtlas",
-    "find_minima",
-    "CRITICAL_KINDS",
-    "STALL_RELATIVE",
-    "SweepResult",
-    "chunk_members",
-    "sweep",
-    "CheckpointWarning",
-    "local_devices",
-    "ChompConfig",
-    "ChompParams",
-    "ChompResult",
-    "OptStatus",
-    "chomp",
-    "resample",
-    "straight_line",
-    "NotesResult",
-    "notes_optimise",
-    "sampling",
-]
+from potnav.worlds.lazy import lazy_names
+
+__getattr__, __dir__, __all__ = lazy_names(
+    __name__,
+    {
+        "descent_types": (
+            "METHODS",
+            "BatchResult",
+            "DescentConfig",
+            "DescentParams",
+            "DescentResult",
+            "Status",
+        ),
+        "descent": ("descend", "descend_batch"),
+        "checkpoint": ("CheckpointWarning",),
+        "devices": ("local_devices",),
+        "minima": (
+            "CRITICAL_KINDS",
+            "STALL_RELATIVE",
+            "CriticalPoint",
+            "MinimaAtlas",
+            "find_minima",
+        ),
+        "notes": ("NotesResult", "notes_optimise"),
+        "sweeps": ("SweepResult", "chunk_members", "sweep"),
+        "trajopt": (
+            "ChompConfig",
+            "ChompParams",
+            "ChompResult",
+            "OptStatus",
+            "chomp",
+            "resample",
+            "straight_line",
+        ),
+        "sampling": (),
+    },
+    globals(),
+)
+__all__ += ["sampling"]

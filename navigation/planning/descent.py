@@ -69,6 +69,7 @@ __all__ = [
     "descend_batch",
     "prepare",
     "member_keys",
+    "DEFAULT_KEY",
     "METHODS",
     "DEFAULT_SLOTS",
     "POSITION_RESOLUTION",
@@ -106,7 +107,7 @@ def _check_precision(world, starts, dtype):
 
 def prepare(field, starts, params, config):
     """Checks a descent's inputs; returns the starts as a ``[B, 2]`` array of the field's
-    dtype, and the dtype."""
+    dtype (a NumPy array unless traced), and the dtype."""
     if not is_field(field):
         raise TypeError(
             "field must be a field of fields.KINDS (fields.Field, "
@@ -122,7 +123,8 @@ def prepare(field, starts, params, config):
     raw = np.asarray(starts) if not isinstance(starts, jax.core.Tracer) else None
     if raw is not None and raw.dtype.kind in "fiu" and np.any(np.abs(raw) > np.finfo(dtype).max):
         fail("descend", "starts", f"finite in {np.dtype(dtype).name}", raw)
-    starts = jnp.asarray(starts, dtype)
+    host = raw is not None and raw.dtype.kind in "fiub"  # on the host: nothing compiles
+    starts = np.asarray(raw, dtype) if host else jnp.asarray(starts, dtype)
     if starts.ndim != 2 or starts.shape[1] != 2 or starts.shape[0] < 1:
         fail("descend", "starts", "of shape [B, 2] with B >= 1", got=f"shape {starts.shape}")
     if not isinstance(starts, jax.core.Tracer) and not np.all(np.isfinite(np.asarray(starts))):
@@ -131,16 +133,22 @@ def prepare(field, starts, params, config):
     return starts, dtype
 
 
+#: The data of ``jax.random.key(0)`` (threefry, JAX's default), the key of a descent given
+#: none: built on the host, so that a single descent compiles no key program.
+DEFAULT_KEY = np.zeros(2, np.uint32)
+
+
 def member_keys(key, n):
     """One raw PRNG key per member ``[n, 2]``: ``jax.random.split(key, n)`` (or the
     ``[n, 2]`` keys given)."""
     if key is None:
-        key = jax.random.key(0)
-    key = jnp.asarray(key)
-    if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
-        key = jax.random.key_data(key)
+        key = DEFAULT_KEY
+    elif not isinstance(key, np.ndarray):
+        key = jnp.asarray(key)
+        if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
+            key = jax.random.key_data(key)
     if key.shape == (2,):
-        return jax.random.split(key, n) if n > 1 else key[None]
+        return jax.random.split(key, n) if n > 1 else np.asarray(key)[None]
     if key.shape == (n, 2):
         return key
     fail("descend", "key", f"one PRNG key or one per member ([{n}, 2])", got=f"shape {key.shape}")
@@ -222,7 +230,7 @@ def descend_batch(
     N = starts.shape[0]
     keys = member_keys(key, N)
     if progress is None or isinstance(starts, jax.core.Tracer):
-        return run_paths(starts.T, field, params, keys, config, min(int(slots), N), devices)
+        return run_paths(starts.T, field, params, keys, config, int(slots), devices)
     size = min(N, max(PROGRESS_PIECE_MIN, -(-N // PROGRESS_PIECES)))
     parts = []
     for lo in range(0, N, size):
@@ -234,7 +242,7 @@ def descend_batch(
                 _members_of(params, idx, N),
                 keys[idx],
                 config,
-                min(int(slots), size),
+                int(slots),
                 devices,
             )
         )
@@ -257,7 +265,7 @@ def descend(
       >>> navigation.Status(int(r.status)).name
       'LOCAL_MINIMUM'
     """
-    start = jnp.asarray(start)
+    start = start if isinstance(start, jax.core.Tracer) else np.asarray(start)
     if start.shape != (2,):
         fail("descend", "start", "of shape [2]", got=f"shape {start.shape}")
     keys = member_keys(key, 1)

@@ -3,11 +3,14 @@ finish, on one device or sharded over many, and the runs that keep every member'
 
 from __future__ import annotations
 
+import contextlib
 import functools
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
+from potnav.fields.buckets import MEMBERS_MIN, bucket
 from potnav.fields.memory import check_memory
 from potnav.navigation.planning.descent_step import (
     Batch,
@@ -25,7 +28,7 @@ from potnav.navigation.planning.descent_types import (
     BatchResult,
     Status,
 )
-from potnav.navigation.planning.devices import AXIS, mesh, pad_members
+from potnav.navigation.planning.devices import AXIS, mesh
 
 __all__ = [
     "fresh",
@@ -39,6 +42,7 @@ __all__ = [
     "TAIL_SHRINK",
     "PATH_FIRST_BYTES",
     "PATH_FIRST_ROWS",
+    "PATH_ROWS_MIN",
 ]
 
 
@@ -124,12 +128,13 @@ TAIL_QUEUE = 16
 TAIL_SHRINK = 4
 
 
-@functools.partial(jax.jit, static_argnames=("config", "slots", "rows"))
 def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
     """The batched descent of ``N`` members, ``q0`` ``[2, N]``, on ``field`` (any kind of
     the field protocol); its params and ``dparams`` broadcast to ``[N]``; ``keys``
-    ``[N, 2]``. Kept paths have ``rows`` rows (default ``max_steps + 1``): a
-    member's positions beyond them are dropped (see :func:`run_paths`).
+    ``[N, 2]``; ``config`` a :class:`DescentConfig`, of which only the
+    :class:`DescentShape` is static (:meth:`DescentConfig.split`). Kept paths have
+    ``rows`` rows (default ``max_steps + 1``): a member's positions beyond them are
+    dropped (see :func:`run_paths`).
 
     A work queue: ``slots`` members (all of them by default) step together (:func:`step`);
     a slot whose member finishes hands in its results (:func:`hand_in`) and takes the next
@@ -141,11 +146,21 @@ def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
     consecutive windows of ``W`` descent steps (judged when a window closes), not rings of
     the last W steps, which would cost W times as much memory traffic per step.
     """
+    shape, limits = config.split()
+    R = (config.max_steps + 1 if rows is None else rows) if shape.record_path else 1
+    return _queue(q0, field, dparams, keys, limits, None, shape, slots, R)
+
+
+@functools.partial(jax.jit, static_argnames=("shape", "slots", "rows"))
+def _queue(q0, field, dparams, keys, limits, live, shape, slots, rows):
+    """:func:`run_queue` with the config split: ``limits`` traced, ``shape``, ``slots`` and
+    ``rows`` (the kept paths' rows, 1 without paths) static; ``live`` ``[N]`` (or
+    ``None``: all) marks the members that run, the others being padding that never takes
+    a slot's steps (its results are whatever, and dropped)."""
     N = q0.shape[1]
     C = N if slots is None else max(1, min(int(slots), N))
     dtype = q0.dtype
-    T = config.max_steps
-    R = (T + 1 if rows is None else rows) if config.record_path else 1
+    R = rows
     field = field.with_params(broadcast_params(field.params, N, dtype))
     world = field.world
     dp_all = broadcast_params(dparams, N, dtype)
@@ -157,10 +172,13 @@ def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
         Status.COLLISION,
         jnp.where(dist0 <= dp_all.goal_tolerance, Status.REACHED, RUNNING),
     )
+    if live is not None:  # padding is finished before it starts: its slot is refilled
+        status_all = jnp.where(live, status_all, Status.MAX_STEPS)
     status_all = status_all.astype(jnp.int32)
     b = Batch(
         field=field,
-        config=config,
+        shape=shape,
+        limits=limits,
         dp=dp_all,
         keys=keys,
         d_ref=jnp.maximum(dist0, dp_all.goal_tolerance),
@@ -170,7 +188,7 @@ def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
         c0=c_all,
         status0=status_all,
     )
-    E = max(config.escapes, 1)
+    E = max(shape.escapes, 1)
     out = Out(
         q=q0,
         u=u_all,
@@ -190,7 +208,7 @@ def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
         s, out = carry
         before = s.n_steps
         s = step(s, b)
-        if config.record_path:
+        if shape.record_path:
             out = record(s, out, before)
         return s, out
 
@@ -216,7 +234,7 @@ def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
         carry = (jax.tree_util.tree_map(lambda a: a[..., order], carry[0]),) + carry[1:]
     _, out, _ = jax.lax.while_loop(lambda c: jnp.any(c[0].mid >= 0), body, carry)
     path = out.path
-    if config.record_path:
+    if shape.record_path:
         row = jnp.arange(R)[:, None, None]
         path = jnp.where(row > out.n_steps[None, None, :], out.q[None], path)
     else:
@@ -237,44 +255,72 @@ def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
 
 
 @functools.lru_cache(maxsize=64)
-def _sharded_queue(devices: tuple, config, slots, rows):
+def _sharded_queue(devices: tuple, shape, slots, rows):
     """:func:`run_queue` over ``devices``, each running its own block of members (one
-    compiled function per devices, config, slots and rows)."""
+    compiled function per devices, shape, slots and rows)."""
     m = jax.sharding.PartitionSpec(AXIS)
     whole = jax.sharding.PartitionSpec()
 
-    def local(starts, field, fparams, dparams, keys):
-        return run_queue(starts.T, field.with_params(fparams), dparams, keys, config, slots, rows)
+    def local(starts, field, fparams, dparams, keys, limits, live):
+        return _queue(
+            starts.T, field.with_params(fparams), dparams, keys, limits, live, shape, slots, rows
+        )
 
     return jax.jit(
         jax.shard_map(
-            local, mesh=mesh(devices), in_specs=(m, whole, m, m, m), out_specs=m, check_vma=False
+            local,
+            mesh=mesh(devices),
+            in_specs=(m, whole, m, m, m, whole, m),
+            out_specs=m,
+            check_vma=False,
         )
     )
 
 
+def _gather_members(p, idx, n, dtype):
+    """The params ``p`` (each leaf a scalar or one per member ``[n]``) broadcast to ``[n]``
+    and gathered at ``idx``, on the host."""
+    return type(p)(*(np.broadcast_to(np.asarray(v, dtype), (n,))[idx] for v in p))
+
+
 def run_members(q0, field, dparams, keys, config, slots=None, rows=None, devices=None):
-    """:func:`run_queue` on ``devices`` (a tuple; default: the default device alone). On
-    more than one, the members ``q0`` ``[2, N]`` are padded to a multiple of their number
-    and split into equal blocks (:mod:`navigation.planning.devices`); each device runs its
-    block as its own queue, and the result is the same, bit for bit."""
-    if not devices or isinstance(q0, jax.core.Tracer):
-        return run_queue(q0, field, dparams, keys, config, slots, rows)
-    if len(devices) == 1:
-        with jax.default_device(devices[0]):
-            return run_queue(q0, field, dparams, keys, config, slots, rows)
-    N, D, dtype = q0.shape[1], len(devices), q0.dtype
-    n = -(-N // D) * D
-    pad = lambda a: pad_members(a, n)  # noqa: E731
-    fparams = jax.tree_util.tree_map(pad, broadcast_params(field.params, N, dtype))
-    dp = jax.tree_util.tree_map(pad, broadcast_params(dparams, N, dtype))
-    local_slots = min(int(slots), n // D) if slots is not None else None
-    r = _sharded_queue(tuple(devices), config, local_slots, rows)(
-        pad(q0.T), field, fparams, dp, pad(jnp.asarray(keys))
-    )
-    return BatchResult(*(a[:N] for a in r))
+    """:func:`run_queue` on ``devices`` (a tuple; default: the default device alone), at a
+    canonical size: the ``N`` members ``q0`` ``[2, N]`` are padded to a bucket
+    (:func:`fields.buckets.bucket`, at least :data:`fields.buckets.MEMBERS_MIN`; on more
+    than one device, a bucket per device), and so are the kept paths' rows, so that nearby
+    batch sizes and step counts share one program. Padding members never run (they are
+    marked finished); the results are cut back to ``N`` members and ``rows`` rows. On more
+    than one device, each runs its block as its own queue. Every member runs on its own
+    clock, so the results are the same, bit for bit, whatever the padding and devices."""
+    shape, limits = config.split()
+    R = (config.max_steps + 1 if rows is None else rows) if shape.record_path else 1
+    if isinstance(q0, jax.core.Tracer):
+        return _queue(q0, field, dparams, keys, limits, None, shape, slots, R)
+    N, dtype = q0.shape[1], q0.dtype
+    D = len(devices) if devices else 1
+    n = bucket(-(-N // D), MEMBERS_MIN) * D
+    idx = np.arange(n) % N
+    live = np.arange(n) < N
+    q = np.asarray(q0)[:, idx]
+    fparams = _gather_members(field.params, idx, N, dtype)
+    dp = _gather_members(dparams, idx, N, dtype)
+    k = np.asarray(keys)[idx]
+    Rb = bucket(R, PATH_ROWS_MIN) if shape.record_path else 1
+    if D == 1:
+        with jax.default_device(devices[0]) if devices else contextlib.nullcontext():
+            r = _queue(q, field.with_params(fparams), dp, k, limits, live, shape, slots, Rb)
+    else:
+        local_slots = min(int(slots), n // D) if slots is not None else None
+        r = _sharded_queue(tuple(devices), shape, local_slots, Rb)(
+            q.T, field, fparams, dp, k, limits, live
+        )
+    r = BatchResult(*(np.asarray(a)[:N] for a in r))
+    return r._replace(path=r.path[:, :R]) if Rb != R else r
 
 
+#: The fewest rows kept paths are given (their bucket's least): every descent of fewer
+#: steps shares one program.
+PATH_ROWS_MIN = 1024
 #: Bytes of kept paths allocated at the first try; longer paths are run again with room
 #: for them (see :func:`run_paths`), so memory follows the steps taken, not ``max_steps``.
 PATH_FIRST_BYTES = 256 << 20
@@ -299,19 +345,17 @@ def run_paths(q0, field, dparams, keys, config, slots=None, devices=None):
     def run(rows):
         # The buffer, its padding with the final positions and the transposed result.
         check_memory(
-            3 * rows * row_bytes,
+            3 * bucket(rows, PATH_ROWS_MIN) * row_bytes,
             f"descend: the kept paths of {N} descent(s) of up to {rows - 1} steps "
             f"(max_steps = {T}; record_path=False keeps none)",
         )
-        return run_members(
-            q0, field, dparams, keys, config, slots, None if rows == T + 1 else rows, devices
-        )
+        return run_members(q0, field, dparams, keys, config, slots, rows, devices)
 
     if isinstance(q0, jax.core.Tracer):
         return run(T + 1)
-    rows = min(T + 1, max(1024, min(PATH_FIRST_ROWS, PATH_FIRST_BYTES // row_bytes)))
+    rows = min(T + 1, max(PATH_ROWS_MIN, min(PATH_FIRST_ROWS, PATH_FIRST_BYTES // row_bytes)))
     r = run(rows)
-    longest = int(jnp.max(r.n_steps))
+    longest = int(np.max(r.n_steps))
     if rows == T + 1 or longest < rows:
         return r
     return run(min(T + 1, 1 << int(longest).bit_length()))

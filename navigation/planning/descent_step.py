@@ -91,7 +91,8 @@ class Batch(NamedTuple):
     parameters ``[N]``, keys ``[N, 2]``, reference distances ``[N]`` and first evaluation."""
 
     field: Any  # the field (any kind of the protocol), its params each [N]
-    config: Any
+    shape: Any  # DescentShape (static)
+    limits: Any  # DescentLimits (traced int32 scalars)
     dp: Any  # DescentParams, each [N]
     keys: Any  # [N, 2]
     d_ref: Any  # [N] the distance beyond DIVERGENCE_FACTOR times which a member diverged
@@ -112,9 +113,10 @@ def evaluate(q, field):
     return u, jnp.stack([gx, gy]), c
 
 
-def propose(s: State, field, dp, config):
-    """The descent step ``dq`` ``[2, C]`` of each slot by ``config.method``, before any
-    safeguard, and the new momentum velocity."""
+def propose(s: State, field, dp, config, max_backtracks):
+    """The descent step ``dq`` ``[2, C]`` of each slot by ``config.method`` (a
+    :class:`DescentShape`), before any safeguard, and the new momentum velocity; an Armijo
+    search halves at most ``max_backtracks`` times."""
     gnorm = planar_norm(s.g[0], s.g[1])
     if config.method == "fixed":
         return -dp.step_size * s.g, s.v
@@ -140,7 +142,7 @@ def propose(s: State, field, dp, config):
         return j + 1, jnp.where(pending, alpha * dp.armijo_shrink, alpha), pending
 
     _, alpha, _ = jax.lax.while_loop(
-        lambda c: (c[0] < config.max_backtracks) & jnp.any(c[2]),
+        lambda c: (c[0] < max_backtracks) & jnp.any(c[2]),
         trial,
         (jnp.asarray(0), alpha, s.status == RUNNING),
     )
@@ -279,15 +281,15 @@ def judge(diverged, collided, reached, stuck, oscillating, last_step):
 def step(s: State, b: Batch) -> State:
     """One step of every slot: propose, safeguard, move, evaluate, test the segment, update
     the window, judge, escape, and keep the move (or not)."""
-    config = b.config
+    config, limits = b.shape, b.limits
     N, dtype = b.q0.shape[1], s.q.dtype
-    W, T, E = config.window, config.max_steps, s.esc.shape[0]
+    W, T, E = limits.window, limits.max_steps, s.esc.shape[0]
     # The members' numbers were gathered into their slots when they took them (fresh).
     field = b.field.with_params(s.fp)
     world = field.world
     dp, d_ref = s.dp, s.d_ref
     active = s.status == RUNNING
-    dq, v = propose(s, field, dp, config)
+    dq, v = propose(s, field, dp, config, limits.max_backtracks)
     walking = s.walk > 0
     if config.escapes:
         i = jnp.clip(s.mid, 0, N - 1)
@@ -338,7 +340,7 @@ def step(s: State, b: Batch) -> State:
             out_axes=2,
         )(s.esc, s.n_esc, q1, escape)
     walk = jnp.where(
-        escape, config.walk_steps * (2**s.n_esc), jnp.maximum(s.walk - (active & walking), 0)
+        escape, limits.walk_steps * (2**s.n_esc), jnp.maximum(s.walk - (active & walking), 0)
     )
     return State(
         mid=s.mid,

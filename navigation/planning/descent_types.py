@@ -1,5 +1,6 @@
 """The descent's public types: the outcome labels, the step's numbers, the run's settings
-and the results (see :mod:`navigation.planning.descent` for the method)."""
+and the results (see :mod:`navigation.planning.descent` for the method). No JAX is loaded
+here."""
 
 from __future__ import annotations
 
@@ -7,16 +8,17 @@ import dataclasses
 import enum
 from typing import Any, NamedTuple
 
-import jax
 import numpy as np
 
-from potnav.fields.potentials import check_representable
+from potnav.fields.params import check_representable, is_traced
 from potnav.worlds.checks import boolean, fail, integer, interval, one_of, positive
 
 __all__ = [
     "Status",
     "DescentParams",
     "DescentConfig",
+    "DescentShape",
+    "DescentLimits",
     "DescentResult",
     "BatchResult",
     "METHODS",
@@ -81,7 +83,7 @@ class DescentParams(NamedTuple):
         ``dtype`` (the compute dtype, default JAX's float) cannot hold."""
         unit = {"momentum": "[)", "armijo_c": "()", "armijo_shrink": "()", "safety": "()"}
         for name, v in self._asdict().items():
-            if isinstance(v, jax.core.Tracer):
+            if is_traced(v):
                 continue
             if name in unit:
                 a = interval("DescentParams", name, v, 0.0, 1.0, closed=unit[name], array=True)
@@ -92,8 +94,33 @@ class DescentParams(NamedTuple):
 
 
 @dataclasses.dataclass(frozen=True)
+class DescentShape:
+    """What of a :class:`DescentConfig` shapes the compiled program (static): the method,
+    the safeguard, whether escapes are made and how many escape points are kept, and
+    whether paths are kept. Two configs of one shape share one program."""
+
+    method: str
+    safeguard: bool
+    escapes: int
+    record_path: bool
+
+
+class DescentLimits(NamedTuple):
+    """The counts of a :class:`DescentConfig` that only enter arithmetic and loop
+    conditions: traced ``int32`` scalars, so that changing them compiles nothing."""
+
+    max_steps: Any
+    window: Any
+    walk_steps: Any
+    max_backtracks: Any
+
+
+@dataclasses.dataclass(frozen=True)
 class DescentConfig:
-    """The shape of a descent (static: changing it recompiles).
+    """The settings of a descent: its :class:`DescentShape` (static: changing the method,
+    the safeguard, the escape count or path keeping compiles a new program) and its
+    :class:`DescentLimits` (traced: step counts, windows, walks and backtracks change no
+    program; see :meth:`split`).
 
     Attributes:
       method: one of ``fixed``, ``normalised``, ``armijo``, ``momentum``.
@@ -135,6 +162,17 @@ class DescentConfig:
                 f"2**escapes = {self.walk_steps} * 2**escapes steps, stays below 2**31 - 1",
                 self.escapes,
             )
+
+    def split(self) -> tuple[DescentShape, DescentLimits]:
+        """The static shape and the traced limits (``int32`` arrays) of this config."""
+        shape = DescentShape(self.method, self.safeguard, self.escapes, self.record_path)
+        limits = DescentLimits(
+            *(
+                np.asarray(getattr(self, f), np.int32)
+                for f in ("max_steps", "window", "walk_steps", "max_backtracks")
+            )
+        )
+        return shape, limits
 
 
 class DescentResult(NamedTuple):

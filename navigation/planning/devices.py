@@ -22,12 +22,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from potnav.worlds.checks import ParameterError
 
-__all__ = ["local_devices", "pad_members", "allgather"]
+__all__ = ["local_devices", "allgather"]
 
 AXIS = "members"
 
@@ -75,15 +74,6 @@ def local_devices(devices=None, owner: str = "descend_batch") -> tuple:
     if len(set(devices)) != len(devices):
         raise ParameterError(f"{owner}: devices lists a device twice: {list(devices)}")
     return devices
-
-
-def pad_members(a, n: int):
-    """``a`` with its leading (member) axis padded to ``n`` by repeating its first entry
-    (the padding's results are dropped)."""
-    k = a.shape[0]
-    if k == n:
-        return a
-    return jnp.concatenate([a, jnp.broadcast_to(a[:1], (n - k,) + a.shape[1:])])
 
 
 def mesh(devices: tuple) -> jax.sharding.Mesh:

@@ -30,11 +30,8 @@ import functools
 import time
 from typing import Any, NamedTuple
 
-import jax.numpy as jnp
 import numpy as np
 
-from potnav.fields.distance import clearance_jit, segment_clearance_jit
-from potnav.navigation.planning.trajopt import compiled_world
 from potnav.worlds.checks import ParameterError, boolean, integer, one_of, positive
 
 __all__ = ["PLANNERS", "SamplingResult", "OmplMissing", "available", "plan"]
@@ -98,6 +95,8 @@ class SamplingResult(NamedTuple):
 
 @functools.lru_cache(maxsize=1)
 def _validator_class():
+    from potnav.fields.distance import segment_clearance_jit
+
     base = _ompl()[0]
 
     class ExactSegments(base.MotionValidator):
@@ -161,6 +160,11 @@ def plan(
     tol = positive("ompl plan", "goal_tolerance", goal_tolerance)
     if planner_range is not None:
         planner_range = positive("ompl plan", "planner_range", planner_range)
+    import jax.numpy as jnp
+
+    from potnav.fields.distance import segment_clearance_jit
+    from potnav.navigation.planning.trajopt import compiled_world
+
     base, geometric, util = _ompl()
     cw = compiled_world(world)
     start, goal = _ends(cw, start, goal)
@@ -205,6 +209,8 @@ def plan(
 def _ends(cw, start, goal):
     """The start and goal (the world's by default), each two finite numbers in free space;
     the motion check compiled on them (not inside OMPL's time budget)."""
+    from potnav.fields.distance import clearance_jit, segment_clearance_jit
+
     if start is None or goal is None:
         start = np.asarray(cw.start) if start is None else start
         goal = np.asarray(cw.goal) if goal is None else goal
@@ -227,6 +233,8 @@ def _problem(base, geometric, cw, start, goal, tol, planner, planner_range):
     """OMPL's space (the bounds, or the disk's box), validity and motion checks, start and
     goal, and the planner: ``(space information, simple setup, the Python objects OMPL
     holds)``; the caller keeps the last alive while OMPL runs (OMPL's own pointers do not)."""
+    from potnav.fields.distance import clearance_jit
+
     xmin, ymin, xmax, ymax = (float(v) for v in np.asarray(cw.bounds))
     if bool(cw.is_disk):
         cx, cy, r = (float(v) for v in np.asarray(cw.disk))

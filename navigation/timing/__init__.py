@@ -5,59 +5,35 @@ Profiles between two states (:func:`cubic`, :func:`quintic`, :func:`trapezoidal`
 (:func:`time_parameterise`: arc-length profiles with blended or stopped corners, or
 time-optimal TOPP-RA), all as a :class:`Trajectory` (a SciPy ``PPoly``) whose
 :meth:`Trajectory.limits` report counts the jumps at its knots.
+
+Names load from their modules on first use (SciPy with the first that needs it).
 """
 
-from potnav.navigation.timing.corners import CORNERS
-from potnav.navigation.timing.profiles import (
-    cubic,
-    linear,
-    quintic,
-    scurve,
-    scurve_time,
-    trapezoidal,
-    trapezoidal_time,
-)
-from potnav.navigation.timing.retime import (
-    PROFILES,
-    PathNotClear,
-    shortcut_path,
-    simplify_path,
-    time_parameterise,
-    trajectory_clearance,
-)
-from potnav.navigation.timing.topp import toppra_duration
-from potnav.navigation.timing.trajectory import (
-    Jump,
-    LimitReport,
-    Trajectory,
-    TrajectorySample,
-    concatenate,
-)
-from potnav.navigation.timing.via import BSPLINE, CATMULL_ROM, VIA_METHODS, via_points
+from potnav.worlds.lazy import lazy_names
 
-__all__ = [
-    "Trajectory",
-    "TrajectorySample",
-    "LimitReport",
-    "concatenate",
-    "linear",
-    "cubic",
-    "quintic",
-    "trapezoidal",
-    "trapezoidal_time",
-    "scurve",
-    "scurve_time",
-    "via_points",
-    "VIA_METHODS",
-    "CATMULL_ROM",
-    "BSPLINE",
-    "time_parameterise",
-    "simplify_path",
-    "shortcut_path",
-    "PROFILES",
-    "CORNERS",
-    "Jump",
-    "PathNotClear",
-    "trajectory_clearance",
-    "toppra_duration",
-]
+__getattr__, __dir__, __all__ = lazy_names(
+    __name__,
+    {
+        "names": ("PROFILES", "CORNERS", "VIA_METHODS"),
+        "profiles": (
+            "cubic",
+            "linear",
+            "quintic",
+            "scurve",
+            "scurve_time",
+            "trapezoidal",
+            "trapezoidal_time",
+        ),
+        "retime": (
+            "PathNotClear",
+            "shortcut_path",
+            "simplify_path",
+            "time_parameterise",
+            "trajectory_clearance",
+        ),
+        "topp": ("toppra_duration",),
+        "trajectory": ("Jump", "LimitReport", "Trajectory", "TrajectorySample", "concatenate"),
+        "via": ("BSPLINE", "CATMULL_ROM", "via_points"),
+    },
+    globals(),
+)

@@ -40,11 +40,9 @@ from scipy.interpolate import PPoly
 
 from potnav.navigation.timing.trajectory import Trajectory
 
-__all__ = ["blended", "SHAPES", "CORNERS"]
+__all__ = ["blended", "SHAPES"]
 
 SHAPES = ("trapezoidal", "quintic", "scurve")
-#: How corners are taken: blended at speed, or at rest (sharper than ``corner_angle``).
-CORNERS = ("blend", "stop")
 
 #: Durations below this are not emitted as pieces, seconds (timing's least duration is 1e-6 s).
 _TINY = 1.0e-12

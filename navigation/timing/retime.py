@@ -36,7 +36,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from potnav.navigation.timing.corners import CORNERS, blended
+from potnav.navigation.timing.corners import blended
+from potnav.navigation.timing.names import CORNERS, PROFILES
 from potnav.navigation.timing.topp import geometry, reversals, topp
 from potnav.navigation.timing.trajectory import (
     POSITIVE_RANGE,
@@ -53,12 +54,8 @@ __all__ = [
     "shortcut_path",
     "trajectory_clearance",
     "PathNotClear",
-    "PROFILES",
-    "CORNERS",
     "CLEARANCE_RESOLUTION",
 ]
-
-PROFILES = ("trapezoidal", "scurve", "quintic", "topp")
 
 
 #: Points of a path closer than this to the previous point kept are the same point, metres

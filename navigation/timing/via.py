@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline, PPoly
 
+from potnav.navigation.timing.names import VIA_METHODS
 from potnav.navigation.timing.profiles import cubic, lspb_axis, quintic
 from potnav.navigation.timing.trajectory import (
     Trajectory,
@@ -39,17 +40,7 @@ from potnav.navigation.timing.trajectory import (
 )
 from potnav.worlds.checks import ParameterError, fail, one_of
 
-__all__ = ["via_points", "VIA_METHODS", "CATMULL_ROM", "BSPLINE"]
-
-VIA_METHODS = (
-    "cubic-zero",
-    "cubic-heuristic",
-    "cubic-c2",
-    "quintic",
-    "lspb",
-    "catmull-rom",
-    "bspline",
-)
+__all__ = ["via_points", "CATMULL_ROM", "BSPLINE"]
 #: The matrix forms of the notes (000_28f5d16402af9ffd.txt): rows are powers of u.
 CATMULL_ROM = 0.5 * np.array([[0, 2, 0, 0], [-1, 0, 1, 0], [2, -5, 4, -1], [-1, 3, -3, 1]], float)
 BSPLINE = np.array([[1, 4, 1, 0], [-3, 0, 3, 0], [3, -6, 3, 0], [-1, 3, -3, 1]], float) / 6.0

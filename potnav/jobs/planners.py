@@ -37,7 +37,6 @@ from potnav import fields, figures, worlds
 from potnav import navigation as nav
 from potnav.jobs.common import load_world, shortest_lengths, writing
 from potnav.jobs.compare import COMPARE_CONFIG, COMPARE_DESCENT
-from potnav.navigation.planning.trajopt import path_clearance
 from potnav.worlds.checks import ParameterError, integer, one_of, positive
 from potnav.writers import save_figure, slug, write_csv, write_json
 
@@ -223,7 +222,7 @@ def _row(world, planner, starts, budget, seed, n_waypoints, reference):
             continue
         p = np.asarray(p, float)
         lengths.append(float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))))
-        clear.append(float(np.asarray(path_clearance(cw, p))))
+        clear.append(float(np.asarray(nav.planning.trajopt.path_clearance(cw, p))))
         smooth.append(smoothness(p))
     if reference is None:
         ratio = np.array([])

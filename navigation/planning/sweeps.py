@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from potnav.fields.memory import check_memory
-from potnav.fields.potentials import check_representable
+from potnav.fields.params import check_representable
 from potnav.navigation.planning.checkpoint import RESULTS, Checkpoint, fingerprint
 from potnav.navigation.planning.descent import member_keys, prepare
 from potnav.navigation.planning.descent_queue import run_members
@@ -185,7 +185,7 @@ def _run_chunks(
                 dp,
                 jnp.asarray(keys[idx]),
                 config,
-                min(DEFAULT_SLOTS, size),
+                DEFAULT_SLOTS,
                 devices=devices,
             )
             got = {k: np.asarray(getattr(r, k))[:n] for k, _ in RESULTS}
