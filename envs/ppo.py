@@ -25,6 +25,7 @@ the original judges.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -139,6 +140,43 @@ class _Runner(NamedTuple):
     episode_return: Any
 
 
+class _Hyper(NamedTuple):
+    """PPO's numbers that change no shape, traced (float32 scalars): a second ``train``
+    with other rates or coefficients compiles nothing. ``anneal`` is 1.0 to decay the
+    learning rate linearly to 0 over ``total`` minibatch steps, 0.0 to keep it."""
+
+    gamma: Any
+    gae_lambda: Any
+    clip: Any
+    entropy_coef: Any
+    value_coef: Any
+    learning_rate: Any
+    max_grad_norm: Any
+    anneal: Any
+    total: Any
+
+    @classmethod
+    def of(cls, config: PPOConfig) -> _Hyper:
+        total = config.updates * config.epochs * config.minibatches
+        values = dict((f, getattr(config, f)) for f in cls._fields if f not in ("anneal", "total"))
+        return cls(
+            **{k: np.float32(v) for k, v in values.items()},
+            anneal=np.float32(config.anneal_lr),
+            total=np.float32(total),
+        )
+
+
+def _optimiser(h: _Hyper):
+    """Adam behind a global-norm clip, with the learning rate of ``h`` (decayed linearly to
+    0 when annealed): its state's structure is the same whatever the numbers."""
+
+    def rate(count):
+        left = 1.0 - jnp.clip(count, 0, h.total) / h.total  # optax.linear_schedule's
+        return h.learning_rate * jnp.where(h.anneal > 0, left, 1.0)
+
+    return optax.chain(optax.clip_by_global_norm(h.max_grad_norm), optax.adam(rate, eps=1e-5))
+
+
 # -- the learned policy ------------------------------------------------------------------
 class LearnedPolicy:
     """The actor's mean action, clipped to the box: ``policy(obs)`` for one observation
@@ -150,9 +188,6 @@ class LearnedPolicy:
         self.weights = jax.tree.map(jnp.asarray, weights)
         self.low, self.high = np.asarray(low, np.float32), np.asarray(high, np.float32)
         self.meta = dict(meta or {})
-        self._act = jax.jit(
-            lambda w, o: jnp.clip(mlp_apply(w["actor"], _scale(o, self.low, self.high)), -1.0, 1.0)
-        )
 
     def __call__(self, obs, info=None):
         if isinstance(obs, dict):
@@ -163,7 +198,7 @@ class LearnedPolicy:
                 f"LearnedPolicy: observations of size {obs.shape[-1]}, but it was "
                 f"trained on size {self.low.shape[0]} ({self.meta.get('options', {})})"
             )
-        return np.asarray(self._act(self.weights, obs))
+        return np.asarray(_act(self.weights, obs, self.low, self.high))
 
     def save(self, path) -> str:
         path = os.fspath(path)
@@ -365,11 +400,17 @@ def _policy(w, obs, low, high):
     return mlp_apply(w["actor"], x), w["log_std"], mlp_apply(w["critic"], x)[..., 0]
 
 
-def _rollout(runner: _Runner, step_env, params, config: PPOConfig, low, high):
+@jax.jit
+def _act(w, obs, low, high):
+    """The actor's mean action, clipped to the box."""
+    return jnp.clip(mlp_apply(w["actor"], _scale(obs, low, high)), -1.0, 1.0)
+
+
+def _rollout(runner: _Runner, step_env, params, shape, h: _Hyper, low, high):
     """``config.num_steps`` steps of every env under the runner's policy: the runner after
     them and the trajectory (observations, actions, log-probabilities, values, rewards with
     truncations bootstrapped, episode ends and returns)."""
-    n = config.num_envs
+    n = shape.num_envs
 
     def one(carry, _):
         w, env_state, obs, key, ep_ret = carry
@@ -384,7 +425,7 @@ def _rollout(runner: _Runner, step_env, params, config: PPOConfig, low, high):
         v_final = mlp_apply(
             w["critic"], _scale(info["final_observation"].astype(jnp.float32), low, high)
         )[..., 0]
-        boot = jnp.where(trunc & ~term, config.gamma * v_final, 0.0)
+        boot = jnp.where(trunc & ~term, h.gamma * v_final, 0.0)
         done = term | trunc
         ep_ret = ep_ret + reward
         out = dict(
@@ -405,19 +446,19 @@ def _rollout(runner: _Runner, step_env, params, config: PPOConfig, low, high):
         one,
         (runner.weights, runner.env_state, runner.obs, runner.key, runner.episode_return),
         None,
-        length=config.num_steps,
+        length=shape.num_steps,
     )
     return runner._replace(env_state=env_state, obs=obs, key=key, episode_return=ep_ret), traj
 
 
-def _advantages(traj, last_value, config: PPOConfig):
+def _advantages(traj, last_value, h: _Hyper):
     """Generalised advantage estimates and the returns they imply (GAE(λ))."""
 
     def back(carry, t):
         gae, next_value = carry
         nonterminal = 1.0 - t["done"].astype(jnp.float32)
-        delta = t["reward"] + config.gamma * next_value * nonterminal - t["value"]
-        gae = delta + config.gamma * config.gae_lambda * nonterminal * gae
+        delta = t["reward"] + h.gamma * next_value * nonterminal - t["value"]
+        gae = delta + h.gamma * h.gae_lambda * nonterminal * gae
         return (gae, t["value"]), gae
 
     _, adv = jax.lax.scan(
@@ -429,67 +470,77 @@ def _advantages(traj, last_value, config: PPOConfig):
     return adv, adv + traj["value"]
 
 
-def _loss(w, b, config: PPOConfig, low, high):
+def _loss(w, b, h: _Hyper, low, high):
     """PPO's clipped surrogate, the value error and the entropy bonus on minibatch ``b``."""
     mean, log_std, value = _policy(w, b["obs"], low, high)
     logp = _log_prob(mean, log_std, b["action"])
     ratio = jnp.exp(logp - b["logp"])
     adv = (b["adv"] - b["adv"].mean()) / (b["adv"].std() + 1e-8)
-    pg = -jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - config.clip, 1 + config.clip) * adv).mean()
+    pg = -jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - h.clip, 1 + h.clip) * adv).mean()
     # No value clipping: with unnormalised returns (a contact costs 1 per step, a
     # success brings 10) a clip of 0.2 on the value's change stalls the critic.
     vf = 0.5 * ((value - b["ret"]) ** 2).mean()
     entropy = jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e))
-    return pg + config.value_coef * vf - config.entropy_coef * entropy
+    return pg + h.value_coef * vf - h.entropy_coef * entropy
 
 
-def _make_update(twin, params, config: PPOConfig, low, high, tx):
-    """One PPO update, jitted: a rollout, its advantages, then ``config.epochs`` epochs of
-    minibatch steps of ``tx`` on the loss."""
-    batch = config.num_envs * config.num_steps
-    mb = batch // config.minibatches
+class _Shape(NamedTuple):
+    """PPO's sizes (static: they shape the update's arrays)."""
+
+    num_envs: int
+    num_steps: int
+    epochs: int
+    minibatches: int
+
+
+@functools.partial(jax.jit, static_argnames=("twin", "shape"))
+def _update(runner: _Runner, params, h: _Hyper, low, high, *, twin, shape: _Shape):
+    """One PPO update: a rollout, its advantages, then ``shape.epochs`` epochs of minibatch
+    steps of Adam on the loss. Compiled once per twin (its static choices) and shape: the
+    world's params, the observation box and the numbers ``h`` are traced, so a second
+    training on another world of the same bucket, or with other rewards or rates, compiles
+    nothing."""
+    batch = shape.num_envs * shape.num_steps
+    mb = batch // shape.minibatches
     step_env = jax.vmap(twin.step, in_axes=(0, 0, 0, None))
+    tx = _optimiser(h)
+    runner, traj = _rollout(runner, step_env, params, shape, h, low, high)
+    last_value = _policy(runner.weights, runner.obs, low, high)[2]
+    adv, ret = _advantages(traj, last_value, h)
+    data = dict(
+        obs=traj["obs"],
+        action=traj["action"],
+        logp=traj["logp"],
+        value=traj["value"],
+        adv=adv,
+        ret=ret,
+    )
+    data = jax.tree.map(lambda x: x.reshape((batch,) + x.shape[2:]), data)
 
-    def update(runner: _Runner):
-        runner, traj = _rollout(runner, step_env, params, config, low, high)
-        last_value = _policy(runner.weights, runner.obs, low, high)[2]
-        adv, ret = _advantages(traj, last_value, config)
-        data = dict(
-            obs=traj["obs"],
-            action=traj["action"],
-            logp=traj["logp"],
-            value=traj["value"],
-            adv=adv,
-            ret=ret,
+    def epoch(carry, key):
+        w, opt_state = carry
+        perm = jax.random.permutation(key, batch)
+        shuffled = jax.tree.map(
+            lambda x: x[perm].reshape((shape.minibatches, mb) + x.shape[1:]), data
         )
-        data = jax.tree.map(lambda x: x.reshape((batch,) + x.shape[2:]), data)
 
-        def epoch(carry, key):
+        def minibatch(carry, b):
             w, opt_state = carry
-            perm = jax.random.permutation(key, batch)
-            shuffled = jax.tree.map(
-                lambda x: x[perm].reshape((config.minibatches, mb) + x.shape[1:]), data
-            )
+            grads = jax.grad(_loss)(w, b, h, low, high)
+            upd, opt_state = tx.update(grads, opt_state, w)
+            return (optax.apply_updates(w, upd), opt_state), None
 
-            def minibatch(carry, b):
-                w, opt_state = carry
-                grads = jax.grad(_loss)(w, b, config, low, high)
-                upd, opt_state = tx.update(grads, opt_state, w)
-                return (optax.apply_updates(w, upd), opt_state), None
+        return jax.lax.scan(minibatch, (w, opt_state), shuffled)[0], None
 
-            return jax.lax.scan(minibatch, (w, opt_state), shuffled)[0], None
-
-        key, k_epochs = jax.random.split(runner.key)
-        (w, opt_state), _ = jax.lax.scan(
-            epoch, (runner.weights, runner.opt_state), jax.random.split(k_epochs, config.epochs)
-        )
-        ended = traj["ended"].sum()
-        metrics = dict(
-            episodes=ended, successes=traj["success"].sum(), return_sum=traj["episode_return"].sum()
-        )
-        return runner._replace(weights=w, opt_state=opt_state, key=key), metrics
-
-    return jax.jit(update)
+    key, k_epochs = jax.random.split(runner.key)
+    (w, opt_state), _ = jax.lax.scan(
+        epoch, (runner.weights, runner.opt_state), jax.random.split(k_epochs, shape.epochs)
+    )
+    ended = traj["ended"].sum()
+    metrics = dict(
+        episodes=ended, successes=traj["success"].sum(), return_sum=traj["episode_return"].sum()
+    )
+    return runner._replace(weights=w, opt_state=opt_state, key=key), metrics
 
 
 def train(
@@ -543,29 +594,22 @@ def train(
                 "observation box (another world or observation)"
             )
         weights = jax.tree.map(jnp.asarray, init.weights)
-    lr = (
-        optax.linear_schedule(
-            config.learning_rate, 0.0, config.updates * config.epochs * config.minibatches
-        )
-        if config.anneal_lr
-        else config.learning_rate
-    )
-    tx = optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(lr, eps=1e-5))
+    h = _Hyper.of(config)
+    shape = _Shape(config.num_envs, config.num_steps, config.epochs, config.minibatches)
     obs, env_state = jax.vmap(twin.reset, in_axes=(0, None))(
         jax.random.split(k_env, config.num_envs), params
     )
     runner = _Runner(
         weights,
-        tx.init(weights),
+        _optimiser(h).init(weights),
         env_state,
         obs.astype(jnp.float32),
         k_run,
         jnp.zeros(config.num_envs, jnp.float32),
     )
-    update = _make_update(twin, params, config, low, high, tx)
     curve, per_update = [], config.num_envs * config.num_steps
     for i in range(config.updates):
-        runner, m = update(runner)
+        runner, m = _update(runner, params, h, low, high, twin=twin, shape=shape)
         m = jax.device_get(m)
         episodes = int(m["episodes"])
         curve.append(
@@ -589,34 +633,39 @@ def evaluate_twin(policy: LearnedPolicy, twin, params, episodes: int = 512, *, s
 
     base = twin.twin if isinstance(twin, AutoReset) else twin
     episodes = integer("evaluate_twin", "episodes", episodes, 1)
-    low, high = policy.low, policy.high
-    horizon = int(params.max_episode_steps)
-
-    @jax.jit
-    def run(weights, key):
-        obs, state = jax.vmap(base.reset, in_axes=(0, None))(
-            jax.random.split(key, episodes), params
+    return float(
+        _evaluate(
+            policy.weights,
+            jax.random.key(seed),
+            params,
+            policy.low,
+            policy.high,
+            params.max_episode_steps,
+            twin=base,
+            episodes=episodes,
         )
+    )
 
-        def one(carry, _):
-            obs, state, done, success = carry
-            a = jnp.clip(
-                mlp_apply(weights["actor"], _scale(obs.astype(jnp.float32), low, high)), -1, 1
-            )
-            obs, state2, _, term, trunc, info = jax.vmap(base.step, in_axes=(None, 0, 0, None))(
-                key, state, a, params
-            )
-            success = success | (~done & info["is_success"])
-            state = jax.tree.map(
-                lambda old, new: jnp.where(
-                    done.reshape(done.shape + (1,) * (old.ndim - 1)), old, new
-                ),
-                state,
-                state2,
-            )
-            return (obs, state, done | term | trunc, success), None
 
-        init = (obs, state, jnp.zeros(episodes, bool), jnp.zeros(episodes, bool))
-        return jax.lax.scan(one, init, None, length=horizon)[0][3].mean()
+@functools.partial(jax.jit, static_argnames=("twin", "episodes"))
+def _evaluate(weights, key, params, low, high, horizon, *, twin, episodes):
+    """The share of ``episodes`` twin episodes that the mean action brings to the goal
+    within ``horizon`` steps (traced, as are the weights, the params and the box)."""
+    obs, state = jax.vmap(twin.reset, in_axes=(0, None))(jax.random.split(key, episodes), params)
 
-    return float(run(policy.weights, jax.random.key(seed)))
+    def one(_, carry):
+        obs, state, done, success = carry
+        a = jnp.clip(mlp_apply(weights["actor"], _scale(obs.astype(jnp.float32), low, high)), -1, 1)
+        obs, state2, _, term, trunc, info = jax.vmap(twin.step, in_axes=(None, 0, 0, None))(
+            key, state, a, params
+        )
+        success = success | (~done & info["is_success"])
+        state = jax.tree.map(
+            lambda old, new: jnp.where(done.reshape(done.shape + (1,) * (old.ndim - 1)), old, new),
+            state,
+            state2,
+        )
+        return obs, state, done | term | trunc, success
+
+    init = (obs, state, jnp.zeros(episodes, bool), jnp.zeros(episodes, bool))
+    return jax.lax.fori_loop(0, horizon, one, init)[3].mean()

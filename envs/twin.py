@@ -104,6 +104,29 @@ class PointNavTwin:
             axis=1,
         )
 
+    def _settings(self) -> tuple:
+        return (
+            self.diagnostics,
+            self.substeps,
+            self.gradient_obs,
+            self.gradient_cap,
+            self.n_rays,
+            self.scan_range,
+            self.field_spec,
+            self.random_start,
+            self.random_goal,
+            self.terminate_on_collision,
+            self.min_goal_distance,
+        )
+
+    # Two twins of the same settings are one static argument of a jitted function: a
+    # program compiled for one serves the other (their worlds are in the params).
+    def __eq__(self, other):
+        return type(other) is type(self) and other._settings() == self._settings()
+
+    def __hash__(self):
+        return hash((type(self), self._settings()))
+
     @classmethod
     def from_env(cls, env, *, seed: int = 0, dtype=None):
         """The twin of a Pymunk env (or a wrapper of one) and its params: the same world,
@@ -278,7 +301,15 @@ class AutoReset:
         self.twin = twin
 
     def __getattr__(self, name):
+        if name == "twin":  # (not set yet: while unpickling or copying)
+            raise AttributeError(name)
         return getattr(self.twin, name)
+
+    def __eq__(self, other):
+        return type(other) is type(self) and other.twin == self.twin
+
+    def __hash__(self):
+        return hash((type(self), self.twin))
 
     def reset(self, key, params):
         return self.twin.reset(key, params)

@@ -13,6 +13,7 @@ import numpy as np
 
 from potnav import fields, worlds
 from potnav.envs.simulation import RobotParams
+from potnav.fields.buckets import bucket
 from potnav.fields.distance import capsule_distances
 from potnav.worlds.checks import ParameterError, fail, finite, integer, positive
 
@@ -227,17 +228,22 @@ def twin_params(
     )
     max_steps = integer(me, "max_episode_steps", max_episode_steps, 1, NEVER)
     dtype = dtype or jnp.result_type(float)
+    # Capsules, grid cells and near sets padded to their buckets (fields.buckets): worlds of
+    # nearby sizes share one compiled step.
+    grids = [near_primitives(w, robot) for w in loaded]
+    sizes = tuple(
+        bucket(n)
+        for n in (
+            max(len(capsules(w)[0]) for w in loaded),
+            *(max(g[2].shape[i] for g in grids) for i in range(3)),
+        )
+    )
     if not many:
         w = loaded[0]
         return TwinParams(
             world=fields.compile_world(w, dtype=dtype),
-            **_one_params(w, robot, field_params, rewards, max_steps, seed, dtype),
+            **_one_params(w, robot, field_params, rewards, max_steps, seed, dtype, sizes, grids[0]),
         )
-    grids = [near_primitives(w, robot) for w in loaded]
-    sizes = (
-        max(len(capsules(w)[0]) for w in loaded),
-        *(max(g[2].shape[i] for g in grids) for i in range(3)),
-    )
     each = [
         _one_params(w, robot, field_params, rewards, max_steps, seed, dtype, sizes, g)
         for w, g in zip(loaded, grids)

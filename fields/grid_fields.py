@@ -57,6 +57,7 @@ import scipy.sparse
 import scipy.sparse.csgraph
 import scipy.sparse.linalg
 
+from potnav.fields.buckets import bucket
 from potnav.fields.compiled import CompiledWorld, compile_world
 from potnav.fields.distance import clearance_jit, segment_clearance_jit
 from potnav.fields.memory import check_memory
@@ -82,7 +83,13 @@ class Grid(NamedTuple):
     """A solved grid (a pytree): ``values`` ``[ny, nx]`` (the potential at the nodes),
     ``origin`` ``[2]`` (node (0, 0), metres), ``spacing`` ``[]`` (metres), ``flat``
     ``[ny, nx]`` (free nodes where the field is numerically flat or unreachable),
-    ``free`` ``[ny, nx]``, ``build_seconds`` ``[]`` and ``n_flat`` ``[]``."""
+    ``free`` ``[ny, nx]``, ``build_seconds`` ``[]``, ``n_flat`` ``[]`` and ``nodes`` ``[2]``
+    (``ny, nx``).
+
+    The node arrays are padded to bucketed sizes (:func:`fields.buckets.bucket`), so that
+    grids of nearby sizes share one compiled program: the nodes are
+    ``values[:ny, :nx]``; beyond them ``values`` repeats the last row and column and
+    ``flat`` and ``free`` are False. Nothing reads the padding."""
 
     values: Any
     origin: Any
@@ -91,6 +98,7 @@ class Grid(NamedTuple):
     free: Any
     build_seconds: Any
     n_flat: Any
+    nodes: Any
 
 
 class GridParams(NamedTuple):
@@ -112,16 +120,19 @@ class GridParams(NamedTuple):
 
 @dataclasses.dataclass(frozen=True)
 class GridSpec:
-    """Static settings of a grid field: its kind and the spacing it was built at."""
+    """Static settings of a grid field: its kind, and the spacing it was built at (which
+    is not part of the compiled program: it reads the grid's traced ``spacing``, so that
+    grids of any spacing share one program)."""
 
     kind: str = "wavefront"
-    resolution: float = DEFAULT_RESOLUTION
+    resolution: float = dataclasses.field(default=DEFAULT_RESOLUTION, compare=False)
 
 
-def bilinear(values, origin, spacing, qx, qy):
+def bilinear(values, origin, spacing, qx, qy, nodes=None):
     """The bilinear interpolation of node ``values`` ``[ny, nx]`` at ``(qx, qy)``, clamped
-    to the grid, plus the distance outside it (so the value rises away from the grid)."""
-    ny, nx = values.shape
+    to the grid, plus the distance outside it (so the value rises away from the grid); a
+    padded grid's nodes are ``values[:ny, :nx]`` with ``nodes = (ny, nx)``."""
+    ny, nx = values.shape if nodes is None else (nodes[0], nodes[1])
     fx = (qx - origin[0]) / spacing
     fy = (qy - origin[1]) / spacing
     cx = jnp.clip(fx, 0.0, nx - 1.0)
@@ -163,7 +174,7 @@ class GridField(FieldBase):
 
     def value_xy(self, qx, qy, part="total"):
         g = self.grid
-        v = bilinear(g.values, g.origin, g.spacing, qx, qy)
+        v = bilinear(g.values, g.origin, g.spacing, qx, qy, g.nodes)
         dx, dy = qx - self.world.goal[0], qy - self.world.goal[1]
         d2 = dx * dx + dy * dy
         # Double where: the norm's derivative is infinite at the goal itself.
@@ -321,14 +332,17 @@ def _check_connected(who, resolution, reach, X, Y, start, free):
 def _finish(cw, spec, params, values, origin, resolution, flat, free, t0):
     n_flat = int(np.sum(flat))
     dt = cw.bounds.dtype
+    ny, nx = values.shape
+    pad = ((0, bucket(ny) - ny), (0, bucket(nx) - nx))
     grid = Grid(
-        values=jnp.asarray(values, dt),
+        values=jnp.asarray(np.pad(np.asarray(values), pad, mode="edge"), dt),
         origin=jnp.asarray(origin, dt),
         spacing=jnp.asarray(resolution, dt),
-        flat=jnp.asarray(flat),
-        free=jnp.asarray(free),
+        flat=jnp.asarray(np.pad(np.asarray(flat), pad)),
+        free=jnp.asarray(np.pad(np.asarray(free), pad)),
         build_seconds=jnp.asarray(time.perf_counter() - t0, dt),
         n_flat=jnp.asarray(n_flat, jnp.int32),
+        nodes=jnp.asarray([ny, nx], jnp.int32),
     )
     return GridField(cw, params, grid, spec)
 

@@ -41,8 +41,11 @@ __all__ = ["FieldBase", "is_field"]
 
 
 def _points(q):
-    q = jnp.asarray(q)
-    return q if jnp.issubdtype(q.dtype, jnp.floating) else q.astype(jnp.result_type(float))
+    """``q`` as floats: a NumPy array on the host (nothing compiles), traced as it is."""
+    if isinstance(q, jax.core.Tracer):
+        return q if jnp.issubdtype(q.dtype, jnp.floating) else q.astype(jnp.result_type(float))
+    q = np.asarray(q)
+    return q if np.issubdtype(q.dtype, np.floating) else q.astype(jnp.result_type(float))
 
 
 def _split(q):
@@ -62,9 +65,10 @@ def _points_xy(qxy):
 def _bucketed(call, q, axis: int):
     """``call(points)`` at a canonical size: the points of ``q`` (coordinates on ``axis``,
     0 or -1) flattened and padded to a bucket (:func:`fields.buckets.bucket`), so that
-    nearby sizes share one program; the results, NumPy arrays, are cut back and reshaped
-    (each point's result does not depend on the points evaluated beside it). Traced points
-    are passed through."""
+    nearby sizes share one program; the results are cut back and reshaped (each point's
+    result does not depend on the points evaluated beside it). Traced points are passed
+    through; results traced by an enclosing transformation (a vmap over the field's
+    params) are cut as they are."""
     if isinstance(q, jax.core.Tracer):
         return call(q)
     a = np.asarray(q)
@@ -79,10 +83,13 @@ def _bucketed(call, q, axis: int):
     out = call(padded)
 
     def cut(o):
-        o = np.asarray(o)
+        traced = isinstance(o, jax.core.Tracer)
+        o = o if traced else np.asarray(o)
         if axis == 0:  # points last: [nb] or [2, nb]
-            return o[..., :n].reshape(o.shape[:-1] + shape)
-        return o[:n].reshape(shape + o.shape[1:])
+            o = o[..., :n].reshape(o.shape[:-1] + shape)
+        else:
+            o = o[:n].reshape(shape + o.shape[1:])
+        return o if traced else jax.device_put(o)  # (a transfer: nothing compiles)
 
     return jax.tree_util.tree_map(cut, out)
 

@@ -20,6 +20,8 @@ call :func:`enable_cache`; a notebook opts in with one line, before its first co
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
 import shutil
 import sys
@@ -31,6 +33,7 @@ __all__ = [
     "enable_cache",
     "cache_size",
     "clear_cache",
+    "compiles",
     "ENV",
     "OFF",
     "MIN_COMPILE_SECONDS",
@@ -138,3 +141,28 @@ def clear_cache(path: str | os.PathLike | None = None) -> int:
     if folder is not None and folder.is_dir():
         shutil.rmtree(folder)
     return size
+
+
+@contextlib.contextmanager
+def compiles():
+    """The programs compiled in the block, by name (``jit(f)``), from JAX's compile log:
+    ``with compiles() as names: ...``. A program counts when it is traced and lowered,
+    whether XLA then compiles it or loads it from the persistent cache."""
+    import jax
+
+    names: list[str] = []
+
+    class Catch(logging.Handler):
+        def emit(self, record):
+            text = record.getMessage()
+            if text.startswith("Compiling "):
+                names.append(text.split()[1])
+
+    handler = Catch(logging.DEBUG)
+    logger = logging.getLogger("jax")
+    logger.addHandler(handler)
+    try:
+        with jax.log_compiles():
+            yield names
+    finally:
+        logger.removeHandler(handler)

@@ -13,6 +13,7 @@ import pytest
 
 from potnav import cache, fields, worlds
 from potnav import navigation as nav
+from potnav.cache import compiles
 from potnav.fields.buckets import bucket
 
 HEAVY = ("jax", "matplotlib", "ompl", "toppra")
@@ -27,17 +28,6 @@ def test_buckets_are_few_and_close():
     assert all(bucket(int(v)) == v for v in set(b.tolist()))
     assert len(set(b.tolist())) == 2 * 12 + 1
     assert bucket(100, 32) == bucket(120, 32) == 128 and bucket(1, 32) == 32
-
-
-def _compiled():
-    """How many programs the descent's queue and the field's evaluations hold."""
-    from potnav.fields import protocol
-    from potnav.navigation.planning import descent_queue
-
-    return (
-        descent_queue._queue._cache_size(),
-        protocol._value_and_gradient_xy._cache_size(),
-    )
 
 
 def test_one_bucket_of_worlds_sizes_and_step_counts_compiles_each_program_once():
@@ -55,10 +45,12 @@ def test_one_bucket_of_worlds_sizes_and_step_counts_compiles_each_program_once()
         nav.sweep(field, starts[:24], [0.01, 0.02], [0.5, 1.0], nav.DescentConfig(max_steps=steps))
         fields.potential_grid(field, resolution=resolution)
 
-    round_(a, 100, 300, 100)
-    first = _compiled()
-    round_(b, 120, 500, 110)
-    assert _compiled() == first
+    with compiles() as first:
+        round_(a, 100, 300, 100)
+    with compiles() as second:
+        round_(b, 120, 500, 110)
+    assert second == [], second
+    assert first.count("jit(_queue)") <= 2, first  # descend_batch's and the sweep's
 
 
 def test_results_do_not_depend_on_the_padding():

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from potnav import cli, envs
+from potnav import cache, cli, envs
 from potnav.envs import ppo
 
 
@@ -97,6 +97,19 @@ def test_a_short_ppo_run_learns_to_reach_the_goal_on_open(trained_open):
     assert [r["steps"] for r in curve] == [(i + 1) * 256 * 32 for i in range(len(curve))]
     assert all(0 <= r["success_rate"] <= 1 for r in curve if r["episodes"])
     assert np.mean([r["success_rate"] for r in curve[-5:] if r["episodes"]]) > 0.9
+
+
+def test_a_second_training_on_another_world_of_its_bucket_compiles_no_update(trained_open):
+    """`saddle` is in `open`'s bucket (world, capsules, contact grid): training there, with
+    another success bonus, episode length and learning rate, reuses the update compiled for
+    `open` (the world, rewards and rates are traced arguments, not constants)."""
+    twin, params = envs.make_twin(
+        "saddle", random_start=True, auto_reset=True, success_bonus=20.0, max_episode_steps=300
+    )
+    cfg = ppo.PPOConfig(total_steps=256 * 32, num_envs=256, num_steps=32, learning_rate=5e-4)
+    with cache.compiles() as names:
+        _, curve = ppo.train(twin, params, cfg)
+    assert len(curve) == 1 and "jit(_update)" not in names, names
 
 
 def test_a_saved_policy_loads_and_acts_the_same(trained_open, tmp_path):

@@ -53,6 +53,7 @@ def test_commands_write_into_out_by_default_and_demo_into_figures(tmp_path, monk
     parser = cli.build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
     defaults = {name: p.get_default("out_dir") for name, p in sub.choices.items()}
+    assert defaults.pop("cache") is None  # (it writes no files)
     assert defaults.pop("demo") == "figures" and set(defaults.values()) == {"out"}
 
 

@@ -396,7 +396,7 @@ def test_timing_loads_no_jax():
         "import sys\nfrom potnav.navigation import timing\nfrom potnav import navigation\n"
         "from potnav.navigation import time_parameterise, cubic, PROFILES\n"
         "assert 'jax' not in sys.modules and 'potnav.fields' not in sys.modules, 'jax loaded'\n"
-        "navigation.Status\n"
+        "navigation.descend\n"
         "assert 'jax' in sys.modules, 'planning did not load'\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

@@ -45,6 +45,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from potnav.fields.buckets import MEMBERS_MIN, bucket
 from potnav.fields.protocol import is_field
 from potnav.navigation.planning.descent_queue import run_paths
 from potnav.navigation.planning.descent_types import (
@@ -148,7 +149,13 @@ def member_keys(key, n):
         if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
             key = jax.random.key_data(key)
     if key.shape == (2,):
-        return jax.random.split(key, n) if n > 1 else np.asarray(key)[None]
+        if n == 1:
+            return np.asarray(key)[None]
+        if jax.config.jax_threefry_partitionable and not isinstance(key, jax.core.Tracer):
+            # Each split key depends on its index alone: split to a bucket (one program
+            # for nearby sizes) and keep the first n.
+            return np.asarray(jax.random.split(key, bucket(n, MEMBERS_MIN)))[:n]
+        return jax.random.split(key, n)
     if key.shape == (n, 2):
         return key
     fail("descend", "key", f"one PRNG key or one per member ([{n}, 2])", got=f"shape {key.shape}")
@@ -158,6 +165,14 @@ def member_keys(key, n):
 #: none smaller than PROGRESS_PIECE_MIN members (each piece is its own work queue).
 PROGRESS_PIECES = 10
 PROGRESS_PIECE_MIN = 1024
+
+
+def _on_device(result):
+    """The result's NumPy arrays as JAX arrays (transfers: nothing compiles); traced ones
+    as they are."""
+    return type(result)(
+        *(f if isinstance(f, jax.core.Tracer) else jax.device_put(np.asarray(f)) for f in result)
+    )
 
 
 def _members_of(tree, idx, n):
@@ -230,7 +245,7 @@ def descend_batch(
     N = starts.shape[0]
     keys = member_keys(key, N)
     if progress is None or isinstance(starts, jax.core.Tracer):
-        return run_paths(starts.T, field, params, keys, config, int(slots), devices)
+        return _on_device(run_paths(starts.T, field, params, keys, config, int(slots), devices))
     size = min(N, max(PROGRESS_PIECE_MIN, -(-N // PROGRESS_PIECES)))
     parts = []
     for lo in range(0, N, size):
@@ -247,7 +262,7 @@ def descend_batch(
             )
         )
         progress(min(lo + size, N), N)
-    return parts[0] if len(parts) == 1 else _concat_results(parts, N)
+    return _on_device(parts[0] if len(parts) == 1 else _concat_results(parts, N))
 
 
 def descend(
@@ -271,4 +286,6 @@ def descend(
     keys = member_keys(key, 1)
     starts, _ = prepare(field, start[None], params, config)
     out = run_paths(starts.T, field, params, keys, config)
-    return DescentResult(*(f[0] for f in out))
+    if isinstance(out.status, jax.core.Tracer):
+        return DescentResult(*(f[0] for f in out))
+    return _on_device(DescentResult(*(np.asarray(f)[0] for f in out)))

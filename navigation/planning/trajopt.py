@@ -125,7 +125,8 @@ class ChompParams(NamedTuple):
 
 @dataclasses.dataclass(frozen=True)
 class ChompConfig:
-    """The shape of a CHOMP run (static: changing it recompiles).
+    """The settings of a CHOMP run: ``n_waypoints`` and ``iterations`` shape its arrays
+    (changing them recompiles); the weights, restarts and window are traced.
 
     Attributes:
       n_waypoints: the interior waypoints ``N`` (the ends are fixed).
@@ -367,12 +368,12 @@ def path_clearance(world, full):
     return jnp.min(segment_clearance(a[:, 0], a[:, 1], b[:, 0], b[:, 1], world))
 
 
-def _run_one(world, full0, params: ChompParams, key, metric_inv, chol_inv, config: ChompConfig):
+def _run_one(world, full0, params: ChompParams, key, metric_inv, chol_inv, config: _Traced):
     """One CHOMP run. Iteration ``k`` evaluates the path ``P_k`` (its costs and gradient, in
     one evaluation: the loop holds a single copy of the clearance's program, which is what
     compiling costs), records it, judges it, and unless it is done steps to ``P_{k+1}`` and
     takes that path's exact clearance."""
-    iterations = config.iterations
+    iterations = config.iterations  # (static: the history's length)
     nan = jnp.full((iterations + 1,), jnp.nan, full0.dtype)
     tangent = full0[2:] - full0[:-2]
     tangent = tangent / jnp.maximum(jnp.sqrt(jnp.sum(tangent * tangent, -1)), 1e-12)[:, None]
@@ -466,8 +467,22 @@ def _run_one(world, full0, params: ChompParams, key, metric_inv, chol_inv, confi
     )
 
 
-@functools.partial(jax.jit, static_argnames=("config",))
-def _run_batch(world, full0, params, keys, metric_inv, chol_inv, config):
+class _Traced(NamedTuple):
+    """A :class:`ChompConfig` inside the compiled run: its weights, restarts and window
+    traced, its ``iterations`` (the history's length) a Python int."""
+
+    iterations: int
+    velocity_weight: Any
+    acceleration_weight: Any
+    restarts: Any
+    window: Any
+
+
+@functools.partial(jax.jit, static_argnames=("iterations",))
+def _run_batch(world, full0, params, keys, metric_inv, chol_inv, numbers, iterations):
+    """CHOMP on a batch: compiled once per iteration count and shapes (the weights,
+    restarts and window are ``numbers``, traced)."""
+    config = _Traced(iterations, *numbers)
     return jax.vmap(_run_one, in_axes=(None, 0, 0, 0, None, None, None))(
         world, full0, params, keys, metric_inv, chol_inv, config
     )
@@ -490,7 +505,8 @@ def chomp(
 
     Returns:
       A :class:`ChompResult`, with a leading batch axis when ``init`` is a batch. One
-      compile per (config, batch size, world shapes).
+      compile per (waypoints, iterations, batch size, world bucket): the weights, restarts
+      and window are traced.
     """
     if not isinstance(config, ChompConfig):
         raise ParameterError(f"chomp: config must be a ChompConfig, got {type(config).__name__}")
@@ -520,7 +536,13 @@ def chomp(
         keys,
         jnp.asarray(inv, dtype),
         jnp.asarray(chol, dtype),
-        config,
+        (
+            np.asarray(config.velocity_weight, dtype),
+            np.asarray(config.acceleration_weight, dtype),
+            np.int32(config.restarts),
+            np.int32(config.window),
+        ),
+        config.iterations,
     )
     r = ChompResult(*(np.asarray(f) for f in r))
     return ChompResult(*(f[0] for f in r)) if single else r
