@@ -15,8 +15,10 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(VENV)/bin/potnav demo --out-dir figures
 
+# PYTEST_ARGS: more options (CI gives --durations=20). The compilation cache is kept in
+# .pytest_cache/jax between runs (see conftest.py); `make clean` empties it.
 test: $(STAMP)
-	$(PY) -m pytest -m "not slow" -q -n 2 --dist loadfile
+	$(PY) -m pytest -m "not slow" -q -n 2 --dist loadfile $(PYTEST_ARGS)
 
 # Lint and format (ruff; the rules are in pyproject.toml), then types (mypy).
 lint: $(STAMP)
@@ -32,7 +34,7 @@ test-lowest:
 	PYTHON=$(PYTHON) .ci/lowest
 
 test-all: $(STAMP)
-	$(PY) -m pytest -q -n 2 --dist loadfile
+	$(PY) -m pytest -q -n 2 --dist loadfile $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	$(PY) benchmarks/fields.py

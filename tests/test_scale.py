@@ -208,6 +208,7 @@ def _free_port():
         return s.getsockname()[1]
 
 
+@pytest.mark.slow  # covered in one process by test_a_sweep_deals_its_chunks_to_the_processes
 def test_a_sweep_on_two_processes_gives_every_process_the_whole_result(reference, tmp_path):
     """Two local processes after ``jax.distributed.initialize`` (gloo collectives on the
     CPU): each runs half the chunks, and each returns the one-process sweep, bit for bit."""
@@ -249,6 +250,36 @@ def test_a_sweep_on_two_processes_gives_every_process_the_whole_result(reference
         assert_same(reference, {k: z[k] for k in reference})
 
 
+def test_a_sweep_deals_its_chunks_to_the_processes_and_gathers_them(reference, monkeypatch):
+    """The two-process sweep's law in one process: as process 1 of 2, then process 0 of 2
+    (``jax.process_count`` and ``process_index`` stand-ins; the gather a stand-in that
+    hands each the other's arrays), each computes exactly its round-robin chunks and
+    returns the whole one-process result, bit for bit."""
+    from potnav.navigation.planning import sweeps
+
+    total = STEPS.size * RHO0.size * 8
+    n_chunks = -(-total // CHUNK)
+    outs = {}
+    monkeypatch.setattr(jax, "process_count", lambda: 2)
+
+    def gather(out):
+        outs[me] = {k: v.copy() for k, v in out.items()}
+        return {
+            k: np.stack([outs.get(i, {k: np.zeros_like(v)})[k] for i in (0, 1)])
+            for k, v in out.items()
+        }
+
+    monkeypatch.setattr(sweeps, "allgather", gather)
+    for me in (1, 0):
+        monkeypatch.setattr(jax, "process_index", lambda me=me: me)
+        seen = []
+        r = _sweep(progress=lambda done, total: seen.append(done))
+        mine = [c for c in range(n_chunks) if c % 2 == me]
+        assert seen[-1] == sum(min(CHUNK, total - c * CHUNK) for c in mine)
+        if me == 0:  # (process 1 ran first: it saw zeros for process 0's chunks)
+            assert_same(reference, _arrays(r))
+
+
 # -- checkpoints ----------------------------------------------------------------------------
 KILL_SCRIPT = """
     import os, signal
@@ -265,6 +296,7 @@ def _chunks(d):
     return sorted(Path(d).glob("chunk-*.npz"))
 
 
+@pytest.mark.slow  # covered in one process by test_checkpoint_fuzz_resumes_to_the_uninterrupted
 def test_a_sweep_killed_halfway_resumes_to_the_uninterrupted_result(reference, tmp_path):
     """SIGKILL a checkpointing sweep (a subprocess that kills itself once half its chunks
     are on disk: a bound on work, not on time), then rerun it on the same directory: the
