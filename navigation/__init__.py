@@ -13,64 +13,10 @@ no JAX; the planning names load :mod:`navigation.planning`, and JAX, on first us
 True
 """
 
+from potnav.navigation import planning as _planning  # (light: both load their names lazily)
+from potnav.navigation import timing as _timing
 from potnav.worlds.lazy import lazy_names
 
-_PLANNING = (
-    "METHODS",
-    "BatchResult",
-    "DescentConfig",
-    "DescentParams",
-    "DescentResult",
-    "Status",
-    "descend",
-    "descend_batch",
-    "CriticalPoint",
-    "MinimaAtlas",
-    "find_minima",
-    "CRITICAL_KINDS",
-    "STALL_RELATIVE",
-    "SweepResult",
-    "chunk_members",
-    "sweep",
-    "CheckpointWarning",
-    "local_devices",
-    "ChompConfig",
-    "ChompParams",
-    "ChompResult",
-    "OptStatus",
-    "chomp",
-    "resample",
-    "straight_line",
-    "NotesResult",
-    "notes_optimise",
-    "sampling",
-)
-_TIMING = (
-    "Trajectory",
-    "TrajectorySample",
-    "LimitReport",
-    "concatenate",
-    "linear",
-    "cubic",
-    "quintic",
-    "trapezoidal",
-    "trapezoidal_time",
-    "scurve",
-    "scurve_time",
-    "via_points",
-    "VIA_METHODS",
-    "CATMULL_ROM",
-    "BSPLINE",
-    "time_parameterise",
-    "simplify_path",
-    "shortcut_path",
-    "PROFILES",
-    "CORNERS",
-    "Jump",
-    "PathNotClear",
-    "trajectory_clearance",
-)
-
 __getattr__, __dir__, __all__ = lazy_names(
-    __name__, {"planning": _PLANNING, "timing": _TIMING}, globals()
+    __name__, {"planning": tuple(_planning.__all__), "timing": tuple(_timing.__all__)}, globals()
 )
