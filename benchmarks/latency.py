@@ -29,6 +29,10 @@ ROOT = Path(__file__).resolve().parents[1]
 DESCEND = """
 import time
 t = time.perf_counter()
+try:
+    import potnav.cache; potnav.cache.enable_cache()  # the notebook's opt-in
+except ImportError:  # (a checkout from before the cache)
+    pass
 from potnav import fields, navigation as nav
 r = nav.descend(fields.Field("u_trap"), [1.5, 5.0])
 print(time.perf_counter() - t)

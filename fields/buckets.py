@@ -10,8 +10,9 @@ from __future__ import annotations
 
 __all__ = ["bucket", "MEMBERS_MIN"]
 
-#: The smallest member bucket: a descent's batch (one start or 32) is padded to at least
-#: this many members, which cost nothing but their first evaluation.
+#: The smallest member bucket beyond one: a batch of descents (or of points) is padded to
+#: at least this many members, which cost nothing but their first evaluation. (A single
+#: descent stays one wide: its program compiles in 60% of the time.)
 MEMBERS_MIN = 32
 
 

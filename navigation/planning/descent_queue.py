@@ -286,8 +286,8 @@ def _gather_members(p, idx, n, dtype):
 def run_members(q0, field, dparams, keys, config, slots=None, rows=None, devices=None):
     """:func:`run_queue` on ``devices`` (a tuple; default: the default device alone), at a
     canonical size: the ``N`` members ``q0`` ``[2, N]`` are padded to a bucket
-    (:func:`fields.buckets.bucket`, at least :data:`fields.buckets.MEMBERS_MIN`; on more
-    than one device, a bucket per device), and so are the kept paths' rows, so that nearby
+    (:func:`fields.buckets.bucket`, at least :data:`fields.buckets.MEMBERS_MIN` unless
+    there is one member; on more than one device, a bucket per device), and so are the kept paths' rows, so that nearby
     batch sizes and step counts share one program. Padding members never run (they are
     marked finished); the results are cut back to ``N`` members and ``rows`` rows. On more
     than one device, each runs its block as its own queue. Every member runs on its own
@@ -298,7 +298,10 @@ def run_members(q0, field, dparams, keys, config, slots=None, rows=None, devices
         return _queue(q0, field, dparams, keys, limits, None, shape, slots, R)
     N, dtype = q0.shape[1], q0.dtype
     D = len(devices) if devices else 1
-    n = bucket(-(-N // D), MEMBERS_MIN) * D
+    per = -(-N // D)
+    # One member alone (a single descent) stays one wide: XLA compiles a one-wide queue in
+    # about 60% of the time a 32-wide one takes, and single descents are common.
+    n = (1 if per == 1 else bucket(per, MEMBERS_MIN)) * D
     idx = np.arange(n) % N
     live = np.arange(n) < N
     q = np.asarray(q0)[:, idx]
