@@ -41,6 +41,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/descent.py
 	$(PY) benchmarks/env.py
 	$(PY) benchmarks/planners.py
+	$(PY) benchmarks/latency.py
 
 # The README's agent on u_trap: PPO on the JAX twin (about 4 minutes here), judged in Pymunk.
 agent: $(STAMP)
