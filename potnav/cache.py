@@ -124,22 +124,27 @@ def enable_cache(path: str | os.PathLike | None = None, *, quiet: bool = False) 
     return folder
 
 
+def _entries(folder: Path | None) -> list[Path]:
+    """JAX's files in ``folder``: ``<key>-cache`` (an executable) and ``<key>-atime`` (its
+    last use, for eviction); nothing else there is the cache's."""
+    if folder is None or not folder.is_dir():
+        return []
+    return [f for f in folder.iterdir() if f.is_file() and f.name.endswith(("-cache", "-atime"))]
+
+
 def cache_size(path: str | os.PathLike | None = None) -> tuple[int, int]:
     """``(entries, bytes)`` of the cache in ``path`` (default :func:`cache_dir`)."""
-    folder = Path(path) if path is not None else cache_dir()
-    if folder is None or not folder.is_dir():
-        return 0, 0
-    files = [f for f in folder.rglob("*") if f.is_file() and not f.name.startswith(".")]
-    return len(files), sum(f.stat().st_size for f in files)
+    files = _entries(Path(path) if path is not None else cache_dir())
+    return sum(f.name.endswith("-cache") for f in files), sum(f.stat().st_size for f in files)
 
 
 def clear_cache(path: str | os.PathLike | None = None) -> int:
-    """Deletes the cache's entries in ``path`` (default :func:`cache_dir`); returns how
-    many bytes were freed."""
-    folder = Path(path) if path is not None else cache_dir()
-    _, size = cache_size(folder)
-    if folder is not None and folder.is_dir():
-        shutil.rmtree(folder)
+    """Deletes the cache's entries in ``path`` (default :func:`cache_dir`), and nothing
+    else of the folder; returns how many bytes were freed."""
+    files = _entries(Path(path) if path is not None else cache_dir())
+    size = sum(f.stat().st_size for f in files)
+    for f in files:
+        f.unlink(missing_ok=True)
     return size
 
 

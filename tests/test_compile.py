@@ -195,9 +195,11 @@ def test_the_cache_command_shows_and_clears(tmp_path, capsys, monkeypatch):
     folder = tmp_path / "c"
     folder.mkdir()
     (folder / "jit_f-abc-cache").write_bytes(b"x" * 2048)
+    (folder / "notes.txt").write_text("not the cache's")
     monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(folder))
     assert cli.main(["cache", "--json"]) == 0
     out = capsys.readouterr().out
     assert '"entries": 1' in out and '"bytes": 2048' in out
     assert cli.main(["cache", "--clear"]) == 0
-    assert "cleared" in capsys.readouterr().out and not folder.exists()
+    assert "cleared" in capsys.readouterr().out
+    assert [p.name for p in folder.iterdir()] == ["notes.txt"]  # only the entries go
