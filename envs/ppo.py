@@ -158,12 +158,8 @@ class _Hyper(NamedTuple):
     @classmethod
     def of(cls, config: PPOConfig) -> _Hyper:
         total = config.updates * config.epochs * config.minibatches
-        values = dict((f, getattr(config, f)) for f in cls._fields if f not in ("anneal", "total"))
-        return cls(
-            **{k: np.float32(v) for k, v in values.items()},
-            anneal=np.float32(config.anneal_lr),
-            total=np.float32(total),
-        )
+        own = {f: np.float32(getattr(config, f)) for f in cls._fields[:-2]}  # (PPOConfig's)
+        return cls(**own, anneal=np.float32(config.anneal_lr), total=np.float32(total))
 
 
 def _optimiser(h: _Hyper):

@@ -65,8 +65,8 @@ def cache_dir() -> Path | None:
     own = os.environ.get("JAX_COMPILATION_CACHE_DIR")
     if own:
         return Path(own).expanduser()
-    chosen = os.environ.get(ENV)
-    if chosen is not None and chosen.strip().lower() in OFF + ("",):
+    chosen = os.environ.get(ENV, "").strip()  # (empty: unset)
+    if chosen.lower() in OFF:
         return None
     if chosen:
         return Path(chosen).expanduser()

@@ -15,7 +15,6 @@ import dataclasses
 from collections.abc import Callable
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from potnav.fields.memory import check_memory
@@ -152,15 +151,14 @@ def _run_chunks(
     devices,
     dtype,
     size,
-    total,
     store,
     progress,
-    member_start,
-    member_step,
-    member_rho0,
-    keys,
+    members: dict,
 ) -> dict:
-    """This process's chunks of a sweep (from the checkpoint where done), as flat arrays."""
+    """This process's chunks of a sweep (from the checkpoint where done), as flat arrays.
+    ``members`` holds each run's ``start`` ``[M, 2]``, ``step`` and ``value`` ``[M]`` and
+    ``key`` ``[M, 2]`` (NumPy: the chunks are cut on the host, and nothing compiles)."""
+    total = len(members["step"])
     out = {k: np.zeros(total, t) for k, t in RESULTS}
     chunks = range(-(-total // size))
     mine = [c for c in chunks if c % jax.process_count() == jax.process_index()]
@@ -175,15 +173,15 @@ def _run_chunks(
                 field
                 if swept is None
                 else field.with_params(
-                    field.params._replace(**{swept: jnp.asarray(member_rho0[idx], dtype)})
+                    field.params._replace(**{swept: members["value"][idx].astype(dtype)})
                 )
             )
-            dp = params._replace(step_size=jnp.asarray(member_step[idx], dtype))
+            dp = params._replace(step_size=members["step"][idx].astype(dtype))
             r = run_members(
-                jnp.asarray(member_start[idx].T, dtype),
+                members["start"][idx].T.astype(dtype),
                 f,
                 dp,
-                jnp.asarray(keys[idx]),
+                members["key"][idx],
                 config,
                 DEFAULT_SLOTS,
                 devices=devices,
@@ -268,11 +266,11 @@ def sweep(
         config = dataclasses.replace(config, record_path=False)
     size = _chunk_size(config, budget_bytes, chunk_size, total, checkpoint)
     m = np.arange(total)
-    member_step = steps[m // (I * N)]
-    member_rho0 = rho0[(m // N) % I]
-    member_start = starts[m % N]
     keys = (
         np.asarray(member_keys(key, total)) if config.escapes else np.zeros((total, 2), np.uint32)
+    )
+    members = dict(
+        start=starts[m % N], step=steps[m // (I * N)], value=rho0[(m // N) % I], key=keys
     )
     store = None
     if checkpoint is not None:
@@ -294,13 +292,9 @@ def sweep(
             devices,
             dtype,
             size,
-            total,
             store,
             progress,
-            member_start,
-            member_step,
-            member_rho0,
-            keys,
+            members,
         )
     finally:
         if store is not None:
