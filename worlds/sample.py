@@ -30,13 +30,17 @@ def clearances(world: World, points) -> np.ndarray:
             np.minimum.reduce([q[:, 0] - xmin, xmax - q[:, 0], q[:, 1] - ymin, ymax - q[:, 1]]), 0.0
         )
     if world.obstacles:
-        geoms = shapely.points(q)
+        # GEOS can leave a floating-point flag set that NumPy's ufunc machinery then reports
+        # as a warning of shapely's call (shapely/shapely#1709, #1552): not an error here.
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            geoms = shapely.points(q)
         for o in world.obstacles:
             if o.is_circle:
                 (cx, cy), r = o.shape.center, o.shape.radius
                 do = np.maximum(np.hypot(q[:, 0] - cx, q[:, 1] - cy) - r, 0.0)
             else:
-                do = shapely.distance(o.shape, geoms)
+                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                    do = shapely.distance(o.shape, geoms)
             d = np.minimum(d, do)
     return d - world.robot_radius
 
