@@ -14,6 +14,9 @@ Notation and shapes (P polygons, M edges per polygon after padding, C circles):
   ``[]``; all in metres.
 * ``disk`` ``[3]`` (centre x, centre y, radius) of a disk workspace and ``is_disk`` ``[]``:
   when True the wall is that circle, not the bounds (whose box then encloses the disk).
+* ``near``: the near-obstacle grid (:class:`fields.near.NearGrid`), a spatial index that
+  lets a point visit the obstacles near it only; ``None`` for a world of few obstacles
+  (and for stacked worlds).
 
 There is always at least one polygon slot and one circle slot (masked when unused), so that
 every reduction has something to reduce.
@@ -22,7 +25,7 @@ every reduction has something to reduce.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -30,9 +33,18 @@ import numpy as np
 
 from potnav import worlds
 from potnav.fields.buckets import bucket
+from potnav.fields.near import build_near, stack_near
+from potnav.fields.params import FieldParams
 from potnav.worlds.checks import ParameterError
 
-__all__ = ["CompiledWorld", "compile_world", "compile_worlds", "PAD_DISTANCE", "EDGES_MIN"]
+__all__ = [
+    "CompiledWorld",
+    "compile_world",
+    "compile_worlds",
+    "default_reach",
+    "PAD_DISTANCE",
+    "EDGES_MIN",
+]
 
 #: The fewest edge slots per polygon: a box's four.
 EDGES_MIN = 4
@@ -57,6 +69,7 @@ class CompiledWorld(NamedTuple):
     robot_radius: jax.Array
     disk: jax.Array
     is_disk: jax.Array
+    near: Any = None
 
     @property
     def n_polygons(self) -> int:
@@ -124,6 +137,13 @@ def _to_jax(arrays: dict, dtype) -> CompiledWorld:
     )
 
 
+def default_reach(robot_radius: float) -> float:
+    """The reach of a world's near-obstacle grid when nothing asks for more: the default
+    influence distance plus the robot's radius (a field of a larger ``rho0`` builds its
+    own: :meth:`fields.Field.with_reach`)."""
+    return float(FieldParams().rho0) + float(robot_radius)
+
+
 def compile_world(
     world,
     *,
@@ -131,6 +151,7 @@ def compile_world(
     n_edges: int | None = None,
     n_circles: int | None = None,
     dtype=None,
+    near: bool = True,
 ) -> CompiledWorld:
     """Compiles a world into padded arrays.
 
@@ -140,6 +161,8 @@ def compile_world(
       n_polygons, n_edges, n_circles: pad to at least these sizes (to stack worlds); the
         sizes are then rounded up to their buckets.
       dtype: float dtype of the arrays; default float32, or float64 under ``jax_enable_x64``.
+      near: build the near-obstacle grid (:mod:`fields.near`; worlds of few obstacles get
+        none), complete up to :func:`default_reach`.
 
     Returns:
       A :class:`CompiledWorld`.
@@ -165,17 +188,25 @@ def compile_world(
                 f"compile_world: {name}={want} is smaller than the world needs ({have})"
             )
     arrays = _as_numpy(world, max(P, n_polygons or 0), max(M, n_edges or 0), max(C, n_circles or 0))
-    return _to_jax(arrays, dtype)
+    cw = _to_jax(arrays, dtype)
+    return cw._replace(near=build_near(cw, default_reach(world.robot_radius))) if near else cw
 
 
-def compile_worlds(worlds_: Sequence, *, dtype=None) -> CompiledWorld:
+def compile_worlds(worlds_: Sequence, *, dtype=None, near: float | None = None) -> CompiledWorld:
     """Compiles several worlds, padded to common sizes and stacked on a leading axis.
 
-    The result vmaps: ``jax.vmap(potential, in_axes=(0, 0, None, None))``.
+    The result vmaps: ``jax.vmap(potential, in_axes=(0, 0, None, None))``. ``near``: a
+    reach (metres) for which every world gets a near-obstacle grid (:mod:`fields.near`),
+    built whatever its size and stacked with the others (default: none).
     """
     loaded = [w if isinstance(w, worlds.World) else worlds.load(w) for w in worlds_]
     if not loaded:
         raise ParameterError("compile_worlds: no worlds given")
     sizes = np.max([_sizes(w) for w in loaded], axis=0)
     stacked = [_as_numpy(w, *sizes) for w in loaded]
-    return _to_jax({k: np.stack([s[k] for s in stacked]) for k in stacked[0]}, dtype)
+    cw = _to_jax({k: np.stack([s[k] for s in stacked]) for k in stacked[0]}, dtype)
+    if near is None:
+        return cw
+    one = [jax.tree_util.tree_map(lambda a, i=i: a[i], cw) for i in range(len(loaded))]
+    grids = [build_near(w, near, min_obstacles=0, gain=0) for w in one]
+    return cw._replace(near=stack_near(grids, cw.n_polygons, cw.n_circles))

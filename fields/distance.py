@@ -27,6 +27,7 @@ import jax.numpy as jnp
 
 from potnav.fields.compiled import PAD_DISTANCE, CompiledWorld
 from potnav.fields.forms import safe_norm
+from potnav.fields.near import cell_of, gather
 
 __all__ = [
     "obstacle_sum",
@@ -47,6 +48,12 @@ __all__ = [
     "segment_obstacle_clearance",
     "clearance_jit",
     "segment_clearance_jit",
+    "listed_polygon_distance",
+    "listed_circle_distance",
+    "near_distances",
+    "bounded_clearance",
+    "near_clearance",
+    "near_segment_obstacle_clearance",
     "capsule_offset",
     "capsule_distances",
     "ray_cast",
@@ -63,16 +70,17 @@ def expand(x, batch_ndim):
 UNROLL_TERMS = 64
 
 
-def obstacle_sum(x):
+def obstacle_sum(x, loop: bool = False):
     """The sum of ``x`` ``[K, *B]`` over its leading (obstacle) axis, term by term in the
     obstacles' order: the same bits for a point whatever else is evaluated with it.
     (``jnp.sum`` leaves the order of a reduction to XLA, which on a CPU picks it by the
     batch's width: a point's potential would then change in its last bit with the number
-    of points evaluated beside it.)"""
+    of points evaluated beside it.) ``loop``: always the ``fori_loop``, whose terms are
+    computed once (unrolled, XLA recomputes a gathered ``x`` for every term it slices)."""
     K = x.shape[0]
     if K == 0:
         return jnp.zeros(x.shape[1:], x.dtype)
-    if K <= UNROLL_TERMS:
+    if K <= UNROLL_TERMS and not loop:
         total = x[0]
         for i in range(1, K):
             total = total + x[i]
@@ -85,15 +93,36 @@ def obstacle_sum(x):
 UNROLL_EDGES = 16
 
 
-def _nearest(qx, qy, edge_a, edge_b):
-    """Per polygon (``[P, *B]`` each): the squared distance to the boundary, the offset
-    ``(ox, oy)`` from the nearest boundary point to q, and whether q is inside
-    (crossing-number parity over all rings, so holes count).
+def _with_far(edge_a, edge_b, idx):
+    """The edge arrays, with one far polygon appended when ``idx`` lists polygons (its
+    index ``P`` stands for none: see :mod:`fields.near`)."""
+    if idx is None:
+        return edge_a, edge_b
+    far = jnp.full((1,) + edge_a.shape[1:], PAD_DISTANCE, edge_a.dtype)
+    return jnp.concatenate([edge_a, far]), jnp.concatenate([edge_b, far])
+
+
+def _column(idx, nb):
+    """Edge ``m`` of per-edge arrays ``[P, M]``, to meet a batch of ``nb`` axes: every
+    polygon's (``[P, 1, ...]``), or, with lists ``idx`` ``[L, *B]``, each point's listed
+    polygons' (``[L, *B]``, gathered)."""
+    if idx is None:
+        return lambda v, m: expand(v[..., m], nb)
+    return lambda v, m: v[:, m][idx]
+
+
+def _nearest(qx, qy, edge_a, edge_b, idx=None):
+    """Per polygon (``[P, *B]`` each, or ``[L, *B]`` for the polygons ``idx`` lists): the
+    squared distance to the boundary, the offset ``(ox, oy)`` from the nearest boundary
+    point to q, and whether q is inside (crossing-number parity over all rings, so holes
+    count).
 
     The edges are visited one at a time with running accumulators: nothing of shape
     ``[P, M, *B]`` is ever materialised, which is what keeps this loop in the caches.
     """
     nb = qx.ndim
+    edge_a, edge_b = _with_far(edge_a, edge_b, idx)
+    col = _column(idx, nb)
     ax, ay = edge_a[..., 0], edge_a[..., 1]
     bx, by = edge_b[..., 0], edge_b[..., 1]
     dx, dy = bx - ax, by - ay
@@ -101,15 +130,27 @@ def _nearest(qx, qy, edge_a, edge_b):
     # Padding edges are degenerate (len2 = 0): t = 0, their nearest point is a vertex.
     inv = jnp.where(len2 > 0, 1.0 / jnp.where(len2 > 0, len2, 1.0), 0.0)
 
+    def numbers(m):
+        """Edge ``m``'s start, direction, 1/|d|² and end y: per polygon ([P, 1...]), or,
+        listed, its four coordinates gathered and the rest computed in place ([L, *B])
+        by the same arithmetic (a gather costs more than a division)."""
+        if idx is None:
+            return (col(v, m) for v in (ax, ay, dx, dy, inv, by))
+        eax, eay, ebx, eby = (col(v, m) for v in (ax, ay, bx, by))
+        edx, edy = ebx - eax, eby - eay
+        elen2 = edx * edx + edy * edy
+        einv = jnp.where(elen2 > 0, 1.0 / jnp.where(elen2 > 0, elen2, 1.0), 0.0)
+        return eax, eay, edx, edy, einv, eby
+
     def edge(m):
-        e = lambda v: expand(v[..., m], nb)  # noqa: E731  [P] -> [P, 1...]
-        px, py = qx - e(ax), qy - e(ay)
-        t = jnp.clip((px * e(dx) + py * e(dy)) * e(inv), 0.0, 1.0)
-        rx, ry = px - t * e(dx), py - t * e(dy)
+        eax, eay, edx, edy, einv, eby = numbers(m)
+        px, py = qx - eax, qy - eay
+        t = jnp.clip((px * edx + py * edy) * einv, 0.0, 1.0)
+        rx, ry = px - t * edx, py - t * edy
         # A ray towards +x crosses the edge if the edge straddles y = qy and the crossing
         # lies right of q: (x_cross - qx) has the sign of cross / dy.
-        straddle = (e(ay) > qy) != (e(by) > qy)
-        hit = straddle & (((e(dx) * py - e(dy) * px) > 0) == (e(dy) > 0))
+        straddle = (eay > qy) != (eby > qy)
+        hit = straddle & (((edx * py - edy * px) > 0) == (edy > 0))
         return rx * rx + ry * ry, rx, ry, hit
 
     def step(m, carry):
@@ -141,11 +182,30 @@ def polygon_distance(qx, qy, edge_a, edge_b):
     return jnp.where(inside, -d, d)
 
 
+@jax.custom_jvp
+def listed_polygon_distance(qx, qy, edge_a, edge_b, idx):
+    """:func:`polygon_distance` to the polygons ``idx`` ``[L, *B]`` lists for each point
+    (a near-obstacle grid's lists; index ``P``: none, far away): ``[L, *B]``."""
+    d2min, _, _, inside = _nearest(qx, qy, edge_a, edge_b, idx)
+    d = jnp.sqrt(d2min)
+    return jnp.where(inside, -d, d)
+
+
 @polygon_distance.defjvp
 def _polygon_distance_jvp(primals, tangents):
-    qx, qy, edge_a, edge_b = primals
+    return _signed_distance_jvp(primals, tangents)
+
+
+@listed_polygon_distance.defjvp
+def _listed_polygon_distance_jvp(primals, tangents):
+    return _signed_distance_jvp(primals, tangents)
+
+
+def _signed_distance_jvp(primals, tangents):
+    qx, qy, edge_a, edge_b = primals[:4]
+    idx = primals[4] if len(primals) > 4 else None
     tqx, tqy = tangents[0], tangents[1]
-    d2min, ox, oy, inside = _nearest(qx, qy, edge_a, edge_b)
+    d2min, ox, oy, inside = _nearest(qx, qy, edge_a, edge_b, idx)
     # Double where: sqrt has an infinite derivative at 0 (a point on the boundary).
     pos = d2min > 0
     d = jnp.where(pos, jnp.sqrt(jnp.where(pos, d2min, 1.0)), 0.0)
@@ -161,6 +221,21 @@ def circle_distance(qx, qy, center, radius):
     nb = qx.ndim
     cx, cy = expand(center[..., 0], nb), expand(center[..., 1], nb)
     return safe_norm(qx - cx, qy - cy, jnp) - expand(radius, nb)
+
+
+def _listed_circles(center, radius, idx):
+    """The circles ``idx`` ``[Lc, *B]`` lists (index ``C``: none, far away): centres
+    ``(cx, cy)`` and radii, ``[Lc, *B]`` each."""
+    far = jnp.full((1, 2), PAD_DISTANCE, center.dtype)
+    center = jnp.concatenate([center, far])
+    radius = jnp.concatenate([radius, jnp.ones((1,), radius.dtype)])
+    return center[:, 0][idx], center[:, 1][idx], radius[idx]
+
+
+def listed_circle_distance(qx, qy, center, radius, idx):
+    """:func:`circle_distance` to the circles ``idx`` ``[Lc, *B]`` lists: ``[Lc, *B]``."""
+    cx, cy, r = _listed_circles(center, radius, idx)
+    return safe_norm(qx - cx, qy - cy, jnp) - r
 
 
 def wall_distance(qx, qy, bounds):
@@ -290,14 +365,17 @@ def _inv_len2(dx, dy):
     return jnp.where(len2 > 0, 1.0 / jnp.where(len2 > 0, len2, 1.0), 0.0)
 
 
-def segment_polygon_distance(ax, ay, bx, by, edge_a, edge_b):
+def segment_polygon_distance(ax, ay, bx, by, edge_a, edge_b, idx=None):
     """Unsigned distance from the segments ``a -> b`` (each coordinate shape B) to each
-    polygon's boundary, ``[P, *B]``: 0 where a segment crosses or touches an edge.
+    polygon's boundary, ``[P, *B]`` (or ``[L, *B]`` to the polygons ``idx`` lists for each
+    segment): 0 where a segment crosses or touches an edge.
 
     With the endpoints' signed distances this decides whether a straight move between them
     passes through an obstacle (a step that tunnels through a thin wall crosses two edges).
     """
     nb = ax.ndim
+    edge_a, edge_b = _with_far(edge_a, edge_b, idx)
+    col = _column(idx, nb)
     sdx, sdy = bx - ax, by - ay
     sinv = _inv_len2(sdx, sdy)
     e0x, e0y = edge_a[..., 0], edge_a[..., 1]
@@ -305,8 +383,7 @@ def segment_polygon_distance(ax, ay, bx, by, edge_a, edge_b):
     einv = _inv_len2(edx, edy)
 
     def edge(m):
-        e = lambda v: expand(v[..., m], nb)  # noqa: E731
-        x0, y0, dx, dy, inv = e(e0x), e(e0y), e(edx), e(edy), e(einv)
+        x0, y0, dx, dy, inv = (col(v, m) for v in (e0x, e0y, edx, edy, einv))
         d2 = jnp.minimum(
             jnp.minimum(
                 _point_segment_d2(ax, ay, x0, y0, dx, dy, inv),
@@ -344,13 +421,18 @@ def segment_polygon_distance(ax, ay, bx, by, edge_a, edge_b):
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, best, 1.0)), 0.0)
 
 
-def segment_circle_distance(ax, ay, bx, by, center, radius):
-    """Signed distance from the segments ``a -> b`` to each circle, ``[C, *B]``."""
+def segment_circle_distance(ax, ay, bx, by, center, radius, idx=None):
+    """Signed distance from the segments ``a -> b`` to each circle, ``[C, *B]`` (or
+    ``[Lc, *B]`` to the circles ``idx`` lists for each segment)."""
     nb = ax.ndim
     sdx, sdy = bx - ax, by - ay
-    cx, cy = expand(center[..., 0], nb), expand(center[..., 1], nb)
+    if idx is None:
+        cx, cy = expand(center[..., 0], nb), expand(center[..., 1], nb)
+        r = expand(radius, nb)
+    else:
+        cx, cy, r = _listed_circles(center, radius, idx)
     d2 = _point_segment_d2(cx, cy, ax, ay, sdx, sdy, _inv_len2(sdx, sdy))
-    return safe_norm(jnp.sqrt(d2), jnp.zeros_like(d2), jnp) - expand(radius, nb)
+    return safe_norm(jnp.sqrt(d2), jnp.zeros_like(d2), jnp) - r
 
 
 def segment_obstacle_distance(ax, ay, bx, by, world: CompiledWorld):
@@ -409,3 +491,60 @@ def clearance_jit(qx, qy, world: CompiledWorld):
 def segment_clearance_jit(ax, ay, bx, by, world: CompiledWorld):
     """:func:`segment_clearance` jitted: for callers on the host."""
     return segment_clearance(ax, ay, bx, by, world)
+
+
+# -- through the near-obstacle grid (fields.near) ---------------------------------------
+
+
+def near_distances(qx, qy, world: CompiledWorld):
+    """Signed distances to the obstacles the world's near-obstacle grid lists at each point,
+    ``([L, *B], [Lc, *B])``, and the cell's ``floor`` ``[*B]``: every obstacle left out is
+    at least that far (see :mod:`fields.near`)."""
+    near = world.near
+    cell = cell_of(qx, qy, near)
+    rp = listed_polygon_distance(qx, qy, world.edge_a, world.edge_b, gather(near.polygons, cell))
+    rc = listed_circle_distance(
+        qx, qy, world.circle_center, world.circle_radius, gather(near.circles, cell)
+    )
+    return rp, rc, near.floor[cell]
+
+
+def bounded_clearance(rp, rc, floor, wall, world: CompiledWorld):
+    """From :func:`near_distances` and the wall's distance (or ``inf``): the clearance
+    where the listed obstacles or the wall settle it (it is below the cell's floor), else
+    the lower bound ``floor - radius``, ``[*B]``."""
+    nearest = jnp.minimum(jnp.min(rp, axis=0), jnp.min(rc, axis=0))
+    return jnp.minimum(jnp.minimum(nearest, wall), floor) - world.robot_radius
+
+
+def near_clearance(qx, qy, world: CompiledWorld, walls: bool = True):
+    """:func:`clearance`, through the world's near-obstacle grid when it has one: each
+    point visits its cell's obstacles only, so the result is exact up to the grid's reach
+    and the reach (less the robot radius) beyond it, a lower bound: all a safeguard, a
+    collision test or a least clearance below the reach needs (see :mod:`fields.near`).
+    Exact everywhere for a world without a grid. Traced."""
+    if getattr(world, "near", None) is None:
+        return clearance(qx, qy, world, walls)
+    rp, rc, floor = near_distances(qx, qy, world)
+    wall = workspace_distance(qx, qy, world) if walls else jnp.inf
+    return bounded_clearance(rp, rc, floor, wall, world)
+
+
+def near_segment_obstacle_clearance(ax, ay, bx, by, world: CompiledWorld):
+    """:func:`segment_obstacle_clearance`, through the world's near-obstacle grid when it
+    has one: a segment visits the obstacles listed at its start, so the result is exact
+    where it is below the cell's floor less the segment's length (no obstacle left out
+    can come nearer), and that bound beyond (less the robot radius). Traced."""
+    if getattr(world, "near", None) is None:
+        return segment_obstacle_clearance(ax, ay, bx, by, world)
+    near = world.near
+    cell = cell_of(ax, ay, near)
+    dp = segment_polygon_distance(
+        ax, ay, bx, by, world.edge_a, world.edge_b, gather(near.polygons, cell)
+    )
+    dc = segment_circle_distance(
+        ax, ay, bx, by, world.circle_center, world.circle_radius, gather(near.circles, cell)
+    )
+    d = jnp.minimum(jnp.min(dp, axis=0), jnp.min(dc, axis=0))
+    floor = near.floor[cell] - safe_norm(bx - ax, by - ay, jnp)
+    return jnp.minimum(d, floor) - world.robot_radius

@@ -40,18 +40,22 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from potnav import worlds
 from potnav.fields.compiled import CompiledWorld, compile_world
-from potnav.fields.distance import clearance as distance_clearance
 from potnav.fields.distance import (
+    bounded_clearance,
     expand,
+    near_distances,
     obstacle_distances,
     obstacle_sum,
     wall_clearances,
     workspace_distance,
 )
+from potnav.fields.distance import clearance as distance_clearance
 from potnav.fields.forms import ATTRACTIVE_FORMS, REPULSIVE_FORMS
+from potnav.fields.near import with_reach
 from potnav.fields.params import PARTS, FieldParams, FieldSpec
 from potnav.fields.protocol import FieldBase, forward_gradient
 from potnav.worlds.checks import ParameterError, one_of
@@ -75,21 +79,23 @@ def _attractive_t(qx, qy, world, params, spec):
     return ATTRACTIVE_FORMS[spec.attractive](qx - world.goal[0], qy - world.goal[1], params, jnp)[0]
 
 
-def _repulsive_and_clearance_t(qx, qy, world, params, spec):
-    """The repulsive potential and the clearance, from one evaluation of the distances."""
+def _kernels(rp, rc, qx, qy, world, params, spec, masked):
+    """The repulsion from the obstacles' signed distances ``rp`` ``[P or L, *B]`` and ``rc``
+    ``[C or Lc, *B]`` (masked by the world's masks over all obstacles; a near-obstacle
+    grid's lists need no mask), the walls' terms and Ge and Cui's goal factor."""
     nb = qx.ndim
-    rp, rc = obstacle_distances(qx, qy, world)
-    wall = workspace_distance(qx, qy, world)
     r = world.robot_radius
     form = REPULSIVE_FORMS[spec.repulsive]
 
     def kern(rho):
         return form.kernel(rho, params, jnp)[0]
 
-    pmask, cmask = expand(world.poly_mask, nb), expand(world.circle_mask, nb)
-    total = obstacle_sum(jnp.where(pmask, kern(rp - r), 0.0)) + obstacle_sum(
-        jnp.where(cmask, kern(rc - r), 0.0)
-    )
+    if masked:
+        pmask, cmask = expand(world.poly_mask, nb), expand(world.circle_mask, nb)
+        kp, kc = jnp.where(pmask, kern(rp - r), 0.0), jnp.where(cmask, kern(rc - r), 0.0)
+    else:
+        kp, kc = kern(rp - r), kern(rc - r)
+    total = obstacle_sum(kp, loop=not masked) + obstacle_sum(kc, loop=not masked)
     if spec.walls:
         # Each wall is its own term, as each obstacle is: the box's distance (the least of
         # the four) has a gradient that jumps across a corner's diagonal.
@@ -97,28 +103,75 @@ def _repulsive_and_clearance_t(qx, qy, world, params, spec):
             total = total + kern(rho - r)
     if form.factor is not None:
         total = total * form.factor(qx - world.goal[0], qy - world.goal[1], params, jnp)[0]
+    return total
+
+
+def _all_edges_t(qx, qy, world, params, spec):
+    """The repulsion and the exact clearance from every edge: ``(U_rep, clearance)``."""
+    nb = qx.ndim
+    rp, rc = obstacle_distances(qx, qy, world)
+    total = _kernels(rp, rc, qx, qy, world, params, spec, masked=True)
+    pmask, cmask = expand(world.poly_mask, nb), expand(world.circle_mask, nb)
     big = jnp.asarray(jnp.inf, rp.dtype)
     nearest = jnp.minimum(
         jnp.min(jnp.where(pmask, rp, big), axis=0), jnp.min(jnp.where(cmask, rc, big), axis=0)
     )
-    clearance = jnp.minimum(nearest, wall) - r
+    clearance = jnp.minimum(nearest, workspace_distance(qx, qy, world)) - world.robot_radius
     return total, clearance
 
 
-def _repulsive_t(qx, qy, world, params, spec):
-    return _repulsive_and_clearance_t(qx, qy, world, params, spec)[0]
+def _near_t(qx, qy, world, params, spec):
+    """The repulsion from the obstacles the near-obstacle grid lists at each point (the
+    others' terms are exactly zero: ``rho0 + robot_radius`` is within the grid's reach),
+    and the clearance over them, exact up to the reach and a lower bound beyond
+    (:func:`fields.distance.bounded_clearance`): ``(U_rep, clearance)``."""
+    rp, rc, floor = near_distances(qx, qy, world)
+    total = _kernels(rp, rc, qx, qy, world, params, spec, masked=False)
+    return total, bounded_clearance(rp, rc, floor, workspace_distance(qx, qy, world), world)
 
 
-def evaluate_xy(qx, qy, world, params, spec):
+def _within_reach(world, params):
+    """Whether every ``rho0`` (scalar or per point) is within the world's grid's reach."""
+    return jnp.all(params.rho0 + world.robot_radius <= world.near.reach)
+
+
+def _repulsive_and_clearance_t(qx, qy, world, params, spec, near="off"):
+    """The repulsive potential and the clearance, from one evaluation of the distances:
+    ``(U_rep, clearance)``. ``near`` (static): ``"off"`` visits every edge;
+    ``"on"`` the near-obstacle grid's lists (the field checked ``rho0`` against its
+    reach); ``"guarded"`` the lists where every traced ``rho0`` is within the reach, else
+    every edge (a ``cond``)."""
+    if near == "off" or getattr(world, "near", None) is None:
+        return _all_edges_t(qx, qy, world, params, spec)
+    if near == "on":
+        return _near_t(qx, qy, world, params, spec)
+    return jax.lax.cond(
+        _within_reach(world, params),
+        lambda x, y: _near_t(x, y, world, params, spec),
+        lambda x, y: _all_edges_t(x, y, world, params, spec),
+        qx,
+        qy,
+    )
+
+
+def _repulsive_t(qx, qy, world, params, spec, near="off"):
+    return _repulsive_and_clearance_t(qx, qy, world, params, spec, near)[0]
+
+
+def evaluate_xy(qx, qy, world, params, spec, near="guarded"):
     """Potential ``[B]``, gradient ``(gx, gy)`` and clearance ``[B]`` at points ``(qx, qy)``
     ``[B]``, sharing one evaluation of the distances: the planners' inner step.
 
     Every entry of ``params`` may be a scalar or an array ``[B]`` (one setting per point),
-    which is how a sweep runs as one flat batch. Not jitted: call it inside your own jit.
+    which is how a sweep runs as one flat batch. With a near-obstacle grid in ``world``,
+    the points visit their cells' obstacles (see :func:`_repulsive_and_clearance_t` for
+    ``near``): the potential and gradient are the all-edges field's, and the clearance is
+    exact up to the grid's reach and a lower bound beyond
+    (:func:`fields.distance.near_clearance`). Not jitted: call it inside your own jit.
     """
 
     def total(qx, qy):
-        rep, clr = _repulsive_and_clearance_t(qx, qy, world, params, spec)
+        rep, clr = _repulsive_and_clearance_t(qx, qy, world, params, spec, near)
         return _attractive_t(qx, qy, world, params, spec) + rep, clr
 
     u, gx, gy, clr = forward_gradient(total, qx, qy)
@@ -143,14 +196,17 @@ def _world(world) -> CompiledWorld:
     return world if isinstance(world, CompiledWorld) else compile_world(world)
 
 
-def value_xy(qx, qy, world, params, spec, part="total"):
+def value_xy(qx, qy, world, params, spec, part="total", near="guarded"):
     """The potential (``part``: ``"total"``, ``"attractive"`` or ``"repulsive"``) at points
-    ``(qx, qy)`` of any common shape, as traced arrays: for use inside your own jit."""
+    ``(qx, qy)`` of any common shape, as traced arrays: for use inside your own jit
+    (``near`` as in :func:`evaluate_xy`)."""
     if part == "attractive":
         return _attractive_t(qx, qy, world, params, spec)
     if part == "repulsive":
-        return _repulsive_t(qx, qy, world, params, spec)
-    return _attractive_t(qx, qy, world, params, spec) + _repulsive_t(qx, qy, world, params, spec)
+        return _repulsive_t(qx, qy, world, params, spec, near)
+    return _attractive_t(qx, qy, world, params, spec) + _repulsive_t(
+        qx, qy, world, params, spec, near
+    )
 
 
 def _field(world, params, spec) -> Field:
@@ -233,7 +289,9 @@ def clearance(q, world, walls: bool = True):
 
 
 @functools.partial(
-    jax.tree_util.register_dataclass, data_fields=["world", "params"], meta_fields=["spec"]
+    jax.tree_util.register_dataclass,
+    data_fields=["world", "params"],
+    meta_fields=["spec", "near_checked"],
 )
 @dataclasses.dataclass(frozen=True)
 class Field(FieldBase):
@@ -242,6 +300,13 @@ class Field(FieldBase):
 
     ``world`` may be given as a :class:`worlds.World` or a name; it is compiled once. A sweep
     over the influence distance is a ``vmap`` over ``field.params.rho0``.
+
+    A world of many obstacles has a near-obstacle grid (:mod:`fields.near`): each point's
+    repulsion visits the obstacles near it, which is exact because the repulsion is zero
+    beyond ``rho0``. The field checks its ``rho0`` against the grid's reach when its
+    numbers are known (``near_checked``), building a wider grid when they need one; a
+    ``rho0`` traced by the caller's own jit or vmap is checked where it is evaluated, and
+    beyond the reach every edge is visited.
 
     Examples:
       >>> from potnav import fields
@@ -253,6 +318,7 @@ class Field(FieldBase):
     world: Any
     params: Any = FieldParams()
     spec: FieldSpec = FieldSpec()
+    near_checked: bool = False
 
     parts = PARTS
     swept = "rho0"
@@ -264,18 +330,48 @@ class Field(FieldBase):
             object.__setattr__(self, "world", compile_world(self.world))
             if isinstance(self.params, FieldParams):
                 self.params.validate(self.world.bounds.dtype)
+        if not self.near_checked and isinstance(self.world, CompiledWorld):
+            need = _reach_needed(self.world, self.params)
+            if need is not None:
+                if self.world.near is not None:
+                    object.__setattr__(self, "world", with_reach(self.world, need))
+                object.__setattr__(self, "near_checked", True)
 
     @property
     def kind(self) -> str:
         """The repulsive form's name (``"khatib"`` or ``"gnron"``): the CLI's ``--field``."""
         return self.spec.repulsive
 
+    @property
+    def _near(self) -> str:
+        return "on" if self.near_checked else "guarded"
+
     def evaluate_xy(self, qx, qy):
         # One evaluation of the distances serves the potential and the clearance.
-        return evaluate_xy(qx, qy, self.world, self.params, self.spec)
+        return evaluate_xy(qx, qy, self.world, self.params, self.spec, self._near)
 
     def value_xy(self, qx, qy, part="total"):
-        return value_xy(qx, qy, self.world, self.params, self.spec, part)
+        return value_xy(qx, qy, self.world, self.params, self.spec, part, self._near)
+
+    def with_params(self, params) -> Field:
+        """The same field with other ``params`` (traced: no recompilation). Known numbers
+        are checked against the near-obstacle grid's reach (a wider grid is built when
+        needed); traced ones are checked where they are evaluated."""
+        return dataclasses.replace(self, params=params, near_checked=False)
+
+    def with_member_params(self, params) -> Field:
+        """:meth:`with_params` for numbers that are this field's own, gathered or broadcast
+        per member (a descent's batch): its check of the grid's reach still holds."""
+        return dataclasses.replace(self, params=params)
+
+    def with_reach(self, rho0) -> Field:
+        """The same field with a near-obstacle grid that reaches influence distances up to
+        ``rho0`` (the largest of a sweep's), so that every ``rho0`` up to it is evaluated
+        through the grid and none needs another."""
+        need = float(np.max(np.asarray(rho0, float))) + float(np.max(self.world.robot_radius))
+        if getattr(self.world, "near", None) is None:
+            return self
+        return dataclasses.replace(self, world=with_reach(self.world, need))
 
     def with_goal(self, goal) -> Field:
         """The same field aiming at ``goal`` (traced: no rebuild, no recompilation)."""
@@ -291,3 +387,25 @@ class Field(FieldBase):
 
     def repulsive(self, q):
         return self.potential(q, "repulsive")
+
+
+def _concrete(tree) -> bool:
+    leaves = jax.tree_util.tree_leaves(tree)
+    return all(
+        isinstance(v, (np.ndarray, np.generic, int, float, jax.Array))
+        and not isinstance(v, jax.core.Tracer)
+        for v in leaves
+    )
+
+
+def _reach_needed(world, params):
+    """The distance ``max(rho0) + robot_radius`` that the grid must reach, or ``None``
+    when the numbers are not known here (traced, placeholders) or the world has no grid."""
+    if not isinstance(params, FieldParams) or not _concrete((params.rho0, world.robot_radius)):
+        return None
+    if getattr(world, "near", None) is not None and not _concrete(world.near.reach):
+        return None
+    rho0 = np.asarray(params.rho0, float)
+    if rho0.size == 0 or not np.all(np.isfinite(rho0)):
+        return None
+    return float(np.max(rho0)) + float(np.max(np.asarray(world.robot_radius, float)))

@@ -16,7 +16,8 @@ shape ``B``, traced, inside the caller's jit):
 
 plus ``kind`` (its name in :data:`fields.KINDS`), ``parts`` (what ``part`` may name),
 ``swept`` (the entry of ``params`` that a sweep's second axis varies, or ``None``),
-``with_params(params)``, ``with_goal(goal)`` (a grid field rebuilds),
+``with_params(params)``, ``with_member_params(params)`` (the field's own numbers, per
+member), ``with_goal(goal)`` (a grid field rebuilds),
 ``validate_params(dtype)`` and ``segment_clearance(ax, ay, bx, by)`` (the descent's test of a
 step's segment; a field whose points are not the world's, such as an arm's configuration
 space, answers it itself). :class:`FieldBase` turns those into the user-level calls on
@@ -34,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from potnav.fields.buckets import MEMBERS_MIN, bucket
-from potnav.fields.distance import clearance, segment_obstacle_clearance
+from potnav.fields.distance import clearance, near_clearance, near_segment_obstacle_clearance
 from potnav.worlds.checks import ParameterError, one_of, show
 
 __all__ = ["FieldBase", "is_field"]
@@ -160,6 +161,11 @@ class FieldBase:
         """The same field with other ``params`` (traced: no recompilation)."""
         return dataclasses.replace(self, params=params)
 
+    def with_member_params(self, params):
+        """:meth:`with_params` for numbers that are this field's own, gathered or broadcast
+        per member (a descent's batch): whatever the field checked of them still holds."""
+        return self.with_params(params)
+
     def checked_goal(self, goal, who: str | None = None):
         """``goal`` as an array of the world's dtype, checked as a world checks its own: a
         finite point ``(x, y)`` with a positive clearance (inside the workspace, the robot
@@ -200,7 +206,7 @@ class FieldBase:
         u, gx, gy, _ = forward_gradient(
             _with_nothing(lambda x, y: self.value_xy(x, y, "total")), qx, qy
         )
-        clr = clearance(qx, qy, self.world)
+        clr = near_clearance(qx, qy, self.world)
         return u, gx, gy, jax.lax.stop_gradient(clr)
 
     def segment_clearance(self, ax, ay, bx, by):
@@ -208,7 +214,7 @@ class FieldBase:
         the endpoints' own clearances, which the caller has: what the descent's segment test
         asks of a step that its end disks do not cover. Here: the exact distance from the
         segment to the world's obstacles minus the robot radius (walls excluded)."""
-        return segment_obstacle_clearance(ax, ay, bx, by, self.world)
+        return near_segment_obstacle_clearance(ax, ay, bx, by, self.world)
 
     # -- user-level calls on [..., 2] points ----------------------------------------------
     def potential(self, q, part: str = "total"):

@@ -8,7 +8,7 @@ Circle(center=(5.0, 5.0), radius=1.0)
 """
 
 from potnav.worlds.checks import ParameterError
-from potnav.worlds.generate import CLUTTERED_SEED, cluttered, random_world
+from potnav.worlds.generate import CLUTTERED_SEED, cluttered, large_world, random_world
 from potnav.worlds.io import (
     MAX_COORD,
     MAX_FILE_BYTES,
@@ -43,6 +43,7 @@ __all__ = [
     "to_dict",
     "validate",
     "random_world",
+    "large_world",
     "cluttered",
     "CLUTTERED_SEED",
     "sample_free",

@@ -14,7 +14,7 @@ from potnav.worlds.checks import ParameterError, integer, one_of
 from potnav.worlds.io import validate
 from potnav.worlds.model import Circle, Obstacle, World
 
-__all__ = ["random_world", "cluttered", "CLUTTERED_SEED"]
+__all__ = ["random_world", "large_world", "cluttered", "CLUTTERED_SEED"]
 
 #: The obstacle kinds :func:`random_world` draws.
 KINDS = ("box", "rotated", "circle", "polygon", "l_shape")
@@ -67,6 +67,9 @@ def random_world(
     keep_out = [Point(start).buffer(robot_radius + gap), Point(goal).buffer(robot_radius + gap)]
     placed: list[Obstacle] = []
     shapes: list = []
+    # Only obstacles whose boxes come within the gap can be within it: a spatial hash of
+    # cells of twice the largest extent finds them (the same decisions as testing all).
+    hashed = _SpatialHash(2.0 * float(size[1]) + gap, gap)
     tries = 0
     while len(placed) < n_obstacles:
         tries += 1
@@ -127,8 +130,12 @@ def random_world(
         geom = shape.to_shapely() if isinstance(shape, Circle) else shape
         if not geom.is_valid:
             continue
-        if any(shapely.distance(geom, other) < gap for other in shapes + keep_out):
+        near = hashed.near(geom.bounds)
+        if any(shapely.distance(geom, shapes[j]) < gap for j in near) or any(
+            shapely.distance(geom, other) < gap for other in keep_out
+        ):
             continue
+        hashed.add(len(shapes), geom.bounds)
         shapes.append(geom)
         placed.append(Obstacle(f"o{len(placed)}", shape))
     world = World(
@@ -141,6 +148,46 @@ def random_world(
         robot_radius=robot_radius,
     )
     return validate(world)
+
+
+class _SpatialHash:
+    """The indices of boxes in square cells of side ``cell``, each entered in every cell its
+    box, grown by ``gap``, overlaps: every box within ``gap`` of a query's is found."""
+
+    def __init__(self, cell: float, gap: float):
+        self.cell, self.gap = cell, gap
+        self.cells: dict[tuple[int, int], list[int]] = {}
+
+    def _keys(self, bounds):
+        x0, y0, x1, y1 = bounds
+        g, c = self.gap, self.cell
+        for i in range(int(np.floor((x0 - g) / c)), int(np.floor((x1 + g) / c)) + 1):
+            for j in range(int(np.floor((y0 - g) / c)), int(np.floor((y1 + g) / c)) + 1):
+                yield i, j
+
+    def add(self, index: int, bounds) -> None:
+        for key in self._keys(bounds):
+            self.cells.setdefault(key, []).append(index)
+
+    def near(self, bounds) -> list[int]:
+        found = {j for key in self._keys(bounds) for j in self.cells.get(key, ())}
+        return sorted(found)
+
+
+def large_world(seed: int = 0, n_obstacles: int = 2400, *, side: float = 100.0) -> World:
+    """A large seeded world: ``n_obstacles`` obstacles of every kind (boxes, rotated
+    rectangles, star polygons, L shapes and circles) in a square of ``side`` metres, about
+    10,000 edges for the default 2,400: for measuring what a world's size costs."""
+    w = random_world(
+        seed,
+        n_obstacles,
+        bounds=(0.0, 0.0, side, side),
+        kinds=KINDS,
+        size=(0.4, 1.6),
+        max_tries=100 * n_obstacles,
+        name=f"large_{seed}",
+    )
+    return w
 
 
 def _rounded(points):

@@ -285,7 +285,7 @@ def step(s: State, b: Batch) -> State:
     N, dtype = b.q0.shape[1], s.q.dtype
     W, T, E = limits.window, limits.max_steps, s.esc.shape[0]
     # The members' numbers were gathered into their slots when they took them (fresh).
-    field = b.field.with_params(s.fp)
+    field = b.field.with_member_params(s.fp)
     world = field.world
     dp, d_ref = s.dp, s.d_ref
     active = s.status == RUNNING
@@ -300,7 +300,7 @@ def step(s: State, b: Batch) -> State:
     # lost, and counts as no motion (a stall), not as the step that was asked for.
     dq = q1 - s.q
     step_ = planar_norm(dq[0], dq[1])
-    u1, g1, c1 = evaluate(q1, field)
+    u1, g1, c1 = jax.lax.optimization_barrier(evaluate(q1, field))
     gx0, gy0 = world.goal[0], world.goal[1]
     dist1 = planar_norm(q1[0] - gx0, q1[1] - gy0)
     finite = jnp.isfinite(u1) & jnp.all(jnp.isfinite(q1), 0) & jnp.all(jnp.isfinite(g1), 0)

@@ -187,8 +187,10 @@ class DescentResult(NamedTuple):
       path_length: metres travelled.
       min_clearance: the least clearance along the path, metres: exact over every point
         and every straight segment between two (``fields.distance.segment_clearance``); in
-        the field's own units for a field whose points are not a world's (an arm's C-space:
-        radians, a lower bound).
+        a world with a near-obstacle grid (:mod:`fields.near`: large worlds), exact up to
+        the grid's reach and that reach beyond it (a path that comes no nearer to anything
+        reports the reach less the robot radius); in the field's own units for a field
+        whose points are not a world's (an arm's C-space: radians, a lower bound).
       final_gradient_norm: the gradient norm at the final position.
       final_position: ``[2]``.
       final_potential: the potential at the final position.

@@ -254,6 +254,9 @@ def sweep(
     check_representable("sweep", "step_sizes", steps, dtype)
     if swept is not None:
         check_representable("sweep", "values", rho0, dtype)
+    if swept == "rho0" and hasattr(field, "with_reach"):
+        # One near-obstacle grid for the largest influence swept: every chunk shares it.
+        field = field.with_reach(np.max(rho0))
     devices = local_devices(devices, "sweep")
     starts = np.asarray(starts)
     S, I, N = len(steps), len(rho0), len(starts)
