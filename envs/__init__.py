@@ -10,6 +10,14 @@ Importing ``envs`` registers ``potnav/PointNav-v0`` (Gymnasium also resolves
 >>> obs, info = env.reset(seed=0)
 >>> obs.shape, info["is_success"]
 ((6,), False)
+
+``gymnasium.make_vec`` steps thousands of them with the JAX twin, NumPy in and out
+(:class:`envs.TwinVectorEnv`):
+
+>>> vec = gymnasium.make_vec("potnav/PointNav-v0", num_envs=8, world="u_trap")
+>>> obs, info = vec.reset(seed=0)
+>>> obs.shape, info["is_success"].shape
+((8, 6), (8,))
 """
 
 import gymnasium as _gym
@@ -20,6 +28,7 @@ from potnav.envs.policies import GradientPolicy, evaluate_policy
 from potnav.envs.simulation import Contact, PointRobot, RobotParams, convex_pieces
 from potnav.envs.tracking import TRACKING_ROBOT, Execution, execute
 from potnav.envs.twin import AutoReset, PointNavTwin, TwinParams, TwinState, make_twin, twin_params
+from potnav.envs.twin_vector import TwinVectorEnv, make_twin_vector_env
 
 __all__ = [
     "RobotParams",
@@ -41,6 +50,8 @@ __all__ = [
     "AutoReset",
     "make_twin",
     "twin_params",
+    "TwinVectorEnv",
+    "make_twin_vector_env",
     "ArmParams",
     "PymunkArm",
     "ArmExecution",
@@ -51,10 +62,12 @@ ENV_ID = "potnav/PointNav-v0"
 
 if ENV_ID not in _gym.registry:
     # The env truncates itself only when built directly; under gymnasium.make the TimeLimit
-    # wrapper does (so make's own max_episode_steps keyword governs).
+    # wrapper does (so make's own max_episode_steps keyword governs). make_vec with
+    # vectorization_mode="vector_entry_point" (its default here) steps the JAX twin.
     _gym.register(
         ENV_ID,
         entry_point="potnav.envs.env:PotentialNavEnv",
+        vector_entry_point="potnav.envs.twin_vector:make_twin_vector_env",
         max_episode_steps=1000,
         kwargs={"max_episode_steps": None},
     )
