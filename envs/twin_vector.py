@@ -124,9 +124,7 @@ class TwinVectorEnv(gym.vector.VectorEnv):
             raise ParameterError(f"{me}: the twin is not goal-conditioned (goal_conditioned=True)")
         # The Pymunk env checks every keyword and gives the spaces.
         template = PotentialNavEnv(world, max_episode_steps=max_episode_steps, **env_kwargs)
-        self.twin, self.params = PointNavTwin.from_env(
-            template, seed=start_table_seed, dtype=dtype
-        )
+        self.twin, self.params = PointNavTwin.from_env(template, seed=start_table_seed, dtype=dtype)
         self.world = template.world
         self.render_mode = None
         self.single_observation_space = template.observation_space
@@ -180,8 +178,7 @@ class TwinVectorEnv(gym.vector.VectorEnv):
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (self.num_envs, 2):
             raise ParameterError(
-                f"TwinVectorEnv.step: actions must have shape ({self.num_envs}, 2), "
-                f"got {a.shape}"
+                f"TwinVectorEnv.step: actions must have shape ({self.num_envs}, 2), got {a.shape}"
             )
         if not np.all(np.isfinite(a)):
             raise ParameterError(
@@ -232,4 +229,3 @@ def make_twin_vector_env(num_envs: int = 1, max_episode_steps: int | None = None
     elif max_episode_steps == -1:
         max_episode_steps = None
     return TwinVectorEnv(num_envs, max_episode_steps=max_episode_steps, **kwargs)
-
