@@ -42,6 +42,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/env.py
 	$(PY) benchmarks/planners.py
 	$(PY) benchmarks/latency.py
+	$(PY) -m benchmarks.timing
 
 # The README's agent on u_trap: PPO on the JAX twin (about 4 minutes here), judged in Pymunk.
 agent: $(STAMP)

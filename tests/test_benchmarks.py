@@ -36,3 +36,16 @@ def test_the_env_benchmarks_raw_pymunk_loop_is_the_envs_physics():
     for a in acts:
         env.step(a)
     assert robot.position == env.robot.position and robot.velocity == env.robot.velocity
+
+
+def test_the_timing_benchmarks_toolbox_quintic_is_our_quintic():
+    # benchmarks/timing.py times sampling beside the Toolbox's quintic (or its algorithm,
+    # transcribed): the same curve, to 1e-9, or the ratio would mean nothing.
+    from benchmarks.timing import QUINTIC, ours_quintic, toolbox_quintic
+
+    theirs, _ = toolbox_quintic()
+    t = np.linspace(0.0, QUINTIC[2], 1001)
+    q0, qf, T, qd0, qdf = QUINTIC
+    for x, y in zip(ours_quintic(t)[:3], theirs(q0, qf, t, qd0, qdf)):
+        y = np.asarray(y, float).reshape(-1)
+        np.testing.assert_allclose(np.asarray(x).reshape(-1), y, rtol=0, atol=1e-9 * 75)

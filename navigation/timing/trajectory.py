@@ -45,7 +45,8 @@ MAGNITUDE_MAX = 1.0e9
 def check_finite(owner: str, name: str, value) -> np.ndarray:
     """``value`` as floats, refusing NaN, inf and magnitudes over :data:`MAGNITUDE_MAX`."""
     a = finite(owner, name, value, array=True)
-    if np.any(np.abs(a) > MAGNITUDE_MAX):
+    # (The extremes, not |a|: no temporary as large as the input.)
+    if a.size and not (-MAGNITUDE_MAX <= a.min() and a.max() <= MAGNITUDE_MAX):
         fail(
             owner,
             name,
@@ -53,6 +54,28 @@ def check_finite(owner: str, name: str, value) -> np.ndarray:
             got=f"{float(np.max(np.abs(a))):g}",
         )
     return a
+
+
+def _one_piece(cs, s, n):
+    """The polynomials of one piece (each ``c`` ``[order, 1, n]``, highest power first) at
+    local times ``s`` ``[N, 1]``, summed as SciPy's ``PPoly`` sums them (``0 + c[-1] +
+    c[-2] s + c[-3] s^2 + ...``, the powers by repeated products), so the result is
+    ``PPoly``'s bit for bit, with the powers of ``s`` shared by the position and its
+    derivatives and the sums made in place."""
+    out = []
+    for c in cs:
+        res = np.empty((len(s), n))
+        res[:] = 0.0 + c[-1, 0]
+        out.append(res)
+    z, tmp = s.copy(), np.empty((len(s), n))
+    for p in range(1, max(c.shape[0] for c in cs)):
+        if p > 1:
+            z *= s
+        for c, res in zip(cs, out):
+            if p < c.shape[0]:
+                np.multiply(c[-1 - p, 0], z, out=tmp)
+                res += tmp
+    return out
 
 
 def check_positive(owner: str, name: str, value) -> np.ndarray:
@@ -183,13 +206,17 @@ class Trajectory:
             return TrajectorySample(q, z, z.copy(), z.copy())
         T = self.duration
         tc = np.clip(t, 0.0, T)
-        inside = ((t >= 0) & (t <= T))[:, None]
-        q = self.pp(tc)
-        out = [q]
-        for d in self._d:
-            v = d(tc) if d is not None else np.zeros((len(t), n))
-            out.append(np.where(inside, v, 0.0))
-        return TrajectorySample(*out)
+        outside = (t < 0) | (t > T)
+        ds = [d for d in self._d if d is not None]
+        if len(self.pp.x) == 2:  # one piece (cubic, quintic, ...): its local time is t
+            q, *vs = _one_piece([self.pp.c] + [d.c for d in ds], tc[:, None], n)
+        else:
+            q, vs = self.pp(tc), [d(tc) for d in ds]
+        vs += [np.zeros((len(t), n)) for _ in range(3 - len(vs))]
+        if outside.any():  # held at rest before the start and after the end
+            for v in vs:
+                v[outside] = 0.0
+        return TrajectorySample(q, *vs)
 
     def limits(self) -> LimitReport:
         """The exact peaks of |v|, |a|, |j| per axis, jumps at knots included (see
