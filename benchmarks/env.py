@@ -17,7 +17,12 @@ envs stepped together in one compiled ``lax.scan`` of vmapped ``AutoReset`` step
 actions drawn in the loop, random free starts), with and without the gradient
 observation, beside the Pymunk env on the same world in the same run; and the wall time
 and steps of a PPO training run on ``u_trap`` (``--train``: ``envs.ppo.train``, 512 envs).
-Targets: at least 3 M steps/s at 4,096 envs and 50 times the Pymunk env. Each figure is the best of three runs after a warm-up run. Run: ``python benchmarks/env.py`` (or
+Targets: at least 3 M steps/s at 4,096 envs and 50 times the Pymunk env.
+
+Then (issue 31) the Pymunk env under contact on ``cluttered`` (a constant action pressing
+it against an obstacle, and random actions; targets 25,000 and 30,000 steps/s), and
+Gymnasium's vector API: ``make_vec`` of the twin at 4,096 envs (its vector entry point)
+beside ``SyncVectorEnv`` and ``AsyncVectorEnv`` of the Pymunk env. Each figure is the best of three runs after a warm-up run. Run: ``python benchmarks/env.py`` (or
 ``make bench``). Targets (issue 5): at least 20,000 env steps per second, and the env no
 slower than 3 times raw Pymunk.
 """
@@ -68,9 +73,11 @@ def raw_pymunk(robot, acts):
             space.gravity = (ax * scale, ay * scale)
             for _ in range(substeps):
                 step(h)
-                if robot._begun or len(robot._open) > 1:  # the contact tolerance
+                if robot._begun:  # the contact tolerance: an impact at once,
                     robot._begun = False
                     resolve()
+            if len(robot._open) > 1:  # a wedge once a period
+                resolve()
 
     return run
 
@@ -110,6 +117,8 @@ def main():
             )
         print()
     twin_table(acts)
+    contact_table()
+    vector_table()
     if "--train" in sys.argv:
         train_row()
 
@@ -117,8 +126,9 @@ def main():
 TWIN_ENVS = (1, 64, 1024, 4096)
 
 
-def twin_rate(n_envs, gradient_obs, n_steps):
-    """Steps per second of ``n_envs`` twin envs on cluttered (best of 3, compiled)."""
+def twin_rate(n_envs, gradient_obs, n_steps, batch=True):
+    """Steps per second of ``n_envs`` twin envs on cluttered (best of 3, compiled): by
+    ``step_batch`` (contacts only where there can be contact), or by ``vmap(step)``."""
     import jax
 
     twin, params = envs.make_twin(
@@ -131,9 +141,8 @@ def twin_rate(n_envs, gradient_obs, n_steps):
         def one(state, k):
             ka, ks = jax.random.split(k)
             a = jax.random.uniform(ka, (n_envs, 2), minval=-1, maxval=1)
-            _, state, r, *_ = jax.vmap(twin.step, (0, 0, 0, None))(
-                jax.random.split(ks, n_envs), state, a, params
-            )
+            step = twin.step_batch if batch else jax.vmap(twin.step, (0, 0, 0, None))
+            _, state, r, *_ = step(jax.random.split(ks, n_envs), state, a, params)
             return state, r.sum()
 
         return jax.lax.scan(one, state, jax.random.split(key, n_steps))
@@ -149,13 +158,76 @@ def twin_table(acts):
     for label, kw in (("obs", {}), ("obs + gradient", dict(gradient_obs=True))):
         env = envs.PotentialNavEnv("cluttered", max_episode_steps=1000, **kw)
         pymunk[label] = N_STEPS / best_of(env_loop(env, acts))
-    print(f"{'envs':>6s} {'observation':16s} {'steps/s':>12s} {'x Pymunk env':>13s}")
-    print("-" * 52)
+    print(
+        f"{'envs':>6s} {'observation':16s} {'step_batch /s':>14s} {'x Pymunk env':>13s} "
+        f"{'vmap(step) /s':>14s}"
+    )
+    print("-" * 68)
     for label, grad in (("obs", False), ("obs + gradient", True)):
-        print(f"{'Pymunk':>6s} {label:16s} {pymunk[label]:12,.0f} {1.0:13.1f}")
+        print(f"{'Pymunk':>6s} {label:16s} {pymunk[label]:14,.0f} {1.0:13.1f}")
         for n in TWIN_ENVS:
-            rate = twin_rate(n, grad, n_steps=max(200, 200_000 // n))
-            print(f"{n:6d} {label:16s} {rate:12,.0f} {rate / pymunk[label]:13.1f}")
+            steps = max(200, 200_000 // n)
+            rate = twin_rate(n, grad, steps)
+            plain = twin_rate(n, grad, steps, batch=False)
+            print(f"{n:6d} {label:16s} {rate:14,.0f} {rate / pymunk[label]:13.1f} {plain:14,.0f}")
+    print()
+
+
+def contact_table():
+    """The Pymunk env on cluttered pressed against an obstacle (a constant action: most
+    steps in contact, a wedge among them) beside random actions held for 20 steps."""
+    print("the Pymunk env under contact, cluttered (best of 3, 3,000 steps each)")
+    print(f"{'actions':28s} {'steps/s':>10s} {'in contact':>11s}")
+    print("-" * 52)
+    n = 3000
+    const = np.tile(np.array([[1.0, 1.0]], np.float32), (n, 1))
+    for label, acts in (("constant (1, 1)", const), ("random, held 20 steps", actions(n))):
+        env = envs.PotentialNavEnv("cluttered", max_episode_steps=None)
+        contact = []
+
+        def run(env=env, acts=acts, contact=contact):
+            env.reset(seed=0)
+            contact.clear()
+            for a in acts:
+                contact.append(env.step(a)[4]["contact"])
+
+        t = best_of(run)
+        print(f"{label:28s} {n / t:10,.0f} {np.mean(contact):10.0%}")
+    print()
+
+
+def vector_table(n_twin=4096, n_pymunk=8, n_steps=200):
+    """Gymnasium's vector API on cluttered with random actions: the twin
+    (``make_vec``'s vector entry point, NumPy in and out) beside ``SyncVectorEnv`` and
+    ``AsyncVectorEnv`` of the Pymunk env (spawned workers, one per core)."""
+    print("gymnasium.make_vec on cluttered, random actions (best of 3)")
+    print(f"{'vectorisation':34s} {'envs':>6s} {'steps/s':>12s} {'x sync':>7s}")
+    print("-" * 62)
+    rng = np.random.default_rng(0)
+    rows = []
+    for mode, n, kw in (
+        ("sync", n_pymunk, {}),
+        ("async", n_pymunk, dict(vector_kwargs={"context": "spawn"})),
+        ("vector_entry_point", n_twin, {}),
+    ):
+        vec = gymnasium.make_vec(
+            envs.ENV_ID, num_envs=n, vectorization_mode=mode, world="cluttered", **kw
+        )
+        acts = rng.uniform(-1, 1, size=(n_steps, n, 2)).astype(np.float32)
+        steps = n_steps if mode == "vector_entry_point" else max(20, 4000 // n)
+
+        def run(vec=vec, acts=acts, steps=steps):
+            vec.reset(seed=0)
+            for a in acts[:steps]:
+                vec.step(a)
+
+        t = best_of(run)
+        rows.append((mode, n, n * steps / t))
+        vec.close()
+    sync = rows[0][2]
+    for mode, n, rate in rows:
+        label = {"vector_entry_point": "vector_entry_point (the JAX twin)"}.get(mode, mode)
+        print(f"{label:34s} {n:6d} {rate:12,.0f} {rate / sync:7.1f}")
     print()
 
 

@@ -41,6 +41,13 @@ from potnav.worlds.checks import ParameterError, fail, integer, positive
 
 __all__ = ["RobotParams", "Contact", "PointRobot", "convex_pieces"]
 
+try:  # Chipmunk's step, beneath Pymunk's Space.step (see PointRobot.step)
+    from pymunk._chipmunk import lib as _chipmunk
+
+    _CP_STEP = _chipmunk.cpSpaceStep
+except (ImportError, AttributeError):  # another Pymunk: its Space.step throughout
+    _CP_STEP = None
+
 ROBOT, OBSTACLE = 1, 2
 #: Overlap (a fraction of the robot radius) past which the robot is moved out of what it
 #: touches after a substep (see ``PointRobot._resolve``): the stated tolerance of the
@@ -335,13 +342,24 @@ class PointRobot:
         self.touched = bool(self._open)
         h = self.params.h
         step = self.space.step
-        for _ in range(self.params.substeps):
-            step(h)
-            # An impact sinks in up to one substep's move; a lasting single contact the
-            # solver holds (to 0.1% of the radius), two or more it may not.
-            if self._begun or len(self._open) > 1:
+        # After the first substep (whose wrapper adds what waits to be added), Chipmunk's
+        # own step: the same physics without Pymunk's per-call bookkeeping, which cost
+        # twice the step itself (nothing is added or removed during a period).
+        handle = getattr(self.space, "_space", None)
+        fast = _CP_STEP if handle is not None and not self.space.threaded else None
+        for k in range(self.params.substeps):
+            if k and fast is not None:
+                fast(handle, h)
+            else:
+                step(h)
+            # An impact sinks in up to one substep's move: undone at once.
+            if self._begun:
                 self._begun = False
                 self._resolve()
+        # A lasting single contact the solver holds (to 0.1% of the radius); two or more it
+        # may not, but it loses ground slowly: undone once a period.
+        if len(self._open) > 1:
+            self._resolve()
         self.n_steps += 1
         self.time = self.n_steps * self.params.dt
         if self._open:  # the depth of each open contact, at the end of the period

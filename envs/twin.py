@@ -35,6 +35,11 @@ reach is the robot radius plus 1.5 times the longest move of one step plus 1 cm,
 every primitive the robot can touch during a step starting in that cell is among them
 (an exact bound, checked by the tests against shapely). The observation's gradient and the
 info's clearance are :mod:`fields`' own, over the whole world.
+
+:meth:`PointNavTwin.step_batch` steps a batch with contacts only where there can be
+contact: the envs whose clearance exceeds a step's longest move skip the contact solve
+(under ``vmap`` every env would run it, in free space too), the others are gathered and
+solved alone. Its results are ``vmap(step)``'s.
 """
 
 from __future__ import annotations
@@ -47,8 +52,8 @@ from gymnasium import spaces
 from potnav import fields
 from potnav.envs.env import MAX_RAYS, PotentialNavEnv
 from potnav.envs.simulation import RobotParams
-from potnav.envs.twin_build import NEVER, TwinParams, TwinState, twin_params
-from potnav.envs.twin_contact import gather, near_set, overlap, resolve
+from potnav.envs.twin_build import NEVER, TOUCH, TwinParams, TwinState, twin_params
+from potnav.envs.twin_contact import SLACK, constraints, gather, near_set, overlap, resolve
 from potnav.fields.distance import ray_cast
 from potnav.worlds.checks import ParameterError, fail, integer, positive
 
@@ -243,28 +248,94 @@ class PointNavTwin:
         """One control period: ``(obs, state, reward, terminated, truncated, info)``. The
         action is clipped to [-1, 1]; ``key`` is unused (the dynamics are deterministic)."""
         del key
-        a = jnp.clip(jnp.asarray(action, state.position.dtype), -1.0, 1.0)
+        a = self._action(state, action)
+        return self._finish(state, a, self._move(state, a, params, True), params)
+
+    def step_batch(self, keys, state: TwinState, action, params: TwinParams):
+        """:meth:`step` of a batch of envs (``state`` and ``action`` with a leading env axis,
+        ``params`` shared), with contacts only where there can be contact: the envs that
+        nothing is near enough to touch during the step (their clearance exceeds the
+        longest move of one step, 1.5 √2 ``max_speed`` ``dt``) move in free space; the others
+        are gathered into a sub-batch (a sixteenth or a quarter of the envs,
+        :data:`CONTACT_SHARES`) and run the contact solve, or, when more than a quarter may
+        touch, every env does. The results are
+        :meth:`step`'s under ``vmap``: in free space the contact solve moves nothing."""
+        del keys
+        n = state.distance.shape[0]
+        a = jax.vmap(self._action)(state, action)
+        may = jax.vmap(lambda p, v: self._may_touch(p, v, params))(state.position, state.velocity)
+
+        def move(s, a, contacts):
+            return jax.vmap(lambda s, a: self._move(s, a, params, contacts))(s, a)
+
+        free = move(state, a, False)
+        sizes = sorted({max(1, n // share) for share in CONTACT_SHARES})
+
+        def gathered(size):
+            def run():
+                idx = jnp.nonzero(may, size=size, fill_value=n)[0]
+                j = jnp.minimum(idx, n - 1)
+                sub = move(jax.tree.map(lambda x: x[j], state), a[j], True)
+                return jax.tree.map(lambda f, c: f.at[idx].set(c, mode="drop"), free, sub)
+
+            return run
+
+        count = jnp.sum(may, dtype=jnp.int32)
+        # The smallest sub-batch that holds every env that may touch (none; all).
+        branch = jnp.where(count == 0, 0, 1 + jnp.sum(count > jnp.asarray(sizes)))
+        moved = jax.lax.switch(
+            branch,
+            (lambda: free, *(gathered(k) for k in sizes), lambda: move(state, a, True)),
+        )
+        return jax.vmap(lambda s, a, m: self._finish(s, a, m, params))(state, a, moved)
+
+    def _action(self, state: TwinState, action):
+        return jnp.clip(jnp.asarray(action, state.position.dtype), -1.0, 1.0)
+
+    def _may_touch(self, p, v, params: TwinParams):
+        """Whether the robot at ``p`` (with velocity ``v``) can come within touching
+        distance of anything during one step: its clearance from the near capsules and a
+        disk workspace's wall is under the longest move of one step (speed at most
+        √2 ``max_speed``, or ``|v|`` if faster) plus the touching tolerance."""
+        near = gather(near_set(p, params), params)
+        radius = params.world.robot_radius
+        cons = constraints(p[0], p[1], near, params)
+        d = cons[0][0]
+        for c in cons[1:]:
+            d = jnp.minimum(d, c[0])
+        speed = jnp.maximum(np.sqrt(2.0) * params.max_speed, jnp.sqrt(jnp.sum(v * v)))
+        reach = 1.5 * speed * params.dt + (TOUCH + SLACK) * radius
+        return d - radius < reach
+
+    def _move(self, state: TwinState, a, params: TwinParams, contacts: bool):
+        """The period's substeps from ``state`` under the clipped action ``a``, with the
+        contact solve (``contacts``) or in free space: ``(px, py, vx, vy, contact,
+        deepest)``."""
         h = params.dt / self.substeps
         gamma = 1.0 - params.max_force * h / (params.mass * params.max_speed)
         acc = a * params.max_force / params.mass * h
         radius = params.world.robot_radius
-        near = gather(near_set(state.position, params), params)
+        near = gather(near_set(state.position, params), params) if contacts else None
 
         def substep(carry, _):
             px, py, vx, vy, touched, deepest = carry
             # Chipmunk's order: the position with the previous velocity, then the velocity.
             px, py = px + vx * h, py + vy * h
             vx, vy = gamma * vx + acc[0], gamma * vy + acc[1]
-            px, py, vx, vy, t = resolve(px, py, vx, vy, near, params, radius)
-            if self.diagnostics:  # the overlap left at the substep's end
-                deepest = jnp.maximum(deepest, overlap(px, py, near, params, radius))
-            return (px, py, vx, vy, touched | t, deepest), None
+            if contacts:
+                px, py, vx, vy, t = resolve(px, py, vx, vy, near, params, radius)
+                touched = touched | t
+                if self.diagnostics:  # the overlap left at the substep's end
+                    deepest = jnp.maximum(deepest, overlap(px, py, near, params, radius))
+            return (px, py, vx, vy, touched, deepest), None
 
         p0, v0 = state.position, state.velocity
         init = (p0[0], p0[1], v0[0], v0[1], jnp.zeros((), bool), jnp.asarray(-jnp.inf, p0.dtype))
-        (px, py, vx, vy, contact, deepest), _ = jax.lax.scan(
-            substep, init, None, length=self.substeps
-        )
+        out, _ = jax.lax.scan(substep, init, None, length=self.substeps)
+        return out
+
+    def _finish(self, state: TwinState, a, moved, params: TwinParams):
+        px, py, vx, vy, contact, deepest = moved
         p, v = jnp.stack([px, py]), jnp.stack([vx, vy])
         goal = state.goal
         d = jnp.sqrt(jnp.sum((goal - p) ** 2))
@@ -290,6 +361,12 @@ class PointNavTwin:
         if self.diagnostics:
             info["penetration"] = jnp.maximum(deepest, 0.0)
         return self._observe(p, v, goal, params), new, reward, terminated, truncated, info
+
+
+#: A batch's contact solve runs on the envs that may touch something, gathered into the
+#: smallest sub-batch of one in 16 or one in 4 of the envs that holds them (else on every
+#: env): see :meth:`PointNavTwin.step_batch`.
+CONTACT_SHARES = (16, 4)
 
 
 class AutoReset:
@@ -323,6 +400,22 @@ class AutoReset:
         state = jax.tree.map(lambda r, s: jnp.where(done, r, s), state_r, state)
         info = dict(info, final_observation=obs)
         return jnp.where(done, obs_r, obs), state, reward, terminated, truncated, info
+
+    def step_batch(self, keys, state, action, params):
+        """:meth:`step` of a batch of envs, the twin's contacts compacted
+        (:meth:`PointNavTwin.step_batch`)."""
+        obs, state, reward, terminated, truncated, info = self.twin.step_batch(
+            keys, state, action, params
+        )
+        obs_r, state_r = jax.vmap(self.twin.reset, (0, None))(keys, params)
+        done = terminated | truncated
+
+        def pick(r, s):
+            return jnp.where(done.reshape(done.shape + (1,) * (s.ndim - 1)), r, s)
+
+        state = jax.tree.map(pick, state_r, state)
+        info = dict(info, final_observation=obs)
+        return pick(obs_r, obs), state, reward, terminated, truncated, info
 
 
 def make_twin(

@@ -10,7 +10,7 @@ import jax.numpy as jnp
 from potnav.envs.twin_build import FAR, TOUCH, TwinParams
 from potnav.fields.distance import capsule_offset
 
-__all__ = ["near_set", "gather", "resolve", "overlap", "SLACK"]
+__all__ = ["near_set", "gather", "constraints", "resolve", "overlap", "SLACK"]
 
 
 def near_set(p, params: TwinParams):
@@ -46,7 +46,7 @@ def _disk_wall(px, py, params: TwinParams):
     return (jnp.where(w.is_disk, w.disk[2] - rc, FAR), -ox * inv, -oy * inv)
 
 
-def _constraints(px, py, near, params: TwinParams):
+def constraints(px, py, near, params: TwinParams):
     """Every constraint ``(distance, nx, ny)`` of the robot's centre: the near capsules
     (from :func:`gather`, the box's sides among them) and a disk workspace's circle, each
     normal a unit vector away from it."""
@@ -122,7 +122,7 @@ def resolve(px, py, vx, vy, near, params: TwinParams, radius):
     constraints linearised at the substep's position: exact for straight edges, a wedge
     of any angle included; the velocity's lines all pass through a velocity of 0). Returns
     the new position and velocity and whether the robot touched something."""
-    cons = _constraints(px, py, near, params)
+    cons = constraints(px, py, near, params)
     dx, dy = _least_norm([(nx, ny, radius - d) for d, nx, ny in cons], SLACK * radius)
     into = []
     touched = jnp.zeros(px.shape, bool)
@@ -136,7 +136,7 @@ def resolve(px, py, vx, vy, near, params: TwinParams, radius):
 
 def overlap(px, py, near, params, radius):
     """The deepest overlap of the robot with a constraint (m; negative: clear)."""
-    cons = _constraints(px, py, near, params)
+    cons = constraints(px, py, near, params)
     worst = radius - cons[0][0]
     for d, _, _ in cons[1:]:
         worst = jnp.maximum(worst, radius - d)

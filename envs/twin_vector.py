@@ -64,9 +64,7 @@ def _reset(keys, params, *, twin):
 def _step(state, actions, pending, base, episode, params, *, twin):
     """Every env's step; the envs ``pending`` (ended at the last step) are reset instead,
     from their next episode's key. The reset runs only when some env needs it."""
-    obs, new, reward, terminated, truncated, info = jax.vmap(twin.step, (None, 0, 0, None))(
-        None, state, actions, params
-    )
+    obs, new, reward, terminated, truncated, info = twin.step_batch(None, state, actions, params)
     episode = episode + pending
 
     def resets():

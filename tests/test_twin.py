@@ -376,3 +376,37 @@ def test_gradient_of_a_200_step_return_matches_central_differences():
 def test_bad_input_is_refused_with_its_name(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_step_batch_moves_as_vmap_of_step_with_contacts_only_where_there_can_be_contact():
+    """Random starts and actions on cluttered (few envs near anything: the gathered
+    sub-batches), then every env pressed into one corner (more than a quarter: every env
+    solves): the same contacts, flags and rewards, positions to rounding."""
+    twin, params = envs.make_twin("cluttered", random_start=True)
+    n = 256
+    _, start = jax.vmap(twin.reset, (0, None))(jax.random.split(jax.random.key(0), n), params)
+    corner = start._replace(position=jnp.tile(jnp.asarray([0.15, 0.15]), (n, 1)))
+
+    @jax.jit
+    def both(state, actions):
+        def one(carry, a):
+            sa, sb = carry
+            oa, sa, ra, ta, ua, ia = twin.step_batch(None, sa, a, params)
+            ob, sb, rb, tb, ub, ib = jax.vmap(twin.step, (None, 0, 0, None))(None, sb, a, params)
+            return (sa, sb), ((oa, ra, ta, ua, ia["contact"]), (ob, rb, tb, ub, ib["contact"]))
+
+        return jax.lax.scan(one, (state, state), actions)
+
+    rng = np.random.default_rng(0)
+    for state, acts in (
+        (start, rng.uniform(-1, 1, (60, n, 2))),
+        (corner, np.tile([-1.0, -1.0], (20, n, 1))),
+    ):
+        (sa, sb), (a, b) = both(state, jnp.asarray(acts, start.position.dtype))
+        contact = np.asarray(a[4])
+        assert 0 < contact.mean() and np.array_equal(contact, np.asarray(b[4]))
+        for x, y in zip(a[2:4], b[2:4]):
+            np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+        np.testing.assert_allclose(np.asarray(a[0]), np.asarray(b[0]), atol=1e-4)
+        np.testing.assert_allclose(np.asarray(a[1]), np.asarray(b[1]), atol=1e-4)
+        np.testing.assert_allclose(np.asarray(sa.position), np.asarray(sb.position), atol=1e-4)
