@@ -264,10 +264,36 @@ def main():
     )
 
 
+def large_world_rows():
+    """Descent on the 10,000-edge world (``worlds.large_world``, through its near-obstacle
+    grid) beside cluttered, the same 16,384 free starts' rules, no paths (issue 31: at
+    least half cluttered's rate per step)."""
+    cfg = nav.DescentConfig(max_steps=N_STEPS, record_path=False)
+    out = []
+    for name in ("cluttered", "large_world"):
+        w = worlds.large_world() if name == "large_world" else worlds.load(name)
+        t = time.perf_counter()
+        field = fields.Field(w)
+        t_build = time.perf_counter() - t
+        q = worlds.sample_free(w, N_STARTS, np.random.default_rng(0), margin=0.05)
+        timed(lambda: nav.descend_batch(field, q, config=cfg).status)
+        t, r = timed(lambda: nav.descend_batch(field, q, config=cfg))
+        out.append((name, t_build, t, int(np.asarray(r.n_steps).sum())))
+    print()
+    print(f"{'world (16,384 starts, no paths)':34s} {'field built s':>13s} {'M steps/s':>10s}")
+    for name, tb, t, n in out:
+        print(f"{name:34s} {tb:13.2f} {n / t / 1e6:10.3f}")
+    ratio = (out[1][3] / out[1][2]) / (out[0][3] / out[0][2])
+    print(f"large_world per step: {ratio:.0%} of cluttered's rate")
+
+
 if __name__ == "__main__":
     if "--sweep-only" in sys.argv:
         sweep_only()
     elif "--per-core-only" in sys.argv:
         per_core_only()
+    elif "--large-only" in sys.argv:
+        large_world_rows()
     else:
         main()
+        large_world_rows()

@@ -158,5 +158,67 @@ def kinds_table(q):
         print(f"{kind:12s} {t:9.4f} {evals / t / 1e6:9.2f} {b[0]} {b[1]}")
 
 
+def large_world_table(n_points=16_384, n_steps=20):
+    """The 10,000-edge world (``worlds.large_world``, issue 31): what compiling it and its
+    near-obstacle grid cost, and the gradient through the grid beside every edge (the
+    all-edges rate on 1,024 points and one step: it is that slow) and beside cluttered's."""
+    from potnav import worlds
+    from potnav.fields import near
+
+    t = time.perf_counter()
+    w = worlds.large_world()
+    t_gen = time.perf_counter() - t
+    t = time.perf_counter()
+    cw0 = fields.compile_world(w, near=False)
+    t_compile = time.perf_counter() - t
+    t = time.perf_counter()
+    grid = near.build_near(cw0, fields.compiled.default_reach(w.robot_radius))
+    t_grid = time.perf_counter() - t
+    cw = cw0._replace(near=grid)
+    rng = np.random.default_rng(0)
+    q = worlds.sample_free(w, n_points, rng, margin=0.05)
+
+    def rate(world, n, steps):
+        f = fields.Field(world)
+        qxy = jnp.asarray(q[:n].T, jnp.float32)
+
+        @jax.jit
+        def loop(qxy, f):
+            return jax.lax.fori_loop(0, steps, lambda _, p: p - STEP * f.gradient_xy(p), qxy)
+
+        return n * steps / best_of(lambda: loop(qxy, f).block_until_ready(), 3)
+
+    near_rate, all_rate = rate(cw, n_points, n_steps), rate(cw0, 1024, 1)
+    cl = fields.compile_world("cluttered")
+    qc = jnp.asarray(
+        worlds.sample_free(worlds.load("cluttered"), n_points, rng, margin=0.05).T, jnp.float32
+    )
+    fc = fields.Field(cl)
+
+    @jax.jit
+    def loop_c(qxy, f):
+        return jax.lax.fori_loop(0, n_steps, lambda _, p: p - STEP * f.gradient_xy(p), qxy)
+
+    cl_rate = n_points * n_steps / best_of(lambda: loop_c(qc, fc).block_until_ready(), 3)
+    n_edges = sum(
+        0 if o.is_circle else sum(len(r.coords) - 1 for r in [o.shape.exterior, *o.shape.interiors])
+        for o in w.obstacles
+    )
+    print()
+    print(
+        f"large_world: {len(w.obstacles)} obstacles, {n_edges} edges, "
+        f"{cw.n_polygons} x {cw.edge_a.shape[1]} edge slots; generated in {t_gen:.2f} s, "
+        f"compiled in {t_compile:.2f} s, grid built in {t_grid:.2f} s ({near.describe(grid)})"
+    )
+    print(f"{'gradients':40s} {'M grad/s':>9s}")
+    print(f"{'large_world, through the grid':40s} {near_rate / 1e6:9.3f}")
+    print(f"{'large_world, every edge':40s} {all_rate / 1e6:9.4f}")
+    print(f"{'cluttered (no grid: 24 polygons)':40s} {cl_rate / 1e6:9.3f}")
+    print(
+        f"the grid: x{near_rate / all_rate:.0f} every edge; {near_rate / cl_rate:.0%} of cluttered"
+    )
+
+
 if __name__ == "__main__":
     main()
+    large_world_table()
