@@ -6,9 +6,9 @@ Units are metres, seconds, kilograms and newtons. The robot is a disk of the wor
 exact Pymunk circles, and the bounds are four thick static boxes outside the free rectangle.
 Contacts are frictionless and inelastic: the robot slides along what it touches. The
 overlap with what it touches stays under 1% of its radius (``OVERLAP_TRIGGER``: after a
-substep in which a contact began, or with two shapes or more in contact, where Pymunk's
-solver converges slowly, an overlap of more than 0.25% is undone by the least
-displacement).
+substep in which a contact began, and at the end of a period with two shapes or more in
+contact, where Pymunk's solver converges slowly, an overlap of more than 0.25% is undone
+by the least displacement).
 
 The robot is driven by a force :math:`F` that is held for one control period ``dt``,
 integrated in ``substeps`` Pymunk steps of :math:`h = dt / \text{substeps}`. Pymunk resets a
@@ -377,8 +377,10 @@ class PointRobot:
         between two surfaces (an acute corner amplifies the push by 1/sin(angle/2)): there
         it would let the robot sink in, and through a gap a little narrower than the robot.
         Called after a substep in which a contact began (an impact sinks in up to one
-        substep's move, which the solver's bias would take many substeps to undo) or with
-        two shapes or more in contact; the velocity is left to the solver."""
+        substep's move, which the solver's bias would take many substeps to undo) and at
+        the end of a period with two shapes or more in contact (a wedge loses ground
+        slowly: the tests push into pockets of 2° to 90° for 100,000 steps); the velocity
+        is left to the solver."""
         r = self.world.robot_radius
         trigger = (1.0 - OVERLAP_TRIGGER) * r
         for _ in range(4):

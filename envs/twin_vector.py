@@ -10,8 +10,9 @@ any library that takes a Gymnasium vector env gets the twin's speed without know
   ended at one step is reset at the next, whose action it ignores; that step returns the
   new episode's first observation and info, reward 0 and both flags False.
 * ``reset(seed=s)`` seeds env ``i`` with ``s + i`` (a list gives each env its own seed, as
-  :class:`gymnasium.vector.SyncVectorEnv` does); episode ``e`` of env ``i`` draws from
-  ``fold_in(key(seed_i), e)``, so an env's episodes do not depend on ``num_envs``.
+  :class:`gymnasium.vector.SyncVectorEnv` does); env ``i``'s first episode draws from
+  ``key(seed_i)`` and its episode ``e > 0`` from ``fold_in(key(seed_i), e)``, so an env's
+  episodes do not depend on ``num_envs``.
 * ``info`` has the Pymunk env's keys (position, velocity, distance to the goal, clearance,
   contact, success), each an array over the envs with its ``_key`` mask, laid out as
   ``SyncVectorEnv`` lays out its envs' infos. Rewards are float64, the flags bool and the

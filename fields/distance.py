@@ -27,7 +27,7 @@ import jax.numpy as jnp
 
 from potnav.fields.compiled import PAD_DISTANCE, CompiledWorld
 from potnav.fields.forms import safe_norm
-from potnav.fields.near import cell_of, gather
+from potnav.fields.near import cell_of, gather, refine
 
 __all__ = [
     "obstacle_sum",
@@ -532,9 +532,13 @@ def near_clearance(qx, qy, world: CompiledWorld, walls: bool = True):
 
 def near_segment_obstacle_clearance(ax, ay, bx, by, world: CompiledWorld):
     """:func:`segment_obstacle_clearance`, through the world's near-obstacle grid when it
-    has one: a segment visits the obstacles listed at its start, so the result is exact
-    where it is below the cell's floor less the segment's length (no obstacle left out
-    can come nearer), and that bound beyond (less the robot radius). Traced."""
+    has one: a segment visits the obstacles listed at its start. An obstacle left out is
+    farther than the cell's floor less the segment's length from every point of it, so a
+    segment no longer than the grid's ``step`` gets ``min(exact, floor - step - radius)``
+    (exact below that level: the field's ``rho0`` for the grid it built); a longer one
+    whose list does not settle it is tested over every edge (gathered:
+    :func:`fields.near.refine`), and gets the same. It never reports a collision that the
+    exact test would not. Traced."""
     if getattr(world, "near", None) is None:
         return segment_obstacle_clearance(ax, ay, bx, by, world)
     near = world.near
@@ -546,5 +550,13 @@ def near_segment_obstacle_clearance(ax, ay, bx, by, world: CompiledWorld):
         ax, ay, bx, by, world.circle_center, world.circle_radius, gather(near.circles, cell)
     )
     d = jnp.minimum(jnp.min(dp, axis=0), jnp.min(dc, axis=0))
-    floor = near.floor[cell] - safe_norm(bx - ax, by - ay, jnp)
-    return jnp.minimum(d, floor) - world.robot_radius
+    floor = near.floor[cell]
+    length = safe_norm(bx - ax, by - ay, jnp)
+    level = floor - near.step - world.robot_radius
+    value = jnp.minimum(jnp.minimum(d, floor - length) - world.robot_radius, level)
+    unsettled = (d > floor - length) & (length > near.step)
+
+    def exact(ax, ay, bx, by, level):
+        return jnp.minimum(segment_obstacle_clearance(ax, ay, bx, by, world), level)
+
+    return refine(unsettled, value, exact, ax, ay, bx, by, level)

@@ -52,6 +52,8 @@ __all__ = [
     "cell_of",
     "gather",
     "describe",
+    "refine",
+    "STEP_SHARE",
 ]
 
 #: Worlds of fewer obstacles get no grid: their all-edges loop is as short as a cell's list.
@@ -78,6 +80,7 @@ class NearGrid(NamedTuple):
     circles: Any  # [K, Lc] int32: each cell's circles, padded with C (none)
     floor: Any  # [K] a lower bound of every unlisted obstacle's distance (inf: none is)
     reach: Any  # [] the distance up to which every cell's list is complete
+    step: Any  # [] the longest segment whose test the lists settle (see near_segment_...)
 
     @property
     def n_cells(self) -> int:
@@ -107,10 +110,16 @@ def _cell_size(extent, reach) -> float:
     return max(side, float(np.sqrt(w * h / MAX_CELLS)), max(w, h) / (MAX_CELLS // 2))
 
 
+#: The lists reach this share further than asked: a segment that long or shorter is tested
+#: over its start's list (see :func:`fields.distance.near_segment_obstacle_clearance`).
+STEP_SHARE = 0.25
+
+
 def build_near(
     world,
     reach: float,
     *,
+    step: float | None = None,
     min_polygons: int = 1,
     min_circles: int = 1,
     min_obstacles: int = NEAR_MIN_OBSTACLES,
@@ -122,6 +131,8 @@ def build_near(
     lists would not be :data:`NEAR_GAIN` times shorter than the world's obstacles (the
     grid would save nothing).
 
+    ``step`` (default :data:`STEP_SHARE` times ``reach``): the lists reach that much
+    further, so that a segment of up to that length is tested over its start's list.
     ``min_polygons``, ``min_circles``: pad the lists to at least these lengths (to stack
     grids); ``min_obstacles`` and ``gain``: when a grid is worth building (0 and 0: always,
     as tests and :func:`stack_near` do). Raises :class:`worlds.ParameterError` when the grid would not fit in memory
@@ -129,6 +140,10 @@ def build_near(
     reach = float(reach)
     if not (np.isfinite(reach) and reach > 0):
         raise ParameterError(f"build_near: reach must be a positive distance, got {reach!r}")
+    step = STEP_SHARE * reach if step is None else float(step)
+    if not (np.isfinite(step) and step >= 0):
+        raise ParameterError(f"build_near: step must be a distance >= 0, got {step!r}")
+    reach = reach + step
     ea = np.asarray(world.edge_a, np.float64)
     eb = np.asarray(world.edge_b, np.float64)
     polys = np.flatnonzero(np.asarray(world.poly_mask))
@@ -155,7 +170,8 @@ def build_near(
     K = bucket(nx * ny)
     # A margin of a thousandth of a cell: a point that rounding puts in the cell next to
     # its own is still covered.
-    margin = 1e-3 * side + 1e-9 * float(np.max(np.abs(hi)) + 1.0)
+    scale = float(np.max(np.abs(np.concatenate([lo, hi])))) + float(np.max(extent)) + 1.0
+    margin = 1e-3 * side + 16 * float(np.finfo(world.bounds.dtype).eps) * scale
     listing = reach + side * np.sqrt(0.5) + margin
     pairs_p, pairs_c = [], []
     for i in polys:
@@ -189,6 +205,7 @@ def build_near(
         circles=jax.device_put(circle_table),
         floor=jax.device_put(np.where(complete, np.inf, reach).astype(dtype)),
         reach=jax.device_put(np.asarray(reach, dtype)),
+        step=jax.device_put(np.asarray(step, dtype)),
     )
 
 
@@ -258,17 +275,19 @@ def stack_near(grids, n_polygons: int, n_circles: int) -> NearGrid:
         circles=jax.device_put(np.stack([pad(g.circles, Lc, n_circles) for g in grids])),
         floor=jax.device_put(np.stack([floor(g) for g in grids])),
         reach=jnp.stack([g.reach for g in grids]),
+        step=jnp.stack([g.step for g in grids]),
     )
 
 
 def with_reach(world, reach: float):
     """``world`` (a :class:`fields.CompiledWorld`) with a near-obstacle grid complete up to
-    ``reach`` metres of distance: its own when that reaches far enough, else a new one
-    (or none, where a grid would save nothing)."""
+    ``reach`` metres of distance (its lists, :data:`STEP_SHARE` beyond what was asked for,
+    included): its own when that reaches far enough, else a new one (or none, where a grid
+    would save nothing)."""
     near = getattr(world, "near", None)
-    if near is not None and float(near.reach) >= reach:
+    if near is not None and float(near.reach) >= reach * (1.0 - 1e-6):
         return world
-    return world._replace(near=build_near(world, reach))
+    return world._replace(near=build_near(world, reach / (1.0 + STEP_SHARE)))
 
 
 def describe(near: NearGrid | None) -> str:
@@ -303,3 +322,40 @@ def cell_of(qx, qy, near: NearGrid):
 def gather(table, cell):
     """Each point's list ``[L, *B]`` from a cell table ``[K, L]`` and cells ``[*B]``."""
     return jnp.moveaxis(table[cell], -1, 0)
+
+
+#: Exact evaluations that a grid cannot settle run on those points alone, gathered into the
+#: smallest sub-batch of one in 16 or one in 4 of the points that holds them (else on every
+#: point; batches of fewer than REFINE_GATHER_MIN points, on every point): :func:`refine`.
+REFINE_SHARES = (16, 4)
+REFINE_GATHER_MIN = 256
+
+
+def refine(mask, approx, exact, *args):
+    """``approx`` (shape B) with ``exact(*args)`` where ``mask`` (each of ``args`` of shape
+    B): on the masked points alone, gathered, when few; on every point when many; not at
+    all when none. Under ``vmap`` every branch runs."""
+    shape = approx.shape
+    m, ap = jnp.ravel(mask), jnp.ravel(approx)
+    rest = [jnp.ravel(a) for a in args]
+    n = ap.shape[0]
+
+    def every():
+        return jnp.where(m, exact(*rest), ap)
+
+    if n < REFINE_GATHER_MIN:
+        return jax.lax.cond(jnp.any(m), every, lambda: ap).reshape(shape)
+    sizes = sorted({max(1, n // share) for share in REFINE_SHARES})
+
+    def gathered(size):
+        def run():
+            idx = jnp.nonzero(m, size=size, fill_value=n)[0]
+            j = jnp.minimum(idx, n - 1)
+            return ap.at[idx].set(exact(*(a[j] for a in rest)), mode="drop")
+
+        return run
+
+    count = jnp.sum(m, dtype=jnp.int32)
+    branch = jnp.where(count == 0, 0, 1 + jnp.sum(count > jnp.asarray(sizes)))
+    out = jax.lax.switch(branch, (lambda: ap, *(gathered(k) for k in sizes), every))
+    return out.reshape(shape)

@@ -138,8 +138,8 @@ def _within_reach(world, params):
 def _repulsive_and_clearance_t(qx, qy, world, params, spec, near="off"):
     """The repulsive potential and the clearance, from one evaluation of the distances:
     ``(U_rep, clearance)``. ``near`` (static): ``"off"`` visits every edge;
-    ``"on"`` the near-obstacle grid's lists (the field checked ``rho0`` against its
-    reach); ``"guarded"`` the lists where every traced ``rho0`` is within the reach, else
+    ``"on"`` the near-obstacle grid's lists (the caller vouches that ``rho0`` is within its
+    reach); ``"guarded"`` (a field's) the lists where every ``rho0`` is within the reach, else
     every edge (a ``cond``)."""
     if near == "off" or getattr(world, "near", None) is None:
         return _all_edges_t(qx, qy, world, params, spec)
@@ -289,9 +289,7 @@ def clearance(q, world, walls: bool = True):
 
 
 @functools.partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["world", "params"],
-    meta_fields=["spec", "near_checked"],
+    jax.tree_util.register_dataclass, data_fields=["world", "params"], meta_fields=["spec"]
 )
 @dataclasses.dataclass(frozen=True)
 class Field(FieldBase):
@@ -303,10 +301,10 @@ class Field(FieldBase):
 
     A world of many obstacles has a near-obstacle grid (:mod:`fields.near`): each point's
     repulsion visits the obstacles near it, which is exact because the repulsion is zero
-    beyond ``rho0``. The field checks its ``rho0`` against the grid's reach when its
-    numbers are known (``near_checked``), building a wider grid when they need one; a
-    ``rho0`` traced by the caller's own jit or vmap is checked where it is evaluated, and
-    beyond the reach every edge is visited.
+    beyond ``rho0``. A field whose ``rho0`` is known builds a wider grid when it needs one,
+    and where it is evaluated every ``rho0`` is checked against the grid's reach (a
+    ``cond``): beyond it, every edge is visited, so a ``rho0`` traced by the caller's own
+    jit or vmap is never evaluated through a grid too short for it.
 
     Examples:
       >>> from potnav import fields
@@ -318,7 +316,6 @@ class Field(FieldBase):
     world: Any
     params: Any = FieldParams()
     spec: FieldSpec = FieldSpec()
-    near_checked: bool = False
 
     parts = PARTS
     swept = "rho0"
@@ -330,46 +327,29 @@ class Field(FieldBase):
             object.__setattr__(self, "world", compile_world(self.world))
             if isinstance(self.params, FieldParams):
                 self.params.validate(self.world.bounds.dtype)
-        if not self.near_checked and isinstance(self.world, CompiledWorld):
+        if isinstance(self.world, CompiledWorld) and self.world.near is not None:
             need = _reach_needed(self.world, self.params)
             if need is not None:
-                if self.world.near is not None:
-                    object.__setattr__(self, "world", with_reach(self.world, need))
-                object.__setattr__(self, "near_checked", True)
+                object.__setattr__(self, "world", with_reach(self.world, need))
 
     @property
     def kind(self) -> str:
         """The repulsive form's name (``"khatib"`` or ``"gnron"``): the CLI's ``--field``."""
         return self.spec.repulsive
 
-    @property
-    def _near(self) -> str:
-        return "on" if self.near_checked else "guarded"
-
     def evaluate_xy(self, qx, qy):
         # One evaluation of the distances serves the potential and the clearance.
-        return evaluate_xy(qx, qy, self.world, self.params, self.spec, self._near)
+        return evaluate_xy(qx, qy, self.world, self.params, self.spec)
 
     def value_xy(self, qx, qy, part="total"):
-        return value_xy(qx, qy, self.world, self.params, self.spec, part, self._near)
-
-    def with_params(self, params) -> Field:
-        """The same field with other ``params`` (traced: no recompilation). Known numbers
-        are checked against the near-obstacle grid's reach (a wider grid is built when
-        needed); traced ones are checked where they are evaluated."""
-        return dataclasses.replace(self, params=params, near_checked=False)
-
-    def with_member_params(self, params) -> Field:
-        """:meth:`with_params` for numbers that are this field's own, gathered or broadcast
-        per member (a descent's batch): its check of the grid's reach still holds."""
-        return dataclasses.replace(self, params=params)
+        return value_xy(qx, qy, self.world, self.params, self.spec, part)
 
     def with_reach(self, rho0) -> Field:
         """The same field with a near-obstacle grid that reaches influence distances up to
         ``rho0`` (the largest of a sweep's), so that every ``rho0`` up to it is evaluated
         through the grid and none needs another."""
         need = float(np.max(np.asarray(rho0, float))) + float(np.max(self.world.robot_radius))
-        if getattr(self.world, "near", None) is None:
+        if getattr(self.world, "near", None) is None or np.ndim(self.world.near.reach) != 0:
             return self
         return dataclasses.replace(self, world=with_reach(self.world, need))
 
@@ -400,12 +380,15 @@ def _concrete(tree) -> bool:
 
 def _reach_needed(world, params):
     """The distance ``max(rho0) + robot_radius`` that the grid must reach, or ``None``
-    when the numbers are not known here (traced, placeholders) or the world has no grid."""
+    when the numbers are not known here (traced, placeholders), for a stack of worlds
+    (their grids are built together: :func:`fields.compile_worlds`), or when the grid
+    reaches it already (within rounding: the listing has a margin)."""
     if not isinstance(params, FieldParams) or not _concrete((params.rho0, world.robot_radius)):
         return None
-    if getattr(world, "near", None) is not None and not _concrete(world.near.reach):
+    if not _concrete(world.near.reach) or np.ndim(world.near.reach) != 0:
         return None
     rho0 = np.asarray(params.rho0, float)
     if rho0.size == 0 or not np.all(np.isfinite(rho0)):
         return None
-    return float(np.max(rho0)) + float(np.max(np.asarray(world.robot_radius, float)))
+    need = float(np.max(rho0)) + float(np.max(np.asarray(world.robot_radius, float)))
+    return None if need <= float(world.near.reach) * (1.0 + 1e-6) else need

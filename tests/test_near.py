@@ -108,12 +108,26 @@ def test_a_segment_through_the_grid_is_a_lower_bound_exact_below_its_floor(stack
             )
 
         got, exact = (np.asarray(x) for x in jax.jit(jax.vmap(both))(cw, jnp.asarray(q), b))
-    assert np.all(got <= exact + 1e-9)
-    length = np.linalg.norm(b - q, axis=-1)
+    # min(exact, level), the level the floor less the grid's step: long segments that the
+    # lists do not settle are tested over every edge, and no collision is invented.
     r = np.asarray(cw.robot_radius)[:, None]
-    within = exact + r < reach - length
-    assert within.mean() > 0.1
-    np.testing.assert_allclose(got[within], exact[within], atol=1e-9)
+    with jax.enable_x64(True):
+        cells = np.asarray(
+            jax.vmap(lambda w, p: near.cell_of(p[:, 0], p[:, 1], w.near))(cw, jnp.asarray(q))
+        )
+    floor = np.take_along_axis(np.asarray(cw.near.floor), cells, axis=1)
+    level = floor - np.asarray(cw.near.step)[:, None] - r
+    assert np.mean(exact < level) > 0.2 and np.mean(exact >= level) > 0.05
+    # (A world of no obstacles: "nothing" is inf over every edge, the far pad's 1e7 here.)
+    np.testing.assert_allclose(
+        np.minimum(got, 1e6), np.minimum(exact, level).clip(max=1e6), atol=1e-9
+    )
+    far = q + np.asarray([[3.0, 0.0]])  # segments longer than the grid's step
+    with jax.enable_x64(True):
+        got, exact = (np.asarray(x) for x in jax.jit(jax.vmap(both))(cw, jnp.asarray(q), far))
+    np.testing.assert_allclose(
+        np.minimum(got, 1e6), np.minimum(exact, level).clip(max=1e6), atol=1e-9
+    )
 
 
 @pytest.fixture(scope="module")
@@ -135,17 +149,22 @@ def test_a_large_world_descends_through_the_grid_as_over_every_edge(medium):
     b = nav.descend_batch(fields.Field(every_edge), starts, config=cfg)
     for name in ("status", "n_steps", "path", "final_position", "path_length"):
         np.testing.assert_array_equal(np.asarray(getattr(a, name)), np.asarray(getattr(b, name)))
-    # The least clearance is exact below the reach, and the reach beyond it.
-    reach = float(with_grid.near.reach) - medium.robot_radius
+    # The least clearance is exact below the grid's level (rho0), and between it and the
+    # exact value above.
+    level = float(with_grid.near.reach - with_grid.near.step) - medium.robot_radius
     ca, cb = np.asarray(a.min_clearance), np.asarray(b.min_clearance)
-    np.testing.assert_allclose(ca, np.minimum(cb, reach), rtol=1e-6, atol=1e-6)
+    low = cb < level - 1e-5
+    np.testing.assert_allclose(ca[low], cb[low], rtol=1e-6, atol=1e-6)
+    assert np.all(ca[~low] >= level - 1e-5) and np.all(ca <= cb + 1e-6)
 
 
 def test_the_grid_reaches_as_far_as_the_field_needs(medium):
     cw = fields.compile_world(medium)
-    assert float(cw.near.reach) == pytest.approx(fields.FieldParams().rho0 + medium.robot_radius)
+    need = fields.FieldParams().rho0 + medium.robot_radius
+    assert float(cw.near.reach) == pytest.approx(need * (1 + near.STEP_SHARE), rel=1e-6)
+    assert fields.Field(cw).world.near is cw.near  # no rebuild when it reaches far enough
     wide = fields.Field(cw, fields.FieldParams(rho0=2.0))
-    assert wide.near_checked and float(wide.world.near.reach) >= 2.0 + medium.robot_radius
+    assert float(wide.world.near.reach) >= 2.0 + medium.robot_radius
     # A sweep builds one grid for its largest influence distance.
     swept = fields.Field(cw).with_reach(3.0)
     assert float(swept.world.near.reach) >= 3.0 + medium.robot_radius
@@ -158,7 +177,6 @@ def test_the_grid_reaches_as_far_as_the_field_needs(medium):
     @jax.jit
     def traced(rho0):
         f = fields.Field(cw, fields.FieldParams(rho0=rho0))
-        assert not f.near_checked
         return jax.vmap(lambda p: jnp.stack(f.gradient_xy(p[:, None])[:, 0]))(q)
 
     np.testing.assert_allclose(np.asarray(traced(2.0)), np.asarray(every), rtol=1e-5, atol=1e-6)

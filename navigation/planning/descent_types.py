@@ -187,9 +187,10 @@ class DescentResult(NamedTuple):
       path_length: metres travelled.
       min_clearance: the least clearance along the path, metres: exact over every point
         and every straight segment between two (``fields.distance.segment_clearance``); in
-        a world with a near-obstacle grid (:mod:`fields.near`: large worlds), exact up to
-        the grid's reach and that reach beyond it (a path that comes no nearer to anything
-        reports the reach less the robot radius); in the field's own units for a field
+        a world with a near-obstacle grid (:mod:`fields.near`: large worlds), exact where
+        it is below the grid's reach less its step and the robot radius (the field's
+        ``rho0``, for the grid a field builds), and between that level and the exact value
+        beyond it (a path that comes no nearer to anything); in the field's own units for a field
         whose points are not a world's (an arm's C-space: radians, a lower bound).
       final_gradient_norm: the gradient norm at the final position.
       final_position: ``[2]``.
