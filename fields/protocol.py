@@ -16,8 +16,7 @@ shape ``B``, traced, inside the caller's jit):
 
 plus ``kind`` (its name in :data:`fields.KINDS`), ``parts`` (what ``part`` may name),
 ``swept`` (the entry of ``params`` that a sweep's second axis varies, or ``None``),
-``with_params(params)``, ``with_member_params(params)`` (the field's own numbers, per
-member), ``with_goal(goal)`` (a grid field rebuilds),
+``with_params(params)``, ``with_goal(goal)`` (a grid field rebuilds),
 ``validate_params(dtype)`` and ``segment_clearance(ax, ay, bx, by)`` (the descent's test of a
 step's segment; a field whose points are not the world's, such as an arm's configuration
 space, answers it itself). :class:`FieldBase` turns those into the user-level calls on
@@ -160,11 +159,6 @@ class FieldBase:
     def with_params(self, params):
         """The same field with other ``params`` (traced: no recompilation)."""
         return dataclasses.replace(self, params=params)
-
-    def with_member_params(self, params):
-        """:meth:`with_params` for numbers that are this field's own, gathered or broadcast
-        per member (a descent's batch): whatever the field checked of them still holds."""
-        return self.with_params(params)
 
     def checked_goal(self, goal, who: str | None = None):
         """``goal`` as an array of the world's dtype, checked as a world checks its own: a

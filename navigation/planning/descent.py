@@ -253,7 +253,7 @@ def descend_batch(
         parts.append(
             run_paths(
                 starts[idx].T,
-                field.with_member_params(_members_of(field.params, idx, N)),
+                field.with_params(_members_of(field.params, idx, N)),
                 _members_of(params, idx, N),
                 keys[idx],
                 config,

@@ -161,7 +161,7 @@ def _queue(q0, field, dparams, keys, limits, live, shape, slots, rows):
     C = N if slots is None else max(1, min(int(slots), N))
     dtype = q0.dtype
     R = rows
-    field = field.with_member_params(broadcast_params(field.params, N, dtype))
+    field = field.with_params(broadcast_params(field.params, N, dtype))
     world = field.world
     dp_all = broadcast_params(dparams, N, dtype)
     # Every start is evaluated once, up front, in one batch.
@@ -264,7 +264,7 @@ def _sharded_queue(devices: tuple, shape, slots, rows):
     def local(starts, field, fparams, dparams, keys, limits, live):
         return _queue(
             starts.T,
-            field.with_member_params(fparams),
+            field.with_params(fparams),
             dparams,
             keys,
             limits,
@@ -319,7 +319,7 @@ def run_members(q0, field, dparams, keys, config, slots=None, rows=None, devices
     Rb = bucket(R, PATH_ROWS_MIN) if shape.record_path else 1
     if D == 1:
         with jax.default_device(devices[0]) if devices else contextlib.nullcontext():
-            r = _queue(q, field.with_member_params(fparams), dp, k, limits, live, shape, slots, Rb)
+            r = _queue(q, field.with_params(fparams), dp, k, limits, live, shape, slots, Rb)
     else:
         local_slots = min(int(slots), n // D) if slots is not None else None
         r = _sharded_queue(tuple(devices), shape, local_slots, Rb)(

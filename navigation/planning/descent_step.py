@@ -285,7 +285,7 @@ def step(s: State, b: Batch) -> State:
     N, dtype = b.q0.shape[1], s.q.dtype
     W, T, E = limits.window, limits.max_steps, s.esc.shape[0]
     # The members' numbers were gathered into their slots when they took them (fresh).
-    field = b.field.with_member_params(s.fp)
+    field = b.field.with_params(s.fp)
     world = field.world
     dp, d_ref = s.dp, s.d_ref
     active = s.status == RUNNING
