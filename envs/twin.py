@@ -55,6 +55,7 @@ from potnav.envs.simulation import RobotParams
 from potnav.envs.twin_build import NEVER, TOUCH, TwinParams, TwinState, twin_params
 from potnav.envs.twin_contact import SLACK, constraints, gather, near_set, overlap, resolve
 from potnav.fields.distance import ray_cast
+from potnav.fields.near import refine
 from potnav.worlds.checks import ParameterError, fail, integer, positive
 
 __all__ = ["TwinParams", "TwinState", "PointNavTwin", "AutoReset", "make_twin", "twin_params"]
@@ -256,37 +257,18 @@ class PointNavTwin:
         ``params`` shared), with contacts only where there can be contact: the envs that
         nothing is near enough to touch during the step (their clearance exceeds the
         longest move of one step, 1.5 √2 ``max_speed`` ``dt``) move in free space; the others
-        are gathered into a sub-batch (a sixteenth or a quarter of the envs,
-        :data:`CONTACT_SHARES`) and run the contact solve, or, when more than a quarter may
-        touch, every env does. The results are
+        are gathered into a sub-batch (a sixteenth or a quarter of the envs:
+        :func:`fields.near.refine`) and run the contact solve, or, when more than a quarter
+        may touch, every env does. The results are
         :meth:`step`'s under ``vmap``: in free space the contact solve moves nothing."""
         del keys
-        n = state.distance.shape[0]
         a = jax.vmap(self._action)(state, action)
         may = jax.vmap(lambda p, v: self._may_touch(p, v, params))(state.position, state.velocity)
 
         def move(s, a, contacts):
             return jax.vmap(lambda s, a: self._move(s, a, params, contacts))(s, a)
 
-        free = move(state, a, False)
-        sizes = sorted({max(1, n // share) for share in CONTACT_SHARES})
-
-        def gathered(size):
-            def run():
-                idx = jnp.nonzero(may, size=size, fill_value=n)[0]
-                j = jnp.minimum(idx, n - 1)
-                sub = move(jax.tree.map(lambda x: x[j], state), a[j], True)
-                return jax.tree.map(lambda f, c: f.at[idx].set(c, mode="drop"), free, sub)
-
-            return run
-
-        count = jnp.sum(may, dtype=jnp.int32)
-        # The smallest sub-batch that holds every env that may touch (none; all).
-        branch = jnp.where(count == 0, 0, 1 + jnp.sum(count > jnp.asarray(sizes)))
-        moved = jax.lax.switch(
-            branch,
-            (lambda: free, *(gathered(k) for k in sizes), lambda: move(state, a, True)),
-        )
+        moved = refine(may, move(state, a, False), lambda s, a: move(s, a, True), state, a)
         return jax.vmap(lambda s, a, m: self._finish(s, a, m, params))(state, a, moved)
 
     def _action(self, state: TwinState, action):
@@ -361,12 +343,6 @@ class PointNavTwin:
         if self.diagnostics:
             info["penetration"] = jnp.maximum(deepest, 0.0)
         return self._observe(p, v, goal, params), new, reward, terminated, truncated, info
-
-
-#: A batch's contact solve runs on the envs that may touch something, gathered into the
-#: smallest sub-batch of one in 16 or one in 4 of the envs that holds them (else on every
-#: env): see :meth:`PointNavTwin.step_batch`.
-CONTACT_SHARES = (16, 4)
 
 
 class AutoReset:

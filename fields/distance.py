@@ -559,4 +559,5 @@ def near_segment_obstacle_clearance(ax, ay, bx, by, world: CompiledWorld):
     def exact(ax, ay, bx, by, level):
         return jnp.minimum(segment_obstacle_clearance(ax, ay, bx, by, world), level)
 
-    return refine(unsettled, value, exact, ax, ay, bx, by, level)
+    flat = [jnp.ravel(x) for x in (ax, ay, bx, by, level)]
+    return refine(jnp.ravel(unsettled), jnp.ravel(value), exact, *flat).reshape(value.shape)

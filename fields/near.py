@@ -324,38 +324,39 @@ def gather(table, cell):
     return jnp.moveaxis(table[cell], -1, 0)
 
 
-#: Exact evaluations that a grid cannot settle run on those points alone, gathered into the
-#: smallest sub-batch of one in 16 or one in 4 of the points that holds them (else on every
-#: point; batches of fewer than REFINE_GATHER_MIN points, on every point): :func:`refine`.
+#: Exact evaluations that a cheaper one cannot settle run on those members alone, gathered
+#: into the smallest sub-batch of one in 16 or one in 4 of them that holds them (else on
+#: every member; batches of fewer than REFINE_GATHER_MIN, on every member): :func:`refine`.
 REFINE_SHARES = (16, 4)
 REFINE_GATHER_MIN = 256
 
 
 def refine(mask, approx, exact, *args):
-    """``approx`` (shape B) with ``exact(*args)`` where ``mask`` (each of ``args`` of shape
-    B): on the masked points alone, gathered, when few; on every point when many; not at
-    all when none. Under ``vmap`` every branch runs."""
-    shape = approx.shape
-    m, ap = jnp.ravel(mask), jnp.ravel(approx)
-    rest = [jnp.ravel(a) for a in args]
-    n = ap.shape[0]
+    """``approx`` (a pytree of arrays ``[n, ...]``) with ``exact(*args)`` where ``mask``
+    ``[n]`` (each of ``args`` a pytree of arrays ``[n, ...]``): on the masked members
+    alone, gathered, when few; on every member when many; not at all when none. Under
+    ``vmap`` every branch runs. (The grid's long segments, the twin's contacts.)"""
+    n = mask.shape[0]
+
+    def pick(e, a):
+        return jnp.where(mask.reshape((n,) + (1,) * (a.ndim - 1)), e, a)
 
     def every():
-        return jnp.where(m, exact(*rest), ap)
+        return jax.tree.map(pick, exact(*args), approx)
 
     if n < REFINE_GATHER_MIN:
-        return jax.lax.cond(jnp.any(m), every, lambda: ap).reshape(shape)
+        return jax.lax.cond(jnp.any(mask), every, lambda: approx)
     sizes = sorted({max(1, n // share) for share in REFINE_SHARES})
 
     def gathered(size):
         def run():
-            idx = jnp.nonzero(m, size=size, fill_value=n)[0]
+            idx = jnp.nonzero(mask, size=size, fill_value=n)[0]
             j = jnp.minimum(idx, n - 1)
-            return ap.at[idx].set(exact(*(a[j] for a in rest)), mode="drop")
+            sub = exact(*jax.tree.map(lambda a: a[j], args))
+            return jax.tree.map(lambda f, c: f.at[idx].set(c, mode="drop"), approx, sub)
 
         return run
 
-    count = jnp.sum(m, dtype=jnp.int32)
+    count = jnp.sum(mask, dtype=jnp.int32)
     branch = jnp.where(count == 0, 0, 1 + jnp.sum(count > jnp.asarray(sizes)))
-    out = jax.lax.switch(branch, (lambda: ap, *(gathered(k) for k in sizes), every))
-    return out.reshape(shape)
+    return jax.lax.switch(branch, (lambda: approx, *(gathered(k) for k in sizes), every))

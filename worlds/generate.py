@@ -178,7 +178,7 @@ def large_world(seed: int = 0, n_obstacles: int = 2400, *, side: float = 100.0) 
     """A large seeded world: ``n_obstacles`` obstacles of every kind (boxes, rotated
     rectangles, star polygons, L shapes and circles) in a square of ``side`` metres, about
     10,000 edges for the default 2,400: for measuring what a world's size costs."""
-    w = random_world(
+    return random_world(
         seed,
         n_obstacles,
         bounds=(0.0, 0.0, side, side),
@@ -187,7 +187,6 @@ def large_world(seed: int = 0, n_obstacles: int = 2400, *, side: float = 100.0) 
         max_tries=100 * n_obstacles,
         name=f"large_{seed}",
     )
-    return w
 
 
 def _rounded(points):
