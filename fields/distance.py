@@ -115,43 +115,91 @@ def _nearest(qx, qy, edge_a, edge_b, idx=None):
     """Per polygon (``[P, *B]`` each, or ``[L, *B]`` for the polygons ``idx`` lists): the
     squared distance to the boundary, the offset ``(ox, oy)`` from the nearest boundary
     point to q, and whether q is inside (crossing-number parity over all rings, so holes
-    count).
+    count). Every polygon's by one reduction over the edges (:func:`_reduced_nearest`),
+    listed ones by a visit of the edges (:func:`_visited_nearest`): the same numbers."""
+    if idx is None:
+        return _reduced_nearest(qx, qy, edge_a, edge_b)
+    return _visited_nearest(qx, qy, edge_a, edge_b, idx)
 
-    The edges are visited one at a time with running accumulators: nothing of shape
-    ``[P, M, *B]`` is ever materialised, which is what keeps this loop in the caches.
-    """
+
+@jax.custom_jvp
+def _reduced_nearest(qx, qy, edge_a, edge_b):
+    """:func:`_nearest` to every polygon by one variadic reduction over the edges
+    (:func:`_nearest_edge`), whose four results come out of one loop. (XLA:CPU makes no
+    multi-output fusions: the four as the outputs of an elementwise chain over the edges
+    were each a fusion of its own that ran the whole chain again, and so did each obstacle
+    term sliced from them.) Its operands ``[M, P, *B]`` are computed inside that loop,
+    never materialised. Differentiated (which only a second derivative of a distance does),
+    it is :func:`_visited_nearest`'s: JAX has no derivative of a general reduction."""
+    nb = qx.ndim
+    ax, ay = edge_a[..., 0], edge_a[..., 1]
+    bx, by = edge_b[..., 0], edge_b[..., 1]
+    dx, dy = bx - ax, by - ay
+    # Padding edges are degenerate (|d|² = 0): t = 0, their nearest point is a vertex.
+    inv = _inv_len2(dx, dy)
+    M = ax.shape[-1]
+    # Edges first: [M, P, 1, ...] against the batch.
+    lead = lambda v: jnp.moveaxis(v, -1, 0).reshape((M,) + v.shape[:-1] + (1,) * nb)  # noqa: E731
+    eax, eay, edx, edy, einv, eby = (lead(v) for v in (ax, ay, dx, dy, inv, by))
+    d2, rx, ry, hit = _edge_offset(qx, qy, eax, eay, edx, edy, einv, eby)
+    shape = d2.shape
+    m = jax.lax.broadcasted_iota(jnp.int32, shape, 0)
+    rx, ry, hit = (jnp.broadcast_to(v, shape) for v in (rx, ry, hit))
+    zero = jnp.zeros((), d2.dtype)
+    init = (jnp.asarray(jnp.inf, d2.dtype), jnp.int32(M), zero, zero, jnp.asarray(False))
+    best, _, ox, oy, inside = jax.lax.reduce((d2, m, rx, ry, hit), init, _nearest_edge, (0,))
+    return best, ox, oy, inside
+
+
+@_reduced_nearest.defjvp
+def _reduced_nearest_jvp(primals, tangents):
+    return jax.jvp(_visited_nearest, primals, tangents)
+
+
+def _nearest_edge(a, b):
+    """The reduction of :func:`_reduced_nearest`: of two edges' ``(d², index, ox, oy,
+    hit)``, the nearer (ties: the lower index, the first edge, whatever the order of
+    reduction, as :func:`_visited_nearest` keeps the first), and the crossings' parity."""
+    (da, ma, xa, ya, ha), (db, mb, xb, yb, hb) = a, b
+    first = (da < db) | ((da == db) & (ma < mb))
+    pick = lambda u, v: jnp.where(first, u, v)  # noqa: E731
+    return pick(da, db), pick(ma, mb), pick(xa, xb), pick(ya, yb), ha != hb
+
+
+def _edge_offset(qx, qy, ax, ay, dx, dy, inv, by):
+    """Of an edge from ``(ax, ay)`` along ``(dx, dy)`` (``inv`` = 1/|d|², or 0 for a
+    degenerate padding edge) to ``(ax + dx, by)``: the squared distance from q, the offset
+    from its nearest point to q, and whether a ray from q towards +x crosses it."""
+    px, py = qx - ax, qy - ay
+    t = jnp.clip((px * dx + py * dy) * inv, 0.0, 1.0)
+    rx, ry = px - t * dx, py - t * dy
+    # The ray crosses the edge if the edge straddles y = qy and the crossing lies right of
+    # q: (x_cross - qx) has the sign of cross / dy.
+    straddle = (ay > qy) != (by > qy)
+    hit = straddle & (((dx * py - dy * px) > 0) == (dy > 0))
+    return rx * rx + ry * ry, rx, ry, hit
+
+
+def _visited_nearest(qx, qy, edge_a, edge_b, idx=None):
+    """:func:`_nearest` by a visit of the edges, one at a time, with running accumulators:
+    nothing of shape ``[P, M, *B]`` is ever materialised. With lists ``idx``, each edge's
+    four coordinates are gathered and the rest computed in place by the same arithmetic
+    (a gather costs more than a division; :func:`_reduced_nearest`'s reduction over
+    gathered ``[M, L, *B]`` operands measured 2.6 times slower on ``large_world``)."""
     nb = qx.ndim
     edge_a, edge_b = _with_far(edge_a, edge_b, idx)
     col = _column(idx, nb)
     ax, ay = edge_a[..., 0], edge_a[..., 1]
     bx, by = edge_b[..., 0], edge_b[..., 1]
     dx, dy = bx - ax, by - ay
-    len2 = dx * dx + dy * dy
-    # Padding edges are degenerate (len2 = 0): t = 0, their nearest point is a vertex.
-    inv = jnp.where(len2 > 0, 1.0 / jnp.where(len2 > 0, len2, 1.0), 0.0)
-
-    def numbers(m):
-        """Edge ``m``'s start, direction, 1/|d|² and end y: per polygon ([P, 1...]), or,
-        listed, its four coordinates gathered and the rest computed in place ([L, *B])
-        by the same arithmetic (a gather costs more than a division)."""
-        if idx is None:
-            return (col(v, m) for v in (ax, ay, dx, dy, inv, by))
-        eax, eay, ebx, eby = (col(v, m) for v in (ax, ay, bx, by))
-        edx, edy = ebx - eax, eby - eay
-        elen2 = edx * edx + edy * edy
-        einv = jnp.where(elen2 > 0, 1.0 / jnp.where(elen2 > 0, elen2, 1.0), 0.0)
-        return eax, eay, edx, edy, einv, eby
+    numbers = (ax, ay, dx, dy, _inv_len2(dx, dy), by)
 
     def edge(m):
-        eax, eay, edx, edy, einv, eby = numbers(m)
-        px, py = qx - eax, qy - eay
-        t = jnp.clip((px * edx + py * edy) * einv, 0.0, 1.0)
-        rx, ry = px - t * edx, py - t * edy
-        # A ray towards +x crosses the edge if the edge straddles y = qy and the crossing
-        # lies right of q: (x_cross - qx) has the sign of cross / dy.
-        straddle = (eay > qy) != (eby > qy)
-        hit = straddle & (((edx * py - edy * px) > 0) == (edy > 0))
-        return rx * rx + ry * ry, rx, ry, hit
+        if idx is None:
+            return _edge_offset(qx, qy, *(col(v, m) for v in numbers))
+        eax, eay, ebx, eby = (col(v, m) for v in (ax, ay, bx, by))
+        edx, edy = ebx - eax, eby - eay
+        return _edge_offset(qx, qy, eax, eay, edx, edy, _inv_len2(edx, edy), eby)
 
     def step(m, carry):
         best, ox, oy, inside = carry
