@@ -41,6 +41,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.custom_derivatives import SymbolicZero
 
 from potnav import worlds
 from potnav.fields.compiled import CompiledWorld, compile_world
@@ -79,6 +80,37 @@ def _attractive_t(qx, qy, world, params, spec):
     return ATTRACTIVE_FORMS[spec.attractive](qx - world.goal[0], qy - world.goal[1], params, jnp)[0]
 
 
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _kernel_value(kernel, rho, params):
+    """A repulsive form's ``kernel`` value at ``rho``, differentiated by its own slope.
+
+    Autodiff of the value's expression would run its divisions again for each tangent
+    (forward mode: one per axis), on every obstacle of every point; the form returns the
+    slope with the value (and ``tests/test_fields.py`` checks it against autodiff). The
+    derivative in ``params`` is autodiff's, and costs nothing when nothing asks for it."""
+    return kernel(rho, params, jnp)[0]
+
+
+def _kernel_value_jvp(kernel, primals, tangents):
+    rho, params = primals
+    t_rho, t_params = tangents
+    value, slope = kernel(rho, params, jnp)
+    tangent = jnp.zeros_like(value) if isinstance(t_rho, SymbolicZero) else slope * t_rho
+    leaves = jax.tree_util.tree_leaves(t_params, is_leaf=lambda t: isinstance(t, SymbolicZero))
+    if not all(isinstance(t, SymbolicZero) for t in leaves):
+        t_params = jax.tree_util.tree_map(
+            lambda t: jnp.zeros(t.shape, t.dtype) if isinstance(t, SymbolicZero) else t,
+            t_params,
+            is_leaf=lambda t: isinstance(t, SymbolicZero),
+        )
+        _, t_value = jax.jvp(lambda p: kernel(rho, p, jnp)[0], (params,), (t_params,))
+        tangent = tangent + t_value
+    return value, tangent
+
+
+_kernel_value.defjvp(_kernel_value_jvp, symbolic_zeros=True)
+
+
 def _kernels(rp, rc, qx, qy, world, params, spec, masked):
     """The repulsion from the obstacles' signed distances ``rp`` ``[P or L, *B]`` and ``rc``
     ``[C or Lc, *B]`` (masked by the world's masks over all obstacles; a near-obstacle
@@ -88,7 +120,7 @@ def _kernels(rp, rc, qx, qy, world, params, spec, masked):
     form = REPULSIVE_FORMS[spec.repulsive]
 
     def kern(rho):
-        return form.kernel(rho, params, jnp)[0]
+        return _kernel_value(form.kernel, rho, params)
 
     if masked:
         pmask, cmask = expand(world.poly_mask, nb), expand(world.circle_mask, nb)
