@@ -22,6 +22,8 @@ states). (The NumPy side, for the layers that load no JAX, is
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 import jax
 import jax.numpy as jnp
 
@@ -51,6 +53,9 @@ __all__ = [
     "listed_polygon_distance",
     "listed_circle_distance",
     "near_distances",
+    "Nearest",
+    "nearest_polygons",
+    "polygon_distance_from",
     "bounded_clearance",
     "near_clearance",
     "near_segment_obstacle_clearance",
@@ -252,8 +257,12 @@ def _listed_polygon_distance_jvp(primals, tangents):
 def _signed_distance_jvp(primals, tangents):
     qx, qy, edge_a, edge_b = primals[:4]
     idx = primals[4] if len(primals) > 4 else None
-    tqx, tqy = tangents[0], tangents[1]
-    d2min, ox, oy, inside = _nearest(qx, qy, edge_a, edge_b, idx)
+    return _signed_and_tangent(*_nearest(qx, qy, edge_a, edge_b, idx), tangents[0], tangents[1])
+
+
+def _signed_and_tangent(d2min, ox, oy, inside, tqx, tqy):
+    """The signed distance from the nearest-edge numbers, and its derivative along
+    ``(tqx, tqy)``."""
     # Double where: sqrt has an infinite derivative at 0 (a point on the boundary).
     pos = d2min > 0
     d = jnp.where(pos, jnp.sqrt(jnp.where(pos, d2min, 1.0)), 0.0)
@@ -262,6 +271,51 @@ def _signed_distance_jvp(primals, tangents):
     sign = jnp.where(inside, -1.0, 1.0)
     nx, ny = sign * ox * inv_d, sign * oy * inv_d
     return jnp.where(inside, -d, d), nx * tqx + ny * tqy
+
+
+class Nearest(NamedTuple):
+    """Each point's nearest-edge numbers per polygon (:func:`nearest_polygons`), computed
+    once for a value and the derivatives along both axes (:func:`polygon_distance_from`).
+    """
+
+    cell: Any  # [*B] each point's cell of the near-obstacle grid (None: every polygon)
+    idx: Any  # [L, *B] the polygons it lists (None: every polygon)
+    d2: Any  # [P or L, *B] squared distance to the boundary
+    ox: Any  # ... the offset from the nearest boundary point
+    oy: Any
+    inside: Any  # ... whether the point is inside
+
+
+def nearest_polygons(qx, qy, world: CompiledWorld, listed: bool = False) -> Nearest:
+    """The nearest-edge numbers of every polygon, or (``listed``) of those the world's
+    near-obstacle grid lists at each point.
+
+    Forward-mode differentiation evaluates a function once per tangent: with two (the
+    gradient's axes), a distance computed inside the function runs twice (XLA:CPU does not
+    merge the two reductions). Computed once here, outside, and passed in
+    (:func:`polygon_distance_from`), it runs once."""
+    if not listed:
+        return Nearest(None, None, *_nearest(qx, qy, world.edge_a, world.edge_b))
+    cell = cell_of(qx, qy, world.near)
+    idx = gather(world.near.polygons, cell)
+    return Nearest(cell, idx, *_nearest(qx, qy, world.edge_a, world.edge_b, idx))
+
+
+@jax.custom_jvp
+def polygon_distance_from(qx, qy, d2, ox, oy, inside):
+    """:func:`polygon_distance` (or :func:`listed_polygon_distance`) at ``(qx, qy)`` from
+    the nearest-edge numbers computed there (:func:`nearest_polygons`): the same value, and
+    the same derivative in ``q``. The numbers are functions of ``q`` that the derivative
+    already accounts for: their own tangents are not added (differentiated again, the
+    derivative's dependence on them is)."""
+    d = jnp.sqrt(d2)
+    return jnp.where(inside, -d, d)
+
+
+@polygon_distance_from.defjvp
+def _polygon_distance_from_jvp(primals, tangents):
+    _, _, d2, ox, oy, inside = primals
+    return _signed_and_tangent(d2, ox, oy, inside, tangents[0], tangents[1])
 
 
 def circle_distance(qx, qy, center, radius):
@@ -321,13 +375,15 @@ def wall_clearances(qx, qy, world: CompiledWorld):
     return tuple(jnp.where(world.is_disk, d, b) for d, b in zip(disk, box))
 
 
-def obstacle_distances(qx, qy, world: CompiledWorld):
+def obstacle_distances(qx, qy, world: CompiledWorld, nearest: Nearest | None = None):
     """Signed distances to every polygon and circle, ``([P, *B], [C, *B])``; padded
-    obstacles are at +``PAD_DISTANCE``-scale distances."""
-    return (
-        polygon_distance(qx, qy, world.edge_a, world.edge_b),
-        circle_distance(qx, qy, world.circle_center, world.circle_radius),
-    )
+    obstacles are at +``PAD_DISTANCE``-scale distances. ``nearest``: the polygons'
+    numbers, computed at ``(qx, qy)`` already (:func:`nearest_polygons`)."""
+    if nearest is None:
+        rp = polygon_distance(qx, qy, world.edge_a, world.edge_b)
+    else:
+        rp = polygon_distance_from(qx, qy, *nearest[2:])
+    return rp, circle_distance(qx, qy, world.circle_center, world.circle_radius)
 
 
 def signed_distance(qx, qy, world: CompiledWorld, walls: bool = True):
@@ -544,13 +600,20 @@ def segment_clearance_jit(ax, ay, bx, by, world: CompiledWorld):
 # -- through the near-obstacle grid (fields.near) ---------------------------------------
 
 
-def near_distances(qx, qy, world: CompiledWorld):
+def near_distances(qx, qy, world: CompiledWorld, nearest: Nearest | None = None):
     """Signed distances to the obstacles the world's near-obstacle grid lists at each point,
     ``([L, *B], [Lc, *B])``, and the cell's ``floor`` ``[*B]``: every obstacle left out is
-    at least that far (see :mod:`fields.near`)."""
+    at least that far (see :mod:`fields.near`). ``nearest``: the listed polygons' numbers,
+    computed at ``(qx, qy)`` already (:func:`nearest_polygons` with ``listed``)."""
     near = world.near
-    cell = cell_of(qx, qy, near)
-    rp = listed_polygon_distance(qx, qy, world.edge_a, world.edge_b, gather(near.polygons, cell))
+    if nearest is None:
+        cell = cell_of(qx, qy, near)
+        rp = listed_polygon_distance(
+            qx, qy, world.edge_a, world.edge_b, gather(near.polygons, cell)
+        )
+    else:
+        cell = nearest.cell
+        rp = polygon_distance_from(qx, qy, *nearest[2:])
     rc = listed_circle_distance(
         qx, qy, world.circle_center, world.circle_radius, gather(near.circles, cell)
     )

@@ -49,6 +49,7 @@ from potnav.fields.distance import (
     bounded_clearance,
     expand,
     near_distances,
+    nearest_polygons,
     obstacle_distances,
     obstacle_sum,
     wall_clearances,
@@ -138,10 +139,11 @@ def _kernels(rp, rc, qx, qy, world, params, spec, masked):
     return total
 
 
-def _all_edges_t(qx, qy, world, params, spec):
-    """The repulsion and the exact clearance from every edge: ``(U_rep, clearance)``."""
+def _all_edges_t(qx, qy, world, params, spec, nearest=None):
+    """The repulsion and the exact clearance from every edge: ``(U_rep, clearance)``
+    (``nearest``: the polygons' numbers at ``(qx, qy)``, computed already)."""
     nb = qx.ndim
-    rp, rc = obstacle_distances(qx, qy, world)
+    rp, rc = obstacle_distances(qx, qy, world, nearest)
     total = _kernels(rp, rc, qx, qy, world, params, spec, masked=True)
     pmask, cmask = expand(world.poly_mask, nb), expand(world.circle_mask, nb)
     big = jnp.asarray(jnp.inf, rp.dtype)
@@ -152,12 +154,12 @@ def _all_edges_t(qx, qy, world, params, spec):
     return total, clearance
 
 
-def _near_t(qx, qy, world, params, spec):
+def _near_t(qx, qy, world, params, spec, nearest=None):
     """The repulsion from the obstacles the near-obstacle grid lists at each point (the
     others' terms are exactly zero: ``rho0 + robot_radius`` is within the grid's reach),
     and the clearance over them, exact up to the reach and a lower bound beyond
     (:func:`fields.distance.bounded_clearance`): ``(U_rep, clearance)``."""
-    rp, rc, floor = near_distances(qx, qy, world)
+    rp, rc, floor = near_distances(qx, qy, world, nearest)
     total = _kernels(rp, rc, qx, qy, world, params, spec, masked=False)
     return total, bounded_clearance(rp, rc, floor, workspace_distance(qx, qy, world), world)
 
@@ -201,13 +203,45 @@ def evaluate_xy(qx, qy, world, params, spec, near="guarded"):
     exact up to the grid's reach and a lower bound beyond
     (:func:`fields.distance.near_clearance`). Not jitted: call it inside your own jit.
     """
-
-    def total(qx, qy):
-        rep, clr = _repulsive_and_clearance_t(qx, qy, world, params, spec, near)
-        return _attractive_t(qx, qy, world, params, spec) + rep, clr
-
-    u, gx, gy, clr = forward_gradient(total, qx, qy)
+    u, gx, gy, clr = _differentiated(qx, qy, world, params, spec, near, "total")
     return u, gx, gy, jax.lax.stop_gradient(clr)
+
+
+def _differentiated(qx, qy, world, params, spec, near, part):
+    """``(U, dU/dx, dU/dy, clearance)`` of ``part`` at ``(qx, qy)`` by forward mode, the
+    polygons' nearest-edge numbers computed once for the value and both tangents
+    (:func:`fields.distance.nearest_polygons`); ``near`` as in
+    :func:`_repulsive_and_clearance_t` (the guard's ``cond`` taken outside the
+    derivatives)."""
+    if part == "attractive":
+        return forward_gradient(
+            lambda x, y: (_attractive_t(x, y, world, params, spec), ()), qx, qy
+        )[:3] + (None,)
+    gridded = near != "off" and getattr(world, "near", None) is not None
+    if near == "guarded" and gridded:
+        return jax.lax.cond(
+            _within_reach(world, params),
+            lambda x, y: _differentiated(x, y, world, params, spec, "on", part),
+            lambda x, y: _differentiated(x, y, world, params, spec, "off", part),
+            qx,
+            qy,
+        )
+    nearest = nearest_polygons(qx, qy, world, listed=gridded)
+    repulse = _near_t if gridded else _all_edges_t
+
+    def total(x, y):
+        rep, clr = repulse(x, y, world, params, spec, nearest)
+        if part == "repulsive":
+            return rep, clr
+        return _attractive_t(x, y, world, params, spec) + rep, clr
+
+    return forward_gradient(total, qx, qy)
+
+
+def value_and_gradient_t(qx, qy, world, params, spec, part="total", near="guarded"):
+    """The potential of ``part`` and its gradient ``(gx, gy)`` at ``(qx, qy)``, traced:
+    for use inside your own jit (``near`` as in :func:`evaluate_xy`)."""
+    return _differentiated(qx, qy, world, params, spec, near, part)[:3]
 
 
 def _split(q):
@@ -375,6 +409,10 @@ class Field(FieldBase):
 
     def value_xy(self, qx, qy, part="total"):
         return value_xy(qx, qy, self.world, self.params, self.spec, part)
+
+    def value_and_gradient_t(self, qx, qy, part="total"):
+        # The distances computed once for the value and both tangents.
+        return value_and_gradient_t(qx, qy, self.world, self.params, self.spec, part)
 
     def with_reach(self, rho0) -> Field:
         """The same field with a near-obstacle grid that reaches influence distances up to

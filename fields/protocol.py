@@ -120,17 +120,13 @@ def _with_nothing(value):
 
 @functools.partial(jax.jit, static_argnames=("part",))
 def _gradient(field, q, part):
-    _, gx, gy, _ = forward_gradient(
-        _with_nothing(lambda x, y: field.value_xy(x, y, part)), q[..., 0], q[..., 1]
-    )
+    _, gx, gy = field.value_and_gradient_t(q[..., 0], q[..., 1], part)
     return jnp.stack([gx, gy], -1)
 
 
 @functools.partial(jax.jit, static_argnames=("part",))
 def _value_and_gradient_xy(field, qxy, part):
-    u, gx, gy, _ = forward_gradient(
-        _with_nothing(lambda x, y: field.value_xy(x, y, part)), qxy[0], qxy[1]
-    )
+    u, gx, gy = field.value_and_gradient_t(qxy[0], qxy[1], part)
     return u, jnp.stack([gx, gy])
 
 
@@ -193,6 +189,14 @@ class FieldBase:
         if validate is not None:
             validate(dtype)
         return self
+
+    def value_and_gradient_t(self, qx, qy, part: str = "total"):
+        """The potential of ``part`` and its gradient ``(gx, gy)`` at ``(qx, qy)`` (traced
+        arrays of one shape), by forward mode. Not jitted: call it inside your own jit."""
+        u, gx, gy, _ = forward_gradient(
+            _with_nothing(lambda x, y: self.value_xy(x, y, part)), qx, qy
+        )
+        return u, gx, gy
 
     def evaluate_xy(self, qx, qy):
         """Potential, gradient ``(gx, gy)`` and clearance at ``(qx, qy)`` (traced arrays
