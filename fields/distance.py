@@ -278,33 +278,26 @@ class Nearest(NamedTuple):
     once for a value and the derivatives along both axes (:func:`polygon_distance_from`).
     """
 
-    cell: Any  # [*B] each point's cell of the near-obstacle grid (None: every polygon)
-    idx: Any  # [L, *B] the polygons it lists (None: every polygon)
-    d2: Any  # [P or L, *B] squared distance to the boundary
+    d2: Any  # [P, *B] squared distance to the boundary
     ox: Any  # ... the offset from the nearest boundary point
     oy: Any
     inside: Any  # ... whether the point is inside
 
 
-def nearest_polygons(qx, qy, world: CompiledWorld, listed: bool = False) -> Nearest:
-    """The nearest-edge numbers of every polygon, or (``listed``) of those the world's
-    near-obstacle grid lists at each point.
+def nearest_polygons(qx, qy, world: CompiledWorld) -> Nearest:
+    """The nearest-edge numbers of every polygon at ``(qx, qy)``.
 
     Forward-mode differentiation evaluates a function once per tangent: with two (the
     gradient's axes), a distance computed inside the function runs twice (XLA:CPU does not
     merge the two reductions). Computed once here, outside, and passed in
     (:func:`polygon_distance_from`), it runs once."""
-    if not listed:
-        return Nearest(None, None, *_nearest(qx, qy, world.edge_a, world.edge_b))
-    cell = cell_of(qx, qy, world.near)
-    idx = gather(world.near.polygons, cell)
-    return Nearest(cell, idx, *_nearest(qx, qy, world.edge_a, world.edge_b, idx))
+    return Nearest(*_nearest(qx, qy, world.edge_a, world.edge_b))
 
 
 @jax.custom_jvp
 def polygon_distance_from(qx, qy, d2, ox, oy, inside):
-    """:func:`polygon_distance` (or :func:`listed_polygon_distance`) at ``(qx, qy)`` from
-    the nearest-edge numbers computed there (:func:`nearest_polygons`): the same value, and
+    """:func:`polygon_distance` at ``(qx, qy)`` from the nearest-edge numbers computed
+    there (:func:`nearest_polygons`): the same value, and
     the same derivative in ``q``. The numbers are functions of ``q`` that the derivative
     already accounts for: their own tangents are not added (differentiated again, the
     derivative's dependence on them is)."""
@@ -382,7 +375,7 @@ def obstacle_distances(qx, qy, world: CompiledWorld, nearest: Nearest | None = N
     if nearest is None:
         rp = polygon_distance(qx, qy, world.edge_a, world.edge_b)
     else:
-        rp = polygon_distance_from(qx, qy, *nearest[2:])
+        rp = polygon_distance_from(qx, qy, *nearest)
     return rp, circle_distance(qx, qy, world.circle_center, world.circle_radius)
 
 
@@ -600,20 +593,13 @@ def segment_clearance_jit(ax, ay, bx, by, world: CompiledWorld):
 # -- through the near-obstacle grid (fields.near) ---------------------------------------
 
 
-def near_distances(qx, qy, world: CompiledWorld, nearest: Nearest | None = None):
+def near_distances(qx, qy, world: CompiledWorld):
     """Signed distances to the obstacles the world's near-obstacle grid lists at each point,
     ``([L, *B], [Lc, *B])``, and the cell's ``floor`` ``[*B]``: every obstacle left out is
-    at least that far (see :mod:`fields.near`). ``nearest``: the listed polygons' numbers,
-    computed at ``(qx, qy)`` already (:func:`nearest_polygons` with ``listed``)."""
+    at least that far (see :mod:`fields.near`)."""
     near = world.near
-    if nearest is None:
-        cell = cell_of(qx, qy, near)
-        rp = listed_polygon_distance(
-            qx, qy, world.edge_a, world.edge_b, gather(near.polygons, cell)
-        )
-    else:
-        cell = nearest.cell
-        rp = polygon_distance_from(qx, qy, *nearest[2:])
+    cell = cell_of(qx, qy, near)
+    rp = listed_polygon_distance(qx, qy, world.edge_a, world.edge_b, gather(near.polygons, cell))
     rc = listed_circle_distance(
         qx, qy, world.circle_center, world.circle_radius, gather(near.circles, cell)
     )

@@ -154,12 +154,12 @@ def _all_edges_t(qx, qy, world, params, spec, nearest=None):
     return total, clearance
 
 
-def _near_t(qx, qy, world, params, spec, nearest=None):
+def _near_t(qx, qy, world, params, spec):
     """The repulsion from the obstacles the near-obstacle grid lists at each point (the
     others' terms are exactly zero: ``rho0 + robot_radius`` is within the grid's reach),
     and the clearance over them, exact up to the reach and a lower bound beyond
     (:func:`fields.distance.bounded_clearance`): ``(U_rep, clearance)``."""
-    rp, rc, floor = near_distances(qx, qy, world, nearest)
+    rp, rc, floor = near_distances(qx, qy, world)
     total = _kernels(rp, rc, qx, qy, world, params, spec, masked=False)
     return total, bounded_clearance(rp, rc, floor, workspace_distance(qx, qy, world), world)
 
@@ -169,14 +169,15 @@ def _within_reach(world, params):
     return jnp.all(params.rho0 + world.robot_radius <= world.near.reach)
 
 
-def _repulsive_and_clearance_t(qx, qy, world, params, spec, near="off"):
+def _repulsive_and_clearance_t(qx, qy, world, params, spec, near="off", nearest=None):
     """The repulsive potential and the clearance, from one evaluation of the distances:
     ``(U_rep, clearance)``. ``near`` (static): ``"off"`` visits every edge;
     ``"on"`` the near-obstacle grid's lists (the caller vouches that ``rho0`` is within its
     reach); ``"guarded"`` (a field's) the lists where every ``rho0`` is within the reach, else
-    every edge (a ``cond``)."""
+    every edge (a ``cond``). ``nearest``: every polygon's nearest-edge numbers at
+    ``(qx, qy)``, computed already (with ``near="off"`` alone)."""
     if near == "off" or getattr(world, "near", None) is None:
-        return _all_edges_t(qx, qy, world, params, spec)
+        return _all_edges_t(qx, qy, world, params, spec, nearest)
     if near == "on":
         return _near_t(qx, qy, world, params, spec)
     return jax.lax.cond(
@@ -203,37 +204,31 @@ def evaluate_xy(qx, qy, world, params, spec, near="guarded"):
     exact up to the grid's reach and a lower bound beyond
     (:func:`fields.distance.near_clearance`). Not jitted: call it inside your own jit.
     """
-    u, gx, gy, clr = _differentiated(qx, qy, world, params, spec, near, "total")
+    u, gx, gy, clr = _differentiated(qx, qy, world, params, spec, near, "total", clearance=True)
     return u, gx, gy, jax.lax.stop_gradient(clr)
 
 
-def _differentiated(qx, qy, world, params, spec, near, part):
-    """``(U, dU/dx, dU/dy, clearance)`` of ``part`` at ``(qx, qy)`` by forward mode, the
-    polygons' nearest-edge numbers computed once for the value and both tangents
-    (:func:`fields.distance.nearest_polygons`); ``near`` as in
-    :func:`_repulsive_and_clearance_t` (the guard's ``cond`` taken outside the
-    derivatives)."""
+def _differentiated(qx, qy, world, params, spec, near, part, clearance):
+    """``(U, dU/dx, dU/dy, clearance or None)`` of ``part`` at ``(qx, qy)`` by forward
+    mode; ``near`` as in :func:`_repulsive_and_clearance_t`. Over every edge, the polygons'
+    nearest-edge numbers are computed once, outside, for the value and both tangents
+    (:func:`fields.distance.nearest_polygons`). Through a near-obstacle grid they are
+    computed inside each tangent, the guard's ``cond`` with them: taken outside, the
+    ``cond`` made the gradient 2.5 times slower on ``large_world``, and the listed
+    distances computed once gained nothing. Without ``clearance`` none is returned."""
     if part == "attractive":
         return forward_gradient(
             lambda x, y: (_attractive_t(x, y, world, params, spec), ()), qx, qy
         )[:3] + (None,)
-    gridded = near != "off" and getattr(world, "near", None) is not None
-    if near == "guarded" and gridded:
-        return jax.lax.cond(
-            _within_reach(world, params),
-            lambda x, y: _differentiated(x, y, world, params, spec, "on", part),
-            lambda x, y: _differentiated(x, y, world, params, spec, "off", part),
-            qx,
-            qy,
-        )
-    nearest = nearest_polygons(qx, qy, world, listed=gridded)
-    repulse = _near_t if gridded else _all_edges_t
+    nearest = None
+    if near == "off" or getattr(world, "near", None) is None:
+        near, nearest = "off", nearest_polygons(qx, qy, world)
 
     def total(x, y):
-        rep, clr = repulse(x, y, world, params, spec, nearest)
-        if part == "repulsive":
-            return rep, clr
-        return _attractive_t(x, y, world, params, spec) + rep, clr
+        rep, clr = _repulsive_and_clearance_t(x, y, world, params, spec, near, nearest)
+        if part != "repulsive":
+            rep = _attractive_t(x, y, world, params, spec) + rep
+        return rep, (clr if clearance else None)
 
     return forward_gradient(total, qx, qy)
 
@@ -241,7 +236,7 @@ def _differentiated(qx, qy, world, params, spec, near, part):
 def value_and_gradient_t(qx, qy, world, params, spec, part="total", near="guarded"):
     """The potential of ``part`` and its gradient ``(gx, gy)`` at ``(qx, qy)``, traced:
     for use inside your own jit (``near`` as in :func:`evaluate_xy`)."""
-    return _differentiated(qx, qy, world, params, spec, near, part)[:3]
+    return _differentiated(qx, qy, world, params, spec, near, part, clearance=False)[:3]
 
 
 def _split(q):
