@@ -331,11 +331,14 @@ REFINE_SHARES = (16, 4)
 REFINE_GATHER_MIN = 256
 
 
-def refine(mask, approx, exact, *args):
+def refine(mask, approx, exact, *args, shares=REFINE_SHARES, gather_min=REFINE_GATHER_MIN):
     """``approx`` (a pytree of arrays ``[n, ...]``) with ``exact(*args)`` where ``mask``
     ``[n]`` (each of ``args`` a pytree of arrays ``[n, ...]``): on the masked members
-    alone, gathered, when few; on every member when many; not at all when none. Under
-    ``vmap`` every branch runs. (The grid's long segments, the twin's contacts.)"""
+    alone, gathered into the smallest of the sub-batches of one in each of ``shares`` of
+    them that holds them, when few; on every member when many; not at all when none; on
+    every member, in place, when they are fewer than ``gather_min``. Each sub-batch is a
+    branch to compile. Under ``vmap`` every branch runs. (The grid's long segments, the
+    twin's contacts, the descent's segment test.)"""
     n = mask.shape[0]
 
     def pick(e, a):
@@ -344,9 +347,9 @@ def refine(mask, approx, exact, *args):
     def every():
         return jax.tree.map(pick, exact(*args), approx)
 
-    if n < REFINE_GATHER_MIN:
+    if n < gather_min:
         return jax.lax.cond(jnp.any(mask), every, lambda: approx)
-    sizes = sorted({max(1, n // share) for share in REFINE_SHARES})
+    sizes = sorted({max(1, n // share) for share in shares})
 
     def gathered(size):
         def run():

@@ -9,6 +9,7 @@ import jax
 import jax.numpy as jnp
 
 from potnav.fields.forms import safe_norm
+from potnav.fields.near import refine
 from potnav.navigation.planning.descent_types import (
     DIVERGENCE_FACTOR,
     RUNNING,
@@ -30,7 +31,7 @@ __all__ = [
     "window",
     "judge",
     "step",
-    "SEGMENT_SHARE",
+    "SEGMENT_SHARES",
     "SEGMENT_GATHER_MIN",
 ]
 
@@ -172,10 +173,10 @@ def safeguard(dq, v, s: State, dp, walking, config):
 
 
 #: The exact segment test runs on the slots that need it, gathered, while they are at most
-#: one in SEGMENT_SHARE of the slots (about one in seven need it on `cluttered`); beyond
-#: that it runs on every slot. Queues of fewer than SEGMENT_GATHER_MIN slots (whose
-#: compilation would cost more than the gathering saves) test every slot in place.
-SEGMENT_SHARE = 4
+#: one in SEGMENT_SHARES of the slots (about one in seven need it on `cluttered`); beyond
+#: that on every slot. Queues of fewer than SEGMENT_GATHER_MIN slots (whose compilation
+#: would cost more than the gathering saves) test every slot in place.
+SEGMENT_SHARES = (4,)
 SEGMENT_GATHER_MIN = 512
 
 
@@ -193,9 +194,8 @@ def segment_clearances(s: State, q1, c1, length, check, field):
     (the field's ``segment_clearance``: for a world's field,
     :func:`fields.distance.segment_obstacle_distance`). The slots that need it (about one
     in seven on `cluttered`, nearly every step) are gathered and tested alone when they are
-    few; when many are, all slots are tested; when none, none.
+    few, all slots are tested when many are, none when none (:func:`fields.near.refine`).
     """
-    C = c1.shape[0]
     near = jnp.minimum(s.min_c, c1)
     uncertain = check & ((length >= s.c + c1) | (0.5 * (s.c + c1 - length) < near))
     inf = jnp.full(c1.shape, jnp.inf, c1.dtype)
@@ -203,22 +203,16 @@ def segment_clearances(s: State, q1, c1, length, check, field):
     def exact(ax, ay, bx, by):
         return field.segment_clearance(ax, ay, bx, by)
 
-    def every():
-        return jnp.where(uncertain, exact(s.q[0], s.q[1], q1[0], q1[1]), jnp.inf)
-
-    K = C // SEGMENT_SHARE
-    if C < SEGMENT_GATHER_MIN:
-        return jax.lax.cond(jnp.any(uncertain), every, lambda: inf)
-
-    def gathered():
-        idx = jnp.nonzero(uncertain, size=K, fill_value=C)[0]  # C: no slot, dropped
-        j = jnp.minimum(idx, C - 1)
-        d = exact(s.q[0][j], s.q[1][j], q1[0][j], q1[1][j])
-        return inf.at[idx].set(d, mode="drop")
-
-    n = jnp.sum(uncertain, dtype=jnp.int32)
-    return jax.lax.switch(
-        jnp.where(n == 0, 0, jnp.where(n <= K, 1, 2)), (lambda: inf, gathered, every)
+    return refine(
+        uncertain,
+        inf,
+        exact,
+        s.q[0],
+        s.q[1],
+        q1[0],
+        q1[1],
+        shares=SEGMENT_SHARES,
+        gather_min=SEGMENT_GATHER_MIN,
     )
 
 
