@@ -204,18 +204,20 @@ def evaluate_xy(qx, qy, world, params, spec, near="guarded"):
     exact up to the grid's reach and a lower bound beyond
     (:func:`fields.distance.near_clearance`). Not jitted: call it inside your own jit.
     """
-    u, gx, gy, clr = _differentiated(qx, qy, world, params, spec, near, "total", clearance=True)
+    u, gx, gy, clr = _differentiated(
+        qx, qy, world, params, spec, near, "total", with_clearance=True
+    )
     return u, gx, gy, jax.lax.stop_gradient(clr)
 
 
-def _differentiated(qx, qy, world, params, spec, near, part, clearance):
+def _differentiated(qx, qy, world, params, spec, near, part, with_clearance):
     """``(U, dU/dx, dU/dy, clearance or None)`` of ``part`` at ``(qx, qy)`` by forward
     mode; ``near`` as in :func:`_repulsive_and_clearance_t`. Over every edge, the polygons'
     nearest-edge numbers are computed once, outside, for the value and both tangents
     (:func:`fields.distance.nearest_polygons`). Through a near-obstacle grid they are
     computed inside each tangent, the guard's ``cond`` with them: taken outside, the
     ``cond`` made the gradient 2.5 times slower on ``large_world``, and the listed
-    distances computed once gained nothing. Without ``clearance`` none is returned."""
+    distances computed once gained nothing. Without ``with_clearance`` none is returned."""
     if part == "attractive":
         return forward_gradient(
             lambda x, y: (_attractive_t(x, y, world, params, spec), ()), qx, qy
@@ -228,7 +230,7 @@ def _differentiated(qx, qy, world, params, spec, near, part, clearance):
         rep, clr = _repulsive_and_clearance_t(x, y, world, params, spec, near, nearest)
         if part != "repulsive":
             rep = _attractive_t(x, y, world, params, spec) + rep
-        return rep, (clr if clearance else None)
+        return rep, (clr if with_clearance else None)
 
     return forward_gradient(total, qx, qy)
 
@@ -236,7 +238,7 @@ def _differentiated(qx, qy, world, params, spec, near, part, clearance):
 def value_and_gradient_t(qx, qy, world, params, spec, part="total", near="guarded"):
     """The potential of ``part`` and its gradient ``(gx, gy)`` at ``(qx, qy)``, traced:
     for use inside your own jit (``near`` as in :func:`evaluate_xy`)."""
-    return _differentiated(qx, qy, world, params, spec, near, part, clearance=False)[:3]
+    return _differentiated(qx, qy, world, params, spec, near, part, with_clearance=False)[:3]
 
 
 def _split(q):
