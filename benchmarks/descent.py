@@ -16,6 +16,7 @@
   JAX's one CPU device (whose operations XLA already spreads over the cores) is what the
   rows say.
 * The first ``descend`` call, compilation included (measured first, in a fresh process).
+* The fusions in the work queue's while bodies, from the compiled HLO (``--fusions-only``).
 
 Steps are the steps the members actually take (``sum(n_steps)``): members that stop early
 (most of them, at local minima of the clutter) cost nothing more. Run:
@@ -27,6 +28,7 @@ sweep under 15 s; the first call under 3 s.
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -35,6 +37,7 @@ import time
 sys.path[0] = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from benchmarks.numpy_descent import numpy_descend
@@ -287,8 +290,62 @@ def large_world_rows():
     print(f"large_world per step: {ratio:.0%} of cluttered's rate")
 
 
+def _fusions(hlo: str) -> list[int]:
+    """The fusions in each while loop's body of an HLO module's text, the loops, conditionals
+    and calls nested in it included."""
+    comps, cur = {}, None
+    for line in hlo.splitlines():
+        m = re.match(r"^(?:ENTRY )?%?([\w.\-]+) .*\{$", line)
+        if m and not line.startswith(" "):
+            cur = m.group(1)
+            comps[cur] = []
+        elif cur:
+            comps[cur].append(line)
+
+    def count(c, seen):
+        if c in seen or c not in comps:
+            return 0
+        seen.add(c)
+        n = 0
+        for line in comps[c]:
+            if re.search(r" fusion\(", line):
+                n += 1
+                continue
+            callees = re.findall(r"(?:body|condition|to_apply|calls)=%?([\w.\-]+)", line)
+            for group in re.findall(r"branch_computations=\{([^}]*)\}", line):
+                callees += [b.strip().lstrip("%") for b in group.split(",")]
+            n += sum(count(callee, seen) for callee in callees)
+        return n
+
+    return [count(b, set()) for b in re.findall(r"body=%?([\w.\-]+)", hlo)]
+
+
+def fusion_rows():
+    """The fusions in the work queue's while bodies (issue 31): `cluttered`, 16,384
+    members, the default 1,024 slots, no paths, from the compiled HLO (the smallest is
+    the step's own loop of REFILL_EVERY steps). Compiles only."""
+    from potnav.navigation.planning import descent_queue, descent_types
+
+    q = worlds.sample_free(
+        worlds.load("cluttered"), N_STARTS, np.random.default_rng(0), margin=0.05
+    )
+    cfg = nav.DescentConfig(max_steps=N_STEPS, record_path=False)
+    field, keys = fields.Field("cluttered"), np.zeros((N_STARTS, 2), np.uint32)
+
+    def queue(q):
+        return descent_queue.run_queue(
+            q, field, nav.DescentParams(), keys, cfg, descent_types.DEFAULT_SLOTS
+        )
+
+    hlo = jax.jit(queue).lower(jnp.asarray(q.T, jnp.float32)).compile().as_text()
+    print()
+    print(f"fusions in the queue's while bodies (nested included): {sorted(_fusions(hlo))}")
+
+
 if __name__ == "__main__":
-    if "--sweep-only" in sys.argv:
+    if "--fusions-only" in sys.argv:
+        fusion_rows()
+    elif "--sweep-only" in sys.argv:
         sweep_only()
     elif "--per-core-only" in sys.argv:
         per_core_only()
@@ -297,3 +354,4 @@ if __name__ == "__main__":
     else:
         main()
         large_world_rows()
+        fusion_rows()
