@@ -24,13 +24,19 @@ when the robot's clearance there is positive (exact, from :mod:`fields.distance`
   instead of a planner silently stalling there; a start whose node is cut off from the goal
   is refused, as the wavefront refuses it.
 * **Wavefront / NF1** (Latombe 1991; LaValle, *Planning Algorithms* 8.4): the geodesic
-  distance to the goal over the free nodes (here: clearance above one spacing, so that a
-  geodesic, which hugs the obstacles, keeps the robot off them) by Dijkstra's algorithm (SciPy's
+  distance to the goal over the free nodes (here: clearance above :data:`MARGIN` = half a
+  spacing, so that a geodesic, which hugs the obstacles, keeps the robot off them) by Dijkstra's algorithm (SciPy's
   ``csgraph.dijkstra``) on the 48-neighbour grid (every offset ``(di, dj)`` with
   ``max(|di|, |dj|) <= 4`` and coprime coordinates, whose straight segment must be free):
   the largest angle between neighbour directions is 14°, so a distance is at most 0.75%
   longer than Euclidean (a 4- or 8-neighbour grassfire is up to 41% or 8% long). The nodes
-  near the goal start at their exact distance to it. Every free node but the goal's has a
+  near the goal start at their exact distance to it. The ring of nodes beside the free
+  ones continues the distance gently (:func:`_rim`), so that descent slides along a wall
+  instead of bouncing off it: round one disk of radius 2 m (robot 0.1 m) the descent's
+  path is 1.5% above the exact tangent-arc-tangent length at the default resolution, and
+  on the shipped benchmark maps within 1% of the exact any-angle length
+  (:func:`worlds.shortest_path`); the excess grows with the spacing over the passages'
+  width (3-4% in corridors one 1 m cell wide at 5 cm). Every free node but the goal's has a
   neighbour nearer the goal, so there is no spurious minimum.
 
 The interpolant: bilinear in each cell (a bilinear function has no strict minimum inside a
@@ -77,6 +83,13 @@ __all__ = [
 
 #: Relative residual of the harmonic solve above which a node counts as unresolved (flat).
 FLAT_RESIDUAL = 1e-6
+#: The wavefront's margin: its geodesics keep this many grid spacings from every obstacle.
+MARGIN = 0.5
+#: The rise per metre of the ring of nodes beside the wavefront's reached ones, and the
+#: least rise (in spacings) of one inside an obstacle above the nodes it faces (see
+#: :func:`_rim`).
+RIM_SLOPE = 0.72
+RIM_RISE = 0.0
 
 
 class Grid(NamedTuple):
@@ -276,8 +289,8 @@ def _clear_segments(cw, xs, ys, a, b):
 
 def _free_edges(cw, xs, ys, a, b, cl, length):
     """Whether each grid edge from node ``a`` to node ``b`` (``length`` metres) is a free
-    straight segment. ``cl`` is every node's clearance above the free space's margin: two
-    free disks that cover the segment prove it free; the rest are tested exactly."""
+    straight segment. ``cl`` is every node's clearance: two free disks that cover the
+    segment prove it free; the rest are tested exactly."""
     doubt = np.flatnonzero(cl[a] + cl[b] <= length)
     good = np.ones(len(a), bool)
     if len(doubt):
@@ -312,6 +325,45 @@ def _fill(values, reach, spacing):
         val[new] = grown[new] + rise
         done |= new
     return val
+
+
+def _rim(values, reach, spacing, inside):
+    """The ring of nodes beside the reached ones, valued for the interpolant. A node ``b``
+    not reached but with a reached 8-neighbour gets ``min_f (values[f] + RIM_SLOPE |b - f|)``
+    over its reached 8-neighbours ``f``: above the node it is valued from, so no minimum.
+    A ring node ``inside`` an obstacle (the robot's clearance there is not positive) is
+    raised to ``RIM_RISE`` spacings above each 4-neighbour that is reached or a ring node
+    outside, so that one valued from round a corner, nearer the goal, is no way into the
+    obstacle for the nodes that face it across a cell's edge (descent on cluttered at 5 cm
+    steps pressed into a box's corner without it). Beside a wall the geodesic runs along, a
+    ring node is only a fiftieth of a spacing above the wall's last reached nodes
+    (``RIM_SLOPE`` is just above ``1 / sqrt 2``, below which the diagonal would put it
+    below them). The ring fill alone rose three spacings per spacing there, and descent
+    sliding along the margin was kicked off it at every cell: 9.66 m round a disk whose
+    exact path is 9.13 m. Returns the values and the mask of the valued nodes."""
+    ny, nx = values.shape
+
+    def shifts(a, fill):
+        pad = np.full((ny + 2, nx + 2), fill)
+        pad[1:-1, 1:-1] = a
+        for dj in (-1, 0, 1):
+            for di in (-1, 0, 1):
+                if di or dj:
+                    yield di, dj, pad[1 + dj : 1 + dj + ny, 1 + di : 1 + di + nx]
+
+    low = np.full((ny, nx), np.inf)
+    for di, dj, v in shifts(values, np.inf):
+        low = np.minimum(low, v + RIM_SLOPE * spacing * math.hypot(di, dj))
+    rim = ~reach & np.isfinite(low)
+    # The faces: the reached nodes and the ring's nodes outside obstacles.
+    outside = np.where(reach, values, np.where(rim & ~inside, low, -np.inf))
+    face = np.full((ny, nx), -np.inf)
+    for di, dj, v in shifts(outside, -np.inf):
+        if not (di and dj):
+            face = np.maximum(face, v)
+    best = np.where(inside, np.maximum(low, face + RIM_RISE * spacing), low)
+    out = np.where(reach, values, np.where(rim, best, 0.0))
+    return out, reach | rim
 
 
 def _check_connected(who, resolution, reach, X, Y, start, free):
@@ -461,12 +513,13 @@ def wavefront(
         world, resolution, goal, "wavefront", len(offsets) * 80
     )
     params = GridParams(goal_slope).validate()
-    # The wavefront's free space keeps one spacing from every obstacle: a geodesic hugs the
-    # boundary, and descent along it would press the robot against the obstacle there.
-    free = clear > h
+    # The wavefront's free space keeps a margin (half a spacing) from every obstacle: a
+    # geodesic hugs the boundary, and descent along it would press the robot against the
+    # obstacle there. The margin costs its width per radian the path turns round a corner.
+    free = clear > MARGIN * h
     n = nx * ny
     jj, ii = np.divmod(np.arange(n), nx)
-    fr, cl = free.ravel(), clear.ravel() - h
+    fr, cl = free.ravel(), clear.ravel()
     xs, ys = X.ravel(), Y.ravel()
     rows, cols, weights = [], [], []
     for di, dj in offsets:
@@ -507,5 +560,6 @@ def wavefront(
     reach = free & np.isfinite(dist)
     flat = free & ~reach
     _check_connected("wavefront", h, reach, X, Y, np.asarray(cw.start, float), free)
-    values = _fill(np.where(reach, dist, 0.0), reach, h)
+    values, valued = _rim(np.where(reach, dist, np.inf), reach, h, clear <= 0)
+    values = _fill(values, valued, h)
     return _finish(cw, GridSpec("wavefront", h), params, values, origin, h, flat, free, t0)

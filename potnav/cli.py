@@ -774,11 +774,16 @@ def cmd_compare(args):
     return s
 
 
-def _compare_planners(args):
-    """``potnav compare WORLD --planners ...`` and ``potnav compare --worlds ...``."""
-    planners = (
+def _planners(args) -> tuple:
+    """The planners ``--planners`` names (every one for none, or ``all``)."""
+    return (
         pipeline.PLANNERS if not args.planners or args.planners == ["all"] else tuple(args.planners)
     )
+
+
+def _compare_planners(args):
+    """``potnav compare WORLD --planners ...`` and ``potnav compare --worlds ...``."""
+    planners = _planners(args)
     kw = dict(
         planners=planners,
         seed=args.seed,
@@ -819,6 +824,112 @@ def _compare_planners(args):
         args,
         f"{where}: {len(s['planners'])} planners compared over {s['pairs']} start-goal "
         f"pairs, {s['time_budget']:g} s budget per plan" + _files(s),
+    )
+    return s
+
+
+def _bench_parser(sub):
+    s = sub.add_parser(
+        "bench",
+        parents=[_common()],
+        help="every planner on a MovingAI scenario file's pairs",
+        description="Every planner of the comparison (descent on each field, with "
+        "escapes, CHOMP, the notes' optimisation, OMPL's planners) on the start-goal "
+        "pairs of a MovingAI scenario file (.scen) and its map (beside it): per planner, "
+        "and per bucket, the success rate, path length over the exact any-angle shortest "
+        "path and over the file's optimal octile length, least clearance and time per "
+        "plan. The pairs are grouped by goal, each goal's fields built once. Prints the "
+        "table; writes bench.csv, bench_pairs.csv, bench.json and a figure per bucket.",
+        epilog="examples:\n  potnav bench maze-26-4.map.scen\n  potnav bench "
+        "rooms-25.map.scen --planners descent_wavefront rrt_connect --buckets 3 4 "
+        "--pairs 2\n  (the shipped files: python -c 'from potnav import worlds; "
+        "print(worlds.map_files())')",
+        formatter_class=_RAW,
+    )
+    s.add_argument("scen", help="a MovingAI scenario file (.scen); its map lies beside it")
+    b = pipeline.bench
+    s.add_argument(
+        "--planners",
+        nargs="+",
+        choices=("all",) + pipeline.PLANNERS,
+        default=None,
+        help="the planners to run (default: all)",
+    )
+    s.add_argument(
+        "--buckets",
+        nargs="+",
+        type=_integer("--buckets", 0, 10**6),
+        default=None,
+        help="only these buckets (default: all)",
+    )
+    s.add_argument(
+        "--pairs",
+        type=_integer("--pairs", 1, 10**6),
+        default=None,
+        help="at most this many pairs per bucket, in the file's order (default: all)",
+    )
+    lo, hi = pipeline.TIME_BUDGET
+    s.add_argument(
+        "--time-budget",
+        type=_positive("--time-budget", lo=lo, hi=hi),
+        default=_default(b, "time_budget"),
+        help=f"seconds per plan, for every planner (default {_default(b, 'time_budget'):g})",
+    )
+    s.add_argument(
+        "--cell-size",
+        type=_positive("--cell-size"),
+        default=_default(b, "cell_size"),
+        help="metres per cell (default 1)",
+    )
+    s.add_argument(
+        "--robot-radius",
+        type=_positive("--robot-radius"),
+        default=None,
+        help="the robot's radius, metres (default a quarter cell)",
+    )
+    s.add_argument(
+        "--grid-resolution",
+        type=_positive("--grid-resolution"),
+        default=None,
+        help="the grid fields' spacing, metres (default 0.03 cells)",
+    )
+    s.set_defaults(run=cmd_bench)
+
+
+def cmd_bench(args):
+    planners = _planners(args)
+    s = pipeline.bench(
+        args.scen,
+        planners=planners,
+        buckets=args.buckets,
+        pairs=args.pairs,
+        time_budget=args.time_budget,
+        grid_resolution=args.grid_resolution,
+        cell_size=args.cell_size,
+        robot_radius=args.robot_radius,
+        seed=args.seed,
+        out_dir=args.out_dir,
+        svg=args.svg,
+        progress=_progress(args, "bench"),
+    )
+    if not args.json and not args.quiet:
+        print(
+            f"{'planner':19s} {'bucket':>6s} {'pairs':>5s} {'success':>7s} {'path/exact':>10s} "
+            f"{'path/octile':>11s} {'clearance [m]':>13s} {'plan [s]':>9s}"
+        )
+        for r in s["planners"] + s["by_bucket"]:
+            print(
+                f"{r['planner']:19s} {r['bucket']!s:>6s} {r['pairs']:5d} {r['success_rate']:7.0%} "
+                f"{r['exact_ratio']:10.3f} {r['octile_ratio']:11.3f} {r['min_clearance']:13.3f} "
+                f"{r['plan_seconds']:9.4f}"
+                + ("  (ompl missing)" if "missing" in r else "")
+                + (f"  (could not run: {r['failed']})" if "failed" in r else "")
+            )
+    _say(
+        args,
+        f"{s['map']}: {len(s['planners'])} planners on {s['pairs']} pairs ({s['goals']} goals, "
+        f"buckets {', '.join(map(str, s['buckets']))}), {s['time_budget']:g} s budget per plan"
+        + _files(s),
     )
     return s
 
@@ -1316,7 +1427,10 @@ def _timing_args(p):
 
 def _world_arg(p):
     p.add_argument(
-        "world", nargs="?", help="a built-in world name or a world file (.json, .geojson)"
+        "world",
+        nargs="?",
+        help="a built-in world name or a world file (.json, .geojson; a MovingAI .map, a "
+        ".poly polygon map, an OMPL.app .cfg problem)",
     )
     p.add_argument("--world-file", help="a world file (instead of WORLD)")
 
@@ -1350,6 +1464,7 @@ _PARSERS = (
     _sweep_parser,
     _minima_parser,
     _compare_parser,
+    _bench_parser,
     _train_parser,
     _evaluate_parser,
     _arm_parser,

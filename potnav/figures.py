@@ -328,6 +328,39 @@ def planners_figure(world, rows, drawn, ncols=4):
     return fig
 
 
+def bench_figure(title, planners, optimal, success, ratio):
+    """One bucket of a scenario benchmark: each planner's success rate (left) and its
+    path length over the exact shortest against the pairs' optimal octile length (right;
+    a cross at the bottom for a pair it failed)."""
+    plt, fig, axes = new(2, 1, size=4.2)
+    left, right = axes[0, 0], axes[0, 1]
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    x = np.arange(len(planners))
+    left.bar(x, [float(np.mean(success[p])) for p in planners], color=colours[: len(planners)])
+    left.set_xticks(x, planners, rotation=60, ha="right", fontsize=7)
+    left.set_ylim(0, 1.05)
+    left.set_ylabel("success rate")
+    for k, p in enumerate(planners):
+        c = colours[k % len(colours)]
+        ok = np.asarray(success[p], bool)
+        right.plot(optimal[ok], np.asarray(ratio[p])[ok], "o", ms=4, color=c, label=p)
+        right.plot(
+            optimal[~ok],
+            np.full(int((~ok).sum()), 0.03),
+            "x",
+            ms=5,
+            color=c,
+            transform=right.get_xaxis_transform(),  # at the bottom, whatever the ratios
+        )
+    right.axhline(1.0, color="0.5", lw=0.8)
+    right.set_xlabel("optimal octile length (m)")
+    right.set_ylabel("path length / exact shortest")
+    right.legend(fontsize=6, ncol=2, loc="best")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 def learning_curve_figure(curve, title):
     """Success rate and mean return of the episodes ended in each update, against env steps."""
     plt, fig, axes = new(2, 1, size=4.2)

@@ -1,7 +1,7 @@
 """The pipeline as Python functions: keyword arguments in, summaries out.
 
 Each function runs one job of the ``potnav`` CLI (``field``, ``plan``, ``run``, ``sweep``,
-``minima``, ``compare``, ``demo``, ``train``, ``evaluate``, ``arm``; ``compare --planners``
+``minima``, ``compare``, ``bench``, ``demo``, ``train``, ``evaluate``, ``arm``; ``compare --planners``
 is :func:`compare_planners`, ``compare --worlds`` :func:`compare_worlds`, ``arm --cspace``
 :func:`arm_cspace`) and returns its summary, a dict of plain values and NumPy arrays (what
 ``--json`` prints). The jobs live in :mod:`potnav.jobs`, one module per job; this module
@@ -28,6 +28,7 @@ import functools
 
 from potnav.cache import enable_cache
 from potnav.jobs import arm as _arm
+from potnav.jobs import bench as _bench
 from potnav.jobs import compare as _compare
 from potnav.jobs import demo as _demo
 from potnav.jobs import learn as _learn
@@ -76,6 +77,7 @@ compare = _cached(_compare.compare)
 kappa_sweep = _cached(_compare.kappa_sweep)
 compare_planners = _cached(_planners.compare_planners)
 compare_worlds = _cached(_planners.compare_worlds)
+bench = _cached(_bench.bench)
 train = _cached(_learn.train)
 evaluate = _cached(_learn.evaluate)
 arm = _cached(_arm.arm)
@@ -94,6 +96,7 @@ __all__ = [
     "kappa_sweep",
     "compare_planners",
     "compare_worlds",
+    "bench",
     "train",
     "evaluate",
     "arm",

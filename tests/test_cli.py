@@ -334,8 +334,9 @@ def test_every_command_in_the_readme_runs(tmp_path, capsys):
     assert len(lines) >= 7 and all(ln.startswith("potnav ") for ln in lines)
     for ln in lines:
         argv = shlex.split(ln)[1:]
-        if argv[0] in ("demo", "compare"):
-            continue  # the gallery: test_demo_writes_the_gallery; compare: test_kinds runs it
+        if argv[0] in ("demo", "compare", "bench"):
+            continue  # the gallery: test_demo_writes_the_gallery; compare: test_kinds runs
+            # it; bench: test_maps runs it
         assert cli.main(argv + ["--out-dir", str(tmp_path / argv[0]), "--quiet"]) == 0, ln
     assert capsys.readouterr().out == ""
 

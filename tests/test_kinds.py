@@ -212,7 +212,7 @@ def test_navigation_phi_is_the_formula_on_circles():
 def test_wavefront_is_euclidean_in_open_and_tangent_arc_tangent_round_a_disk():
     """The geodesic distance to about 1% at the default resolution: straight lines in open,
     and round a single disk the tangent-arc-tangent length (the robot-inflated disk plus the
-    wavefront's one-spacing margin)."""
+    wavefront's margin)."""
     wf = fields.wavefront("open")
     rng = np.random.default_rng(1)
     q = rng.uniform(0.3, 9.7, (500, 2))
@@ -230,7 +230,7 @@ def test_wavefront_is_euclidean_in_open_and_tangent_arc_tangent_round_a_disk():
         robot_radius=0.1,
     )
     wf = fields.wavefront(disk)
-    R = 1.0 + 0.1 + wf.spec.resolution
+    R = 1.0 + 0.1 + fields.grid_fields.MARGIN * wf.spec.resolution
 
     def around(p):  # from p to the goal behind the disk (p and goal on the axis y = 5)
         a, b = np.linalg.norm(p - 5.0), 4.0
@@ -493,8 +493,9 @@ def test_compare_on_the_cli_as_the_readme_gives_it(tmp_path, capsys):
     rows = {r["field"]: r for r in c["fields"]}
     assert rows["wavefront"]["local_minima"] == 0 and rows["wavefront"]["success_rate"] == 1.0
     assert rows["khatib"]["local_minima"] == 1
-    # (The reference is a wavefront too: about 1% long; a descent may beat it by as much.)
-    assert 0.98 <= rows["wavefront"]["mean_path_ratio"] < 1.05
+    # (Over the exact any-angle length, bracketed to a few parts in 10^4: never below 1 by
+    # more than that.)
+    assert 1 - 1e-3 <= rows["wavefront"]["mean_path_ratio"] < 1.05
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "compare.csv",
         "compare.json",

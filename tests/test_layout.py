@@ -217,6 +217,8 @@ def test_the_wheel_installs_potnav_alone(tmp_path):
     for layer in LAYERS[:-1]:
         assert f"potnav/{layer}/__init__.py" in names, layer
     assert "potnav/worlds/library/u_trap.json" in names
+    assert "potnav/worlds/maps/rooms-25.map.scen" in names
+    assert "potnav/worlds/maps/ompl/BugTrap_planar_env.json" in names
     assert not any(n.startswith(("potnav/tests", "tests/")) for n in names)
     unpacked = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(unpacked)
@@ -227,6 +229,7 @@ def test_the_wheel_installs_potnav_alone(tmp_path):
         "from potnav import worlds, navigation\n"
         "assert worlds.__file__.startswith(sys.path[0]), worlds.__file__\n"
         "assert navigation.__file__.startswith(sys.path[0]), navigation.__file__\n"
+        "assert worlds.resolve(worlds.map_files()['ompl/BugTrap_planar.cfg']).name == 'BugTrap'\n"
         "print(len(worlds.names()), navigation.cubic(0.0, 1.0, 1.0).duration)\n"
     )
     done = subprocess.run(

@@ -174,8 +174,16 @@ def test_notes_optimisation_satisfies_its_constraints_on_cluttered_from_16_pairs
         # Clearance >= delta on every segment, by shapely too (the robot's radius + delta).
         line = shapely.LineString(r.path)
         assert min(line.distance(o.shape) for o in w.obstacles) >= w.robot_radius + delta - tol
-        # Shorter than the descent's path it started from.
-        assert r.path_length <= np.sum(np.linalg.norm(np.diff(init, axis=0), axis=1)) + 1e-9
+        # Never shorter than the exact shortest path at the clearance it keeps, and shorter
+        # than the descent's path it started from when that path kept the clearance too
+        # (the wavefront's margin is half a spacing, 2.5 cm, below delta).
+        exact = worlds.shortest_path(
+            w.replace(start=tuple(s), goal=tuple(g), robot_radius=w.robot_radius + delta - tol)
+        )
+        assert r.path_length >= exact.lower - 1e-6  # (the descent's ends are float32)
+        init_clear = min(shapely.LineString(init).distance(o.shape) for o in w.obstacles)
+        if init_clear >= w.robot_radius + delta:
+            assert r.path_length <= np.sum(np.linalg.norm(np.diff(init, axis=0), axis=1)) + 1e-9
 
 
 # -- OMPL ---------------------------------------------------------------------------------------
@@ -246,7 +254,6 @@ def compared():
         planners=("descent", "chomp_line", "rrt_connect"),
         pairs=3,
         seed=2,
-        reference_resolution=0.05,
         time_budget=60.0,
     )
     return pipeline.compare_planners("u_trap", **kw), pipeline.compare_planners("u_trap", **kw)
@@ -275,17 +282,18 @@ def test_compare_columns_by_hand_for_descent(compared):
     ok = np.asarray(r.status) == nav.Status.REACHED
     assert row["succeeded"] == ok.tolist()
     assert row["success_rate"] == pytest.approx(ok.mean())
-    ref = fields.wavefront(w, 0.05)
     lengths, clear = [], []
     for i in np.flatnonzero(ok):
-        line = shapely.LineString(np.asarray(r.path[i])[: int(r.n_steps[i]) + 1])
+        # The path ends with the step from within the goal's tolerance to the goal.
+        line = shapely.LineString(
+            np.vstack([np.asarray(r.path[i])[: int(r.n_steps[i]) + 1], w.goal])
+        )
         lengths.append(line.length)
         walls = min(line.distance(shapely.box(*w.bounds).exterior), np.inf)
         clear.append(min([line.distance(o.shape) for o in w.obstacles] + [walls]) - w.robot_radius)
-    shortest = np.asarray(ref.potential(starts[ok]), float) - np.minimum(
-        np.linalg.norm(starts[ok] - np.asarray(w.goal), axis=1), 2 * 0.05
-    )
+    shortest = [worlds.shortest_path(w, q).length for q in starts[ok]]
     assert row["path_ratio"] == pytest.approx(np.mean(np.array(lengths) / shortest), rel=1e-5)
+    assert row["path_ratio"] >= 1 - 1e-3  # over the exact any-angle length: never below it
     assert row["min_clearance"] == pytest.approx(min(clear), abs=1e-5)
     assert row["plan_seconds"] > 0 and row["smoothness"] > 0
 

@@ -814,6 +814,15 @@ def test_500_mutated_world_files_load_or_raise_world_error_and_never_hang(tmp_pa
 ODD_VALUES = ["0", "-1", "nan", "inf", "1e-300", "1e300", str(2**64)]
 #: Cheap settings for the runs an odd value does not stop (0 is valid for some options).
 CHEAP = {
+    "bench": [
+        str(worlds.map_files()["maze-26-4.map.scen"]),
+        "--planners",
+        "rrt_connect",
+        "--buckets",
+        "0",
+        "--pairs",
+        "1",
+    ],
     "field": ["open", "--resolution", "20"],
     "plan": ["open", "--max-steps", "200"],
     "run": ["open", "--max-steps", "200"],

@@ -49,6 +49,8 @@ __all__ = [
     "MAX_COORD",
     "MAX_FILE_BYTES",
     "MAX_NAME_LENGTH",
+    "read_text",
+    "Where",
 ]
 
 #: Largest coordinate magnitude accepted, metres: far beyond any sensible world, and small
@@ -87,21 +89,21 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
-class _Where:
+class Where:
     """Builds one-line messages ``source: [obstacle 'id': ]problem``."""
 
     def __init__(self, source: str, obstacle: str | None = None):
         self.source, self.obstacle = source, obstacle
 
-    def at(self, obstacle: str) -> _Where:
-        return _Where(self.source, obstacle)
+    def at(self, obstacle: str) -> Where:
+        return Where(self.source, obstacle)
 
     def error(self, problem: str) -> WorldError:
         head = f"{self.source}: " + (f"obstacle {show(self.obstacle)}: " if self.obstacle else "")
         return WorldError(_one_line(head + problem))
 
 
-def _number(value: Any, what: str, where: _Where) -> float:
+def _number(value: Any, what: str, where: Where) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise where.error(f"{what} must be a number, got {show(value)}")
     try:
@@ -115,13 +117,13 @@ def _number(value: Any, what: str, where: _Where) -> float:
     return x
 
 
-def _point(value: Any, what: str, where: _Where) -> tuple[float, float]:
+def _point(value: Any, what: str, where: Where) -> tuple[float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 2:
         raise where.error(f"{what} must be a pair [x, y], got {show(value)}")
     return (_number(value[0], f"{what} x", where), _number(value[1], f"{what} y", where))
 
 
-def _ring(value: Any, what: str, where: _Where) -> list[tuple[float, float]]:
+def _ring(value: Any, what: str, where: Where) -> list[tuple[float, float]]:
     if not isinstance(value, (list, tuple)):
         raise where.error(f"{what} must be a list of [x, y] vertices, got {show(value)}")
     pts = [_point(v, f"{what} vertex {i}", where) for i, v in enumerate(value)]
@@ -134,7 +136,7 @@ def _ring(value: Any, what: str, where: _Where) -> list[tuple[float, float]]:
 _REASON = re.compile(r"^(.*?)\s*\[\s*(\S+)\s+(\S+)\s*\]\s*$")
 
 
-def _check_polygon(poly: Polygon, where: _Where) -> Polygon:
+def _check_polygon(poly: Polygon, where: Where) -> Polygon:
     if poly.is_empty:
         raise where.error("empty geometry")
     reason = shapely.is_valid_reason(poly)
@@ -146,7 +148,7 @@ def _check_polygon(poly: Polygon, where: _Where) -> Polygon:
     return poly
 
 
-def _circle(c: Any, what: str, where: _Where) -> Circle:
+def _circle(c: Any, what: str, where: Where) -> Circle:
     """``{"center": [x, y], "radius": r}`` as a :class:`Circle` (``what`` names it)."""
     if not isinstance(c, dict):
         raise where.error(f"{what} must be an object {{center, radius}}, got {show(c)}")
@@ -163,7 +165,7 @@ def _circle(c: Any, what: str, where: _Where) -> Circle:
     return Circle(center, radius)
 
 
-def _workspace(w: Any, where: _Where) -> Circle:
+def _workspace(w: Any, where: Where) -> Circle:
     """``{"circle": {"center": [x, y], "radius": R}}``: a disk workspace."""
     if not isinstance(w, dict) or set(w) != {"circle"}:
         raise where.error(
@@ -179,7 +181,7 @@ def disk_bounds(disk: Circle) -> tuple[float, float, float, float]:
     return (cx - r, cy - r, cx + r, cy + r)
 
 
-def _obstacle(spec: Any, index: int, where: _Where) -> Obstacle:
+def _obstacle(spec: Any, index: int, where: Where) -> Obstacle:
     if not isinstance(spec, dict):
         raise where.error(f"obstacle {index} must be an object, got {show(spec)}")
     oid = spec.get("id")
@@ -227,7 +229,7 @@ def _obstacle(spec: Any, index: int, where: _Where) -> Obstacle:
     return _polygon_obstacle(oid, spec["polygon"], holes, where)
 
 
-def _polygon_obstacle(oid: str, shell: Any, holes: Any, where: _Where) -> Obstacle:
+def _polygon_obstacle(oid: str, shell: Any, holes: Any, where: Where) -> Obstacle:
     shell = _ring(shell, "polygon", where)
     holes = [_ring(h, f"hole {i}", where) for i, h in enumerate(holes)]
     try:
@@ -243,7 +245,7 @@ def from_dict(data: Any, source: str = "<dict>") -> World:
     Raises:
       WorldError: naming ``source``, the obstacle (if any) and the problem.
     """
-    where = _Where(source)
+    where = Where(source)
     if not isinstance(data, dict):
         raise where.error(f"a world must be a JSON object, got {type(data).__name__}")
     unknown = sorted(set(data) - _WORLD_KEYS)
@@ -295,7 +297,7 @@ def from_dict(data: Any, source: str = "<dict>") -> World:
     return validate(world, source)
 
 
-def _check_name(name: Any, where: _Where) -> str:
+def _check_name(name: Any, where: Where) -> str:
     """A name is part of output file names: no path separator, no control character, not
     ``.`` or ``..``, at most :data:`MAX_NAME_LENGTH` characters."""
     if not isinstance(name, str) or not name.strip():
@@ -317,7 +319,7 @@ def validate(world: World, source: str | None = None) -> World:
     Returns the world unchanged; raises :class:`WorldError` on the first problem.
     """
     named = isinstance(world.name, str) and 0 < len(world.name) <= MAX_NAME_LENGTH
-    where = _Where(source or (world.name if named else "<world>"))
+    where = Where(source or (world.name if named else "<world>"))
     _check_name(world.name, where)
     if not isinstance(world.bounds, (list, tuple)) or len(world.bounds) != 4:
         raise where.error(f"bounds must be (xmin, ymin, xmax, ymax), got {show(world.bounds)}")
@@ -393,7 +395,7 @@ def validate(world: World, source: str | None = None) -> World:
     return world
 
 
-def _check_inside(o: Obstacle, disk: Circle, where: _Where) -> None:
+def _check_inside(o: Obstacle, disk: Circle, where: Where) -> None:
     """An obstacle of a disk workspace lies inside the disk (the disk is convex: a polygon
     is inside when its vertices are)."""
     (cx, cy), r0 = disk.center, disk.radius
@@ -442,7 +444,7 @@ def to_dict(world: World) -> dict:
     }
 
 
-def _from_geojson(data: dict, where: _Where, default_name: str) -> World:
+def _from_geojson(data: dict, where: Where, default_name: str) -> World:
     unknown = sorted(set(data) - _GEOJSON_KEYS)
     if unknown:
         raise where.error(
@@ -560,7 +562,7 @@ def _integer(text: str):
     return int(text)
 
 
-def _read_json(text: str, where: _Where) -> Any:
+def _read_json(text: str, where: Where) -> Any:
     try:
         return json.loads(
             text,
@@ -576,7 +578,7 @@ def _read_json(text: str, where: _Where) -> Any:
         raise where.error("not a world file: JSON nested too deeply") from None
 
 
-def _read_file(path: Path, where: _Where) -> str:
+def read_text(path: Path, where) -> str:
     """The text of a regular file of at most :data:`MAX_FILE_BYTES`: a FIFO, a device or a
     folder is refused before it is opened (a FIFO blocks, ``/dev/zero`` never ends)."""
     try:
@@ -630,11 +632,11 @@ def load(source: str | Path | World) -> World:
         return validate(source)
     text_source = str(source)
     if isinstance(source, str) and source in names():
-        where = _Where(source)
+        where = Where(source)
         text = (_library() / f"{source}.json").read_text()
         return from_dict(_read_json(text, where), source)
     path = Path(source)
-    where = _Where(text_source)
+    where = Where(text_source)
     try:
         exists = path.exists()
     except OSError as e:  # e.g. a name too long for the file system
@@ -643,7 +645,7 @@ def load(source: str | Path | World) -> World:
         raise WorldError(
             f"{text_source}: no such built-in world or file (built-in: {', '.join(names())})"
         )
-    data = _read_json(_read_file(path, where), where)
+    data = _read_json(read_text(path, where), where)
     if isinstance(data, dict) and data.get("type") == "FeatureCollection":
         stem = path.stem  # the default name: the file's, when it is a valid name
         try:

@@ -31,7 +31,7 @@ COMPARE_CONFIG = nav.DescentConfig(method="normalised", max_steps=4000)
 
 
 def compare_kind(
-    world, kind, kappa, grid_resolution, pts, descent, config, atlas_resolution, reference
+    world, kind, kappa, grid_resolution, pts, descent, config, atlas_resolution, shortest
 ):
     """One row of :func:`compare`, and the field and descents for the figure."""
     t0 = time.perf_counter()
@@ -48,8 +48,11 @@ def compare_kind(
     status = np.asarray(r.status)
     descend_seconds = time.perf_counter() - t0
     ok = status == nav.Status.REACHED
-    shortest = shortest_lengths(reference, world, pts)
-    ratio = np.asarray(r.path_length, float)[ok] / np.maximum(shortest[ok], 1e-9)
+    # A descent that reached the goal stopped within its tolerance: the whole way is its
+    # path and the straight step from there to the goal.
+    rest = np.linalg.norm(np.asarray(r.final_position, float) - np.asarray(world.goal), axis=1)
+    length = np.asarray(r.path_length, float) + rest
+    ratio = length[ok] / np.maximum(shortest[ok], 1e-9)
     row = {
         "field": kind,
         "local_minima": len(atlas.of_kind("local_minimum")),
@@ -76,7 +79,6 @@ def compare(
     descent: nav.DescentParams = COMPARE_DESCENT,
     config: nav.DescentConfig = COMPARE_CONFIG,
     atlas_resolution: int = 31,
-    reference_resolution: float = 0.02,
     paths: int = 12,
     out_dir=None,
     svg: bool = False,
@@ -84,8 +86,7 @@ def compare(
 ) -> dict:
     """Every field kind on one world, side by side: the local minima the atlas finds, the
     success rate of descents from ``starts`` seeded free starts, their mean path length
-    relative to the shortest collision-free path (a wavefront at ``reference_resolution``
-    metres), and the build and descent times (wall clock, compilation included); writes
+    relative to the exact any-angle shortest path's (:func:`worlds.shortest_path`), and the build and descent times (wall clock, compilation included); writes
     ``compare.csv``, ``compare.json`` and ``compare_<world>.png`` (every field with ``paths``
     of the descents). ``progress(done, total)`` hears of each kind as it is done."""
     world = load_world(world)
@@ -105,7 +106,7 @@ def compare(
     n = integer("compare", "starts", starts, 1, 100_000)
     paths = integer("compare", "paths", paths, 0, n)
     pts = worlds.sample_free(world, n, np.random.default_rng(seed), margin=START_MARGIN)
-    reference = fields.wavefront(world, reference_resolution)
+    shortest = shortest_lengths(world, pts)
     config = dataclasses.replace(config, escapes=0)
     with writing(out_dir) as out:
         rows, drawn = [], []
@@ -119,7 +120,7 @@ def compare(
                 descent,
                 config,
                 atlas_resolution,
-                reference,
+                shortest,
             )
             rows.append(row)
             drawn.append((kind, f, r))
@@ -132,7 +133,7 @@ def compare(
             "method": config.method,
             "step_size": float(descent.step_size),
             "max_steps": config.max_steps,
-            "reference_resolution": reference_resolution,
+            "reference": "exact any-angle (worlds.shortest_path)",
             "fields": rows,
         }
         if not out:

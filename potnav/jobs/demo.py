@@ -9,7 +9,7 @@ import numpy as np
 from potnav import fields, figures, worlds
 from potnav import navigation as nav
 from potnav.jobs.arm import ARM_EXAMPLES, arm_cspace_run, arm_schemes
-from potnav.jobs.common import START_MARGIN, descent_paths, random_starts
+from potnav.jobs.common import START_MARGIN, descent_paths, random_starts, shortest_lengths
 from potnav.jobs.compare import COMPARE_CONFIG, COMPARE_DESCENT, compare_kind, kappa_sweep
 from potnav.jobs.plan import Timing, plan_and_time, sweep_shares
 from potnav.writers import Output, save_figure
@@ -106,11 +106,11 @@ def demo(
         for name in ("u_trap", "maze"):
             w = worlds.load(name)
             pts = worlds.sample_free(w, 64, np.random.default_rng(seed), margin=START_MARGIN)
-            reference = fields.wavefront(w, 0.05)
+            shortest = shortest_lengths(w, pts)
             drawn, rows = [], []
             for kind in ("khatib", "navigation", "harmonic", "wavefront"):
                 row, f, r = compare_kind(
-                    w, kind, None, None, pts, COMPARE_DESCENT, COMPARE_CONFIG, 21, reference
+                    w, kind, None, None, pts, COMPARE_DESCENT, COMPARE_CONFIG, 21, shortest
                 )
                 rows.append(row)
                 drawn.append((kind, f, r))

@@ -12,8 +12,9 @@ the world's goal: the fields are built for one goal):
 
 * ``success_rate``: the share of pairs with a collision-free path from start to goal (exact
   segment test) found within the time budget per plan;
-* ``path_ratio``: mean path length over the shortest collision-free path's (a wavefront at
-  ``reference_resolution``), over the successes;
+* ``path_ratio``: mean path length over the exact any-angle shortest path's
+  (:func:`worlds.shortest_path`, feasible and within a few parts in 10^4 of the exact, so a
+  ratio below 1 is at most that), over the successes;
 * ``min_clearance``: the least clearance over the successes' paths (m);
 * ``smoothness``: the mean integral of squared acceleration, m²/s³, of the path timed by
   :func:`navigation.time_parameterise` (trapezoidal, corners blended, ``v_max`` = ``a_max``
@@ -28,6 +29,7 @@ plan exceeds it counts no success.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 
@@ -49,6 +51,8 @@ __all__ = [
     "RANDOM_WORLDS",
     "TIME_BUDGET",
     "smoothness",
+    "run_planner",
+    "path_measures",
 ]
 
 JAX_PLANNERS = (
@@ -126,8 +130,11 @@ def _timed(fn):
     return out, second, max(first - second, 0.0)
 
 
-def _descent(world, planner, starts):
-    f = fields.make_field(_FIELDS[planner], world)
+def _descent(world, planner, starts, grid_resolution, max_steps):
+    kind = _FIELDS[planner]
+    f = fields.make_field(
+        kind, world, resolution=grid_resolution if kind in fields.GRID_KINDS else None
+    )
     params, config = (
         (_KHATIB, _ESCAPES)
         if planner == "descent_escapes"
@@ -135,11 +142,17 @@ def _descent(world, planner, starts):
         if planner == "descent"
         else (COMPARE_DESCENT, COMPARE_CONFIG)
     )
+    if max_steps is not None:
+        config = dataclasses.replace(config, max_steps=max(config.max_steps, max_steps))
     import jax
 
     r, secs, comp = _timed(lambda: nav.descend_batch(f, starts, params, config, jax.random.key(0)))
     ok = np.asarray(r.status) == nav.Status.REACHED
     paths = [np.asarray(r.path[i])[: int(r.n_steps[i]) + 1] for i in range(len(starts))]
+    # A descent that reached the goal stopped within its tolerance of it: the path ends with
+    # the straight step there, so that its length is the whole way (and can be compared).
+    goal = np.asarray(world.goal, float)
+    paths = [np.vstack([p, goal]) if good else p for p, good in zip(paths, ok)]
     return paths, ok, secs, comp
 
 
@@ -160,9 +173,12 @@ def _chomp(world, planner, starts, n_waypoints):
     return [np.asarray(p) for p in r.path], ok, secs, comp
 
 
-def _notes(world, starts, n_waypoints):
-    wf = fields.make_field("wavefront", world)
-    r = nav.descend_batch(wf, starts, COMPARE_DESCENT, COMPARE_CONFIG)
+def _notes(world, starts, n_waypoints, grid_resolution, max_steps):
+    wf = fields.make_field("wavefront", world, resolution=grid_resolution)
+    config = COMPARE_CONFIG
+    if max_steps is not None:
+        config = dataclasses.replace(config, max_steps=max(config.max_steps, max_steps))
+    r = nav.descend_batch(wf, starts, COMPARE_DESCENT, config)
     paths, ok, total, first = [], [], 0.0, None
     for i in range(len(starts)):
         p = np.asarray(r.path[i])[: int(r.n_steps[i]) + 1]
@@ -195,47 +211,92 @@ def _ompl(world, planner, starts, budget, seed):
     return paths, np.asarray(ok), total, 0.0
 
 
-def _row(world, planner, starts, budget, seed, n_waypoints, reference):
+def run_planner(
+    world,
+    planner,
+    starts,
+    *,
+    budget,
+    seed=0,
+    n_waypoints=48,
+    grid_resolution=None,
+    max_steps=None,
+):
+    """``planner`` (one of :data:`PLANNERS`) from every start to ``world``'s goal:
+    ``(paths, ok, plan_seconds, compile_seconds)``, or ``None`` when OMPL cannot be
+    imported. ``ok`` says which paths reach the goal collision-free within the budget (a
+    JAX planner slower than ``budget`` per plan counts none); ``plan_seconds`` is per plan.
+    The fields are built once for the goal; ``grid_resolution`` is the grid fields',
+    ``max_steps`` the least step budget of the descents (for worlds larger than the
+    built-in ones)."""
     if planner in _FIELDS:
-        out = _descent(world, planner, starts)
+        out = _descent(world, planner, starts, grid_resolution, max_steps)
     elif planner.startswith("chomp"):
         out = _chomp(world, planner, starts, n_waypoints)
     elif planner == "notes":
-        out = _notes(world, starts, n_waypoints)
+        out = _notes(world, starts, n_waypoints, grid_resolution, max_steps)
     else:
         out = _ompl(world, planner, starts, budget, seed)
         if out is None:
-            return {
-                "planner": planner,
-                "missing": "ompl cannot be imported here",
-                **{c: float("nan") for c in COLUMNS[1:]},
-                "succeeded": [],
-            }, []
+            return None
     paths, ok, secs, comp = out
     per_plan = secs / len(starts)
     if planner in JAX_PLANNERS and per_plan > budget:
         ok = np.zeros_like(ok)
+    return paths, np.asarray(ok, bool), per_plan, comp
+
+
+def _clearance(cw, p):
+    """The least clearance over the path's segments (exact), in one compiled call whose
+    segment count is bucketed (the path's last segment repeated): paths of many lengths
+    share a few programs, where an eager evaluation compiled its operations per length."""
+    if len(p) < 2:
+        p = np.vstack([p, p])
+    a, b = p[:-1], p[1:]
+    m = fields.bucket(len(a))
+    a = np.vstack([a, np.repeat(a[-1:], m - len(a), 0)])
+    b = np.vstack([b, np.repeat(b[-1:], m - len(b), 0)])
+    dt = cw.bounds.dtype
+    c = fields.distance.segment_clearance_jit(
+        *(np.asarray(v, dt) for v in (a[:, 0], a[:, 1], b[:, 0], b[:, 1])), cw
+    )
+    return float(np.min(np.asarray(c)))
+
+
+def path_measures(world, paths, ok):
+    """The length, least clearance and smoothness (:func:`smoothness`) of each path that
+    ``ok`` marks (NaN for the others)."""
     cw = fields.compile_world(world)
-    lengths, clear, smooth = [], [], []
-    for p, good in zip(paths, ok):
+    out = np.full((3, len(paths)), np.nan)
+    for i, (p, good) in enumerate(zip(paths, ok)):
         if not good:
             continue
         p = np.asarray(p, float)
-        lengths.append(float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))))
-        clear.append(float(np.asarray(nav.planning.trajopt.path_clearance(cw, p))))
-        smooth.append(smoothness(p))
-    if reference is None:
-        ratio = np.array([])
-    else:
-        shortest = shortest_lengths(reference, world, starts)
-        ratio = np.asarray(lengths) / np.maximum(shortest[ok], 1e-9)
+        out[0, i] = float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+        out[1, i] = _clearance(cw, p)
+        out[2, i] = smoothness(p)
+    return out
+
+
+def _row(world, planner, starts, budget, seed, n_waypoints, shortest):
+    out = run_planner(world, planner, starts, budget=budget, seed=seed, n_waypoints=n_waypoints)
+    if out is None:
+        return {
+            "planner": planner,
+            "missing": "ompl cannot be imported here",
+            **{c: float("nan") for c in COLUMNS[1:]},
+            "succeeded": [],
+        }, []
+    paths, ok, per_plan, comp = out
+    lengths, clear, smooth = path_measures(world, paths, ok)
+    ratio = np.array([]) if shortest is None else lengths[ok] / np.maximum(shortest[ok], 1e-9)
     nan = float("nan")
     row = {
         "planner": planner,
         "success_rate": float(np.mean(ok)),
         "path_ratio": float(ratio.mean()) if len(ratio) else nan,
-        "min_clearance": float(min(clear)) if clear else nan,
-        "smoothness": float(np.mean(smooth)) if smooth else nan,
+        "min_clearance": float(np.min(clear[ok])) if ok.any() else nan,
+        "smoothness": float(np.mean(smooth[ok])) if ok.any() else nan,
         "plan_seconds": per_plan,
         "compile_seconds": comp,
         "succeeded": [bool(g) for g in ok],
@@ -285,7 +346,6 @@ def compare_planners(
     seed: int = 0,
     time_budget: float = 1.0,
     n_waypoints: int = 48,
-    reference_resolution: float = 0.02,
     out_dir=None,
     svg: bool = False,
     progress: Callable[[int, int], None] | None = None,
@@ -298,15 +358,20 @@ def compare_planners(
     planners, n, budget, n_waypoints = _check(planners, pairs, time_budget, n_waypoints)
     starts = _pairs(world, n, seed)
     try:
-        reference = fields.wavefront(world, reference_resolution)
-        unmeasured = None
-    except ParameterError as e:  # no shortest path to measure against (the goal cut off)
-        reference, unmeasured = None, str(e)
+        shortest = shortest_lengths(world, starts)
+        cut = int(np.sum(~np.isfinite(shortest)))
+        unmeasured = (
+            f"{cut} of {len(starts)} starts have no free path to the goal (worlds.shortest_path)"
+            if cut
+            else None
+        )
+    except ParameterError as e:  # no shortest path to measure against (too many corners)
+        shortest, unmeasured = None, str(e)
     with writing(out_dir) as out:
         rows, drawn = [], []
         for i, p in enumerate(planners):
             try:
-                row, paths = _row(world, p, starts, budget, seed, n_waypoints, reference)
+                row, paths = _row(world, p, starts, budget, seed, n_waypoints, shortest)
             except ParameterError as e:  # this planner cannot run here: a row that says why
                 row, paths = _failed_row(p, len(starts), str(e)), []
             rows.append(row)
@@ -319,7 +384,7 @@ def compare_planners(
             "seed": seed,
             "time_budget": budget,
             "n_waypoints": n_waypoints,
-            "reference_resolution": reference_resolution,
+            "reference": "exact any-angle (worlds.shortest_path)",
             "starts": starts,
             "goal": world.goal,
             "planners": rows,
@@ -352,7 +417,6 @@ def compare_worlds(
     seed: int = 0,
     time_budget: float = 1.0,
     n_waypoints: int = 48,
-    reference_resolution: float = 0.05,
     n_random: int = RANDOM_WORLDS,
     out_dir=None,
     progress: Callable[[int, int], None] | None = None,
@@ -384,7 +448,6 @@ def compare_worlds(
             seed=seed,
             time_budget=budget,
             n_waypoints=n_waypoints,
-            reference_resolution=reference_resolution,
         )
         per_world.append({"world": w.name, "planners": s["planners"]})
         if progress is not None:

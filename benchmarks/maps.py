@@ -1,0 +1,88 @@
+"""What a MovingAI map of 64², 256² and 512² cells costs, from its file to descent.
+
+For a generated maze (corridors one cell wide) and random blocks (20%) of each size, written
+as a ``.map`` file and read back: the load time (parse, the tiled union of blocked cells,
+validation) and the polygons it gives, the field's compile time (the padded arrays) and the
+near-obstacle grid's build time, the wavefront's build time at 0.25 m (where memory allows),
+and descent steps per second on the additive field (1,024 seeded free starts, 200 fixed
+steps each, timed after a run that compiles). Run: ``python benchmarks/maps.py``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path[0] = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+import numpy as np
+
+from potnav import fields, worlds
+from potnav import navigation as nav
+from potnav.fields import near
+
+SIDES = (64, 256, 512)
+STARTS = 1024
+STEPS = 200
+
+
+def _maps(side):
+    k = side - 1 if side % 2 == 0 else side  # a maze's side is odd
+    return [
+        worlds.maze_map(k, 1, seed=0, name=f"maze-{k}"),
+        worlds.random_map(side, 0.2, seed=0, name=f"random-{side}-20"),
+    ]
+
+
+def row(grid, folder):
+    path = worlds.write_map(grid, Path(folder) / f"{grid.name}.map")
+    t = time.perf_counter()
+    w = worlds.map_world(path)
+    load = time.perf_counter() - t
+    edges = sum(
+        len(r.coords) - 1 for o in w.obstacles for r in [o.shape.exterior, *o.shape.interiors]
+    )
+    t = time.perf_counter()
+    cw0 = fields.compile_world(w, near=False)
+    compile_s = time.perf_counter() - t
+    t = time.perf_counter()
+    g = near.build_near(cw0, fields.compiled.default_reach(w.robot_radius))
+    grid_s = time.perf_counter() - t
+    cw = cw0._replace(near=g)
+    try:
+        t = time.perf_counter()
+        fields.wavefront(cw, 0.25)
+        wave = f"{time.perf_counter() - t:8.2f}"
+    except worlds.ParameterError:
+        wave = f"{'memory':>8s}"
+    f = fields.Field(cw)
+    starts = worlds.sample_free(w, STARTS, np.random.default_rng(0), margin=0.05)
+    config = nav.DescentConfig(max_steps=STEPS)
+    params = nav.DescentParams(step_size=0.01)
+    np.asarray(nav.descend_batch(f, starts, params, config).n_steps)  # compiles
+    t = time.perf_counter()
+    r = nav.descend_batch(f, starts, params, config)
+    steps = int(np.sum(np.asarray(r.n_steps)))
+    rate = steps / (time.perf_counter() - t)
+    return (
+        f"{grid.name:14s} {grid.width * grid.height:9d} {load:8.2f} {len(w.obstacles):8d} "
+        f"{edges:8d} {compile_s:8.2f} {grid_s:8.2f} {wave} {rate / 1e6:9.3f}"
+    )
+
+
+def main():
+    print(
+        f"{'map':14s} {'cells':>9s} {'load [s]':>8s} {'polygons':>8s} {'edges':>8s} "
+        f"{'arrays':>8s} {'grid [s]':>8s} {'wave [s]':>8s} {'M steps/s':>9s}"
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        for side in SIDES:
+            for grid in _maps(side):
+                print(row(grid, folder), flush=True)
+
+
+if __name__ == "__main__":
+    main()

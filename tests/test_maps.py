@@ -1,0 +1,377 @@
+"""Benchmark maps and exact shortest paths: the MovingAI, Shortest Path Lab and OMPL.app
+readers, the exact any-angle shortest path, and the scenario table."""
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString, box
+
+from potnav import cli, fields, pipeline, worlds
+from potnav import navigation as nav
+from potnav.jobs.compare import COMPARE_DESCENT
+from potnav.worlds import gridgen
+
+FILES = worlds.map_files()
+SCENS = sorted(k for k in FILES if k.endswith(".scen"))
+MAPS = sorted(k for k in FILES if k.endswith(".map"))
+
+
+def _disk_world(robot=0.1):
+    return worlds.World(
+        name="disk",
+        bounds=(-6.0, -4.0, 6.0, 4.0),
+        start=(-4.0, 0.0),
+        goal=(4.0, 0.0),
+        obstacles=(worlds.Obstacle("c", worlds.Circle((0.0, 0.0), 2.0)),),
+        robot_radius=robot,
+    )
+
+
+def _around_disk(R, a):
+    """Tangent-arc-tangent from (-a, 0) to (a, 0) round a disk of radius R at the origin."""
+    t = math.sqrt(a * a - R * R)
+    return 2 * t + R * (math.pi - 2 * math.acos(R / a))
+
+
+# -- the readers ----------------------------------------------------------------------------
+def test_the_shipped_files_are_what_the_generator_writes(tmp_path):
+    """The shipped maps, scenarios and polygon map are gridgen.write_shipped's output."""
+    for f in gridgen.write_shipped(tmp_path):
+        assert f.read_text() == FILES[f.name].read_text(), f.name
+
+
+@pytest.mark.parametrize("name", MAPS)
+def test_maps_and_scenarios_round_trip(name, tmp_path):
+    g = worlds.read_map(FILES[name])
+    back = worlds.read_map(worlds.write_map(g, tmp_path / name))
+    assert back.rows == g.rows and back.name == g.name
+    grid, problems = worlds.read_scen(FILES[name + ".scen"])
+    again = worlds.parse_scen(worlds.write_scen(tmp_path / "x.scen", problems).read_text())
+    assert [p._replace(line=0) for p in again] == [p._replace(line=0) for p in problems]
+    # The world's obstacles, written as a polygon map and read back, are the same polygons.
+    w = grid.world()
+    if all(not o.shape.interiors for o in w.obstacles):
+        p = worlds.read_poly(worlds.write_poly(w, tmp_path / "w.poly"), start=w.start, goal=w.goal)
+        assert len(p.obstacles) == len(w.obstacles)
+        for a, b in zip(p.obstacles, w.obstacles):
+            assert a.shape.equals(b.shape)
+
+
+def test_a_polygon_map_round_trips_exactly(tmp_path):
+    w = worlds.random_world(7, 10, kinds=("box", "rotated", "polygon", "l_shape"))
+    p = worlds.read_poly(worlds.write_poly(w, tmp_path / "w.poly"), start=w.start, goal=w.goal)
+    assert p.bounds == w.bounds and len(p.obstacles) == len(w.obstacles)
+    for a, b in zip(p.obstacles, w.obstacles):
+        assert a.shape.equals(b.shape)
+        assert sorted(a.shape.exterior.coords[:-1]) == sorted(b.shape.exterior.coords[:-1])
+    shipped = worlds.resolve(FILES["polygons-16.poly"])
+    assert len(shipped.obstacles) == 16 and shipped.robot_radius == 0.0
+
+
+def _random_grids():
+    rng = np.random.default_rng(11)
+    for k in range(12):
+        h, w = rng.integers(1, 14, 2)
+        yield worlds.GridMap(
+            f"r{k}",
+            tuple("".join(rng.choice(list(".@GSOTW"), int(w))) for _ in range(int(h))),
+        )
+
+
+@pytest.mark.parametrize("tile", [3, 16])
+def test_free_space_is_the_union_of_the_passable_cells(tile):
+    """Shapely areas to 1e-9 and the same connected components (a pinch where two free
+    cells meet at a corner connects nothing), for the shipped maps and seeded random grids
+    of every character, cut into tiles of 3 and of 16 cells."""
+    grids = [worlds.read_map(FILES[m]) for m in MAPS] + list(_random_grids())
+    for g in grids:
+        ok = g.passable
+        H, W = ok.shape
+        blocked = worlds.blocked_polygons(~ok, 1.0, tile)
+        frame = box(0, 0, W, H)
+        free = frame.difference(shapely.union_all(blocked)) if blocked else frame
+        ys, xs = np.nonzero(ok)
+        cells = shapely.union_all(shapely.box(xs, H - 1 - ys, xs + 1, H - ys)) if len(xs) else None
+        if cells is None:
+            assert free.area < 1e-9
+            continue
+        assert free.symmetric_difference(cells).area < 1e-9, g.name
+        assert abs(sum(p.area for p in blocked) - (~ok).sum()) < 1e-9  # the pieces do not overlap
+        parts = [p for p in shapely.get_parts(free.buffer(-1e-6)) if p.area > 0]
+        assert len(parts) == g.components()[1], g.name
+
+
+def test_cells_are_placed_with_y_flipped_and_walls_kept():
+    g = worlds.parse_map("type octile\nheight 3\nwidth 4\nmap\n@...\n.S.W\n..T.\n", name="m")
+    assert g.centre(0, 0) == (0.5, 2.5) and g.centre(3, 2) == (3.5, 0.5)
+    w = g.world(start=(1, 0), goal=(0, 2), robot_radius=0.2)
+    assert w.bounds == (0.0, 0.0, 4.0, 3.0) and w.start == (1.5, 2.5) and w.goal == (0.5, 0.5)
+    polys = shapely.union_all([o.shape for o in w.obstacles])
+    want = shapely.union_all([box(0, 2, 1, 3), box(3, 1, 4, 2), box(2, 0, 3, 1)])
+    assert polys.symmetric_difference(want).area == 0
+    # A blocked ring round a free cell is one polygon with a hole; the cell size scales it.
+    ring = worlds.parse_map("type octile\nheight 3\nwidth 3\nmap\n@@@\n@.@\n@@@\n", cell_size=0.5)
+    (hole,) = worlds.blocked_polygons(~ring.passable, ring.cell_size)
+    assert len(hole.interiors) == 1 and hole.area == pytest.approx(8 * 0.25, abs=1e-12)
+    assert ring.world().robot_radius == 0.125  # a quarter cell
+
+
+def test_a_large_map_becomes_tiled_polygons_with_the_exact_area():
+    g = gridgen.random_map(256, 0.3, seed=1)
+    polys = worlds.blocked_polygons(~g.passable)
+    assert abs(sum(p.area for p in polys) - (~g.passable).sum()) < 1e-9
+    assert max(max(p.bounds[2] - p.bounds[0], p.bounds[3] - p.bounds[1]) for p in polys) <= 16
+
+
+@pytest.mark.parametrize("scen", SCENS)
+def test_octile_optima_agree_between_a_star_and_dijkstra(scen):
+    grid, problems = worlds.read_scen(FILES[scen])
+    for p in problems:
+        a, cells = worlds.octile_astar(grid, p.start, p.goal)
+        d = worlds.octile_distances(grid, p.goal)[p.start[1], p.start[0]]
+        assert a == pytest.approx(d, abs=1e-9) and round(a, 8) == p.optimal
+        assert cells[0] == p.start and cells[-1] == p.goal
+        assert nav_free(grid, cells)
+
+
+def nav_free(grid, cells):
+    """Every cell of an octile path is passable and no diagonal cuts a blocked corner."""
+    ok = grid.passable
+    for (x0, y0), (x1, y1) in zip(cells, cells[1:]):
+        if not ok[y1, x1] or max(abs(x1 - x0), abs(y1 - y0)) != 1:
+            return False
+        if x1 != x0 and y1 != y0 and not (ok[y0, x1] and ok[y1, x0]):
+            return False
+    return True
+
+
+MAP = "type octile\nheight 2\nwidth 3\nmap\n...\n.@.\n"
+SCEN_OK = "version 1\n0\tm.map\t3\t2\t0\t0\t2\t1\t3.00000000\n"
+BAD_FILES = [
+    ("m.map", "type grid\nheight 2\nwidth 3\nmap\n...\n...\n", "line 1: expected 'type octile'"),
+    ("m.map", "type octile\nheight x\nwidth 3\nmap\n...\n...\n", "line 2: height must be"),
+    ("m.map", "type octile\nheight 2\nwidth 3\nmaps\n...\n...\n", "line 4: expected 'map'"),
+    ("m.map", "type octile\nheight 2\nwidth 3\nmap\n...\n....\n", "line 6: row 1 has 4"),
+    ("m.map", "type octile\nheight 2\nwidth 3\nmap\n...\n.x.\n", "line 6: column 2: unknown"),
+    ("m.map", "type octile\nheight 3\nwidth 3\nmap\n...\n...\n", "line 7: 2 rows, the height is 3"),
+    ("m.map", "type octile\nheight 99999\nwidth 3\nmap\n", "line 2: height must be in"),
+    ("m.map", "", "line 1: expected 'type octile', got an empty file"),
+    ("s.scen", "version 2\n", "line 1: expected 'version 1'"),
+    ("s.scen", "version 1\n0\tm.map\t3\t2\t0\t0\t2\t1\n", "line 2: 8 tab-separated fields"),
+    ("s.scen", "version 1\n0\tm.map\t3\t2\t0\t0\t1\t1\t2.0\n", "line 2: goal (1, 1) is a blocked"),
+    (
+        "s.scen",
+        "version 1\n0\tm.map\t3\t2\t0\t0\t5\t1\t2.0\n",
+        "line 2: goal (5, 1) is off the map",
+    ),
+    (
+        "s.scen",
+        "version 1\n0\tm.map\t4\t2\t0\t0\t2\t1\t2.0\n",
+        "line 2: the map size 4 x 2 differs",
+    ),
+    (
+        "s.scen",
+        "version 1\n0\tm.map\t3\t2\ta\t0\t2\t1\t2.0\n",
+        "line 2: start x must be an integer",
+    ),
+    (
+        "s.scen",
+        "version 1\n0\tnone.map\t3\t2\t0\t0\t2\t1\t2.0\n",
+        "the map 'none.map' is not beside",
+    ),
+    ("p.poly", "poly 1\n1 0\n", "line 1: expected 'polygon 1'"),
+    ("p.poly", "polygon 1\n1 1\n4 0 0 1 0 1 1 0 1\n", "line 3: the header counts 1 enclosure(s)"),
+    ("p.poly", "polygon 1\n1 0\n4 0 0 0 1 1 1 1 0\n", "line 3: an enclosure must run counter"),
+    ("p.poly", "polygon 1\n1 0\n4 0 0 1 0 1 1\n", "line 3: 4 vertices need 8 coordinates"),
+    ("p.poly", "polygon 1\n1 0\n4 0 0 1 0 1 1 0 q\n", "line 3: a coordinate must be a number"),
+    (
+        "p.poly",
+        "polygon 1\n1 1\n4 0 0 9 0 9 9 0 9\n4 1 1 2 1 2 2 1 2\n",
+        "line 4: an obstacle must",
+    ),
+    ("c.cfg", "[problem]\nstart.x = 1\n", "[problem] has no start.y"),
+    ("c.cfg", "not ini\n", "not an OMPL.app problem file"),
+    (
+        "c.cfg",
+        "[problem]\nworld = w.dae\nstart.x=1\nstart.y=1\ngoal.x=2\ngoal.y=2\nvolume.min.x=0\n"
+        "volume.min.y=0\nvolume.max.x=9\nvolume.max.y=9\n",
+        "its obstacles are read from w.json beside the .cfg, which is missing",
+    ),
+    (
+        "c.cfg",
+        "[problem]\nstart.x=1\nstart.y=1\ngoal.x=20\ngoal.y=2\nvolume.min.x=0\n"
+        "volume.min.y=0\nvolume.max.x=9\nvolume.max.y=9\n",
+        "the goal (20, 2) is outside the volume",
+    ),
+]
+
+
+@pytest.mark.parametrize("fname, text, words", BAD_FILES)
+def test_bad_map_files_get_one_line_errors_that_name_the_line(fname, text, words, tmp_path, capsys):
+    (tmp_path / "m.map").write_text(MAP)
+    path = tmp_path / fname
+    if fname != "m.map" or text != MAP:
+        path.write_text(text)
+    with pytest.raises(worlds.WorldError) as e:
+        if fname.endswith(".scen"):
+            worlds.read_scen(path)
+        elif fname.endswith(".cfg") and "world =" not in text and "volume" in text:
+            worlds.read_cfg(path, obstacles="open")
+        else:
+            worlds.resolve(path)
+    msg = str(e.value)
+    assert words in msg and "\n" not in msg and msg.startswith(str(path)), msg
+    # The CLI: exit 2, one line.
+    command = ["bench", str(path)] if fname.endswith(".scen") else ["field", str(path)]
+    if fname.endswith(".cfg") and "world =" not in text and "volume" in text:
+        return  # (the CLI reads a .cfg's obstacles from beside it only)
+    assert cli.main([*command, "--out-dir", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1
+
+
+def test_a_scenario_names_its_map_and_sizes():
+    grid = worlds.parse_map(MAP, name="m")
+    (s,) = worlds.parse_scen(SCEN_OK, grid=grid)
+    assert s.start == (0, 0) and s.goal == (2, 1) and s.optimal == 3.0  # no corner cutting
+    assert worlds.octile_astar(grid, s.start, s.goal)[0] == pytest.approx(s.optimal, abs=1e-8)
+
+
+# -- OMPL.app problems ---------------------------------------------------------------------
+def test_ompl_app_problems_read_their_start_goal_and_transcribed_obstacles():
+    bug = worlds.resolve(FILES["ompl/BugTrap_planar.cfg"])
+    assert bug.name == "BugTrap" and bug.start == (7.02, -12.0) and bug.goal == (-36.98, -10.0)
+    assert bug.bounds == (-50.0, -50.0, 50.0, 50.0) and bug.robot_radius == 2.8
+    (trap,) = bug.obstacles
+    assert trap.shape.area == pytest.approx(510.0) and "omplapp" in bug.description
+    maze = worlds.resolve(FILES["ompl/Maze_planar.cfg"])
+    assert maze.goal == (41.01, -0.15) and len(maze.obstacles) == 16
+    # Both are solvable for the disk that holds the robot, the trap's way out long.
+    assert worlds.shortest_path(bug).length > 2 * math.dist(bug.start, bug.goal)
+    assert worlds.shortest_path(maze).reachable
+
+
+# -- exact shortest paths ---------------------------------------------------------------------
+def test_shortest_path_round_one_disk_is_tangent_arc_tangent():
+    w = _disk_world()
+    exact = _around_disk(2.1, 4.0)
+    assert exact == pytest.approx(9.1302, abs=1e-4)
+    for q in (16, 64):
+        sp = worlds.shortest_path(w, quad_segs=q)
+        assert sp.lower <= exact <= sp.length
+        assert sp.length - sp.lower < 3 * (math.pi / (2 * q)) ** 2 * 2.1
+    sp = worlds.shortest_path(w)
+    assert np.allclose(sp.path[[0, -1]], [w.start, w.goal])
+    # The path keeps the robot off the disk (by shapely).
+    assert LineString(sp.path).distance(shapely.Point(0, 0)) >= 2.1 - 1e-9
+
+
+def test_shortest_path_round_one_box_and_in_the_open():
+    w = worlds.World(
+        name="box",
+        bounds=(0, 0, 10, 10),
+        start=(1.0, 5.0),
+        goal=(9.0, 5.0),
+        obstacles=(worlds.Obstacle("b", box(4, 3, 6, 7)),),
+        robot_radius=0.2,
+    )
+    # Tangent to the robot-grown corner (4, 7), along the top, and down again.
+    D = math.hypot(3, 2)
+    turn = math.atan2(2, 3) + math.asin(0.2 / D)
+    exact = 2 * (math.sqrt(D * D - 0.04) + 0.2 * turn) + 2.0
+    sp = worlds.shortest_path(w)
+    assert sp.lower <= exact <= sp.length and sp.length - sp.lower < 1e-3
+    assert worlds.shortest_path("open").length == pytest.approx(math.dist((1.5, 1.5), (8.5, 8.5)))
+    cut = worlds.World(
+        name="cut",
+        bounds=(0, 0, 10, 10),
+        start=(1.0, 5.0),
+        goal=(9.0, 5.0),
+        obstacles=(worlds.Obstacle("wall", box(4, 0, 5, 10)),),
+    )
+    sp = worlds.shortest_path(cut)
+    assert not sp.reachable and sp.length == math.inf and len(sp.path) == 0
+
+
+def test_shortest_path_never_exceeds_the_wavefront():
+    """A wavefront node's distance is a free grid path's length: never below the exact."""
+    w = worlds.load("u_trap")
+    wf = fields.wavefront(w)
+    g = worlds.VisibilityGraph(w)
+    starts = worlds.sample_free(w, 24, np.random.default_rng(3), margin=0.1)
+    h = wf.spec.resolution
+    for s in starts:
+        exact = g.shortest_path(s).lower
+        grid_value = float(wf.potential(s)) - min(math.dist(s, w.goal), 2 * h)
+        assert exact <= grid_value + h * math.sqrt(2), s
+
+
+def test_wavefront_descent_round_one_disk_is_within_2_percent_of_the_geodesic():
+    w = _disk_world()
+    r = nav.descend(fields.wavefront(w), w.start, COMPARE_DESCENT, pipeline.COMPARE_CONFIG)
+    assert r.status == nav.Status.REACHED
+    p = np.asarray(r.path)[: int(r.n_steps) + 1]
+    length = np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)) + math.dist(p[-1], w.goal)
+    assert _around_disk(2.1, 4.0) <= length < 1.02 * _around_disk(2.1, 4.0)
+
+
+@pytest.mark.parametrize(
+    "scen, buckets",
+    [("maze-26-4.map.scen", [9, 10])]
+    + [pytest.param(s, None, marks=pytest.mark.slow) for s in SCENS],
+)
+def test_wavefront_descent_on_the_shipped_scenarios_is_within_1_percent_of_exact(scen, buckets):
+    """Every pair reached; within 1% above the exact any-angle length and never below its
+    lower bound; the exact length at most the octile optimum (make test: the maze's two
+    longest pairs; make test-all: every pair of every shipped file)."""
+    s = pipeline.bench(
+        FILES[scen], planners=("descent_wavefront",), buckets=buckets, time_budget=60.0
+    )
+    assert s["pairs"] == (2 if buckets else 6)
+    for p in s["by_pair"]:
+        assert p["success"], p
+        assert p["exact"] <= p["octile"] + 1e-8  # (the file's optima have 8 decimals)
+        assert p["exact"] * (1 - s["exact_tolerance"]) <= p["length"] <= 1.01 * p["exact"], p
+
+
+def test_rrt_connect_paths_on_a_shipped_map_are_collision_free_by_shapely():
+    grid, problems = worlds.read_scen(FILES["random-24-20.map.scen"])
+    w = grid.world()
+    blocked = shapely.union_all([o.shape for o in w.obstacles])
+    for p in problems[-2:]:
+        r = nav.sampling.plan(
+            w, grid.centre(*p.start), grid.centre(*p.goal), planner="rrt_connect", time_budget=2.0
+        )
+        assert r.solved
+        line = LineString(r.path)
+        assert line.distance(blocked) >= w.robot_radius - 1e-9
+        assert box(*w.bounds).buffer(-w.robot_radius + 1e-9).covers(line)
+
+
+def test_bench_reports_every_planner_per_bucket_and_writes_its_files(tmp_path, capsys):
+    scen = FILES["rooms-25.map.scen"]
+    _, problems = worlds.read_scen(scen)
+    buckets = sorted({p.bucket for p in problems})[:2]
+    argv = ["bench", str(scen), "--planners", "descent", "rrt_connect", "--buckets"]
+    argv += [str(b) for b in buckets] + ["--pairs", "1", "--out-dir", str(tmp_path), "--json"]
+    assert cli.main(argv) == 0
+    import json
+
+    s = json.loads(capsys.readouterr().out)
+    assert s["pairs"] == 2 and s["buckets"] == buckets and s["map"] == "rooms-25"
+    assert [r["planner"] for r in s["planners"]] == ["descent", "rrt_connect"]
+    assert len(s["by_bucket"]) == 4 and len(s["by_pair"]) == 4
+    rrt = next(r for r in s["planners"] if r["planner"] == "rrt_connect")
+    assert rrt["success_rate"] == 1.0 and rrt["exact_ratio"] >= 1 - s["exact_tolerance"]
+    assert rrt["octile_ratio"] < rrt["exact_ratio"] + 1e-9  # octile paths are never shorter
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == sorted(
+        ["bench.csv", "bench_pairs.csv", "bench.json"]
+        + [f"bench_rooms-25_bucket{b}.png" for b in buckets]
+    )
+    rows = (tmp_path / "bench.csv").read_text().splitlines()
+    assert rows[0].startswith("planner,bucket,pairs,success_rate") and len(rows) == 1 + 2 + 4
+    with pytest.raises(worlds.ParameterError, match="not in the file"):
+        pipeline.bench(scen, planners=("descent",), buckets=[999])
