@@ -25,6 +25,9 @@ from potnav import navigation as nav
 from potnav.fields import near
 
 SIDES = (64, 256, 512)
+#: The wavefront is built (at 0.25 m) on the maps this many cells wide or less: its 48
+#: neighbours' segment tests take minutes beyond.
+WAVE_SIDE = 64
 STARTS = 1024
 STEPS = 200
 
@@ -52,12 +55,11 @@ def row(grid, folder):
     g = near.build_near(cw0, fields.compiled.default_reach(w.robot_radius))
     grid_s = time.perf_counter() - t
     cw = cw0._replace(near=g)
-    try:
+    wave = f"{'-':>8s}"
+    if grid.width <= WAVE_SIDE:
         t = time.perf_counter()
         fields.wavefront(cw, 0.25)
         wave = f"{time.perf_counter() - t:8.2f}"
-    except worlds.ParameterError:
-        wave = f"{'memory':>8s}"
     f = fields.Field(cw)
     starts = worlds.sample_free(w, STARTS, np.random.default_rng(0), margin=0.05)
     config = nav.DescentConfig(max_steps=STEPS)

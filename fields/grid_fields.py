@@ -251,11 +251,25 @@ def _prepare(world, resolution, goal, who, per_node_bytes):
     ys = origin[1] + resolution * np.arange(ny)
     X, Y = np.meshgrid(xs, ys)
     dt = cw.bounds.dtype
-    clear = np.asarray(clearance_jit(jnp.asarray(X, dt), jnp.asarray(Y, dt), cw), float)
+    clear = _node_clearances(cw, X.ravel(), Y.ravel()).reshape(X.shape)
     goal_clear = float(clearance_jit(jnp.asarray(goal[0], dt), jnp.asarray(goal[1], dt), cw))
     if goal_clear <= 0:
         fail(who, "goal", "in free space (the robot would overlap an obstacle or wall there)", goal)
     return cw, resolution, origin, nx, ny, X, Y, clear, goal
+
+
+def _node_clearances(cw, xs, ys):
+    """The robot's clearance at every node, in chunks of :data:`SEGMENT_CHUNK` (one
+    compiled shape; all the nodes at once held every obstacle's intermediate numbers for
+    each of them: 36 GB for a million nodes of a 256 x 256 map)."""
+    out = np.empty(len(xs))
+    dt = cw.bounds.dtype
+    for lo in range(0, len(xs), SEGMENT_CHUNK):
+        sl = np.arange(lo, lo + SEGMENT_CHUNK) % len(xs)
+        c = clearance_jit(jnp.asarray(xs[sl], dt), jnp.asarray(ys[sl], dt), cw)
+        n = min(SEGMENT_CHUNK, len(xs) - lo)
+        out[lo : lo + n] = np.asarray(c, float)[:n]
+    return out
 
 
 def _goal_nodes(X, Y, free, goal, spacing, radius_cells):
@@ -327,7 +341,7 @@ def _fill(values, reach, spacing):
     return val
 
 
-def _rim(values, reach, spacing, inside):
+def _rim(values, reach, spacing, inside, joined):
     """The ring of nodes beside the reached ones, valued for the interpolant. A node ``b``
     not reached but with a reached 8-neighbour gets ``min_f (values[f] + RIM_SLOPE |b - f|)``
     over its reached 8-neighbours ``f``: above the node it is valued from, so no minimum.
@@ -352,9 +366,17 @@ def _rim(values, reach, spacing, inside):
                     yield di, dj, pad[1 + dj : 1 + dj + ny, 1 + di : 1 + di + nx]
 
     low = np.full((ny, nx), np.inf)
+    rim = np.zeros((ny, nx), bool)
     for di, dj, v in shifts(values, np.inf):
-        low = np.minimum(low, v + RIM_SLOPE * spacing * math.hypot(di, dj))
-    rim = ~reach & np.isfinite(low)
+        rim |= np.isfinite(v)
+        # A ring node outside obstacles takes its value through a free segment only: a
+        # neighbour across a wall thinner than the spacing is not its way to the goal.
+        ok = inside | joined(di, dj, ~reach & ~inside & np.isfinite(v))
+        low = np.minimum(low, np.where(ok, v + RIM_SLOPE * spacing * math.hypot(di, dj), np.inf))
+    rim &= ~reach
+    # A ring node with no neighbour it is joined to is valued as one inside an obstacle.
+    inside = inside | (rim & ~np.isfinite(low))
+    low = np.where(rim & ~np.isfinite(low), -np.inf, low)
     # The faces: the reached nodes and the ring's nodes outside obstacles.
     outside = np.where(reach, values, np.where(rim & ~inside, low, -np.inf))
     face = np.full((ny, nx), -np.inf)
@@ -362,6 +384,7 @@ def _rim(values, reach, spacing, inside):
         if not (di and dj):
             face = np.maximum(face, v)
     best = np.where(inside, np.maximum(low, face + RIM_RISE * spacing), low)
+    rim &= np.isfinite(best)  # (a node that faces nothing is left to the ring fill)
     out = np.where(reach, values, np.where(rim, best, 0.0))
     return out, reach | rim
 
@@ -560,6 +583,17 @@ def wavefront(
     reach = free & np.isfinite(dist)
     flat = free & ~reach
     _check_connected("wavefront", h, reach, X, Y, np.asarray(cw.start, float), free)
-    values, valued = _rim(np.where(reach, dist, np.inf), reach, h, clear <= 0)
+
+    def joined(di, dj, at):
+        """Whether the segment from each node of ``at`` to its ``(di, dj)`` neighbour is
+        free (exact; ``False`` elsewhere)."""
+        j, i = np.nonzero(at)
+        ok = np.zeros((ny, nx), bool)
+        if len(j):
+            a, b = j * nx + i, (j + dj) * nx + (i + di)
+            ok[j, i] = _free_edges(cw, xs, ys, a, b, cl, np.full(len(a), h * math.hypot(di, dj)))
+        return ok
+
+    values, valued = _rim(np.where(reach, dist, np.inf), reach, h, clear <= 0, joined)
     values = _fill(values, valued, h)
     return _finish(cw, GridSpec("wavefront", h), params, values, origin, h, flat, free, t0)

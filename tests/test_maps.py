@@ -212,8 +212,7 @@ BAD_FILES = [
 def test_bad_map_files_get_one_line_errors_that_name_the_line(fname, text, words, tmp_path, capsys):
     (tmp_path / "m.map").write_text(MAP)
     path = tmp_path / fname
-    if fname != "m.map" or text != MAP:
-        path.write_text(text)
+    path.write_text(text)
     with pytest.raises(worlds.WorldError) as e:
         if fname.endswith(".scen"):
             worlds.read_scen(path)
@@ -303,9 +302,9 @@ def test_shortest_path_never_exceeds_the_wavefront():
     starts = worlds.sample_free(w, 24, np.random.default_rng(3), margin=0.1)
     h = wf.spec.resolution
     for s in starts:
-        exact = g.shortest_path(s).lower
+        exact = g.shortest_path(s)
         grid_value = float(wf.potential(s)) - min(math.dist(s, w.goal), 2 * h)
-        assert exact <= grid_value + h * math.sqrt(2), s
+        assert exact.lower <= exact.length <= grid_value + h * math.sqrt(2), s
 
 
 def test_wavefront_descent_round_one_disk_is_within_2_percent_of_the_geodesic():
@@ -375,3 +374,67 @@ def test_bench_reports_every_planner_per_bucket_and_writes_its_files(tmp_path, c
     assert rows[0].startswith("planner,bucket,pairs,success_rate") and len(rows) == 1 + 2 + 4
     with pytest.raises(worlds.ParameterError, match="not in the file"):
         pipeline.bench(scen, planners=("descent",), buckets=[999])
+
+
+# -- what review found ------------------------------------------------------------------------
+def test_the_wavefront_has_no_minimum_beside_a_wall_thinner_than_its_spacing():
+    """A ring node beside a 1 cm wall is valued through free segments only: not from the
+    nodes across the wall, nearer the goal (which made a minimum against the wall)."""
+    w = worlds.World(
+        name="thin",
+        bounds=(0, 0, 4, 4),
+        start=(1.0, 1.0),
+        goal=(3.0, 1.0),
+        obstacles=(worlds.Obstacle("w", box(1.962, 0, 1.972, 3.5)),),
+        robot_radius=0.001,
+    )
+    wf = fields.wavefront(w)
+    r = nav.descend_batch(
+        wf, np.array([(1.0, 1.0), (1.9, 1.0), (1.5, 2.0)]), COMPARE_DESCENT, pipeline.COMPARE_CONFIG
+    )
+    assert np.all(np.asarray(r.status) == nav.Status.REACHED)
+
+
+def test_shortest_paths_keep_the_radius_at_corners_of_any_angle_and_start_beside_walls():
+    """Feasible by shapely round seeded triangles (corners of every angle), and a start
+    the robot fits at within 0.2% of its radius of a wall is still joined to the goal."""
+    rng = np.random.default_rng(5)
+    for _ in range(12):
+        c = rng.uniform(3, 7, 2)
+        tri = shapely.Polygon(c + rng.uniform(-1.5, 1.5, (3, 2))).convex_hull
+        if tri.area < 0.3:
+            continue
+        w = worlds.World(
+            name="tri",
+            bounds=(0, 0, 10, 10),
+            start=(0.8, 5.0),
+            goal=(9.2, 5.0),
+            obstacles=(worlds.Obstacle("t", tri),),
+            robot_radius=0.5,
+        )
+        if worlds.clearances(w, np.array([w.start, w.goal])).min() <= 0:
+            continue
+        sp = worlds.shortest_path(w, quad_segs=4)
+        assert LineString(sp.path).distance(tri) >= 0.5 - 1e-9
+        assert sp.lower <= sp.length
+    corridor = worlds.World(
+        name="corridor",
+        bounds=(0, 0, 10, 1),
+        start=(1.0, 0.5),
+        goal=(9.0, 0.5),
+        robot_radius=0.4995,
+    )
+    sp = worlds.shortest_path(corridor)
+    assert sp.reachable and sp.length == pytest.approx(8.0)
+
+
+def test_files_with_a_bom_crlf_and_version_1_0_read_and_a_zero_length_pair_is_benched(tmp_path):
+    g = worlds.parse_map("\ufefftype octile\r\nheight 1\r\nwidth 3\r\nmap\r\n...\r\n\r\n")
+    assert g.rows == ("...",)
+    (tmp_path / "c.map").write_text("type octile\nheight 1\nwidth 3\nmap\n...\n")
+    scen = tmp_path / "c.scen"
+    scen.write_text("version 1.0\n0\tc.map\t3\t1\t1\t0\t1\t0\t0\n0\tc.map\t3\t1\t0\t0\t2\t0\t2\n")
+    s = pipeline.bench(scen, planners=("rrt_connect",), robot_radius=0.2, time_budget=5.0)
+    (row,) = s["planners"]
+    assert s["pairs"] == 2 and row["success_rate"] == 1.0
+    assert row["exact_ratio"] == pytest.approx(1.0, abs=1e-3)  # the pair of length 0 left out

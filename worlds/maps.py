@@ -82,7 +82,7 @@ PASSABLE = ".GS"
 #: The characters of a blocked cell (``W``, water, is blocked for a ground robot).
 BLOCKED = "@OTW"
 #: The side of the tiles that cut the blocked cells' union into obstacles, cells.
-TILE = 16
+TILE = 4
 #: The most cells along a side of a map (the largest MovingAI maps have 1,024 and more).
 MAX_MAP_SIDE = 8192
 
@@ -132,13 +132,15 @@ class GridMap:
         *,
         robot_radius: float | None = None,
         tile: int = TILE,
+        source: str | None = None,
     ) -> World:
         """The map as a :class:`World` (see the module docstring), with the robot at the
         centre of cell ``start`` and the goal at cell ``goal``'s (default: the first and
-        the last passable cell, in reading order, of the largest component)."""
+        the last passable cell, in reading order, of the largest component); ``source``
+        names the map in errors (default its name)."""
         c = self.cell_size
         r = c / 4 if robot_radius is None else float(robot_radius)
-        where = Where(self.name)
+        where = Where(source or self.name)
         if start is None or goal is None:
             labels, n = self.components()
             if n == 0:
@@ -168,7 +170,7 @@ class GridMap:
             obstacles=obstacles,
             robot_radius=r,
         )
-        return validate(world, self.name)
+        return validate(world, source or self.name)
 
 
 def blocked_polygons(blocked: np.ndarray, cell_size: float = 1.0, tile: int = TILE) -> list:
@@ -229,10 +231,10 @@ def parse_map(text: str, source: str = "<map>", *, name: str = "map", cell_size:
     where = Where(source)
     if not (isinstance(cell_size, (int, float)) and math.isfinite(cell_size) and cell_size > 0):
         raise where.error(f"cell_size must be positive and finite, got {show(cell_size)}")
-    lines = text.split("\n")
-    if lines and lines[-1] == "":
-        lines.pop()
+    lines = text.removeprefix("\ufeff").split("\n")
     lines = [ln[:-1] if ln.endswith("\r") else ln for ln in lines]
+    while lines and lines[-1] == "":  # (blank lines at the end are no rows)
+        lines.pop()
     if not lines or lines[0].split() != ["type", "octile"]:
         got = show(lines[0]) if lines else "an empty file"
         raise _line_error(where, 1, f"expected 'type octile', got {got}")
@@ -296,8 +298,10 @@ def map_world(
 ) -> World:
     """The :class:`World` of a ``.map`` file or a :class:`GridMap` (start and goal as
     :meth:`GridMap.world`)."""
-    grid = source if isinstance(source, GridMap) else read_map(source, cell_size=cell_size)
-    return grid.world(robot_radius=robot_radius, tile=tile)
+    if isinstance(source, GridMap):
+        return source.world(robot_radius=robot_radius, tile=tile)
+    grid = read_map(source, cell_size=cell_size)
+    return grid.world(robot_radius=robot_radius, tile=tile, source=str(source))
 
 
 class Scenario(NamedTuple):
@@ -319,9 +323,7 @@ def parse_scen(text: str, source: str = "<scen>", grid: GridMap | None = None) -
     """The problems of a ``.scen`` file's text; with ``grid``, each is checked against it
     (its size, and cells on the map and passable)."""
     where = Where(source)
-    lines = text.split("\n")
-    if lines and lines[-1] == "":
-        lines.pop()
+    lines = text.removeprefix("\ufeff").split("\n")
     lines = [ln[:-1] if ln.endswith("\r") else ln for ln in lines]
     if not lines or lines[0].split() not in (["version", "1"], ["version", "1.0"]):
         got = show(lines[0]) if lines else "an empty file"
@@ -355,7 +357,9 @@ def parse_scen(text: str, source: str = "<scen>", grid: GridMap | None = None) -
                 where, k, f"the optimal length must be a number, got {show(fields[8])}"
             ) from None
         if not (math.isfinite(optimal) and optimal >= 0):
-            raise _line_error(where, k, f"the optimal length must be >= 0, got {fields[8]!r}")
+            raise _line_error(
+                where, k, f"the optimal length must be finite and >= 0, got {show(fields[8])}"
+            )
         bucket, width, height, sx, sy, gx, gy = ints
         s = Scenario(bucket, fields[1], width, height, (sx, sy), (gx, gy), optimal, k)
         if grid is not None:
@@ -391,8 +395,9 @@ def _check_against(where, s: Scenario, grid: GridMap, ok) -> None:
 
 def read_scen(path, grid: GridMap | None = None, *, cell_size: float = 1.0):
     """Reads a ``.scen`` file and its map: ``(grid, scenarios)``. The map is ``grid`` or
-    the file the first problem names, looked for beside the scenario file (by its name,
-    then by its base name); every problem is checked against it.
+    the file the first problem names, looked for beside the scenario file (by its base
+    name: MovingAI's files name the map with a folder of theirs); every problem is checked
+    against it.
 
     >>> from potnav import worlds
     >>> grid, problems = worlds.read_scen(worlds.map_files()["maze-26-4.map.scen"])
@@ -407,6 +412,7 @@ def read_scen(path, grid: GridMap | None = None, *, cell_size: float = 1.0):
         if not problems:
             raise where.error("no problem in the file, so no map to read")
         grid = read_map(_find_map(path, problems[0].map, where), cell_size=cell_size)
+    ok = grid.passable
     for s in problems:
         if Path(s.map).name != Path(problems[0].map).name:
             raise _line_error(
@@ -415,12 +421,12 @@ def read_scen(path, grid: GridMap | None = None, *, cell_size: float = 1.0):
                 f"map {show(s.map)} differs from the first problem's "
                 f"{show(problems[0].map)} (one map per scenario file)",
             )
-        _check_against(where, s, grid, grid.passable)
+        _check_against(where, s, grid, ok)
     return grid, problems
 
 
 def _find_map(path: Path, name: str, where: Where) -> Path:
-    for candidate in (path.parent / name, path.parent / Path(name).name):
+    for candidate in (path.parent / Path(name).name,):  # beside it: by its base name
         try:
             if candidate.is_file():
                 return candidate

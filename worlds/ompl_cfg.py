@@ -55,7 +55,11 @@ def read_cfg(path, *, obstacles=None, robot_radius: float | None = None) -> Worl
         if "world" not in p:
             raise where.error("[problem] has no world (the mesh whose obstacles to read)")
         obstacles = path.parent / (Path(p["world"]).stem + ".json")
-        if not obstacles.is_file():
+        try:
+            there = obstacles.is_file()
+        except OSError:  # e.g. a name too long for the file system
+            there = False
+        if not there:
             raise where.error(
                 f"the world mesh {show(p['world'])} cannot be read here: its obstacles "
                 f"are read from {obstacles.name} beside the .cfg, which is missing"

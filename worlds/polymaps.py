@@ -13,7 +13,8 @@ complement, one obstacle per part), and each obstacle polygon is one. A ring tha
 wrong way is refused, not reversed: the orientation is how the file says which side is
 free. The file names no start, goal or robot: the robot is a point unless told otherwise,
 and the start and goal default to the free points nearest the lower left and the upper
-right corner, a fiftieth of the box's smaller side clear of every wall.
+right corner, a fiftieth of the box's smaller side clear of every wall (less where the
+corridors are narrower).
 """
 
 from __future__ import annotations
@@ -141,9 +142,13 @@ def parse_poly(
     r = float(robot_radius)
     if start is None or goal is None:
         free = inside.difference(shapely.union_all(obstacles)) if obstacles else inside
-        margin = r + min(xmax - xmin, ymax - ymin) / 50
-        room = free.buffer(-margin)
-        if room.is_empty:
+        side = min(xmax - xmin, ymax - ymin)
+        for share in (50, 200, 1000, 10_000):  # narrow corridors: a smaller margin
+            margin = r + side / share
+            room = free.buffer(-margin)
+            if not room.is_empty:
+                break
+        else:
             raise where.error(f"no free point {margin:g} m clear of every wall for a start")
         pick = lambda q: shapely.shortest_line(room, Point(q)).coords[0]
         start = pick((xmin, ymin)) if start is None else start

@@ -7,17 +7,23 @@ corners of that space (Lozano-Pérez and Wesley 1979): the visibility graph. Gro
 obstacles have round corners, which shapely's buffers approximate by polygons, so the
 length is **bracketed** by two graphs on two polygonal spaces:
 
-* the *outer* one grows every obstacle by :math:`r / \cos(\theta / 2)` with chords of
-  angle at most :math:`\theta = \pi / (2 q)` (``q = quad_segs``): each chord stays at least
-  :math:`r` from the obstacle, so the space lies inside the true one and its shortest path
-  (``length``, ``path``) is feasible and never shorter than the exact;
+* the *outer* one grows every obstacle by :math:`r / \cos(3\theta / 4)`, with chords of
+  angle about :math:`\theta = \pi / (2 q)` (``q = quad_segs``; GEOS rounds a corner's
+  chords to a whole number, so one spans at most :math:`1.5\theta`): each chord stays at
+  least :math:`r` from the obstacle, so the space lies inside the true one and its shortest
+  path (``length``, ``path``) is feasible and never shorter than the exact. A start or
+  goal the robot fits at but that lies in the sliver between the two (within
+  :math:`r (1/\cos(3\theta/4) - 1)`, 0.2% of the radius, of a wall) is joined to the outer
+  space's nearest point;
 * the *inner* one grows them by :math:`r` exactly, with its vertices on the true circles:
   the space contains the true one, so its shortest path (``lower``) is never longer.
 
 The exact length lies in ``[lower, length]``; the gap is :math:`O(r \theta^2)` per unit of
 the path's turning (a few parts in 10⁴ of a map's path at the default ``q = 16``). A disk
 workspace's wall is bracketed the same way (its circle shrunk by :math:`r`, inscribed
-outside and circumscribed inside). Circles are disks of the same polygons.
+outside and circumscribed inside). Circles are disks of the same polygons. A point robot
+(:math:`r = 0`) grows nothing: its path may pass where two obstacles touch at a corner,
+a pinch that no disk passes.
 
 Which pairs of corners see each other: only a segment tangent at both ends can be part of
 a shortest path (a taut string does not cut into a corner), so candidate pairs are first
@@ -71,7 +77,9 @@ def _space(world: World, quad_segs: int, outer: bool):
     inside the true one), inscribed otherwise (the space around it)."""
     r = float(world.robot_radius)
     theta = math.pi / (2 * quad_segs)
-    out = 1.0 / math.cos(theta / 2)  # a circle of radius rho lies inside polygon(rho * out)
+    # A circle of radius rho lies inside the polygon of radius rho * out: GEOS rounds a
+    # corner's chords to a whole number, so one may span up to 1.5 theta.
+    out = 1.0 / math.cos(0.75 * theta)
     if world.workspace is not None:
         (cx, cy), R = world.workspace.center, world.workspace.radius
         walls = Point(cx, cy).buffer((R - r) * (1.0 if outer else out), quad_segs=quad_segs)
@@ -155,15 +163,15 @@ def _visible(free, a, b):
 class _Graph:
     """The corner graph of one free space."""
 
-    def __init__(self, free):
-        self.free = free
+    def __init__(self, free, sliver=0.0):
+        self.free, self.sliver = free, sliver
         shapely.prepare(free)
         self.xy, self.prev, self.next = _corners(free)
         if len(self.xy) > MAX_CORNERS:
             raise ParameterError(
                 f"shortest_path: the free space has {len(self.xy)} corners, at most "
-                f"{MAX_CORNERS} (the visibility graph tests pairs of corners: a map of about "
-                "64 x 64 cells, or fewer quad_segs)"
+                f"{MAX_CORNERS} (the visibility graph tests pairs of corners: a MovingAI map "
+                "of about 40 x 40 cells of random blocks; fewer quad_segs give fewer)"
             )
         I, J = np.nonzero(np.triu(_tangents(self.xy, self.prev, self.next), 1))
         seen = _visible(free, self.xy[I], self.xy[J])
@@ -171,9 +179,28 @@ class _Graph:
         self.weights = np.linalg.norm(self.xy[self.rows] - self.xy[self.cols], axis=1)
 
     def query(self, start, goal):
-        s, g = np.asarray(start, float), np.asarray(goal, float)
-        if not (self.free.covers(Point(s)) and self.free.covers(Point(g))):
+        s0, g0 = np.asarray(start, float), np.asarray(goal, float)
+        # A point in the sliver between the outer space and the true one (the robot fits
+        # there) is joined to the outer space's nearest point.
+        s, g = (self._into(q) for q in (s0, g0))
+        if s is None or g is None:
             return math.inf, np.zeros((0, 2))
+        length, path = self._search(s, g)
+        if not np.isfinite(length):
+            return length, path
+        path = np.vstack([s0[None], path, g0[None]])
+        path = path[np.r_[True, np.any(np.diff(path, axis=0) != 0, axis=1)]]
+        return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))), path
+
+    def _into(self, q):
+        if self.free.covers(Point(q)):
+            return q
+        if self.free.is_empty:
+            return None
+        near = np.asarray(shapely.shortest_line(Point(q), self.free).coords[-1])
+        return near if np.linalg.norm(near - q) <= self.sliver else None
+
+    def _search(self, s, g):
         n = len(self.xy)
         rows, cols, wts = [self.rows], [self.cols], [self.weights]
         for k, q in ((n, s), (n + 1, g)):
@@ -219,7 +246,9 @@ class VisibilityGraph:
     def __init__(self, world, *, quad_segs: int = QUAD_SEGS):
         self.world = resolve(world)
         self.quad_segs = integer("VisibilityGraph", "quad_segs", quad_segs, 1, 1024)
-        self._outer = _Graph(_space(self.world, self.quad_segs, True))
+        theta = math.pi / (2 * self.quad_segs)
+        sliver = 2.0 * self.world.robot_radius * (1.0 / math.cos(0.75 * theta) - 1.0) + 1e-9
+        self._outer = _Graph(_space(self.world, self.quad_segs, True), sliver)
         self._inner = _Graph(_space(self.world, self.quad_segs, False))
 
     @property

@@ -106,15 +106,21 @@ def _summarise(planner, bucket, idx, rec):
     def mean(v):
         return float(np.mean(v)) if len(v) else nan
 
+    def over(ref):  # ratios over positive, finite lengths only (a pair of start = goal has 0)
+        ref = ref[idx][ok]
+        good = np.isfinite(ref) & (ref > 0)
+        return mean(lengths[good] / ref[good])
+
+    secs = rec["seconds"][idx]
     return {
         "planner": planner,
         "bucket": bucket,
         "pairs": int(len(idx)),
         "success_rate": float(np.mean(ok)) if len(idx) else nan,
-        "exact_ratio": mean(lengths / rec["exact"][idx][ok]),
-        "octile_ratio": mean(lengths / rec["octile"][idx][ok]),
+        "exact_ratio": over(rec["exact"]),
+        "octile_ratio": over(rec["octile"]),
         "min_clearance": float(np.min(rec["clearance"][idx][ok])) if ok.any() else nan,
-        "plan_seconds": mean(rec["seconds"][idx]),
+        "plan_seconds": mean(secs[np.isfinite(secs)]),
         "compile_seconds": float(np.sum(rec["compile"][idx])),
     }
 
@@ -154,16 +160,20 @@ def bench(
         if grid_resolution is None
         else positive("bench", "grid_resolution", grid_resolution)
     )
-    base = grid.world(robot_radius=robot_radius)
-    graph = worlds.VisibilityGraph(base)
+    base = grid.world(problems[0].start, problems[0].goal, robot_radius=robot_radius)
+    try:
+        graph = worlds.VisibilityGraph(base)
+        no_exact = None
+    except ParameterError as e:  # too many corners: no exact length to divide by
+        graph, no_exact = None, str(e)
     # Enough steps of 2 cm to walk round the map three times.
     max_steps = int(math.ceil(3 * (grid.width + grid.height) * cell / 0.02))
     n = len(problems)
     starts = np.array([grid.centre(*p.start) for p in problems])
     goals = np.array([grid.centre(*p.goal) for p in problems])
     octile = np.array([p.optimal * cell for p in problems])
-    exact_paths = [graph.shortest_path(s, g) for s, g in zip(starts, goals)]
-    exact = np.array([sp.length for sp in exact_paths])
+    exact_paths = [graph.shortest_path(s, g) for s, g in zip(starts, goals)] if graph else []
+    exact = np.array([sp.length for sp in exact_paths]) if graph else np.full(n, np.nan)
     records: dict[str, dict[str, Any]] = {
         p: {
             "success": np.zeros(n, bool),
@@ -258,11 +268,18 @@ def bench(
         "pairs": n,
         "goals": len(by_goal),
         "buckets": sorted(int(b) for b in set(bucket_of)),
-        "exact_tolerance": float(max((sp.length - sp.lower) / sp.length for sp in exact_paths)),
+        "exact_tolerance": float(
+            max(
+                [(sp.length - sp.lower) / sp.length for sp in exact_paths if 0 < sp.length < np.inf]
+                or [0.0]
+            )
+        ),
         "planners": rows,
         "by_bucket": bucket_rows,
         "by_pair": [dict(zip(PAIR_COLUMNS, r)) for r in pair_rows],
     }
+    if no_exact is not None:
+        summary["no_exact_length"] = no_exact
     with writing(out_dir) as out:
         if not out:
             summary["files"] = []

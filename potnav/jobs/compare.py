@@ -52,7 +52,9 @@ def compare_kind(
     # path and the straight step from there to the goal.
     rest = np.linalg.norm(np.asarray(r.final_position, float) - np.asarray(world.goal), axis=1)
     length = np.asarray(r.path_length, float) + rest
-    ratio = length[ok] / np.maximum(shortest[ok], 1e-9)
+    ref = shortest[ok]
+    good = np.isfinite(ref) & (ref > 0)
+    ratio = length[ok][good] / ref[good]
     row = {
         "field": kind,
         "local_minima": len(atlas.of_kind("local_minimum")),
@@ -106,7 +108,11 @@ def compare(
     n = integer("compare", "starts", starts, 1, 100_000)
     paths = integer("compare", "paths", paths, 0, n)
     pts = worlds.sample_free(world, n, np.random.default_rng(seed), margin=START_MARGIN)
-    shortest = shortest_lengths(world, pts)
+    try:
+        shortest = shortest_lengths(world, pts)
+        no_exact = None
+    except ParameterError as e:  # too many corners for the visibility graph: no ratio
+        shortest, no_exact = np.full(len(pts), np.nan), str(e)
     config = dataclasses.replace(config, escapes=0)
     with writing(out_dir) as out:
         rows, drawn = [], []
@@ -136,6 +142,8 @@ def compare(
             "reference": "exact any-angle (worlds.shortest_path)",
             "fields": rows,
         }
+        if no_exact is not None:
+            summary["no_shortest_path"] = no_exact
         if not out:
             summary["files"] = []
             return summary

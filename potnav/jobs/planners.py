@@ -289,7 +289,12 @@ def _row(world, planner, starts, budget, seed, n_waypoints, shortest):
         }, []
     paths, ok, per_plan, comp = out
     lengths, clear, smooth = path_measures(world, paths, ok)
-    ratio = np.array([]) if shortest is None else lengths[ok] / np.maximum(shortest[ok], 1e-9)
+    if shortest is None:
+        ratio = np.array([])
+    else:  # over positive, finite exact lengths only
+        ref = shortest[ok]
+        good = np.isfinite(ref) & (ref > 0)
+        ratio = lengths[ok][good] / ref[good]
     nan = float("nan")
     row = {
         "planner": planner,
