@@ -20,7 +20,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 
-from potnav.worlds.checks import integer, interval
+from potnav.worlds.checks import ParameterError, integer, interval
 from potnav.worlds.generate import random_world
 from potnav.worlds.maps import GridMap, Scenario, write_map, write_scen
 from potnav.worlds.polymaps import write_poly
@@ -56,7 +56,7 @@ def maze_map(side: int, corridor: int = 1, seed: int = 0, *, name: str | None = 
     pitch = corridor + 1
     k = (side - 1) // pitch
     if k < 2 or k * pitch + 1 != side:
-        raise ValueError(
+        raise ParameterError(
             f"maze_map.side must be k * (corridor + 1) + 1 with k >= 2, got side={side}, "
             f"corridor={corridor}"
         )
@@ -205,11 +205,11 @@ def make_scenarios(grid: GridMap, n: int, seed: int = 0, *, map_name: str | None
     rng = np.random.default_rng(seed)
     labels, count = grid.components()
     if count == 0:
-        raise ValueError(f"make_scenarios: map {grid.name!r} has no passable cell")
+        raise ParameterError(f"make_scenarios: map {grid.name!r} has no passable cell")
     largest = 1 + int(np.argmax(np.bincount(labels.ravel())[1:]))
     ys, xs = np.nonzero(labels == largest)
     if len(xs) < 2:
-        raise ValueError(f"make_scenarios: map {grid.name!r} has fewer than 2 connected cells")
+        raise ParameterError(f"make_scenarios: map {grid.name!r} has fewer than 2 connected cells")
     out = []
     for _ in range(n):
         a, b = rng.choice(len(xs), 2, replace=False)

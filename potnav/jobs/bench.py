@@ -183,7 +183,6 @@ def bench(
             "compile": np.zeros(n),
             "exact": exact,
             "octile": octile,
-            "paths": [None] * n,
         }
         for p in planners
     }
@@ -223,8 +222,6 @@ def bench(
             rec["length"][idx], rec["clearance"][idx] = meas[0], meas[1]
             rec["seconds"][idx] = per_plan
             rec["compile"][idx[0]] = comp
-            for k, i in enumerate(idx):
-                rec["paths"][i] = paths[k]
             done += 1
             if progress is not None:
                 progress(done, steps)

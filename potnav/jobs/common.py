@@ -158,10 +158,9 @@ def kind_args(kind, kappa, grid_resolution, params, spec):
     return dict(kind=kind, params=params, spec=spec, kappa=kappa, grid_resolution=grid_resolution)
 
 
-def shortest_lengths(world, pts, goal=None, graph=None) -> np.ndarray:
+def shortest_lengths(world, pts) -> np.ndarray:
     """The exact any-angle shortest path lengths (:func:`worlds.shortest_path`: feasible,
-    and at most a few parts in 10^4 above the exact) from ``pts`` to ``goal`` (default the
-    world's), inf where none joins them; ``graph`` is the world's
-    :class:`worlds.VisibilityGraph` when one is built already."""
-    graph = graph if graph is not None else worlds.VisibilityGraph(world)
-    return np.array([graph.shortest_path(p, goal).length for p in np.asarray(pts, float)])
+    and at most a few parts in 10^4 above the exact) from ``pts`` to the world's goal, inf
+    where none joins them (one visibility graph for all of them)."""
+    graph = worlds.VisibilityGraph(world)
+    return np.array([graph.shortest_path(p).length for p in np.asarray(pts, float)])
