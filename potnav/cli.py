@@ -1238,6 +1238,77 @@ def cmd_evaluate(args):
     return s
 
 
+def _explore_parser(sub):
+    s = sub.add_parser(
+        "explore",
+        parents=[_common()],
+        help="the field in the browser: drag the world, watch the descents",
+        description="Serves a page on 127.0.0.1 (only) where the world can be edited by "
+        "dragging (start, goal, obstacles, vertices; add and remove boxes and circles) and "
+        "every change redraws the field (heat map, -grad U arrows, influence bands), the "
+        "labelled descents from the start and from clicked starts, the minima atlas, a "
+        "second kind side by side, and the timed path executed on the Pymunk robot. The "
+        "options set the page's first settings; --out-dir is where Save writes world "
+        "files. Runs until Ctrl-C.",
+        epilog="examples:\n  potnav explore\n  potnav explore cluttered --field wavefront"
+        "\n  potnav explore my_world.json --port 5006 --no-browser",
+        formatter_class=_RAW,
+    )
+    _world_arg(s)
+    _field_args(s)
+    _descent_args(s)
+    s.add_argument(
+        "--port",
+        type=_integer("--port", 0, 65535),
+        default=0,
+        help="the port on 127.0.0.1 (default 0: a free one)",
+    )
+    s.add_argument(
+        "--no-browser", action="store_true", help="only print the address (open no browser)"
+    )
+    s.set_defaults(run=cmd_explore)
+
+
+def cmd_explore(args):
+    """The browser explorer (see :mod:`potnav.explore`); returns when interrupted."""
+    from potnav.explore import server, session
+
+    source = "u_trap" if args.world is None and args.world_file is None else _world(args)
+    world = pipeline.load_world(source)
+    kind = args.field or (args.repulsive if args.repulsive in ("khatib", "gnron") else "khatib")
+    settings = session.Settings(
+        kind=kind,
+        zeta=args.zeta,
+        eta=args.eta,
+        rho0=args.rho0,
+        d_star=args.d_star,
+        attractive=args.attractive,
+        kappa=args.kappa or fields.NavigationParams().kappa,
+        grid_resolution=args.grid_resolution or fields.DEFAULT_RESOLUTION,
+        method=args.method,
+        step_size=args.step_size,
+        max_steps=args.max_steps,
+        escapes=args.escapes,
+        safeguard=args.safeguard,
+        seed=args.seed,
+    )
+    potnav_cache.enable_cache()
+    said = []
+    say = (lambda text: None) if args.quiet or args.json else print
+    try:
+        server.serve(
+            world,
+            args.out_dir,
+            port=args.port,
+            browser=not args.no_browser,
+            settings=settings,
+            say=lambda text: (said.append(text), say(text)),
+        )
+    except KeyboardInterrupt:
+        pass
+    return {"world": world.name, "served": said}
+
+
 def _demo_parser(sub):
     s = sub.add_parser(
         "demo",
@@ -1468,6 +1539,7 @@ _PARSERS = (
     _train_parser,
     _evaluate_parser,
     _arm_parser,
+    _explore_parser,
     _demo_parser,
 )
 

@@ -20,6 +20,7 @@ __all__ = [
     "COLORS",
     "OUTCOME_COLORS",
     "CRITICAL_MARKERS",
+    "BASIN_PALETTE",
 ]
 
 #: One colour per thing, the same in every figure.
@@ -150,6 +151,17 @@ OUTCOME_COLORS = {
     "MAX_STEPS": "#7f7f7f",
     "DIVERGED": "#8c564b",
 }
+#: The basins' colours, one per critical point (grey, "#bbbbbb", is no basin).
+BASIN_PALETTE = (
+    "#a6cee3",
+    "#fb9a99",
+    "#fdbf6f",
+    "#cab2d6",
+    "#b2df8a",
+    "#ffff99",
+    "#1f78b4",
+    "#e31a1c",
+)
 #: Critical points of the minima atlas.
 CRITICAL_MARKERS = {
     "goal": ("*", COLORS["goal"]),
@@ -197,16 +209,7 @@ def draw_basins(ax, atlas, *, alpha: float = 0.45):
     x, y = atlas.grid
     # Starts inside obstacles are masked (transparent); -1 (no basin) is grey.
     labels = np.ma.masked_where(~atlas.free, atlas.labels.astype(float))
-    palette = [
-        "#a6cee3",
-        "#fb9a99",
-        "#fdbf6f",
-        "#cab2d6",
-        "#b2df8a",
-        "#ffff99",
-        "#1f78b4",
-        "#e31a1c",
-    ]
+    palette = BASIN_PALETTE
     n = max(len(atlas.points), 1)
     cmap = ListedColormap(
         ["#bbbbbb"] + [palette[i % len(palette)] for i in range(n)]

@@ -1,0 +1,1020 @@
+"""The page of ``potnav explore``: a Bokeh document over :mod:`potnav.explore.session`.
+
+The world is drawn with Bokeh's edit tools, which move points and vertices in the browser
+and send the result when a drag ends: ``PointDrawTool`` (the start, the goal, circles),
+``PolyDrawTool`` (drag a polygon; double-click to draw a new one), ``PolyEditTool``
+(double-click a polygon, then drag its vertices) and ``BoxEditTool`` (shift-drag to draw a
+box). Every change of the drawing or of a control asks for a redraw: at once when the page
+is idle, else debounced (the changes made while one redraw is computed, within
+:data:`DEBOUNCE_MS` of each other, make one request). Requests are computed one at a time on
+a worker thread, and an answer is drawn only if no newer request was made meanwhile
+(:class:`session.Latest`). The page
+names its models (``pn-message``, ``pn-info``, ...) so that tests and scripts can read it.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import functools
+import time
+from typing import Any
+
+import numpy as np
+
+from potnav import fields, worlds
+from potnav import navigation as nav
+from potnav.explore import session
+from potnav.plots import BASIN_PALETTE, COLORS, CRITICAL_MARKERS, OUTCOME_COLORS
+
+__all__ = ["Page", "make_document", "DEBOUNCE_MS", "WORKER"]
+
+#: How long the page waits after a change before it asks for a redraw, ms.
+DEBOUNCE_MS = 60
+#: The one thread that computes, for every page: JAX already uses both cores.
+WORKER = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="explore")
+#: The most points of a drawn descent path (longer ones are thinned, ends kept).
+PATH_POINTS = 400
+#: Bokeh markers of the critical points (the colours are the figures').
+MARKERS = {
+    "goal": "star",
+    "local_minimum": "x",
+    "saddle": "cross",
+    "maximum": "triangle",
+    "stall": "square",
+}
+HELP = (
+    "<b>Drag</b> the start (blue) or goal (green) with the point tool (also moves circles). "
+    "<b>Polygon tool</b>: drag an obstacle; double-click empty space to draw a new one. "
+    "<b>Vertex tool</b>: double-click an obstacle, then drag its vertices. <b>Box tool</b>: "
+    "shift-drag to draw a box. Select an obstacle and press Backspace (or Remove) to delete "
+    "it. <b>Click</b> free space to drop a start and see its descent."
+)
+
+
+def _rgba(hex_colour: str, alpha: float) -> int:
+    h = hex_colour.lstrip("#")
+    r, g, b = (int(h[i : i + 2], 16) for i in (0, 2, 4))
+    return (int(alpha * 255) << 24) | (b << 16) | (g << 8) | r
+
+
+def _thin(path: np.ndarray) -> np.ndarray:
+    if len(path) <= PATH_POINTS:
+        return path
+    idx = np.unique(np.linspace(0, len(path) - 1, PATH_POINTS).round().astype(int))
+    return path[idx]
+
+
+class _Panel:
+    """One figure of a field: its heat map, arrows, bands, descents and atlas (the world's
+    obstacles come from the page's shared sources)."""
+
+    def __init__(self, page, title, x_range=None, y_range=None):
+        from bokeh.models import (
+            ColumnDataSource,
+            LinearColorMapper,
+        )
+        from bokeh.palettes import Viridis256
+        from bokeh.plotting import figure
+
+        self._field_key: tuple = ()
+        kw = dict(x_range=x_range, y_range=y_range) if x_range is not None else {}
+        self.fig = figure(
+            title=title,
+            match_aspect=True,
+            tools="pan,wheel_zoom,reset,save",
+            width=620,
+            height=620,
+            **kw,
+        )
+        self.fig.grid.visible = False
+        self.mapper = LinearColorMapper(palette=Viridis256, low=0, high=1, nan_color=(0, 0, 0, 0))
+        self.heat = ColumnDataSource(dict(image=[], x=[], y=[], dw=[], dh=[]))
+        self.fig.image(
+            "image",
+            x="x",
+            y="y",
+            dw="dw",
+            dh="dh",
+            source=self.heat,
+            color_mapper=self.mapper,
+            level="image",
+        )
+        self.basins = ColumnDataSource(dict(image=[], x=[], y=[], dw=[], dh=[]))
+        self.fig.image_rgba(
+            "image", x="x", y="y", dw="dw", dh="dh", source=self.basins, level="image"
+        )
+        self.bands = ColumnDataSource(dict(xs=[], ys=[]))
+        self.fig.multi_line(
+            "xs",
+            "ys",
+            source=self.bands,
+            line_color=COLORS["influence"],
+            line_dash="dashed",
+            line_width=1.5,
+        )
+        # -grad U: a shaft and a triangle at its tip (glyphs: Bokeh's Arrow annotations
+        # drew 400 arrows in 130 ms, these in a few).
+        self.arrows = ColumnDataSource(dict(x0=[], y0=[], x1=[], y1=[], angle=[]))
+        self.fig.segment(
+            "x0", "y0", "x1", "y1", source=self.arrows, line_color="white", line_alpha=0.7
+        )
+        self.fig.scatter(
+            "x1",
+            "y1",
+            source=self.arrows,
+            marker="triangle",
+            size=5,
+            angle="angle",
+            color="white",
+            alpha=0.8,
+        )
+        # The world: the page's sources, drawn in every panel.
+        self.fig.patches(
+            "xs",
+            "ys",
+            source=page.polygons,
+            fill_color=COLORS["obstacle"],
+            line_color="black",
+            fill_alpha=0.9,
+        )
+        self.fig.circle(
+            "x",
+            "y",
+            radius="r",
+            source=page.circles,
+            fill_color=COLORS["obstacle"],
+            line_color="black",
+            fill_alpha=0.9,
+        )
+        self.paths = ColumnDataSource(dict(xs=[], ys=[], color=[], width=[], alpha=[]))
+        self.fig.multi_line(
+            "xs",
+            "ys",
+            source=self.paths,
+            line_color="color",
+            line_width="width",
+            line_alpha="alpha",
+        )
+        self.labels = ColumnDataSource(dict(x=[], y=[], text=[], color=[]))
+        self.fig.scatter("x", "y", source=self.labels, color="color", size=7)
+        self.fig.text(
+            "x",
+            "y",
+            text="text",
+            source=self.labels,
+            text_color="color",
+            text_font_size="11px",
+            x_offset=6,
+            y_offset=-4,
+            background_fill_color="white",
+            background_fill_alpha=0.75,
+        )
+        self.critical = ColumnDataSource(dict(x=[], y=[], marker=[], color=[]))
+        self.fig.scatter(
+            "x",
+            "y",
+            marker="marker",
+            color="color",
+            line_color="black",
+            size=16,
+            line_width=2,
+            source=self.critical,
+        )
+
+    def show(self, view: session.FieldView, n_start_probes: int) -> None:
+        key = (view.heat.tobytes(), view.arrows.tobytes(), view.cap) + tuple(
+            b[0].tobytes() + b[1].tobytes() for b in view.bands
+        )
+        if key != self._field_key:  # (a start dragged: the field is the same, not re-sent)
+            self._field_key = key
+            self._show_field(view)
+        self._show_descents(view, n_start_probes)
+
+    def _show_field(self, view: session.FieldView) -> None:
+        x, y = view.x, view.y
+        dx, dy = x[1] - x[0], y[1] - y[0]
+        self.mapper.high = max(view.cap, 1e-9)
+        self.heat.data = dict(
+            image=[view.heat.astype(np.float32)],
+            x=[x[0] - dx / 2],
+            y=[y[0] - dy / 2],
+            dw=[x[-1] - x[0] + dx],
+            dh=[y[-1] - y[0] + dy],
+        )
+        a = view.arrows
+        angle = np.arctan2(a[:, 3] - a[:, 1], a[:, 2] - a[:, 0]) - np.pi / 2
+        self.arrows.data = dict(x0=a[:, 0], y0=a[:, 1], x1=a[:, 2], y1=a[:, 3], angle=angle)
+        self.bands.data = dict(
+            xs=[list(b[0]) for b in view.bands], ys=[list(b[1]) for b in view.bands]
+        )
+
+    def _show_descents(self, view: session.FieldView, n_start_probes: int) -> None:
+        xs, ys, colour, width, alpha = [], [], [], [], []
+        lx, ly, text, lc = [], [], [], []
+        for i, d in enumerate(view.descents):
+            p = _thin(d.path)
+            xs.append(p[:, 0].tolist())
+            ys.append(p[:, 1].tolist())
+            colour.append(OUTCOME_COLORS[d.status])
+            labelled = i <= n_start_probes
+            width.append(2.5 if i == 0 else 2.0 if labelled else 1.0)
+            alpha.append(1.0 if labelled else 0.6)
+            if labelled:
+                lx.append(float(d.path[-1, 0]))
+                ly.append(float(d.path[-1, 1]))
+                text.append(d.label)
+                lc.append(OUTCOME_COLORS[d.status])
+        self.paths.data = dict(xs=xs, ys=ys, color=colour, width=width, alpha=alpha)
+        self.labels.data = dict(x=lx, y=ly, text=text, color=lc)
+        at = view.atlas
+        if at is None:
+            self.basins.data = dict(image=[], x=[], y=[], dw=[], dh=[])
+            self.critical.data = dict(x=[], y=[], marker=[], color=[])
+            return
+        colours = np.array(
+            [_rgba("#bbbbbb", 0.45)]
+            + [_rgba(BASIN_PALETTE[i % len(BASIN_PALETTE)], 0.45) for i in range(len(at.points))],
+            np.uint32,
+        )
+        free = np.isfinite(at.labels)
+        img = np.zeros(at.labels.shape, np.uint32)
+        img[free] = colours[at.labels[free].astype(int) + 1]
+        ax, ay = at.x, at.y
+        hx, hy = (ax[1] - ax[0]) / 2, (ay[1] - ay[0]) / 2
+        self.basins.data = dict(
+            image=[img],
+            x=[ax[0] - hx],
+            y=[ay[0] - hy],
+            dw=[ax[-1] - ax[0] + 2 * hx],
+            dh=[ay[-1] - ay[0] + 2 * hy],
+        )
+        self.critical.data = dict(
+            x=[p[1] for p in at.points],
+            y=[p[2] for p in at.points],
+            marker=[MARKERS[p[0]] for p in at.points],
+            color=[CRITICAL_MARKERS[p[0]][1] for p in at.points],
+        )
+
+
+class Page:
+    """One browser page: the sources the tools edit, the controls, the panels."""
+
+    def __init__(self, doc, world: worlds.World, out_dir, settings=session.Settings()):
+        self.doc = doc
+        self.out_dir = out_dir
+        self.explorer = session.Explorer(world, settings)
+        self.latest = session.Latest()
+        self._quiet = False
+        self._timer = None
+        self._in_flight = False
+        self._load_armed = False
+        self.saved = world
+        self._build(settings)
+        self._draw_world(world)
+        self.request(now=True)
+
+    # -- building -------------------------------------------------------------------------
+    def _build(self, st: session.Settings) -> None:
+        from bokeh.events import DocumentReady, Tap
+        from bokeh.layouts import column, row
+        from bokeh.models import (
+            BoxEditTool,
+            ColumnDataSource,
+            CustomJS,
+            PointDrawTool,
+            PolyDrawTool,
+            PolyEditTool,
+        )
+        from bokeh.models.widgets import (
+            Button,
+            Checkbox,
+            Div,
+            Select,
+            Slider,
+            Spinner,
+            TextInput,
+        )
+        from bokeh.plotting import figure
+
+        self.points = ColumnDataSource(dict(x=[], y=[], role=[], color=[]), name="pn-points")
+        self.polygons = ColumnDataSource(dict(xs=[], ys=[], id=[]), name="pn-polygons")
+        self.circles = ColumnDataSource(dict(x=[], y=[], r=[], id=[]), name="pn-circles")
+        self.boxes = ColumnDataSource(dict(x=[], y=[], width=[], height=[]))
+        self.probe_marks = ColumnDataSource(dict(x=[], y=[]))
+
+        self.main = _Panel(self, "the field")
+        fig = self.main.fig
+        fig.name = "pn-main"
+        self.wall = ColumnDataSource(dict(xs=[], ys=[]))
+        fig.multi_line("xs", "ys", source=self.wall, line_color=COLORS["wall"], line_width=3)
+        poly_r = fig.patches("xs", "ys", source=self.polygons, fill_alpha=0.0, line_alpha=0.0)
+        vertex_r = fig.scatter([], [], size=9, color="white", line_color="black")
+        circle_r = fig.circle(
+            "x", "y", radius="r", source=self.circles, fill_alpha=0.0, line_alpha=0.0
+        )
+        box_r = fig.rect(
+            "x",
+            "y",
+            "width",
+            "height",
+            source=self.boxes,
+            fill_color=COLORS["obstacle"],
+            fill_alpha=0.5,
+        )
+        point_r = fig.scatter(
+            "x", "y", source=self.points, color="color", size=16, line_color="black", line_width=1.5
+        )
+        fig.scatter(
+            "x",
+            "y",
+            source=self.probe_marks,
+            marker="circle_x",
+            size=10,
+            color="black",
+            fill_color="white",
+        )
+        self.trace = ColumnDataSource(dict(x=[], y=[]))
+        fig.line(
+            "x", "y", source=self.trace, line_color="#1f77b4", line_width=2, line_dash="dotted"
+        )
+        self.robot = ColumnDataSource(dict(x=[], y=[], r=[]))
+        fig.circle(
+            "x",
+            "y",
+            radius="r",
+            source=self.robot,
+            fill_color="#1f77b4",
+            line_color="white",
+            line_width=2,
+        )
+        draw_points = PointDrawTool(
+            renderers=[point_r, circle_r],
+            add=False,
+            description="Drag the start, the goal, circles",
+        )
+        draw_polys = PolyDrawTool(
+            renderers=[poly_r],
+            drag=True,
+            empty_value="",
+            description="Drag a polygon (double-click: draw a new one)",
+        )
+        edit_polys = PolyEditTool(
+            renderers=[poly_r],
+            vertex_renderer=vertex_r,
+            description="Edit a polygon's vertices (double-click it)",
+        )
+        draw_boxes = BoxEditTool(renderers=[box_r], description="Shift-drag: draw a box")
+        fig.add_tools(draw_points, draw_polys, edit_polys, draw_boxes)
+        fig.toolbar.active_drag = draw_points
+        fig.on_event(Tap, self._tapped)
+
+        x_range, y_range = fig.x_range, fig.y_range
+        self.second = _Panel(self, "side by side", x_range, y_range)
+        self.second.fig.name = "pn-second"
+        self.second.fig.visible = False
+
+        # -- controls
+        self.message = Div(
+            text="",
+            name="pn-message",
+            width=320,
+            styles={"color": "#b00020", "font-weight": "bold"},
+        )
+        self.status = Div(
+            text="starting: the first redraw compiles (seconds)", name="pn-status", width=320
+        )
+        self.info = Div(text="", name="pn-info", width=320)
+        self.dirty = Div(text="", name="pn-dirty", width=320, styles={"color": "#8a6d00"})
+        self.world_select = Select(
+            title="world",
+            value=self.explorer.world.name if self.explorer.world.name in worlds.names() else "",
+            options=list[Any]([""] + worlds.names()),
+            name="pn-world",
+        )
+        self.world_file = TextInput(
+            title="or a world file", placeholder="path/to/world.json", name="pn-world-file"
+        )
+        load = Button(label="Load", name="pn-load")
+        load.on_click(self._load)
+        add_box = Button(label="Add box", name="pn-add-box")
+        add_box.on_click(functools.partial(self._add, "box"))
+        add_circle = Button(label="Add circle", name="pn-add-circle")
+        add_circle.on_click(functools.partial(self._add, "circle"))
+        remove = Button(label="Remove selected", name="pn-remove")
+        remove.on_click(self._remove)
+        revert = Button(label="Revert to last valid", name="pn-revert")
+        revert.on_click(self._revert)
+        clear = Button(label="Clear clicked starts", name="pn-clear")
+        clear.on_click(self._clear_probes)
+        self.save_name = TextInput(
+            title="save as (name)", value=f"{self.explorer.world.name}_edited", name="pn-save-name"
+        )
+        save = Button(label="Save world file", button_type="success", name="pn-save")
+        save.on_click(self._save)
+        self.clicks = Checkbox(label="a click drops a start", active=True, name="pn-clicks")
+
+        kinds = list(fields.KINDS)
+        self.w: dict = {}
+        w = self.w
+        w["kind"] = Select(title="field", value=st.kind, options=kinds, name="pn-kind")
+        w["compare"] = Select(
+            title="side by side with",
+            value=st.compare,
+            options=list[Any]([("", "nothing")] + [(k, k) for k in kinds]),
+            name="pn-compare",
+        )
+        w["zeta"] = Slider(
+            title="ζ (attraction)", start=0.1, end=5, step=0.1, value=st.zeta, name="pn-zeta"
+        )
+        w["eta"] = Slider(
+            title="η (repulsion)", start=0.1, end=10, step=0.1, value=st.eta, name="pn-eta"
+        )
+        w["rho0"] = Slider(
+            title="ρ0 (influence, m)", start=0.1, end=3, step=0.05, value=st.rho0, name="pn-rho0"
+        )
+        w["d_star"] = Slider(
+            title="d* (quadratic to conic, m)",
+            start=0.1,
+            end=10,
+            step=0.1,
+            value=st.d_star,
+            name="pn-d_star",
+        )
+        w["attractive"] = Select(
+            title="attraction",
+            value=st.attractive,
+            options=list(fields.ATTRACTIVE_FORMS),
+            name="pn-attractive",
+        )
+        w["walls"] = Checkbox(label="walls repel", active=st.walls, name="pn-walls")
+        w["kappa"] = Slider(
+            title="κ (navigation function)",
+            start=1,
+            end=20,
+            step=0.5,
+            value=st.kappa,
+            name="pn-kappa",
+        )
+        w["grid_resolution"] = Spinner(
+            title="grid spacing, m (harmonic, wavefront)",
+            low=0.0001,
+            step=0.01,
+            value=st.grid_resolution,
+            name="pn-grid_resolution",
+        )
+        w["method"] = Select(
+            title="descent", value=st.method, options=list(nav.METHODS), name="pn-method"
+        )
+        w["step_size"] = Slider(
+            title="step size",
+            start=0.001,
+            end=0.3,
+            step=0.001,
+            value=st.step_size,
+            name="pn-step_size",
+        )
+        w["max_steps"] = Spinner(
+            title="most steps",
+            low=1,
+            high=100000,
+            step=500,
+            value=st.max_steps,
+            name="pn-max_steps",
+        )
+        w["escapes"] = Spinner(
+            title="random-walk escapes", low=0, high=20, step=1, value=st.escapes, name="pn-escapes"
+        )
+        w["safeguard"] = Checkbox(
+            label="safeguard (cap steps by the clearance)", active=st.safeguard, name="pn-safeguard"
+        )
+        w["many"] = Spinner(
+            title="many starts (random)",
+            low=0,
+            high=session.MAX_MANY,
+            step=16,
+            value=st.many,
+            name="pn-many",
+        )
+        w["atlas"] = Checkbox(
+            label="minima atlas (critical points, basins)", active=st.atlas, name="pn-atlas"
+        )
+        w["atlas_resolution"] = Spinner(
+            title="atlas starts per side",
+            low=5,
+            high=61,
+            step=2,
+            value=st.atlas_resolution,
+            name="pn-atlas_resolution",
+        )
+        w["seed"] = Spinner(title="seed", low=0, step=1, value=st.seed, name="pn-seed")
+        for name, widget in w.items():
+            prop = "active" if isinstance(widget, Checkbox) else "value"
+            widget.on_change(prop, self._changed)
+        for source in (self.points, self.polygons, self.circles):
+            source.on_change("data", self._changed)
+        self.boxes.on_change("data", self._boxes_drawn)
+
+        # -- timing and execution
+        self.profile = Select(
+            title="timing profile", value="topp", options=list(nav.PROFILES), name="pn-profile"
+        )
+        run = Button(label="Time and execute the start's path", name="pn-run")
+        run.on_click(self._run)
+        self.timing = ColumnDataSource(dict(t=[], vx=[], vy=[], ax=[], ay=[]))
+        self.v_fig = figure(
+            title="velocity (m/s) against t (s)",
+            width=620,
+            height=180,
+            tools="pan,wheel_zoom,reset",
+            name="pn-velocity",
+        )
+        self.v_fig.line("t", "vx", source=self.timing, legend_label="vx", color="#1f77b4")
+        self.v_fig.line("t", "vy", source=self.timing, legend_label="vy", color="#ff7f0e")
+        self.a_fig = figure(
+            title="acceleration (m/s²) against t (s)",
+            width=620,
+            height=180,
+            tools="pan,wheel_zoom,reset",
+            x_range=self.v_fig.x_range,
+            name="pn-acceleration",
+        )
+        self.a_fig.line("t", "ax", source=self.timing, legend_label="ax", color="#1f77b4")
+        self.a_fig.line("t", "ay", source=self.timing, legend_label="ay", color="#ff7f0e")
+        self.t_marks = ColumnDataSource(dict(t=[0.0]))
+        for f in (self.v_fig, self.a_fig):
+            f.legend.location = "top_right"
+            f.ray("t", 0, length=0, angle=np.pi / 2, source=self.t_marks, color="black")
+            f.ray("t", 0, length=0, angle=-np.pi / 2, source=self.t_marks, color="black")
+        self.playback = ColumnDataSource(dict(t=[], x=[], y=[]), name="pn-playback")
+        self.clock = Slider(
+            title="execution playback, t (s)",
+            start=0,
+            end=1,
+            step=0.05,
+            value=0,
+            name="pn-clock",
+            width=460,
+        )
+        self.clock.js_on_change(
+            "value",
+            CustomJS(
+                args=dict(play=self.playback, robot=self.robot, marks=self.t_marks),
+                code="""
+            const t = play.data.t, n = t.length;
+            if (!n) return;
+            let i = Math.min(n - 1, Math.max(0, Math.round(cb_obj.value * 20)));
+            robot.data = {x: [play.data.x[i]], y: [play.data.y[i]], r: [robot.data.r[0]]};
+            marks.data = {t: [cb_obj.value]};
+        """,
+            ),
+        )
+        play = Button(label="▶ play", name="pn-play", width=100)
+        play.js_on_click(
+            CustomJS(
+                args=dict(clock=self.clock),
+                code="""
+            if (window._pn_play) { clearInterval(window._pn_play); window._pn_play = null; return; }
+            if (clock.value >= clock.end) clock.value = 0;
+            window._pn_play = setInterval(() => {
+                const v = Math.min(clock.end, clock.value + 0.05);
+                clock.value = v;
+                if (v >= clock.end) { clearInterval(window._pn_play); window._pn_play = null; }
+            }, 50);
+        """,
+            )
+        )
+        self.run_info = Div(text="", name="pn-run-info", width=620)
+
+        # -- a reload loses an unsaved edit: the browser asks first
+        doc_ready = CustomJS(
+            args=dict(flag=self.dirty),
+            code="""
+            window.addEventListener('beforeunload', (e) => {
+                if (flag.text) { e.preventDefault(); e.returnValue = ''; }
+            });
+        """,
+        )
+        self.doc.js_on_event(DocumentReady, doc_ready)
+
+        world_box = column(
+            Div(text="<h3>potnav explore</h3>"),
+            self.message,
+            self.status,
+            self.info,
+            self.dirty,
+            self.world_select,
+            self.world_file,
+            load,
+            row(add_box, add_circle),
+            row(remove, revert),
+            clear,
+            self.clicks,
+            self.save_name,
+            save,
+            width=340,
+        )
+        field_box = column(
+            *(
+                w[k]
+                for k in (
+                    "kind",
+                    "compare",
+                    "zeta",
+                    "eta",
+                    "rho0",
+                    "d_star",
+                    "attractive",
+                    "walls",
+                    "kappa",
+                    "grid_resolution",
+                )
+            ),
+            width=260,
+        )
+        descent_box = column(
+            *(
+                w[k]
+                for k in (
+                    "method",
+                    "step_size",
+                    "max_steps",
+                    "escapes",
+                    "safeguard",
+                    "many",
+                    "atlas",
+                    "atlas_resolution",
+                    "seed",
+                )
+            ),
+            self.profile,
+            run,
+            width=260,
+        )
+        timing_box = column(self.run_info, row(play, self.clock), self.v_fig, self.a_fig)
+        self.root = column(
+            row(world_box, field_box, descent_box),
+            Div(text=HELP, width=1240),
+            row(self.main.fig, self.second.fig),
+            timing_box,
+        )
+        self.doc.add_root(self.root)
+        self.doc.title = "potnav explore"
+
+    # -- the world in the sources ---------------------------------------------------------
+    def _draw_world(self, world: worlds.World) -> None:
+        e = session.edit_of(world)
+        self._quiet = True
+        try:
+            self.points.data = dict(
+                x=[e.start[0], e.goal[0]],
+                y=[e.start[1], e.goal[1]],
+                role=["start", "goal"],
+                color=[COLORS["start"], COLORS["goal"]],
+            )
+            self.polygons.data = dict(
+                xs=[list(p[1]) for p in e.polygons],
+                ys=[list(p[2]) for p in e.polygons],
+                id=[p[0] for p in e.polygons],
+            )
+            self.circles.data = dict(
+                x=[c[1] for c in e.circles],
+                y=[c[2] for c in e.circles],
+                r=[c[3] for c in e.circles],
+                id=[c[0] for c in e.circles],
+            )
+            xmin, ymin, xmax, ymax = world.bounds
+            if world.workspace is not None:
+                (cx, cy), r0 = world.workspace.center, world.workspace.radius
+                a = np.linspace(0, 2 * np.pi, 181)
+                self.wall.data = dict(
+                    xs=[list(cx + r0 * np.cos(a))], ys=[list(cy + r0 * np.sin(a))]
+                )
+            else:
+                self.wall.data = dict(
+                    xs=[[xmin, xmax, xmax, xmin, xmin]], ys=[[ymin, ymin, ymax, ymax, ymin]]
+                )
+            fig = self.main.fig
+            pad = 0.02 * max(xmax - xmin, ymax - ymin)
+            fig.x_range.start, fig.x_range.end = xmin - pad, xmax + pad
+            fig.y_range.start, fig.y_range.end = ymin - pad, ymax + pad
+            self.trace.data = dict(x=[], y=[])
+            self.robot.data = dict(x=[], y=[], r=[])
+            self.timing.data = dict(t=[], vx=[], vy=[], ax=[], ay=[])
+            self.playback.data = dict(t=[], x=[], y=[])
+            self.run_info.text = ""
+            self.probe_marks.data = dict(x=[], y=[])
+        finally:
+            self._quiet = False
+
+    def edit(self) -> session.Edit:
+        """The drawing as the tools hold it now."""
+        pts = self.points.data
+        role = list(pts["role"])
+        if sorted(role) != ["goal", "start"]:
+            raise worlds.WorldError(
+                f"{self.explorer.base.name}: the start and the goal are both needed "
+                "(one was deleted; press Revert)"
+            )
+        s, g = role.index("start"), role.index("goal")
+        p, c = self.polygons.data, self.circles.data
+        return session.Edit(
+            start=(pts["x"][s], pts["y"][s]),
+            goal=(pts["x"][g], pts["y"][g]),
+            polygons=tuple(zip(p["id"], p["xs"], p["ys"])),
+            circles=tuple(zip(c["id"], c["x"], c["y"], c["r"])),
+        )
+
+    def settings(self) -> dict:
+        from bokeh.models.widgets import Checkbox
+
+        return {k: (v.active if isinstance(v, Checkbox) else v.value) for k, v in self.w.items()}
+
+    # -- events ---------------------------------------------------------------------------
+    def _changed(self, attr, old, new) -> None:
+        if not self._quiet:
+            self.request()
+
+    def _boxes_drawn(self, attr, old, new) -> None:
+        """A box drawn with the box tool becomes a polygon obstacle."""
+        if self._quiet or not len(self.boxes.data["x"]):
+            return
+        b = self.boxes.data
+        p = {k: list(v) for k, v in self.polygons.data.items()}
+        for x, y, w, h in zip(b["x"], b["y"], b["width"], b["height"]):
+            w, h = abs(w), abs(h)
+            if w > 0 and h > 0:
+                p["xs"].append([x - w / 2, x + w / 2, x + w / 2, x - w / 2])
+                p["ys"].append([y - h / 2, y - h / 2, y + h / 2, y + h / 2])
+                p["id"].append("")
+        self._quiet = True
+        try:
+            self.boxes.data = dict(x=[], y=[], width=[], height=[])
+        finally:
+            self._quiet = False
+        self.polygons.data = p  # asks for a redraw
+
+    def _tapped(self, event) -> None:
+        if not self.clicks.active:
+            return
+        try:
+            self.explorer.drop((event.x, event.y))
+        except (worlds.WorldError, worlds.ParameterError) as e:
+            self.message.text = str(e)
+            return
+        self.probe_marks.data = dict(
+            x=[p[0] for p in self.explorer.probes], y=[p[1] for p in self.explorer.probes]
+        )
+        self.request()
+
+    def _clear_probes(self) -> None:
+        self.explorer.clear_probes()
+        self.probe_marks.data = dict(x=[], y=[])
+        self.request()
+
+    def _add(self, what: str) -> None:
+        """A box or a circle in the middle of the view, a tenth of the world across."""
+        fig = self.main.fig
+        cx = (fig.x_range.start + fig.x_range.end) / 2
+        cy = (fig.y_range.start + fig.y_range.end) / 2
+        xmin, ymin, xmax, ymax = self.explorer.world.bounds
+        h = 0.05 * min(xmax - xmin, ymax - ymin)
+        if what == "box":
+            p = {k: list(v) for k, v in self.polygons.data.items()}
+            p["xs"].append([cx - h, cx + h, cx + h, cx - h])
+            p["ys"].append([cy - h, cy - h, cy + h, cy + h])
+            p["id"].append("")
+            self.polygons.data = p
+        else:
+            c = {k: list(v) for k, v in self.circles.data.items()}
+            c["x"].append(cx)
+            c["y"].append(cy)
+            c["r"].append(h)
+            c["id"].append("")
+            self.circles.data = c
+
+    def _remove(self) -> None:
+        changed = False
+        for source in (self.polygons, self.circles):
+            gone = set(source.selected.indices)
+            if gone:
+                data = {
+                    k: [v for i, v in enumerate(col) if i not in gone]
+                    for k, col in source.data.items()
+                }
+                source.selected.indices = []
+                source.data = data
+                changed = True
+        if not changed:
+            self.message.text = "select an obstacle first (tap it with the polygon or point tool)"
+
+    def _revert(self) -> None:
+        self._draw_world(self.explorer.world)
+        self.message.text = ""
+        self.request()
+
+    def _load(self) -> None:
+        source = self.world_file.value.strip() or self.world_select.value
+        if self.dirty.text and not self._load_armed:
+            self._load_armed = True
+            self.message.text = (
+                "unsaved edits: save them first, or press Load again to discard them"
+            )
+            return
+        self._load_armed = False
+        try:
+            world = session.load_source(source)
+        except (worlds.WorldError, worlds.ParameterError) as e:
+            self.message.text = f"not loaded: {e}"
+            return
+        self.explorer.load(world)
+        self.saved = world
+        self._draw_world(world)
+        self.save_name.value = f"{world.name}_edited"
+        self.dirty.text = ""
+        self.message.text = ""
+        self.request(now=True)
+
+    def _save(self) -> None:
+        try:
+            current = session.edited_world(self.explorer.base, self.edit())
+            note = ""
+        except worlds.WorldError as e:
+            current, note = (
+                self.explorer.world,
+                f" (the drawing is not valid: {e}; saved the last valid world)",
+            )
+        try:
+            path = session.save_world(current, self.save_name.value, self.out_dir)
+        except (OSError, worlds.WorldError, worlds.ParameterError) as e:
+            self.message.text = f"not saved: {e}"
+            return
+        self.saved = current
+        self.dirty.text = ""
+        self.message.text = note.strip()
+        self.status.text = f"saved {path}"
+
+    def _run(self) -> None:
+        views = self.explorer.views
+        if not views:
+            self.message.text = "wait for the first redraw"
+            return
+        world, settings, view = self.explorer.world, self.explorer.settings, views[0]
+        profile = self.profile.value
+        self.status.text = "timing and executing ..."
+        doc = self.doc
+
+        def work():
+            try:
+                out = session.timed_run(world, view, settings, profile)
+            except (worlds.WorldError, worlds.ParameterError) as e:
+                out = e
+            doc.add_next_tick_callback(functools.partial(self._show_run, out, world))
+
+        WORKER.submit(work)
+
+    def _show_run(self, out, world) -> None:
+        if isinstance(out, Exception):
+            self.message.text = str(out)
+            self.status.text = "ready"
+            return
+        s = out.summary
+        self.timing.data = dict(
+            t=out.t, vx=out.v[:, 0], vy=out.v[:, 1], ax=out.a[:, 0], ay=out.a[:, 1]
+        )
+        self.playback.data = dict(t=out.trace_t, x=out.trace[:, 0], y=out.trace[:, 1])
+        self.trace.data = dict(x=out.trace[:, 0], y=out.trace[:, 1])
+        r = max(world.robot_radius, 0.01 * (world.bounds[2] - world.bounds[0]))
+        self.robot.data = dict(x=[out.trace[0, 0]], y=[out.trace[0, 1]], r=[r])
+        self.clock.end = float(out.trace_t[-1]) if len(out.trace_t) > 1 else 1.0
+        self.clock.value = 0.0
+        self.run_info.text = (
+            f"<b>{s['profile']}</b>: {s['duration']:.2f} s, peak |v| {s['peak_velocity']:.3f} "
+            f"m/s, peak |a| {s['peak_acceleration']:.3f} m/s² "
+            f"({'within' if s['within'] else 'NOT within'} the limits); Pymunk: "
+            f"{'reached the goal' if s['reached_goal'] else 'did NOT reach the goal'}, "
+            f"{s['contacts']} contact(s), tracking error ≤ {1000 * s['max_error']:.1f} mm"
+        )
+        self.status.text = "ready"
+
+    # -- redraws --------------------------------------------------------------------------
+    def request(self, now: bool = False) -> None:
+        """Asks for a redraw: at once when none is being computed, else after
+        :data:`DEBOUNCE_MS` of quiet (changes that arrive meanwhile make one request)."""
+        if self._timer is not None:
+            try:
+                self.doc.remove_timeout_callback(self._timer)
+            except ValueError:
+                pass
+            self._timer = None
+        self.dirty.text = (
+            ("unsaved edits: a reload starts again from the loaded world; Save keeps them")
+            if self._edited()
+            else ""
+        )
+        if now or not self._in_flight:
+            self._submit()
+        else:
+            self._timer = self.doc.add_timeout_callback(self._submit, DEBOUNCE_MS)
+
+    def _edited(self) -> bool:
+        """Whether the drawing differs from the world last loaded or saved."""
+        try:
+            return session.edited_world(self.explorer.base, self.edit()) != self.saved
+        except worlds.WorldError:
+            return True
+
+    def _submit(self) -> None:
+        self._timer = None
+        self._in_flight = True
+        ticket = self.latest.next()
+        try:
+            edit = self.edit()
+        except worlds.WorldError as e:
+            self.message.text = f"not applied: {e}"
+            edit = None
+        settings = self.settings()
+        self.status.text = f"computing (request {ticket}) ..."
+        doc = self.doc
+
+        def work():
+            if not self.latest.is_current(ticket):
+                return  # a newer request is queued: skip this one
+            t0 = time.perf_counter()
+            try:
+                views, message = self.explorer.update(edit, settings)
+            except Exception as e:  # noqa: BLE001 - shown on the page, the server goes on
+                views, message = None, f"internal error: {type(e).__name__}: {e}"
+            seconds = time.perf_counter() - t0
+            doc.add_next_tick_callback(
+                functools.partial(self._apply, ticket, views, message, seconds)
+            )
+
+        WORKER.submit(work)
+
+    def _apply(self, ticket, views, message, seconds) -> None:
+        if not self.latest.is_current(ticket):
+            return  # stale: a newer answer is on its way
+        self._in_flight = False
+        self.doc.hold("combine")  # one message to the browser, one repaint
+        try:
+            self._draw(ticket, views, message, seconds)
+        finally:
+            self.doc.unhold()
+
+    def _draw(self, ticket, views, message, seconds) -> None:
+        self.message.text = message
+        if views is None:
+            self.status.text = "error"
+            return
+        n = views[0].n_probes
+        self.main.show(views[0], n)
+        self.main.fig.title.text = f"{views[0].kind}: {views[0].descents[0].label}"
+        if len(views) > 1:
+            self.second.show(views[1], n)
+            self.second.fig.title.text = f"{views[1].kind}: {views[1].descents[0].label}"
+            self.second.fig.visible = True
+        else:
+            self.second.fig.visible = False
+        self.probe_marks.data = dict(
+            x=[p[0] for p in self.explorer.probes], y=[p[1] for p in self.explorer.probes]
+        )
+        if not message:  # ids for the obstacles drawn on the page
+            self._name_new(self.explorer.world)
+        self.info.text = "<br>".join(_describe(v) for v in views)
+        self.status.text = f"ready (request {ticket}, {1000 * seconds:.0f} ms)"
+
+    def _name_new(self, world: worlds.World) -> None:
+        ids = [o.id for o in world.obstacles]
+        npoly = len(self.polygons.data["id"])
+        self._quiet = True
+        try:
+            if "" in list(self.polygons.data["id"]):
+                self.polygons.data = dict(self.polygons.data, id=ids[:npoly])
+            if "" in list(self.circles.data["id"]):
+                self.circles.data = dict(self.circles.data, id=ids[npoly:])
+        finally:
+            self._quiet = False
+
+
+def _describe(v: session.FieldView) -> str:
+    d = v.descents[0]
+    text = (
+        f"<b>{v.kind}</b>: from ({d.start[0]:.2f}, {d.start[1]:.2f}) "
+        f"<span class='pn-label'>{d.label}</span> at ({d.path[-1, 0]:.2f}, {d.path[-1, 1]:.2f}), "
+        f"{d.n_steps} steps, {d.length:.2f} m"
+    )
+    reached, total = v.reach
+    text += f"; reach {reached}/{total} ({100 * reached / max(total, 1):.0f}%)"
+    if v.atlas is not None:
+        minima = sum(p[0] == "local_minimum" for p in v.atlas.points)
+        text += f"; goal basin {100 * v.atlas.goal_share:.1f}%, {minima} local minima"
+    return text
+
+
+def make_document(world: worlds.World, out_dir, settings=session.Settings()):
+    """A Bokeh application function: builds one :class:`Page` per browser page."""
+
+    def build(doc):
+        Page(doc, world, out_dir, settings)
+
+    return build

@@ -1,0 +1,217 @@
+"""potnav explore in a real browser: Debian's headless Chromium driven by Selenium.
+
+Skipped, with the reason, where no ``chromium`` and ``chromedriver`` exist; CI installs
+them (``.ci/run``) and sets ``POTNAV_BROWSER_TESTS=require``, which turns the skip into a
+failure. Screenshots are saved in each test's temporary folder.
+"""
+
+import asyncio
+import os
+import shutil
+import threading
+import time
+
+import pytest
+
+from potnav import fields, worlds
+from potnav import navigation as nav
+
+BROWSER, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+#: How long a redraw may take before a test gives up: the first one compiles.
+WAIT = 240.0
+
+if not (BROWSER and DRIVER):
+    reason = "no chromium and chromedriver here (apt-get install chromium chromium-driver)"
+    if os.environ.get("POTNAV_BROWSER_TESTS") == "require":
+        raise RuntimeError(f"the browser tests are required (POTNAV_BROWSER_TESTS): {reason}")
+    pytest.skip(reason, allow_module_level=True)
+
+U_TRAP = worlds.load("u_trap")
+
+
+@pytest.fixture(scope="module")
+def address(tmp_path_factory):
+    from potnav.explore import server
+
+    out = tmp_path_factory.mktemp("explore_out")
+    ready, box = threading.Event(), {}
+
+    def run():
+        asyncio.set_event_loop(asyncio.new_event_loop())
+        box["server"] = server.make_server(U_TRAP, out)
+        ready.set()
+        box["server"].io_loop.start()
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    assert ready.wait(60)
+    s = box["server"]
+    yield f"http://{server.HOST}:{s.port}/", out
+    s.io_loop.add_callback(s.io_loop.stop)
+    thread.join(10)
+
+
+@pytest.fixture()
+def page(address, tmp_path):
+    from selenium import webdriver
+    from selenium.webdriver.chrome.options import Options
+    from selenium.webdriver.chrome.service import Service
+
+    o = Options()
+    o.binary_location = BROWSER
+    for a in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-dev-shm-usage",
+        "--window-size=1300,1500",
+    ):
+        o.add_argument(a)
+    driver = webdriver.Chrome(service=Service(DRIVER), options=o)
+    driver.get(address[0])
+    p = _Page(driver, tmp_path)
+    p.wait_ready()
+    yield p
+    driver.quit()
+
+
+class _Page:
+    """The page as a test reads and drives it: models by name, pointer actions at data
+    coordinates."""
+
+    def __init__(self, driver, folder):
+        self.d, self.folder = driver, folder
+
+    def text(self, name):
+        return self.d.execute_script(
+            "const m = Bokeh.documents[0].get_model_by_name(arguments[0]);"
+            "return m ? m.text : null;",
+            name,
+        )
+
+    def wait_ready(self, after=None):
+        """Waits for a status 'ready ...' other than ``after``; returns it."""
+        end = time.monotonic() + WAIT
+        while time.monotonic() < end:
+            try:
+                st = self.text("pn-status")
+            except Exception:  # noqa: BLE001 - BokehJS not loaded yet
+                st = None
+            if st and st.startswith("ready") and st != after:
+                return st
+            time.sleep(0.2)
+        raise AssertionError(f"no redraw within {WAIT} s (status {st!r})")
+
+    def label(self):
+        return self.text("pn-info").split("pn-label'>")[1].split("<")[0]
+
+    def pixel(self, x, y):
+        return self.d.execute_script(
+            """const fig = Bokeh.documents[0].get_model_by_name('pn-main');
+            const v = Bokeh.index.get_one(fig);
+            const r = v.canvas_view.el.getBoundingClientRect();
+            return [r.left + v.frame.x_scale.compute(arguments[0]),
+                    r.top + v.frame.y_scale.compute(arguments[1])];""",
+            x,
+            y,
+        )
+
+    def drag(self, a, b, steps=12):
+        from selenium.webdriver.common.actions.action_builder import ActionBuilder
+
+        (ax, ay), (bx, by) = self.pixel(*a), self.pixel(*b)
+        act = ActionBuilder(self.d)
+        act.pointer_action.move_to_location(int(ax), int(ay)).pointer_down()
+        for k in range(1, steps + 1):
+            act.pointer_action.move_to_location(
+                int(ax + (bx - ax) * k / steps), int(ay + (by - ay) * k / steps)
+            )
+        act.pointer_action.pointer_up()
+        act.perform()
+
+    def click_model(self, name):
+        from selenium.webdriver.common.actions.action_builder import ActionBuilder
+
+        x, y = self.d.execute_script(
+            """const m = Bokeh.documents[0].get_model_by_name(arguments[0]);
+            const r = Bokeh.index.get_one(m).el.getBoundingClientRect();
+            return [r.left + r.width / 2, r.top + r.height / 2];""",
+            name,
+        )
+        self.d.execute_script("window.scrollTo(0, 0)")
+        act = ActionBuilder(self.d)
+        act.pointer_action.move_to_location(int(x), int(y)).click()
+        act.perform()
+
+    def set_value(self, name, value):
+        self.d.execute_script(
+            "Bokeh.documents[0].get_model_by_name(arguments[0]).value = arguments[1];",
+            name,
+            value,
+        )
+
+    def shot(self, name):
+        path = self.folder / f"{name}.png"
+        self.d.save_screenshot(str(path))
+        assert path.stat().st_size > 10_000
+        return path
+
+
+def _predicted(start):
+    return nav.descend(fields.Field(U_TRAP.replace(start=start)), start).outcome.name
+
+
+def test_the_page_loads_and_labels_the_start_s_descent(page):
+    assert page.d.title == "potnav explore"
+    assert page.label() == _predicted(U_TRAP.start) == "LOCAL_MINIMUM"
+    assert page.text("pn-message") == ""
+    page.shot("loaded")
+
+
+def test_dragging_the_start_changes_the_label_as_the_library_predicts(page):
+    status = page.text("pn-status")
+    target = (5.0, 8.5)
+    page.drag(U_TRAP.start, target)
+    page.wait_ready(status)
+    xs = page.d.execute_script(
+        "const d = Bokeh.documents[0].get_model_by_name('pn-points').data; return [d.x, d.y];"
+    )
+    start = (xs[0][0], xs[1][0])
+    assert abs(start[0] - target[0]) < 0.1 and abs(start[1] - target[1]) < 0.1
+    assert page.label() == _predicted(start) == "REACHED"
+    assert page.text("pn-dirty").startswith("unsaved edits")
+    page.shot("dragged")
+
+
+def test_a_slider_change_redraws(page):
+    status = page.text("pn-status")
+    page.set_value("pn-rho0", 0.4)
+    after = page.wait_ready(status)
+    assert after.startswith("ready (request 2")
+    assert "reach 0/1" in page.text("pn-info") and page.label() == "LOCAL_MINIMUM"
+    page.shot("slider")
+
+
+def test_a_bad_edit_shows_its_message_and_keeps_the_world(page):
+    status = page.text("pn-status")
+    page.drag(U_TRAP.start, (5.7, 5.0))  # into the cup's back wall
+    page.wait_ready(status)
+    assert "is inside the obstacle" in page.text("pn-message")
+    assert page.label() == "LOCAL_MINIMUM" and "from (1.50, 5.00)" in page.text("pn-info")
+    page.shot("bad_edit")
+
+
+def test_saving_writes_a_valid_world_file(page, address):
+    status = page.text("pn-status")
+    page.drag(U_TRAP.start, (5.0, 8.5))
+    status = page.wait_ready(status)
+    page.set_value("pn-save-name", "from_the_browser")
+    page.click_model("pn-save")
+    end = time.monotonic() + 30
+    while time.monotonic() < end and not page.text("pn-status").startswith("saved"):
+        time.sleep(0.2)
+    path = address[1] / "from_the_browser.json"
+    saved = worlds.load(path)
+    assert saved.name == "from_the_browser" and saved.obstacles == U_TRAP.obstacles
+    assert abs(saved.start[0] - 5.0) < 0.1 and page.text("pn-dirty") == ""
+    page.shot("saved")
