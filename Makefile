@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-all test-lowest lint typecheck bench agent figures clean
+.PHONY: demo test test-all test-lowest lint typecheck bench agent figures docs clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -43,6 +43,12 @@ bench: $(STAMP)
 	$(PY) benchmarks/planners.py
 	$(PY) benchmarks/latency.py
 	$(PY) -m benchmarks.timing
+	$(PY) benchmarks/explore.py
+
+# The documentation site (MkDocs Material, the API from the docstrings, the tutorial
+# notebook) into site/; strict: a broken link or reference fails the build.
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --site-dir site
 
 # The README's agent on u_trap: PPO on the JAX twin (about 4 minutes here), judged in Pymunk.
 agent: $(STAMP)
@@ -50,4 +56,4 @@ agent: $(STAMP)
 	$(VENV)/bin/potnav evaluate figures/agent/policy.npz --episodes 200 --out-dir figures/agent
 
 clean:
-	rm -rf $(VENV) .venv-lowest .pytest_cache .hypothesis .mypy_cache .ruff_cache build *.egg-info
+	rm -rf $(VENV) .venv-lowest .pytest_cache .hypothesis .mypy_cache .ruff_cache build site *.egg-info

@@ -215,3 +215,60 @@ def test_saving_writes_a_valid_world_file(page, address):
     assert saved.name == "from_the_browser" and saved.obstacles == U_TRAP.obstacles
     assert abs(saved.start[0] - 5.0) < 0.1 and page.text("pn-dirty") == ""
     page.shot("saved")
+
+
+def test_side_by_side_the_atlas_and_many_starts(page):
+    status = page.text("pn-status")
+    page.set_value("pn-compare", "wavefront")
+    status = page.wait_ready(status)
+    page.set_value("pn-many", 32)
+    status = page.wait_ready(status)
+    page.d.execute_script("Bokeh.documents[0].get_model_by_name('pn-atlas').active = true;")
+    page.wait_ready(status)
+    info = page.text("pn-info").split("<br>")
+    assert len(info) == 2 and info[0].startswith("<b>khatib</b>")
+    assert info[1].startswith("<b>wavefront</b>") and "goal basin 100.0%, 0 local minima" in info[1]
+    assert "1 local minimum" in info[0] and "reach " in info[0]
+    visible = page.d.execute_script(
+        "return Bokeh.documents[0].get_model_by_name('pn-second').visible"
+    )
+    assert visible
+    page.shot("side_by_side")
+
+
+def test_a_reached_path_is_timed_and_played_back(page):
+    status = page.text("pn-status")
+    page.drag(U_TRAP.start, (5.0, 8.5))
+    page.wait_ready(status)
+    page.click_model("pn-run")
+    end = time.monotonic() + WAIT
+    while time.monotonic() < end and not page.text("pn-run-info"):
+        time.sleep(0.2)
+    run = page.text("pn-run-info")
+    assert "reached the goal" in run and "0 contact(s)" in run and "(within the limits)" in run
+    n = page.d.execute_script(
+        "return Bokeh.documents[0].get_model_by_name('pn-playback').data.t.length"
+    )
+    assert n > 20
+    page.set_value("pn-clock", 3.0)  # the robot is drawn where the execution was at 3 s
+    page.shot("timed")
+
+
+def test_a_reload_with_unsaved_edits_asks_first(page):
+    # WebDriver's own reload answers the browser's "leave the page?" prompt by itself, so
+    # the page's handler is asked directly: it holds the page (preventDefault) only while
+    # there are unsaved edits.
+    ask = """const e = new Event('beforeunload', {cancelable: true});
+             window.dispatchEvent(e); return e.defaultPrevented;"""
+    assert page.d.execute_script(ask) is False
+    status = page.text("pn-status")
+    page.drag(U_TRAP.start, (5.0, 8.5))
+    page.wait_ready(status)
+    assert page.text("pn-dirty").startswith("unsaved edits")
+    assert page.d.execute_script(ask) is True
+    page.set_value("pn-save-name", "kept")
+    page.click_model("pn-save")
+    end = time.monotonic() + 30
+    while time.monotonic() < end and page.text("pn-dirty"):
+        time.sleep(0.2)
+    assert page.d.execute_script(ask) is False

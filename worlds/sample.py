@@ -99,7 +99,7 @@ def sample_free(
 
     Raises:
       ParameterError: when fewer than ``n`` free points turn up (the world is too full, or
-      the disk too small).
+        the disk too small).
     """
     n = integer("sample_free", "n", n, 0)
     margin = positive("sample_free", "margin", margin, zero=True)

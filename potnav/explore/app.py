@@ -146,6 +146,7 @@ class _Panel:
             line_color="black",
             fill_alpha=0.9,
         )
+        self.fig.multi_line("xs", "ys", source=page.wall, line_color=COLORS["wall"], line_width=3)
         self.paths = ColumnDataSource(dict(xs=[], ys=[], color=[], width=[], alpha=[]))
         self.fig.multi_line(
             "xs",
@@ -241,13 +242,10 @@ class _Panel:
         img[free] = colours[at.labels[free].astype(int) + 1]
         ax, ay = at.x, at.y
         hx, hy = (ax[1] - ax[0]) / 2, (ay[1] - ay[0]) / 2
-        self.basins.data = dict(
-            image=[img],
-            x=[ax[0] - hx],
-            y=[ay[0] - hy],
-            dw=[ax[-1] - ax[0] + 2 * hx],
-            dh=[ay[-1] - ay[0] + 2 * hy],
-        )
+        # Each start's cell, the outer ones cut at the heat map's edges (the bounds).
+        x0, x1 = max(ax[0] - hx, view.x[0]), min(ax[-1] + hx, view.x[-1])
+        y0, y1 = max(ay[0] - hy, view.y[0]), min(ay[-1] + hy, view.y[-1])
+        self.basins.data = dict(image=[img], x=[x0], y=[y0], dw=[x1 - x0], dh=[y1 - y0])
         self.critical.data = dict(
             x=[p[1] for p in at.points],
             y=[p[2] for p in at.points],
@@ -301,12 +299,11 @@ class Page:
         self.circles = ColumnDataSource(dict(x=[], y=[], r=[], id=[]), name="pn-circles")
         self.boxes = ColumnDataSource(dict(x=[], y=[], width=[], height=[]))
         self.probe_marks = ColumnDataSource(dict(x=[], y=[]))
+        self.wall = ColumnDataSource(dict(xs=[], ys=[]))
 
         self.main = _Panel(self, "the field")
         fig = self.main.fig
         fig.name = "pn-main"
-        self.wall = ColumnDataSource(dict(xs=[], ys=[]))
-        fig.multi_line("xs", "ys", source=self.wall, line_color=COLORS["wall"], line_width=3)
         poly_r = fig.patches("xs", "ys", source=self.polygons, fill_alpha=0.0, line_alpha=0.0)
         vertex_r = fig.scatter([], [], size=9, color="white", line_color="black")
         circle_r = fig.circle(
@@ -371,6 +368,19 @@ class Page:
         x_range, y_range = fig.x_range, fig.y_range
         self.second = _Panel(self, "side by side", x_range, y_range)
         self.second.fig.name = "pn-second"
+        for source, marker, size in (
+            (self.points, "circle", 16),
+            (self.probe_marks, "circle_x", 10),
+        ):
+            self.second.fig.scatter(
+                "x",
+                "y",
+                source=source,
+                marker=marker,
+                size=size,
+                line_color="black",
+                **({"color": "color"} if source is self.points else {"fill_color": "white"}),
+            )
         self.second.fig.visible = False
 
         # -- controls
@@ -1007,7 +1017,10 @@ def _describe(v: session.FieldView) -> str:
     text += f"; reach {reached}/{total} ({100 * reached / max(total, 1):.0f}%)"
     if v.atlas is not None:
         minima = sum(p[0] == "local_minimum" for p in v.atlas.points)
-        text += f"; goal basin {100 * v.atlas.goal_share:.1f}%, {minima} local minima"
+        text += (
+            f"; goal basin {100 * v.atlas.goal_share:.1f}%, {minima} local "
+            f"minim{'um' if minima == 1 else 'a'}"
+        )
     return text
 
 
