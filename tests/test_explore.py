@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 import shapely
+import shapely.affinity
 
 from potnav import cli, fields, worlds
 from potnav import navigation as nav
@@ -19,7 +20,7 @@ U_TRAP = worlds.load("u_trap")
 FREE_START = (5.0, 8.5)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture()
 def explorer():
     ex = session.Explorer(U_TRAP)
     ex.update()
@@ -95,8 +96,10 @@ def test_the_view_is_the_library_s_answer(explorer):
     cos = -np.sum(u * g, 1) / np.linalg.norm(g, axis=1)
     assert len(a) > 100 and np.all(cos > 1 - 1e-5)
     # The band is the obstacle grown by rho0 plus the robot radius (shapely's offset).
-    ((bx, by),) = view.bands
+    (wx, wy), (bx, by) = view.bands
     reach = 1.0 + U_TRAP.robot_radius
+    # The walls' band: the bounds shrunk by the same reach.
+    assert sorted(set(np.round(wx, 9))) == sorted(set(np.round(wy, 9))) == [reach, 10 - reach]
     dist = shapely.distance(U_TRAP.obstacles[0].shape, shapely.points(bx, by))
     np.testing.assert_allclose(dist, reach, rtol=1e-6)
 
@@ -147,14 +150,14 @@ def test_the_atlas_and_the_goal_s_basin(explorer):
 def test_timing_and_execution_of_a_reached_path():
     ex = session.Explorer(U_TRAP.replace(start=FREE_START))
     views, _ = ex.update()
-    run = session.timed_run(ex.world, views[0], ex.settings, "trapezoidal")
+    run = session.timed_run(ex.world, views[0], "trapezoidal")
     s = run.summary
     assert s["reached_goal"] and s["contacts"] == 0 and s["within"]
     assert s["peak_velocity"] <= 0.5 * (1 + 1e-6) and s["duration"] > 0
     assert run.t[-1] == pytest.approx(s["duration"]) and run.trace.shape == (len(run.trace_t), 2)
     np.testing.assert_allclose(run.trace[0], FREE_START, atol=1e-6)
     with pytest.raises(worlds.ParameterError, match="ended LOCAL_MINIMUM: only a reached path"):
-        session.timed_run(U_TRAP, session.field_view(U_TRAP, session.Settings()), ex.settings)
+        session.timed_run(U_TRAP, session.field_view(U_TRAP, session.Settings()))
 
 
 def test_saving_writes_a_world_file_every_command_loads(tmp_path, capsys):
@@ -166,15 +169,92 @@ def test_saving_writes_a_world_file_every_command_loads(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["status"] == "REACHED"
     with pytest.raises(worlds.ParameterError, match="give the world a name"):
         session.save_world(moved, " ", tmp_path)
+    with pytest.raises(session.FileExists, match="my_trap.json exists"):
+        session.save_world(U_TRAP, "my trap", tmp_path / "out")
+    assert worlds.load(path).start == FREE_START  # not replaced ...
+    session.save_world(U_TRAP, "my trap", tmp_path / "out", overwrite=True)
+    assert worlds.load(path).start == U_TRAP.start  # ... unless asked
 
 
-def test_the_cli_refuses_bad_options_in_one_line(capsys):
+def test_the_cli_refuses_bad_options_in_one_line(capsys, monkeypatch):
+    from potnav.explore import server
+
+    def serve(*a, **k):
+        raise AssertionError("the server was started")
+
+    monkeypatch.setattr(server, "serve", serve)
     assert cli.main(["explore", "u_trap", "--port", "70000"]) == 2
     assert cli.main(["explore", "nosuch", "--no-browser"]) == 2
-    assert cli.main(["explore", "u_trap", "--max-steps", "2000000", "--no-browser"]) == 2
+    assert cli.main(["explore", "u_trap", "--field", "wavefront", "--rho0", "2"]) == 2
+    assert cli.main(["explore", "u_trap", "--kappa", "3"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 3 and "--port must be an integer from 0 to 65535" in err[0]
-    assert "no such built-in world" in err[1] and "max_steps" in err[2]
+    assert len(err) == 4 and "--port must be an integer from 0 to 65535" in err[0]
+    assert "no such built-in world" in err[1]
+    assert "--rho0 is an option of the additive fields" in err[2]
+    assert "--kappa is an option of navigation, not of --field khatib" in err[3]
+
+
+def test_an_oscillation_is_labelled_with_its_period():
+    corridor = worlds.load("corridor").replace(start=(1.0, 5.3))
+    v = session.field_view(corridor, session.Settings(step_size=0.2))
+    r = nav.descend(fields.Field(corridor), corridor.start, nav.DescentParams(step_size=0.2))
+    d = v.descents[0]
+    assert d.status == r.outcome.name == "OSCILLATION" and d.period == int(r.oscillation_period)
+    assert d.label == f"OSCILLATION (period {d.period})" and d.period >= 2
+
+
+def test_the_start_s_escapes_are_those_of_descend_with_the_seed(explorer):
+    """With clicks and many starts in the batch, the start's descent is still the one
+    ``descend(field, start, key=jax.random.key(seed))`` (and ``potnav plan --seed``)
+    makes, escapes and all."""
+    import jax
+
+    explorer.drop(FREE_START)
+    settings = {"escapes": 8, "max_steps": 20000, "seed": 0, "many": 4}
+    views, message = explorer.update(settings=settings)
+    r = nav.descend(
+        fields.Field(U_TRAP),
+        U_TRAP.start,
+        config=nav.DescentConfig(escapes=8, max_steps=20000),
+        key=jax.random.key(0),
+    )
+    d = views[0].descents[0]
+    assert message == "" and d.status == r.outcome.name == "REACHED" and d.escapes > 0
+    assert d.escapes == int(r.n_escapes) and d.label.endswith(f"{d.escapes} escapes")
+    np.testing.assert_array_equal(d.path, np.asarray(r.path)[: int(r.n_steps) + 1])
+
+
+def test_an_answer_changes_nothing_until_it_is_committed(explorer):
+    edit = session.edit_of(U_TRAP)._replace(start=FREE_START)
+    a = explorer.answer(edit, {"rho0": 0.5})
+    assert explorer.world == U_TRAP and explorer.settings == session.Settings()
+    assert a.world.start == FREE_START and a.settings.rho0 == 0.5 and a.message == ""
+    explorer.commit(a)
+    assert explorer.world == a.world and explorer.views == a.views
+
+
+def test_a_refused_setting_does_not_hold_back_a_valid_edit(explorer):
+    edit = session.edit_of(U_TRAP)._replace(start=FREE_START)
+    views, message = explorer.update(edit, {"kind": "wavefront", "grid_resolution": 1e-4})
+    assert "more than" in message and explorer.world.start == FREE_START
+    assert explorer.settings == session.Settings() and views[0].descents[0].status == "REACHED"
+    # ... and a refused edit does not hold back a valid setting.
+    views, message = explorer.update(edit._replace(start=(5.7, 5.0)), {"rho0": 0.5})
+    assert "inside the obstacle" in message and explorer.settings.rho0 == 0.5
+    assert explorer.world.start == FREE_START
+
+
+def test_a_dragged_polygon_takes_its_holes_and_new_ids_are_new():
+    ring = shapely.Polygon([(2, 2), (6, 2), (6, 6), (2, 6)], [[(3, 3), (5, 3), (5, 5), (3, 5)]])
+    base = U_TRAP.replace(obstacles=(worlds.Obstacle("polygon1", ring),), start=(1.0, 1.0))
+    e = session.edit_of(base)
+    oid, xs, ys = e.polygons[0]
+    moved = session.edited_world(
+        base, e._replace(polygons=((oid, tuple(x + 1 for x in xs), ys), ("", (8, 9, 9), (8, 8, 9))))
+    )
+    assert moved.obstacles[0].shape.equals(shapely.affinity.translate(ring, 1.0))
+    assert [o.id for o in moved.obstacles] == ["polygon1", "polygon2"]
+    assert not moved.obstacles[1].shape.interiors
 
 
 # -- the page's handlers, on a document that no server runs -----------------------------
@@ -212,7 +292,7 @@ def test_the_page_draws_the_start_s_descent_and_redraws_on_a_change(page):
     assert len(page.main.heat.data["image"]) == 1 and len(page.main.arrows.data["x0"]) > 100
     page.points.data = dict(page.points.data, x=[FREE_START[0], 8.5], y=[FREE_START[1], 5.0])
     _pump(page.doc)
-    assert _label(page) == "REACHED" and page.dirty.text.startswith("unsaved edits")
+    assert _label(page) == "REACHED" and page.dirty.text.startswith("unsaved: the edited world")
     page.w["rho0"].value = 0.5
     _pump(page.doc)
     assert page.explorer.settings.rho0 == 0.5 and page.status.text.startswith("ready (request 3")
@@ -220,29 +300,53 @@ def test_the_page_draws_the_start_s_descent_and_redraws_on_a_change(page):
 
 def test_changes_are_debounced_and_stale_answers_dropped(page, monkeypatch):
     calls = []
-    update = page.explorer.update
+    answer = page.explorer.answer
     monkeypatch.setattr(
-        page.explorer, "update", lambda *a, **k: (calls.append(a[1]["rho0"]), update(*a, **k))[1]
+        page.explorer, "answer", lambda e, st, p: (calls.append(st["rho0"]), answer(e, st, p))[1]
     )
     for v in (0.6, 0.7, 0.8):  # the first at once; the two made meanwhile: one request
         page.w["rho0"].value = v
     _pump(page.doc)
-    assert calls == [0.6, 0.8] and page.explorer.settings.rho0 == 0.8
-    # Request a is computed, but before its answer is drawn request b is made: a's answer
-    # is dropped, b's drawn.
+    # (0.6 is computed unless the worker found it stale before it began: 0.7 never is)
+    assert calls in ([0.6, 0.8], [0.8]) and page.explorer.settings.rho0 == 0.8
+    # Request a is computed, but before its answer is drawn a change is made: a's answer
+    # is dropped, the change's drawn.
     drawn = []
     show = page.main.show
     monkeypatch.setattr(page.main, "show", lambda v, n: (drawn.append(v), show(v, n)))
-    page._submit()
-    a = page.latest._n
-    app.WORKER.submit(lambda: None).result()
-    page._quiet = True  # (a change that asks for nothing by itself)
+    page.w["rho0"].value = 0.9
+    a = page.latest.current()
+    app.WORKER.submit(lambda: None).result()  # a is computed; its answer waits
     page.w["eta"].value = 2.0
-    page._quiet = False
-    page._submit()
     _pump(page.doc)
     assert page.status.text.startswith(f"ready (request {a + 1},") and len(drawn) == 1
-    assert page.explorer.settings.eta == 2.0 and calls[-2:] == [0.8, 0.8]
+    assert page.explorer.settings.eta == 2.0 and page.explorer.settings.rho0 == 0.9
+
+
+def test_a_click_during_a_redraw_is_kept(page):
+    from types import SimpleNamespace
+
+    page.w["rho0"].value = 0.5  # a redraw is on its way ...
+    page._tapped(SimpleNamespace(x=FREE_START[0], y=FREE_START[1]))  # ... when a start is dropped
+    _pump(page.doc)
+    assert page.explorer.probes == (FREE_START,) and list(page.probe_marks.data["x"]) == [5.0]
+    assert page.info.text.count("pn-label") == 1 and "REACHED" in page.main.labels.data["text"]
+    page._tapped(SimpleNamespace(x=5.7, y=5.0))
+    assert "does not fit there" in page.message.text and len(page.explorer.probes) == 1
+
+
+def test_a_deleted_start_and_a_polygon_being_drawn(page):
+    page.points.data = dict(x=[8.5], y=[5.0], role=["goal"], color=["green"])
+    _pump(page.doc)
+    assert "the start and the goal are both needed" in page.message.text
+    page._revert()
+    _pump(page.doc)
+    p = {k: list(v) for k, v in page.polygons.data.items()}
+    page.polygons.data = dict(
+        xs=p["xs"] + [[1.0, 2.0]], ys=p["ys"] + [[8.0, 8.0]], id=p["id"] + [""]
+    )
+    _pump(page.doc)
+    assert page.message.text == "" and [o.id for o in page.explorer.world.obstacles] == ["u"]
 
 
 def test_a_bad_drag_shows_its_message_and_keeps_the_world(page):
@@ -271,6 +375,10 @@ def test_boxes_circles_removal_and_saving(page, tmp_path):
     page._save()
     saved = worlds.load(tmp_path / "saved" / "edited.json")
     assert saved == page.explorer.world.replace(name="edited") and page.dirty.text == ""
+    page._save()  # the file is there: a second press replaces it
+    assert "press Save again to overwrite" in page.message.text
+    page._save()
+    assert page.status.text.startswith("saved")
     # An unsaved edit is not discarded by one press of Load.
     page._add("box")
     _pump(page.doc)

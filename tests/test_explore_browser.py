@@ -179,8 +179,24 @@ def test_dragging_the_start_changes_the_label_as_the_library_predicts(page):
     start = (xs[0][0], xs[1][0])
     assert abs(start[0] - target[0]) < 0.1 and abs(start[1] - target[1]) < 0.1
     assert page.label() == _predicted(start) == "REACHED"
-    assert page.text("pn-dirty").startswith("unsaved edits")
+    assert page.text("pn-dirty").startswith("unsaved: the edited world")
     page.shot("dragged")
+
+
+def test_a_double_click_drops_a_start_labelled_as_the_library_predicts(page):
+    from selenium.webdriver.common.actions.action_builder import ActionBuilder
+
+    status = page.text("pn-status")
+    x, y = page.pixel(5.0, 8.5)
+    act = ActionBuilder(page.d)
+    act.pointer_action.move_to_location(int(x), int(y)).double_click()
+    act.perform()
+    page.wait_ready(status)
+    labels = page.d.execute_script(
+        "return Bokeh.documents[0].get_model_by_name('pn-labels').data.text"
+    )
+    assert labels == ["LOCAL_MINIMUM", _predicted((5.0, 8.5))] == ["LOCAL_MINIMUM", "REACHED"]
+    page.shot("clicked")
 
 
 def test_a_slider_change_redraws(page):
@@ -245,12 +261,19 @@ def test_a_reached_path_is_timed_and_played_back(page):
     while time.monotonic() < end and not page.text("pn-run-info"):
         time.sleep(0.2)
     run = page.text("pn-run-info")
-    assert "reached the goal" in run and "0 contact(s)" in run and "(within the limits)" in run
+    assert "reached the goal" in run and "0 contact(s)" in run and "(within 0.5 m/s, 0.5 m/s²)" in run
     n = page.d.execute_script(
         "return Bokeh.documents[0].get_model_by_name('pn-playback').data.t.length"
     )
     assert n > 20
     page.set_value("pn-clock", 3.0)  # the robot is drawn where the execution was at 3 s
+    robot, trace = page.d.execute_script(
+        """const d = Bokeh.documents[0];
+        const play = d.get_model_by_name('pn-playback').data;
+        const robot = d.get_model_by_name('pn-robot').data;
+        return [[robot.x[0], robot.y[0]], [play.x[60], play.y[60]]];"""
+    )
+    assert robot == trace  # frame 60 at 20 frames a second
     page.shot("timed")
 
 
@@ -264,7 +287,7 @@ def test_a_reload_with_unsaved_edits_asks_first(page):
     status = page.text("pn-status")
     page.drag(U_TRAP.start, (5.0, 8.5))
     page.wait_ready(status)
-    assert page.text("pn-dirty").startswith("unsaved edits")
+    assert page.text("pn-dirty").startswith("unsaved: the edited world")
     assert page.d.execute_script(ask) is True
     page.set_value("pn-save-name", "kept")
     page.click_model("pn-save")

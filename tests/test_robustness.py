@@ -838,6 +838,8 @@ CHEAP = {
         "50",
     ],
     "minima": ["open", "--resolution", "5"],
+    # (the server is not started: the test stands in for it, after the options are checked)
+    "explore": ["open", "--no-browser"],
     "demo": [],
     "worlds": [],
     "train": ["open", "--steps", "64", "--envs", "2", "--max-episode-steps", "5"],
@@ -874,7 +876,11 @@ def _with(base, option, value):
     return argv + [option, value]
 
 
-def test_every_numeric_option_at_every_odd_value_exits_0_or_2(tmp_path, capsys):
+def test_every_numeric_option_at_every_odd_value_exits_0_or_2(tmp_path, capsys, monkeypatch):
+    from potnav.explore import server
+
+    served = []
+    monkeypatch.setattr(server, "serve", lambda world, out_dir, **kw: served.append(kw))
     options = sorted(set(_numeric_options()))
     assert len(options) > 30
     seen = {0: 0, 2: 0}
@@ -893,3 +899,4 @@ def test_every_numeric_option_at_every_odd_value_exits_0_or_2(tmp_path, capsys):
             assert "Traceback" not in err and (code == 0 or err.count("\n") == 1), (argv, err)
             seen[code] += 1
     assert seen[0] >= 5 and seen[2] > 200, seen
+    assert served and all(kw["browser"] is False for kw in served)

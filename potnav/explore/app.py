@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import functools
+import threading
 import time
 from typing import Any
 
@@ -44,11 +45,27 @@ MARKERS = {
 }
 HELP = (
     "<b>Drag</b> the start (blue) or goal (green) with the point tool (also moves circles). "
-    "<b>Polygon tool</b>: drag an obstacle; double-click empty space to draw a new one. "
-    "<b>Vertex tool</b>: double-click an obstacle, then drag its vertices. <b>Box tool</b>: "
-    "shift-drag to draw a box. Select an obstacle and press Backspace (or Remove) to delete "
-    "it. <b>Click</b> free space to drop a start and see its descent."
+    "<b>Polygon tool</b>: drag an obstacle; press and hold in empty space to start a new "
+    "polygon, tap to add vertices, press and hold to finish. <b>Vertex tool</b>: press and "
+    "hold an obstacle, then drag its vertices. <b>Box tool</b>: shift-drag to draw a box. "
+    "Tap an obstacle and press Backspace (or Remove selected) to delete it. "
+    "<b>Double-click</b> free space to drop a start and see its descent."
 )
+
+
+def _slider(*, title, start, end, step, value, name):
+    """A slider whose range holds ``value`` (a value set on the command line may lie
+    beyond the range a hand usually wants)."""
+    from bokeh.models.widgets import Slider
+
+    return Slider(
+        title=title,
+        start=min(start, value),
+        end=max(end, value),
+        step=step,
+        value=value,
+        name=name,
+    )
 
 
 def _rgba(hex_colour: str, alpha: float) -> int:
@@ -238,14 +255,23 @@ class _Panel:
             np.uint32,
         )
         free = np.isfinite(at.labels)
-        img = np.zeros(at.labels.shape, np.uint32)
-        img[free] = colours[at.labels[free].astype(int) + 1]
+        cells = np.zeros(at.labels.shape, np.uint32)
+        cells[free] = colours[at.labels[free].astype(int) + 1]
+        # Each pixel of the heat map takes the colour of its nearest atlas start: the
+        # basins line up with their starts and stop at the bounds.
         ax, ay = at.x, at.y
-        hx, hy = (ax[1] - ax[0]) / 2, (ay[1] - ay[0]) / 2
-        # Each start's cell, the outer ones cut at the heat map's edges (the bounds).
-        x0, x1 = max(ax[0] - hx, view.x[0]), min(ax[-1] + hx, view.x[-1])
-        y0, y1 = max(ay[0] - hy, view.y[0]), min(ay[-1] + hy, view.y[-1])
-        self.basins.data = dict(image=[img], x=[x0], y=[y0], dw=[x1 - x0], dh=[y1 - y0])
+        ix = np.clip(np.rint((view.x - ax[0]) / (ax[1] - ax[0])), 0, len(ax) - 1).astype(int)
+        iy = np.clip(np.rint((view.y - ay[0]) / (ay[1] - ay[0])), 0, len(ay) - 1).astype(int)
+        img = cells[np.ix_(iy, ix)]
+        x, y = view.x, view.y
+        dx, dy = x[1] - x[0], y[1] - y[0]
+        self.basins.data = dict(
+            image=[img],
+            x=[x[0] - dx / 2],
+            y=[y[0] - dy / 2],
+            dw=[x[-1] - x[0] + dx],
+            dh=[y[-1] - y[0] + dy],
+        )
         self.critical.data = dict(
             x=[p[1] for p in at.points],
             y=[p[2] for p in at.points],
@@ -265,15 +291,17 @@ class Page:
         self._quiet = False
         self._timer = None
         self._in_flight = False
-        self._load_armed = False
+        self._load_armed = self._save_armed = False
+        self._drawing = threading.Lock()
         self.saved = world
         self._build(settings)
+        self.saved_settings = self.settings()
         self._draw_world(world)
         self.request(now=True)
 
     # -- building -------------------------------------------------------------------------
     def _build(self, st: session.Settings) -> None:
-        from bokeh.events import DocumentReady, Tap
+        from bokeh.events import DocumentReady, DoubleTap
         from bokeh.layouts import column, row
         from bokeh.models import (
             BoxEditTool,
@@ -304,6 +332,7 @@ class Page:
         self.main = _Panel(self, "the field")
         fig = self.main.fig
         fig.name = "pn-main"
+        self.main.labels.name = "pn-labels"
         poly_r = fig.patches("xs", "ys", source=self.polygons, fill_alpha=0.0, line_alpha=0.0)
         vertex_r = fig.scatter([], [], size=9, color="white", line_color="black")
         circle_r = fig.circle(
@@ -334,7 +363,7 @@ class Page:
         fig.line(
             "x", "y", source=self.trace, line_color="#1f77b4", line_width=2, line_dash="dotted"
         )
-        self.robot = ColumnDataSource(dict(x=[], y=[], r=[]))
+        self.robot = ColumnDataSource(dict(x=[], y=[], r=[]), name="pn-robot")
         fig.circle(
             "x",
             "y",
@@ -363,7 +392,7 @@ class Page:
         draw_boxes = BoxEditTool(renderers=[box_r], description="Shift-drag: draw a box")
         fig.add_tools(draw_points, draw_polys, edit_polys, draw_boxes)
         fig.toolbar.active_drag = draw_points
-        fig.on_event(Tap, self._tapped)
+        fig.on_event(DoubleTap, self._tapped)
 
         x_range, y_range = fig.x_range, fig.y_range
         self.second = _Panel(self, "side by side", x_range, y_range)
@@ -421,7 +450,7 @@ class Page:
         )
         save = Button(label="Save world file", button_type="success", name="pn-save")
         save.on_click(self._save)
-        self.clicks = Checkbox(label="a click drops a start", active=True, name="pn-clicks")
+        self.clicks = Checkbox(label="a double-click drops a start", active=True, name="pn-clicks")
 
         kinds = list(fields.KINDS)
         self.w: dict = {}
@@ -433,16 +462,16 @@ class Page:
             options=list[Any]([("", "nothing")] + [(k, k) for k in kinds]),
             name="pn-compare",
         )
-        w["zeta"] = Slider(
+        w["zeta"] = _slider(
             title="ζ (attraction)", start=0.1, end=5, step=0.1, value=st.zeta, name="pn-zeta"
         )
-        w["eta"] = Slider(
+        w["eta"] = _slider(
             title="η (repulsion)", start=0.1, end=10, step=0.1, value=st.eta, name="pn-eta"
         )
-        w["rho0"] = Slider(
+        w["rho0"] = _slider(
             title="ρ0 (influence, m)", start=0.1, end=3, step=0.05, value=st.rho0, name="pn-rho0"
         )
-        w["d_star"] = Slider(
+        w["d_star"] = _slider(
             title="d* (quadratic to conic, m)",
             start=0.1,
             end=10,
@@ -457,7 +486,7 @@ class Page:
             name="pn-attractive",
         )
         w["walls"] = Checkbox(label="walls repel", active=st.walls, name="pn-walls")
-        w["kappa"] = Slider(
+        w["kappa"] = _slider(
             title="κ (navigation function)",
             start=1,
             end=20,
@@ -475,7 +504,7 @@ class Page:
         w["method"] = Select(
             title="descent", value=st.method, options=list(nav.METHODS), name="pn-method"
         )
-        w["step_size"] = Slider(
+        w["step_size"] = _slider(
             title="step size",
             start=0.001,
             end=0.3,
@@ -486,7 +515,7 @@ class Page:
         w["max_steps"] = Spinner(
             title="most steps",
             low=1,
-            high=100000,
+            high=10**9,
             step=500,
             value=st.max_steps,
             name="pn-max_steps",
@@ -596,11 +625,20 @@ class Page:
         self.run_info = Div(text="", name="pn-run-info", width=620)
 
         # -- a reload loses an unsaved edit: the browser asks first
+        # The server's word (pn-dirty) comes after a round trip; until then the page's own
+        # flag, set by every edit and change in the browser, cleared by the server's answer.
+        self.saved_mark = Div(text="", visible=False, tags=[0], name="pn-saved-mark")
+        mark = CustomJS(code="window._pn_dirty = true;")
+        for source in (self.points, self.polygons, self.circles, self.boxes):
+            source.js_on_change("data", mark)
+        for widget in self.w.values():
+            widget.js_on_change("active" if isinstance(widget, Checkbox) else "value", mark)
+        self.saved_mark.js_on_change("tags", CustomJS(code="window._pn_dirty = false;"))
         doc_ready = CustomJS(
             args=dict(flag=self.dirty),
             code="""
             window.addEventListener('beforeunload', (e) => {
-                if (flag.text) { e.preventDefault(); e.returnValue = ''; }
+                if (flag.text || window._pn_dirty) { e.preventDefault(); e.returnValue = ''; }
             });
         """,
         )
@@ -612,6 +650,7 @@ class Page:
             self.status,
             self.info,
             self.dirty,
+            self.saved_mark,
             self.world_select,
             self.world_file,
             load,
@@ -717,7 +756,8 @@ class Page:
             self._quiet = False
 
     def edit(self) -> session.Edit:
-        """The drawing as the tools hold it now."""
+        """The drawing as the tools hold it now (a polygon being drawn, new and of fewer
+        than 3 vertices, is not part of it yet)."""
         pts = self.points.data
         role = list(pts["role"])
         if sorted(role) != ["goal", "start"]:
@@ -727,10 +767,13 @@ class Page:
             )
         s, g = role.index("start"), role.index("goal")
         p, c = self.polygons.data, self.circles.data
+        polygons = tuple(
+            (i, xs, ys) for i, xs, ys in zip(p["id"], p["xs"], p["ys"]) if i or len(xs) >= 3
+        )
         return session.Edit(
             start=(pts["x"][s], pts["y"][s]),
             goal=(pts["x"][g], pts["y"][g]),
-            polygons=tuple(zip(p["id"], p["xs"], p["ys"])),
+            polygons=polygons,
             circles=tuple(zip(c["id"], c["x"], c["y"], c["r"])),
         )
 
@@ -764,6 +807,8 @@ class Page:
         self.polygons.data = p  # asks for a redraw
 
     def _tapped(self, event) -> None:
+        """A double-click drops a start (single clicks belong to the edit tools: select,
+        add a vertex)."""
         if not self.clicks.active:
             return
         try:
@@ -771,15 +816,18 @@ class Page:
         except (worlds.WorldError, worlds.ParameterError) as e:
             self.message.text = str(e)
             return
+        self._mark_probes()
+        self.request(keep_run=True)
+
+    def _mark_probes(self) -> None:
         self.probe_marks.data = dict(
             x=[p[0] for p in self.explorer.probes], y=[p[1] for p in self.explorer.probes]
         )
-        self.request()
 
     def _clear_probes(self) -> None:
         self.explorer.clear_probes()
-        self.probe_marks.data = dict(x=[], y=[])
-        self.request()
+        self._mark_probes()
+        self.request(keep_run=True)
 
     def _add(self, what: str) -> None:
         """A box or a circle in the middle of the view, a tenth of the world across."""
@@ -824,10 +872,11 @@ class Page:
 
     def _load(self) -> None:
         source = self.world_file.value.strip() or self.world_select.value
-        if self.dirty.text and not self._load_armed:
+        if self._unsaved() and not self._load_armed:
             self._load_armed = True
             self.message.text = (
-                "unsaved edits: save them first, or press Load again to discard them"
+                f"unsaved edits: save them first, or press Load again to discard them and "
+                f"load {source}"
             )
             return
         self._load_armed = False
@@ -839,9 +888,14 @@ class Page:
         self.explorer.load(world)
         self.saved = world
         self._draw_world(world)
+        self._quiet = True
+        try:
+            self.world_file.value = ""  # (else the next Load would read the file again)
+            self.world_select.value = world.name if world.name in worlds.names() else ""
+        finally:
+            self._quiet = False
         self.save_name.value = f"{world.name}_edited"
-        self.dirty.text = ""
-        self.message.text = ""
+        self.message.text = f"loaded {source}"
         self.request(now=True)
 
     def _save(self) -> None:
@@ -849,17 +903,24 @@ class Page:
             current = session.edited_world(self.explorer.base, self.edit())
             note = ""
         except worlds.WorldError as e:
-            current, note = (
-                self.explorer.world,
-                f" (the drawing is not valid: {e}; saved the last valid world)",
-            )
+            current = self.explorer.world
+            note = f" (the drawing is not valid: {e}; saved the last valid world)"
         try:
-            path = session.save_world(current, self.save_name.value, self.out_dir)
+            path = session.save_world(
+                current, self.save_name.value, self.out_dir, overwrite=self._save_armed
+            )
+        except session.FileExists as e:
+            self._save_armed = True
+            self.message.text = f"{e}: press Save again to overwrite it"
+            return
         except (OSError, worlds.WorldError, worlds.ParameterError) as e:
+            self._save_armed = False
             self.message.text = f"not saved: {e}"
             return
+        self._save_armed = False
         self.saved = current
-        self.dirty.text = ""
+        self.saved_settings = self.settings()
+        self._set_dirty()
         self.message.text = note.strip()
         self.status.text = f"saved {path}"
 
@@ -868,21 +929,25 @@ class Page:
         if not views:
             self.message.text = "wait for the first redraw"
             return
-        world, settings, view = self.explorer.world, self.explorer.settings, views[0]
+        world, view, ticket = self.explorer.world, views[0], self.latest.current()
         profile = self.profile.value
         self.status.text = "timing and executing ..."
-        doc = self.doc
 
         def work():
             try:
-                out = session.timed_run(world, view, settings, profile)
+                out = session.timed_run(world, view, profile)
             except (worlds.WorldError, worlds.ParameterError) as e:
                 out = e
-            doc.add_next_tick_callback(functools.partial(self._show_run, out, world))
+            except Exception as e:  # noqa: BLE001 - shown on the page, the server goes on
+                out = RuntimeError(f"internal error: {type(e).__name__}: {e}")
+            self._post(functools.partial(self._show_run, out, world, ticket))
 
         WORKER.submit(work)
 
-    def _show_run(self, out, world) -> None:
+    def _show_run(self, out, world, ticket) -> None:
+        if not self.latest.is_current(ticket):
+            self.status.text = "the world or the settings changed: time and execute again"
+            return
         if isinstance(out, Exception):
             self.message.text = str(out)
             self.status.text = "ready"
@@ -899,82 +964,134 @@ class Page:
         self.clock.value = 0.0
         self.run_info.text = (
             f"<b>{s['profile']}</b>: {s['duration']:.2f} s, peak |v| {s['peak_velocity']:.3f} "
-            f"m/s, peak |a| {s['peak_acceleration']:.3f} m/s² "
-            f"({'within' if s['within'] else 'NOT within'} the limits); Pymunk: "
+            f"m/s, peak |a| {s['peak_acceleration']:.3f} m/s² per axis "
+            f"({'within' if s['within'] else 'NOT within'} {s['v_max']:g} m/s, "
+            f"{s['a_max']:g} m/s²); Pymunk: "
             f"{'reached the goal' if s['reached_goal'] else 'did NOT reach the goal'}, "
             f"{s['contacts']} contact(s), tracking error ≤ {1000 * s['max_error']:.1f} mm"
         )
         self.status.text = "ready"
 
+    def _clear_run(self) -> None:
+        for source, cols in (
+            (self.timing, ("t", "vx", "vy", "ax", "ay")),
+            (self.playback, ("t", "x", "y")),
+            (self.trace, ("x", "y")),
+            (self.robot, ("x", "y", "r")),
+        ):
+            if len(source.data[cols[0]]):
+                source.data = {c: [] for c in cols}
+        if self.run_info.text:
+            self.run_info.text = ""
+
     # -- redraws --------------------------------------------------------------------------
-    def request(self, now: bool = False) -> None:
+    def request(self, now: bool = False, keep_run: bool = False) -> None:
         """Asks for a redraw: at once when none is being computed, else after
-        :data:`DEBOUNCE_MS` of quiet (changes that arrive meanwhile make one request)."""
+        :data:`DEBOUNCE_MS` of quiet (the changes made meanwhile make one request). Every
+        change takes a new ticket at once, so no answer to an older one is drawn."""
+        self.latest.next()
+        self._load_armed = self._save_armed = False
         if self._timer is not None:
             try:
                 self.doc.remove_timeout_callback(self._timer)
             except ValueError:
                 pass
             self._timer = None
-        self.dirty.text = (
-            ("unsaved edits: a reload starts again from the loaded world; Save keeps them")
-            if self._edited()
-            else ""
-        )
+        if not keep_run:
+            self._clear_run()
+        self._set_dirty()
         if now or not self._in_flight:
             self._submit()
         else:
             self._timer = self.doc.add_timeout_callback(self._submit, DEBOUNCE_MS)
 
-    def _edited(self) -> bool:
-        """Whether the drawing differs from the world last loaded or saved."""
+    def _unsaved(self) -> str:
+        """What a reload would lose: ``""`` or what it is."""
+        what = []
         try:
-            return session.edited_world(self.explorer.base, self.edit()) != self.saved
+            edited = session.edited_world(self.explorer.base, self.edit()) != self.saved
         except worlds.WorldError:
-            return True
+            edited = True
+        if edited:
+            what.append("the edited world")
+        if self.settings() != self.saved_settings:
+            what.append("the settings")
+        if self.explorer.probes:
+            what.append("the clicked starts")
+        return " and ".join(what)
+
+    def _set_dirty(self) -> None:
+        what = self._unsaved()
+        text = (
+            f"unsaved: {what} (a reload starts again from the loaded world; Save keeps the world)"
+            if what
+            else ""
+        )
+        if text != self.dirty.text:
+            self.dirty.text = text
+        self.saved_mark.tags = [self.saved_mark.tags[0] + 1]  # the page's own flag: cleared
 
     def _submit(self) -> None:
         self._timer = None
         self._in_flight = True
-        ticket = self.latest.next()
+        ticket = self.latest.current()
         try:
-            edit = self.edit()
+            edit, edit_error = self.edit(), ""
         except worlds.WorldError as e:
-            self.message.text = f"not applied: {e}"
-            edit = None
-        settings = self.settings()
-        self.status.text = f"computing (request {ticket}) ..."
-        doc = self.doc
+            edit, edit_error = None, f"not applied: {e}"
+        settings, probes = self.settings(), self.explorer.probes
+        drawing = sum(
+            1
+            for i, xs in zip(self.polygons.data["id"], self.polygons.data["xs"])
+            if not i and len(xs) < 3
+        )
+        self.status.text = f"computing (request {ticket}) ..." + (
+            " (a polygon is being drawn)" if drawing else ""
+        )
 
         def work():
             if not self.latest.is_current(ticket):
                 return  # a newer request is queued: skip this one
             t0 = time.perf_counter()
             try:
-                views, message = self.explorer.update(edit, settings)
+                answer = self.explorer.answer(edit, settings, probes)
             except Exception as e:  # noqa: BLE001 - shown on the page, the server goes on
-                views, message = None, f"internal error: {type(e).__name__}: {e}"
+                answer = e
             seconds = time.perf_counter() - t0
-            doc.add_next_tick_callback(
-                functools.partial(self._apply, ticket, views, message, seconds)
-            )
+            self._post(functools.partial(self._apply, ticket, answer, edit_error, seconds))
 
         WORKER.submit(work)
 
-    def _apply(self, ticket, views, message, seconds) -> None:
+    def _post(self, callback) -> None:
+        """Hands ``callback`` to the page's thread (from the worker), never while the page
+        is drawing under ``hold`` (Bokeh keeps the events of a held document in a list
+        that is not for two threads at once)."""
+        with self._drawing:
+            self.doc.add_next_tick_callback(callback)
+
+    def _apply(self, ticket, answer, edit_error, seconds) -> None:
         if not self.latest.is_current(ticket):
             return  # stale: a newer answer is on its way
         self._in_flight = False
-        self.doc.hold("combine")  # one message to the browser, one repaint
-        try:
-            self._draw(ticket, views, message, seconds)
-        finally:
-            self.doc.unhold()
-
-    def _draw(self, ticket, views, message, seconds) -> None:
-        self.message.text = message
-        if views is None:
+        if isinstance(answer, Exception):
+            self.message.text = f"internal error: {type(answer).__name__}: {answer}"
             self.status.text = "error"
+            return
+        self.explorer.commit(answer)
+        with self._drawing:
+            self.doc.hold("combine")  # one message to the browser, one repaint
+            try:
+                self._draw(ticket, answer, edit_error, seconds)
+            finally:
+                self.doc.unhold()
+        if not answer.message and not edit_error:  # ids for the obstacles drawn on the page
+            self._name_new(answer.world)  # (after unhold: a held change would ask again)
+
+    def _draw(self, ticket, answer, edit_error, seconds) -> None:
+        self.message.text = edit_error or answer.message
+        views = answer.views
+        if not views:
+            self.status.text = "error: nothing to draw"
             return
         n = views[0].n_probes
         self.main.show(views[0], n)
@@ -985,23 +1102,31 @@ class Page:
             self.second.fig.visible = True
         else:
             self.second.fig.visible = False
-        self.probe_marks.data = dict(
-            x=[p[0] for p in self.explorer.probes], y=[p[1] for p in self.explorer.probes]
-        )
-        if not message:  # ids for the obstacles drawn on the page
-            self._name_new(self.explorer.world)
+        self._mark_probes()
         self.info.text = "<br>".join(_describe(v) for v in views)
         self.status.text = f"ready (request {ticket}, {1000 * seconds:.0f} ms)"
 
     def _name_new(self, world: worlds.World) -> None:
+        """The ids the server gave to obstacles drawn on the page (this answer is the
+        newest, so the sources are still the drawing it was computed from)."""
         ids = [o.id for o in world.obstacles]
-        npoly = len(self.polygons.data["id"])
+        p_ids = list(self.polygons.data["id"])
+        c_ids = list(self.circles.data["id"])
+        n_poly = sum(1 for i, xs in zip(p_ids, self.polygons.data["xs"]) if i or len(xs) >= 3)
         self._quiet = True
         try:
-            if "" in list(self.polygons.data["id"]):
-                self.polygons.data = dict(self.polygons.data, id=ids[:npoly])
-            if "" in list(self.circles.data["id"]):
-                self.circles.data = dict(self.circles.data, id=ids[npoly:])
+            fresh = iter(ids[:n_poly])
+            patch = []
+            for k, (i, xs) in enumerate(zip(p_ids, self.polygons.data["xs"])):
+                if i or len(xs) >= 3:
+                    new = next(fresh)
+                    if not i:
+                        patch.append((k, new))
+            if patch:
+                self.polygons.patch({"id": patch})
+            fresh_c = [(k, ids[n_poly + k]) for k, i in enumerate(c_ids) if not i]
+            if fresh_c:
+                self.circles.patch({"id": fresh_c})
         finally:
             self._quiet = False
 

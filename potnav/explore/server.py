@@ -31,19 +31,25 @@ def make_server(world: worlds.World, out_dir, port: int = 0, settings=session.Se
 
     from potnav.explore.app import make_document
 
-    port = integer("explore", "port", port, 0, 65535) or free_port()
+    asked = integer("explore", "port", port, 0, 65535)
     app = Application(FunctionHandler(make_document(world, out_dir, settings)))
-    try:
-        server = Server(
-            {"/": app},
-            address=HOST,
-            port=port,
-            allow_websocket_origin=[f"{HOST}:{port}", f"localhost:{port}"],
-            check_unused_sessions_milliseconds=5000,
-            unused_session_lifetime_milliseconds=10000,
-        )
-    except OSError as e:
-        raise ParameterError(f"explore: cannot listen on {HOST}:{port}: {e.strerror}") from None
+    for attempt in range(1 if asked else 5):  # a free port may be taken before we bind it
+        port = asked or free_port()
+        try:
+            server = Server(
+                {"/": app},
+                address=HOST,
+                port=port,
+                allow_websocket_origin=[f"{HOST}:{port}", f"localhost:{port}"],
+                check_unused_sessions_milliseconds=5000,
+                unused_session_lifetime_milliseconds=10000,
+            )
+            break
+        except OSError as e:
+            if asked or attempt == 4:
+                raise ParameterError(
+                    f"explore: cannot listen on {HOST}:{port}: {e.strerror}"
+                ) from None
     server.start()
     return server
 

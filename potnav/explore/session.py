@@ -20,7 +20,9 @@ potnav.worlds.io.WorldError: u_trap: obstacle 'u': start (5.7, 5) is inside the 
 
 from __future__ import annotations
 
+import collections
 import dataclasses
+import json
 import threading
 import time
 from pathlib import Path
@@ -32,6 +34,7 @@ import shapely
 from potnav import fields, worlds
 from potnav import navigation as nav
 from potnav.jobs.common import build_field, random_starts
+from potnav.navigation.planning.descent import member_keys
 from potnav.worlds.checks import ParameterError, boolean, integer, one_of, positive
 from potnav.writers import slug
 
@@ -49,6 +52,8 @@ __all__ = [
     "field_view",
     "timed_run",
     "save_world",
+    "FileExists",
+    "Answer",
     "load_source",
     "HEAT_RESOLUTION",
     "ARROWS",
@@ -132,7 +137,8 @@ def edited_world(base: worlds.World, edit: Edit) -> worlds.World:
     start = _point(edit.start, "the start", where)
     goal = _point(edit.goal, "the goal", where)
     given = [str(p[0]) for p in edit.polygons] + [str(c[0]) for c in edit.circles]
-    used = {i for i in given if i}
+    # (new obstacles never take the id of one of the base's: they would inherit its holes)
+    used = {i for i in given if i} | {o.id for o in base.obstacles}
     obstacles = []
     for oid, xs, ys in edit.polygons:
         oid = str(oid) or _fresh_id(used, "polygon")
@@ -146,10 +152,16 @@ def edited_world(base: worlds.World, edit: Edit) -> worlds.World:
         holes: list = []
         try:
             old = base.obstacle(oid)
-            if isinstance(old.shape, shapely.Polygon):
-                holes = [list(h.coords) for h in old.shape.interiors]
         except KeyError:
-            pass
+            old = None
+        if old is not None and isinstance(old.shape, shapely.Polygon) and old.shape.interiors:
+            holes = [np.asarray(h.coords, dtype=np.float64) for h in old.shape.interiors]
+            before = np.asarray(old.shape.exterior.coords, dtype=np.float64)[:-1]
+            moved = (
+                np.asarray(ring, dtype=np.float64) - before if len(ring) == len(before) else None
+            )
+            if moved is not None and np.allclose(moved, moved[0], rtol=0, atol=1e-9):
+                holes = [h + moved[0] for h in holes]  # the polygon was dragged: its holes too
         obstacles.append(worlds.Obstacle(oid, shapely.Polygon(ring, holes)))
     for oid, x, y, r in edit.circles:
         oid = str(oid) or _fresh_id(used, "circle")
@@ -161,9 +173,9 @@ def edited_world(base: worlds.World, edit: Edit) -> worlds.World:
                 f"{where}: obstacle {oid}: circle radius must be a number, got {r!r}"
             ) from None
         obstacles.append(worlds.Obstacle(oid, worlds.Circle(centre, radius)))
-    for o in obstacles:  # duplicate ids: validate names the id, but say how it came about
-        if sum(p.id == o.id for p in obstacles) > 1:
-            raise worlds.WorldError(f"{where}: obstacle {o.id}: two obstacles have this id")
+    twice = [i for i, n in collections.Counter(o.id for o in obstacles).items() if n > 1]
+    if twice:
+        raise worlds.WorldError(f"{where}: obstacle {twice[0]}: two obstacles have this id")
     world = base.replace(start=start, goal=goal, obstacles=tuple(obstacles))
     return worlds.validate(world, where)
 
@@ -215,11 +227,11 @@ class Settings:
         one_of("Settings", "attractive", self.attractive, tuple(fields.ATTRACTIVE_FORMS))
         for name in ("zeta", "eta", "rho0", "d_star", "kappa", "grid_resolution", "step_size"):
             positive("Settings", name, getattr(self, name))
-        integer("Settings", "max_steps", self.max_steps, 1, 10**6)
+        integer("Settings", "max_steps", self.max_steps, 1, 10**9)
         integer("Settings", "escapes", self.escapes, 0, 20)
         integer("Settings", "many", self.many, 0, MAX_MANY)
         integer("Settings", "atlas_resolution", self.atlas_resolution, 5, 61)
-        integer("Settings", "seed", self.seed, 0, 2**31 - 1)
+        integer("Settings", "seed", self.seed, 0, 2**32 - 1)
         for name in ("walls", "safeguard", "atlas"):
             boolean("Settings", name, getattr(self, name))
         self.descent()  # the descent's own checks (the method, its ranges)
@@ -238,7 +250,10 @@ class Settings:
             kind = type(getattr(cls, k))
             try:
                 if kind is bool:
-                    out[k] = v if isinstance(v, bool) else str(v).lower() in ("1", "true", "on")
+                    text = str(v).lower()
+                    if not isinstance(v, bool) and text not in ("0", "1", "true", "false"):
+                        raise ParameterError(f"Settings.{k} must be true or false, got {v!r}")
+                    out[k] = v if isinstance(v, bool) else text in ("1", "true")
                 elif kind is int:
                     f = float(v)
                     if f != int(f):
@@ -359,7 +374,13 @@ def _descents(f, starts, settings) -> list[Descent]:
     import jax
 
     params, config = settings.descent()
-    r = nav.descend_batch(f, starts, params, config, jax.random.key(settings.seed))
+    # Member 0, the world's start, gets the seed's key itself: its descent is then the one
+    # ``descend(field, start, key=jax.random.key(seed))`` and ``potnav plan --seed`` make
+    # (a batch would give it the first of the key's split).
+    key = np.asarray(jax.random.key_data(jax.random.key(settings.seed)))
+    keys = np.array(member_keys(key, len(starts)))
+    keys[0] = key
+    r = nav.descend_batch(f, starts, params, config, keys)
     n = np.asarray(r.n_steps)
     path = np.asarray(r.path, float)
     status, period = np.asarray(r.status), np.asarray(r.oscillation_period)
@@ -388,6 +409,14 @@ def _bands(world: worlds.World, settings: Settings, kind: str) -> list:
         return []
     reach = settings.rho0 + world.robot_radius
     rings = []
+    if settings.walls:  # the walls repel too: the band inside them
+        if world.workspace is not None:
+            inner = shapely.Point(world.workspace.center).buffer(world.workspace.radius - reach)
+        else:
+            inner = shapely.box(*world.bounds).buffer(-reach, join_style="mitre")
+        if not inner.is_empty:
+            xy = np.asarray(inner.exterior.coords, float)
+            rings.append((xy[:, 0], xy[:, 1]))
     for o in world.obstacles:
         grown = o.geometry().buffer(reach, quad_segs=8)
         for part in getattr(grown, "geoms", [grown]):
@@ -424,7 +453,7 @@ def _heat(f, world) -> tuple:
         heat[ok] = np.minimum(lifted[ok], cap)
     else:
         cap = 0.0
-    step = max(1, round(len(g.x) / ARROWS))
+    step = max(1, round(max(len(g.x), len(g.y)) / ARROWS))
     gx = np.asarray(g.gradient[::step, ::step, 0], float)
     gy = np.asarray(g.gradient[::step, ::step, 1], float)
     ax, ay = xx[::step, ::step], yy[::step, ::step]
@@ -435,6 +464,26 @@ def _heat(f, world) -> tuple:
     ux, uy = -gx[keep] / norm[keep], -gy[keep] / norm[keep]
     arrows = np.column_stack([ax[keep], ay[keep], ax[keep] + length * ux, ay[keep] + length * uy])
     return heat, np.asarray(g.x, float), np.asarray(g.y, float), cap, arrows
+
+
+#: The fields (with their pictures) and atlases computed last, newest last.
+_FIELDS: collections.OrderedDict = collections.OrderedDict()
+_ATLASES: collections.OrderedDict = collections.OrderedDict()
+#: How many of each are kept.
+KEEP = 6
+
+
+def _remember(cache: collections.OrderedDict, key, value) -> None:
+    cache[key] = value
+    while len(cache) > KEEP:
+        cache.popitem(last=False)
+
+
+def _world_key(world: worlds.World) -> str:
+    """The world as a string, all but its start."""
+    d = worlds.to_dict(world)
+    d.pop("start")
+    return json.dumps(d, sort_keys=True)
 
 
 def field_view(
@@ -450,9 +499,15 @@ def field_view(
     """
     kind = kind or settings.kind
     t0 = time.perf_counter()
-    f = build_field(world, **settings.field_args(kind))
+    args = settings.field_args(kind)
+    # The field, its pictures and its atlas do not depend on the start: a dragged start
+    # reuses them (the last few are kept).
+    key = (_world_key(world), repr(sorted(args.items())))
+    if key not in _FIELDS:
+        f = build_field(world, **args)
+        _remember(_FIELDS, key, (f, _heat(f, world), _bands(world, settings, kind)))
+    f, (heat, x, y, cap, arrows), bands = _FIELDS[key]
     t1 = time.perf_counter()
-    heat, x, y, cap, arrows = _heat(f, world)
     probes = [tuple(map(float, p)) for p in probes][:MAX_PROBES]
     many = (
         random_starts(world, settings.many + 1, settings.seed)[1:]
@@ -463,7 +518,12 @@ def field_view(
     descents = _descents(f, starts, settings)
     pool = descents[1 + len(probes) :] if settings.many else descents
     reach = (sum(d.status == "REACHED" for d in pool), len(pool))
-    atlas = _atlas_view(f, settings.atlas_resolution) if settings.atlas else None
+    atlas = None
+    if settings.atlas:
+        akey = key + (settings.atlas_resolution,)
+        if akey not in _ATLASES:
+            _remember(_ATLASES, akey, _atlas_view(f, settings.atlas_resolution))
+        atlas = _ATLASES[akey]
     return FieldView(
         kind=kind,
         heat=heat,
@@ -471,7 +531,7 @@ def field_view(
         y=y,
         cap=cap,
         arrows=arrows,
-        bands=_bands(world, settings, kind),
+        bands=bands,
         descents=descents,
         n_probes=len(probes),
         reach=reach,
@@ -511,15 +571,16 @@ class Run(NamedTuple):
 TIMING_SAMPLES, PLAYBACK_FPS = 400, 20
 
 
-def timed_run(world: worlds.World, view: FieldView, settings: Settings, profile="topp") -> Run:
-    """The world's start's descent in ``view`` timed (:func:`potnav.jobs.plan.plan_and_time`,
-    the same timing as ``potnav run``) and executed on the Pymunk robot.
+def timed_run(world: worlds.World, view: FieldView, profile: str = "topp") -> Run:
+    """The world's start's descent, as ``view`` drew it, timed as ``potnav run`` times a
+    path (:func:`potnav.jobs.plan.time_path`: 0.5 m/s and 0.5 m/s² per axis; shortcuts
+    5 cm clear when the descent made escapes) and executed on the Pymunk robot.
 
     Raises:
       worlds.ParameterError: the start's descent did not reach the goal (nothing to time).
     """
     from potnav import envs
-    from potnav.jobs.plan import Timing, plan_and_time
+    from potnav.jobs.plan import Timing, time_path
 
     first = view.descents[0]
     if first.status != "REACHED":
@@ -527,9 +588,8 @@ def timed_run(world: worlds.World, view: FieldView, settings: Settings, profile=
             f"the start's descent ended {first.label}: only a reached path is timed and "
             "executed (try escapes, or another field kind)"
         )
-    params, config = settings.descent()
     timing = Timing(profile=profile, shortcut=0.05 if first.escapes else None)
-    _, _, tr, summary = plan_and_time(world, view.field, params, config, settings.seed, timing)
+    tr, limits = time_path(world, first.path, timing)
     t = np.linspace(0.0, tr.duration, TIMING_SAMPLES)
     s = tr.sample(t)
     ex = envs.execute(world, tr)
@@ -540,9 +600,12 @@ def timed_run(world: worlds.World, view: FieldView, settings: Settings, profile=
     summary = {
         "duration": float(tr.duration),
         "profile": profile,
-        "peak_velocity": float(np.max(np.abs(s.qd))),
-        "peak_acceleration": float(np.max(np.abs(s.qdd))),
-        "within": bool(summary["limits"]["within"]),
+        "v_max": timing.v_max,
+        "a_max": timing.a_max,
+        "peak_velocity": float(np.max(limits["peak_velocity"])),
+        "peak_acceleration": float(np.max(limits["peak_acceleration"])),
+        "within": bool(limits["within"]),
+        "clear": bool(limits["clear"]),
         "reached_goal": bool(ex.reached_goal),
         "contacts": len(ex.contacts),
         "max_error": float(ex.max_error),
@@ -551,16 +614,24 @@ def timed_run(world: worlds.World, view: FieldView, settings: Settings, profile=
     return Run(t, np.asarray(s.qd, float), np.asarray(s.qdd, float), frames, trace, summary)
 
 
-def save_world(world: worlds.World, name: str, out_dir) -> Path:
+class FileExists(ParameterError):
+    """A save would replace a file that is there (say so, and let the user choose)."""
+
+
+def save_world(world: worlds.World, name: str, out_dir, overwrite: bool = False) -> Path:
     """Writes ``world`` renamed ``name`` as ``<out_dir>/<name>.json`` (a world file every
-    command loads), creating the folder; returns the path."""
+    command loads), creating the folder; returns the path. A file that is there is
+    replaced only with ``overwrite`` (else :class:`FileExists`)."""
     name = str(name).strip()
     if not name:
         raise ParameterError("save: give the world a name")
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     renamed = worlds.validate(world.replace(name=name), name)
-    return worlds.save(renamed, out / f"{slug(name)}.json")
+    path = out / f"{slug(name)}.json"
+    if path.exists() and not overwrite:
+        raise FileExists(f"{path} exists")
+    out.mkdir(parents=True, exist_ok=True)
+    return worlds.save(renamed, path)
 
 
 def load_source(source: str) -> worlds.World:
@@ -593,66 +664,109 @@ class Latest:
         with self._lock:
             return ticket == self._n
 
+    def current(self) -> int:
+        """The newest ticket."""
+        with self._lock:
+            return self._n
+
+
+class Answer(NamedTuple):
+    """What one request computed: the world and settings it applied (the last valid ones
+    where the request's were refused), the clicked starts still free in that world, the
+    views, and the message (``""``: everything applied)."""
+
+    world: worlds.World
+    settings: Settings
+    probes: tuple
+    views: list
+    message: str
+
 
 class Explorer:
     """One page's state: the world it loaded, its last valid edit, its clicked starts.
 
-    :meth:`update` takes the page's edit and settings and answers with the views to draw
-    and a message; a bad edit or setting leaves :attr:`world` and :attr:`settings` as
-    they were (the page goes on showing the last valid world, and says why).
+    :meth:`answer` computes what a request asks for without changing anything (a worker
+    thread calls it); :meth:`commit` makes an answer the page's state (the page's own
+    thread calls it, for the newest answer only); :meth:`update` does both. A bad edit or
+    setting leaves :attr:`world` and :attr:`settings` as they were: the page goes on
+    showing the last valid world, and says why.
     """
 
     def __init__(self, world: worlds.World, settings: Settings = Settings()):
         self.base = world
         self.world = world
         self.settings = settings
-        self.probes: list = []
+        self.probes: tuple = ()
         self.views: list[FieldView] = []
 
     def load(self, world: worlds.World) -> None:
         self.base = self.world = world
-        self.probes = []
+        self.probes, self.views = (), []
 
     def drop(self, q) -> tuple[float, float]:
         """Adds a clicked start (checked against the last valid world)."""
         p = check_probe(self.world, q)
-        self.probes = (self.probes + [p])[-MAX_PROBES:]
+        self.probes = (self.probes + (p,))[-MAX_PROBES:]
         return p
 
     def clear_probes(self) -> None:
-        self.probes = []
+        self.probes = ()
+
+    def answer(
+        self, edit: Edit | None = None, settings: dict | Settings | None = None, probes=None
+    ) -> Answer:
+        """What ``edit`` and ``settings`` (each optional: None keeps the last valid one) and
+        the clicked starts ``probes`` (default the page's) give. Each part that is refused
+        is named in the message; a world that is valid is drawn even while the settings
+        are not, and the other way round."""
+        base, last_world, last_settings = self.base, self.world, self.settings
+        probes = tuple(self.probes if probes is None else probes)
+        problems = []
+        world, new = last_world, last_settings
+        if edit is not None:
+            try:
+                world = edited_world(base, edit)
+            except worlds.WorldError as e:
+                problems.append(str(e))
+        if settings is not None:
+            try:
+                new = settings if isinstance(settings, Settings) else Settings.from_dict(settings)
+            except ParameterError as e:
+                problems.append(str(e))
+        views, used = None, probes
+        tries = [
+            (world, new),
+            (world, last_settings),
+            (last_world, new),
+            (last_world, last_settings),
+        ]
+        for w, st in dict.fromkeys(tries):
+            free = tuple(p for p in probes if w.signed_distance(p) > w.robot_radius)
+            try:
+                views = self._views(w, st, free)
+            except (worlds.WorldError, ParameterError) as e:
+                if str(e) not in problems:
+                    problems.append(str(e))
+                continue
+            world, new, used = w, st, free
+            break
+        message = "not applied: " + "; ".join(problems) if problems else ""
+        if views is None:  # even the last valid world and settings fail: say so, draw nothing
+            return Answer(last_world, last_settings, probes, [], message)
+        if len(used) < len(probes) and not message:
+            message = f"{len(probes) - len(used)} clicked start(s) now inside an obstacle: removed"
+        return Answer(world, new, used, views, message)
+
+    def commit(self, answer: Answer) -> None:
+        self.world, self.settings, self.probes = answer.world, answer.settings, answer.probes
+        if answer.views:
+            self.views = answer.views
 
     def update(self, edit: Edit | None = None, settings: dict | Settings | None = None):
-        """Applies ``edit`` and ``settings`` (each optional), then computes the views.
-
-        Returns ``(views, message)``: the message is ``""`` when everything applied, else
-        the one-line reason an edit or setting was refused (the views are then those of
-        the last valid world and settings).
-        """
-        message = ""
-        world, new = self.world, self.settings
-        try:
-            if edit is not None:
-                world = edited_world(self.base, edit)
-            if settings is not None:
-                new = settings if isinstance(settings, Settings) else Settings.from_dict(settings)
-        except (worlds.WorldError, ParameterError) as e:
-            message = f"not applied: {e}"
-        probes = [p for p in self.probes if world.signed_distance(p) > world.robot_radius]
-        try:
-            views = self._views(world, new, probes)
-        except (worlds.WorldError, ParameterError) as e:
-            message = f"not applied: {e}"
-            if (world, new) == (self.world, self.settings) and self.views:
-                return self.views, message
-            world, new, probes = self.world, self.settings, self.probes
-            views = self._views(world, new, probes)
-        if len(probes) < len(self.probes) and not message:
-            message = (
-                f"{len(self.probes) - len(probes)} clicked start(s) now inside an obstacle: removed"
-            )
-        self.world, self.settings, self.views, self.probes = world, new, views, probes
-        return views, message
+        """:meth:`answer`, then :meth:`commit`: returns ``(views, message)``."""
+        a = self.answer(edit, settings)
+        self.commit(a)
+        return (a.views or self.views), a.message
 
     def _views(self, world, settings, probes) -> list[FieldView]:
         kinds = [settings.kind] + ([settings.compare] if settings.compare else [])

@@ -32,6 +32,7 @@ __all__ = [
     "sweep",
     "minima",
     "plan_and_time",
+    "time_path",
     "sweep_shares",
     "SWEEP_STEP_SIZES",
     "SWEEP_INFLUENCES",
@@ -157,13 +158,9 @@ def field(
     return summary
 
 
-def plan_and_time(world, f, descent, config, seed, timing):
-    """The descent from the world's start and its timing: ``(result, path, trajectory,
-    summary)``."""
-    import jax
-
-    r = nav.descend(f, world.start, descent, config, jax.random.key(seed))
-    path = np.asarray(r.path, float)[: int(r.n_steps) + 1]
+def time_path(world, path, timing):
+    """A descent path's timing (``timing``; the timed curve kept clear of ``world`` unless
+    the path itself is not) and its limit report: ``(trajectory, limits)``."""
     kw = dict(
         v_max=timing.v_max,
         a_max=timing.a_max,
@@ -193,6 +190,17 @@ def plan_and_time(world, f, descent, config, seed, timing):
         "closest_at": where,
         "feasible": within and clear,
     }
+    return tr, limits
+
+
+def plan_and_time(world, f, descent, config, seed, timing):
+    """The descent from the world's start and its timing: ``(result, path, trajectory,
+    summary)``."""
+    import jax
+
+    r = nav.descend(f, world.start, descent, config, jax.random.key(seed))
+    path = np.asarray(r.path, float)[: int(r.n_steps) + 1]
+    tr, limits = time_path(world, path, timing)
     summary = {
         "world": world.name,
         "field": field_summary(f),
