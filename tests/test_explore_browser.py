@@ -19,6 +19,8 @@ from potnav import navigation as nav
 BROWSER, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 #: How long a redraw may take before a test gives up: the first one compiles.
 WAIT = 240.0
+#: How long each pointer move of a drag takes, ms (WebDriver's default is 250).
+POINTER_MS = 20
 
 if not (BROWSER and DRIVER):
     reason = "no chromium and chromedriver here (apt-get install chromium chromium-driver)"
@@ -51,8 +53,8 @@ def address(tmp_path_factory):
     thread.join(10)
 
 
-@pytest.fixture()
-def page(address, tmp_path):
+@pytest.fixture(scope="module")
+def driver():
     from selenium import webdriver
     from selenium.webdriver.chrome.options import Options
     from selenium.webdriver.chrome.service import Service
@@ -67,12 +69,19 @@ def page(address, tmp_path):
         "--window-size=1300,1500",
     ):
         o.add_argument(a)
-    driver = webdriver.Chrome(service=Service(DRIVER), options=o)
+    d = webdriver.Chrome(service=Service(DRIVER), options=o)
+    yield d
+    d.quit()
+
+
+@pytest.fixture()
+def page(driver, address, tmp_path):
+    """A fresh page (a new session of the server) in the module's browser."""
+    driver.get("about:blank")
     driver.get(address[0])
     p = _Page(driver, tmp_path)
     p.wait_ready()
-    yield p
-    driver.quit()
+    return p
 
 
 class _Page:
@@ -120,7 +129,7 @@ class _Page:
         from selenium.webdriver.common.actions.action_builder import ActionBuilder
 
         (ax, ay), (bx, by) = self.pixel(*a), self.pixel(*b)
-        act = ActionBuilder(self.d)
+        act = ActionBuilder(self.d, duration=POINTER_MS)
         act.pointer_action.move_to_location(int(ax), int(ay)).pointer_down()
         for k in range(1, steps + 1):
             act.pointer_action.move_to_location(
@@ -139,7 +148,7 @@ class _Page:
             name,
         )
         self.d.execute_script("window.scrollTo(0, 0)")
-        act = ActionBuilder(self.d)
+        act = ActionBuilder(self.d, duration=POINTER_MS)
         act.pointer_action.move_to_location(int(x), int(y)).click()
         act.perform()
 
@@ -188,7 +197,7 @@ def test_a_double_click_drops_a_start_labelled_as_the_library_predicts(page):
 
     status = page.text("pn-status")
     x, y = page.pixel(5.0, 8.5)
-    act = ActionBuilder(page.d)
+    act = ActionBuilder(page.d, duration=POINTER_MS)
     act.pointer_action.move_to_location(int(x), int(y)).double_click()
     act.perform()
     page.wait_ready(status)
@@ -261,7 +270,9 @@ def test_a_reached_path_is_timed_and_played_back(page):
     while time.monotonic() < end and not page.text("pn-run-info"):
         time.sleep(0.2)
     run = page.text("pn-run-info")
-    assert "reached the goal" in run and "0 contact(s)" in run and "(within 0.5 m/s, 0.5 m/s²)" in run
+    assert (
+        "reached the goal" in run and "0 contact(s)" in run and "(within 0.5 m/s, 0.5 m/s²)" in run
+    )
     n = page.d.execute_script(
         "return Bokeh.documents[0].get_model_by_name('pn-playback').data.t.length"
     )

@@ -65,7 +65,7 @@ __all__ = [
 #: Points of the heat map along the longer side of the bounds.
 HEAT_RESOLUTION = 160
 #: −∇U arrows along the longer side.
-ARROWS = 20
+ARROWS = 16
 #: The most random starts of "many starts", and the most starts dropped by clicks.
 MAX_MANY = 256
 MAX_PROBES = 32
