@@ -354,7 +354,6 @@ class FieldView:
     atlas: AtlasView | None
     seconds: float
     build_seconds: float
-    field: Any = dataclasses.field(repr=False, default=None)
 
     @property
     def reach_rate(self) -> float:
@@ -538,7 +537,6 @@ def field_view(
         atlas=atlas,
         seconds=time.perf_counter() - t0,
         build_seconds=t1 - t0,
-        field=f,
     )
 
 
