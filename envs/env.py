@@ -195,7 +195,7 @@ class PotentialNavEnv(gym.Env):
         self._fields_by_goal = {}
         if isinstance(field, str):
             one_of("PotentialNavEnv", "field", field, fields.KINDS)
-            if field in ("khatib", "gnron"):
+            if field in fields.ADDITIVE_KINDS:
                 self.field_spec = dataclasses.replace(field_spec, repulsive=field)
             else:
                 self.field = fields.make_field(field, self.world)

@@ -25,6 +25,7 @@ __getattr__, __dir__, __all__ = lazy_names(
             "NavigationParams",
             "KINDS",
             "GRID_KINDS",
+            "ADDITIVE_KINDS",
             "DEFAULT_RESOLUTION",
         ),
         "potentials": (

@@ -13,6 +13,7 @@ from __future__ import annotations
 from potnav.fields.grid_fields import harmonic, wavefront
 from potnav.fields.navigation import navigation_function
 from potnav.fields.params import (
+    ADDITIVE_KINDS,
     DEFAULT_RESOLUTION,
     KINDS,
     FieldParams,
@@ -75,7 +76,7 @@ def make_field(
                 f"None for the {kind} field (its options: {', '.join(OPTIONS[kind])})",
                 given[name],
             )
-    if kind in ("khatib", "gnron"):
+    if kind in ADDITIVE_KINDS:
         spec = spec or FieldSpec(repulsive=kind)
         if spec.repulsive != kind:
             fail("make_field", "spec.repulsive", f"{kind!r} for the {kind} field", spec.repulsive)

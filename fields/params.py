@@ -21,6 +21,7 @@ __all__ = [
     "PARTS",
     "KINDS",
     "GRID_KINDS",
+    "ADDITIVE_KINDS",
     "DEFAULT_RESOLUTION",
 ]
 
@@ -30,6 +31,8 @@ PARTS = ("total", "attractive", "repulsive")
 KINDS = ("khatib", "gnron", "navigation", "harmonic", "wavefront")
 #: The grid fields' kinds.
 GRID_KINDS = ("harmonic", "wavefront")
+#: The additive kinds: attraction plus that repulsion (FieldParams and FieldSpec).
+ADDITIVE_KINDS = ("khatib", "gnron")
 #: The grid fields' default spacing, metres.
 DEFAULT_RESOLUTION = 0.05
 

@@ -1277,22 +1277,7 @@ def cmd_explore(args):
     world = pipeline.load_world(source)
     kind = args.field or args.repulsive
     # As in every command, an option of another kind is refused, not ignored.
-    own = {"navigation": ("kappa",), "harmonic": ("grid_resolution",)}
-    own["wavefront"] = own["harmonic"]
-    for name in ("kappa", "grid_resolution"):
-        if getattr(args, name) is not None and name not in own.get(kind, ()):
-            raise UsageError(
-                f"potnav explore: --{name.replace('_', '-')} is an option of "
-                f"{' and '.join(k for k, v in own.items() if name in v)}, not of --field {kind}"
-            )
-    if kind not in ("khatib", "gnron"):
-        fp, defaults = fields.FieldParams(), {"attractive": fields.FieldSpec().attractive}
-        for name in ("zeta", "eta", "rho0", "d_star", "attractive"):
-            if getattr(args, name) != defaults.get(name, getattr(fp, name, None)):
-                raise UsageError(
-                    f"potnav explore: --{name.replace('_', '-')} is an option of the additive "
-                    f"fields (khatib, gnron), not of --field {kind}"
-                )
+    pipeline.check_kind_options(**_field(args) | {"kind": kind})
     settings = session.Settings(
         kind=kind,
         zeta=args.zeta,

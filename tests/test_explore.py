@@ -190,8 +190,9 @@ def test_the_cli_refuses_bad_options_in_one_line(capsys, monkeypatch):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 4 and "--port must be an integer from 0 to 65535" in err[0]
     assert "no such built-in world" in err[1]
-    assert "--rho0 is an option of the additive fields" in err[2]
-    assert "--kappa is an option of navigation, not of --field khatib" in err[3]
+    # (the refusals of every command: jobs.common.check_kind_options)
+    assert "build_field.params must be the default for the wavefront field" in err[2]
+    assert "build_field.kappa must be None for the khatib field" in err[3]
 
 
 def test_an_oscillation_is_labelled_with_its_period():

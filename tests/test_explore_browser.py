@@ -15,6 +15,7 @@ import pytest
 
 from potnav import fields, worlds
 from potnav import navigation as nav
+from potnav.explore import session
 
 BROWSER, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 #: How long a redraw may take before a test gives up: the first one compiles.
@@ -282,9 +283,10 @@ def test_a_reached_path_is_timed_and_played_back(page):
         """const d = Bokeh.documents[0];
         const play = d.get_model_by_name('pn-playback').data;
         const robot = d.get_model_by_name('pn-robot').data;
-        return [[robot.x[0], robot.y[0]], [play.x[60], play.y[60]]];"""
+        return [[robot.x[0], robot.y[0]], [play.x[arguments[0]], play.y[arguments[0]]]];""",
+        3 * session.PLAYBACK_FPS,
     )
-    assert robot == trace  # frame 60 at 20 frames a second
+    assert robot == trace  # the frame of 3 s
     page.shot("timed")
 
 

@@ -589,7 +589,7 @@ class Page:
             title="execution playback, t (s)",
             start=0,
             end=1,
-            step=0.05,
+            step=1 / session.PLAYBACK_FPS,
             value=0,
             name="pn-clock",
             width=460,
@@ -597,28 +597,33 @@ class Page:
         self.clock.js_on_change(
             "value",
             CustomJS(
-                args=dict(play=self.playback, robot=self.robot, marks=self.t_marks),
+                args=dict(
+                    play=self.playback,
+                    robot=self.robot,
+                    marks=self.t_marks,
+                    fps=session.PLAYBACK_FPS,
+                ),
                 code="""
             const t = play.data.t, n = t.length;
             if (!n) return;
-            let i = Math.min(n - 1, Math.max(0, Math.round(cb_obj.value * 20)));
+            let i = Math.min(n - 1, Math.max(0, Math.round(cb_obj.value * fps)));
             robot.data = {x: [play.data.x[i]], y: [play.data.y[i]], r: [robot.data.r[0]]};
             marks.data = {t: [cb_obj.value]};
         """,
             ),
         )
         play = Button(label="▶ play", name="pn-play", width=100)
-        play.js_on_click(
+        play.js_on_click(  # in real time: a frame every 1/fps s
             CustomJS(
-                args=dict(clock=self.clock),
+                args=dict(clock=self.clock, fps=session.PLAYBACK_FPS),
                 code="""
             if (window._pn_play) { clearInterval(window._pn_play); window._pn_play = null; return; }
             if (clock.value >= clock.end) clock.value = 0;
             window._pn_play = setInterval(() => {
-                const v = Math.min(clock.end, clock.value + 0.05);
+                const v = Math.min(clock.end, clock.value + 1 / fps);
                 clock.value = v;
                 if (v >= clock.end) { clearInterval(window._pn_play); window._pn_play = null; }
-            }, 50);
+            }, 1000 / fps);
         """,
             )
         )

@@ -72,8 +72,6 @@ MAX_PROBES = 32
 #: Worlds with more obstacles than this get no influence bands (a benchmark map's
 #: thousands of buffered cells would cost more than the field).
 MAX_BAND_OBSTACLES = 400
-#: The field kinds that have an influence distance (ρ0): the additive ones.
-BANDED_KINDS = ("khatib", "gnron")
 
 
 class Edit(NamedTuple):
@@ -275,7 +273,7 @@ class Settings:
     def field_args(self, kind: str) -> dict:
         """The keywords of :func:`potnav.jobs.common.build_field` for ``kind``: each kind
         gets its own options only."""
-        if kind in BANDED_KINDS:
+        if kind in fields.ADDITIVE_KINDS:
             return dict(
                 kind=kind,
                 params=self.field_params(),
@@ -404,7 +402,7 @@ def _descents(f, starts, settings) -> list[Descent]:
 
 def _bands(world: worlds.World, settings: Settings, kind: str) -> list:
     """The rings where an obstacle repels: its outline grown by ρ0 plus the robot radius."""
-    if kind not in BANDED_KINDS or len(world.obstacles) > MAX_BAND_OBSTACLES:
+    if kind not in fields.ADDITIVE_KINDS or len(world.obstacles) > MAX_BAND_OBSTACLES:
         return []
     reach = settings.rho0 + world.robot_radius
     rings = []

@@ -22,6 +22,7 @@ __all__ = [
     "descent_paths",
     "minima_rows",
     "build_field",
+    "check_kind_options",
     "field_summary",
     "kind_args",
     "shortest_lengths",
@@ -117,13 +118,13 @@ def build_field(
     that repulsion; the others take their own options and refuse ``params`` and ``spec``
     that are not the defaults (they would not be used)."""
     if kind is None:
-        kind = spec.repulsive if spec.repulsive in ("khatib", "gnron") else None
+        kind = spec.repulsive if spec.repulsive in fields.ADDITIVE_KINDS else None
         if kind is None:  # another registered repulsive form: the additive field itself
             if kappa is not None or grid_resolution is not None:
                 one_of("build_field", "kind", kind, fields.KINDS)
             return fields.Field(world, params, spec)
-    one_of("build_field", "kind", kind, fields.KINDS)
-    if kind in ("khatib", "gnron"):
+    check_kind_options(kind, params=params, spec=spec, kappa=kappa, grid_resolution=grid_resolution)
+    if kind in fields.ADDITIVE_KINDS:
         return fields.make_field(
             kind,
             world,
@@ -132,16 +133,43 @@ def build_field(
             kappa=kappa,
             resolution=grid_resolution,
         )
-    for name, value, default in (
-        ("params", params, fields.FieldParams()),
-        ("spec", spec, fields.FieldSpec()),
-    ):
-        if value != default:
-            raise ParameterError(
-                f"build_field.{name} must be the default for the {kind} "
-                f"field (it has its own options), got {value}"
-            )
     return fields.make_field(kind, world, kappa=kappa, resolution=grid_resolution)
+
+
+def check_kind_options(
+    kind: str,
+    *,
+    params: fields.FieldParams = fields.FieldParams(),
+    spec: fields.FieldSpec = fields.FieldSpec(),
+    kappa: float | None = None,
+    grid_resolution: float | None = None,
+) -> None:
+    """:func:`build_field`'s refusals, without building: ``kind`` is one of
+    :data:`fields.KINDS`, and an option of another kind is refused, not ignored (``params``
+    and ``spec`` not the defaults for a kind that is not additive, ``kappa`` but for the
+    navigation function, ``grid_resolution`` but for the grid kinds)."""
+    from potnav.fields.kinds import OPTIONS
+
+    one_of("build_field", "kind", kind, fields.KINDS)
+    if kind not in fields.ADDITIVE_KINDS:
+        for name, value, default in (
+            ("params", params, fields.FieldParams()),
+            ("spec", spec, fields.FieldSpec()),
+        ):
+            if value != default:
+                raise ParameterError(
+                    f"build_field.{name} must be the default for the {kind} "
+                    f"field (it has its own options), got {value}"
+                )
+    for name, option, value in (
+        ("kappa", "kappa", kappa),
+        ("grid_resolution", "resolution", grid_resolution),
+    ):
+        if value is not None and option not in OPTIONS[kind]:
+            raise ParameterError(
+                f"build_field.{name} must be None for the {kind} field "
+                f"(its options: {', '.join(OPTIONS[kind])}), got {value!r}"
+            )
 
 
 def field_summary(f) -> dict:
