@@ -236,8 +236,8 @@ def main():
         print(f"{name:48s} {t:8.3f} {n:11,d} {n / t / 1e6:10.3f} {n / t / np_rate:8.1f}")
     print(
         f"(the batch: {steps_batch / N_STARTS:.0f} steps per start on average; statuses "
-        f"{np.bincount(np.asarray(batch.status), minlength=6).tolist()} "
-        f"[REACHED, LOCAL_MINIMUM, OSCILLATION, COLLISION, MAX_STEPS, DIVERGED]; "
+        f"{np.bincount(np.asarray(batch.status), minlength=len(nav.Status)).tolist()} "
+        f"{[s.name for s in nav.Status]}; "
         f"NumPy agrees on {agree:.1%} of statuses)"
     )
     print(f"{'first descend call, compile included':48s} {t_first:8.3f} s")

@@ -27,6 +27,7 @@ __getattr__, __dir__, __all__ = lazy_names(
             "GRID_KINDS",
             "ADDITIVE_KINDS",
             "DEFAULT_RESOLUTION",
+            "grid_shape",
         ),
         "potentials": (
             "Field",

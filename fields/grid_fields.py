@@ -21,8 +21,9 @@ when the robot's clearance there is positive (exact, from :mod:`fields.distance`
   neighbours), so neither has :math:`U`. Nodes where :math:`w` is 0 (not connected to the
   goal: sealed off from it by walls, however thin) or not resolved (its relative residual
   exceeds ``1e-6``) are *flat*: ``grid.flat`` marks them and ``grid.n_flat`` counts them,
-  instead of a planner silently stalling there; a start whose node is cut off from the goal
-  is refused, as the wavefront refuses it.
+  instead of a planner silently stalling there; the world's start, where its node is cut
+  off from the goal, is refused, as the wavefront refuses it, and any other start there is
+  labelled ``CUT_OFF`` by the descent (``grid.cut``, :meth:`GridField.cut_off_xy`).
 * **Wavefront / NF1** (Latombe 1991; LaValle, *Planning Algorithms* 8.4): the geodesic
   distance to the goal over the free nodes (here: clearance above :data:`MARGIN` = half a
   spacing, so that a geodesic, which hugs the obstacles, keeps the robot off them) by Dijkstra's algorithm (SciPy's
@@ -67,7 +68,7 @@ from potnav.fields.buckets import bucket
 from potnav.fields.compiled import CompiledWorld, compile_world
 from potnav.fields.distance import clearance_jit, segment_clearance_jit
 from potnav.fields.memory import check_memory
-from potnav.fields.params import DEFAULT_RESOLUTION
+from potnav.fields.params import DEFAULT_RESOLUTION, grid_shape
 from potnav.fields.protocol import FieldBase
 from potnav.worlds.checks import fail, positive
 
@@ -96,18 +97,20 @@ class Grid(NamedTuple):
     """A solved grid (a pytree): ``values`` ``[ny, nx]`` (the potential at the nodes),
     ``origin`` ``[2]`` (node (0, 0), metres), ``spacing`` ``[]`` (metres), ``flat``
     ``[ny, nx]`` (free nodes where the field is numerically flat or unreachable),
-    ``free`` ``[ny, nx]``, ``build_seconds`` ``[]``, ``n_flat`` ``[]`` and ``nodes`` ``[2]``
-    (``ny, nx``).
+    ``cut`` ``[ny, nx]`` (the flat nodes that no path of the solve's graph joins to the
+    goal: cut off from it), ``free`` ``[ny, nx]``, ``build_seconds`` ``[]``, ``n_flat``
+    ``[]`` and ``nodes`` ``[2]`` (``ny, nx``).
 
     The node arrays are padded to bucketed sizes (:func:`fields.buckets.bucket`), so that
     grids of nearby sizes share one compiled program: the nodes are
     ``values[:ny, :nx]``; beyond them ``values`` repeats the last row and column and
-    ``flat`` and ``free`` are False. Nothing reads the padding."""
+    ``flat``, ``cut`` and ``free`` are False. Nothing reads the padding."""
 
     values: Any
     origin: Any
     spacing: Any
     flat: Any
+    cut: Any
     free: Any
     build_seconds: Any
     n_flat: Any
@@ -202,6 +205,32 @@ class GridField(FieldBase):
         build = harmonic if self.kind == "harmonic" else wavefront
         return build(w, resolution=self.spec.resolution, goal=g, goal_slope=self.params.goal_slope)
 
+    def cut_off_xy(self, qx, qy):
+        """Whether the goal is cut off from each point ``(qx, qy)`` (traced, shape B) on
+        this grid: among the nodes within one and a half spacings (the 4 x 4 nodes round
+        its cell) that it sees along a free segment, some are cut off (``grid.cut``) and
+        none is joined to the goal. A point that sees no free node is not judged (False).
+        The descent labels a start that is cut off ``CUT_OFF`` instead of running it into
+        the wall that the filled potential pushes it against."""
+        g = self.grid
+        ny, nx = g.nodes[0], g.nodes[1]
+        fx = (qx - g.origin[0]) / g.spacing
+        fy = (qy - g.origin[1]) / g.spacing
+        i0 = jnp.clip(jnp.floor(fx), 0, nx - 2).astype(jnp.int32)
+        j0 = jnp.clip(jnp.floor(fy), 0, ny - 2).astype(jnp.int32)
+        near = jnp.arange(-1, 3, dtype=jnp.int32)
+        di, dj = (a.ravel()[:, None] for a in jnp.meshgrid(near, near))  # [16, 1]
+        i = jnp.clip(i0[None] + di, 0, nx - 1)
+        j = jnp.clip(j0[None] + dj, 0, ny - 1)
+        bx = g.origin[0] + i * g.spacing
+        by = g.origin[1] + j * g.spacing
+        ax, ay = (jnp.broadcast_to(a[None], bx.shape).ravel() for a in (qx, qy))
+        clear = self.segment_clearance(ax, ay, bx.ravel(), by.ravel()).reshape(bx.shape)
+        sees = g.free[j, i] & (clear > 0)
+        cut = jnp.any(sees & g.cut[j, i], axis=0)
+        joined = jnp.any(sees & ~g.cut[j, i], axis=0)
+        return cut & ~joined
+
     @property
     def build_seconds(self) -> float:
         return float(self.grid.build_seconds)
@@ -215,9 +244,8 @@ class GridField(FieldBase):
 
 
 def _nodes(cw: CompiledWorld, resolution):
-    xmin, ymin, xmax, ymax = (float(v) for v in np.asarray(cw.bounds))
-    nx = int(math.ceil((xmax - xmin) / resolution - 1e-9)) + 1
-    ny = int(math.ceil((ymax - ymin) / resolution - 1e-9)) + 1
+    xmin, ymin = (float(v) for v in np.asarray(cw.bounds)[:2])
+    nx, ny = grid_shape(cw.bounds, resolution)
     return np.array([xmin, ymin]), nx, ny
 
 
@@ -404,7 +432,7 @@ def _check_connected(who, resolution, reach, X, Y, start, free):
         )
 
 
-def _finish(cw, spec, params, values, origin, resolution, flat, free, t0):
+def _finish(cw, spec, params, values, origin, resolution, flat, cut, free, t0):
     n_flat = int(np.sum(flat))
     dt = cw.bounds.dtype
     ny, nx = values.shape
@@ -414,6 +442,7 @@ def _finish(cw, spec, params, values, origin, resolution, flat, free, t0):
         origin=jnp.asarray(origin, dt),
         spacing=jnp.asarray(resolution, dt),
         flat=jnp.asarray(np.pad(np.asarray(flat), pad)),
+        cut=jnp.asarray(np.pad(np.asarray(cut), pad)),
         free=jnp.asarray(np.pad(np.asarray(free), pad)),
         build_seconds=jnp.asarray(time.perf_counter() - t0, dt),
         n_flat=jnp.asarray(n_flat, jnp.int32),
@@ -505,10 +534,16 @@ def harmonic(
     res = res.reshape(ny, nx)
     reach = free & (w > 0) & (res <= FLAT_RESIDUAL)
     flat = free & ~reach
+    # Cut off: the free nodes of the stencil graph's components that the sink is not in
+    # (w is 0 there; an unresolved node joined to the sink is flat, not cut off).
+    _, comp = scipy.sparse.csgraph.connected_components(
+        scipy.sparse.csr_matrix((np.ones(len(a)), (a, b)), shape=(n, n)), directed=False
+    )
+    cut = free & (comp != comp[sink]).reshape(ny, nx)
     values = np.where(reach, -np.log(np.where(reach, w, 1.0)), 0.0)
     _check_connected("harmonic", h, reach, X, Y, np.asarray(cw.start, float), free)
     values = _fill(values, reach, h)
-    return _finish(cw, GridSpec("harmonic", h), params, values, origin, h, flat, free, t0)
+    return _finish(cw, GridSpec("harmonic", h), params, values, origin, h, flat, cut, free, t0)
 
 
 def wavefront_offsets(reach: int = 4) -> np.ndarray:
@@ -596,4 +631,5 @@ def wavefront(
 
     values, valued = _rim(np.where(reach, dist, np.inf), reach, h, clear <= 0, joined)
     values = _fill(values, valued, h)
-    return _finish(cw, GridSpec("wavefront", h), params, values, origin, h, flat, free, t0)
+    # Every flat node of the wavefront is one its Dijkstra did not reach: cut off.
+    return _finish(cw, GridSpec("wavefront", h), params, values, origin, h, flat, flat, free, t0)

@@ -23,6 +23,7 @@ __all__ = [
     "GRID_KINDS",
     "ADDITIVE_KINDS",
     "DEFAULT_RESOLUTION",
+    "grid_shape",
 ]
 
 #: The parts of the field that can be evaluated alone.
@@ -35,6 +36,16 @@ GRID_KINDS = ("harmonic", "wavefront")
 ADDITIVE_KINDS = ("khatib", "gnron")
 #: The grid fields' default spacing, metres.
 DEFAULT_RESOLUTION = 0.05
+
+
+def grid_shape(bounds, resolution: float) -> tuple[int, int]:
+    """``(nx, ny)``: the nodes of a grid field of spacing ``resolution`` (metres) over
+    ``bounds`` ``(xmin, ymin, xmax, ymax)``: the first at the lower left corner, the last at
+    or just beyond the upper right."""
+    xmin, ymin, xmax, ymax = (float(v) for v in np.asarray(bounds))
+    nx = int(np.ceil((xmax - xmin) / resolution - 1e-9)) + 1
+    ny = int(np.ceil((ymax - ymin) / resolution - 1e-9)) + 1
+    return nx, ny
 
 
 def is_traced(value) -> bool:

@@ -17,9 +17,10 @@ shape ``B``, traced, inside the caller's jit):
 plus ``kind`` (its name in :data:`fields.KINDS`), ``parts`` (what ``part`` may name),
 ``swept`` (the entry of ``params`` that a sweep's second axis varies, or ``None``),
 ``with_params(params)``, ``with_goal(goal)`` (a grid field rebuilds),
-``validate_params(dtype)`` and ``segment_clearance(ax, ay, bx, by)`` (the descent's test of a
+``validate_params(dtype)``, ``segment_clearance(ax, ay, bx, by)`` (the descent's test of a
 step's segment; a field whose points are not the world's, such as an arm's configuration
-space, answers it itself). :class:`FieldBase` turns those into the user-level calls on
+space, answers it itself) and ``cut_off_xy(qx, qy)`` (the starts the field knows to be cut
+off from the goal, or None). :class:`FieldBase` turns those into the user-level calls on
 ``[..., 2]`` points: ``potential``, ``gradient``, ``clearance``, ``potential_xy``,
 ``gradient_xy``, ``value_and_gradient_xy``, each compiled once per field shape.
 """
@@ -206,6 +207,13 @@ class FieldBase:
         )
         clr = near_clearance(qx, qy, self.world)
         return u, gx, gy, jax.lax.stop_gradient(clr)
+
+    def cut_off_xy(self, qx, qy):
+        """Whether the field knows that no path joins each point ``(qx, qy)`` to the goal
+        (a bool array of shape B), or None when it never knows: here. A grid field knows
+        its solve's components (:meth:`fields.GridField.cut_off_xy`); the descent labels
+        such a start ``CUT_OFF``."""
+        return None
 
     def segment_clearance(self, ax, ay, bx, by):
         """The least clearance along the straight segments ``a -> b`` (shape B), leaving out

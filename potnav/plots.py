@@ -150,6 +150,7 @@ OUTCOME_COLORS = {
     "COLLISION": "#9467bd",
     "MAX_STEPS": "#7f7f7f",
     "DIVERGED": "#8c564b",
+    "CUT_OFF": "#17becf",
 }
 #: The basins' colours, one per critical point (grey, "#bbbbbb", is no basin).
 BASIN_PALETTE = (

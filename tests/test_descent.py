@@ -342,3 +342,31 @@ def test_escape_success_rate_over_seeds(u_trap):
         key=jax.random.key(1),
     )
     assert np.mean(np.asarray(r.status) == Status.REACHED) >= 0.9
+
+
+def test_reached_means_within_the_goal_tolerance_with_escapes():
+    """A goal 2 cm (in clearance) from a box, escapes on: a random-walk step that would land
+    in the goal's disc but nearer the box is refused (the robot stays), and is judged where
+    the robot stays: every REACHED member ends within goal_tolerance (NumPy, float64)."""
+    w = worlds.from_dict(
+        {
+            "name": "g",
+            "bounds": [0, 0, 10, 10],
+            "robot_radius": 0.1,
+            "start": [6.0, 5.0],
+            "goal": [7.28, 5.0],
+            "obstacles": [{"id": "box", "polygon": [[7.4, 4], [8.4, 4], [8.4, 6], [7.4, 6]]}],
+        }
+    )
+    r = nav.descend_batch(
+        fields.Field(w),
+        np.tile(w.start, (256, 1)),
+        config=DescentConfig(escapes=8, max_steps=4000, record_path=False),
+        key=jax.random.key(1),
+    )
+    status = np.asarray(r.status)
+    final = np.asarray(r.final_position, np.float64)
+    dist = np.linalg.norm(final - np.asarray(w.goal), axis=1)
+    assert np.sum(status == Status.REACHED) > 100  # (the case is exercised)
+    assert np.all(dist[status == Status.REACHED] <= DescentParams().goal_tolerance)
+    np.testing.assert_array_equal(final, np.asarray(r.path, np.float64)[:, -1])

@@ -637,6 +637,7 @@ def test_the_harmonic_stencil_does_not_connect_across_a_thin_wall(tmp_path, caps
     X, Y = np.meshgrid(o[0] + s * np.arange(nx), o[1] + s * np.arange(ny))
     outside = np.hypot(X - 2.0, Y - 2.0) > 0.5
     np.testing.assert_array_equal(flat, free & outside)
+    np.testing.assert_array_equal(np.asarray(h.grid.cut), free & outside)  # cut off, all
     assert h.n_flat == int((free & outside).sum()) > 5000
     w = _sealed_ring((0.5, 0.5))
     refusal = "resolution must be fine enough that the start's free grid node connects"
@@ -661,6 +662,43 @@ def test_the_harmonic_stencil_does_not_connect_across_a_thin_wall(tmp_path, caps
         == 2
     )
     assert f"harmonic.{refusal}" in capsys.readouterr().err
+
+
+def test_starts_cut_off_from_the_goal_are_labelled_so_and_none_collides():
+    """From every free cell of a random map, on both grid kinds: CUT_OFF exactly where the
+    map's own components (4-neighbour cells: a corner is no passage for the robot) part the
+    start from the goal, REACHED everywhere else. With the starts' cut-off marks removed,
+    the filled potential presses those descents into a wall, by safeguarded steps shrinking
+    to the coordinates' rounding: they stall there (LOCAL_MINIMUM), and none is a COLLISION
+    (issue 42: 2 of 104 were, as float32 rounded the creeping robot onto the wall)."""
+    import dataclasses
+
+    g = worlds.random_map(16, 0.4, seed=2)
+    w = g.world()
+    labels, _ = g.components()
+    ys, xs = np.nonzero(g.passable)
+    starts = np.array([g.centre(x, y) for x, y in zip(xs, ys)])
+    goal_cell = labels[g.height - 1 - int(w.goal[1]), int(w.goal[0])]
+    apart = labels[ys, xs] != goal_cell
+    assert apart.sum() == 104
+    params = nav.DescentParams(step_size=0.02)
+    config = nav.DescentConfig(method="normalised", max_steps=8000)
+    Status = nav.Status
+    for kind in fields.GRID_KINDS:
+        f = fields.make_field(kind, w, resolution=0.1)
+        status = np.asarray(nav.descend_batch(f, starts, params, config).status)
+        np.testing.assert_array_equal(status == Status.CUT_OFF, apart)
+        assert np.all(status[~apart] == Status.REACHED)
+        if kind == "wavefront":
+            blind = dataclasses.replace(f, grid=f.grid._replace(cut=jnp.zeros_like(f.grid.cut)))
+            r = nav.descend_batch(blind, starts[apart], params, config)
+            status = np.asarray(r.status)
+            assert not np.any(status == Status.COLLISION) and np.all(
+                np.asarray(r.min_clearance) > 0
+            )
+            assert np.mean(status == Status.LOCAL_MINIMUM) > 0.9
+            final = np.asarray(r.final_position, np.float64)
+            assert min(w.signed_distance(q) for q in final) > w.robot_radius
 
 
 def test_the_grid_field_is_a_pytree_reused_by_descents_and_rebuilt_for_a_new_goal():

@@ -16,7 +16,9 @@ Update rules (``DescentConfig.method``):
 * ``momentum``: heavy ball, :math:`v \leftarrow \mu v - \gamma g,\ q \leftarrow q + v`.
 
 With ``safeguard`` each step is shortened to at most ``safety`` times the current clearance:
-the disk of that radius is free, so the robot can never touch an obstacle.
+the disk of that radius is free, so the robot can never touch an obstacle (a step whose end
+the coordinates' rounding carries onto a wall is refused: the robot stays, and a robot
+pressed there stalls, ``LOCAL_MINIMUM``).
 
 Outcomes (:class:`Status`), decided after every step, first match wins: ``DIVERGED`` (a
 non-finite value, or the distance to the goal grew a thousandfold), ``COLLISION`` (the new
@@ -29,12 +31,18 @@ four reverses its predecessor, the net displacement is under a quarter of the di
 travelled, and the swing is not dying out: the second half of the window travels at least
 0.45 times as far as the first; the period reported is the number of steps per two
 reversals) and, when ``max_steps`` run out, ``MAX_STEPS``. Windows are consecutive: each
-closes after ``window`` descent steps and is judged then.
+closes after ``window`` descent steps and is judged then. A start is judged before the
+first step: ``COLLISION`` where the robot does not fit, ``REACHED`` within the tolerance,
+``CUT_OFF`` where the field knows that no path joins it to the goal (a grid field's start
+in a region its solve did not reach: :meth:`fields.GridField.cut_off_xy`). Every verdict
+is of the position the descent ends at: a refused step (below) is judged as standing
+still, so ``REACHED`` always means ``final_position`` is within ``goal_tolerance``.
 
 Escapes (``DescentConfig.escapes``): Barraquand and Latombe's randomised potential planner.
 At a local minimum the robot makes a random walk (Gaussian steps of ``walk_step`` metres,
 always capped by the clearance), ``walk_steps`` long and twice as long at each further
-escape, then descends again. Random numbers come from the JAX key only.
+escape, then descends again. A walk step that would end within a tenth of ``walk_step``
+of an obstacle, nearer than it started, is refused (the robot stays). Random numbers come from the JAX key only.
 """
 
 from __future__ import annotations

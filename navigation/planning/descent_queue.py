@@ -220,11 +220,11 @@ def _queue(q0, field, dparams, keys, limits, live, shape, slots, rows):
     # Every start is evaluated once, up front, in one batch.
     u_all, g_all, c_all = evaluate(q0, field)
     dist0 = planar_norm(q0[0] - world.goal[0], q0[1] - world.goal[1])
-    status_all = jnp.where(
-        c_all <= 0,
-        Status.COLLISION,
-        jnp.where(dist0 <= dp_all.goal_tolerance, Status.REACHED, RUNNING),
-    )
+    status_all = jnp.where(dist0 <= dp_all.goal_tolerance, Status.REACHED, RUNNING)
+    cut = field.cut_off_xy(q0[0], q0[1])
+    if cut is not None:  # a start the field knows to be cut off from the goal is not run
+        status_all = jnp.where(cut & (status_all == RUNNING), Status.CUT_OFF, status_all)
+    status_all = jnp.where(c_all <= 0, Status.COLLISION, status_all)
     if live is not None:  # padding is finished before it starts: its slot is refilled
         status_all = jnp.where(live, status_all, Status.MAX_STEPS)
     status_all = status_all.astype(jnp.int32)

@@ -43,7 +43,9 @@ DIVERGENCE_FACTOR = 1.0e3
 
 
 class Status(enum.IntEnum):
-    """How a descent ended."""
+    """How a descent ended (see :mod:`navigation.planning.descent`). ``CUT_OFF``: the
+    field knows that no path joins the start to the goal (a grid field whose solve did not
+    reach the start's region), so the descent did not start."""
 
     REACHED = 0
     LOCAL_MINIMUM = 1
@@ -51,6 +53,7 @@ class Status(enum.IntEnum):
     COLLISION = 3
     MAX_STEPS = 4
     DIVERGED = 5
+    CUT_OFF = 6
 
 
 class DescentParams(NamedTuple):
