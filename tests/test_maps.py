@@ -12,6 +12,7 @@ from potnav import cli, fields, pipeline, worlds
 from potnav import navigation as nav
 from potnav.jobs.compare import COMPARE_DESCENT
 from potnav.worlds import gridgen
+from potnav.worlds.shortest import QUAD_SEGS
 
 FILES = worlds.map_files()
 SCENS = sorted(k for k in FILES if k.endswith(".scen"))
@@ -426,6 +427,208 @@ def test_shortest_paths_keep_the_radius_at_corners_of_any_angle_and_start_beside
     )
     sp = worlds.shortest_path(corridor)
     assert sp.reachable and sp.length == pytest.approx(8.0)
+
+
+def _around(p, q, rho):
+    """The exact shortest length from ``p`` to ``q`` round one disk of radius ``rho`` at the
+    origin: the segment when it is clear, else tangent-arc-tangent."""
+    p, q = np.asarray(p, float), np.asarray(q, float)
+    if LineString([p, q]).distance(shapely.Point(0, 0)) >= rho:
+        return math.dist(p, q)
+    a, b = np.linalg.norm(p), np.linalg.norm(q)
+    angle = math.acos(np.clip(p @ q / (a * b), -1.0, 1.0))
+    tangents = math.sqrt(a * a - rho * rho) + math.sqrt(b * b - rho * rho)
+    return tangents + rho * (angle - math.acos(rho / a) - math.acos(rho / b))
+
+
+def test_shortest_paths_from_a_hair_off_a_circle_are_bracketed():
+    """400 seeded pairs round a circle (R = 1 m, robot 0.1 m), each end between 1e-7 m and
+    2 m off the grown circle (inside the sliver its polygons leave, down to rounding):
+    every pair is reachable, the exact tangent-arc-tangent length lies in [lower, length],
+    and the path keeps the robot off the circle (issue 42: 105 of 400 were unreachable)."""
+    w = worlds.from_dict(
+        {
+            "name": "c",
+            "bounds": [-5, -5, 5, 5],
+            "robot_radius": 0.1,
+            "start": [-4, 0],
+            "goal": [4, 0],
+            "obstacles": [{"id": "c", "circle": {"center": [0, 0], "radius": 1.0}}],
+        }
+    )
+    g = worlds.VisibilityGraph(w)
+    rng = np.random.default_rng(0)
+    gaps = []
+    for _ in range(400):
+        a = rng.uniform(0, 2 * np.pi, 2)
+        d = 1.1 + rng.choice([1e-7, 1e-4, 5e-4, 1e-3, 3e-3, 0.5, 2.0], 2)
+        p, q = (d[k] * np.array([math.cos(a[k]), math.sin(a[k])]) for k in (0, 1))
+        sp = g.shortest_path(p, q)
+        exact = _around(p, q, 1.1)
+        assert sp.reachable and sp.lower - 1e-12 <= exact <= sp.length + 1e-12, (p, q, sp)
+        assert LineString(sp.path).distance(shapely.Point(0, 0)) >= 1.1 - 1e-12 or len(sp.path) < 2
+        gaps.append(sp.length - sp.lower)
+    # The chords' gap: rho (1/cos(theta/2) - 1) per radian wrapped, twice, at most pi.
+    theta = math.pi / (2 * QUAD_SEGS)
+    assert 0 < max(gaps) <= 1.1 * math.pi * theta**2 / 4
+
+
+def test_shortest_paths_near_contact_and_through_a_passage_just_wider_than_the_robot():
+    """Ends the robot fits at 1 mm inside a disk workspace's wall and 1 µm off a box's
+    corner, with the goal in sight and out of it; a passage between straight walls 0.4 mm
+    wider than the robot (the straight path, and one that turns in it); a pinch between two
+    circles 10 µm wider (round parts: resolved with finer chords). Each is reachable, its
+    bracket holds the exact length where it is known, and its path is free (shapely)."""
+
+    def free(w, path):
+        line = LineString(path)
+        d = [
+            line.distance(shapely.Point(o.shape.center)) - o.shape.radius
+            if o.is_circle
+            else line.distance(o.shape)
+            for o in w.obstacles
+        ]
+        return min(d) >= w.robot_radius - 1e-12
+
+    # The issue's three: 0.5 mm off a circle, 1 mm inside a disk wall, 1 µm off a corner.
+    given = {"name": "t", "robot_radius": 0.1, "start": [1.0, 5.0], "goal": [9.0, 5.0]}
+    square = {"bounds": [0, 0, 10, 10]}
+    a, d = 0.03, (0.1 + 1e-6) / math.sqrt(2)
+    for extra, s, goal in (
+        (
+            dict(square, obstacles=[{"id": "c", "circle": {"center": [5, 5], "radius": 1.0}}]),
+            (5 + 1.1005 * math.cos(a), 5 + 1.1005 * math.sin(a)),
+            (5 + 3.5 * math.cos(a), 5 + 3.5 * math.sin(a)),
+        ),
+        (
+            {"workspace": {"circle": {"center": [5, 5], "radius": 4.8}}},
+            (5 + 4.699 * math.cos(0.5), 5 + 4.699 * math.sin(0.5)),
+            (5.0, 5.0),
+        ),
+        (
+            dict(square, obstacles=[{"id": "b", "polygon": [[4, 4], [6, 4], [6, 6], [4, 6]]}]),
+            (6 + d, 6 + d),
+            (9.0, 9.0),
+        ),
+    ):
+        sp = worlds.shortest_path(worlds.from_dict({**given, **extra}), s, goal)
+        assert sp.reachable and sp.lower == sp.length == math.dist(s, goal)
+    disk = worlds.from_dict(
+        {
+            "name": "d",
+            "robot_radius": 0.1,
+            "start": [5, 0.6],
+            "goal": [5, 9.4],
+            "workspace": {"circle": {"center": [5, 5], "radius": 4.8}},
+            "obstacles": [{"id": "c", "circle": {"center": [5, 5], "radius": 1.0}}],
+        }
+    )
+    for a in np.linspace(0, 2 * np.pi, 7)[:-1]:
+        s = (5 + 4.699 * math.cos(a), 5 + 4.699 * math.sin(a))
+        for goal in ((5 + 2.5 * math.cos(a), 5 + 2.5 * math.sin(a)), (5, 9.5), (5, 0.5)):
+            sp = worlds.shortest_path(disk, s, goal)
+            assert sp.reachable and sp.lower <= sp.length < 1.01 * sp.lower and free(disk, sp.path)
+            if LineString([s, goal]).distance(shapely.Point(5, 5)) >= 1.1:
+                assert sp.length == sp.lower == math.dist(s, goal)
+    box_world = worlds.from_dict(
+        {
+            "name": "b",
+            "bounds": [0, 0, 10, 10],
+            "robot_radius": 0.1,
+            "start": [1, 1],
+            "goal": [9, 9],
+            "obstacles": [{"id": "b", "polygon": [[4, 4], [6, 4], [6, 6], [4, 6]]}],
+        }
+    )
+    d = (0.1 + 1e-6) / math.sqrt(2)
+    for s, goal in (((6 + d, 6 + d), (9, 9)), ((6 + d, 6 + d), (3, 7.5)), ((4 - d, 4 - d), (9, 5))):
+        sp = worlds.shortest_path(box_world, s, goal)
+        assert sp.reachable and sp.lower <= sp.length < 1.001 * sp.lower
+        assert free(box_world, sp.path)
+    gap = 0.2004
+    walls = [
+        {"id": "lo", "polygon": [[4.8, 0], [5.2, 0], [5.2, 5 - gap / 2], [4.8, 5 - gap / 2]]},
+        {"id": "hi", "polygon": [[4.8, 5 + gap / 2], [5.2, 5 + gap / 2], [5.2, 10], [4.8, 10]]},
+    ]
+    passage = worlds.from_dict(
+        {
+            "name": "p",
+            "bounds": [0, 0, 10, 10],
+            "robot_radius": 0.1,
+            "start": [1, 5],
+            "goal": [9, 5],
+            "obstacles": walls,
+        }
+    )
+    sp = worlds.shortest_path(passage)
+    assert sp.reachable and sp.lower <= 8.0 <= sp.length
+    sp = worlds.shortest_path(passage, (1, 2), (9, 8))
+    assert sp.reachable and sp.length - sp.lower < 1e-3 and free(passage, sp.path)
+    assert np.all(np.abs(sp.path[(sp.path[:, 0] > 4.8) & (sp.path[:, 0] < 5.2), 1] - 5) <= 2e-4)
+    c, t = np.array([5.0, 5.0]), 0.1234
+    rot = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+    pinch = worlds.from_dict(
+        {
+            "name": "pinch",
+            "bounds": [0, 0, 10, 10],
+            "robot_radius": 0.1,
+            "start": (c + rot @ [-2, -4]).tolist(),
+            "goal": (c + rot @ [2, 4]).tolist(),
+            "obstacles": [
+                {
+                    "id": k,
+                    "circle": {
+                        "center": (c + rot @ [sign * (1.1 + 5e-6), 0]).tolist(),
+                        "radius": 1.0,
+                    },
+                }
+                for k, sign in (("a", -1), ("b", 1))
+            ],
+        }
+    )
+    sp = worlds.shortest_path(pinch)
+    # Through the pinch (round both circles is 9.91 m), within a part in 10^4.
+    assert sp.reachable and sp.length < 8.99 and sp.length - sp.lower < 1e-4 * sp.length
+    assert free(pinch, sp.path)
+
+
+def test_a_map_too_fragmented_to_become_a_world_is_refused_before_the_work(tmp_path, capsys):
+    """A 1024 x 1024 checkerboard (1 MB, within every limit of the reader) would be half a
+    million obstacles: every command refuses it in one line, from the count of its boxes,
+    before any geometry (issue 42: 90 s and 0.9 GB to read, 214 s for potnav field)."""
+    n = 1024
+    rows = ("".join("@" if (x + y) % 2 else "." for x in range(n)) for y in range(n))
+    path = tmp_path / "checker.map"
+    path.write_text(f"type octile\nheight {n}\nwidth {n}\nmap\n" + "\n".join(rows) + "\n")
+    assert worlds.read_map(path).width == n  # the reader takes it
+    message = (
+        f"{path}: 1024 x 1024 cells make 524,288 obstacle boxes (runs of blocked cells in a "
+        "row of a tile), at most 100,000: a map this fragmented is too large to become a world"
+    )
+    with pytest.raises(worlds.WorldError) as info:
+        worlds.resolve(str(path))
+    assert str(info.value) == message
+    assert cli.main(["field", str(path), "--out-dir", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err.strip() == f"potnav: {message}"
+
+
+def test_the_box_count_is_the_boxes_the_union_is_made_of():
+    """count_boxes counts, cell by cell, what blocked_polygons unions: per row, the runs of
+    blocked cells within each tile (an independent count in Python)."""
+    from potnav.worlds import maps
+
+    rng = np.random.default_rng(3)
+    for h, w, tile in ((7, 9, 4), (16, 16, 4), (5, 13, 0), (12, 10, 3)):
+        blocked = rng.random((h, w)) < 0.45
+        t = tile or max(h, w)
+        runs = 0
+        for row in blocked:
+            for lo in range(0, w, t):
+                cells = list(row[lo : lo + t])
+                runs += sum(1 for i, b in enumerate(cells) if b and (i == 0 or not cells[i - 1]))
+        assert maps.count_boxes(blocked, tile) == runs
+        union = shapely.union_all(maps.blocked_polygons(blocked, 1.0, tile))
+        assert union.area == blocked.sum()
 
 
 def test_files_with_a_bom_crlf_and_version_1_0_read_and_a_zero_length_pair_is_benched(tmp_path):

@@ -32,6 +32,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
@@ -347,8 +348,12 @@ def validate(world: World, source: str | None = None) -> World:
             )
     if world.expect and world.expect not in EXPECTATIONS:
         raise where.error(f"unknown expect {show(world.expect)} (known: {', '.join(EXPECTATIONS)})")
+    # The polygons' shapes and vertices are checked together (shapely's vectorised calls:
+    # a map's thousands of boxes), then every obstacle in order: the first whose own
+    # checks fail is checked alone, for its message.
+    suspect = _suspect_polygons(world.obstacles)
     seen = set()
-    for o in world.obstacles:
+    for k, o in enumerate(world.obstacles):
         if not isinstance(o, Obstacle):
             raise where.error(f"obstacles must be Obstacle instances, got {type(o).__name__}")
         if o.id in seen:
@@ -361,10 +366,11 @@ def validate(world: World, source: str | None = None) -> World:
                     f"circle radius must be positive, got {o.shape.radius!r}"
                 )
         elif isinstance(o.shape, Polygon):
-            _check_polygon(o.shape, where.at(o.id))
-            for ring in [o.shape.exterior, *o.shape.interiors]:
-                for c in ring.coords:
-                    _point(c, "polygon vertex", where.at(o.id))
+            if suspect[k]:
+                _check_polygon(o.shape, where.at(o.id))
+                for ring in [o.shape.exterior, *o.shape.interiors]:
+                    for c in ring.coords:
+                        _point(c, "polygon vertex", where.at(o.id))
         else:
             raise where.at(o.id).error(
                 f"shape must be a Polygon or Circle, got {type(o.shape).__name__}"
@@ -386,13 +392,52 @@ def validate(world: World, source: str | None = None) -> World:
                 f"{label} ({x:g}, {y:g}) is outside the bounds "
                 f"{list(world.bounds)} shrunk by the robot radius {r:g}"
             )
-        for o in world.obstacles:
-            if o.distance((x, y)) <= r:
-                raise where.at(o.id).error(
-                    f"{label} ({x:g}, {y:g}) is inside the obstacle "
-                    f"inflated by the robot radius {r:g}"
-                )
+        inside = _obstacle_distances(world.obstacles, (x, y)) <= r
+        if inside.any():
+            o = world.obstacles[int(np.argmax(inside))]
+            raise where.at(o.id).error(
+                f"{label} ({x:g}, {y:g}) is inside the obstacle inflated by the robot radius {r:g}"
+            )
     return world
+
+
+def _suspect_polygons(obstacles) -> np.ndarray:
+    """``[n]`` bool: the polygon obstacles whose shape or vertices some check may refuse
+    (empty, invalid, a vertex not finite or beyond :data:`MAX_COORD`), by shapely's
+    vectorised calls; False for the rest (circles and other shapes are checked alone)."""
+    out = np.zeros(len(obstacles), bool)
+    k = np.array(
+        [
+            i
+            for i, o in enumerate(obstacles)
+            if isinstance(o, Obstacle) and isinstance(o.shape, Polygon)
+        ],
+        dtype=np.int64,
+    )
+    if not len(k):
+        return out
+    geoms = np.array([obstacles[i].shape for i in k], dtype=object)
+    bad = shapely.is_empty(geoms) | ~shapely.is_valid(geoms)
+    xy, part = shapely.get_coordinates(geoms, return_index=True)
+    off = ~np.all(np.isfinite(xy) & (np.abs(xy) <= MAX_COORD), axis=1)
+    bad[np.unique(part[off])] = True
+    out[k] = bad
+    return out
+
+
+def _obstacle_distances(obstacles, q) -> np.ndarray:
+    """``[n]``: each obstacle's signed distance from ``q`` where the point is outside it,
+    at most 0 inside (polygons by one vectorised shapely call)."""
+    d = np.empty(len(obstacles))
+    polys = [i for i, o in enumerate(obstacles) if not o.is_circle]
+    if polys:
+        d[polys] = shapely.distance(
+            np.array([obstacles[i].shape for i in polys], dtype=object), shapely.Point(q)
+        )
+    for i, o in enumerate(obstacles):
+        if o.is_circle:
+            d[i] = o.distance(q)
+    return d
 
 
 def _check_inside(o: Obstacle, disk: Circle, where: Where) -> None:

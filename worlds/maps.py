@@ -38,7 +38,11 @@ The robot is a disk of radius ``cell_size / 4`` unless told otherwise: its centr
 corner a diagonal move passes, so every octile path is feasible for it.
 
 Bad files raise :class:`worlds.WorldError`, one line that names the file, the line and the
-problem; a file is read in one pass with its size bounded, so none can hang the reader.
+problem; a file is read in one pass with its size bounded, so none can hang the reader. A
+map becomes a world only if it makes at most :data:`MAX_MAP_BOXES` boxes (counted first,
+in one pass over the cells): every layer then handles each of its obstacles, so a
+checkerboard of a million cells would take minutes and gigabytes before any field could
+refuse it.
 """
 
 from __future__ import annotations
@@ -65,11 +69,13 @@ __all__ = [
     "BLOCKED",
     "TILE",
     "MAX_MAP_SIDE",
+    "MAX_MAP_BOXES",
     "parse_map",
     "read_map",
     "write_map",
     "map_world",
     "blocked_polygons",
+    "count_boxes",
     "parse_scen",
     "read_scen",
     "write_scen",
@@ -85,6 +91,11 @@ BLOCKED = "@OTW"
 TILE = 4
 #: The most cells along a side of a map (the largest MovingAI maps have 1,024 and more).
 MAX_MAP_SIDE = 8192
+#: The most boxes (a row's run of blocked cells within a tile) a map may make to become a
+#: world: each is an obstacle, or part of one, for every layer (about 4 s to build here; a
+#: 447 x 447 checkerboard, or a MovingAI 512 x 512 random map of 20% blocked cells, about
+#: 45,000 boxes).
+MAX_MAP_BOXES = 100_000
 
 _OCTILE_DIGITS = 8
 
@@ -151,6 +162,13 @@ class GridMap:
             start = first if start is None else start
             goal = last if goal is None else goal
         ok = self.passable
+        boxes = count_boxes(~ok, tile)
+        if boxes > MAX_MAP_BOXES:
+            raise where.error(
+                f"{self.width} x {self.height} cells make {boxes:,} obstacle boxes (runs of "
+                f"blocked cells in a row of a tile), at most {MAX_MAP_BOXES:,}: a map this "
+                "fragmented is too large to become a world"
+            )
         for label, (x, y) in (("start", start), ("goal", goal)):
             if not (0 <= x < self.width and 0 <= y < self.height):
                 raise where.error(
@@ -173,6 +191,27 @@ class GridMap:
         return validate(world, source or self.name)
 
 
+def _run_edges(blocked: np.ndarray, tile: int):
+    """Where the runs of blocked cells per row and tile column start (+1) and end (-1):
+    ``[H, tiles, tile + 1]`` (a run starts where a cell is blocked and the one before it,
+    in the same tile, is not; it ends after its last cell)."""
+    H, W = blocked.shape
+    nt = -(-W // tile)
+    pad = np.zeros((H, nt * tile), bool)
+    pad[:, :W] = blocked
+    edge = np.zeros((H, nt, tile + 2), np.int8)
+    edge[:, :, 1:-1] = pad.reshape(H, nt, tile)
+    return np.diff(edge, axis=2)
+
+
+def count_boxes(blocked: np.ndarray, tile: int = TILE) -> int:
+    """How many boxes :func:`blocked_polygons` unions for ``blocked`` (one pass, no
+    geometry): what :data:`MAX_MAP_BOXES` bounds."""
+    blocked = np.asarray(blocked, bool)
+    tile = int(tile) if tile else max(blocked.shape)
+    return int(np.count_nonzero(_run_edges(blocked, tile) == 1)) if blocked.any() else 0
+
+
 def blocked_polygons(blocked: np.ndarray, cell_size: float = 1.0, tile: int = TILE) -> list:
     """The union of the ``blocked`` cells (``[H, W]`` bool, row 0 the top) as shapely
     polygons, cut at tiles of ``tile`` cells (see the module docstring), in metres."""
@@ -182,14 +221,7 @@ def blocked_polygons(blocked: np.ndarray, cell_size: float = 1.0, tile: int = TI
         return []
     tile = int(tile) if tile else max(H, W)
     nt = -(-W // tile)
-    pad = np.zeros((H, nt * tile), bool)
-    pad[:, :W] = blocked
-    # Runs of blocked cells per row and tile column: starts where a cell is blocked and the
-    # one before it (in the same tile) is not, ends after the last.
-    cells = pad.reshape(H, nt, tile)
-    edge = np.zeros((H, nt, tile + 2), np.int8)
-    edge[:, :, 1:-1] = cells
-    d = np.diff(edge, axis=2)
+    d = _run_edges(blocked, tile)
     r0, c0, x0 = np.nonzero(d == 1)
     _, _, x1 = np.nonzero(d == -1)
     x0, x1 = x0 + c0 * tile, x1 + c0 * tile
