@@ -43,6 +43,37 @@ from potnav.worlds.checks import ParameterError, integer, show
 __all__ = ["TwinVectorEnv", "make_twin_vector_env"]
 
 
+def _actions(actions, n: int) -> np.ndarray:
+    """``actions`` as an ``[n, 2]`` float64 array clipped to the action box (in float64, so
+    that a finite action beyond float32 is clipped, not rounded to inf first), or the
+    one-line :class:`ParameterError` that :meth:`PotentialNavEnv.step` gives the same
+    action: a pair of numbers (``float`` of each entry, as the Pymunk env takes it: None
+    and text are refused, never read as NaN), finite."""
+    me = "TwinVectorEnv.step"
+    raw = np.asarray(actions) if not isinstance(actions, np.ndarray) else actions
+    if raw.shape != (n, 2):
+        raise ParameterError(f"{me}: actions must have shape ({n}, 2), got {raw.shape}")
+    if raw.dtype.kind in "fiub":
+        a = raw.astype(np.float64)
+    else:
+        a = np.empty((n, 2))
+        for i, row in enumerate(raw.tolist()):
+            try:
+                a[i] = [float(v) for v in row]
+            except (TypeError, ValueError):
+                raise ParameterError(
+                    f"{me}: actions[{i}] = {show(row)} ({type(actions)}) invalid: the action "
+                    "is a pair (force x, force y) in [-1, 1]"
+                ) from None
+    bad = ~np.all(np.isfinite(a), axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ParameterError(
+            f"{me}: actions[{i}] = {show(a[i].tolist())} ({type(actions)}) invalid: not finite"
+        )
+    return np.clip(a, -1.0, 1.0)
+
+
 def _reset_info(state, params):
     """The Pymunk env's reset info, for every env."""
     return {
@@ -174,16 +205,7 @@ class TwinVectorEnv(gym.vector.VectorEnv):
         """One step of every env: ``(obs, reward, terminated, truncated, info)``."""
         if self._state is None:
             raise ParameterError("TwinVectorEnv.step: call reset() first")
-        a = np.asarray(actions, dtype=np.float64)
-        if a.shape != (self.num_envs, 2):
-            raise ParameterError(
-                f"TwinVectorEnv.step: actions must have shape ({self.num_envs}, 2), got {a.shape}"
-            )
-        if not np.all(np.isfinite(a)):
-            raise ParameterError(
-                "TwinVectorEnv.step: actions must be finite, got "
-                f"{show(a[~np.all(np.isfinite(a), axis=1)][0].tolist())}"
-            )
+        a = _actions(actions, self.num_envs)
         (obs, self._state, reward, terminated, truncated, info), self._episode = _step(
             self._state,
             jnp.asarray(a, self.params.world.bounds.dtype),

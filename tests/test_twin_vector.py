@@ -125,7 +125,7 @@ def test_it_works_with_gymnasiums_vector_wrappers():
     "call, match",
     [
         (lambda v: v.step(np.zeros((N + 1, 2))), r"actions must have shape \(4, 2\)"),
-        (lambda v: v.step(np.full((N, 2), np.nan)), "actions must be finite"),
+        (lambda v: v.step(np.full((N, 2), np.nan)), r"actions\[0\] = \[nan, nan\] .* not finite"),
         (lambda v: v.reset(seed=-1), "seed"),
         (lambda v: v.reset(seed=[1, 2]), "a list of 4 seeds"),
         (lambda v: v.reset(options={"start": (1, 1)}), "options are not supported"),
@@ -137,6 +137,35 @@ def test_bad_input_is_refused_with_its_name(call, match):
     with pytest.raises(ParameterError, match=match):
         call(vec)
     vec.close()
+
+
+def test_a_bad_action_gets_the_pymunk_env_s_one_line_refusal():
+    """Text and None in an action are refused as the Pymunk env refuses them (never read
+    as NaN); a finite action beyond float32 is clipped to the box like any other, with no
+    overflow on the way (issue 42: a RuntimeWarning, inf, then the clip)."""
+    import warnings
+
+    vec, env = _twin(), gymnasium.make(envs.ENV_ID, **KW)
+    for bad in (["x", 0.0], [None, 0.0]):
+        actions = np.array([[0.0, 0.0], bad, [0.0, 0.0], [0.0, 0.0]], dtype=object)
+        vec.reset(seed=0)
+        with pytest.raises(ParameterError) as info:
+            vec.step(actions)
+        text = str(info.value)
+        assert text.startswith(f"TwinVectorEnv.step: actions[1] = {bad!r}") and "\n" not in text
+        assert text.endswith("invalid: the action is a pair (force x, force y) in [-1, 1]")
+        env.reset(seed=0)
+        with pytest.raises(ParameterError, match=r"invalid: the action is a pair \(force x"):
+            env.step(np.array(bad, dtype=object))
+    vec.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        huge = vec.step(np.array([[1e300, -1e300]] * N))
+    vec.reset(seed=0)
+    clipped = vec.step(np.array([[1.0, -1.0]] * N))
+    assert data_equivalence(huge, clipped)
+    vec.close()
+    env.close()
 
 
 def test_what_the_twin_cannot_do_is_refused():
