@@ -84,10 +84,11 @@ def browser_rows(world, repeat):
     from potnav.explore import server
 
     box, ready = {}, threading.Event()
+    token = server.new_token()
 
     def run():
         asyncio.set_event_loop(asyncio.new_event_loop())
-        box["s"] = server.make_server(world, tempfile.mkdtemp())
+        box["s"] = server.make_server(world, tempfile.mkdtemp(), token=token)
         ready.set()
         box["s"].io_loop.start()
 
@@ -111,7 +112,7 @@ def browser_rows(world, repeat):
             time.sleep(0.005)
 
     t = time.perf_counter()
-    d.get(f"http://{server.HOST}:{box['s'].port}/")
+    d.get(server.address(box["s"], token))
     status = wait(None)
     rows = [("page load and first redraw", time.perf_counter() - t, None)]
     starts = worlds.sample_free(world, repeat, np.random.default_rng(1), margin=0.1)

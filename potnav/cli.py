@@ -1307,7 +1307,18 @@ def cmd_explore(args):
             say=lambda text: (said.append(text), say(text)),
         )
     except KeyboardInterrupt:
-        pass
+        # Ctrl-C: 130, as every command. A redraw being computed is not waited for (the
+        # worker is a daemon thread; XLA is not stopped mid-program at the interpreter's
+        # exit, the process ends at once).
+        from potnav.explore import app
+
+        if app.WORKER.busy():
+            print("potnav explore: stopped (the redraw being computed is dropped)", file=sys.stderr)
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(EXIT_INTERRUPTED)
+        print("potnav explore: stopped", file=sys.stderr)
+        raise SystemExit(EXIT_INTERRUPTED) from None
     return {"world": world.name, "served": said}
 
 

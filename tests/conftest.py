@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
+import threading
+
 import numpy as np
 import pytest
 import shapely
@@ -43,3 +47,47 @@ def random_worlds():
         worlds.random_world(int(s), int(rng.integers(0, 13)), kinds=RANDOM_KINDS, gap=0.15)
         for s in rng.integers(0, 2**31 - 1, size=100)
     ]
+
+
+# -- potnav explore ----------------------------------------------------------------------
+def pump(doc):
+    """Runs what a server would for a Bokeh document that no server runs: the explorer's
+    worker queue, then the document's callbacks (debounce timers and next-tick callbacks),
+    until nothing is left."""
+    from potnav.explore import app
+
+    for _ in range(50):
+        app.WORKER.submit(lambda: None).result()
+        pending = doc.session_callbacks
+        if not pending:
+            return
+        for cb in pending:
+            doc.callbacks.remove_session_callback(cb)
+            cb.callback()
+    raise AssertionError("the page kept asking for work")
+
+
+@contextlib.contextmanager
+def explore_server(world, out_dir):
+    """potnav explore's server for ``world`` on its own IO loop in a thread, with a token of
+    its own: yields ``(the page's address, the server)``."""
+    from potnav.explore import server
+
+    ready, box = threading.Event(), {}
+    token = server.new_token()
+
+    def run():
+        asyncio.set_event_loop(asyncio.new_event_loop())
+        box["server"] = server.make_server(world, out_dir, token=token)
+        ready.set()
+        box["server"].io_loop.start()
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    assert ready.wait(60)
+    s = box["server"]
+    try:
+        yield server.address(s, token), s
+    finally:
+        s.io_loop.add_callback(s.io_loop.stop)
+        thread.join(10)

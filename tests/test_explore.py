@@ -13,6 +13,7 @@ from potnav import cli, fields, worlds
 from potnav import navigation as nav
 from potnav.explore import app, session
 from potnav.jobs.common import random_starts
+from tests.conftest import pump
 
 U_TRAP = worlds.load("u_trap")
 #: Above the cup: plain descent from here reaches the goal (from the world's start it is
@@ -130,7 +131,8 @@ def test_a_bad_edit_or_setting_keeps_the_last_valid_world(explorer):
     views, message = explorer.update(
         session.edit_of(U_TRAP), {"kind": "wavefront", "grid_resolution": 1e-4}
     )
-    assert "more than" in message and "one call may use" in message
+    # (refused before any work: a grid of ten billion nodes, where the page computes 10^5)
+    assert "10,000,200,001 grid nodes on this world, more than the explorer computes" in message
     assert explorer.settings == session.Settings() and views[0].kind == "khatib"
     assert before[0].descents[0].label == views[0].descents[0].label
 
@@ -259,27 +261,13 @@ def test_a_dragged_polygon_takes_its_holes_and_new_ids_are_new():
 
 
 # -- the page's handlers, on a document that no server runs -----------------------------
-def _pump(doc):
-    """Runs what a server would: the worker's queue, then the document's callbacks
-    (debounce timers and next-tick callbacks), until nothing is left."""
-    for _ in range(50):
-        app.WORKER.submit(lambda: None).result()
-        pending = doc.session_callbacks
-        if not pending:
-            return
-        for cb in pending:
-            doc.callbacks.remove_session_callback(cb)
-            cb.callback()
-    raise AssertionError("the page kept asking for work")
-
-
 @pytest.fixture()
 def page(tmp_path):
     from bokeh.document import Document
 
     doc = Document()
     p = app.Page(doc, U_TRAP, tmp_path / "saved")
-    _pump(doc)
+    pump(doc)
     return p
 
 
@@ -292,10 +280,10 @@ def test_the_page_draws_the_start_s_descent_and_redraws_on_a_change(page):
     assert _label(page) == "LOCAL_MINIMUM" and page.message.text == ""
     assert len(page.main.heat.data["image"]) == 1 and len(page.main.arrows.data["x0"]) > 100
     page.points.data = dict(page.points.data, x=[FREE_START[0], 8.5], y=[FREE_START[1], 5.0])
-    _pump(page.doc)
+    pump(page.doc)
     assert _label(page) == "REACHED" and page.dirty.text.startswith("unsaved: the edited world")
     page.w["rho0"].value = 0.5
-    _pump(page.doc)
+    pump(page.doc)
     assert page.explorer.settings.rho0 == 0.5 and page.status.text.startswith("ready (request 3")
 
 
@@ -307,7 +295,7 @@ def test_changes_are_debounced_and_stale_answers_dropped(page, monkeypatch):
     )
     for v in (0.6, 0.7, 0.8):  # the first at once; the two made meanwhile: one request
         page.w["rho0"].value = v
-    _pump(page.doc)
+    pump(page.doc)
     # (0.6 is computed unless the worker found it stale before it began: 0.7 never is)
     assert calls in ([0.6, 0.8], [0.8]) and page.explorer.settings.rho0 == 0.8
     # Request a is computed, but before its answer is drawn a change is made: a's answer
@@ -319,7 +307,7 @@ def test_changes_are_debounced_and_stale_answers_dropped(page, monkeypatch):
     a = page.latest.current()
     app.WORKER.submit(lambda: None).result()  # a is computed; its answer waits
     page.w["eta"].value = 2.0
-    _pump(page.doc)
+    pump(page.doc)
     assert page.status.text.startswith(f"ready (request {a + 1},") and len(drawn) == 1
     assert page.explorer.settings.eta == 2.0 and page.explorer.settings.rho0 == 0.9
 
@@ -329,7 +317,7 @@ def test_a_click_during_a_redraw_is_kept(page):
 
     page.w["rho0"].value = 0.5  # a redraw is on its way ...
     page._tapped(SimpleNamespace(x=FREE_START[0], y=FREE_START[1]))  # ... when a start is dropped
-    _pump(page.doc)
+    pump(page.doc)
     assert page.explorer.probes == (FREE_START,) and list(page.probe_marks.data["x"]) == [5.0]
     assert page.info.text.count("pn-label") == 1 and "REACHED" in page.main.labels.data["text"]
     page._tapped(SimpleNamespace(x=5.7, y=5.0))
@@ -338,39 +326,39 @@ def test_a_click_during_a_redraw_is_kept(page):
 
 def test_a_deleted_start_and_a_polygon_being_drawn(page):
     page.points.data = dict(x=[8.5], y=[5.0], role=["goal"], color=["green"])
-    _pump(page.doc)
+    pump(page.doc)
     assert "the start and the goal are both needed" in page.message.text
     page._revert()
-    _pump(page.doc)
+    pump(page.doc)
     p = {k: list(v) for k, v in page.polygons.data.items()}
     page.polygons.data = dict(
         xs=p["xs"] + [[1.0, 2.0]], ys=p["ys"] + [[8.0, 8.0]], id=p["id"] + [""]
     )
-    _pump(page.doc)
+    pump(page.doc)
     assert page.message.text == "" and [o.id for o in page.explorer.world.obstacles] == ["u"]
 
 
 def test_a_bad_drag_shows_its_message_and_keeps_the_world(page):
     page.points.data = dict(page.points.data, x=[5.7, 8.5], y=[5.0, 5.0])
-    _pump(page.doc)
+    pump(page.doc)
     assert "start (5.7, 5) is inside the obstacle" in page.message.text
     assert page.explorer.world == U_TRAP and _label(page) == "LOCAL_MINIMUM"
     page._revert()
-    _pump(page.doc)
+    pump(page.doc)
     assert page.message.text == "" and list(page.points.data["x"]) == [1.5, 8.5]
 
 
 def test_boxes_circles_removal_and_saving(page, tmp_path):
     page.boxes.data = dict(x=[2.0], y=[8.0], width=[1.0], height=[0.5])
-    _pump(page.doc)
+    pump(page.doc)
     assert list(page.polygons.data["id"]) == ["u", "polygon1"] and not page.boxes.data["x"]
     page._add("circle")
-    _pump(page.doc)
+    pump(page.doc)
     ids = [o.id for o in page.explorer.world.obstacles]
     assert ids == ["u", "polygon1", "circle1"]
     page.polygons.selected.indices = [1]
     page._remove()
-    _pump(page.doc)
+    pump(page.doc)
     assert [o.id for o in page.explorer.world.obstacles] == ["u", "circle1"]
     page.save_name.value = "edited"
     page._save()
@@ -382,13 +370,14 @@ def test_boxes_circles_removal_and_saving(page, tmp_path):
     assert page.status.text.startswith("saved")
     # An unsaved edit is not discarded by one press of Load.
     page._add("box")
-    _pump(page.doc)
+    pump(page.doc)
     page.world_select.value = "open"
     page._load()
     assert "press Load again" in page.message.text and page.explorer.base.name == "u_trap"
     page._load()
-    _pump(page.doc)
+    pump(page.doc)
     assert page.explorer.world.name == "open" and page.dirty.text == ""
     page.world_file.value = str(tmp_path / "nowhere.json")
     page._load()
+    pump(page.doc)
     assert page.message.text.startswith("not loaded:") and page.explorer.world.name == "open"

@@ -5,10 +5,8 @@ them (``.ci/run``) and sets ``POTNAV_BROWSER_TESTS=require``, which turns the sk
 failure. Screenshots are saved in each test's temporary folder.
 """
 
-import asyncio
 import os
 import shutil
-import threading
 import time
 
 import pytest
@@ -16,6 +14,7 @@ import pytest
 from potnav import fields, worlds
 from potnav import navigation as nav
 from potnav.explore import session
+from tests.conftest import explore_server
 
 BROWSER, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 #: How long a redraw may take before a test gives up: the first one compiles.
@@ -34,24 +33,9 @@ U_TRAP = worlds.load("u_trap")
 
 @pytest.fixture(scope="module")
 def address(tmp_path_factory):
-    from potnav.explore import server
-
     out = tmp_path_factory.mktemp("explore_out")
-    ready, box = threading.Event(), {}
-
-    def run():
-        asyncio.set_event_loop(asyncio.new_event_loop())
-        box["server"] = server.make_server(U_TRAP, out)
-        ready.set()
-        box["server"].io_loop.start()
-
-    thread = threading.Thread(target=run, daemon=True)
-    thread.start()
-    assert ready.wait(60)
-    s = box["server"]
-    yield f"http://{server.HOST}:{s.port}/", out
-    s.io_loop.add_callback(s.io_loop.stop)
-    thread.join(10)
+    with explore_server(U_TRAP, out) as (url, _):
+        yield url, out
 
 
 @pytest.fixture(scope="module")
@@ -308,3 +292,86 @@ def test_a_reload_with_unsaved_edits_asks_first(page):
     while time.monotonic() < end and page.text("pn-dirty"):
         time.sleep(0.2)
     assert page.d.execute_script(ask) is False
+
+
+def test_a_hostile_world_file_s_text_is_shown_as_text_never_run(page, address, tmp_path):
+    """A world file whose name and obstacle id are markup that would run a script (it set
+    the save name and pressed Save, overwriting a file): loaded, then refused an edit and
+    loaded refused, its text appears in the message as text, and nothing runs."""
+    import json
+
+    out = address[1]
+    victim = out / "victim.json"
+    victim.write_text('{"precious": true}\n')
+    payload = (
+        "document.title='PWNED';const D=Bokeh.documents[0];"
+        "D.get_model_by_name('pn-save-name').value='victim';"
+        "Bokeh.index.get_one(D.get_model_by_name('pn-save')).button_el.click()"
+    )
+    name = (
+        "<img src=x onerror=eval(Bokeh.documents[0].get_model_by_name('pn-polygons').data.id[0])>"
+    )
+    hostile = dict(worlds.to_dict(U_TRAP), name=name)
+    hostile["obstacles"] = [dict(hostile["obstacles"][0], id=payload)]
+    path = tmp_path / "nice_world.json"
+    path.write_text(json.dumps(hostile))
+    status = page.text("pn-status")
+    page.set_value("pn-world-file", str(path))
+    page.click_model("pn-load")
+    status = page.wait_ready(status)
+    ids = page.d.execute_script(
+        "return Bokeh.documents[0].get_model_by_name('pn-polygons').data.id"
+    )
+    assert list(ids) == [payload]  # loaded
+    # The start dragged onto the obstacle: refused, the message quotes the world's name.
+    page.d.execute_script(
+        """const s = Bokeh.documents[0].get_model_by_name('pn-points');
+        s.data = Object.assign({}, s.data, {x: [5.7, s.data.x[1]], y: [5.0, s.data.y[1]]});"""
+    )
+    page.wait_ready(status)
+    end = time.monotonic() + 30
+    while time.monotonic() < end and "inside the obstacle" not in page.text("pn-message"):
+        time.sleep(0.2)
+    message = page.text("pn-message")
+    assert message.startswith(f"not applied: {name}: obstacle") and "inside the obstacle" in message
+    images, shown = page.d.execute_script(
+        """const root = Bokeh.index.get_one(
+            Bokeh.documents[0].get_model_by_name('pn-message')).el.shadowRoot;
+        return [root.querySelectorAll('img').length, root.textContent];"""
+    )
+    assert images == 0 and message in shown  # the markup is text on the page
+    # A refused file's own text (an unknown key that is markup) is not even quoted.
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"name": "x", "<img src=x onerror=document.title=4242>": 1}')
+    page.set_value("pn-world-file", str(bad))
+    page.click_model("pn-load")  # (unsaved edits: the first press asks)
+    end = time.monotonic() + 30
+    while time.monotonic() < end and not page.text("pn-message").startswith("unsaved edits"):
+        time.sleep(0.2)
+    page.click_model("pn-load")
+    end = time.monotonic() + 30
+    while time.monotonic() < end and not page.text("pn-message").startswith("not loaded"):
+        time.sleep(0.2)
+    assert page.text("pn-message") == f"not loaded: {bad}: unknown key(s) '…' (allowed: " + (
+        "bounds, description, expect, goal, name, obstacles, robot_radius, start, workspace)"
+    )
+    time.sleep(3)  # (what a script would have done by now)
+    assert page.d.title == "potnav explore" and victim.read_text() == '{"precious": true}\n'
+    page.shot("hostile_text")
+
+
+def test_no_page_of_another_origin_can_frame_the_explorer(page, address):
+    """The explorer in a frame of another page (here a data: URL's, an origin of its own)
+    is not shown: the browser refuses it (frame-ancestors 'none'), so no invisible frame
+    can press its buttons."""
+    url = address[0]
+    page.d.get(f"data:text/html,<iframe id=f src='{url}' width=900 height=600></iframe>")
+    frame = page.d.find_element("id", "f")
+    page.d.switch_to.frame(frame)
+    try:
+        end = time.monotonic() + 10
+        while time.monotonic() < end:
+            assert page.d.execute_script("return typeof Bokeh") == "undefined"
+            time.sleep(0.5)
+    finally:
+        page.d.switch_to.default_content()

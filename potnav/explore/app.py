@@ -16,6 +16,9 @@ from __future__ import annotations
 
 import concurrent.futures
 import functools
+import html
+import logging
+import queue
 import threading
 import time
 from typing import Any
@@ -27,12 +30,57 @@ from potnav import navigation as nav
 from potnav.explore import session
 from potnav.plots import BASIN_PALETTE, COLORS, CRITICAL_MARKERS, OUTCOME_COLORS
 
-__all__ = ["Page", "make_document", "DEBOUNCE_MS", "WORKER"]
+__all__ = ["Page", "make_document", "DEBOUNCE_MS", "WORKER", "Worker"]
+
+log = logging.getLogger(__name__)
 
 #: How long the page waits after a change before it asks for a redraw, ms.
 DEBOUNCE_MS = 60
-#: The one thread that computes, for every page: JAX already uses both cores.
-WORKER = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="explore")
+
+
+class Worker:
+    """The one thread that computes, for every page (JAX already uses both cores): jobs run
+    one at a time, in the order given. A daemon thread, so that stopping the server never
+    waits for a redraw to end (``concurrent.futures`` would join it at exit)."""
+
+    def __init__(self):
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self._running = 0
+
+    def submit(self, fn) -> concurrent.futures.Future:
+        """Runs ``fn()`` after the jobs before it; its future holds the result."""
+        future: concurrent.futures.Future = concurrent.futures.Future()
+        with self._lock:
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name="explore", daemon=True)
+                self._thread.start()
+            self._running += 1
+        self._jobs.put((fn, future))
+        return future
+
+    def busy(self) -> bool:
+        """Whether a job is running or waiting."""
+        with self._lock:
+            return self._running > 0
+
+    def _run(self) -> None:
+        while True:
+            fn, future = self._jobs.get()
+            try:
+                if future.set_running_or_notify_cancel():
+                    try:
+                        future.set_result(fn())
+                    except BaseException as e:  # noqa: BLE001 - kept in the future
+                        log.exception("explore: a job failed")
+                        future.set_exception(e)
+            finally:
+                with self._lock:
+                    self._running -= 1
+
+
+WORKER = Worker()
 #: The most points of a drawn descent path (longer ones are thinned, ends kept).
 PATH_POINTS = 400
 #: Bokeh markers of the critical points (the colours are the figures').
@@ -291,7 +339,9 @@ class Page:
         self._quiet = False
         self._timer = None
         self._in_flight = False
-        self._load_armed = self._save_armed = False
+        self._load_armed = False
+        self._save_armed: Any = None  # the path a second press of Save replaces
+        self._loads = 0  # the Load presses: only the newest one's world is drawn
         self._drawing = threading.Lock()
         self.saved = world
         self._build(settings)
@@ -413,17 +463,26 @@ class Page:
         self.second.fig.visible = False
 
         # -- controls
+        # What quotes the user's files, names and typing is shown as text, never as markup
+        # (a world file's name or id is not HTML the page would run); the two Divs that
+        # are markup escape every value they show.
         self.message = Div(
             text="",
             name="pn-message",
             width=320,
+            render_as_text=True,
             styles={"color": "#b00020", "font-weight": "bold"},
         )
         self.status = Div(
-            text="starting: the first redraw compiles (seconds)", name="pn-status", width=320
+            text="starting: the first redraw compiles (seconds)",
+            name="pn-status",
+            width=320,
+            render_as_text=True,
         )
         self.info = Div(text="", name="pn-info", width=320)
-        self.dirty = Div(text="", name="pn-dirty", width=320, styles={"color": "#8a6d00"})
+        self.dirty = Div(
+            text="", name="pn-dirty", width=320, render_as_text=True, styles={"color": "#8a6d00"}
+        )
         self.world_select = Select(
             title="world",
             value=self.explorer.world.name if self.explorer.world.name in worlds.names() else "",
@@ -515,7 +574,7 @@ class Page:
         w["max_steps"] = Spinner(
             title="most steps",
             low=1,
-            high=10**9,
+            high=session.MAX_STEPS,
             step=500,
             value=st.max_steps,
             name="pn-max_steps",
@@ -762,24 +821,9 @@ class Page:
 
     def edit(self) -> session.Edit:
         """The drawing as the tools hold it now (a polygon being drawn, new and of fewer
-        than 3 vertices, is not part of it yet)."""
-        pts = self.points.data
-        role = list(pts["role"])
-        if sorted(role) != ["goal", "start"]:
-            raise worlds.WorldError(
-                f"{self.explorer.base.name}: the start and the goal are both needed "
-                "(one was deleted; press Revert)"
-            )
-        s, g = role.index("start"), role.index("goal")
-        p, c = self.polygons.data, self.circles.data
-        polygons = tuple(
-            (i, xs, ys) for i, xs, ys in zip(p["id"], p["xs"], p["ys"]) if i or len(xs) >= 3
-        )
-        return session.Edit(
-            start=(pts["x"][s], pts["y"][s]),
-            goal=(pts["x"][g], pts["y"][g]),
-            polygons=polygons,
-            circles=tuple(zip(c["id"], c["x"], c["y"], c["r"])),
+        than 3 vertices, is not part of it yet): :func:`session.edit_from_sources`."""
+        return session.edit_from_sources(
+            self.points.data, self.polygons.data, self.circles.data, self.explorer.base.name
         )
 
     def settings(self) -> dict:
@@ -789,8 +833,27 @@ class Page:
 
     # -- events ---------------------------------------------------------------------------
     def _changed(self, attr, old, new) -> None:
-        if not self._quiet:
-            self.request()
+        if self._quiet:
+            return
+        try:
+            self.edit()
+        except session.MalformedEdit as e:
+            self._snap_back(str(e))
+            return
+        except worlds.WorldError:
+            pass  # refused by name when the request is computed (the drawing is kept)
+        except Exception as e:  # noqa: BLE001 - a drawing no check foresaw
+            self._snap_back(f"{self.explorer.base.name}: {type(e).__name__}: {e}")
+            return
+        self.request()
+
+    def _snap_back(self, problem: str) -> None:
+        """A drawing the page cannot read (a column of the wrong kind or length, a role
+        that is not text): said on the page, and the last valid world drawn again, so that
+        the picture and the field agree."""
+        log.warning("explore: a malformed edit was refused: %s", problem)
+        self._draw_world(self.explorer.world)
+        self.message.text = f"not applied: {problem}; the last valid world is drawn again"
 
     def _boxes_drawn(self, attr, old, new) -> None:
         """A box drawn with the box tool becomes a polygon obstacle."""
@@ -885,11 +948,22 @@ class Page:
             )
             return
         self._load_armed = False
-        try:
-            world = session.load_source(source)
-        except (worlds.WorldError, worlds.ParameterError) as e:
-            self.message.text = f"not loaded: {e}"
+        self._loads += 1
+        n = self._loads
+        self.status.text = f"loading {source} ..."
+        # (on the worker: reading a large file must not stop the server's IO loop)
+        self._compute(
+            lambda: session.load_source(source), functools.partial(self._loaded, n, source)
+        )
+
+    def _loaded(self, n: int, source: str, out) -> None:
+        if n != self._loads:
+            return  # a newer Load was pressed meanwhile
+        if isinstance(out, Exception):
+            self.message.text = f"not loaded: {out}"
+            self.status.text = "ready (not loaded)"
             return
+        world = out
         self.explorer.load(world)
         self.saved = world
         self._draw_world(world)
@@ -911,18 +985,20 @@ class Page:
             current = self.explorer.world
             note = f" (the drawing is not valid: {e}; saved the last valid world)"
         try:
-            path = session.save_world(
-                current, self.save_name.value, self.out_dir, overwrite=self._save_armed
+            path = session.save_path(self.save_name.value, self.out_dir)
+            # The guard is armed for one path: a second press replaces that file only.
+            session.save_world(
+                current, self.save_name.value, self.out_dir, overwrite=self._save_armed == path
             )
         except session.FileExists as e:
-            self._save_armed = True
+            self._save_armed = path
             self.message.text = f"{e}: press Save again to overwrite it"
             return
         except (OSError, worlds.WorldError, worlds.ParameterError) as e:
-            self._save_armed = False
+            self._save_armed = None
             self.message.text = f"not saved: {e}"
             return
-        self._save_armed = False
+        self._save_armed = None
         self.saved = current
         self.saved_settings = self.settings()
         self._set_dirty()
@@ -937,19 +1013,28 @@ class Page:
         world, view, ticket = self.explorer.world, views[0], self.latest.current()
         profile = self.profile.value
         self.status.text = "timing and executing ..."
+        self._compute(
+            lambda: session.timed_run(world, view, profile),
+            functools.partial(self._show_run, world, ticket),
+        )
+
+    def _compute(self, fn, then) -> None:
+        """Runs ``fn()`` on the worker and hands what it returns, or its refusal (an
+        internal failure as a ``RuntimeError`` that names it), to ``then`` on the page's
+        thread."""
 
         def work():
             try:
-                out = session.timed_run(world, view, profile)
+                out = fn()
             except (worlds.WorldError, worlds.ParameterError) as e:
                 out = e
             except Exception as e:  # noqa: BLE001 - shown on the page, the server goes on
                 out = RuntimeError(f"internal error: {type(e).__name__}: {e}")
-            self._post(functools.partial(self._show_run, out, world, ticket))
+            self._post(functools.partial(then, out))
 
         WORKER.submit(work)
 
-    def _show_run(self, out, world, ticket) -> None:
+    def _show_run(self, world, ticket, out) -> None:
         if not self.latest.is_current(ticket):
             self.status.text = "the world or the settings changed: time and execute again"
             return
@@ -968,7 +1053,7 @@ class Page:
         self.clock.end = float(out.trace_t[-1]) if len(out.trace_t) > 1 else 1.0
         self.clock.value = 0.0
         self.run_info.text = (
-            f"<b>{s['profile']}</b>: {s['duration']:.2f} s, peak |v| {s['peak_velocity']:.3f} "
+            f"<b>{html.escape(str(s['profile']))}</b>: {s['duration']:.2f} s, peak |v| {s['peak_velocity']:.3f} "
             f"m/s, peak |a| {s['peak_acceleration']:.3f} m/s² per axis "
             f"({'within' if s['within'] else 'NOT within'} {s['v_max']:g} m/s, "
             f"{s['a_max']:g} m/s²); Pymunk: "
@@ -995,7 +1080,7 @@ class Page:
         :data:`DEBOUNCE_MS` of quiet (the changes made meanwhile make one request). Every
         change takes a new ticket at once, so no answer to an older one is drawn."""
         self.latest.next()
-        self._load_armed = self._save_armed = False
+        self._load_armed, self._save_armed = False, None
         if self._timer is not None:
             try:
                 self.doc.remove_timeout_callback(self._timer)
@@ -1015,7 +1100,7 @@ class Page:
         what = []
         try:
             edited = session.edited_world(self.explorer.base, self.edit()) != self.saved
-        except worlds.WorldError:
+        except Exception:  # noqa: BLE001 - a drawing that is not a valid world is unsaved
             edited = True
         if edited:
             what.append("the edited world")
@@ -1139,8 +1224,9 @@ class Page:
 def _describe(v: session.FieldView) -> str:
     d = v.descents[0]
     text = (
-        f"<b>{v.kind}</b>: from ({d.start[0]:.2f}, {d.start[1]:.2f}) "
-        f"<span class='pn-label'>{d.label}</span> at ({d.path[-1, 0]:.2f}, {d.path[-1, 1]:.2f}), "
+        f"<b>{html.escape(v.kind)}</b>: from ({d.start[0]:.2f}, {d.start[1]:.2f}) "
+        f"<span class='pn-label'>{html.escape(d.label)}</span> at "
+        f"({d.path[-1, 0]:.2f}, {d.path[-1, 1]:.2f}), "
         f"{d.n_steps} steps, {d.length:.2f} m"
     )
     reached, total = v.reach
