@@ -5,7 +5,10 @@ as a ``.map`` file and read back: the load time (parse, the tiled union of block
 validation) and the polygons it gives, the field's compile time (the padded arrays) and the
 near-obstacle grid's build time, the wavefront's build time at 0.25 m (where memory allows),
 and descent steps per second on the additive field (1,024 seeded free starts, 200 fixed
-steps each, timed after a run that compiles). Run: ``python benchmarks/maps.py``.
+steps each, timed after a run that compiles). Then checkerboards (every other cell
+blocked, one box per blocked cell: the most fragmented map of its size) up to and beyond
+``worlds.maps.MAX_MAP_BOXES``: the load time, or how soon one too large is refused. Run:
+``python benchmarks/maps.py`` (``--checkers`` for the second table alone).
 """
 
 from __future__ import annotations
@@ -75,7 +78,34 @@ def row(grid, folder):
     )
 
 
+#: The checkerboards' sides: the last two make 99,905 boxes (the most a map may) and
+#: 524,288 (refused).
+CHECKER_SIDES = (128, 256, 447, 1024)
+
+
+def checkers(folder):
+    from potnav.worlds import maps
+
+    print(f"\n{'checkerboard':14s} {'cells':>9s} {'boxes':>8s} {'load [s]':>8s}  answer")
+    for n in CHECKER_SIDES:
+        rows = ("".join("@" if (x + y) % 2 else "." for x in range(n)) for y in range(n))
+        path = Path(folder) / f"checker-{n}.map"
+        path.write_text(f"type octile\nheight {n}\nwidth {n}\nmap\n" + "\n".join(rows) + "\n")
+        boxes = maps.count_boxes(~worlds.read_map(path).passable)
+        t = time.perf_counter()
+        try:
+            w = worlds.map_world(path)
+            answer = f"{len(w.obstacles):,} obstacles"
+        except worlds.WorldError:
+            answer = "refused in one line"
+        print(f"{path.stem:14s} {n * n:9d} {boxes:8d} {time.perf_counter() - t:8.2f}  {answer}")
+
+
 def main():
+    if "--checkers" in sys.argv:
+        with tempfile.TemporaryDirectory() as folder:
+            checkers(folder)
+        return
     print(
         f"{'map':14s} {'cells':>9s} {'load [s]':>8s} {'polygons':>8s} {'edges':>8s} "
         f"{'arrays':>8s} {'grid [s]':>8s} {'wave [s]':>8s} {'M steps/s':>9s}"
@@ -84,6 +114,7 @@ def main():
         for side in SIDES:
             for grid in _maps(side):
                 print(row(grid, folder), flush=True)
+        checkers(folder)
 
 
 if __name__ == "__main__":

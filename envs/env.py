@@ -474,10 +474,10 @@ class PotentialNavEnv(gym.Env):
         try:
             if type(action) is np.ndarray and action.shape == (2,):
                 ax, ay = action.tolist()  # the common case, fast
-            else:
-                ax, ay = np.asarray(action, dtype=np.float64).reshape(2).tolist()
+            else:  # (as objects: None and text are refused by float, never read as NaN)
+                ax, ay = np.asarray(action, dtype=object).reshape(2).tolist()
             ax, ay = float(ax), float(ay)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ParameterError(
                 f"{action!r} ({type(action)}) invalid: the action is a pair "
                 f"(force x, force y) in [-1, 1]"

@@ -50,7 +50,13 @@ def _actions(actions, n: int) -> np.ndarray:
     action: a pair of numbers (``float`` of each entry, as the Pymunk env takes it: None
     and text are refused, never read as NaN), finite."""
     me = "TwinVectorEnv.step"
-    raw = np.asarray(actions) if not isinstance(actions, np.ndarray) else actions
+    if isinstance(actions, np.ndarray):
+        raw = actions
+    else:
+        try:
+            raw = np.asarray(actions)  # (None in a list makes an object array: checked below)
+        except ValueError:  # ragged rows
+            raw = np.asarray(actions, dtype=object)
     if raw.shape != (n, 2):
         raise ParameterError(f"{me}: actions must have shape ({n}, 2), got {raw.shape}")
     if raw.dtype.kind in "fiub":
@@ -60,7 +66,7 @@ def _actions(actions, n: int) -> np.ndarray:
         for i, row in enumerate(raw.tolist()):
             try:
                 a[i] = [float(v) for v in row]
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 raise ParameterError(
                     f"{me}: actions[{i}] = {show(row)} ({type(actions)}) invalid: the action "
                     "is a pair (force x, force y) in [-1, 1]"

@@ -219,7 +219,8 @@ class GridField(FieldBase):
         i0 = jnp.clip(jnp.floor(fx), 0, nx - 2).astype(jnp.int32)
         j0 = jnp.clip(jnp.floor(fy), 0, ny - 2).astype(jnp.int32)
         near = jnp.arange(-1, 3, dtype=jnp.int32)
-        di, dj = (a.ravel()[:, None] for a in jnp.meshgrid(near, near))  # [16, 1]
+        lead = (slice(None),) + (None,) * jnp.ndim(qx)  # the 16 nodes first, then B
+        di, dj = (a.ravel()[lead] for a in jnp.meshgrid(near, near))
         i = jnp.clip(i0[None] + di, 0, nx - 1)
         j = jnp.clip(j0[None] + dj, 0, ny - 1)
         bx = g.origin[0] + i * g.spacing

@@ -209,8 +209,9 @@ class FieldBase:
         return u, gx, gy, jax.lax.stop_gradient(clr)
 
     def cut_off_xy(self, qx, qy):
-        """Whether the field knows that no path joins each point ``(qx, qy)`` to the goal
-        (a bool array of shape B), or None when it never knows: here. A grid field knows
+        """Whether the field has no way from each point ``(qx, qy)`` to the goal (a bool
+        array of shape B: a grid field whose grid does not join the point's region to the
+        goal), or None when it never says: here. A grid field knows
         its solve's components (:meth:`fields.GridField.cut_off_xy`); the descent labels
         such a start ``CUT_OFF``."""
         return None

@@ -1296,7 +1296,9 @@ def cmd_explore(args):
     )
     potnav_cache.enable_cache()
     said = []
-    say = (lambda text: None) if args.quiet or args.json else print
+    # (the address is the only way to the page: with --quiet or --json it goes to stderr)
+    quiet = args.quiet or args.json
+    say = lambda text: print(text, file=sys.stderr if quiet else sys.stdout, flush=True)  # noqa: E731
     try:
         server.serve(
             world,

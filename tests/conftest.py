@@ -19,7 +19,10 @@ def reference_distances(world: worlds.World, q: np.ndarray):
     """Exact signed distances by shapely, float64: polygons [P, N], circles [C, N], wall [N]
     (polygons and circles in world order, as ``fields.compile_world`` lays them out)."""
     q = np.asarray(q, float)
-    pts = shapely.points(q)
+    # (GEOS may leave a floating-point flag of its own set, which NumPy then reports as a
+    # RuntimeWarning of this call: seen once, on finite points; nothing here divides)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pts = shapely.points(q)
     polys, circles = [], []
     for o in world.obstacles:
         if o.is_circle:

@@ -11,6 +11,7 @@ import shapely
 from potnav import fields, worlds
 from potnav import navigation as nav
 from potnav.navigation import DescentConfig, DescentParams, Status
+from potnav.navigation.planning.descent import member_keys
 from tests.conftest import RANDOM_KINDS
 
 STRICT = dict(goal_tolerance=1e-9, gradient_tolerance=1e-30, stall_tolerance=1e-30)
@@ -370,3 +371,13 @@ def test_reached_means_within_the_goal_tolerance_with_escapes():
     assert np.sum(status == Status.REACHED) > 100  # (the case is exercised)
     assert np.all(dist[status == Status.REACHED] <= DescentParams().goal_tolerance)
     np.testing.assert_array_equal(final, np.asarray(r.path, np.float64)[:, -1])
+    # descend alone, with a member's own key, is that member (and REACHED is as true).
+    i = int(np.flatnonzero(status == Status.REACHED)[-1])
+    one = nav.descend(
+        fields.Field(w),
+        w.start,
+        config=DescentConfig(escapes=8, max_steps=4000, record_path=False),
+        key=member_keys(jax.random.key(1), 256)[i],
+    )
+    assert one.outcome == Status.REACHED
+    np.testing.assert_array_equal(np.asarray(one.final_position, np.float64), final[i])

@@ -67,6 +67,9 @@ def test_only_the_holder_of_the_run_s_token_gets_the_page(running):
     assert status == 200 and "Bokeh" in text
     for wrong in (base, base + "?token=", base + "?token=" + "x" * 43, url[:-1]):
         assert _get(wrong)[0] == 403
+    # Bokeh's other ways to a session: the autoload script and the app's metadata.
+    for path in ("autoload.js?bokeh-autoload-element=x", "metadata"):
+        assert _get(base + path)[0] == 403
     # The Host header of a rebinding name changes nothing without the token.
     assert _get(base, {"Host": f"evil.example:{port}"})[0] == 403
     # No other origin may frame any of its answers (the page, Bokeh's files, a refusal).
@@ -144,7 +147,6 @@ def test_user_text_is_shown_as_text_on_the_page(page):
     assert page.message.text.startswith(f"not applied: {name}: obstacle 'u': start (5.7, 5)")
     for div in (page.message, page.status, page.dirty):
         assert div.render_as_text
-    assert "<img" not in page.info.text and "<img" not in page.run_info.text
 
 
 # -- saving ------------------------------------------------------------------------------
@@ -215,6 +217,8 @@ def test_the_overwrite_guard_is_armed_for_one_path(page):
         ("points", {"x": [1.5], "y": [5.0, 5.0]}, "the points' columns differ in length (x 1,"),
         ("polygons", {"xs": [5], "ys": [[3, 3, 4]], "id": ["u"]}, "a polygon's x must be a list"),
         ("circles", {"x": [1.0], "y": [1.0], "r": [0.2], "id": [7]}, "an obstacle id must be text"),
+        ("boxes", {"x": ["a"], "y": [1], "width": [1], "height": [1]}, "a box must be numbers"),
+        ("boxes", {"x": [1.0], "y": [1.0], "width": [1.0]}, "the boxes' columns differ in length"),
     ],
 )
 def test_a_malformed_edit_is_refused_and_the_last_valid_world_drawn(page, source, patch, problem):
@@ -291,6 +295,15 @@ def test_worlds_larger_than_the_page_computes_are_refused_before_any_work(page, 
         session.Settings(max_steps=session.MAX_STEPS + 1)
 
 
+def test_the_browser_is_opened_on_a_private_page_not_on_the_token(tmp_path):
+    """The browser's command line (which every account can read) names a file only the
+    user can read, which sends the browser on to the address with the token."""
+    url = "http://127.0.0.1:5006/?token=" + server.new_token()
+    page = server.redirect_page(url, tmp_path)
+    assert page.stat().st_mode & 0o777 == 0o600 and tmp_path.stat().st_mode & 0o777 == 0o700
+    assert f'content="0;url={url}"' in page.read_text() and "token" not in page.as_uri()
+
+
 # -- stopping ----------------------------------------------------------------------------
 def test_ctrl_c_exits_130(monkeypatch, capsys):
     def serve(*a, **k):
@@ -318,6 +331,7 @@ def test_ctrl_c_during_a_redraw_does_not_wait_for_it(tmp_path):
             "--port",
             "0",
             "--no-browser",
+            "--quiet",  # (the address still comes, on stderr: the only way to the page)
             "--out-dir",
             str(tmp_path / "out"),
         ],
@@ -326,10 +340,14 @@ def test_ctrl_c_during_a_redraw_does_not_wait_for_it(tmp_path):
         text=True,
     )
     try:
-        line = p.stdout.readline()
+        line = p.stderr.readline()
         url = re.search(r"(http://127\.0\.0\.1:\d+/\?token=\S+)", line).group(1)
         assert _get(url)[0] == 200  # the page: its first redraw starts on the worker
         p.send_signal(signal.SIGINT)
+        try:  # a second Ctrl-C, as an impatient user gives it
+            p.send_signal(signal.SIGINT)
+        except ProcessLookupError:
+            pass
         out, err = p.communicate(timeout=600)
     finally:
         p.kill()

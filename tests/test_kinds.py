@@ -15,6 +15,7 @@ import shapely
 
 from potnav import cli, envs, fields, pipeline, worlds
 from potnav import navigation as nav
+from potnav.navigation.planning import descent_queue
 from potnav.worlds.checks import ParameterError
 
 #: kappa above the threshold the atlas reports on sphere_world (6 at 31 x 31 starts).
@@ -689,6 +690,9 @@ def test_starts_cut_off_from_the_goal_are_labelled_so_and_none_collides():
         status = np.asarray(nav.descend_batch(f, starts, params, config).status)
         np.testing.assert_array_equal(status == Status.CUT_OFF, apart)
         assert np.all(status[~apart] == Status.REACHED)
+        # (a large batch is judged in chunks, the last one short: the same marks)
+        chunked = descent_queue.cut_off(f, jnp.asarray(starts.T, f.world.bounds.dtype), chunk=64)
+        np.testing.assert_array_equal(np.asarray(chunked), apart)
         if kind == "wavefront":
             blind = dataclasses.replace(f, grid=f.grid._replace(cut=jnp.zeros_like(f.grid.cut)))
             r = nav.descend_batch(blind, starts[apart], params, config)

@@ -590,6 +590,49 @@ def test_shortest_paths_near_contact_and_through_a_passage_just_wider_than_the_r
     # Through the pinch (round both circles is 9.91 m), within a part in 10^4.
     assert sp.reachable and sp.length < 8.99 and sp.length - sp.lower < 1e-4 * sp.length
     assert free(pinch, sp.path)
+    # A circle in a wall, 20 µm more than the robot between it and each of the wall's two
+    # tilted faces: the only ways through, both closed by the default chords.
+    s, c = math.sin(0.3), math.cos(0.3)
+    gap = 1.0 + 0.2 + 2e-5
+
+    def face(x, side):
+        return 5 + side * (gap - (x - 5) * s) / c
+
+    wall = worlds.from_dict(
+        {
+            "name": "wall",
+            "bounds": [0, 0, 10, 10],
+            "robot_radius": 0.1,
+            "start": [1, 5],
+            "goal": [9, 5],
+            "obstacles": [
+                {"id": "c", "circle": {"center": [5, 5], "radius": 1.0}},
+                {
+                    "id": "up",
+                    "polygon": [[4.6, face(4.6, 1)], [5.4, face(5.4, 1)], [5.4, 10], [4.6, 10]],
+                },
+                {
+                    "id": "lo",
+                    "polygon": [[4.6, face(4.6, -1)], [4.6, 0], [5.4, 0], [5.4, face(5.4, -1)]],
+                },
+            ],
+        }
+    )
+    sp = worlds.shortest_path(wall)
+    assert sp.reachable and sp.length - sp.lower < 1e-5 and free(wall, sp.path)
+    # A polygon that repeats a vertex keeps that corner (the path stays r from it).
+    twice = worlds.from_dict(
+        {
+            "name": "twice",
+            "bounds": [0, 0, 10, 10],
+            "robot_radius": 0.1,
+            "start": [6.5, 4],
+            "goal": [4, 6.5],
+            "obstacles": [{"id": "b", "polygon": [[4, 4], [6, 4], [6, 6], [6, 6], [4, 6]]}],
+        }
+    )
+    sp = worlds.shortest_path(twice)
+    assert free(twice, sp.path) and sp.lower <= sp.length < sp.lower + 1e-3
 
 
 def test_a_map_too_fragmented_to_become_a_world_is_refused_before_the_work(tmp_path, capsys):

@@ -155,8 +155,18 @@ def test_a_bad_action_gets_the_pymunk_env_s_one_line_refusal():
         assert text.startswith(f"TwinVectorEnv.step: actions[1] = {bad!r}") and "\n" not in text
         assert text.endswith("invalid: the action is a pair (force x, force y) in [-1, 1]")
         env.reset(seed=0)
-        with pytest.raises(ParameterError, match=r"invalid: the action is a pair \(force x"):
-            env.step(np.array(bad, dtype=object))
+        for given in (np.array(bad, dtype=object), bad):
+            with pytest.raises(ParameterError, match=r"invalid: the action is a pair \(force x"):
+                env.step(given)
+    for bad, match in (
+        (
+            [[0.0, 0.0], [0.0], [0.0, 0.0], [0.0, 0.0]],
+            r"actions must have shape \(4, 2\), got \(4,\)",
+        ),
+        ([[0.0, 0.0], [10**400, 0], [0.0, 0.0], [0.0, 0.0]], r"actions\[1\] = .* a pair"),
+    ):
+        with pytest.raises(ParameterError, match=match):
+            vec.step(bad)
     vec.reset(seed=0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import shapely
 from hypothesis import given, settings
@@ -260,6 +261,39 @@ def test_world_built_in_code_is_validated_as_strictly():
     bad = shapely.Polygon([(4, 4), (5, 5), (5, 4), (4, 5)])
     with pytest.raises(WorldError, match=r"obstacle 'b': Self-intersection"):
         worlds.validate(World("w", (0, 0, 10, 10), (1.0, 1.0), (9.0, 9.0), (Obstacle("b", bad),)))
+
+
+def test_validation_refuses_the_first_problem_in_obstacle_order():
+    """The polygons are checked together (shapely's vectorised calls), yet the error is the
+    one the first offending obstacle gives alone, as a world file's would be: a vertex
+    with z, beyond range, NaN or an empty shape at obstacle 1 of 3, a duplicate id before
+    a bad shape and after one, and the start inside a later obstacle than the goal."""
+    box = lambda x, y: shapely.box(x, y, x + 1, y + 1)  # noqa: E731
+    z = shapely.Polygon([(4, 4, 1), (5, 4, 1), (5, 5, 1)])
+    with np.errstate(invalid="ignore"):
+        nan = shapely.Polygon([(4, 4), (5, 4), (np.nan, 5)])
+    cases = [
+        ([("a", box(6, 6)), ("z", z), ("c", box(2, 6))], "'z': polygon vertex must be a pair"),
+        ([("a", box(6, 6)), ("n", nan), ("c", box(2, 6))], "'n': Invalid Coordinate at (nan, 5)"),
+        (
+            [("a", box(6, 6)), ("far", shapely.box(4, 4, 5, 2e6)), ("c", box(2, 6))],
+            "'far': polygon vertex y = 2000000.0 is out of range",
+        ),
+        ([("a", box(6, 6)), ("e", shapely.Polygon()), ("c", box(2, 6))], "'e': empty geometry"),
+        ([("a", box(6, 6)), ("a", box(2, 6)), ("z", z)], "'a': duplicate id"),
+        ([("z", z), ("a", box(6, 6)), ("a", box(2, 6))], "'z': polygon vertex must be a pair"),
+        (
+            [("a", box(6, 6)), ("goal", box(8.5, 8.5)), ("start", box(0.5, 0.5))],
+            "'start': start (1, 1) is inside",
+        ),
+    ]
+    for obstacles, message in cases:
+        w = World(
+            "w", (0, 0, 10, 10), (1.0, 1.0), (9.0, 9.0), tuple(Obstacle(*o) for o in obstacles)
+        )
+        with pytest.raises(WorldError) as info:
+            worlds.validate(w)
+        assert str(info.value).startswith(f"w: obstacle {message}"), (message, str(info.value))
 
 
 def test_world_signed_distance_reference():

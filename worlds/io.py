@@ -403,8 +403,9 @@ def validate(world: World, source: str | None = None) -> World:
 
 def _suspect_polygons(obstacles) -> np.ndarray:
     """``[n]`` bool: the polygon obstacles whose shape or vertices some check may refuse
-    (empty, invalid, a vertex not finite or beyond :data:`MAX_COORD`), by shapely's
-    vectorised calls; False for the rest (circles and other shapes are checked alone)."""
+    (empty, invalid, a vertex that is not a finite pair within :data:`MAX_COORD`), by
+    shapely's vectorised calls; False for the rest (circles and other shapes are checked
+    alone)."""
     out = np.zeros(len(obstacles), bool)
     k = np.array(
         [
@@ -417,7 +418,7 @@ def _suspect_polygons(obstacles) -> np.ndarray:
     if not len(k):
         return out
     geoms = np.array([obstacles[i].shape for i in k], dtype=object)
-    bad = shapely.is_empty(geoms) | ~shapely.is_valid(geoms)
+    bad = shapely.is_empty(geoms) | ~shapely.is_valid(geoms) | shapely.has_z(geoms)
     xy, part = shapely.get_coordinates(geoms, return_index=True)
     off = ~np.all(np.isfinite(xy) & (np.abs(xy) <= MAX_COORD), axis=1)
     bad[np.unique(part[off])] = True

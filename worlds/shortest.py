@@ -113,7 +113,9 @@ def _grown_outer(poly: Polygon, r: float, theta: float) -> list:
     and at most ``r / cos(theta / 2)`` elsewhere. Rectangles and fans meet at the very same
     points, so their union has no slivers of rounding."""
     pieces = [poly]
-    poly = orient(poly, 1.0)  # the obstacle on the left of every ring
+    # The obstacle on the left of every ring, and no edge of length 0 (a repeated vertex
+    # would hide the corner it repeats: no normal, no fan).
+    poly = orient(shapely.remove_repeated_points(poly), 1.0)
     for ring in [poly.exterior, *poly.interiors]:
         c = np.asarray(ring.coords)[:-1]
         nxt = np.roll(c, -1, axis=0)
@@ -408,7 +410,9 @@ class VisibilityGraph:
         if not np.isfinite(lower):  # not even the space round the true one joins them
             return ShortestPath(math.inf, np.zeros((0, 2)), math.inf, False)
         length, path = self._feasible(outer, s, g)
-        while (not length - lower <= PINCH_GAP * length) and quad < MAX_QUAD_SEGS:
+        while not (math.isfinite(length) and length - lower <= PINCH_GAP * length) and (
+            quad < MAX_QUAD_SEGS
+        ):
             # A pinch that the round parts' chords close in the outer space (or open in the
             # inner one): chords of a quarter the angle narrow the gap sixteenfold.
             quad = min(4 * quad, MAX_QUAD_SEGS)

@@ -33,8 +33,9 @@ travelled, and the swing is not dying out: the second half of the window travels
 reversals) and, when ``max_steps`` run out, ``MAX_STEPS``. Windows are consecutive: each
 closes after ``window`` descent steps and is judged then. A start is judged before the
 first step: ``COLLISION`` where the robot does not fit, ``REACHED`` within the tolerance,
-``CUT_OFF`` where the field knows that no path joins it to the goal (a grid field's start
-in a region its solve did not reach: :meth:`fields.GridField.cut_off_xy`). Every verdict
+``CUT_OFF`` where the field has no way from it to the goal (a grid field's start in a region
+its grid does not join to the goal: :meth:`fields.GridField.cut_off_xy`; at the grid's
+resolution, so a passage narrower than it resolves is closed to it, as to its descents). Every verdict
 is of the position the descent ends at: a refused step (below) is judged as standing
 still, so ``REACHED`` always means ``final_position`` is within ``goal_tolerance``.
 

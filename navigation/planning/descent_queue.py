@@ -42,6 +42,8 @@ __all__ = [
     "hand_in",
     "refill",
     "run_queue",
+    "cut_off",
+    "CUT_CHUNK",
     "run_members",
     "run_paths",
     "TAIL_QUEUE",
@@ -181,6 +183,21 @@ TAIL_QUEUE = 16
 TAIL_SHRINK = 4
 
 
+#: Starts judged cut off or not at once (a grid field tests 16 segments for each).
+CUT_CHUNK = 4096
+
+
+def cut_off(field, q0, chunk: int | None = None):
+    """``field.cut_off_xy`` of the starts ``q0`` ``[2, N]`` (None for a field that never
+    says), ``chunk`` (default :data:`CUT_CHUNK`) starts at a time: a grid field's work per
+    start is 16 segment tests."""
+    N = q0.shape[1]
+    chunk = CUT_CHUNK if chunk is None else chunk
+    if N <= chunk or field.cut_off_xy(q0[0, :1], q0[1, :1]) is None:
+        return field.cut_off_xy(q0[0], q0[1])
+    return jax.lax.map(lambda q: field.cut_off_xy(q[0], q[1]), q0.T, batch_size=chunk)
+
+
 def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):
     """The batched descent of ``N`` members, ``q0`` ``[2, N]``, on ``field`` (any kind of
     the field protocol); its params and ``dparams`` broadcast to ``[N]``; ``keys``
@@ -221,7 +238,7 @@ def _queue(q0, field, dparams, keys, limits, live, shape, slots, rows):
     u_all, g_all, c_all = evaluate(q0, field)
     dist0 = planar_norm(q0[0] - world.goal[0], q0[1] - world.goal[1])
     status_all = jnp.where(dist0 <= dp_all.goal_tolerance, Status.REACHED, RUNNING)
-    cut = field.cut_off_xy(q0[0], q0[1])
+    cut = cut_off(field, q0)
     if cut is not None:  # a start the field knows to be cut off from the goal is not run
         status_all = jnp.where(cut & (status_all == RUNNING), Status.CUT_OFF, status_all)
     status_all = jnp.where(c_all <= 0, Status.COLLISION, status_all)

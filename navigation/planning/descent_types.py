@@ -43,9 +43,9 @@ DIVERGENCE_FACTOR = 1.0e3
 
 
 class Status(enum.IntEnum):
-    """How a descent ended (see :mod:`navigation.planning.descent`). ``CUT_OFF``: the
-    field knows that no path joins the start to the goal (a grid field whose solve did not
-    reach the start's region), so the descent did not start."""
+    """How a descent ended (see :mod:`navigation.planning.descent`). ``CUT_OFF``: the field
+    has no way from the start to the goal (a grid field whose grid does not join the
+    start's region to the goal, at its resolution), so the descent did not start."""
 
     REACHED = 0
     LOCAL_MINIMUM = 1

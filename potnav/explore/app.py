@@ -857,21 +857,37 @@ class Page:
 
     def _boxes_drawn(self, attr, old, new) -> None:
         """A box drawn with the box tool becomes a polygon obstacle."""
-        if self._quiet or not len(self.boxes.data["x"]):
+        if self._quiet:
             return
-        b = self.boxes.data
-        p = {k: list(v) for k, v in self.polygons.data.items()}
-        for x, y, w, h in zip(b["x"], b["y"], b["width"], b["height"]):
-            w, h = abs(w), abs(h)
-            if w > 0 and h > 0:
-                p["xs"].append([x - w / 2, x + w / 2, x + w / 2, x - w / 2])
-                p["ys"].append([y - h / 2, y - h / 2, y + h / 2, y + h / 2])
-                p["id"].append("")
+        problem, rings = "", []
+        try:
+            rings = session.box_rings(self.boxes.data, self.explorer.base.name)
+        except session.MalformedEdit as e:
+            problem = str(e)
         self._quiet = True
         try:
             self.boxes.data = dict(x=[], y=[], width=[], height=[])
         finally:
             self._quiet = False
+        if problem:
+            self._snap_back(problem)
+            return
+        if not rings:
+            return
+        try:
+            p = dict(
+                zip(
+                    ("xs", "ys", "id"),
+                    session.edit_columns(self.polygons.data, self.explorer.base.name),
+                )
+            )
+        except session.MalformedEdit as e:
+            self._snap_back(str(e))
+            return
+        for xs, ys in rings:
+            p["xs"].append(xs)
+            p["ys"].append(ys)
+            p["id"].append("")
         self.polygons.data = p  # asks for a redraw
 
     def _tapped(self, event) -> None:

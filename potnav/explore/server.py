@@ -11,21 +11,38 @@ opens may try to reach it, so the server lets in only who holds the secret of th
   (or none, as a script has);
 * no page of another origin may frame it (``X-Frame-Options: DENY`` and
   ``Content-Security-Policy: frame-ancestors 'none'``), and no address leaves with the
-  token in a Referer (``Referrer-Policy: no-referrer``).
+  token in a Referer (``Referrer-Policy: no-referrer``);
+* the browser is opened on a file that only the user can read and that redirects to the
+  address (as Jupyter does), so the token is never on a command line, which every account
+  can read (``/proc/PID/cmdline``).
 """
 
 from __future__ import annotations
 
 import hmac
+import html
+import os
 import secrets
+import shutil
 import socket
+import tempfile
 import webbrowser
+from pathlib import Path
 
 from potnav import worlds
 from potnav.explore import session
 from potnav.worlds.checks import ParameterError, integer
 
-__all__ = ["serve", "make_server", "address", "new_token", "free_port", "HOST", "HEADERS"]
+__all__ = [
+    "serve",
+    "make_server",
+    "address",
+    "new_token",
+    "redirect_page",
+    "free_port",
+    "HOST",
+    "HEADERS",
+]
 
 #: The only address the server listens on: the page is for this machine's browser.
 HOST = "127.0.0.1"
@@ -53,6 +70,22 @@ def new_token() -> str:
 def address(server, token: str) -> str:
     """The page's address: what ``potnav explore`` prints and opens."""
     return f"http://{HOST}:{server.port}/?token={token}"
+
+
+def redirect_page(url: str, folder) -> Path:
+    """A page in ``folder`` (made readable by the user alone) that sends the browser on to
+    ``url``: what the browser is opened on, so that the token stays off command lines."""
+    folder = Path(folder)
+    os.chmod(folder, 0o700)
+    path = folder / "explore.html"
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    target = html.escape(url, quote=True)
+    with os.fdopen(fd, "w") as f:
+        f.write(
+            f'<!doctype html><meta charset="utf-8"><meta http-equiv="refresh" content="0;url={target}">'
+            f'<title>potnav explore</title><a href="{target}">potnav explore</a>\n'
+        )
+    return path
 
 
 def _headers_transform():
@@ -153,9 +186,12 @@ def serve(
     server = make_server(world, out_dir, port, settings, token=token)
     url = address(server, token)
     say(f"potnav explore: {world.name} at {url} (Ctrl-C stops it)")
-    if browser:
-        server.io_loop.add_callback(webbrowser.open, url)
+    folder = tempfile.mkdtemp(prefix="potnav-explore-")
     try:
+        if browser:
+            page = redirect_page(url, folder)
+            server.io_loop.add_callback(webbrowser.open, page.as_uri())
         server.io_loop.start()
     finally:
         server.stop()
+        shutil.rmtree(folder, ignore_errors=True)

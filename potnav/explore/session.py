@@ -73,6 +73,8 @@ __all__ = [
     "MalformedEdit",
     "FreshIds",
     "edit_from_sources",
+    "edit_columns",
+    "box_rings",
     "save_path",
 ]
 
@@ -193,6 +195,37 @@ def _columns(data, names, what: str, where: str) -> list:
     return cols
 
 
+def edit_columns(polygons, where: str) -> list:
+    """The polygons' columns ``xs``, ``ys``, ``id`` as lists (:class:`MalformedEdit` if
+    they are not lists of one length)."""
+    return _columns(polygons, ("xs", "ys", "id"), "the polygons", where)
+
+
+def box_rings(boxes, where: str) -> list:
+    """The boxes the box tool drew (its source's columns ``x``, ``y``, ``width``,
+    ``height``: centres and sides) as rings ``(xs, ys)``; a box of no area is dropped.
+
+    Raises:
+      MalformedEdit: columns that are not lists of numbers of one length.
+    """
+    rings = []
+    for x, y, w, h in zip(*_columns(boxes, ("x", "y", "width", "height"), "the boxes", where)):
+        try:
+            x, y, w, h = float(x), float(y), abs(float(w)), abs(float(h))
+        except (TypeError, ValueError, OverflowError):
+            raise MalformedEdit(
+                f"{where}: a box must be numbers, got {show([x, y, w, h])}"
+            ) from None
+        if w > 0 and h > 0:
+            rings.append(
+                (
+                    [x - w / 2, x + w / 2, x + w / 2, x - w / 2],
+                    [y - h / 2, y - h / 2, y + h / 2, y + h / 2],
+                )
+            )
+    return rings
+
+
 def edit_from_sources(points, polygons, circles, where: str) -> Edit:
     """The :class:`Edit` that the page's sources hold (their ``data``: the points ``x``,
     ``y``, ``role``; the polygons ``xs``, ``ys``, ``id``; the circles ``x``, ``y``, ``r``,
@@ -211,7 +244,7 @@ def edit_from_sources(points, polygons, circles, where: str) -> Edit:
             f"{where}: the start and the goal are both needed (one was deleted; press Revert)"
         )
     s, g = role.index("start"), role.index("goal")
-    xs, ys, ids = _columns(polygons, ("xs", "ys", "id"), "the polygons", where)
+    xs, ys, ids = edit_columns(polygons, where)
     rings = [
         (_column(a, "a polygon's x", where), _column(b, "a polygon's y", where))
         for a, b in zip(xs, ys)
@@ -832,6 +865,17 @@ def _file_text(source: str) -> str:
         return ""
 
 
+def _files_text(source: str, message: str) -> str:
+    """The text of ``source`` and of every file that ``message`` names as ``path:`` (a file
+    that ``source`` refers to, such as a ``.cfg``'s obstacles), beside it or as given."""
+    texts = [_file_text(source)]
+    folder = os.path.dirname(source)
+    for name in set(re.findall(r"(\S+?):(?:\s|$)", message)) - {source}:
+        for path in {name, os.path.join(folder, name)}:
+            texts.append(_file_text(path))
+    return "\n".join(texts)
+
+
 def _unquoted(message: str, text: str) -> str:
     """``message`` with every quoted span that holds some of ``text`` (a file's content)
     replaced by '…' (a span shortened with '...' counts if any piece of it is in there;
@@ -859,11 +903,13 @@ def load_source(source: str) -> worlds.World:
         raise ParameterError("load: give a built-in world name or a world file")
     try:
         world = worlds.resolve(source)
-    except worlds.WorldError as e:
-        text = str(e)
+    except Exception as e:  # noqa: BLE001 - any refusal of the file, said without its text
+        text = str(e) if isinstance(e, worlds.WorldError) else f"{type(e).__name__}: {e}"
         head = source + ": " if text.startswith(source + ": ") else ""
-        body = _unquoted(text[len(head) :], _file_text(source))
-        raise worlds.WorldError(head + body) from None
+        body = _unquoted(text[len(head) :], _files_text(source, text))
+        if not isinstance(e, worlds.WorldError):
+            body = f"not read ({body})"
+        raise worlds.WorldError((head or source + ": ") + body) from None
     check_size(*_world_size(world), source)
     return world
 
