@@ -68,6 +68,7 @@ from potnav.fields.buckets import bucket
 from potnav.fields.compiled import CompiledWorld, compile_world
 from potnav.fields.distance import clearance_jit, segment_clearance_jit
 from potnav.fields.memory import check_memory
+from potnav.fields.near import refine
 from potnav.fields.params import DEFAULT_RESOLUTION, grid_shape
 from potnav.fields.protocol import FieldBase
 from potnav.worlds.checks import fail, positive
@@ -98,19 +99,22 @@ class Grid(NamedTuple):
     ``origin`` ``[2]`` (node (0, 0), metres), ``spacing`` ``[]`` (metres), ``flat``
     ``[ny, nx]`` (free nodes where the field is numerically flat or unreachable),
     ``cut`` ``[ny, nx]`` (the flat nodes that no path of the solve's graph joins to the
-    goal: cut off from it), ``free`` ``[ny, nx]``, ``build_seconds`` ``[]``, ``n_flat``
+    goal: cut off from it), ``open`` ``[ny, nx]`` (the cells, by their lower left node,
+    whose four corners are joined to the goal and each clear by more than the cell's
+    diagonal: a point in one sees them all), ``free`` ``[ny, nx]``, ``build_seconds`` ``[]``, ``n_flat``
     ``[]`` and ``nodes`` ``[2]`` (``ny, nx``).
 
     The node arrays are padded to bucketed sizes (:func:`fields.buckets.bucket`), so that
     grids of nearby sizes share one compiled program: the nodes are
     ``values[:ny, :nx]``; beyond them ``values`` repeats the last row and column and
-    ``flat``, ``cut`` and ``free`` are False. Nothing reads the padding."""
+    ``flat``, ``cut``, ``open`` and ``free`` are False. Nothing reads the padding."""
 
     values: Any
     origin: Any
     spacing: Any
     flat: Any
     cut: Any
+    open: Any
     free: Any
     build_seconds: Any
     n_flat: Any
@@ -211,16 +215,31 @@ class GridField(FieldBase):
         its cell) that it sees along a free segment, some are cut off (``grid.cut``) and
         none is joined to the goal. A point that sees no free node is not judged (False).
         The descent labels a start that is cut off ``CUT_OFF`` instead of running it into
-        the wall that the filled potential pushes it against."""
+        the wall that the filled potential pushes it against. A point in an open cell
+        (``grid.open``) sees its joined corners, and is not tested further (the segment
+        tests run on the others alone: :func:`fields.near.refine`)."""
+        g = self.grid
+        shape = jnp.shape(qx)
+        qx, qy = jnp.ravel(qx), jnp.ravel(qy)
+        i0, j0 = self._cell(qx, qy)
+        out = refine(~g.open[j0, i0], jnp.zeros(qx.shape, bool), self._sighted_cut, qx, qy)
+        return out.reshape(shape)
+
+    def _cell(self, qx, qy):
+        """The lower left node ``(i, j)`` of the cell of each point ``[B]``."""
         g = self.grid
         ny, nx = g.nodes[0], g.nodes[1]
-        fx = (qx - g.origin[0]) / g.spacing
-        fy = (qy - g.origin[1]) / g.spacing
-        i0 = jnp.clip(jnp.floor(fx), 0, nx - 2).astype(jnp.int32)
-        j0 = jnp.clip(jnp.floor(fy), 0, ny - 2).astype(jnp.int32)
+        i0 = jnp.clip(jnp.floor((qx - g.origin[0]) / g.spacing), 0, nx - 2).astype(jnp.int32)
+        j0 = jnp.clip(jnp.floor((qy - g.origin[1]) / g.spacing), 0, ny - 2).astype(jnp.int32)
+        return i0, j0
+
+    def _sighted_cut(self, qx, qy):
+        """:meth:`cut_off_xy` by the segment tests to the 4 x 4 nodes, for points ``[B]``."""
+        g = self.grid
+        ny, nx = g.nodes[0], g.nodes[1]
+        i0, j0 = self._cell(qx, qy)
         near = jnp.arange(-1, 3, dtype=jnp.int32)
-        lead = (slice(None),) + (None,) * jnp.ndim(qx)  # the 16 nodes first, then B
-        di, dj = (a.ravel()[lead] for a in jnp.meshgrid(near, near))
+        di, dj = (a.ravel()[:, None] for a in jnp.meshgrid(near, near))  # [16, 1]
         i = jnp.clip(i0[None] + di, 0, nx - 1)
         j = jnp.clip(j0[None] + dj, 0, ny - 1)
         bx = g.origin[0] + i * g.spacing
@@ -433,7 +452,17 @@ def _check_connected(who, resolution, reach, X, Y, start, free):
         )
 
 
-def _finish(cw, spec, params, values, origin, resolution, flat, cut, free, t0):
+def _open_cells(free, cut, clear, spacing):
+    """``[ny, nx]``: the cells (by their lower left node) whose four corners are free,
+    joined to the goal and clear by more than the cell's diagonal (the last row and column
+    are no cell's corner, and False)."""
+    sure = free & ~cut & (clear > math.sqrt(2.0) * spacing)
+    out = np.zeros_like(sure)
+    out[:-1, :-1] = sure[:-1, :-1] & sure[1:, :-1] & sure[:-1, 1:] & sure[1:, 1:]
+    return out
+
+
+def _finish(cw, spec, params, values, origin, resolution, flat, cut, free, clear, t0):
     n_flat = int(np.sum(flat))
     dt = cw.bounds.dtype
     ny, nx = values.shape
@@ -444,6 +473,7 @@ def _finish(cw, spec, params, values, origin, resolution, flat, cut, free, t0):
         spacing=jnp.asarray(resolution, dt),
         flat=jnp.asarray(np.pad(np.asarray(flat), pad)),
         cut=jnp.asarray(np.pad(np.asarray(cut), pad)),
+        open=jnp.asarray(np.pad(_open_cells(free, cut, clear, resolution), pad)),
         free=jnp.asarray(np.pad(np.asarray(free), pad)),
         build_seconds=jnp.asarray(time.perf_counter() - t0, dt),
         n_flat=jnp.asarray(n_flat, jnp.int32),
@@ -544,7 +574,9 @@ def harmonic(
     values = np.where(reach, -np.log(np.where(reach, w, 1.0)), 0.0)
     _check_connected("harmonic", h, reach, X, Y, np.asarray(cw.start, float), free)
     values = _fill(values, reach, h)
-    return _finish(cw, GridSpec("harmonic", h), params, values, origin, h, flat, cut, free, t0)
+    return _finish(
+        cw, GridSpec("harmonic", h), params, values, origin, h, flat, cut, free, clear, t0
+    )
 
 
 def wavefront_offsets(reach: int = 4) -> np.ndarray:
@@ -633,4 +665,6 @@ def wavefront(
     values, valued = _rim(np.where(reach, dist, np.inf), reach, h, clear <= 0, joined)
     values = _fill(values, valued, h)
     # Every flat node of the wavefront is one its Dijkstra did not reach: cut off.
-    return _finish(cw, GridSpec("wavefront", h), params, values, origin, h, flat, flat, free, t0)
+    return _finish(
+        cw, GridSpec("wavefront", h), params, values, origin, h, flat, flat, free, clear, t0
+    )

@@ -33,17 +33,19 @@ travelled, and the swing is not dying out: the second half of the window travels
 reversals) and, when ``max_steps`` run out, ``MAX_STEPS``. Windows are consecutive: each
 closes after ``window`` descent steps and is judged then. A start is judged before the
 first step: ``COLLISION`` where the robot does not fit, ``REACHED`` within the tolerance,
-``CUT_OFF`` where the field has no way from it to the goal (a grid field's start in a region
-its grid does not join to the goal: :meth:`fields.GridField.cut_off_xy`; at the grid's
-resolution, so a passage narrower than it resolves is closed to it, as to its descents). Every verdict
-is of the position the descent ends at: a refused step (below) is judged as standing
-still, so ``REACHED`` always means ``final_position`` is within ``goal_tolerance``.
+``CUT_OFF`` where the field has no way from it to the goal (a grid field's start in a
+region its grid does not join to the goal: :meth:`fields.GridField.cut_off_xy`; at the
+grid's resolution, so a passage narrower than it resolves is closed to it, as to its
+descents). A refused step (below) is not taken, and nothing is judged of where it would
+have ended (neither ``REACHED`` nor ``COLLISION``): ``REACHED`` always means
+``final_position`` is within ``goal_tolerance``.
 
 Escapes (``DescentConfig.escapes``): Barraquand and Latombe's randomised potential planner.
 At a local minimum the robot makes a random walk (Gaussian steps of ``walk_step`` metres,
 always capped by the clearance), ``walk_steps`` long and twice as long at each further
 escape, then descends again. A walk step that would end within a tenth of ``walk_step``
-of an obstacle, nearer than it started, is refused (the robot stays). Random numbers come from the JAX key only.
+of an obstacle, nearer than it started, is refused (the robot stays). Random numbers come
+from the JAX key only.
 """
 
 from __future__ import annotations

@@ -189,13 +189,17 @@ CUT_CHUNK = 4096
 
 def cut_off(field, q0, chunk: int | None = None):
     """``field.cut_off_xy`` of the starts ``q0`` ``[2, N]`` (None for a field that never
-    says), ``chunk`` (default :data:`CUT_CHUNK`) starts at a time: a grid field's work per
-    start is 16 segment tests."""
+    says), ``chunk`` (default :data:`CUT_CHUNK`) starts at a time: a grid field may test
+    16 segments for a start. (A loop over chunks, not a vmap: the field's own gathering
+    of the starts that need the tests would run every branch under vmap.)"""
     N = q0.shape[1]
     chunk = CUT_CHUNK if chunk is None else chunk
     if N <= chunk or field.cut_off_xy(q0[0, :1], q0[1, :1]) is None:
         return field.cut_off_xy(q0[0], q0[1])
-    return jax.lax.map(lambda q: field.cut_off_xy(q[0], q[1]), q0.T, batch_size=chunk)
+    k = -(-N // chunk)
+    padded = jnp.concatenate([q0, jnp.broadcast_to(q0[:, :1], (2, k * chunk - N))], axis=1)
+    chunks = jnp.transpose(padded.reshape(2, k, chunk), (1, 0, 2))
+    return jax.lax.map(lambda c: field.cut_off_xy(c[0], c[1]), chunks).reshape(-1)[:N]
 
 
 def run_queue(q0, field, dparams, keys, config, slots=None, rows=None):

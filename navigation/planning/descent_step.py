@@ -296,15 +296,16 @@ def step(s: State, b: Batch) -> State:
     step_ = planar_norm(dq[0], dq[1])
     u1, g1, c1 = jax.lax.optimization_barrier(evaluate(q1, field))
     gx0, gy0 = world.goal[0], world.goal[1]
-    finite = jnp.isfinite(u1) & jnp.all(jnp.isfinite(q1), 0) & jnp.all(jnp.isfinite(g1), 0)
     dist1 = planar_norm(q1[0] - gx0, q1[1] - gy0)
+    finite = jnp.isfinite(u1) & jnp.all(jnp.isfinite(q1), 0) & jnp.all(jnp.isfinite(g1), 0)
     diverged = ~finite | (dist1 > DIVERGENCE_FACTOR * d_ref)
     seg_c = segment_clearances(s, q1, c1, step_, active & ~diverged, field)
     collided = (c1 <= 0) | (seg_c <= 0)
-    # A refused step is not taken: the slot stays where it was, and the step is judged as
-    # one that stood still (a verdict of where it would have ended would not be true of
-    # where it is: REACHED must mean the final position is within the goal's tolerance).
-    refused = jnp.zeros_like(active)
+    reached = dist1 <= dp.goal_tolerance
+    # A refused step is not taken: the robot stays where it was, so nothing is judged of
+    # where the step would have ended (REACHED means final_position is within the goal's
+    # tolerance; a collision is of a step taken); a stall or a window is judged as ever.
+    refused = None
     if config.escapes:
         # A random-walk step that would end within a tenth of a walk step of an obstacle
         # (and nearer than it started) is refused: the walk explores free space instead
@@ -312,18 +313,12 @@ def step(s: State, b: Batch) -> State:
         refused = walking & (c1 < 0.1 * dp.walk_step) & (c1 < s.c)
     if config.safeguard:
         # A capped step cannot reach a wall, but its end is rounded to the coordinates'
-        # precision: one that rounding carried onto a wall (clearance of the order of an
-        # ulp) is refused, so that no collision is possible.
-        refused = refused | (collided & ~diverged)
-    refused = refused & active & ~diverged
-    held = lambda new, old: jnp.where(refused, old, new)  # noqa: E731
-    q1, u1, g1, c1 = held(q1, s.q), held(u1, s.u), held(g1, s.g), held(c1, s.c)
-    dq = held(dq, jnp.zeros_like(dq))
-    step_ = held(step_, 0.0)
-    seg_c = held(seg_c, jnp.inf)
-    collided = collided & ~refused
-    dist1 = planar_norm(q1[0] - gx0, q1[1] - gy0)
-    reached = dist1 <= dp.goal_tolerance
+        # precision: one that rounding carried onto a wall (the robot creeping on steps
+        # of an ulp) is refused, so that no collision is possible.
+        refused = collided if refused is None else refused | collided
+    if refused is not None:
+        refused = refused & active & ~diverged
+        collided, reached = collided & ~refused, reached & ~refused
     w = window(s, dq, step_, q1, dp, walking, W)
     gnorm1 = planar_norm(g1[0], g1[1])
     stuck = (
@@ -334,7 +329,11 @@ def step(s: State, b: Batch) -> State:
     # An escape replaces a local minimum while escapes remain.
     escape = active & (new_status == Status.LOCAL_MINIMUM) & (s.n_esc < config.escapes) & ~last_step
     new_status = jnp.where(escape, RUNNING, new_status)
-    moved = active & ~diverged & ~refused
+    moved = active & ~diverged
+    if refused is not None:
+        moved = moved & ~refused
+        step_ = jnp.where(refused, 0.0, step_)
+        seg_c = jnp.where(refused, jnp.inf, seg_c)
     keep = lambda new, old: jnp.where(moved, new, old)  # noqa: E731
     q = keep(q1, s.q)
     # A new window opens when one closes, while walking, and after an escape.
@@ -345,7 +344,7 @@ def step(s: State, b: Batch) -> State:
             lambda e, n, qq, do: jnp.where(do, e.at[n % E].set(qq), e),
             in_axes=(2, 0, 1, 0),
             out_axes=2,
-        )(s.esc, s.n_esc, q1, escape)
+        )(s.esc, s.n_esc, q, escape)
     walk = jnp.where(
         escape, limits.walk_steps * (2**s.n_esc), jnp.maximum(s.walk - (active & walking), 0)
     )
