@@ -32,8 +32,8 @@ when the robot's clearance there is positive (exact, from :mod:`fields.distance`
   the largest angle between neighbour directions is 14°, so a distance is at most 0.75%
   longer than Euclidean (a 4- or 8-neighbour grassfire is up to 41% or 8% long). The nodes
   near the goal start at their exact distance to it. The ring of nodes beside the free
-  ones continues the distance gently (:func:`_rim`), so that descent slides along a wall
-  instead of bouncing off it: round one disk of radius 2 m (robot 0.1 m) the descent's
+  ones continues the distance gently (:func:`fields.grid_fill.rim`), so that descent
+  slides along a wall instead of bouncing off it: round one disk of radius 2 m (robot 0.1 m) the descent's
   path is 1.5% above the exact tangent-arc-tangent length at the default resolution, and
   on the shipped benchmark maps within 1% of the exact any-angle length
   (:func:`worlds.shortest_path`); the excess grows with the spacing over the passages'
@@ -67,6 +67,7 @@ import scipy.sparse.linalg
 from potnav.fields.buckets import bucket
 from potnav.fields.compiled import CompiledWorld, compile_world
 from potnav.fields.distance import clearance_jit, segment_clearance_jit
+from potnav.fields.grid_fill import fill_unreached, rim
 from potnav.fields.memory import check_memory
 from potnav.fields.near import refine
 from potnav.fields.params import DEFAULT_RESOLUTION, grid_shape
@@ -87,11 +88,6 @@ __all__ = [
 FLAT_RESIDUAL = 1e-6
 #: The wavefront's margin: its geodesics keep this many grid spacings from every obstacle.
 MARGIN = 0.5
-#: The rise per metre of the ring of nodes beside the wavefront's reached ones, and the
-#: least rise (in spacings) of one inside an obstacle above the nodes it faces (see
-#: :func:`_rim`).
-RIM_SLOPE = 0.72
-RIM_RISE = 0.0
 
 
 class Grid(NamedTuple):
@@ -369,74 +365,6 @@ def _visible(cw, X, Y, idx, goal):
     return _clear_segments(cw, xs, ys, idx, np.full(len(idx), len(xs) - 1))
 
 
-def _fill(values, reach, spacing):
-    """Node values for the interpolant: the unreached nodes (blocked, unreachable or flat)
-    are filled ring by ring outwards from the reached ones, each ring ``2 * spacing`` above
-    the highest of its 8 neighbours already filled. A filled node is above every neighbour
-    it was filled from, so it is never a minimum, and the potential rises into every
-    obstacle with slope about 2 per cell: gentle enough that descent along a wall does not
-    zig-zag off it, and pointing out of the obstacle from anywhere inside."""
-    val = np.where(reach, values, -np.inf)
-    done = reach.copy()
-    rise = 2.0 * spacing
-    while not done.all():
-        grown = scipy.ndimage.grey_dilation(val, size=(3, 3), mode="constant", cval=-np.inf)
-        new = ~done & np.isfinite(grown)
-        if not new.any():  # nothing reached at all
-            return np.where(done, val, 0.0)
-        val[new] = grown[new] + rise
-        done |= new
-    return val
-
-
-def _rim(values, reach, spacing, inside, joined):
-    """The ring of nodes beside the reached ones, valued for the interpolant. A node ``b``
-    not reached but with a reached 8-neighbour gets ``min_f (values[f] + RIM_SLOPE |b - f|)``
-    over its reached 8-neighbours ``f``: above the node it is valued from, so no minimum.
-    A ring node ``inside`` an obstacle (the robot's clearance there is not positive) is
-    raised to ``RIM_RISE`` spacings above each 4-neighbour that is reached or a ring node
-    outside, so that one valued from round a corner, nearer the goal, is no way into the
-    obstacle for the nodes that face it across a cell's edge (descent on cluttered at 5 cm
-    steps pressed into a box's corner without it). Beside a wall the geodesic runs along, a
-    ring node is only a fiftieth of a spacing above the wall's last reached nodes
-    (``RIM_SLOPE`` is just above ``1 / sqrt 2``, below which the diagonal would put it
-    below them). The ring fill alone rose three spacings per spacing there, and descent
-    sliding along the margin was kicked off it at every cell: 9.66 m round a disk whose
-    exact path is 9.13 m. Returns the values and the mask of the valued nodes."""
-    ny, nx = values.shape
-
-    def shifts(a, fill):
-        pad = np.full((ny + 2, nx + 2), fill)
-        pad[1:-1, 1:-1] = a
-        for dj in (-1, 0, 1):
-            for di in (-1, 0, 1):
-                if di or dj:
-                    yield di, dj, pad[1 + dj : 1 + dj + ny, 1 + di : 1 + di + nx]
-
-    low = np.full((ny, nx), np.inf)
-    rim = np.zeros((ny, nx), bool)
-    for di, dj, v in shifts(values, np.inf):
-        rim |= np.isfinite(v)
-        # A ring node outside obstacles takes its value through a free segment only: a
-        # neighbour across a wall thinner than the spacing is not its way to the goal.
-        ok = inside | joined(di, dj, ~reach & ~inside & np.isfinite(v))
-        low = np.minimum(low, np.where(ok, v + RIM_SLOPE * spacing * math.hypot(di, dj), np.inf))
-    rim &= ~reach
-    # A ring node with no neighbour it is joined to is valued as one inside an obstacle.
-    inside = inside | (rim & ~np.isfinite(low))
-    low = np.where(rim & ~np.isfinite(low), -np.inf, low)
-    # The faces: the reached nodes and the ring's nodes outside obstacles.
-    outside = np.where(reach, values, np.where(rim & ~inside, low, -np.inf))
-    face = np.full((ny, nx), -np.inf)
-    for di, dj, v in shifts(outside, -np.inf):
-        if not (di and dj):
-            face = np.maximum(face, v)
-    best = np.where(inside, np.maximum(low, face + RIM_RISE * spacing), low)
-    rim &= np.isfinite(best)  # (a node that faces nothing is left to the ring fill)
-    out = np.where(reach, values, np.where(rim, best, 0.0))
-    return out, reach | rim
-
-
 def _check_connected(who, resolution, reach, X, Y, start, free):
     d = np.hypot(X - start[0], Y - start[1])
     d = np.where(free, d, np.inf)
@@ -573,7 +501,7 @@ def harmonic(
     cut = free & (comp != comp[sink]).reshape(ny, nx)
     values = np.where(reach, -np.log(np.where(reach, w, 1.0)), 0.0)
     _check_connected("harmonic", h, reach, X, Y, np.asarray(cw.start, float), free)
-    values = _fill(values, reach, h)
+    values = fill_unreached(values, reach, h)
     return _finish(
         cw, GridSpec("harmonic", h), params, values, origin, h, flat, cut, free, clear, t0
     )
@@ -662,8 +590,8 @@ def wavefront(
             ok[j, i] = _free_edges(cw, xs, ys, a, b, cl, np.full(len(a), h * math.hypot(di, dj)))
         return ok
 
-    values, valued = _rim(np.where(reach, dist, np.inf), reach, h, clear <= 0, joined)
-    values = _fill(values, valued, h)
+    values, valued = rim(np.where(reach, dist, np.inf), reach, h, clear <= 0, joined)
+    values = fill_unreached(values, valued, h)
     # Every flat node of the wavefront is one its Dijkstra did not reach: cut off.
     return _finish(
         cw, GridSpec("wavefront", h), params, values, origin, h, flat, flat, free, clear, t0
