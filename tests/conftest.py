@@ -70,6 +70,19 @@ def pump(doc):
     raise AssertionError("the page kept asking for work")
 
 
+def explore_page(world, out_dir):
+    """A page of the explorer on a Bokeh document that no server runs, its first redraw
+    done (:func:`pump`)."""
+    from bokeh.document import Document
+
+    from potnav.explore import app
+
+    doc = Document()
+    page = app.Page(doc, world, out_dir)
+    pump(doc)
+    return page
+
+
 @contextlib.contextmanager
 def explore_server(world, out_dir):
     """potnav explore's server for ``world`` on its own IO loop in a thread, with a token of

@@ -13,7 +13,7 @@ from potnav import cli, fields, worlds
 from potnav import navigation as nav
 from potnav.explore import app, session
 from potnav.jobs.common import random_starts
-from tests.conftest import pump
+from tests.conftest import explore_page, pump
 
 U_TRAP = worlds.load("u_trap")
 #: Above the cup: plain descent from here reaches the goal (from the world's start it is
@@ -263,12 +263,7 @@ def test_a_dragged_polygon_takes_its_holes_and_new_ids_are_new():
 # -- the page's handlers, on a document that no server runs -----------------------------
 @pytest.fixture()
 def page(tmp_path):
-    from bokeh.document import Document
-
-    doc = Document()
-    p = app.Page(doc, U_TRAP, tmp_path / "saved")
-    pump(doc)
-    return p
+    return explore_page(U_TRAP, tmp_path / "saved")
 
 
 def _label(page):

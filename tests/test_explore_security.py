@@ -17,20 +17,15 @@ import urllib.request
 import pytest
 
 from potnav import cli, worlds
-from potnav.explore import app, server, session
-from tests.conftest import explore_server, pump
+from potnav.explore import server, session
+from tests.conftest import explore_page, explore_server, pump
 
 U_TRAP = worlds.load("u_trap")
 
 
 @pytest.fixture()
 def page(tmp_path):
-    from bokeh.document import Document
-
-    doc = Document()
-    p = app.Page(doc, U_TRAP, tmp_path / "out")
-    pump(doc)
-    return p
+    return explore_page(U_TRAP, tmp_path / "out")
 
 
 @pytest.fixture(scope="module")
